@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.18)
+project(tumbler LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG REQUIRED)
+
+# Eigen comes from the cmeel-eigen wheel in the build environment (no manual install step);
+# a system Eigen (libeigen3-dev) is the fallback.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix') for p in sys.path if os.path.isdir(os.path.join(p, 'cmeel.prefix'))), ''))"
+  OUTPUT_VARIABLE TUMBLER_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(TUMBLER_CMEEL_PREFIX)
+  list(APPEND CMAKE_PREFIX_PATH "${TUMBLER_CMEEL_PREFIX}")
+endif()
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+find_package(OpenMP COMPONENTS CXX)
+
+# The physics core is a static library that never includes pybind11; the module links it.
+add_library(tumbler_core STATIC
+  cpp/core/contact_params.cc
+  cpp/contact/restitution.cc
+  cpp/neighbor/cell_list.cc
+  cpp/neighbor/verlet_list.cc
+  cpp/engine/engine.cc
+)
+target_include_directories(tumbler_core PUBLIC cpp)
+target_link_libraries(tumbler_core PUBLIC Eigen3::Eigen)
+set_target_properties(tumbler_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(tumbler_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(tumbler_core PUBLIC OpenMP::OpenMP_CXX)
+  target_compile_definitions(tumbler_core PUBLIC TUMBLER_HAVE_OPENMP=1)
+endif()
+# -O3 without -ffast-math: results must stay IEEE-reproducible (NaN checks, bitwise determinism).
+target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3>)
+
+python_add_library(_core MODULE
+  cpp/bindings/module.cc
+  cpp/bindings/export_contact.cc
+  cpp/bindings/export_engine.cc
+  WITH_SOABI)
+target_link_libraries(_core PRIVATE tumbler_core pybind11::headers)
+target_compile_options(_core PRIVATE -Wall -Wextra)
+install(TARGETS _core DESTINATION tumbler)

@@ -1,0 +1,201 @@
+//! The Engine: setup, the interruptible step loop, and zero-copy views of the state.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <memory>
+
+#include "engine/engine.h"
+
+namespace py = pybind11;
+
+namespace tumbler::bindings {
+
+namespace {
+
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+//! A read-only numpy view of a SharedArray; the view keeps the storage alive.
+template <class T>
+py::array view(const SharedArray<T>& a, std::size_t rows, std::size_t cols) {
+    auto* keep = new std::shared_ptr<T>(a.owner());
+    py::capsule base(keep, [](void* p) { delete static_cast<std::shared_ptr<T>*>(p); });
+    std::vector<py::ssize_t> shape, strides;
+    shape.push_back(static_cast<py::ssize_t>(rows));
+    strides.push_back(static_cast<py::ssize_t>(sizeof(T) * cols));
+    if (cols > 1) {
+        shape.push_back(static_cast<py::ssize_t>(cols));
+        strides.push_back(sizeof(T));
+    }
+    py::array out(py::dtype::of<T>(), shape, strides, a.data(), base);
+    out.attr("setflags")(py::arg("write") = false);
+    return out;
+}
+
+const double* rows_of(const py::object& obj, std::size_t n, std::size_t cols, const char* name,
+                      DoubleArray& holder) {
+    if (obj.is_none()) return nullptr;
+    holder = DoubleArray::ensure(obj);
+    if (!holder) throw py::type_error(std::string(name) + " must be an array of numbers");
+    const bool ok = cols == 1 ? (holder.ndim() == 1 && static_cast<std::size_t>(holder.shape(0)) == n)
+                              : (holder.ndim() == 2 && static_cast<std::size_t>(holder.shape(0)) == n &&
+                                 static_cast<std::size_t>(holder.shape(1)) == cols);
+    if (!ok) {
+        throw py::value_error(std::string(name) + " must have shape (" + std::to_string(n) +
+                              (cols == 1 ? ",)" : ", " + std::to_string(cols) + ")"));
+    }
+    return holder.data();
+}
+
+void step_interruptible(Engine& e, std::int64_t n) {
+    if (n < 0) throw py::value_error("n_steps must be >= 0");
+    // Chunks of ~2e6 particle-steps: short enough for Ctrl-C to answer within a fraction of a
+    // second, long enough that the GIL round trip costs nothing.
+    const std::int64_t chunk =
+        std::max<std::int64_t>(1, 2000000 / std::max<std::int64_t>(1, e.state().n));
+    for (std::int64_t done = 0; done < n;) {
+        const std::int64_t k = std::min(chunk, n - done);
+        {
+            py::gil_scoped_release release;
+            e.step(k);
+        }
+        done += k;
+        if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    }
+}
+
+py::array pairs_array(const std::vector<Pair>& pairs) {
+    py::array_t<std::int32_t> out({static_cast<py::ssize_t>(pairs.size()), py::ssize_t{2}});
+    auto a = out.mutable_unchecked<2>();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        a(k, 0) = pairs[k].i;
+        a(k, 1) = pairs[k].j;
+    }
+    return out;
+}
+
+void set_rows(Engine& e, const py::object& values, SharedArray<double>& target, const char* name) {
+    DoubleArray holder;
+    const double* data = rows_of(values, e.state().n, 3, name, holder);
+    if (data == nullptr) throw py::type_error(std::string(name) + " must not be None");
+    for (std::size_t k = 0; k < 3 * e.state().n; ++k) {
+        if (!std::isfinite(data[k])) {
+            throw py::value_error(std::string(name) + "[" + std::to_string(k / 3) + "] must be finite");
+        }
+    }
+    std::copy(data, data + 3 * e.state().n, target.data());
+}
+
+py::tuple vec(const Vec3& v) { return py::make_tuple(v[0], v[1], v[2]); }
+
+}  // namespace
+
+void export_engine(py::module_& m) {
+    py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
+
+    py::class_<Engine>(m, "Engine")
+        .def(py::init([](double radius, double length, double omega, bool end_walls,
+                         const ContactParams& contact, std::array<double, 3> gravity, double skin,
+                         double dt_fraction, double max_overlap_fraction, int threads) {
+                 DrumGeometry d{radius, length, omega, end_walls};
+                 EngineOptions o{skin, dt_fraction, max_overlap_fraction, threads};
+                 return std::make_unique<Engine>(d, contact, Vec3(gravity[0], gravity[1], gravity[2]), o);
+             }),
+             py::arg("radius"), py::arg("length"), py::arg("omega"), py::arg("end_walls"),
+             py::arg("contact"), py::arg("gravity"), py::arg("skin") = -1.0,
+             py::arg("dt_fraction") = 1.0 / 25.0, py::arg("max_overlap_fraction") = 0.25,
+             py::arg("threads") = 1)
+        .def(
+            "add_particles",
+            [](Engine& e, const py::object& positions, const py::object& radii,
+               const py::object& species, const py::object& density, const py::object& velocities,
+               const py::object& angular_velocities) {
+                DoubleArray r_holder, x_holder, d_holder, v_holder, w_holder;
+                r_holder = DoubleArray::ensure(radii);
+                if (!r_holder || r_holder.ndim() != 1)
+                    throw py::value_error("radii must be a 1-d array of numbers");
+                const std::size_t n = static_cast<std::size_t>(r_holder.shape(0));
+                const double* x = rows_of(positions, n, 3, "positions", x_holder);
+                const double* d = rows_of(density, n, 1, "density", d_holder);
+                const double* v = rows_of(velocities, n, 3, "velocities", v_holder);
+                const double* w = rows_of(angular_velocities, n, 3, "angular_velocities", w_holder);
+                if (x == nullptr || d == nullptr) throw py::type_error("positions and density are required");
+                auto s = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(species);
+                if (!s || s.ndim() != 1 || static_cast<std::size_t>(s.shape(0)) != n)
+                    throw py::value_error("species must have shape (" + std::to_string(n) + ",)");
+                e.add_particles(n, x, r_holder.data(), s.data(), d, v, w);
+            },
+            py::arg("positions"), py::arg("radii"), py::arg("species"), py::arg("density"),
+            py::arg("velocities") = py::none(), py::arg("angular_velocities") = py::none())
+        .def("step", &step_interruptible, py::arg("n_steps"))
+        .def("set_contact_params", &Engine::set_contact_params)
+        .def("set_dt", &Engine::set_dt)
+        .def("use_automatic_dt", &Engine::use_automatic_dt)
+        .def("set_omega", &Engine::set_omega)
+        .def("set_gravity", [](Engine& e, std::array<double, 3> g) { e.set_gravity(Vec3(g[0], g[1], g[2])); })
+        .def("set_time", &Engine::set_time)
+        .def("set_velocities", [](Engine& e, const py::object& v) {
+            set_rows(e, v, e.mutable_state().velocity, "velocities");
+        })
+        .def("set_angular_velocities", [](Engine& e, const py::object& w) {
+            set_rows(e, w, e.mutable_state().angular_velocity, "angular_velocities");
+        })
+        .def("set_wall_springs",
+             [](Engine& e, const py::object& cylinder, const py::object& end0, const py::object& end1) {
+                 set_rows(e, cylinder, e.cylinder_springs(), "cylinder wall springs");
+                 set_rows(e, end0, e.end_wall_springs(0), "end wall springs (z = -L/2)");
+                 set_rows(e, end1, e.end_wall_springs(1), "end wall springs (z = +L/2)");
+             })
+        .def("set_images",
+             [](Engine& e, const py::object& images) {
+                 auto a = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(images);
+                 if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
+                     throw py::value_error("images must have shape (" + std::to_string(e.state().n) + ",)");
+                 std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().image.data());
+             })
+        .def("restore_forces",
+             [](Engine& e, const py::object& forces, const py::object& torques) {
+                 DoubleArray fh, th;
+                 const double* f = rows_of(forces, e.state().n, 3, "forces", fh);
+                 const double* t = rows_of(torques, e.state().n, 3, "torques", th);
+                 if (!f || !t) throw py::type_error("forces and torques are required");
+                 e.restore_forces(f, t);
+             })
+        .def_property_readonly("n_particles", [](const Engine& e) { return e.state().n; })
+        .def_property_readonly("time", &Engine::time)
+        .def_property_readonly("step_count", &Engine::step_count)
+        .def_property_readonly("dt", &Engine::dt)
+        .def_property_readonly("dt_is_automatic", &Engine::dt_is_automatic)
+        .def_property_readonly("skin", &Engine::skin)
+        .def_property_readonly("omega", [](const Engine& e) { return e.drum().omega; })
+        .def_property_readonly("gravity", [](const Engine& e) { return vec(e.gravity()); })
+        .def_property_readonly("contact", [](const Engine& e) { return e.contact(); })
+        .def_property_readonly("neighbor_builds", &Engine::neighbor_builds)
+        .def("contact_time", &Engine::contact_time)
+        .def("max_safe_dt", &Engine::max_safe_dt)
+        .def("kinetic_energy", &Engine::kinetic_energy)
+        .def("potential_energy", &Engine::potential_energy)
+        .def("elastic_energy", &Engine::elastic_energy)
+        .def("momentum", [](const Engine& e) { return vec(e.momentum()); })
+        .def("angular_momentum", [](const Engine& e) { return vec(e.angular_momentum()); })
+        .def("neighbor_pairs", [](Engine& e) { return pairs_array(e.neighbor_pairs()); })
+        .def("contact_pairs", [](Engine& e) { return pairs_array(e.contact_pairs()); })
+        .def_property_readonly("positions", [](const Engine& e) { return view(e.state().position, e.state().n, 3); })
+        .def_property_readonly("velocities", [](const Engine& e) { return view(e.state().velocity, e.state().n, 3); })
+        .def_property_readonly("angular_velocities",
+                               [](const Engine& e) { return view(e.state().angular_velocity, e.state().n, 3); })
+        .def_property_readonly("forces", [](const Engine& e) { return view(e.state().force, e.state().n, 3); })
+        .def_property_readonly("torques", [](const Engine& e) { return view(e.state().torque, e.state().n, 3); })
+        .def_property_readonly("radii", [](const Engine& e) { return view(e.state().radius, e.state().n, 1); })
+        .def_property_readonly("masses", [](const Engine& e) { return view(e.state().mass, e.state().n, 1); })
+        .def_property_readonly("species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
+        .def_property_readonly("images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
+        .def_property_readonly("wall_springs", [](Engine& e) { return view(e.cylinder_springs(), e.state().n, 3); })
+        .def_property_readonly("end_wall_springs", [](Engine& e) {
+            return py::make_tuple(view(e.end_wall_springs(0), e.state().n, 3),
+                                  view(e.end_wall_springs(1), e.state().n, 3));
+        });
+}
+
+}  // namespace tumbler::bindings

@@ -1,0 +1,55 @@
+#pragma once
+//! The composed contact laws: particle-particle and particle-wall, built from the sub-laws.
+#include "contact/contact_kinematics.h"
+#include "contact/normal_force.h"
+#include "contact/rolling_resistance.h"
+#include "contact/tangential_force.h"
+
+namespace tumbler {
+
+//! Coefficients of one contact, resolved from ContactParams and the pair's masses.
+struct PairCoefficients {
+    double k_n;          //!< [N/m]
+    double gamma_n;      //!< [kg/s]
+    double mu;           //!< Coulomb coefficient
+    double r0;           //!< rolling-resistance length [m]
+    double inertia_eff;  //!< [kg m^2]
+};
+
+//! Output of one contact evaluation, as felt by particle i.
+struct ContactResult {
+    Vec3 force;         //!< total force on i [N]
+    Vec3 torque;        //!< torque on i about its centre [N m]
+    Vec3 tangential;    //!< tangential force on i [N]; the partner's lever arm needs it
+    Vec3 rolling;       //!< rolling-resistance torque on i [N m]; the partner gets minus this
+    double normal;      //!< normal force magnitude [N]
+};
+
+//! Particle-particle: spring-dashpot + viscous Coulomb friction + rolling resistance.
+//! Torque on j is  -R_j/R_i * (tangential torque on i) - rolling; see force_loop in the engine.
+inline ContactResult particle_particle_contact(const ContactKinematics& c, const PairCoefficients& p,
+                                               double gamma_s, double radius_i, double dt) {
+    ContactResult r;
+    r.normal = normal_force(p.k_n, p.gamma_n, c.overlap, c.v_rel.dot(c.n));
+    r.tangential = viscous_coulomb_friction(tangential_part(c.v_rel, c.n), gamma_s, p.mu, r.normal);
+    r.rolling = rolling_resistance_torque(c.w_rel, c.n, p.r0, r.normal, p.inertia_eff, dt);
+    r.force = r.normal * c.n + r.tangential;
+    // The tangential force acts at the contact point, -R_i n from i's centre.
+    r.torque = -radius_i * c.n.cross(r.tangential) + r.rolling;
+    return r;
+}
+
+//! Particle-wall: spring-dashpot + static-friction spring with history + rolling resistance.
+inline ContactResult particle_wall_contact(const ContactKinematics& c, const PairCoefficients& p,
+                                           double k_s, Vec3& spring, double radius_i, double dt) {
+    ContactResult r;
+    r.normal = normal_force(p.k_n, p.gamma_n, c.overlap, c.v_rel.dot(c.n));
+    r.tangential =
+        static_friction_spring(spring, c.n, tangential_part(c.v_rel, c.n), dt, k_s, p.mu, r.normal);
+    r.rolling = rolling_resistance_torque(c.w_rel, c.n, p.r0, r.normal, p.inertia_eff, dt);
+    r.force = r.normal * c.n + r.tangential;
+    r.torque = -radius_i * c.n.cross(r.tangential) + r.rolling;
+    return r;
+}
+
+}  // namespace tumbler

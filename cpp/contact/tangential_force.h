@@ -1,0 +1,42 @@
+#pragma once
+//! Tangential laws: viscous friction capped by Coulomb between particles (paper eq. 2), and a
+//! static-friction spring with history, truncated at Coulomb, at the walls (paper eq. 3).
+#include <algorithm>
+#include <cmath>
+
+#include "core/vec3.h"
+
+namespace tumbler {
+
+//! Force on i [N] from the tangential slip velocity v_t [m/s]: -min(gamma_s |v_t|, mu F_n) v_t^.
+inline Vec3 viscous_coulomb_friction(const Vec3& v_t, double gamma_s, double mu, double f_n) {
+    const double speed = v_t.norm();
+    if (speed == 0.0) return Vec3::Zero();
+    const double magnitude = std::min(gamma_s * speed, mu * f_n);
+    return (-magnitude / speed) * v_t;
+}
+
+//! Force on i [N] from the static-friction spring; `spring` is the contact's accumulated
+//! tangential displacement [m], updated in place.
+inline Vec3 static_friction_spring(Vec3& spring, const Vec3& n, const Vec3& v_t, double dt,
+                                   double k_s, double mu, double f_n) {
+    // The contact frame turns with the particle: keep the stored displacement in the current
+    // tangent plane without changing its length, then add this step's slip.
+    const double stored = spring.norm();
+    Vec3 s = spring - spring.dot(n) * n;
+    const double projected = s.norm();
+    if (projected > 0.0) s *= stored / projected;
+    s += v_t * dt;
+    Vec3 force = -k_s * s;
+    const double limit = mu * f_n;
+    const double magnitude = force.norm();
+    if (magnitude > limit) {
+        // Sliding: the force sits at the Coulomb limit and the spring at the matching stretch.
+        force *= (magnitude > 0.0 ? limit / magnitude : 0.0);
+        s = -force / k_s;
+    }
+    spring = s;
+    return force;
+}
+
+}  // namespace tumbler

@@ -1,0 +1,526 @@
+#include "engine/engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "contact/contact_law.h"
+#include "contact/restitution.h"
+#include "integrate/velocity_verlet.h"
+
+namespace tumbler {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+void require(bool ok, const std::string& message) {
+    if (!ok) throw std::invalid_argument(message);
+}
+
+bool finite3(const double* v) {
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+std::string fmt(double v) {
+    std::ostringstream s;
+    s.precision(6);
+    s << v;
+    return s.str();
+}
+}  // namespace
+
+Engine::Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec3& gravity,
+               const EngineOptions& options)
+    : drum_(drum), contact_(contact), gravity_(gravity), options_(options) {
+    require(std::isfinite(drum.radius) && drum.radius > 0.0, "drum radius must be finite and > 0 [m]");
+    require(std::isfinite(drum.length) && drum.length > 0.0, "drum length must be finite and > 0 [m]");
+    require(std::isfinite(drum.omega), "drum omega must be finite [rad/s]");
+    require(finite3(gravity.data()), "gravity must be finite [m/s^2]");
+    require(std::isfinite(options.skin), "skin must be finite [m] (negative: automatic)");
+    require(std::isfinite(options.dt_fraction) && options.dt_fraction > 0.0 &&
+                options.dt_fraction <= 0.2,
+            "dt_fraction must be in (0, 0.2] (dt above contact_time / 5 is unsafe)");
+    require(std::isfinite(options.max_overlap_fraction) && options.max_overlap_fraction > 0.0 &&
+                options.max_overlap_fraction < 1.0,
+            "max_overlap_fraction must be in (0, 1)");
+    require(options.threads >= 1, "threads must be >= 1");
+    validate(contact);
+    axis_.length = drum.length;
+    axis_.periodic = !drum.end_walls;
+    cylinder_.radius = drum.radius;
+    cylinder_.omega = drum.omega;
+    end_walls_.half_length = 0.5 * drum.length;
+    end_walls_.omega = drum.omega;
+    damping_ratio_pp_ = damping_ratio_for_restitution(contact.e_pp);
+    damping_ratio_pw_ = damping_ratio_for_restitution(contact.e_pw);
+}
+
+double Engine::skin() const {
+    if (options_.skin >= 0.0) return options_.skin;
+    double r_min = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < state_.n; ++i) r_min = std::min(r_min, state_.radius[i]);
+    return state_.n ? 0.3 * r_min : 0.0;
+}
+
+void Engine::add_particles(std::size_t count, const double* position, const double* radius,
+                           const std::int32_t* species, const double* density,
+                           const double* velocity, const double* angular_velocity) {
+    const double allowed = options_.max_overlap_fraction;
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::string at = "[" + std::to_string(k) + "]";
+        require(std::isfinite(radius[k]) && radius[k] > 0.0,
+                "radii" + at + " = " + fmt(radius[k]) + " must be finite and > 0 [m]");
+        require(radius[k] < drum_.radius, "radii" + at + " = " + fmt(radius[k]) +
+                                              " must be smaller than the drum radius " +
+                                              fmt(drum_.radius) + " m");
+        require(std::isfinite(density[k]) && density[k] > 0.0,
+                "density" + at + " = " + fmt(density[k]) + " must be finite and > 0 [kg/m^3]");
+        const double* x = position + 3 * k;
+        require(finite3(x), "positions" + at + " must be finite");
+        require(velocity == nullptr || finite3(velocity + 3 * k), "velocities" + at + " must be finite");
+        require(angular_velocity == nullptr || finite3(angular_velocity + 3 * k),
+                "angular_velocities" + at + " must be finite");
+        const double rho = std::hypot(x[0], x[1]);
+        require(rho + radius[k] - drum_.radius <= allowed * radius[k],
+                "positions" + at + " is outside the drum: distance from the axis " + fmt(rho) +
+                    " m plus radius " + fmt(radius[k]) + " m exceeds the drum radius " +
+                    fmt(drum_.radius) + " m");
+        if (drum_.end_walls) {
+            require(std::fabs(x[2]) - 0.5 * drum_.length + radius[k] <= allowed * radius[k],
+                    "positions" + at + " is outside the drum: |z| + radius must be <= L/2 = " +
+                        fmt(0.5 * drum_.length) + " m");
+        }
+    }
+
+    // Tentatively grow; restore the old arrays if the enlarged system is not acceptable.
+    const ParticleState old_state = state_;
+    const SharedArray<double> old_springs[3] = {cylinder_spring_, end_spring_[0], end_spring_[1]};
+    const double old_dt = dt_;
+    const std::size_t first = state_.n;
+    state_.grow(count);
+    cylinder_spring_ = cylinder_spring_.resized(3 * state_.n);
+    end_spring_[0] = end_spring_[0].resized(3 * state_.n);
+    end_spring_[1] = end_spring_[1].resized(3 * state_.n);
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t i = first + k;
+        const double r = radius[k];
+        const double m = density[k] * (4.0 / 3.0) * kPi * r * r * r;
+        state_.radius[i] = r;
+        state_.mass[i] = m;
+        state_.inv_mass[i] = 1.0 / m;
+        state_.inv_inertia[i] = 1.0 / (0.4 * m * r * r);
+        state_.species[i] = species[k];
+        state_.image[i] = 0;
+        for (int d = 0; d < 3; ++d) {
+            state_.position[3 * i + d] = position[3 * k + d];
+            state_.velocity[3 * i + d] = velocity ? velocity[3 * k + d] : 0.0;
+            state_.angular_velocity[3 * i + d] = angular_velocity ? angular_velocity[3 * k + d] : 0.0;
+            state_.force[3 * i + d] = 0.0;
+            state_.torque[3 * i + d] = 0.0;
+        }
+        axis_.wrap(state_.position[3 * i + 2], state_.image[i]);
+    }
+    try {
+        double r_max = 0.0;
+        for (std::size_t i = 0; i < state_.n; ++i) r_max = std::max(r_max, state_.radius[i]);
+        if (axis_.periodic) {
+            require(2.0 * (2.0 * r_max + skin()) < drum_.length,
+                    "drum length " + fmt(drum_.length) +
+                        " m is too short for the periodic axis: it must exceed 2 (2 R_max + skin) = " +
+                        fmt(2.0 * (2.0 * r_max + skin())) + " m");
+        }
+        if (dt_automatic_) {
+            update_dt();
+        } else {
+            check_dt(dt_);
+        }
+        invalidate();
+        rebuild_list();
+        for (const Pair& p : contact_pairs()) {
+            const double* a = state_.position.data() + 3 * p.i;
+            const double* b = state_.position.data() + 3 * p.j;
+            const double dz = axis_.minimum_image(a[2] - b[2]);
+            const double d = std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + dz * dz);
+            const double overlap = state_.radius[p.i] + state_.radius[p.j] - d;
+            const double r_small = std::min(state_.radius[p.i], state_.radius[p.j]);
+            require(overlap <= allowed * r_small,
+                    "particles " + std::to_string(p.i) + " and " + std::to_string(p.j) +
+                        " overlap by " + fmt(overlap / r_small * 100.0) +
+                        " % of the smaller radius; at most " + fmt(allowed * 100.0) +
+                        " % (max_overlap_fraction) is allowed");
+        }
+    } catch (...) {
+        state_ = old_state;
+        cylinder_spring_ = old_springs[0];
+        end_spring_[0] = old_springs[1];
+        end_spring_[1] = old_springs[2];
+        dt_ = old_dt;
+        invalidate();
+        throw;
+    }
+}
+
+double Engine::contact_time() const {
+    if (state_.n == 0) return std::numeric_limits<double>::quiet_NaN();
+    // The softest-to-stiffest ordering follows the effective mass: the two lightest particles
+    // make the shortest particle-particle contact, the lightest one the shortest wall contact.
+    double m1 = std::numeric_limits<double>::infinity(), m2 = m1;
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        const double m = state_.mass[i];
+        if (m < m1) {
+            m2 = m1;
+            m1 = m;
+        } else if (m < m2) {
+            m2 = m;
+        }
+    }
+    if (!std::isfinite(m2)) m2 = m1;
+    const double pp = tumbler::contact_time(contact_.k_n, m1 * m2 / (m1 + m2), damping_ratio_pp_);
+    const double pw = tumbler::contact_time(contact_.k_n, m1, damping_ratio_pw_);
+    // The wall's tangential spring acts on the contact point, of effective mass 2/7 m.
+    const double ks = contact_.wall_tangential_stiffness();
+    const double tangential = ks > 0.0 ? kPi * std::sqrt((2.0 / 7.0) * m1 / ks)
+                                       : std::numeric_limits<double>::infinity();
+    return std::min({pp, pw, tangential});
+}
+
+void Engine::update_dt() { dt_ = options_.dt_fraction * contact_time(); }
+
+void Engine::check_dt(double dt) const {
+    require(std::isfinite(dt) && dt > 0.0, "dt must be finite and > 0 [s]");
+    if (state_.n == 0) return;
+    const double limit = max_safe_dt();
+    require(dt <= limit, "dt = " + fmt(dt) + " s is unsafe: it must be <= contact_time / 5 = " +
+                             fmt(limit) + " s for the particles present");
+}
+
+void Engine::set_dt(double dt) {
+    check_dt(dt);
+    dt_ = dt;
+    dt_automatic_ = false;
+}
+
+void Engine::use_automatic_dt() {
+    dt_automatic_ = true;
+    if (state_.n) update_dt();
+}
+
+void Engine::set_contact_params(const ContactParams& contact) {
+    validate(contact);
+    const ContactParams old = contact_;
+    contact_ = contact;
+    const double x_pp = damping_ratio_pp_, x_pw = damping_ratio_pw_;
+    damping_ratio_pp_ = damping_ratio_for_restitution(contact.e_pp);
+    damping_ratio_pw_ = damping_ratio_for_restitution(contact.e_pw);
+    try {
+        if (dt_automatic_) {
+            if (state_.n) update_dt();
+        } else {
+            check_dt(dt_);
+        }
+    } catch (...) {
+        contact_ = old;
+        damping_ratio_pp_ = x_pp;
+        damping_ratio_pw_ = x_pw;
+        throw;
+    }
+    forces_valid_ = false;
+}
+
+void Engine::set_omega(double omega) {
+    require(std::isfinite(omega), "omega must be finite [rad/s]");
+    drum_.omega = omega;
+    cylinder_.omega = omega;
+    end_walls_.omega = omega;
+    forces_valid_ = false;
+}
+
+void Engine::set_gravity(const Vec3& gravity) {
+    require(finite3(gravity.data()), "gravity must be finite [m/s^2]");
+    gravity_ = gravity;
+    forces_valid_ = false;
+}
+
+void Engine::restore_forces(const double* force, const double* torque) {
+    for (std::size_t k = 0; k < 3 * state_.n; ++k) {
+        require(std::isfinite(force[k]) && std::isfinite(torque[k]), "forces and torques must be finite");
+    }
+    std::copy(force, force + 3 * state_.n, state_.force.data());
+    std::copy(torque, torque + 3 * state_.n, state_.torque.data());
+    if (!list_valid_) rebuild_list();
+    forces_valid_ = true;
+}
+
+void Engine::rebuild_list() {
+    verlet_.build(state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_, skin());
+    list_valid_ = true;
+}
+
+void Engine::prepare() {
+    if (!list_valid_) rebuild_list();
+    if (!forces_valid_) {
+        compute_forces();
+        forces_valid_ = true;
+    }
+}
+
+void Engine::fail(const std::string& what) const {
+    std::ostringstream s;
+    s << "simulation blew up at step " << step_ << " (t = " << fmt(time_) << " s): " << what
+      << ". The state at the end of that step is kept for inspection.";
+    throw SimulationError(s.str());
+}
+
+void Engine::step(std::int64_t n) {
+    require(n >= 0, "number of steps must be >= 0");
+    if (state_.n == 0 || n == 0) {
+        time_ += n * dt_;
+        step_ += n;
+        return;
+    }
+    prepare();
+    for (std::int64_t s = 0; s < n; ++s) {
+        half_kick(state_, dt_);
+        const long bad = drift(state_, dt_, axis_);
+        if (verlet_.needs_rebuild(state_.position.data(), state_.n, axis_)) rebuild_list();
+        compute_forces();
+        half_kick(state_, dt_);
+        time_ += dt_;
+        ++step_;
+        if (bad >= 0) {
+            fail("particle " + std::to_string(bad) + " has a non-finite position");
+        }
+        if (outside_ >= 0) {
+            const double* x = state_.position.data() + 3 * outside_;
+            fail("particle " + std::to_string(outside_) + " left the drum (centre at (" +
+                 fmt(x[0]) + ", " + fmt(x[1]) + ", " + fmt(x[2]) + ") m)");
+        }
+        if (worst_i_ >= 0) {
+            const std::string partner = worst_j_ >= 0 ? "particle " + std::to_string(worst_j_)
+                                        : worst_j_ == -1 ? "the cylinder wall"
+                                                         : "an end wall";
+            fail("particle " + std::to_string(worst_i_) + " overlaps " + partner + " by " +
+                 fmt(100.0 * worst_overlap_) + " % of the smaller radius (limit " +
+                 fmt(100.0 * options_.max_overlap_fraction) +
+                 " %, max_overlap_fraction); dt or k_n may be unsuited");
+        }
+    }
+}
+
+void Engine::compute_forces() {
+    const std::size_t n = state_.n;
+    const double* x = state_.position.data();
+    const double* v = state_.velocity.data();
+    const double* w = state_.angular_velocity.data();
+    const double* radius = state_.radius.data();
+    const double* mass = state_.mass.data();
+    const double* inv_inertia = state_.inv_inertia.data();
+    double* force = state_.force.data();
+    double* torque = state_.torque.data();
+    std::fill(force, force + 3 * n, 0.0);
+    std::fill(torque, torque + 3 * n, 0.0);
+
+    const double limit = options_.max_overlap_fraction;
+    worst_overlap_ = 0.0;
+    worst_i_ = worst_j_ = outside_ = -1;
+    auto watch = [&](double overlap, double r_small, std::int32_t i, std::int32_t j) {
+        const double ratio = overlap / r_small;
+        if (ratio > limit && ratio > worst_overlap_) {
+            worst_overlap_ = ratio;
+            worst_i_ = i;
+            worst_j_ = j;
+        }
+    };
+
+    const double k_n = contact_.k_n;
+    const double dt = dt_;
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    PairCoefficients pc;
+    pc.k_n = k_n;
+    pc.mu = contact_.mu;
+    pc.r0 = contact_.rolling_r0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(w, i);
+        const double ri = radius[i];
+        Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+            const std::int32_t j = partners[p];
+            Vec3 d = xi - vec3_at(x, j);
+            d[2] = axis_.minimum_image(d[2]);
+            const double reach = ri + radius[j];
+            const double d2 = d.squaredNorm();
+            if (d2 >= reach * reach) continue;
+            ContactKinematics c;
+            if (d2 == 0.0) {  // coincident centres: no normal exists
+                watch(std::numeric_limits<double>::infinity(), 1.0, static_cast<std::int32_t>(i), j);
+                continue;
+            }
+            const double dist = std::sqrt(d2);
+            const double rj = radius[j];
+            c.overlap = reach - dist;
+            c.n = d / dist;
+            watch(c.overlap, std::min(ri, rj), static_cast<std::int32_t>(i), j);
+            const Vec3 wj = vec3_at(w, j);
+            c.v_rel = vi - vec3_at(v, j) - (ri * wi + rj * wj).cross(c.n);
+            c.w_rel = wi - wj;
+            const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
+            pc.gamma_n = 2.0 * damping_ratio_pp_ * std::sqrt(k_n * m_eff);
+            pc.inertia_eff = 1.0 / (inv_inertia[i] + inv_inertia[j]);
+            const double gamma_s = contact_.gamma_s < 0.0 ? pc.gamma_n : contact_.gamma_s;
+            const ContactResult r = particle_particle_contact(c, pc, gamma_s, ri, dt);
+            fi += r.force;
+            ti += r.torque;
+            vec3_at(force, j) -= r.force;
+            // j's contact point is at +R_j n from its centre and feels -F_t.
+            vec3_at(torque, j) += -rj * c.n.cross(r.tangential) - r.rolling;
+        }
+        vec3_at(force, i) += fi;
+        vec3_at(torque, i) += ti;
+    }
+
+    // Walls: every particle is tested (an O(N) sweep, cheaper than listing wall neighbours).
+    const double k_s = contact_.wall_tangential_stiffness();
+    PairCoefficients wc;
+    wc.k_n = k_n;
+    wc.mu = contact_.mu_wall;
+    wc.r0 = contact_.rolling_r0;
+    const double r_d2 = drum_.radius * drum_.radius;
+    for (std::size_t i = 0; i < n; ++i) {
+        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(w, i);
+        const double ri = radius[i];
+        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && outside_ < 0) outside_ = static_cast<std::int32_t>(i);
+        wc.gamma_n = 2.0 * damping_ratio_pw_ * std::sqrt(k_n * mass[i]);
+        wc.inertia_eff = 1.0 / inv_inertia[i];
+        ContactKinematics c;
+        Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
+        if (cylinder_.contact(xi, vi, wi, ri, c)) {
+            watch(c.overlap, ri, static_cast<std::int32_t>(i), -1);
+            Vec3 s = spring;
+            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt);
+            spring = s;
+            vec3_at(force, i) += r.force;
+            vec3_at(torque, i) += r.torque;
+        } else {
+            spring.setZero();  // the history is forgotten when the contact ends
+        }
+        if (drum_.end_walls) {
+            if (std::fabs(xi[2]) > end_walls_.half_length && outside_ < 0)
+                outside_ = static_cast<std::int32_t>(i);
+            for (int side = 0; side < 2; ++side) {
+                Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
+                if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
+                    watch(c.overlap, ri, static_cast<std::int32_t>(i), -2 - side);
+                    Vec3 s = es;
+                    const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt);
+                    es = s;
+                    vec3_at(force, i) += r.force;
+                    vec3_at(torque, i) += r.torque;
+                } else {
+                    es.setZero();
+                }
+            }
+        }
+        vec3_at(force, i) += mass[i] * gravity_;
+    }
+}
+
+double Engine::kinetic_energy() const {
+    double e = 0.0;
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        e += 0.5 * state_.mass[i] * vec3_at(state_.velocity.data(), i).squaredNorm();
+        e += 0.5 / state_.inv_inertia[i] * vec3_at(state_.angular_velocity.data(), i).squaredNorm();
+    }
+    return e;
+}
+
+double Engine::potential_energy() const {
+    double e = 0.0;
+    for (std::size_t i = 0; i < state_.n; ++i)
+        e -= state_.mass[i] * gravity_.dot(vec3_at(state_.position.data(), i));
+    return e;
+}
+
+double Engine::elastic_energy() const {
+    // Re-derives the overlaps from the positions; used by diagnostics, not by the step loop.
+    double e = 0.0;
+    const double k_n = contact_.k_n;
+    const double k_s = contact_.wall_tangential_stiffness();
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    const double* x = state_.position.data();
+    if (list_valid_) {
+        for (std::size_t i = 0; i < state_.n; ++i) {
+            for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+                const std::int32_t j = partners[p];
+                Vec3 d = vec3_at(x, i) - vec3_at(x, j);
+                d[2] = axis_.minimum_image(d[2]);
+                const double overlap = state_.radius[i] + state_.radius[j] - d.norm();
+                if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
+            }
+        }
+    }
+    ContactKinematics c;
+    const Vec3 zero = Vec3::Zero();
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        const Vec3 xi = vec3_at(x, i);
+        const double ri = state_.radius[i];
+        if (cylinder_.contact(xi, zero, zero, ri, c)) e += 0.5 * k_n * c.overlap * c.overlap;
+        e += 0.5 * k_s * vec3_at(cylinder_spring_.data(), i).squaredNorm();
+        if (drum_.end_walls) {
+            for (int side = 0; side < 2; ++side) {
+                if (end_walls_.contact(side, xi, zero, zero, ri, c)) e += 0.5 * k_n * c.overlap * c.overlap;
+                e += 0.5 * k_s * vec3_at(end_spring_[side].data(), i).squaredNorm();
+            }
+        }
+    }
+    return e;
+}
+
+Vec3 Engine::momentum() const {
+    Vec3 p = Vec3::Zero();
+    for (std::size_t i = 0; i < state_.n; ++i) p += state_.mass[i] * vec3_at(state_.velocity.data(), i);
+    return p;
+}
+
+Vec3 Engine::angular_momentum() const {
+    Vec3 l = Vec3::Zero();
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        const Vec3 xi = vec3_at(state_.position.data(), i);
+        l += state_.mass[i] * xi.cross(vec3_at(state_.velocity.data(), i));
+        l += vec3_at(state_.angular_velocity.data(), i) / state_.inv_inertia[i];
+    }
+    return l;
+}
+
+std::vector<Pair> Engine::neighbor_pairs() {
+    rebuild_list();
+    std::vector<Pair> out;
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    for (std::size_t i = 0; i < state_.n; ++i)
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p)
+            out.push_back({static_cast<std::int32_t>(i), partners[p]});
+    return out;
+}
+
+std::vector<Pair> Engine::contact_pairs() {
+    if (!list_valid_) rebuild_list();
+    std::vector<Pair> out;
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    const double* x = state_.position.data();
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+            const std::int32_t j = partners[p];
+            Vec3 d = vec3_at(x, i) - vec3_at(x, j);
+            d[2] = axis_.minimum_image(d[2]);
+            const double reach = state_.radius[i] + state_.radius[j];
+            if (d.squaredNorm() < reach * reach) out.push_back({static_cast<std::int32_t>(i), j});
+        }
+    }
+    return out;
+}
+
+}  // namespace tumbler

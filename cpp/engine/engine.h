@@ -1,0 +1,129 @@
+#pragma once
+//! The DEM engine: particle state, drum boundaries, neighbour list and the time-step loop.
+//! Units: SI (m, s, kg, rad). Nothing here knows about Python.
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "boundary/cylinder_wall.h"
+#include "boundary/periodic_axis.h"
+#include "core/contact_params.h"
+#include "core/particle_state.h"
+#include "neighbor/verlet_list.h"
+
+namespace tumbler {
+
+//! A run that blew up: NaN, a particle outside the drum, or an overlap above the limit.
+class SimulationError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct DrumGeometry {
+    double radius = 0.035;   //!< R_d [m]
+    double length = 0.025;   //!< L [m]
+    double omega = 0.0;      //!< [rad/s], > 0 counter-clockwise seen from +z
+    bool end_walls = false;  //!< false: periodic along z (the paper's setup)
+};
+
+struct EngineOptions {
+    double skin = -1.0;                 //!< Verlet skin [m]; < 0: 0.3 x the smallest radius
+    double dt_fraction = 1.0 / 25.0;    //!< automatic dt = dt_fraction x contact time
+    double max_overlap_fraction = 0.25; //!< overlap / smaller radius that counts as a blow-up
+    int threads = 1;
+};
+
+struct Pair {
+    std::int32_t i, j;
+};
+
+class Engine {
+public:
+    Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec3& gravity,
+           const EngineOptions& options);
+
+    //! Append particles. Arrays are (count, 3) or (count,), row-major; velocity and
+    //! angular_velocity may be null (zero). Throws std::invalid_argument and changes nothing
+    //! if any value is out of range.
+    void add_particles(std::size_t count, const double* position, const double* radius,
+                       const std::int32_t* species, const double* density, const double* velocity,
+                       const double* angular_velocity);
+
+    //! Advance n steps. Throws SimulationError after the step in which a blow-up is detected;
+    //! the state is left as it was at the end of that step.
+    void step(std::int64_t n);
+
+    void set_contact_params(const ContactParams& contact);
+    void set_dt(double dt);  //!< explicit time step [s]; throws if above contact_time() / 5
+    void use_automatic_dt();
+    void set_omega(double omega);
+    void set_gravity(const Vec3& gravity);
+    void set_time(double time, std::int64_t step) { time_ = time; step_ = step; }
+    //! Restore the force-side state of a checkpoint: (N, 3) forces and torques of the last
+    //! evaluation, so that the next step uses them instead of re-evaluating (which would
+    //! advance the wall springs twice and differ from the uninterrupted run).
+    void restore_forces(const double* force, const double* torque);
+
+    // --- queries -------------------------------------------------------------------------
+    const ParticleState& state() const { return state_; }
+    ParticleState& mutable_state() { invalidate(); return state_; }
+    const DrumGeometry& drum() const { return drum_; }
+    const ContactParams& contact() const { return contact_; }
+    const EngineOptions& options() const { return options_; }
+    const Vec3& gravity() const { return gravity_; }
+    double time() const { return time_; }
+    std::int64_t step_count() const { return step_; }
+    double dt() const { return dt_; }
+    bool dt_is_automatic() const { return dt_automatic_; }
+    double skin() const;
+    //! Smallest contact time over the pairs present (SPEC 2) [s]; NaN without particles.
+    double contact_time() const;
+    double max_safe_dt() const { return contact_time() / 5.0; }
+    double kinetic_energy() const;  //!< translational + rotational [J]
+    double potential_energy() const;  //!< gravitational, -sum m g . x [J]
+    double elastic_energy() const;    //!< springs of the current contacts [J]
+    Vec3 momentum() const;            //!< [kg m/s]
+    Vec3 angular_momentum() const;    //!< about the origin, spins included [kg m^2/s]
+    std::vector<Pair> neighbor_pairs();  //!< Verlet list pairs (fresh build)
+    std::vector<Pair> contact_pairs();   //!< pairs overlapping now
+    //! Wall static-friction springs: (N, 3) for the cylinder; (N, 3) per end wall.
+    SharedArray<double>& cylinder_springs() { return cylinder_spring_; }
+    SharedArray<double>& end_wall_springs(int side) { return end_spring_[side]; }
+    std::int64_t neighbor_builds() const { return verlet_.builds(); }
+
+private:
+    void invalidate() { forces_valid_ = false; list_valid_ = false; }
+    void prepare();
+    void rebuild_list();
+    void compute_forces();
+    void update_dt();
+    void check_dt(double dt) const;
+    [[noreturn]] void fail(const std::string& what) const;
+
+    DrumGeometry drum_;
+    ContactParams contact_;
+    Vec3 gravity_;
+    EngineOptions options_;
+    Axis axis_;
+    CylinderWall cylinder_;
+    EndWalls end_walls_;
+    ParticleState state_;
+    SharedArray<double> cylinder_spring_;
+    SharedArray<double> end_spring_[2];
+    VerletList verlet_;
+    double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
+    double dt_ = 0.0;
+    bool dt_automatic_ = true;
+    double time_ = 0.0;
+    std::int64_t step_ = 0;
+    bool forces_valid_ = false;
+    bool list_valid_ = false;
+    // Blow-up bookkeeping of the last force evaluation.
+    double worst_overlap_ = 0.0;
+    std::int32_t worst_i_ = -1, worst_j_ = -1;  // j = -1: cylinder wall, -2/-3: end walls
+    std::int32_t outside_ = -1;
+};
+
+}  // namespace tumbler

@@ -1,0 +1,38 @@
+#pragma once
+//! Uniform cell grid over the drum's bounding box, rebuilt by counting sort: O(N), and no
+//! allocation once the arrays have reached their size.
+#include <cstdint>
+#include <vector>
+
+#include "boundary/periodic_axis.h"
+
+namespace tumbler {
+
+class CellList {
+public:
+    //! Bin n particle centres into cells no smaller than min_cell_size [m] over the box
+    //! [-half_width, half_width]^2 x [-L/2, L/2).
+    void build(const double* position, std::size_t n, double half_width, const Axis& axis,
+               double min_cell_size);
+
+    int cell_of(const double* x) const;
+    //! Distinct neighbour cells of `cell` (itself included), periodic along z where the axis is.
+    //! Returns the count written into out (at most 27).
+    int neighbor_cells(int cell, int* out) const;
+
+    const std::vector<std::int32_t>& cell_start() const { return cell_start_; }
+    const std::vector<std::int32_t>& particles() const { return particles_; }
+    int n_cells() const { return nx_ * ny_ * nz_; }
+
+private:
+    int nx_ = 1, ny_ = 1, nz_ = 1;
+    double origin_[3] = {0, 0, 0};
+    double inv_size_[3] = {1, 1, 1};
+    bool periodic_z_ = true;
+    std::vector<std::int32_t> cell_start_;  // n_cells + 1 offsets into particles_
+    std::vector<std::int32_t> particles_;   // particle indices grouped by cell
+    std::vector<std::int32_t> cell_index_;  // cell of each particle, scratch
+    std::vector<std::int32_t> cursor_;      // fill position per cell, scratch
+};
+
+}  // namespace tumbler

@@ -1,0 +1,13 @@
+"""tumbler: discrete element simulations of rotating drums filled with granular mixtures.
+
+SI units throughout (m, s, kg, rad); presets and the command line may speak mm and rpm.
+"""
+
+from tumbler._core import SimulationError
+from tumbler.contact import ContactParams
+from tumbler.drum import Drum
+from tumbler.simulation import Simulation
+
+__version__ = "0.1.0"
+
+__all__ = ["ContactParams", "Drum", "Simulation", "SimulationError", "__version__"]
