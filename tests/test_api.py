@@ -1,0 +1,105 @@
+"""The Python API: zero-copy views, their lifetime, parameters, determinism."""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pytest
+
+import tumbler
+
+
+@pytest.fixture
+def two(make_sim):
+    sim = make_sim(gravity=(0, -9.81, 0))
+    sim.add_particles([[0, -0.03, 0], [0.01, -0.02, 0.005]], [1e-3, 1.5e-3], species=[0, 1],
+                      velocities=[[0.1, 0, 0], [0, 0, 0]])  # fmt: skip
+    return sim
+
+
+def test_views_are_zero_copy_and_follow_the_run(two):
+    x = two.positions
+    assert x.shape == (2, 3) and x.dtype == np.float64
+    assert not x.flags.writeable
+    assert np.shares_memory(x, two.positions)
+    before = x.copy()
+    two.step(100)
+    assert not np.array_equal(x, before)  # the same memory, updated by the engine
+    np.testing.assert_array_equal(x, two.positions)
+
+
+def test_views_outlive_their_simulation(make_sim):
+    sim = make_sim()
+    sim.add_particles([[0, 0, 0]], [1e-3], velocities=[[0.2, 0, 0]])
+    v, x = sim.velocities, sim.positions
+    del sim
+    gc.collect()
+    assert v[0, 0] == 0.2 and x.shape == (1, 3)
+
+
+def test_views_stay_valid_when_particles_are_added(two):
+    old = two.positions
+    copy = old.copy()
+    two.add_particles([[-0.01, -0.02, 0]], [1e-3])
+    np.testing.assert_array_equal(old, copy)  # stale but valid memory
+    assert two.positions.shape == (3, 3)
+
+
+def test_masses_radii_species(two):
+    np.testing.assert_allclose(two.masses, 2500 * 4 / 3 * np.pi * two.radii**3)
+    np.testing.assert_array_equal(two.species, [0, 1])
+    assert two.n_particles == 2
+
+
+def test_contact_params_are_copied_and_changeable(two):
+    params = two.contact
+    assert params == tumbler.ContactParams.paper()
+    params.mu = 0.3
+    assert two.contact.mu == pytest.approx(0.19)
+    two.contact = params
+    assert two.contact.mu == pytest.approx(0.3)
+    assert two.contact.gamma_s is None and two.contact.k_s is None
+
+
+def test_paper_preset_values():
+    p = tumbler.ContactParams.paper()
+    assert (p.k_n, p.e_pp, p.e_pw, p.mu, p.mu_wall, p.rolling_r0) == (6e4, 0.831, 0.97, 0.19, 0.6, 2.5e-5)
+
+
+def test_drum_units():
+    drum = tumbler.Drum(diameter=0.07, length=0.025, rpm=15.0)
+    assert drum.radius == 0.035
+    assert drum.omega == pytest.approx(15 * 2 * np.pi / 60)
+    assert tumbler.Drum.from_omega(0.07, 0.025, drum.omega).rpm == pytest.approx(15.0)
+
+
+def test_run_rounds_to_whole_steps(two):
+    n = two.run(1e-3)
+    assert n == round(1e-3 / two.dt)
+    assert two.time == pytest.approx(n * two.dt)
+    assert two.step_count == n
+
+
+def test_bitwise_deterministic(make_sim, rng):
+    def trajectory():
+        sim = make_sim(gravity=(0, -9.81, 0), diameter=0.03, length=0.012)
+        r = np.random.default_rng(3)
+        x = np.c_[r.uniform(-0.008, 0.008, (40, 2)), r.uniform(-0.006, 0.006, 40)]
+        keep = [0]
+        for i in range(1, 40):
+            if np.all(np.linalg.norm(x[keep] - x[i], axis=1) > 2.2e-3):
+                keep.append(i)
+        sim.add_particles(x[keep], np.full(len(keep), 1e-3), velocities=r.normal(0, 0.1, (len(keep), 3)))
+        sim.step(3000)
+        return np.array(sim.positions), np.array(sim.angular_velocities)
+
+    a, b = trajectory(), trajectory()
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+def test_energy_bookkeeping(two):
+    ke = 0.5 * two.masses[0] * 0.1**2
+    assert two.kinetic_energy() == pytest.approx(ke)
+    assert two.potential_energy() == pytest.approx(9.81 * (two.masses * two.positions[:, 1]).sum())
+    assert two.elastic_energy() == 0.0
