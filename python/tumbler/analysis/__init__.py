@@ -1,0 +1,78 @@
+"""Analysis of drum runs: the observables and fits of Dury & Ristow (1998), section 4.
+
+Pure numpy/scipy/matplotlib, independent of the engine: every function takes arrays (SI units;
+drum axis z through x = y = 0, gravity along -y, cross-section in the x-y plane). Where to look:
+
+- :mod:`~tumbler.analysis.order_parameter`: the order parameter q and the shell profiles
+- :mod:`~tumbler.analysis.free_surface`: the fitted free surface and the angle of repose
+- :mod:`~tumbler.analysis.flowing_layer`: layer depth, <v>, l, recirculation period, Froude numbers
+- :mod:`~tumbler.analysis.fits`: saturation, damped and stretched cosine, size-ratio fits
+- :mod:`~tumbler.analysis.spectrum`: the fluctuation spectrum of q(t)
+- :mod:`~tumbler.analysis.centroids`: xi_c(t) and the centroid distance d(t)
+- :mod:`~tumbler.analysis.plots`: one matplotlib figure per paper figure
+
+See docs/analysis.md for the equations and the decisions taken where the paper is silent.
+"""
+
+from tumbler.analysis.centroids import centroid_distance, centroids, projected_separation
+from tumbler.analysis.fits import (
+    PHI_T,
+    DampedCosineFit,
+    SaturationFit,
+    SizeRatioFit,
+    StretchedCosineFit,
+    damped_cosine,
+    fit_damped_cosine,
+    fit_saturation,
+    fit_size_ratio,
+    fit_stretched_cosine,
+    saturation,
+    stretched_cosine,
+)
+from tumbler.analysis.flowing_layer import (
+    FlowingLayer,
+    flowing_layer,
+    froude_number,
+    recirculation_period,
+    rotational_froude_number,
+)
+from tumbler.analysis.free_surface import FreeSurface, disk_area_below, free_surface
+from tumbler.analysis.order_parameter import (
+    OrderParameter,
+    ShellProfiles,
+    order_parameter,
+    shell_profiles,
+)
+from tumbler.analysis.spectrum import FluctuationSpectrum, fluctuation_spectrum
+
+__all__ = [
+    "PHI_T",
+    "DampedCosineFit",
+    "FlowingLayer",
+    "FluctuationSpectrum",
+    "FreeSurface",
+    "OrderParameter",
+    "SaturationFit",
+    "ShellProfiles",
+    "SizeRatioFit",
+    "StretchedCosineFit",
+    "centroid_distance",
+    "centroids",
+    "damped_cosine",
+    "disk_area_below",
+    "fit_damped_cosine",
+    "fit_saturation",
+    "fit_size_ratio",
+    "fit_stretched_cosine",
+    "flowing_layer",
+    "fluctuation_spectrum",
+    "free_surface",
+    "froude_number",
+    "order_parameter",
+    "projected_separation",
+    "recirculation_period",
+    "rotational_froude_number",
+    "saturation",
+    "shell_profiles",
+    "stretched_cosine",
+]
