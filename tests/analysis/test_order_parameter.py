@@ -1,0 +1,109 @@
+"""Order parameter and shell profiles on synthetic beds with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+from synthetic_beds import LENGTH, R_DRUM, make_bed
+
+from tumbler import analysis as ta
+
+CASES = [(f, phi) for f in (0.3, 0.5, 0.8) for phi in (0.33, 0.5)]
+
+
+def test_disk_area_below_matches_monte_carlo(rng):
+    pts = rng.uniform(-1, 1, size=(400_000, 2))
+    for h in (-0.7, -0.2, 0.0, 0.4, 0.9):
+        for rho in (0.3, 0.6, 1.0):
+            inside = (np.hypot(*pts.T) <= rho) & (pts[:, 1] <= h)
+            expect = 4.0 * inside.mean()
+            assert ta.disk_area_below(rho, h) == pytest.approx(expect, abs=0.01)
+    assert ta.disk_area_below(1.0, 0.0) == pytest.approx(math.pi / 2)
+    assert ta.disk_area_below(1.0, 2.0) == pytest.approx(math.pi)
+    assert ta.disk_area_below(1.0, -2.0) == 0.0
+
+
+@pytest.mark.parametrize(("filling", "phi"), CASES)
+def test_ideal_bed_exact_geometry_gives_one(filling, phi):
+    """Uniform species at physical density, centres right up to the known surface."""
+    rng = np.random.default_rng(int(filling * 100 + phi * 1000))
+    pos, rad, small, surf, _ = make_bed(rng, filling, phi, angle_deg=25.0)
+    q = ta.order_parameter(pos, rad, R_DRUM, filling, surface=surf)
+    print(f"ideal, known surface: f={filling} phi={phi} q={q:.4f}")
+    assert q == pytest.approx(1.0, abs=0.02)
+
+
+@pytest.mark.parametrize(("filling", "phi"), CASES)
+def test_ideal_bed_realistic_with_fitted_surface_gives_one(filling, phi):
+    """Centres one radius inside surface and wall (like a packing); surface fitted."""
+    rng = np.random.default_rng(int(filling * 100 + phi * 1000) + 1)
+    pos, rad, small, _, _ = make_bed(rng, filling, phi, angle_deg=-30.0, skin=True)
+    op = ta.OrderParameter(11).compute(pos, rad, R_DRUM, filling)
+    print(f"ideal, fitted surface: f={filling} phi={phi} q={op.q:.4f}")
+    assert op.q == pytest.approx(1.0, abs=0.02)
+    assert op.small_fraction == pytest.approx(phi, abs=0.01)
+    # the small species is picked by radius by default
+    assert op.n_small == int(small.sum())
+
+
+def test_q_stable_in_n_shells():
+    rng = np.random.default_rng(7)
+    pos, rad, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=28.0, skin=True)
+    qs = [ta.order_parameter(pos, rad, R_DRUM, 0.5, n_shells=n) for n in range(9, 21)]
+    print("q for n = 9..20:", np.round(qs, 4))
+    assert max(qs) - min(qs) < 0.05
+
+
+def test_random_mixture_gives_small_q():
+    rng = np.random.default_rng(11)
+    pos, rad, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=20.0, kind="random", length=0.028)
+    assert 4900 <= pos.shape[0] <= 5100
+    surf = ta.free_surface(pos, rad, R_DRUM, reference="centres")
+    q = ta.order_parameter(pos, rad, R_DRUM, 0.5, surface=surf)
+    print(f"random mixture of {pos.shape[0]}: q={q:.4f}")
+    assert q < 0.08
+
+
+def test_q_increases_with_segregation():
+    """A partly segregated bed lies between the random and the ideal one."""
+    rng = np.random.default_rng(3)
+    pos_i, rad_i, small_i, surf, _ = make_bed(rng, 0.5, 0.5, angle_deg=10.0)
+    pos_r, _, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=10.0, kind="random")
+    # swap half of the small beads for random small positions
+    mix = pos_i.copy()
+    idx = np.nonzero(small_i)[0][::2]
+    mix[idx] = pos_r[idx]
+    q = ta.order_parameter(mix, rad_i, R_DRUM, 0.5, surface=surf)
+    assert 0.3 < q < 0.7
+
+
+def test_explicit_small_mask_swaps_species():
+    rng = np.random.default_rng(5)
+    pos, rad, small, surf, _ = make_bed(rng, 0.5, 0.5)
+    q_default = ta.order_parameter(pos, rad, R_DRUM, 0.5, surface=surf)
+    q_mask = ta.order_parameter(pos, rad, R_DRUM, 0.5, small=small, surface=surf)
+    q_swapped = ta.order_parameter(pos, rad, R_DRUM, 0.5, small=~small, surface=surf)
+    assert q_default == q_mask
+    # counting the large beads instead: their excess sits in the outer shells, so the bed still
+    # reads as strongly segregated, but not identically (the ideal reference differs)
+    assert 0.5 < q_swapped < 1.5
+    assert q_swapped != q_default
+
+
+def test_results_raise_before_compute():
+    op = ta.OrderParameter()
+    with pytest.raises(AttributeError, match="compute"):
+        _ = op.q
+
+
+def test_shell_profiles_volume_fractions():
+    rng = np.random.default_rng(9)
+    pos, rad, small, surf, _ = make_bed(rng, 0.6, 0.5, kind="random", angle_deg=15.0)
+    prof = ta.shell_profiles(pos, rad, R_DRUM, LENGTH, surface=surf)
+    ok = prof.areas > 0.05 * prof.areas.max()
+    # every species at eta / 2 of the volume in a random 50/50 bed, total eta = 0.6
+    assert np.allclose(prof.total[ok], 0.6, atol=0.06)
+    assert np.allclose(prof.small[ok], 0.3, atol=0.06)
+    assert prof.n_small.sum() == small.sum()
+    assert prof.n_large.sum() == (~small).sum()
+    assert prof.areas.sum() == pytest.approx(surf.bed_area)
