@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 from synthetic_beds import LENGTH, R_DRUM, make_bed
-
 from tumbler import analysis as ta
 
 CASES = [(f, phi) for f in (0.3, 0.5, 0.8) for phi in (0.33, 0.5)]
@@ -100,7 +99,9 @@ def test_shell_profiles_volume_fractions():
     rng = np.random.default_rng(9)
     pos, rad, small, surf, _ = make_bed(rng, 0.6, 0.5, kind="random", angle_deg=15.0)
     prof = ta.shell_profiles(pos, rad, R_DRUM, LENGTH, surface=surf)
-    ok = prof.areas > 0.05 * prof.areas.max()
+    ok = prof.areas > 0.3 * prof.areas.max()  # the small inner shells hold few large beads
+    mean_total = np.sum(prof.total * prof.areas) / prof.areas.sum()
+    assert mean_total == pytest.approx(0.6, abs=0.01)
     # every species at eta / 2 of the volume in a random 50/50 bed, total eta = 0.6
     assert np.allclose(prof.total[ok], 0.6, atol=0.06)
     assert np.allclose(prof.small[ok], 0.3, atol=0.06)

@@ -83,9 +83,14 @@ def _curve_fit(model, x, y, p0, sigma, bounds):
 
 
 def _xy(t, y, t_name, y_name, n_params, sigma=None):
-    t = v.series_array(t_name, t, min_size=n_params + 1)
-    y = v.series_array(y_name, y, min_size=n_params + 1)
+    t = v.series_array(t_name, t)
+    y = v.series_array(y_name, y)
     v.same_length(**{t_name: t, y_name: y})
+    if t.size < n_params + 1:
+        raise ValueError(
+            f"{t_name} has {t.size} entries, need at least {n_params + 1} to fit {n_params} "
+            "parameters"
+        )
     if sigma is not None:
         sigma = v.series_array("sigma", sigma)
         v.same_length(**{t_name: t, "sigma": sigma})

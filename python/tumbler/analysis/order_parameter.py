@@ -121,10 +121,9 @@ class OrderParameter:
             phi_s = float(vol[mask].sum() / vol.sum())
         else:
             phi_s = v.open_fraction("small_fraction", small_fraction)
-        surf = _surface_arg(surface, pos, rad, radius)
         n = self._n
-
         idx = _shell_index(pos, rad, radius, n)
+        surf = _surface_arg(surface, pos, rad, radius)
         counts = np.bincount(idx[mask], minlength=n).astype(np.float64)
         edges = np.linspace(0.0, radius, n + 1)
         n_small = float(mask.sum())
@@ -342,8 +341,8 @@ def shell_profiles(
     length_ = v.positive_scalar("length", length, "m")
     n = v.int_at_least("n_shells", n_shells, 1)
     mask = v.species_mask(small, rad)
-    surf = _surface_arg(surface, pos, rad, radius)
     idx = _shell_index(pos, rad, radius, n)
+    surf = _surface_arg(surface, pos, rad, radius)
     vol = 4.0 / 3.0 * math.pi * rad**3
     edges = np.linspace(0.0, radius, n + 1)
     areas = np.diff(surf.area_below(edges))
