@@ -31,6 +31,7 @@ add_library(tumbler_core STATIC
   cpp/neighbor/cell_list.cc
   cpp/neighbor/verlet_list.cc
   cpp/engine/engine.cc
+  cpp/engine/step_loop.cc
 )
 target_include_directories(tumbler_core PUBLIC cpp)
 target_link_libraries(tumbler_core PUBLIC Eigen3::Eigen)

@@ -226,6 +226,7 @@ void Engine::set_contact_params(const ContactParams& contact) {
         throw;
     }
     forces_valid_ = false;
+    if (list_valid_) update_pair_coefficients();
 }
 
 void Engine::set_omega(double omega) {
@@ -254,15 +255,8 @@ void Engine::restore_forces(const double* force, const double* torque) {
 
 void Engine::rebuild_list() {
     verlet_.build(state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_, skin());
+    update_pair_coefficients();
     list_valid_ = true;
-}
-
-void Engine::prepare() {
-    if (!list_valid_) rebuild_list();
-    if (!forces_valid_) {
-        compute_forces();
-        forces_valid_ = true;
-    }
 }
 
 void Engine::fail(const std::string& what) const {
@@ -270,160 +264,6 @@ void Engine::fail(const std::string& what) const {
     s << "simulation blew up at step " << step_ << " (t = " << fmt(time_) << " s): " << what
       << ". The state at the end of that step is kept for inspection.";
     throw SimulationError(s.str());
-}
-
-void Engine::step(std::int64_t n) {
-    require(n >= 0, "number of steps must be >= 0");
-    if (state_.n == 0 || n == 0) {
-        time_ += n * dt_;
-        step_ += n;
-        return;
-    }
-    prepare();
-    for (std::int64_t s = 0; s < n; ++s) {
-        half_kick(state_, dt_);
-        const long bad = drift(state_, dt_, axis_);
-        if (verlet_.needs_rebuild(state_.position.data(), state_.n, axis_)) rebuild_list();
-        compute_forces();
-        half_kick(state_, dt_);
-        time_ += dt_;
-        ++step_;
-        if (bad >= 0) {
-            fail("particle " + std::to_string(bad) + " has a non-finite position");
-        }
-        if (outside_ >= 0) {
-            const double* x = state_.position.data() + 3 * outside_;
-            fail("particle " + std::to_string(outside_) + " left the drum (centre at (" +
-                 fmt(x[0]) + ", " + fmt(x[1]) + ", " + fmt(x[2]) + ") m)");
-        }
-        if (worst_i_ >= 0) {
-            const std::string partner = worst_j_ >= 0 ? "particle " + std::to_string(worst_j_)
-                                        : worst_j_ == -1 ? "the cylinder wall"
-                                                         : "an end wall";
-            fail("particle " + std::to_string(worst_i_) + " overlaps " + partner + " by " +
-                 fmt(100.0 * worst_overlap_) + " % of the smaller radius (limit " +
-                 fmt(100.0 * options_.max_overlap_fraction) +
-                 " %, max_overlap_fraction); dt or k_n may be unsuited");
-        }
-    }
-}
-
-void Engine::compute_forces() {
-    const std::size_t n = state_.n;
-    const double* x = state_.position.data();
-    const double* v = state_.velocity.data();
-    const double* w = state_.angular_velocity.data();
-    const double* radius = state_.radius.data();
-    const double* mass = state_.mass.data();
-    const double* inv_inertia = state_.inv_inertia.data();
-    double* force = state_.force.data();
-    double* torque = state_.torque.data();
-    std::fill(force, force + 3 * n, 0.0);
-    std::fill(torque, torque + 3 * n, 0.0);
-
-    const double limit = options_.max_overlap_fraction;
-    worst_overlap_ = 0.0;
-    worst_i_ = worst_j_ = outside_ = -1;
-    auto watch = [&](double overlap, double r_small, std::int32_t i, std::int32_t j) {
-        const double ratio = overlap / r_small;
-        if (ratio > limit && ratio > worst_overlap_) {
-            worst_overlap_ = ratio;
-            worst_i_ = i;
-            worst_j_ = j;
-        }
-    };
-
-    const double k_n = contact_.k_n;
-    const double dt = dt_;
-    const auto& offsets = verlet_.offsets();
-    const auto& partners = verlet_.partners();
-    PairCoefficients pc;
-    pc.k_n = k_n;
-    pc.mu = contact_.mu;
-    pc.r0 = contact_.rolling_r0;
-    for (std::size_t i = 0; i < n; ++i) {
-        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(w, i);
-        const double ri = radius[i];
-        Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
-        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
-            const std::int32_t j = partners[p];
-            Vec3 d = xi - vec3_at(x, j);
-            d[2] = axis_.minimum_image(d[2]);
-            const double reach = ri + radius[j];
-            const double d2 = d.squaredNorm();
-            if (d2 >= reach * reach) continue;
-            ContactKinematics c;
-            if (d2 == 0.0) {  // coincident centres: no normal exists
-                watch(std::numeric_limits<double>::infinity(), 1.0, static_cast<std::int32_t>(i), j);
-                continue;
-            }
-            const double dist = std::sqrt(d2);
-            const double rj = radius[j];
-            c.overlap = reach - dist;
-            c.n = d / dist;
-            watch(c.overlap, std::min(ri, rj), static_cast<std::int32_t>(i), j);
-            const Vec3 wj = vec3_at(w, j);
-            c.v_rel = vi - vec3_at(v, j) - (ri * wi + rj * wj).cross(c.n);
-            c.w_rel = wi - wj;
-            const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
-            pc.gamma_n = 2.0 * damping_ratio_pp_ * std::sqrt(k_n * m_eff);
-            pc.inertia_eff = 1.0 / (inv_inertia[i] + inv_inertia[j]);
-            const double gamma_s = contact_.gamma_s < 0.0 ? pc.gamma_n : contact_.gamma_s;
-            const ContactResult r = particle_particle_contact(c, pc, gamma_s, ri, dt);
-            fi += r.force;
-            ti += r.torque;
-            vec3_at(force, j) -= r.force;
-            // j's contact point is at +R_j n from its centre and feels -F_t.
-            vec3_at(torque, j) += -rj * c.n.cross(r.tangential) - r.rolling;
-        }
-        vec3_at(force, i) += fi;
-        vec3_at(torque, i) += ti;
-    }
-
-    // Walls: every particle is tested (an O(N) sweep, cheaper than listing wall neighbours).
-    const double k_s = contact_.wall_tangential_stiffness();
-    PairCoefficients wc;
-    wc.k_n = k_n;
-    wc.mu = contact_.mu_wall;
-    wc.r0 = contact_.rolling_r0;
-    const double r_d2 = drum_.radius * drum_.radius;
-    for (std::size_t i = 0; i < n; ++i) {
-        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(w, i);
-        const double ri = radius[i];
-        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && outside_ < 0) outside_ = static_cast<std::int32_t>(i);
-        wc.gamma_n = 2.0 * damping_ratio_pw_ * std::sqrt(k_n * mass[i]);
-        wc.inertia_eff = 1.0 / inv_inertia[i];
-        ContactKinematics c;
-        Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
-        if (cylinder_.contact(xi, vi, wi, ri, c)) {
-            watch(c.overlap, ri, static_cast<std::int32_t>(i), -1);
-            Vec3 s = spring;
-            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt);
-            spring = s;
-            vec3_at(force, i) += r.force;
-            vec3_at(torque, i) += r.torque;
-        } else {
-            spring.setZero();  // the history is forgotten when the contact ends
-        }
-        if (drum_.end_walls) {
-            if (std::fabs(xi[2]) > end_walls_.half_length && outside_ < 0)
-                outside_ = static_cast<std::int32_t>(i);
-            for (int side = 0; side < 2; ++side) {
-                Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
-                if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
-                    watch(c.overlap, ri, static_cast<std::int32_t>(i), -2 - side);
-                    Vec3 s = es;
-                    const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt);
-                    es = s;
-                    vec3_at(force, i) += r.force;
-                    vec3_at(torque, i) += r.torque;
-                } else {
-                    es.setZero();
-                }
-            }
-        }
-        vec3_at(force, i) += mass[i] * gravity_;
-    }
 }
 
 double Engine::kinetic_energy() const {

@@ -97,7 +97,14 @@ private:
     void invalidate() { forces_valid_ = false; list_valid_ = false; }
     void prepare();
     void rebuild_list();
-    void compute_forces();
+    void update_pair_coefficients();
+    // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
+    void resize_scratch();
+    void kick_drift(int t);
+    void pair_forces(int t);
+    void finish_forces(int t, bool kick);
+    bool merge_thread_reports(long* bad_particle);
+    void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;
     [[noreturn]] void fail(const std::string& what) const;
@@ -113,6 +120,20 @@ private:
     SharedArray<double> cylinder_spring_;
     SharedArray<double> end_spring_[2];
     VerletList verlet_;
+    // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
+    // coefficients are paid once per rebuild instead of once per contact and step.
+    std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
+    //! What each worker accumulates; merged in a fixed order, so results are deterministic.
+    struct Worker {
+        std::vector<double> force, torque;  // (N, 3) contributions of this worker's pairs
+        std::size_t begin = 0, end = 0;     // particles owned for kicks, drifts and walls
+        std::size_t pair_begin = 0, pair_end = 0;  // i-range of pair rows, balanced by pairs
+        double worst_overlap = 0.0;
+        std::int32_t worst_i = -1, worst_j = -1, outside = -1;
+        long bad = -1;
+        bool moved_far = false;
+    };
+    std::vector<Worker> workers_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;
     bool dt_automatic_ = true;

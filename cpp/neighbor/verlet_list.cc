@@ -39,10 +39,11 @@ void VerletList::build(const double* position, const double* radius, std::size_t
     position_at_build_.assign(position, position + 3 * n);
 }
 
-bool VerletList::needs_rebuild(const double* position, std::size_t n, const Axis& axis) const {
-    if (position_at_build_.size() != 3 * n) return true;
+bool VerletList::needs_rebuild(const double* position, std::size_t begin, std::size_t end,
+                               const Axis& axis) const {
+    if (position_at_build_.size() < 3 * end) return true;
     const double limit2 = 0.25 * skin_ * skin_;
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t i = begin; i < end; ++i) {
         const double dx = position[3 * i] - position_at_build_[3 * i];
         const double dy = position[3 * i + 1] - position_at_build_[3 * i + 1];
         const double dz = axis.minimum_image(position[3 * i + 2] - position_at_build_[3 * i + 2]);

@@ -17,8 +17,11 @@ public:
     //! Pairs with |r_ij| < R_i + R_j + skin; remembers positions to detect the next rebuild.
     void build(const double* position, const double* radius, std::size_t n, double half_width,
                const Axis& axis, double skin);
-    //! True when some particle moved more than skin / 2 since the last build.
-    bool needs_rebuild(const double* position, std::size_t n, const Axis& axis) const;
+    //! True when some particle in [begin, end) moved more than skin / 2 since the last build.
+    bool needs_rebuild(const double* position, std::size_t begin, std::size_t end,
+                       const Axis& axis) const;
+    //! Number of particles the list was built for.
+    std::size_t size() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
 
     const std::vector<std::int32_t>& offsets() const { return offsets_; }
     const std::vector<std::int32_t>& partners() const { return partners_; }

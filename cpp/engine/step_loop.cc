@@ -1,0 +1,325 @@
+//! The time-step loop: kicks, drifts, neighbour rebuilds and forces, shared among OpenMP
+//! workers without atomics. Each worker owns a range of particles (kicks, drifts, walls) and a
+//! range of Verlet rows (pair forces); with more than one worker, pair forces go to per-worker
+//! buffers that are summed in a fixed order, so a run is bitwise reproducible for a given
+//! thread count.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "contact/contact_law.h"
+#include "engine/engine.h"
+#include "integrate/velocity_verlet.h"
+
+#ifdef TUMBLER_HAVE_OPENMP
+#include <omp.h>
+#endif
+
+namespace tumbler {
+
+namespace {
+int worker_index() {
+#ifdef TUMBLER_HAVE_OPENMP
+    return omp_get_thread_num();
+#else
+    return 0;
+#endif
+}
+
+void note_overlap(double overlap, double r_small, double limit, std::int32_t i, std::int32_t j,
+                  double& worst, std::int32_t& worst_i, std::int32_t& worst_j) {
+    const double ratio = overlap / r_small;
+    if (ratio > limit && ratio > worst) {
+        worst = ratio;
+        worst_i = i;
+        worst_j = j;
+    }
+}
+}  // namespace
+
+void Engine::update_pair_coefficients() {
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    const std::size_t pairs = partners.size();
+    pair_gamma_n_.resize(pairs);
+    pair_gamma_s_.resize(pairs);
+    pair_inertia_eff_.resize(pairs);
+    const double* mass = state_.mass.data();
+    const double* inv_inertia = state_.inv_inertia.data();
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+            const std::int32_t j = partners[p];
+            const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
+            pair_gamma_n_[p] = 2.0 * damping_ratio_pp_ * std::sqrt(contact_.k_n * m_eff);
+            pair_gamma_s_[p] = contact_.gamma_s < 0.0 ? pair_gamma_n_[p] : contact_.gamma_s;
+            pair_inertia_eff_[p] = 1.0 / (inv_inertia[i] + inv_inertia[j]);
+        }
+    }
+    resize_scratch();
+    // Balance the pair rows by their number of partners, not by particles.
+    const std::size_t workers = workers_.size();
+    for (std::size_t t = 0; t < workers; ++t) {
+        const auto target = [&](std::size_t k) {
+            const std::int32_t wanted = static_cast<std::int32_t>(pairs * k / workers);
+            return static_cast<std::size_t>(
+                std::lower_bound(offsets.begin(), offsets.begin() + state_.n, wanted) -
+                offsets.begin());
+        };
+        workers_[t].pair_begin = t == 0 ? 0 : target(t);
+        workers_[t].pair_end = t + 1 == workers ? state_.n : target(t + 1);
+    }
+}
+
+void Engine::resize_scratch() {
+    std::size_t workers = static_cast<std::size_t>(options_.threads);
+#ifndef TUMBLER_HAVE_OPENMP
+    workers = 1;
+#endif
+    workers = std::max<std::size_t>(1, std::min(workers, std::max<std::size_t>(1, state_.n)));
+    workers_.resize(workers);
+    for (std::size_t t = 0; t < workers; ++t) {
+        Worker& w = workers_[t];
+        w.begin = state_.n * t / workers;
+        w.end = state_.n * (t + 1) / workers;
+        if (workers > 1) {
+            w.force.resize(3 * state_.n);
+            w.torque.resize(3 * state_.n);
+        }
+    }
+}
+
+void Engine::prepare() {
+    if (!list_valid_) rebuild_list();
+    if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
+    if (!forces_valid_) {
+        const int workers = static_cast<int>(workers_.size());
+#pragma omp parallel num_threads(workers) if (workers > 1)
+        {
+            const int t = worker_index();
+            pair_forces(t);
+#pragma omp barrier
+            finish_forces(t, false);
+        }
+        long bad = -1;
+        merge_thread_reports(&bad);  // the set-up checks have already vetted this state
+        forces_valid_ = true;
+    }
+}
+
+void Engine::step(std::int64_t n) {
+    if (n < 0) throw std::invalid_argument("number of steps must be >= 0");
+    if (state_.n == 0 || n == 0) {
+        time_ += static_cast<double>(n) * dt_;
+        step_ += n;
+        return;
+    }
+    prepare();
+    const int workers = static_cast<int>(workers_.size());
+    bool failed = false;
+    long bad = -1;
+#pragma omp parallel num_threads(workers) if (workers > 1)
+    {
+        const int t = worker_index();
+        for (std::int64_t s = 0; s < n; ++s) {
+            kick_drift(t);
+#pragma omp barrier
+#pragma omp single
+            {
+                bool rebuild = false;
+                for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
+                if (rebuild) rebuild_list();
+            }
+            pair_forces(t);
+#pragma omp barrier
+            finish_forces(t, true);
+#pragma omp barrier
+#pragma omp single
+            {
+                time_ += dt_;
+                ++step_;
+                failed = merge_thread_reports(&bad);
+            }
+            if (failed) break;
+        }
+    }
+    if (failed) raise_blow_up(bad);
+}
+
+void Engine::kick_drift(int t) {
+    Worker& w = workers_[t];
+    half_kick(state_, dt_, w.begin, w.end);
+    w.bad = drift(state_, dt_, axis_, w.begin, w.end);
+    w.moved_far = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
+}
+
+void Engine::pair_forces(int t) {
+    Worker& w = workers_[t];
+    const std::size_t n = state_.n;
+    const bool shared = workers_.size() > 1;
+    double* force = shared ? w.force.data() : state_.force.data();
+    double* torque = shared ? w.torque.data() : state_.torque.data();
+    std::fill(force, force + 3 * n, 0.0);
+    std::fill(torque, torque + 3 * n, 0.0);
+    w.worst_overlap = 0.0;
+    w.worst_i = w.worst_j = -1;
+
+    const double* x = state_.position.data();
+    const double* v = state_.velocity.data();
+    const double* omega = state_.angular_velocity.data();
+    const double* radius = state_.radius.data();
+    const double limit = options_.max_overlap_fraction;
+    const double dt = dt_;
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    PairCoefficients pc;
+    pc.k_n = contact_.k_n;
+    pc.mu = contact_.mu;
+    pc.r0 = contact_.rolling_r0;
+    for (std::size_t i = w.pair_begin; i < w.pair_end; ++i) {
+        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
+        const double ri = radius[i];
+        Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+            const std::int32_t j = partners[p];
+            Vec3 d = xi - vec3_at(x, j);
+            d[2] = axis_.minimum_image(d[2]);
+            const double rj = radius[j];
+            const double reach = ri + rj;
+            const double d2 = d.squaredNorm();
+            if (d2 >= reach * reach) continue;
+            const std::int32_t ii = static_cast<std::int32_t>(i);
+            if (d2 == 0.0) {  // coincident centres: no normal exists
+                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, ii, j,
+                             w.worst_overlap, w.worst_i, w.worst_j);
+                continue;
+            }
+            const double dist = std::sqrt(d2);
+            ContactKinematics c;
+            c.overlap = reach - dist;
+            c.n = d / dist;
+            note_overlap(c.overlap, std::min(ri, rj), limit, ii, j, w.worst_overlap, w.worst_i,
+                         w.worst_j);
+            const Vec3 wj = vec3_at(omega, j);
+            c.v_rel = vi - vec3_at(v, j) - (ri * wi + rj * wj).cross(c.n);
+            c.w_rel = wi - wj;
+            pc.gamma_n = pair_gamma_n_[p];
+            pc.inertia_eff = pair_inertia_eff_[p];
+            const ContactResult r = particle_particle_contact(c, pc, pair_gamma_s_[p], ri, dt);
+            fi += r.force;
+            ti += r.torque;
+            vec3_at(force, j) -= r.force;
+            // j's contact point is at +R_j n from its centre and feels -F_t.
+            vec3_at(torque, j) += -rj * c.n.cross(r.tangential) - r.rolling;
+        }
+        vec3_at(force, i) += fi;
+        vec3_at(torque, i) += ti;
+    }
+}
+
+void Engine::finish_forces(int t, bool kick) {
+    Worker& w = workers_[t];
+    const std::size_t workers = workers_.size();
+    double* force = state_.force.data();
+    double* torque = state_.torque.data();
+    const double* x = state_.position.data();
+    const double* v = state_.velocity.data();
+    const double* omega = state_.angular_velocity.data();
+    const double* radius = state_.radius.data();
+    const double* mass = state_.mass.data();
+    const double* inv_inertia = state_.inv_inertia.data();
+    const double limit = options_.max_overlap_fraction;
+    const double k_s = contact_.wall_tangential_stiffness();
+    const double r_d2 = drum_.radius * drum_.radius;
+    const double gamma_scale = 2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n);
+    PairCoefficients wc;
+    wc.k_n = contact_.k_n;
+    wc.mu = contact_.mu_wall;
+    wc.r0 = contact_.rolling_r0;
+    w.outside = -1;
+    for (std::size_t i = w.begin; i < w.end; ++i) {
+        if (workers > 1) {
+            // Fixed summation order over workers: deterministic for a given thread count.
+            for (int k = 0; k < 3; ++k) {
+                double f = 0.0, tq = 0.0;
+                for (std::size_t u = 0; u < workers; ++u) {
+                    f += workers_[u].force[3 * i + k];
+                    tq += workers_[u].torque[3 * i + k];
+                }
+                force[3 * i + k] = f;
+                torque[3 * i + k] = tq;
+            }
+        }
+        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
+        const double ri = radius[i];
+        const std::int32_t ii = static_cast<std::int32_t>(i);
+        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
+        wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
+        wc.inertia_eff = 1.0 / inv_inertia[i];
+        ContactKinematics c;
+        Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
+        if (cylinder_.contact(xi, vi, wi, ri, c)) {
+            note_overlap(c.overlap, ri, limit, ii, -1, w.worst_overlap, w.worst_i, w.worst_j);
+            Vec3 s = spring;
+            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
+            spring = s;
+            vec3_at(force, i) += r.force;
+            vec3_at(torque, i) += r.torque;
+        } else {
+            spring.setZero();  // the history is forgotten when the contact ends
+        }
+        if (drum_.end_walls) {
+            if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
+            for (int side = 0; side < 2; ++side) {
+                Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
+                if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
+                    note_overlap(c.overlap, ri, limit, ii, -2 - side, w.worst_overlap, w.worst_i,
+                                 w.worst_j);
+                    Vec3 s = es;
+                    const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
+                    es = s;
+                    vec3_at(force, i) += r.force;
+                    vec3_at(torque, i) += r.torque;
+                } else {
+                    es.setZero();
+                }
+            }
+        }
+        vec3_at(force, i) += mass[i] * gravity_;
+    }
+    if (kick) half_kick(state_, dt_, w.begin, w.end);
+}
+
+bool Engine::merge_thread_reports(long* bad_particle) {
+    worst_overlap_ = 0.0;
+    worst_i_ = worst_j_ = outside_ = -1;
+    *bad_particle = -1;
+    for (const Worker& w : workers_) {
+        if (w.bad >= 0 && *bad_particle < 0) *bad_particle = w.bad;
+        if (w.outside >= 0 && outside_ < 0) outside_ = w.outside;
+        if (w.worst_i >= 0 && w.worst_overlap > worst_overlap_) {
+            worst_overlap_ = w.worst_overlap;
+            worst_i_ = w.worst_i;
+            worst_j_ = w.worst_j;
+        }
+    }
+    return *bad_particle >= 0 || outside_ >= 0 || worst_i_ >= 0;
+}
+
+void Engine::raise_blow_up(long bad) const {
+    if (bad >= 0) fail("particle " + std::to_string(bad) + " has a non-finite position");
+    if (outside_ >= 0) {
+        const double* x = state_.position.data() + 3 * outside_;
+        fail("particle " + std::to_string(outside_) + " left the drum (centre at (" +
+             std::to_string(x[0]) + ", " + std::to_string(x[1]) + ", " + std::to_string(x[2]) +
+             ") m)");
+    }
+    const std::string partner = worst_j_ >= 0    ? "particle " + std::to_string(worst_j_)
+                                : worst_j_ == -1 ? "the cylinder wall"
+                                                 : "an end wall";
+    fail("particle " + std::to_string(worst_i_) + " overlaps " + partner + " by " +
+         std::to_string(100.0 * worst_overlap_) + " % of the smaller radius (limit " +
+         std::to_string(100.0 * options_.max_overlap_fraction) +
+         " %, max_overlap_fraction); dt or k_n may be unsuited");
+}
+
+}  // namespace tumbler
