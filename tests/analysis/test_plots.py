@@ -1,0 +1,106 @@
+"""Smoke tests: each plot draws from synthetic data and saves a PNG."""
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from synthetic_beds import R_DRUM, make_bed
+from tumbler import analysis as ta
+from tumbler.analysis import plots
+
+
+def _save(fig, tmp_path, name):
+    assert isinstance(fig, Figure)
+    out = tmp_path / f"{name}.png"
+    fig.savefig(out, dpi=60)
+    assert out.stat().st_size > 1000
+
+
+@pytest.fixture(scope="module")
+def bed():
+    rng = np.random.default_rng(1)
+    return make_bed(rng, 0.5, 0.5, angle_deg=28.0, skin=True, length=0.005)
+
+
+@pytest.fixture(scope="module")
+def q_series():
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 35.0, 0.05)
+    q = 0.64 * (1 - np.exp(-t / 6.1)) + 0.03 * np.sin(2 * np.pi * t / 2.56)
+    return t, q + rng.normal(0, 0.01, t.size)
+
+
+def test_plot_shell_profile(bed, tmp_path):
+    pos, rad, *_ = bed
+    _save(plots.plot_shell_profile(ta.shell_profiles(pos, rad, R_DRUM, 0.005)), tmp_path, "prof")
+
+
+def test_plot_order_parameter_and_spectrum(q_series, tmp_path):
+    t, q = q_series
+    fit = ta.fit_saturation(t, q)
+    _save(plots.plot_order_parameter(t, q, fit, label="50 %"), tmp_path, "q")
+    _save(plots.plot_spectrum(ta.fluctuation_spectrum(t, q, fit)), tmp_path, "spec")
+
+
+def test_plot_filling_dependence(tmp_path):
+    f = np.array([0.2, 0.35, 0.5, 0.65, 0.8])
+    fig = plots.plot_filling_dependence(
+        f,
+        [0.2, 0.5, 0.7, 0.8, 0.6],
+        [1.0, 1.5, 2.0, 3.0, 2.5],
+        q_inf_err=np.full(5, 0.04),
+        label="1.0 mm",
+    )
+    fig = plots.plot_filling_dependence(
+        f, [0.1, 0.3, 0.4, 0.5, 0.4], [2, 2, 3, 4, 3], label="1.25 mm", axes=tuple(fig.axes)
+    )
+    _save(fig, tmp_path, "filling")
+
+
+def test_plot_size_ratio(tmp_path):
+    phi = np.array([0.5, 0.67, 0.75, 0.83, 0.87, 0.9, 0.93])
+    q = 1.6 * (1 - phi)
+    fit = ta.fit_size_ratio(phi, q + np.linspace(-0.01, 0.01, 7))
+    _save(plots.plot_size_ratio(phi, q, fit, q_inf_err=np.full(7, 0.03)), tmp_path, "phi")
+
+
+def test_plot_cross_section(bed, tmp_path):
+    pos, rad, small, surf, _ = bed
+    _save(
+        plots.plot_cross_section(pos, rad, R_DRUM, surface=surf, title="t = 0 s"), tmp_path, "snap"
+    )
+
+
+def test_plot_centroids(tmp_path):
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 40.0, 0.05)
+    xi = np.cos(2 * np.pi * t / 2.48) * np.exp(-t / 20.0) + rng.normal(0, 0.02, t.size)
+    _save(plots.plot_centroid_projection(t, xi, ta.fit_damped_cosine(t, xi)), tmp_path, "xi")
+    _save(plots.plot_centroid_projection(t, xi, ta.fit_stretched_cosine(t, xi)), tmp_path, "xs")
+    d = 0.0022 + 0.01 * np.abs(np.cos(np.pi * t / 2.48)) * np.exp(-t / 20)
+    fig = plots.plot_centroid_distance(t, d, label="counter-clockwise")
+    fig = plots.plot_centroid_distance(
+        t, d, time_shift=1.24, label="clockwise", linestyle="--", ax=fig.axes[0]
+    )
+    _save(fig, tmp_path, "dist")
+
+
+def test_plot_angle_of_repose(tmp_path):
+    r0 = np.array([0.0, 2.5e-5, 5e-5])
+    fig = plots.plot_angle_of_repose(r0, [20.3, 26.0, 33.6], label="R=1.0 mm, mu=0.1")
+    fig = plots.plot_angle_of_repose(
+        r0, [22.2, 25.2, 28.2], label="R=1.5 mm, mu=0.1", marker="D", ax=fig.axes[0]
+    )
+    _save(fig, tmp_path, "repose")
+
+
+def test_plots_reject_bad_input():
+    with pytest.raises(TypeError, match="profile"):
+        plots.plot_shell_profile(None)
+    with pytest.raises(ValueError, match="mismatched"):
+        plots.plot_order_parameter([0, 1, 2], [0, 1])
+    with pytest.raises(ValueError, match="r0"):
+        plots.plot_angle_of_repose([-1e-5, 0.0], [20, 21])
+    with pytest.raises(TypeError, match="ax"):
+        plots.plot_centroid_distance([0, 1], [0, 1], ax="axes")
+    with pytest.raises(ValueError, match="positions"):
+        plots.plot_cross_section(np.zeros((0, 3)), [], R_DRUM)
