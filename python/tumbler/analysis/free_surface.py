@@ -169,14 +169,13 @@ def free_surface(
     surface particle, unless it touches the drum wall (its centre is closer than
     ``radius + wall_margin`` to the wall: there the top of the column is the wall, not the free
     surface). A straight line is fitted to those points by least squares; points more than three
-    robust standard
-    deviations (and more than half a mean diameter) away are dropped as flying or missing
-    particles and the line is refitted. The frame is rotated to the new line and the procedure is
-    repeated three times. With ``reference="top"`` (default) the line is fitted to the tops of the
-    surface particles (centre + radius along the normal): the top of the bed, the surface that the
-    filling fraction refers to, since a real packing keeps its centres about one radius below
-    it. ``reference="centres"`` fits the centres themselves, the right choice for synthetic beds
-    whose centres are uniform right up to the surface.
+    robust standard deviations (and more than half a mean diameter) away are dropped as flying or
+    missing particles and the line is refitted. The frame is rotated to the new line and the
+    procedure is repeated three times. With ``reference="top"`` (default) the line is fitted to
+    the tops of the surface particles (centre + radius along the normal): the top of the bed,
+    the surface that the filling fraction refers to, since a real packing keeps its centres
+    about one radius below it. ``reference="centres"`` fits the centres themselves, the right
+    choice for synthetic beds whose centres are uniform right up to the surface.
 
     Args:
         positions: particle centres, shape (N, 3) [m].
