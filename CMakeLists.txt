@@ -41,8 +41,13 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(tumbler_core PUBLIC OpenMP::OpenMP_CXX)
   target_compile_definitions(tumbler_core PUBLIC TUMBLER_HAVE_OPENMP=1)
 endif()
-# -O3 without -ffast-math: results must stay IEEE-reproducible (NaN checks, bitwise determinism).
-target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3>)
+# -O3 without -ffast-math and without FMA contraction: results stay IEEE-reproducible (NaN
+# checks, bitwise determinism) and identical whichever instruction set the build targets.
+option(TUMBLER_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
+target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contract=off)
+if(TUMBLER_NATIVE)
+  target_compile_options(tumbler_core PUBLIC -march=native)
+endif()
 
 python_add_library(_core MODULE
   cpp/bindings/module.cc

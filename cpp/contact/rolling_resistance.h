@@ -12,11 +12,14 @@ namespace tumbler {
 inline Vec3 rolling_resistance_torque(const Vec3& w_rel, const Vec3& n, double r0, double f_n,
                                       double inertia_eff, double dt) {
     const Vec3 w_roll = w_rel - w_rel.dot(n) * n;
-    const double w = w_roll.norm();
-    if (w == 0.0) return Vec3::Zero();
-    // The paper's cap F_rmax = (2/5) m R w / dt, written as a torque for a pair of bodies.
-    const double magnitude = std::min(r0 * f_n, inertia_eff * w / dt);
-    return (-magnitude / w) * w_roll;
+    // The paper's cap F_rmax = (2/5) m R w / dt, written as a torque for a pair of bodies:
+    // a torque I_eff w / dt stops the relative rolling in one step. Below the cap the torque
+    // is r0 |F_n| along -w_roll^; comparing squares spares the root when the cap applies.
+    const double stop_rate = inertia_eff / dt;
+    const double w2 = w_roll.squaredNorm();
+    const double resist = r0 * f_n;
+    if (stop_rate * stop_rate * w2 <= resist * resist) return -stop_rate * w_roll;
+    return (-resist / std::sqrt(w2)) * w_roll;
 }
 
 }  // namespace tumbler

@@ -10,10 +10,11 @@ namespace tumbler {
 
 //! Force on i [N] from the tangential slip velocity v_t [m/s]: -min(gamma_s |v_t|, mu F_n) v_t^.
 inline Vec3 viscous_coulomb_friction(const Vec3& v_t, double gamma_s, double mu, double f_n) {
-    const double speed = v_t.norm();
-    if (speed == 0.0) return Vec3::Zero();
-    const double magnitude = std::min(gamma_s * speed, mu * f_n);
-    return (-magnitude / speed) * v_t;
+    // Compare squares first: the viscous branch, the common one, needs no square root.
+    const double speed2 = v_t.squaredNorm();
+    const double limit = mu * f_n;
+    if (gamma_s * gamma_s * speed2 <= limit * limit) return -gamma_s * v_t;
+    return (-limit / std::sqrt(speed2)) * v_t;
 }
 
 //! Force on i [N] from the static-friction spring; `spring` is the contact's accumulated
