@@ -3,6 +3,7 @@
 SI units throughout (m, s, kg, rad); presets and the command line may speak mm and rpm.
 """
 
+from tumbler import presets
 from tumbler._core import SimulationError
 from tumbler.contact import ContactParams
 from tumbler.drum import Drum
@@ -10,4 +11,4 @@ from tumbler.simulation import Simulation
 
 __version__ = "0.1.0"
 
-__all__ = ["ContactParams", "Drum", "Simulation", "SimulationError", "__version__"]
+__all__ = ["ContactParams", "Drum", "Simulation", "SimulationError", "__version__", "presets"]

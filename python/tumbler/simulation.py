@@ -197,16 +197,59 @@ class Simulation:
             raise ValueError("add particles before stepping")
         self._engine.step(int(n_steps))
 
-    def run(self, duration: float) -> int:
+    def run(
+        self,
+        duration: float,
+        sample_interval: float | None = None,
+        observers=None,
+        output=None,
+        **options,
+    ):
         """Advance by ``duration`` seconds of simulated time (rounded to whole steps).
 
-        Returns the number of steps taken.
+        With only ``duration``: one C++ call; returns the number of steps taken. With
+        ``sample_interval``, ``observers`` or ``output`` (an HDF5 file): a recorded run with a
+        progress bar, see :func:`tumbler.runner.run` (also for ``options``); returns its
+        :class:`tumbler.runner.RunResult`.
         """
-        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
-            raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
-        n = int(round(duration / self.dt))
-        self.step(n)
-        return n
+        if sample_interval is None and observers is None and output is None and not options:
+            if not (
+                isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0
+            ):
+                raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
+            n = int(round(duration / self.dt))
+            self.step(n)
+            return n
+        from tumbler.runner import run
+
+        return run(self, duration, sample_interval, observers, output, **options)
+
+    # ----------------------------------------------------------------- experiments
+    @classmethod
+    def from_config(cls, config, threads: int = 1, fill: bool = True) -> Simulation:
+        """A Simulation built from a :class:`tumbler.presets.Config` and, with ``fill``, filled
+        by it (ready to :meth:`settle`). See :func:`tumbler.setup.from_config`."""
+        from tumbler.setup import from_config
+
+        return from_config(config, threads=threads, fill=fill)
+
+    def fill(self, mixture, filling_fraction=None, arrangement="mixed", packing=0.60, counts=None):
+        """Add a mixture placed without overlap at the bottom of the drum; see
+        :func:`tumbler.setup.fill`. Returns a :class:`tumbler.setup.FillReport`."""
+        from tumbler.setup import fill
+
+        return fill(self, mixture, filling_fraction, arrangement, packing, counts)
+
+    def settle(self, **options):
+        """Let the beads come to rest with the drum at rest; see :func:`tumbler.setup.settle`.
+        Returns a :class:`tumbler.setup.SettleReport`."""
+        from tumbler.setup import settle
+
+        if getattr(self, "config", None) is not None:
+            s = self.config.settle
+            options = {"max_time": s.max_time, "tolerance": s.tolerance,
+                       "check_interval": s.check_interval, **options}  # fmt: skip
+        return settle(self, **options)
 
     # ----------------------------------------------------------------- state
     @property
