@@ -1,0 +1,23 @@
+"""Files: HDF5 trajectories (H5MD layout), checkpoints and restarts, XDMF sidecars, snapshots."""
+
+from tumbler.io.hdf5 import (
+    Trajectory,
+    TrajectoryWriter,
+    git_commit,
+    load_checkpoint,
+    resume,
+)
+from tumbler.io.snapshot import save_snapshot, snapshot_figure
+from tumbler.io.xdmf import write_xdmf, xdmf_path
+
+__all__ = [
+    "Trajectory",
+    "TrajectoryWriter",
+    "git_commit",
+    "load_checkpoint",
+    "resume",
+    "save_snapshot",
+    "snapshot_figure",
+    "write_xdmf",
+    "xdmf_path",
+]

@@ -1,0 +1,576 @@
+"""HDF5 trajectories in the H5MD layout, with checkpoints for an exact restart.
+
+Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
+
+    /h5md                      version, author, creator (tumbler + version)
+    /particles/beads/box       dimension = 3, boundary = (none, none, periodic), edges [m]
+    /particles/beads/position/{value (T, N, 3) [m], step (T,), time (T,) [s]}
+    /particles/beads/velocity/{value (T, N, 3) [m/s], step, time}
+    /particles/beads/image/{value (T, N, 3) periodic images crossed (z only), step, time}
+    /particles/beads/{species (N,), radius (N,) [m], mass (N,) [kg]}   fixed in time
+    /observables/<name>/{value (M, ...), step (M,), time (M,) [s]}      every sample
+    /parameters                attrs: tumbler_version, git_commit, config_toml, created
+    /parameters/{drum, contact, simulation, run, settle}                attrs (SI)
+    /tumbler/checkpoint/slot0|slot1/...  the full state at the last samples (two slots, so
+                               that a kill while writing one leaves the other valid)
+    /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
+    /tumbler/status             "running" | "complete" | "interrupted"
+
+The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
+readable file holding every sample flushed before, and ``resume`` continues it bitwise exactly.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+import subprocess
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+import tumbler
+
+GROUP = "beads"
+_STATE_VECTORS = ("position", "velocity", "angular_velocity", "force", "torque", "wall_spring",
+                  "end_spring0", "end_spring1")  # fmt: skip
+
+
+def git_commit() -> str:
+    """The git commit of the tumbler sources (with "-dirty" for local changes), or "unknown"."""
+    here = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+        if commit.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+            cwd=here.parent, capture_output=True, text=True, timeout=5,
+        )  # fmt: skip
+        return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _state(sim) -> dict[str, np.ndarray]:
+    e = sim._engine
+    end0, end1 = e.end_wall_springs
+    return {
+        "position": np.array(e.positions),
+        "velocity": np.array(e.velocities),
+        "angular_velocity": np.array(e.angular_velocities),
+        "force": np.array(e.forces),
+        "torque": np.array(e.torques),
+        "wall_spring": np.array(e.wall_springs),
+        "end_spring0": np.array(end0),
+        "end_spring1": np.array(end1),
+        "image": np.array(e.images, dtype=np.int64),
+    }
+
+
+def _extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Dataset:
+    chunk_rows = 1 if len(shape) else 256
+    return group.create_dataset(
+        name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
+        chunks=(chunk_rows, *shape) if shape else (chunk_rows,),
+    )  # fmt: skip
+
+
+def _time_series(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str = "") -> h5py.Group:
+    g = parent.create_group(name)
+    v = _extendable(g, "value", shape, dtype)
+    if unit:
+        v.attrs["unit"] = unit
+    _extendable(g, "step", (), np.int64)
+    t = _extendable(g, "time", (), np.float64)
+    t.attrs["unit"] = "s"
+    return g
+
+
+def _append_row(group: h5py.Group, value: Any, step: int, time: float) -> None:
+    for name, item in (("value", value), ("step", step), ("time", time)):
+        ds = group[name]
+        n = ds.shape[0]
+        ds.resize(n + 1, axis=0)
+        ds[n] = item
+
+
+def _truncate(group: h5py.Group, n: int) -> None:
+    for name in ("value", "step", "time"):
+        group[name].resize(n, axis=0)
+
+
+class TrajectoryWriter:
+    """Writes one run into an H5MD file; see the module docstring for the layout."""
+
+    def __init__(self, path: Path, handle: h5py.File, observers: list) -> None:
+        self.path = path
+        self.file = handle
+        self.observers = observers
+        self._frames_since_xdmf = 0
+
+    # ----------------------------------------------------------------- creation
+    @classmethod
+    def create(cls, path, sim, observers, steps_per_sample: int, frame_every: int = 1,
+               end_step: int | None = None) -> TrajectoryWriter:  # fmt: skip
+        """Create (replace) ``path`` for a run of ``sim`` recording ``observers``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        f = h5py.File(path, "w")
+        n = sim.n_particles
+        h5 = f.create_group("h5md")
+        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
+        h5.create_group("author").attrs["name"] = "tumbler user"
+        creator = h5.create_group("creator")
+        creator.attrs["name"] = "tumbler"
+        creator.attrs["version"] = tumbler.__version__
+
+        beads = f.create_group(f"particles/{GROUP}")
+        box = beads.create_group("box")
+        box.attrs["dimension"] = 3
+        box.attrs["boundary"] = np.array(
+            ["none", "none", "none" if sim.drum.end_walls else "periodic"],
+            dtype=h5py.string_dtype(),
+        )
+        box.create_dataset("edges", data=np.array([sim.drum.diameter, sim.drum.diameter,
+                                                   sim.drum.length]))  # fmt: skip
+        _time_series(beads, "position", (n, 3), np.float64, "m")
+        _time_series(beads, "velocity", (n, 3), np.float64, "m s-1")
+        _time_series(beads, "image", (n, 3), np.int32)
+        beads.create_dataset("species", data=np.array(sim.species, dtype=np.int32))
+        beads.create_dataset("radius", data=np.array(sim.radii)).attrs["unit"] = "m"
+        beads.create_dataset("mass", data=np.array(sim.masses)).attrs["unit"] = "kg"
+
+        obs_group = f.create_group("observables")
+        probe = {o.name: np.asarray(o(sim)) for o in observers}
+        for o in observers:
+            value = probe[o.name]
+            dtype = (
+                np.float64 if value.dtype.kind in "fc" or value.dtype.kind == "b" else value.dtype
+            )
+            g = _time_series(obs_group, o.name, value.shape, dtype, getattr(o, "unit", ""))
+            g.attrs["observer"] = type(o).__name__
+
+        par = f.create_group("parameters")
+        par.attrs["tumbler_version"] = tumbler.__version__
+        par.attrs["git_commit"] = git_commit()
+        par.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        cfg = getattr(sim, "config", None)
+        par.attrs["config_toml"] = cfg.to_toml() if cfg is not None else ""
+        if cfg is not None:
+            for section, values in cfg.to_dict().items():
+                if isinstance(values, dict):
+                    g = par.require_group(f"config/{section}")
+                    for k, v in values.items():
+                        g.attrs[k] = v
+                elif isinstance(values, list):
+                    par.require_group("config").attrs[section] = json.dumps(values)
+                else:
+                    par.require_group("config").attrs[section] = values
+        d = par.create_group("drum")
+        for k in ("diameter", "length", "rpm", "end_walls"):
+            d.attrs[k] = getattr(sim.drum, k)
+        c = par.create_group("contact")
+        for k, v in asdict(sim.contact).items():
+            c.attrs[k] = np.nan if v is None else v
+        s = par.create_group("simulation")
+        s.attrs["gravity"] = np.array(sim._engine.gravity)
+        s.attrs["seed"] = sim.seed
+        s.attrs["dt"] = sim.dt
+        s.attrs["skin"] = sim.skin
+        s.attrs["n_particles"] = n
+        r = par.create_group("run")
+        r.attrs["steps_per_sample"] = int(steps_per_sample)
+        r.attrs["sample_interval"] = steps_per_sample * sim.dt
+        r.attrs["frame_every"] = int(frame_every)
+        r.attrs["start_step"] = sim.step_count
+        r.attrs["end_step"] = int(end_step) if end_step is not None else -1
+        r.attrs["observers"] = json.dumps([o.name for o in observers])
+        rep = getattr(sim, "settle_report", None)
+        if rep is not None:
+            st = par.create_group("settle")
+            for k, v in asdict(rep).items():
+                st.attrs[k] = v
+
+        tb = f.create_group("tumbler")
+        tb.create_dataset("status", data="running", dtype=h5py.string_dtype())
+        ck = tb.create_group("checkpoint")
+        for slot in (0, 1):
+            g = ck.create_group(f"slot{slot}")
+            for name in _STATE_VECTORS:
+                g.create_dataset(name, shape=(n, 3), dtype=np.float64)
+            g.create_dataset("image", shape=(n,), dtype=np.int64)
+            for name in ("time", "dt"):
+                g.create_dataset(name, shape=(), dtype=np.float64)
+            for name in ("step", "n_samples", "n_frames"):
+                g.create_dataset(name, shape=(), dtype=np.int64)
+        ck.create_dataset("active", data=np.array([-1, -1, 0, 0], dtype=np.int64))
+        f.flush()
+        writer = cls(path, f, observers)
+        from tumbler.io.xdmf import write_xdmf
+
+        write_xdmf(path, handle=f)
+        return writer
+
+    @classmethod
+    def reopen(cls, path, observers) -> TrajectoryWriter:
+        """Open an existing file to append, dropping samples newer than its checkpoint."""
+        path = Path(path)
+        f = h5py.File(path, "a")
+        try:
+            names = json.loads(f["parameters/run"].attrs["observers"])
+            if [o.name for o in observers] != names:
+                raise ValueError(f"{path} records the observers {names}; resume with the same "
+                                 f"ones, not {[o.name for o in observers]}")  # fmt: skip
+            slot, step, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
+            if slot < 0:
+                raise ValueError(f"{path} holds no checkpoint yet: start the run again")
+            for name in names:
+                _truncate(f[f"observables/{name}"], n_samples)
+            for name in ("position", "velocity", "image"):
+                _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
+            f["tumbler/status"][()] = "running"
+            f.flush()
+        except BaseException:
+            f.close()
+            raise
+        return cls(path, f, observers)
+
+    # ----------------------------------------------------------------- writing
+    @property
+    def n_samples(self) -> int:
+        names = json.loads(self.file["parameters/run"].attrs["observers"])
+        if names:
+            return self.file[f"observables/{names[0]}/step"].shape[0]
+        return int(self.file["tumbler/checkpoint/active"][2])
+
+    @property
+    def n_frames(self) -> int:
+        return self.file[f"particles/{GROUP}/position/step"].shape[0]
+
+    def append(self, sim, row: dict[str, Any], frame: bool = True) -> None:
+        """Write one sample (and a frame), flush, then write the checkpoint and flush again."""
+        f = self.file
+        step, time = sim.step_count, sim.time
+        for name, value in row.items():
+            _append_row(f[f"observables/{name}"], value, step, time)
+        state = _state(sim)
+        if frame:
+            beads = f[f"particles/{GROUP}"]
+            _append_row(beads["position"], state["position"], step, time)
+            _append_row(beads["velocity"], state["velocity"], step, time)
+            image = np.zeros((sim.n_particles, 3), dtype=np.int32)
+            image[:, 2] = state["image"]
+            _append_row(beads["image"], image, step, time)
+        f.flush()
+        ck = f["tumbler/checkpoint"]
+        slot = 1 - int(ck["active"][0]) if int(ck["active"][0]) >= 0 else 0
+        g = ck[f"slot{slot}"]
+        for name, value in state.items():
+            g[name][...] = value
+        n_samples, n_frames = self.n_samples, self.n_frames
+        g["time"][()] = time
+        g["dt"][()] = sim.dt
+        g["step"][()] = step
+        g["n_samples"][()] = n_samples
+        g["n_frames"][()] = n_frames
+        f.flush()
+        ck["active"][...] = np.array([slot, step, n_samples, n_frames], dtype=np.int64)
+        f.flush()
+        if frame:
+            self._frames_since_xdmf += 1
+            if self._frames_since_xdmf >= 50:
+                self.write_xdmf()
+
+    def write_xdmf(self) -> None:
+        from tumbler.io.xdmf import write_xdmf
+
+        write_xdmf(self.path, handle=self.file)
+        self._frames_since_xdmf = 0
+
+    def close(self, status: str = "complete") -> None:
+        if not self.file.id.valid:
+            return
+        self.file["tumbler/status"][()] = status
+        self.file.flush()
+        self.write_xdmf()
+        self.file.close()
+
+
+# --------------------------------------------------------------------------- reading
+class Trajectory:
+    """Read a tumbler HDF5 file (read-only; works on files of killed runs too).
+
+    >>> with Trajectory("run.h5") as tr:
+    ...     t, q = tr.observable("q")
+    ...     x = tr.position(tr.frame_index(5.3))
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            raise FileNotFoundError(f"{self.path} does not exist")
+        try:
+            self.file = h5py.File(self.path, "r")
+        except OSError as err:
+            raise OSError(f"{self.path} is not a readable HDF5 file: {err}") from None
+        if f"particles/{GROUP}" not in self.file:
+            self.file.close()
+            raise ValueError(f"{self.path} is not a tumbler trajectory (no particles/{GROUP})")
+
+    def __enter__(self) -> Trajectory:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.file.close()
+
+    @property
+    def beads(self) -> h5py.Group:
+        return self.file[f"particles/{GROUP}"]
+
+    @property
+    def n_particles(self) -> int:
+        return int(self.beads["radius"].shape[0])
+
+    @property
+    def frame_times(self) -> np.ndarray:
+        """(T,) times of the frames [s]."""
+        return self.beads["position/time"][()]
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.beads["position/step"].shape[0])
+
+    @property
+    def radii(self) -> np.ndarray:
+        return self.beads["radius"][()]
+
+    @property
+    def species(self) -> np.ndarray:
+        return self.beads["species"][()]
+
+    @property
+    def masses(self) -> np.ndarray:
+        return self.beads["mass"][()]
+
+    @property
+    def drum_radius(self) -> float:
+        return 0.5 * float(self.file["parameters/drum"].attrs["diameter"])
+
+    @property
+    def status(self) -> str:
+        s = self.file["tumbler/status"][()]
+        return s.decode() if isinstance(s, bytes) else str(s)
+
+    @property
+    def config_toml(self) -> str:
+        return str(self.file["parameters"].attrs["config_toml"])
+
+    @property
+    def config(self):
+        """The :class:`tumbler.presets.Config` of the run, or None."""
+        from tumbler.presets import Config
+
+        text = self.config_toml
+        return Config.from_toml_string(text) if text else None
+
+    @property
+    def observable_names(self) -> list[str]:
+        return list(self.file["observables"].keys())
+
+    def observable(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(time [s], value) arrays of an observable."""
+        if name not in self.file["observables"]:
+            raise KeyError(f"no observable {name!r}; the file has {self.observable_names}")
+        g = self.file[f"observables/{name}"]
+        return g["time"][()], g["value"][()]
+
+    def frame_index(self, time: float) -> int:
+        """Index of the frame nearest to ``time`` [s]."""
+        t = self.frame_times
+        if len(t) == 0:
+            raise ValueError(f"{self.path} holds no frame yet")
+        if not math.isfinite(time):
+            raise ValueError(f"time must be finite, got {time!r}")
+        return int(np.argmin(np.abs(t - time)))
+
+    def position(self, index: int) -> np.ndarray:
+        """(N, 3) centres [m] of frame ``index``."""
+        return self.beads["position/value"][index]
+
+    def velocity(self, index: int) -> np.ndarray:
+        return self.beads["velocity/value"][index]
+
+    def summary(self) -> dict[str, Any]:
+        """The facts ``tumbler info`` prints."""
+        par = self.file["parameters"]
+        t = self.frame_times
+        out: dict[str, Any] = {
+            "file": str(self.path),
+            "status": self.status,
+            "tumbler_version": str(par.attrs["tumbler_version"]),
+            "git_commit": str(par.attrs["git_commit"]),
+            "n_particles": self.n_particles,
+            "species": {
+                int(s): int(c)
+                for s, c in zip(*np.unique(self.species, return_counts=True), strict=True)
+            },  # fmt: skip
+            "drum": {
+                k: (v.item() if hasattr(v, "item") else v)
+                for k, v in self.file["parameters/drum"].attrs.items()
+            },  # fmt: skip
+            "dt": float(self.file["parameters/simulation"].attrs["dt"]),
+            "n_frames": self.n_frames,
+            "time_range": (float(t[0]), float(t[-1])) if len(t) else None,
+            "observables": {},
+        }
+        for name in self.observable_names:
+            tt, v = self.observable(name)
+            if v.ndim == 1 and len(v):
+                out["observables"][name] = {"n": len(v), "last": float(v[-1]),
+                                            "mean": float(np.mean(v))}  # fmt: skip
+            else:
+                out["observables"][name] = {"n": len(tt)}
+        ck = self.file["tumbler/checkpoint/active"][()]
+        out["checkpoint"] = None if ck[0] < 0 else {"step": int(ck[1]), "n_samples": int(ck[2])}
+        if ck[0] >= 0:
+            out["checkpoint"]["time"] = float(self.file[f"tumbler/checkpoint/slot{ck[0]}/time"][()])
+        end_step = int(self.file["parameters/run"].attrs["end_step"])
+        out["planned_end_time"] = end_step * out["dt"] if end_step >= 0 else None
+        if "settle" in par:
+            out["settle"] = {k: (v.item() if hasattr(v, "item") else v)
+                             for k, v in par["settle"].attrs.items()}  # fmt: skip
+        return out
+
+
+# --------------------------------------------------------------------------- restart
+def _density_for(mass: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Densities that make the engine's mass = rho (4/3) pi r r r come out bitwise as ``mass``."""
+    factor = (4.0 / 3.0) * math.pi
+    rho = mass / (factor * radius**3)
+    for _ in range(8):
+        back = rho * (4.0 / 3.0) * math.pi * radius * radius * radius
+        wrong = back != mass
+        if not wrong.any():
+            return rho
+        rho = np.where(wrong, np.nextafter(rho, np.where(back < mass, np.inf, -np.inf)), rho)
+    return rho
+
+
+def load_checkpoint(path: str | Path, threads: int = 1):
+    """A :class:`tumbler.Simulation` in the state of the file's last checkpoint.
+
+    Everything the next step needs is restored: positions, velocities, angular velocities,
+    periodic images, the wall springs (cylinder and end walls), time, step count, dt, and the
+    forces and torques of the last evaluation (the engine does not re-evaluate them, which would
+    advance the wall springs a second time). The engine is deterministic for a given thread
+    count, so a resumed run continues bitwise as if it had never stopped.
+    """
+    from tumbler.contact import ContactParams
+    from tumbler.drum import Drum
+    from tumbler.simulation import Simulation
+
+    path = Path(path)
+    with h5py.File(path, "r") as f:
+        slot = int(f["tumbler/checkpoint/active"][0])
+        if slot < 0:
+            raise ValueError(f"{path} holds no checkpoint")
+        g = f[f"tumbler/checkpoint/slot{slot}"]
+        state = {k: g[k][()] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
+        d = f["parameters/drum"].attrs
+        drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
+        c = {k: (None if isinstance(v, float) and math.isnan(v) else float(v))
+             for k, v in f["parameters/contact"].attrs.items()}  # fmt: skip
+        s = f["parameters/simulation"].attrs
+        gravity = tuple(float(x) for x in s["gravity"])
+        seed, skin = int(s["seed"]), float(s["skin"])
+        beads = f[f"particles/{GROUP}"]
+        radius, mass = beads["radius"][()], beads["mass"][()]
+        species = beads["species"][()]
+        config_text = str(f["parameters"].attrs["config_toml"])
+        settle = dict(f["parameters/settle"].attrs) if "parameters/settle" in f else None
+    sim = Simulation(drum, ContactParams(**c), gravity=gravity, seed=seed, threads=threads,
+                     skin=skin)  # fmt: skip
+    sim.add_particles(
+        state["position"], radius, species=species, density=_density_for(mass, radius),
+        velocities=state["velocity"], angular_velocities=state["angular_velocity"],
+    )  # fmt: skip
+    if not np.array_equal(np.asarray(sim.masses), mass):
+        raise RuntimeError("could not restore the bead masses bitwise")
+    e = sim._engine
+    e.set_images(state["image"])
+    e.set_wall_springs(state["wall_spring"], state["end_spring0"], state["end_spring1"])
+    e.set_dt(float(state["dt"]))
+    sim._fixed_dt = float(state["dt"])
+    e.set_time(float(state["time"]), int(state["step"]))
+    e.restore_forces(state["force"], state["torque"])  # last: nothing may invalidate them
+    if config_text:
+        from tumbler.presets import Config
+
+        sim.config = Config.from_toml_string(config_text)
+    if settle is not None:
+        from tumbler.setup import SettleReport
+
+        sim.settle_report = SettleReport(**{k: (v.item() if hasattr(v, "item") else v)
+                                            for k, v in settle.items()})  # fmt: skip
+    return sim
+
+
+def resume(
+    path: str | Path,
+    threads: int = 1,
+    until: float | None = None,
+    observers=None,
+    progress: bool = True,
+):
+    """Continue the run stored in ``path`` from its last checkpoint, appending to the file.
+
+    Args:
+        path: a file written by ``Simulation.run(..., output=path)``.
+        threads: engine threads (use the original count for a bitwise continuation).
+        until: end time [s]; default the run's planned end.
+        observers: as in the original run (default observers by default).
+        progress: show the progress bar.
+
+    Returns:
+        the :class:`tumbler.runner.RunResult` of the continuation.
+    """
+    from tumbler.runner import as_observers, run
+
+    sim = load_checkpoint(path, threads=threads)
+    with h5py.File(path, "r") as f:
+        run_attrs = dict(f["parameters/run"].attrs)
+    steps_per_sample = int(run_attrs["steps_per_sample"])
+    frame_every = int(run_attrs["frame_every"])
+    end_step = int(run_attrs["end_step"])
+    if until is not None:
+        end_step = int(round(until / sim.dt))
+    if end_step < 0:
+        raise ValueError("the file does not record a planned end: pass until=")
+    remaining = max(0, end_step - sim.step_count) // steps_per_sample
+    obs = as_observers(observers, sim)
+    writer = TrajectoryWriter.reopen(path, obs)
+    if until is not None:
+        writer.file["parameters/run"].attrs["end_step"] = end_step
+    status = "interrupted"
+    try:
+        result = run(
+            sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
+            observers=obs, frame_every=frame_every, progress=progress, record_initial=False,
+            _writer=writer,
+        )  # fmt: skip
+        status = "complete"
+    finally:
+        writer.close(status=status)
+    result.output = Path(path)
+    result.simulation = sim
+    return result

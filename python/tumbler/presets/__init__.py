@@ -1,0 +1,153 @@
+"""Ready-made experiments: the paper's cases (Dury & Ristow 1998) and quick variants of them.
+
+>>> cfg = tumbler.presets.paper(fill=0.5, r_small=1.0e-3, small_fraction=0.5)
+>>> sim = tumbler.Simulation.from_config(cfg, threads=2)   # filled, ready to settle
+
+Each preset is also a TOML file in ``examples/`` (``tumbler run examples/paper_mixed.toml``).
+"""
+
+from __future__ import annotations
+
+from tumbler.presets.config import (
+    Config,
+    ConfigError,
+    DrumConfig,
+    FillConfig,
+    MixtureConfig,
+    RunConfig,
+    SettleConfig,
+)
+
+#: What :func:`quick` changes, and why that is acceptable for a first look.
+QUICK_LENGTH = 0.008  #: drum length [m]: 2.7 large diameters, the shortest periodic axis allowed
+QUICK_K_N = 200.0  #: normal spring [N/m]: dt 2e-5 s instead of 1.2e-6 s
+QUICK_PACKING = 0.63  #: settled packing with the soft springs (measured)
+QUICK_DURATION = 8.0  #: simulated seconds of rotation
+
+
+def paper(
+    fill: float = 0.5,
+    r_small: float = 1.0e-3,
+    small_fraction: float = 0.5,
+    arrangement: str = "mixed",
+    quick: bool = False,
+) -> Config:
+    """A segregation run of the paper (section 4): D = 7 cm, L = 2.5 cm periodic, 15 rpm, glass
+    beads (2500 kg/m^3), large radius 1.5 mm, the contact law of SPEC 2.
+
+    Args:
+        fill: filling fraction f (paper: 0.1 .. 0.95).
+        r_small: small radius [m] (paper: 0.75, 1.0, 1.25 mm).
+        small_fraction: small-bead volume concentration (paper: 0.5 or 0.33).
+        arrangement: "mixed" or "split".
+        quick: return :func:`quick` of it.
+    """
+    cfg = Config(
+        name=f"paper-f{round(100 * fill)}-r{r_small * 1e3:g}mm-s{round(100 * small_fraction)}"
+        f"-{arrangement}",
+        description=(
+            f"Dury & Ristow (1998) segregation run: f = {fill:g}, r = {r_small * 1e3:g} mm, "
+            f"R = 1.5 mm, {100 * small_fraction:g} % small by volume, {arrangement} start"
+        ),
+        drum=DrumConfig(diameter=0.07, length=0.025, rpm=15.0),
+        mixture=MixtureConfig(r_small=r_small, r_large=1.5e-3, small_fraction=small_fraction),
+        fill=FillConfig(filling_fraction=fill, arrangement=arrangement, packing=0.60),
+        settle=SettleConfig(max_time=2.0, tolerance=1e-5),
+        run=RunConfig(duration=40.0, sample_interval=0.1),
+    ).validate()
+    return make_quick(cfg) if quick else cfg
+
+
+def paper_split(quick: bool = False) -> Config:
+    """The paper's pre-set half-filled drum (Figs. 8-10): 4420 beads, r = 1.0 mm, R = 1.5 mm,
+    equal volumes, large beads left (x < 0), small right. 1010 large and 3410 small beads carry
+    equal volumes and, at f = 0.5, imply eta = 0.594 (SPEC 1)."""
+    cfg = paper(fill=0.5, r_small=1.0e-3, small_fraction=0.5, arrangement="split")
+    cfg.name = "paper-split"
+    cfg.description = (
+        "Dury & Ristow (1998) pre-set drum: 4420 beads, half full, large left, small right"
+    )
+    cfg.fill = FillConfig(filling_fraction=None, n_small=3410, n_large=1010, arrangement="split")
+    cfg.run.duration = 60.0
+    cfg.validate()
+    return make_quick(cfg) if quick else cfg
+
+
+def make_quick(cfg: Config) -> Config:
+    """A variant that runs in about a minute on 2 cores; the changes are listed in ``notes``.
+
+    - Drum length 8 mm instead of 25 mm (periodic): 3.1x fewer beads. Segregation here is
+      radial, in the cross-section, so the axial length only sets the statistics.
+    - k_n = 200 N/m instead of 6e4 N/m: the time step grows from 1.2e-6 s to 2e-5 s. Contacts
+      last 0.5 ms instead of 0.03 ms; the static overlaps stay below ~3 % of a radius and the
+      restitution coefficients are kept (gamma_n follows k_n), so the dense flow changes little.
+    - 8 s of rotation instead of the full run: two revolutions, about one paper t_c (6 s):
+      q(t) rises but does not saturate, the fit is rough.
+    Explicit bead counts are scaled with the length.
+    """
+    q = cfg.copy()
+    scale = QUICK_LENGTH / q.drum.length
+    q.name = "quick-" + q.name
+    q.description = "QUICK variant of: " + q.description
+    q.notes = [
+        *q.notes,
+        f"quick: drum length {q.drum.length * 1e3:g} mm -> {QUICK_LENGTH * 1e3:g} mm (periodic): "
+        f"{1 / scale:.1f}x fewer beads; the segregation is radial, so the axial length only "
+        "sets the statistics",
+        f"quick: k_n {q.contact.k_n:g} N/m -> {QUICK_K_N:g} N/m: ~17x larger time step; static "
+        "overlaps stay below ~3 % of a radius, restitution and friction are kept",
+        f"quick: fill.packing {q.fill.packing:g} -> {QUICK_PACKING:g}: the soft springs compress "
+        "the settled bed to eta ~ 0.63 (measured; 0.605 with k_n = 6e4 N/m)",
+        f"quick: {q.run.duration:g} s -> {QUICK_DURATION:g} s of rotation (about one paper t_c): "
+        "q(t) rises but does not saturate",
+    ]
+    q.drum.length = QUICK_LENGTH
+    q.contact.k_n = QUICK_K_N
+    q.run.duration = min(q.run.duration, QUICK_DURATION)
+    if q.fill.filling_fraction is not None:
+        q.fill.packing = QUICK_PACKING
+    q.settle.max_time = min(q.settle.max_time, 1.5)
+    if q.fill.n_small is not None:
+        q.fill.n_small = round(q.fill.n_small * scale)
+        q.fill.n_large = round(q.fill.n_large * scale)
+    return q.validate()
+
+
+def quick(
+    fill: float = 0.5,
+    r_small: float = 1.0e-3,
+    small_fraction: float = 0.5,
+    arrangement: str = "mixed",
+) -> Config:
+    """``paper(...)`` made quick (:func:`make_quick`)."""
+    return paper(fill, r_small, small_fraction, arrangement, quick=True)
+
+
+def quick_split() -> Config:
+    """``paper_split()`` made quick (:func:`make_quick`)."""
+    return paper_split(quick=True)
+
+
+#: The presets written to ``examples/<name>.toml``.
+EXAMPLES = {
+    "paper_mixed": paper,
+    "paper_split": paper_split,
+    "quick_mixed": quick,
+    "quick_split": quick_split,
+}
+
+__all__ = [
+    "EXAMPLES",
+    "Config",
+    "ConfigError",
+    "DrumConfig",
+    "FillConfig",
+    "MixtureConfig",
+    "RunConfig",
+    "SettleConfig",
+    "make_quick",
+    "paper",
+    "paper_split",
+    "quick",
+    "quick_split",
+]

@@ -1,0 +1,309 @@
+"""Experiment configuration: one nested dataclass, read from and written to TOML.
+
+Every value is SI (m, s, kg/m^3, N/m) except the drum's rotation, given in rpm as in the paper.
+Unknown keys and bad values raise :class:`ConfigError` naming the key and what is allowed, before
+anything runs.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from tumbler.contact import ContactParams
+
+
+class ConfigError(ValueError):
+    """A configuration key is unknown or its value is not allowed."""
+
+
+def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
+            low_open: bool = True, integer: bool = False) -> float | int:  # fmt: skip
+    kind = "an integer" if integer else "a number"
+    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok_type or not math.isfinite(value):
+        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
+    if low is not None and (value <= low if low_open else value < low):
+        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
+    if high is not None and value > high:
+        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _range(low: float | None, high: float | None, low_open: bool) -> str:
+    if low is None and high is None:
+        return ""
+    if high is None:
+        return f" {'>' if low_open else '>='} {low}"
+    if low is None:
+        return f" <= {high}"
+    return f" in {'(' if low_open else '['}{low}, {high}]"
+
+
+def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ConfigError(f"{key} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+    return value
+
+
+@dataclass
+class DrumConfig:
+    """diameter D [m], length L [m], rotation [rpm] (> 0 counter-clockwise seen from +z),
+    end_walls (False: periodic axis, the paper's setup)."""
+
+    diameter: float = 0.07
+    length: float = 0.025
+    rpm: float = 15.0
+    end_walls: bool = False
+
+    def validate(self, p: str = "drum") -> None:
+        self.diameter = _number(f"{p}.diameter", self.diameter, 0.0)
+        self.length = _number(f"{p}.length", self.length, 0.0)
+        self.rpm = _number(f"{p}.rpm", self.rpm)
+        if not isinstance(self.end_walls, bool):
+            raise ConfigError(f"{p}.end_walls must be true or false, got {self.end_walls!r}")
+
+
+@dataclass
+class MixtureConfig:
+    """A binary mixture: radii [m], material density [kg/m^3], small-bead volume concentration."""
+
+    r_small: float = 1.0e-3
+    r_large: float = 1.5e-3
+    density: float = 2500.0
+    small_fraction: float = 0.5
+
+    def validate(self, p: str = "mixture") -> None:
+        self.r_small = _number(f"{p}.r_small", self.r_small, 0.0)
+        self.r_large = _number(f"{p}.r_large", self.r_large, 0.0)
+        if self.r_small > self.r_large:
+            raise ConfigError(f"{p}.r_small ({self.r_small} m) must be <= {p}.r_large "
+                              f"({self.r_large} m)")  # fmt: skip
+        self.density = _number(f"{p}.density", self.density, 0.0)
+        self.small_fraction = _number(f"{p}.small_fraction", self.small_fraction, 0.0, 1.0, False)
+
+
+@dataclass
+class FillConfig:
+    """How the drum is filled: a target filling fraction at packing eta, or explicit counts
+    (n_small and n_large, then filling_fraction must be absent); arrangement "mixed" | "split"."""
+
+    filling_fraction: float | None = 0.5
+    n_small: int | None = None
+    n_large: int | None = None
+    arrangement: str = "mixed"
+    packing: float = 0.60
+
+    def validate(self, p: str = "fill") -> None:
+        counts = (self.n_small, self.n_large)
+        if any(c is not None for c in counts):
+            if self.filling_fraction is not None:
+                raise ConfigError(f"give either {p}.filling_fraction or {p}.n_small and "
+                                  f"{p}.n_large, not both")  # fmt: skip
+            for name in ("n_small", "n_large"):
+                value = getattr(self, name)
+                if value is None:
+                    raise ConfigError(f"{p}.{name} is missing (explicit counts need both)")
+                setattr(self, name, _number(f"{p}.{name}", value, 0, None, False, integer=True))
+        elif self.filling_fraction is None:
+            raise ConfigError(f"give {p}.filling_fraction or {p}.n_small and {p}.n_large")
+        else:
+            self.filling_fraction = _number(f"{p}.filling_fraction", self.filling_fraction, 0, 1)
+        self.arrangement = _choice(f"{p}.arrangement", self.arrangement, ("mixed", "split"))
+        self.packing = _number(f"{p}.packing", self.packing, 0.0, 0.74)
+
+
+@dataclass
+class SettleConfig:
+    """Settling before the run (drum at rest): time cap [s], kinetic-energy tolerance
+    (E_kin / sum m g 2R), check interval [s]."""
+
+    max_time: float = 2.0
+    tolerance: float = 1e-5
+    check_interval: float = 0.01
+
+    def validate(self, p: str = "settle") -> None:
+        self.max_time = _number(f"{p}.max_time", self.max_time, 0.0)
+        self.tolerance = _number(f"{p}.tolerance", self.tolerance, 0.0)
+        self.check_interval = _number(f"{p}.check_interval", self.check_interval, 0.0)
+
+
+@dataclass
+class RunConfig:
+    """The rotating run: duration [s], sample interval [s] of observables and frames, frames
+    every ``frame_every`` samples, shells of the order parameter."""
+
+    duration: float = 30.0
+    sample_interval: float = 0.1
+    frame_every: int = 1
+    n_shells: int = 11
+
+    def validate(self, p: str = "run") -> None:
+        self.duration = _number(f"{p}.duration", self.duration, 0.0)
+        self.sample_interval = _number(f"{p}.sample_interval", self.sample_interval, 0.0)
+        self.frame_every = _number(f"{p}.frame_every", self.frame_every, 1, None, False, True)
+        self.n_shells = _number(f"{p}.n_shells", self.n_shells, 1, None, False, True)
+
+
+_SECTIONS = {
+    "drum": DrumConfig,
+    "contact": ContactParams,
+    "mixture": MixtureConfig,
+    "fill": FillConfig,
+    "settle": SettleConfig,
+    "run": RunConfig,
+}
+
+
+@dataclass
+class Config:
+    """A complete experiment: drum, contact law, mixture, filling, settling and run.
+
+    Attributes:
+        name: short identifier. description: one line. notes: what a preset changes and why.
+        seed: seed of the filling's random numbers.
+        dt: time step [s]; None: contact time / 25 (SPEC 2).
+    """
+
+    name: str = "custom"
+    description: str = ""
+    notes: list[str] = field(default_factory=list)
+    seed: int = 0
+    dt: float | None = None
+    drum: DrumConfig = field(default_factory=DrumConfig)
+    contact: ContactParams = field(default_factory=ContactParams.paper)
+    mixture: MixtureConfig = field(default_factory=MixtureConfig)
+    fill: FillConfig = field(default_factory=FillConfig)
+    settle: SettleConfig = field(default_factory=SettleConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+    def validate(self) -> Config:
+        """Check every value; raises :class:`ConfigError`. Returns self."""
+        if not isinstance(self.name, str) or not isinstance(self.description, str):
+            raise ConfigError("name and description must be strings")
+        if not isinstance(self.notes, list) or not all(isinstance(n, str) for n in self.notes):
+            raise ConfigError("notes must be a list of strings")
+        self.seed = _number("seed", self.seed, 0, None, False, integer=True)
+        if self.dt is not None:
+            self.dt = _number("dt", self.dt, 0.0)
+        for section in _SECTIONS:
+            part = getattr(self, section)
+            if section == "contact":
+                if not isinstance(part, ContactParams):
+                    raise ConfigError("contact must be a tumbler.ContactParams")
+                continue  # validated on assignment
+            part.validate(section)
+        return self
+
+    def copy(self) -> Config:
+        """A deep copy."""
+        return copy.deepcopy(self)
+
+    # -------------------------------------------------------------- dict / TOML
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict; keys whose value is None are left out (TOML has no null)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in _SECTIONS:
+                value = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
+            elif isinstance(value, list):
+                value = list(value)
+            if value is not None:
+                out[f.name] = value
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        """Build and validate a Config; unknown keys raise :class:`ConfigError`."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"a config must be a table of keys, got {type(data).__name__}")
+        top = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - top)
+        if unknown:
+            raise ConfigError(f"unknown key {unknown[0]!r}; allowed keys: {', '.join(sorted(top))}")
+        kwargs: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in _SECTIONS:
+                kind = _SECTIONS[key]
+                if not isinstance(value, dict):
+                    raise ConfigError(f"[{key}] must be a table")
+                allowed = {f.name for f in fields(kind)}
+                bad = sorted(set(value) - allowed)
+                if bad:
+                    raise ConfigError(
+                        f"unknown key '{key}.{bad[0]}'; allowed keys in [{key}]: "
+                        f"{', '.join(sorted(allowed))}"
+                    )
+                if key == "fill" and ("n_small" in value or "n_large" in value):
+                    value = {"filling_fraction": None, **value}
+                try:
+                    kwargs[key] = kind(**value)
+                except (TypeError, ValueError, AttributeError) as err:
+                    if isinstance(err, ConfigError):
+                        raise
+                    raise ConfigError(f"[{key}]: {err}") from None
+            else:
+                kwargs[key] = value
+        return cls(**kwargs).validate()
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Config:
+        """Read a TOML file (see ``examples/*.toml``)."""
+        path = Path(path)
+        try:
+            with path.open("rb") as fh:
+                data = tomllib.load(fh)
+        except FileNotFoundError:
+            raise ConfigError(f"config file {str(path)!r} does not exist") from None
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{path}: not valid TOML: {err}") from None
+        return cls.from_dict(data)
+
+    @classmethod
+    def from_toml_string(cls, text: str) -> Config:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"not valid TOML: {err}") from None
+        return cls.from_dict(data)
+
+    def to_toml(self) -> str:
+        """The config as TOML text (scalars, strings and lists of strings only)."""
+        data = self.to_dict()
+        lines = []
+        for key, value in data.items():
+            if not isinstance(value, dict):
+                lines.append(f"{key} = {_toml_value(value)}")
+        for key, value in data.items():
+            if isinstance(value, dict):
+                lines.append("")
+                lines.append(f"[{key}]")
+                lines.extend(f"{k} = {_toml_value(v)}" for k, v in value.items())
+        return "\n".join(lines) + "\n"
+
+    def write_toml(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_toml())
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        if not value:
+            return "[]"
+        return "[\n" + "".join(f"  {_toml_value(v)},\n" for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")

@@ -1,0 +1,289 @@
+"""Runs with observers, an HDF5 trajectory, checkpoints and a progress bar.
+
+Between two samples the engine advances with one ``Simulation.step(n)`` call (C++, GIL
+released): Python only runs at the samples. Units: SI (s, J, deg for angles).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+
+# --------------------------------------------------------------------------- observers
+class Observer:
+    """A quantity recorded at every sample: ``observer(sim)`` returns a number or a fixed-shape
+    array. Subclasses set ``name`` (the HDF5 group ``observables/<name>``) and ``unit``."""
+
+    name: str = "observer"
+    unit: str = ""
+
+    def __call__(self, sim) -> float | np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class FunctionObserver(Observer):
+    """Wrap ``func(sim) -> value`` under ``name``."""
+
+    def __init__(self, name: str, func: Callable[[Any], Any], unit: str = "") -> None:
+        if not callable(func):
+            raise TypeError(f"observer {name!r} must be callable, got {type(func).__name__}")
+        self.name, self.func, self.unit = str(name), func, unit
+
+    def __call__(self, sim):
+        return self.func(sim)
+
+
+class KineticEnergy(Observer):
+    """Translational + rotational kinetic energy [J]."""
+
+    name, unit = "kinetic_energy", "J"
+
+    def __call__(self, sim) -> float:
+        return sim.kinetic_energy()
+
+
+def _filling_fraction(sim) -> float:
+    report = getattr(sim, "settle_report", None)
+    if report is not None and math.isfinite(report.filling_fraction):
+        return float(min(max(report.filling_fraction, 1e-3), 0.999))
+    cfg = getattr(sim, "config", None)
+    if cfg is not None and cfg.fill.filling_fraction is not None:
+        return float(cfg.fill.filling_fraction)
+    from tumbler.setup import measure_bed
+
+    return float(measure_bed(sim.positions, sim.radii, sim.drum.radius, sim.drum.length)
+                 .filling_fraction)  # fmt: skip
+
+
+class OrderParameter(Observer):
+    """The order parameter q (SPEC 3, ``tumbler.analysis.order_parameter``), small beads =
+    species label 0. ``filling_fraction``: default the one measured by ``settle``, else the
+    config's target."""
+
+    name = "q"
+
+    def __init__(self, n_shells: int = 11, filling_fraction: float | None = None) -> None:
+        self.n_shells = int(n_shells)
+        self.filling_fraction = filling_fraction
+
+    def __call__(self, sim) -> float:
+        from tumbler.analysis import order_parameter
+
+        f = self.filling_fraction if self.filling_fraction is not None else _filling_fraction(sim)
+        species = np.asarray(sim.species)
+        small = species == 0 if (species == 0).any() and (species != 0).any() else None
+        return order_parameter(
+            sim.positions, sim.radii, drum_radius=sim.drum.radius, filling_fraction=f,
+            n_shells=self.n_shells, small=small,
+        )  # fmt: skip
+
+
+class AngleOfRepose(Observer):
+    """Slope of the fitted free surface [deg] (``tumbler.analysis.free_surface``); its time
+    average in steady flow is the dynamic angle of repose."""
+
+    name, unit = "angle_of_repose", "deg"
+
+    def __call__(self, sim) -> float:
+        from tumbler.analysis import free_surface
+
+        return free_surface(sim.positions, sim.radii, drum_radius=sim.drum.radius).angle_deg
+
+
+def default_observers(sim=None, n_shells: int | None = None) -> list[Observer]:
+    """Kinetic energy, q (for mixtures) and the free-surface angle."""
+    cfg = getattr(sim, "config", None)
+    if n_shells is None:
+        n_shells = cfg.run.n_shells if cfg is not None else 11
+    obs: list[Observer] = [KineticEnergy()]
+    if sim is None or len(np.unique(np.asarray(sim.species))) > 1:
+        obs.append(OrderParameter(n_shells))
+    obs.append(AngleOfRepose())
+    return obs
+
+
+def as_observers(observers: Iterable | Mapping | None, sim=None) -> list[Observer]:
+    """Normalise ``observers``: None -> :func:`default_observers`; a mapping name -> callable; or
+    a sequence of Observer objects and plain callables (named after ``__name__``)."""
+    if observers is None:
+        return default_observers(sim)
+    if isinstance(observers, Mapping):
+        items = [FunctionObserver(k, v) for k, v in observers.items()]
+    else:
+        items = []
+        for o in observers:
+            if isinstance(o, Observer):
+                items.append(o)
+            elif callable(o):
+                items.append(FunctionObserver(getattr(o, "__name__", "observer"), o))
+            else:
+                raise TypeError(f"an observer must be callable, got {o!r}")
+    names = [o.name for o in items]
+    reserved = {"time", "step"}
+    for n in names:
+        if not n or "/" in n or n in reserved:
+            raise ValueError(f"bad observer name {n!r} (non-empty, no '/', not time/step)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"observer names must differ, got {names}")
+    return items
+
+
+# --------------------------------------------------------------------------- results
+@dataclass
+class RunResult:
+    """What :func:`run` recorded (this call's samples; the file holds all of them).
+
+    Attributes:
+        time: (M,) sample times [s]. step: (M,) step counts.
+        observables: name -> (M, ...) array.
+        output: the HDF5 file, if any. steps: time steps taken by this call.
+        wall_time: [s]. particle_steps_per_second: engine speed of this call.
+        interrupted: Ctrl-C stopped the run (the file was closed cleanly).
+    """
+
+    time: np.ndarray
+    step: np.ndarray
+    observables: dict[str, np.ndarray]
+    output: Path | None = None
+    steps: int = 0
+    wall_time: float = 0.0
+    particle_steps_per_second: float = 0.0
+    interrupted: bool = False
+    frames: int = field(default=0)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in ("time", "t"):
+            return self.time
+        return self.observables[name]
+
+
+def _progress_bar(total: float, start: float, disable: bool) -> tqdm:
+    return tqdm(
+        total=round(total, 9),
+        initial=round(start, 9),
+        unit="s",
+        unit_scale=False,
+        disable=disable,
+        dynamic_ncols=True,
+        bar_format="{desc}{percentage:3.0f}%|{bar}| t = {n:.2f}/{total:.2f} s simulated "
+        "[{elapsed}<{remaining}{postfix}]",
+        desc="tumbler",
+    )
+
+
+def run(
+    sim,
+    duration: float,
+    sample_interval: float | None = None,
+    observers: Iterable | Mapping | None = None,
+    output: str | Path | None = None,
+    frame_every: int = 1,
+    progress: bool = True,
+    record_initial: bool = True,
+    _writer=None,
+) -> RunResult:
+    """Advance ``sim`` by ``duration`` [s], sampling every ``sample_interval`` [s].
+
+    Args:
+        sim: a :class:`tumbler.Simulation` with particles.
+        duration: simulated time to add [s] (rounded to whole samples).
+        sample_interval: time between samples [s], rounded to whole steps; default: the
+            config's ``run.sample_interval``, else 0.1 s.
+        observers: see :func:`as_observers`; default: kinetic energy, q, angle of repose.
+        output: HDF5 file (H5MD layout, see :mod:`tumbler.io`) to create (an existing file is
+            replaced); it gets every sample, a frame every ``frame_every`` samples, and a
+            checkpoint at every sample, flushed each time (a killed run leaves a readable
+            file), plus an XDMF sidecar. None: keep the samples in memory only.
+        frame_every: write positions and velocities every this many samples.
+        progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
+        record_initial: also sample the state before the first step.
+
+    Returns:
+        a :class:`RunResult`. Ctrl-C closes the file (status "interrupted", last checkpoint
+        intact) and re-raises KeyboardInterrupt.
+    """
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
+    if sim.n_particles == 0:
+        raise ValueError("add particles (sim.fill) before running")
+    cfg = getattr(sim, "config", None)
+    if sample_interval is None:
+        sample_interval = cfg.run.sample_interval if cfg is not None else 0.1
+    if not (isinstance(sample_interval, (int, float)) and math.isfinite(sample_interval)
+            and sample_interval > 0):  # fmt: skip
+        raise ValueError(f"sample_interval must be a finite time > 0 [s], got {sample_interval!r}")
+    if isinstance(frame_every, bool) or not isinstance(frame_every, int) or frame_every < 1:
+        raise ValueError(f"frame_every must be an integer >= 1, got {frame_every!r}")
+    obs = as_observers(observers, sim)
+    dt = sim.dt
+    steps_per_sample = max(1, int(round(sample_interval / dt)))
+    n_samples = int(round(duration / (steps_per_sample * dt)))
+
+    writer = _writer
+    if writer is None and output is not None:
+        from tumbler.io.hdf5 import TrajectoryWriter
+
+        writer = TrajectoryWriter.create(
+            output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
+            end_step=sim.step_count + n_samples * steps_per_sample,
+        )  # fmt: skip
+    times: list[float] = []
+    steps: list[int] = []
+    values: dict[str, list] = {o.name: [] for o in obs}
+
+    def sample() -> None:
+        index = writer.n_samples if writer is not None else len(times)
+        row = {o.name: o(sim) for o in obs}
+        times.append(sim.time)
+        steps.append(sim.step_count)
+        for k, v in row.items():
+            values[k].append(v)
+        if writer is not None:
+            writer.append(sim, row, frame=index % frame_every == 0)
+
+    t_end = sim.time + n_samples * steps_per_sample * dt
+    bar = _progress_bar(t_end, sim.time, disable=not progress)
+    start_wall = _time.perf_counter()
+    taken = 0
+    interrupted = False
+    try:
+        if record_initial and (writer is None or writer.n_samples == 0):
+            sample()
+        for _ in range(n_samples):
+            sim.step(steps_per_sample)
+            taken += steps_per_sample
+            sample()
+            wall = _time.perf_counter() - start_wall
+            bar.set_postfix_str(f"{sim.n_particles * taken / max(wall, 1e-9):.3g} particle-steps/s")
+            bar.n = round(sim.time, 9)
+            bar.refresh()
+    except KeyboardInterrupt:
+        interrupted = True
+        bar.write(
+            f"tumbler: interrupted at t = {sim.time:.4g} s; "
+            + (f"{writer.path} is intact (resume with --resume)" if writer is not None else "")
+        )
+        raise
+    finally:
+        bar.close()
+        if writer is not None and _writer is None:
+            writer.close(status="interrupted" if interrupted else "complete")
+    wall = _time.perf_counter() - start_wall
+    return RunResult(
+        time=np.array(times),
+        step=np.array(steps, dtype=np.int64),
+        observables={k: np.array(v) for k, v in values.items()},
+        output=writer.path if writer is not None else None,
+        steps=taken,
+        wall_time=wall,
+        particle_steps_per_second=sim.n_particles * taken / wall if wall > 0 else 0.0,
+        interrupted=interrupted,
+    )
