@@ -43,8 +43,9 @@ if(OpenMP_CXX_FOUND)
 endif()
 # -O3 without -ffast-math and without FMA contraction: results stay IEEE-reproducible (NaN
 # checks, bitwise determinism) and identical whichever instruction set the build targets.
+# -fno-math-errno only lets sqrt be one instruction (errno is never read).
 option(TUMBLER_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
-target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contract=off)
+target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contract=off -fno-math-errno)
 if(TUMBLER_NATIVE)
   target_compile_options(tumbler_core PUBLIC -march=native)
 endif()
