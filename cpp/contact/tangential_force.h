@@ -8,13 +8,18 @@
 
 namespace tumbler {
 
+//! The viscous Coulomb law as a factor: F_t = factor * v_t, with |v_t|^2 = speed2 and the
+//! Coulomb limit mu F_n = limit, so that F_t = -min(gamma_s |v_t|, mu F_n) v_t^. Branch-free in
+//! effect (both sides are cheap), so a loop over many contacts vectorises.
+inline double viscous_coulomb_factor(double speed2, double gamma_s, double limit) {
+    // Compare squares: the viscous side, the common one, needs no square root. At zero slip
+    // the viscous side is taken, so the Coulomb side's 0/0 is never used.
+    return gamma_s * gamma_s * speed2 <= limit * limit ? -gamma_s : -limit / std::sqrt(speed2);
+}
+
 //! Force on i [N] from the tangential slip velocity v_t [m/s]: -min(gamma_s |v_t|, mu F_n) v_t^.
 inline Vec3 viscous_coulomb_friction(const Vec3& v_t, double gamma_s, double mu, double f_n) {
-    // Compare squares first: the viscous branch, the common one, needs no square root.
-    const double speed2 = v_t.squaredNorm();
-    const double limit = mu * f_n;
-    if (gamma_s * gamma_s * speed2 <= limit * limit) return -gamma_s * v_t;
-    return (-limit / std::sqrt(speed2)) * v_t;
+    return viscous_coulomb_factor(v_t.squaredNorm(), gamma_s, mu * f_n) * v_t;
 }
 
 //! Force on i [N] from the static-friction spring; `spring` is the contact's accumulated

@@ -9,6 +9,7 @@
 
 #include "boundary/cylinder_wall.h"
 #include "boundary/periodic_axis.h"
+#include "contact/contact_batch.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
 #include "neighbor/verlet_list.h"
@@ -132,6 +133,7 @@ private:
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;
         bool moved_far = false;
+        ContactBatch contacts;  // this worker's touching pairs of the current step
     };
     std::vector<Worker> workers_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;

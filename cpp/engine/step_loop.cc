@@ -56,6 +56,7 @@ void Engine::update_pair_coefficients() {
         }
     }
     resize_scratch();
+    for (Worker& w : workers_) w.contacts.reserve(pairs);
     // Balance the pair rows by their number of partners, not by particles.
     const std::size_t workers = workers_.size();
     for (std::size_t t = 0; t < workers; ++t) {
@@ -162,57 +163,61 @@ void Engine::pair_forces(int t) {
     std::fill(torque, torque + 3 * n, 0.0);
     w.worst_overlap = 0.0;
     w.worst_i = w.worst_j = -1;
-
-    const double* x = state_.position.data();
-    const double* v = state_.velocity.data();
-    const double* omega = state_.angular_velocity.data();
-    const double* radius = state_.radius.data();
     const double limit = options_.max_overlap_fraction;
-    const double dt = dt_;
+
+    // 1. Sweep this worker's Verlet rows for touching pairs.
+    const double* x = state_.position.data();
+    const double* radius = state_.radius.data();
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();
-    PairCoefficients pc;
-    pc.k_n = contact_.k_n;
-    pc.mu = contact_.mu;
-    pc.r0 = contact_.rolling_r0;
+    ContactBatch& b = w.contacts;
+    std::size_t count = 0;
     for (std::size_t i = w.pair_begin; i < w.pair_end; ++i) {
-        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
-        const double ri = radius[i];
-        Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+        const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
         for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
             const std::int32_t j = partners[p];
-            Vec3 d = xi - vec3_at(x, j);
-            d[2] = axis_.minimum_image(d[2]);
-            const double rj = radius[j];
-            const double reach = ri + rj;
-            const double d2 = d.squaredNorm();
+            const double dx = xi - x[3 * j], dy = yi - x[3 * j + 1];
+            const double dz = axis_.minimum_image(zi - x[3 * j + 2]);
+            const double reach = ri + radius[j];
+            const double d2 = dx * dx + dy * dy + dz * dz;
             if (d2 >= reach * reach) continue;
-            const std::int32_t ii = static_cast<std::int32_t>(i);
             if (d2 == 0.0) {  // coincident centres: no normal exists
-                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, ii, j,
-                             w.worst_overlap, w.worst_i, w.worst_j);
+                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
+                             static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i, w.worst_j);
                 continue;
             }
-            const double dist = std::sqrt(d2);
-            ContactKinematics c;
-            c.overlap = reach - dist;
-            c.n = d / dist;
-            note_overlap(c.overlap, std::min(ri, rj), limit, ii, j, w.worst_overlap, w.worst_i,
-                         w.worst_j);
-            const Vec3 wj = vec3_at(omega, j);
-            c.v_rel = vi - vec3_at(v, j) - (ri * wi + rj * wj).cross(c.n);
-            c.w_rel = wi - wj;
-            pc.gamma_n = pair_gamma_n_[p];
-            pc.inertia_eff = pair_inertia_eff_[p];
-            const ContactResult r = particle_particle_contact(c, pc, pair_gamma_s_[p], ri, dt);
-            fi += r.force;
-            ti += r.torque;
-            vec3_at(force, j) -= r.force;
-            // j's contact point is at +R_j n from its centre and feels -F_t.
-            vec3_at(torque, j) += -rj * c.n.cross(r.tangential) - r.rolling;
+            b.i[count] = static_cast<std::int32_t>(i);
+            b.j[count] = j;
+            b.pair[count] = p;
+            b.dx[count] = dx;
+            b.dy[count] = dy;
+            b.dz[count] = dz;
+            ++count;
         }
-        vec3_at(force, i) += fi;
-        vec3_at(torque, i) += ti;
+    }
+    b.count = count;
+
+    // 2. The contact law over the batch (vectorised).
+    const PairTables tables{pair_gamma_n_.data(), pair_gamma_s_.data(), pair_inertia_eff_.data()};
+    evaluate_particle_contacts(b, state_.velocity.data(), state_.angular_velocity.data(), radius,
+                               tables, contact_.k_n, contact_.mu, contact_.rolling_r0, dt_);
+
+    // 3. Scatter in contact order (fixed by the sorted list): deterministic sums.
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::int32_t i = b.i[k], j = b.j[k];
+        force[3 * i] += b.fx[k];
+        force[3 * i + 1] += b.fy[k];
+        force[3 * i + 2] += b.fz[k];
+        force[3 * j] -= b.fx[k];
+        force[3 * j + 1] -= b.fy[k];
+        force[3 * j + 2] -= b.fz[k];
+        torque[3 * i] += b.tix[k];
+        torque[3 * i + 1] += b.tiy[k];
+        torque[3 * i + 2] += b.tiz[k];
+        torque[3 * j] += b.tjx[k];
+        torque[3 * j + 1] += b.tjy[k];
+        torque[3 * j + 2] += b.tjz[k];
+        if (b.ratio[k] > limit) note_overlap(b.ratio[k], 1.0, limit, i, j, w.worst_overlap, w.worst_i, w.worst_j);
     }
 }
 

@@ -1,0 +1,97 @@
+#pragma once
+//! Particle-particle contacts evaluated as a batch: the contacts found in a sweep of the Verlet
+//! list are laid out as structure-of-arrays and the composed law (spring-dashpot + viscous
+//! Coulomb + rolling resistance) runs over them in one branch-light loop that the compiler
+//! vectorises. The sub-laws are the same inline functions the wall contacts use.
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "contact/normal_force.h"
+#include "contact/rolling_resistance.h"
+#include "contact/tangential_force.h"
+
+namespace tumbler {
+
+struct ContactBatch {
+    // Inputs, one entry per touching pair (i < j), filled by the list sweep.
+    std::vector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
+    std::vector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
+    // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m], overlap ratio.
+    std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ratio;
+    std::size_t count = 0;
+
+    //! Room for `n` contacts; called at list rebuilds, so the step loop never allocates.
+    void reserve(std::size_t n) {
+        for (auto* a : {&i, &j, &pair}) a->resize(n);
+        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &ratio})
+            a->resize(n);
+    }
+};
+
+//! Per-pair coefficients, indexed by Verlet pair.
+struct PairTables {
+    const double* gamma_n;      //!< [kg/s]
+    const double* gamma_s;      //!< [kg/s]
+    const double* inertia_eff;  //!< [kg m^2]
+};
+
+//! Evaluate contacts [0, b.count). v, w: (N, 3) velocities [m/s] and angular velocities
+//! [rad/s]; radius: (N,) [m].
+inline void evaluate_particle_contacts(ContactBatch& b, const double* v, const double* w,
+                                       const double* radius, const PairTables& t, double k_n,
+                                       double mu, double r0, double dt) {
+    const std::int32_t* bi = b.i.data();
+    const std::int32_t* bj = b.j.data();
+    const std::int32_t* bp = b.pair.data();
+    const double *dx = b.dx.data(), *dy = b.dy.data(), *dz = b.dz.data();
+    double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
+    double *tix = b.tix.data(), *tiy = b.tiy.data(), *tiz = b.tiz.data();
+    double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
+    double* ratio = b.ratio.data();
+    const double inv_dt = 1.0 / dt;
+    const std::size_t count = b.count;
+#pragma omp simd
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::int32_t i = bi[k], j = bj[k], p = bp[k];
+        const double ri = radius[i], rj = radius[j];
+        const double dist = std::sqrt(dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k]);
+        const double inv = 1.0 / dist;
+        const double nx = dx[k] * inv, ny = dy[k] * inv, nz = dz[k] * inv;
+        const double overlap = ri + rj - dist;
+        ratio[k] = overlap / (ri < rj ? ri : rj);
+        // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x n
+        const double sx = ri * w[3 * i] + rj * w[3 * j];
+        const double sy = ri * w[3 * i + 1] + rj * w[3 * j + 1];
+        const double sz = ri * w[3 * i + 2] + rj * w[3 * j + 2];
+        const double vx = v[3 * i] - v[3 * j] - (sy * nz - sz * ny);
+        const double vy = v[3 * i + 1] - v[3 * j + 1] - (sz * nx - sx * nz);
+        const double vz = v[3 * i + 2] - v[3 * j + 2] - (sx * ny - sy * nx);
+        const double vn = vx * nx + vy * ny + vz * nz;
+        const double f_n = normal_force(k_n, t.gamma_n[p], overlap, vn);
+        // Tangential: viscous friction capped by Coulomb (paper eq. 2).
+        const double tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
+        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, t.gamma_s[p], mu * f_n);
+        const double ftx = ft * tx, fty = ft * ty, ftz = ft * tz;
+        // Rolling resistance on the relative angular velocity perpendicular to n.
+        const double wx = w[3 * i] - w[3 * j], wy = w[3 * i + 1] - w[3 * j + 1];
+        const double wz = w[3 * i + 2] - w[3 * j + 2];
+        const double wn = wx * nx + wy * ny + wz * nz;
+        const double ux = wx - wn * nx, uy = wy - wn * ny, uz = wz - wn * nz;
+        const double fr = rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n,
+                                                    t.inertia_eff[p] * inv_dt);
+        fx[k] = f_n * nx + ftx;
+        fy[k] = f_n * ny + fty;
+        fz[k] = f_n * nz + ftz;
+        // The tangential force acts at -R_i n on i and, reversed, at +R_j n on j.
+        const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+        tix[k] = -ri * cx + fr * ux;
+        tiy[k] = -ri * cy + fr * uy;
+        tiz[k] = -ri * cz + fr * uz;
+        tjx[k] = -rj * cx - fr * ux;
+        tjy[k] = -rj * cy - fr * uy;
+        tjz[k] = -rj * cz - fr * uz;
+    }
+}
+
+}  // namespace tumbler
