@@ -1,0 +1,375 @@
+"""Throughput of the tumbler engine on the paper's drum: particle-steps per second.
+
+The paper's drum (D = 7 cm, 50 % fill, radii 1.0 / 1.5 mm, 50 % small-bead volume fraction,
+k_n = 6e4 N/m, dt = 1e-6 s, 15 rpm, the paper's contact preset incl. rolling resistance
+r0 = 2.5e-5 m), filled, settled and rotating, timed over ``--steps`` steps (default 20000),
+``--repeats`` times in a row (default 3; the median is reported), for N = 4.4k (L = 2.5 cm) and
+longer drums of 17k, 70k and 280k beads, with 1 and 2 engine threads.
+
+Preparation (see benchmarks/drum_beds.py): the beds are prepared ONCE at a soft k_n = 600 N/m
+(dt = 1e-5 s: filled, settled, rotated 1 s) and cached under benchmarks/cache/; the longer drums
+replicate the 2.5 cm slab along the periodic axis. Each case then switches to k_n = 6e4 N/m and
+dt = 1e-6 s and runs ``--warmup`` untimed steps (default 3000) before the timed part.
+
+Each case runs in its own subprocess, so that its peak memory can be measured (VmHWM of the
+process, reset after the imports and the bed are loaded). The time per step is split into phases
+only if the engine exposes phase timers (``sim._engine.phase_times()`` or similar); the current
+engine does not, which the output says.
+
+Examples:
+    PYTHONPATH=python python benchmarks/drum_throughput.py                  # 4.4k, 17k, 70k
+    PYTHONPATH=python python benchmarks/drum_throughput.py --sizes 280k --repeats 1
+    PYTHONPATH=python python benchmarks/drum_throughput.py --sizes tiny --steps 200 --repeats 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import drum_beds  # noqa: E402
+
+#: The paper's q(t) run (SPEC / issue 5): 4420 beads, 35 s of drum time at dt ~ 1.2e-6 s.
+PAPER_RUN_N = 4420
+PAPER_RUN_TIME = 35.0
+PAPER_RUN_DT = 1.2e-6
+PAPER_RUN_PSTEPS = PAPER_RUN_N * PAPER_RUN_TIME / PAPER_RUN_DT
+
+#: A few hundred beads in a 3 cm x 1 cm drum: for smoke tests only (not the paper's drum).
+TINY = {"diameter": 0.03, "length": 0.01, "settle_max": 0.15, "rotate": 0.05}
+DEFAULT_SIZES = "4.4k,17k,70k"
+PHASE_NAMES = ("phase_times", "phase_timers", "timers", "profile", "timings")
+
+
+# ----------------------------------------------------------------------------- memory
+def _status_kb(key: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(key + ":"):
+                return int(line.split()[1])
+    return -1
+
+
+def _reset_peak_rss() -> bool:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _engine_bytes(sim, threads: int, pairs: int) -> dict:
+    """Bytes of the engine arrays we know of (views exposed to numpy plus the neighbour list)."""
+    e = sim._engine
+    views = [
+        e.positions,
+        e.velocities,
+        e.angular_velocities,
+        e.forces,
+        e.torques,
+        e.radii,
+        e.masses,
+        e.species,
+        e.images,
+        e.wall_springs,
+    ]
+    state = sum(int(v.nbytes) for v in views)
+    state += 2 * 3 * 8 * sim.n_particles  # end-wall springs (allocated, unused on a periodic axis)
+    state += 8 * sim.n_particles  # inverse inertia
+    verlet = pairs * (4 + 3 * 8) + 4 * (sim.n_particles + 1)  # partners, pair coefficients, rows
+    workers = (threads * 6 * 8 * sim.n_particles) if threads > 1 else 0
+    return {"state": state, "verlet": verlet, "worker_buffers": workers}
+
+
+# ----------------------------------------------------------------------------- phases
+def _phase_reader(engine):
+    """A function returning the engine's cumulative phase times {name: seconds}, or None."""
+    for name in PHASE_NAMES:
+        attr = getattr(engine, name, None)
+        if attr is None:
+            continue
+
+        def read(attr=attr):
+            value = attr() if callable(attr) else attr
+            return {str(k): float(v) for k, v in dict(value).items()}
+
+        try:
+            read()
+        except (TypeError, ValueError):
+            continue
+        return read
+    return None
+
+
+# ----------------------------------------------------------------------------- one case
+def _bed_for(size: str, cache: Path):
+    if size == "tiny":
+        return drum_beds.prepare_slab(cache / "tiny_soft.npz", verbose=False, **TINY)
+    slab = drum_beds.prepare_slab(cache / "slab_soft.npz", verbose=False)
+    return drum_beds.replicate(slab, drum_beds.SIZES[size])
+
+
+def run_case(size: str, threads: int, steps: int, repeats: int, warmup: int, cache: Path) -> dict:
+    """Time one (size, threads) case in this process; returns a JSON-able dict."""
+    gc.collect()
+    rss0 = _status_kb("VmRSS")
+    bed = _bed_for(size, cache)
+    sim = drum_beds.make_simulation(bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, threads)
+    n = sim.n_particles
+    length, note = bed.length, bed.note
+    del bed
+    gc.collect()
+    peak_reset = _reset_peak_rss()
+    t0 = time.perf_counter()
+    drum_beds.stiffen(sim, warmup)
+    warmup_wall = time.perf_counter() - t0
+    read_phases = _phase_reader(sim._engine)
+    rates, walls, builds, phases = [], [], [], []
+    for _ in range(repeats):
+        b0 = sim._engine.neighbor_builds
+        p0 = read_phases() if read_phases else None
+        t0 = time.perf_counter()
+        sim.step(steps)
+        wall = time.perf_counter() - t0
+        walls.append(wall)
+        rates.append(n * steps / wall)
+        builds.append(sim._engine.neighbor_builds - b0)
+        if read_phases:
+            p1 = read_phases()
+            phases.append({k: (p1[k] - p0.get(k, 0.0)) / steps for k in p1})
+    hwm = _status_kb("VmHWM")
+    pairs = len(sim.neighbor_pairs())
+    contacts = len(sim.contact_pairs())
+    med = statistics.median(rates)
+    phase_median = (
+        {k: statistics.median(p[k] for p in phases) for k in phases[0]} if phases else None
+    )
+    return {
+        "size": size,
+        "n_particles": n,
+        "drum_length": length,
+        "threads": threads,
+        "steps": steps,
+        "repeats": repeats,
+        "warmup_steps": warmup,
+        "warmup_wall_s": warmup_wall,
+        "dt": sim.dt,
+        "k_n": sim.contact.k_n,
+        "rolling_r0": sim.contact.rolling_r0,
+        "rates": rates,
+        "wall_s": walls,
+        "median_rate": med,
+        "min_rate": min(rates),
+        "max_rate": max(rates),
+        "ns_per_particle_step": 1e9 / med,
+        "neighbor_builds": builds,
+        "steps_per_build": steps * repeats / max(1, sum(builds)),
+        "verlet_pairs": pairs,
+        "contacts": contacts,
+        "phase_seconds_per_step": phase_median,
+        "phases_available": read_phases is not None,
+        "peak_rss_bytes_per_particle": (hwm - rss0) * 1024 / n if peak_reset else None,
+        "engine_bytes_per_particle": {
+            k: v / n for k, v in _engine_bytes(sim, threads, pairs).items()
+        },
+        "loadavg_after": os.getloadavg(),
+        "bed": note,
+    }
+
+
+# ----------------------------------------------------------------------------- driver
+def _machine() -> dict:
+    info = {"platform": platform.platform(), "python": sys.version.split()[0]}
+    info["nproc"] = os.cpu_count()
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
+        for line in out.splitlines():
+            if line.startswith(("Model name", "L2 cache", "L3 cache", "CPU(s)")):
+                k, v = line.split(":", 1)
+                info[k.strip()] = v.strip()
+    except OSError:
+        pass
+    return info
+
+
+def _run_in_subprocess(args: argparse.Namespace, size: str, threads: int) -> dict:
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--_case",
+        f"{size}:{threads}",
+        "--steps",
+        str(args.steps),
+        "--repeats",
+        str(args.repeats),
+        "--warmup",
+        str(args.warmup),
+        "--cache-dir",
+        str(args.cache_dir),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"case {size}/{threads} failed:\n{proc.stdout}\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def table(results: list[dict]) -> str:
+    head = (
+        f"{'N':>7} {'thr':>3} {'median p-steps/s':>16} {'min':>9} {'max':>9} "
+        f"{'ns/p-step':>9} {'steps/rebuild':>13} {'peak RSS B/p':>12} {'arrays B/p':>10}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in results:
+        rss = r["peak_rss_bytes_per_particle"]
+        arrays = sum(r["engine_bytes_per_particle"].values())
+        lines.append(
+            f"{r['n_particles']:>7} {r['threads']:>3} {_fmt(r['median_rate']):>16} "
+            f"{_fmt(r['min_rate']):>9} {_fmt(r['max_rate']):>9} "
+            f"{r['ns_per_particle_step']:>9.1f} {r['steps_per_build']:>13.1f} "
+            f"{'n/a' if rss is None else f'{rss:.0f}':>12} {arrays:>10.0f}"
+        )
+    return "\n".join(lines)
+
+
+def summary(results: list[dict]) -> dict:
+    out: dict = {"paper_qt_run_particle_steps": PAPER_RUN_PSTEPS, "projected_paper_qt_run_h": {}}
+    for r in results:
+        if r["size"] == "4.4k":
+            out["projected_paper_qt_run_h"][str(r["threads"])] = (
+                PAPER_RUN_PSTEPS / r["median_rate"] / 3600.0
+            )
+    by_thr: dict[int, dict[str, float]] = {}
+    for r in results:
+        by_thr.setdefault(r["threads"], {})[r["size"]] = r["ns_per_particle_step"]
+    scaling = {}
+    for thr, d in by_thr.items():
+        if "4.4k" in d:
+            scaling[str(thr)] = {k: v / d["4.4k"] for k, v in d.items()}
+    out["cost_per_particle_step_relative_to_4.4k"] = scaling
+    speedup = {}
+    rates = {(r["size"], r["threads"]): r["median_rate"] for r in results}
+    for (size, thr), rate in rates.items():
+        if thr != 1 and (size, 1) in rates:
+            speedup[f"{size}:{thr}"] = rate / rates[(size, 1)]
+    out["thread_speedup"] = speedup
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--sizes", default=DEFAULT_SIZES, help="comma list of 4.4k,17k,70k,280k,tiny")
+    p.add_argument("--threads", default="1,2", help="comma list of engine thread counts")
+    p.add_argument("--steps", type=int, default=20000, help="timed steps per repeat")
+    p.add_argument("--repeats", type=int, default=3, help="timed repeats (median reported)")
+    p.add_argument("--warmup", type=int, default=3000, help="untimed steps at k_n = 6e4 first")
+    p.add_argument("--json", type=Path, default=HERE / "results" / "drum_throughput.json")
+    p.add_argument("--cache-dir", type=Path, default=drum_beds.CACHE)
+    p.add_argument("--_case", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.steps < 1 or args.repeats < 1 or args.warmup < 0:
+        p.error("--steps and --repeats must be >= 1, --warmup >= 0")
+
+    if args._case:
+        size, thr = args._case.split(":")
+        res = run_case(size, int(thr), args.steps, args.repeats, args.warmup, args.cache_dir)
+        print(json.dumps(res))
+        return 0
+
+    sizes = [s.strip() for s in args.sizes.split(",") if s.strip()]
+    for s in sizes:
+        if s != "tiny" and s not in drum_beds.SIZES:
+            p.error(f"unknown size {s!r}; choose from {', '.join(drum_beds.SIZES)}, tiny")
+    threads = [int(t) for t in args.threads.split(",")]
+    t_start = time.perf_counter()
+    # prepare (or load) the cached soft beds once, in this process
+    for s in sorted(set(sizes)):
+        bed = _bed_for(s, args.cache_dir)
+        print(f"# bed {s}: {bed.n} beads, L = {bed.length * 100:.1f} cm", flush=True)
+    print(
+        f"# preparation: soft k_n = {drum_beds.K_N_SOFT} N/m at dt = {drum_beds.DT_SOFT} s, "
+        f"cached in {args.cache_dir}; longer drums replicate the 2.5 cm slab along z.\n"
+        f"# timed: k_n = {drum_beds.K_N_PAPER} N/m, dt = {drum_beds.DT_PAPER} s, 15 rpm, "
+        f"after {args.warmup} untimed steps; {args.repeats} x {args.steps} steps per case",
+        flush=True,
+    )
+    results = []
+    for s in sizes:
+        for t in threads:
+            r = _run_in_subprocess(args, s, t)
+            results.append(r)
+            print(
+                f"# {s} threads={t}: median {_fmt(r['median_rate'])} p-steps/s "
+                f"(runs: {', '.join(_fmt(x) for x in r['rates'])})",
+                flush=True,
+            )
+    print()
+    print(table(results))
+    phases = [r for r in results if r["phase_seconds_per_step"]]
+    if phases:
+        print("\ntime per step by phase [us]:")
+        for r in phases:
+            parts = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in r["phase_seconds_per_step"].items())
+            print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
+    else:
+        print(
+            "\nphases: the engine exposes no phase timers (checked sim._engine for "
+            f"{', '.join(PHASE_NAMES)}); only totals are reported (see docs/performance.md "
+            "for a perf profile)."
+        )
+    summ = summary(results)
+    for thr, hours in summ["projected_paper_qt_run_h"].items():
+        print(
+            f"projected paper q(t) run ({PAPER_RUN_N} beads, {PAPER_RUN_TIME} s at dt = "
+            f"{PAPER_RUN_DT} s, {PAPER_RUN_PSTEPS:.3g} p-steps), {thr} thread(s): {hours:.2f} h"
+        )
+    for thr, d in summ["cost_per_particle_step_relative_to_4.4k"].items():
+        rel = ", ".join(f"{k} {v:.2f}" for k, v in d.items())
+        print(f"cost per particle-step relative to 4.4k, {thr} thread(s): {rel}")
+    for key, v in summ["thread_speedup"].items():
+        print(f"thread speed-up {key} vs 1: {v:.2f}")
+    print(
+        "peak RSS B/p: growth of the process's peak resident memory from before the Simulation "
+        "was built, per particle; arrays B/p: the engine arrays we can account for (state, "
+        "Verlet list with pair coefficients, per-thread force buffers)."
+    )
+    doc = {
+        "benchmark": "drum_throughput",
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "machine": _machine(),
+        "settings": {
+            "steps": args.steps,
+            "repeats": args.repeats,
+            "warmup": args.warmup,
+            "preparation": (
+                f"soft k_n = {drum_beds.K_N_SOFT} N/m, dt = {drum_beds.DT_SOFT} s; replicated "
+                "along z for the longer drums; timed at k_n = 6e4 N/m, dt = 1e-6 s"
+            ),
+        },
+        "results": results,
+        "summary": summ,
+        "total_wall_s": time.perf_counter() - t_start,
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(doc, indent=2))
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
