@@ -172,6 +172,19 @@ void export_engine(py::module_& m) {
         .def_property_readonly("gravity", [](const Engine& e) { return vec(e.gravity()); })
         .def_property_readonly("contact", [](const Engine& e) { return e.contact(); })
         .def_property_readonly("neighbor_builds", &Engine::neighbor_builds)
+        .def("phase_times",
+             [](const Engine& e) {
+                 const auto& p = e.phase_times();
+                 py::dict d;
+                 d["kick_drift"] = p.kick_drift;
+                 d["neighbor"] = p.neighbor;
+                 d["pair_forces"] = p.pair_forces;
+                 d["walls"] = p.walls;
+                 d["steps"] = p.steps;
+                 return d;
+             },
+             "Seconds per step-loop phase since the last reset (worker 0's clock).")
+        .def("reset_phase_times", &Engine::reset_phase_times)
         .def("contact_time", &Engine::contact_time)
         .def("max_safe_dt", &Engine::max_safe_dt)
         .def("kinetic_energy", &Engine::kinetic_energy)

@@ -93,6 +93,17 @@ public:
     SharedArray<double>& cylinder_springs() { return cylinder_spring_; }
     SharedArray<double>& end_wall_springs(int side) { return end_spring_[side]; }
     std::int64_t neighbor_builds() const { return verlet_.builds(); }
+    //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
+    //! by worker 0 (waits at barriers included in the phase that waits).
+    struct PhaseTimes {
+        double kick_drift = 0.0;     //!< half kick, drift, displacement check
+        double neighbor = 0.0;       //!< Verlet list rebuilds
+        double pair_forces = 0.0;    //!< particle-particle contacts
+        double walls = 0.0;          //!< merging worker buffers, walls, gravity, second half kick
+        std::int64_t steps = 0;
+    };
+    const PhaseTimes& phase_times() const { return phase_times_; }
+    void reset_phase_times() { phase_times_ = PhaseTimes{}; }
 
 private:
     void invalidate() { forces_valid_ = false; list_valid_ = false; }
@@ -136,6 +147,7 @@ private:
         ContactBatch contacts;  // this worker's touching pairs of the current step
     };
     std::vector<Worker> workers_;
+    PhaseTimes phase_times_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;
     bool dt_automatic_ = true;

@@ -4,6 +4,7 @@
 //! buffers that are summed in a fixed order, so a run is bitwise reproducible for a given
 //! thread count.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -18,6 +19,13 @@
 namespace tumbler {
 
 namespace {
+double seconds_since(std::chrono::steady_clock::time_point& mark) {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - mark).count();
+    mark = now;
+    return s;
+}
+
 int worker_index() {
 #ifdef TUMBLER_HAVE_OPENMP
     return omp_get_thread_num();
@@ -121,25 +129,32 @@ void Engine::step(std::int64_t n) {
 #pragma omp parallel num_threads(workers) if (workers > 1)
     {
         const int t = worker_index();
+        PhaseTimes& clock = phase_times_;
+        auto mark = std::chrono::steady_clock::now();
         for (std::int64_t s = 0; s < n; ++s) {
             kick_drift(t);
 #pragma omp barrier
+            if (t == 0) clock.kick_drift += seconds_since(mark);
 #pragma omp single
             {
                 bool rebuild = false;
                 for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
                 if (rebuild) rebuild_list();
             }
+            if (t == 0) clock.neighbor += seconds_since(mark);
             pair_forces(t);
 #pragma omp barrier
+            if (t == 0) clock.pair_forces += seconds_since(mark);
             finish_forces(t, true);
 #pragma omp barrier
 #pragma omp single
             {
                 time_ += dt_;
                 ++step_;
+                ++clock.steps;
                 failed = merge_thread_reports(&bad);
             }
+            if (t == 0) clock.walls += seconds_since(mark);
             if (failed) break;
         }
     }
@@ -258,11 +273,15 @@ void Engine::finish_forces(int t, bool kick) {
         const double ri = radius[i];
         const std::int32_t ii = static_cast<std::int32_t>(i);
         if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
-        wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
-        wc.inertia_eff = 1.0 / inv_inertia[i];
+        // Wall coefficients are needed only on contact: most particles touch no wall.
+        const auto wall_coefficients = [&] {
+            wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
+            wc.inertia_eff = 1.0 / inv_inertia[i];
+        };
         ContactKinematics c;
         Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
         if (cylinder_.contact(xi, vi, wi, ri, c)) {
+            wall_coefficients();
             note_overlap(c.overlap, ri, limit, ii, -1, w.worst_overlap, w.worst_i, w.worst_j);
             Vec3 s = spring;
             const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
@@ -277,6 +296,7 @@ void Engine::finish_forces(int t, bool kick) {
             for (int side = 0; side < 2; ++side) {
                 Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
                 if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
+                    wall_coefficients();
                     note_overlap(c.overlap, ri, limit, ii, -2 - side, w.worst_overlap, w.worst_i,
                                  w.worst_j);
                     Vec3 s = es;
