@@ -64,7 +64,14 @@ def test_contact_params_are_copied_and_changeable(two):
 
 def test_paper_preset_values():
     p = tumbler.ContactParams.paper()
-    assert (p.k_n, p.e_pp, p.e_pw, p.mu, p.mu_wall, p.rolling_r0) == (6e4, 0.831, 0.97, 0.19, 0.6, 2.5e-5)
+    assert (p.k_n, p.e_pp, p.e_pw, p.mu, p.mu_wall, p.rolling_r0) == (
+        6e4,
+        0.831,
+        0.97,
+        0.19,
+        0.6,
+        2.5e-5,
+    )
 
 
 def test_drum_units():
@@ -90,7 +97,9 @@ def test_bitwise_deterministic(make_sim, rng):
         for i in range(1, 40):
             if np.all(np.linalg.norm(x[keep] - x[i], axis=1) > 2.2e-3):
                 keep.append(i)
-        sim.add_particles(x[keep], np.full(len(keep), 1e-3), velocities=r.normal(0, 0.1, (len(keep), 3)))
+        sim.add_particles(
+            x[keep], np.full(len(keep), 1e-3), velocities=r.normal(0, 0.1, (len(keep), 3))
+        )
         sim.step(3000)
         return np.array(sim.positions), np.array(sim.angular_velocities)
 

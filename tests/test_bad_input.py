@@ -167,5 +167,7 @@ def test_particle_leaving_drum_is_reported(make_sim):
     params.k_n = 1.0  # far too soft: the wall cannot hold it
     sim = make_sim(contact=params, max_overlap_fraction=0.99)
     sim.add_particles([[0.03, 0, 0]], [1e-3], velocities=[[50.0, 0, 0]])
-    with pytest.raises(tumbler.SimulationError, match="particle 0 (left the drum|overlaps the cylinder)"):
+    with pytest.raises(
+        tumbler.SimulationError, match="particle 0 (left the drum|overlaps the cylinder)"
+    ):
         sim.run(0.01)

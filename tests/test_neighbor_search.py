@@ -13,7 +13,7 @@ def brute_force_pairs(x: np.ndarray, r: np.ndarray, length: float, extra: float)
     d[..., 2] -= length * np.round(d[..., 2] / length)
     dist = np.sqrt((d**2).sum(-1))
     i, j = np.nonzero(dist < r[:, None] + r[None, :] + extra)
-    return {(a, b) for a, b in zip(i.tolist(), j.tolist()) if a < b}
+    return {(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True) if a < b}
 
 
 def random_bed(rng, n: int, radius: float, length: float, r_min: float, r_max: float):
@@ -34,7 +34,9 @@ def random_bed(rng, n: int, radius: float, length: float, r_min: float, r_max: f
     ],
 )
 def test_verlet_pairs_equal_brute_force(rng, n, length, r_min, r_max):
-    sim = tumbler.Simulation(tumbler.Drum(0.07, length), gravity=(0, 0, 0), max_overlap_fraction=0.99)
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.07, length), gravity=(0, 0, 0), max_overlap_fraction=0.99
+    )
     x, r = random_bed(rng, n, 0.035, length, r_min, r_max)
     # keep only particles that do not overlap by more than the engine accepts
     keep = np.ones(n, bool)
@@ -62,7 +64,8 @@ def test_pairs_stay_complete_while_particles_move(rng):
     x, r = random_bed(rng, 400, 0.015, 0.012, 0.5e-3, 1.0e-3)
     keep = np.ones(len(r), bool)
     for a, b in sorted(brute_force_pairs(x, r, 0.012, 0.0)):
-        keep[b] &= not keep[a] or False
+        if keep[a]:
+            keep[b] = False  # drop one of each touching pair
     sim.add_particles(x[keep], r[keep], velocities=rng.normal(0, 0.2, (keep.sum(), 3)))
     builds = sim._engine.neighbor_builds
     for _ in range(5):

@@ -38,9 +38,10 @@ const double* rows_of(const py::object& obj, std::size_t n, std::size_t cols, co
     if (obj.is_none()) return nullptr;
     holder = DoubleArray::ensure(obj);
     if (!holder) throw py::type_error(std::string(name) + " must be an array of numbers");
-    const bool ok = cols == 1 ? (holder.ndim() == 1 && static_cast<std::size_t>(holder.shape(0)) == n)
-                              : (holder.ndim() == 2 && static_cast<std::size_t>(holder.shape(0)) == n &&
-                                 static_cast<std::size_t>(holder.shape(1)) == cols);
+    const bool ok = cols == 1
+                        ? (holder.ndim() == 1 && static_cast<std::size_t>(holder.shape(0)) == n)
+                        : (holder.ndim() == 2 && static_cast<std::size_t>(holder.shape(0)) == n &&
+                           static_cast<std::size_t>(holder.shape(1)) == cols);
     if (!ok) {
         throw py::value_error(std::string(name) + " must have shape (" + std::to_string(n) +
                               (cols == 1 ? ",)" : ", " + std::to_string(cols) + ")"));
@@ -81,7 +82,8 @@ void set_rows(Engine& e, const py::object& values, SharedArray<double>& target, 
     if (data == nullptr) throw py::type_error(std::string(name) + " must not be None");
     for (std::size_t k = 0; k < 3 * e.state().n; ++k) {
         if (!std::isfinite(data[k])) {
-            throw py::value_error(std::string(name) + "[" + std::to_string(k / 3) + "] must be finite");
+            throw py::value_error(std::string(name) + "[" + std::to_string(k / 3) +
+                                  "] must be finite");
         }
     }
     std::copy(data, data + 3 * e.state().n, target.data());
@@ -100,7 +102,8 @@ void export_engine(py::module_& m) {
                          double dt_fraction, double max_overlap_fraction, int threads) {
                  DrumGeometry d{radius, length, omega, end_walls};
                  EngineOptions o{skin, dt_fraction, max_overlap_fraction, threads};
-                 return std::make_unique<Engine>(d, contact, Vec3(gravity[0], gravity[1], gravity[2]), o);
+                 return std::make_unique<Engine>(d, contact,
+                                                 Vec3(gravity[0], gravity[1], gravity[2]), o);
              }),
              py::arg("radius"), py::arg("length"), py::arg("omega"), py::arg("end_walls"),
              py::arg("contact"), py::arg("gravity"), py::arg("skin") = -1.0,
@@ -120,8 +123,11 @@ void export_engine(py::module_& m) {
                 const double* d = rows_of(density, n, 1, "density", d_holder);
                 const double* v = rows_of(velocities, n, 3, "velocities", v_holder);
                 const double* w = rows_of(angular_velocities, n, 3, "angular_velocities", w_holder);
-                if (x == nullptr || d == nullptr) throw py::type_error("positions and density are required");
-                auto s = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(species);
+                if (x == nullptr || d == nullptr)
+                    throw py::type_error("positions and density are required");
+                auto s =
+                    py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(
+                        species);
                 if (!s || s.ndim() != 1 || static_cast<std::size_t>(s.shape(0)) != n)
                     throw py::value_error("species must have shape (" + std::to_string(n) + ",)");
                 e.add_particles(n, x, r_holder.data(), s.data(), d, v, w);
@@ -133,25 +139,32 @@ void export_engine(py::module_& m) {
         .def("set_dt", &Engine::set_dt)
         .def("use_automatic_dt", &Engine::use_automatic_dt)
         .def("set_omega", &Engine::set_omega)
-        .def("set_gravity", [](Engine& e, std::array<double, 3> g) { e.set_gravity(Vec3(g[0], g[1], g[2])); })
+        .def("set_gravity",
+             [](Engine& e, std::array<double, 3> g) { e.set_gravity(Vec3(g[0], g[1], g[2])); })
         .def("set_time", &Engine::set_time)
-        .def("set_velocities", [](Engine& e, const py::object& v) {
-            set_rows(e, v, e.mutable_state().velocity, "velocities");
-        })
-        .def("set_angular_velocities", [](Engine& e, const py::object& w) {
-            set_rows(e, w, e.mutable_state().angular_velocity, "angular_velocities");
-        })
+        .def("set_velocities",
+             [](Engine& e, const py::object& v) {
+                 set_rows(e, v, e.mutable_state().velocity, "velocities");
+             })
+        .def("set_angular_velocities",
+             [](Engine& e, const py::object& w) {
+                 set_rows(e, w, e.mutable_state().angular_velocity, "angular_velocities");
+             })
         .def("set_wall_springs",
-             [](Engine& e, const py::object& cylinder, const py::object& end0, const py::object& end1) {
+             [](Engine& e, const py::object& cylinder, const py::object& end0,
+                const py::object& end1) {
                  set_rows(e, cylinder, e.cylinder_springs(), "cylinder wall springs");
                  set_rows(e, end0, e.end_wall_springs(0), "end wall springs (z = -L/2)");
                  set_rows(e, end1, e.end_wall_springs(1), "end wall springs (z = +L/2)");
              })
         .def("set_images",
              [](Engine& e, const py::object& images) {
-                 auto a = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(images);
+                 auto a =
+                     py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(
+                         images);
                  if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
-                     throw py::value_error("images must have shape (" + std::to_string(e.state().n) + ",)");
+                     throw py::value_error("images must have shape (" +
+                                           std::to_string(e.state().n) + ",)");
                  std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().image.data());
              })
         .def("restore_forces",
@@ -172,18 +185,19 @@ void export_engine(py::module_& m) {
         .def_property_readonly("gravity", [](const Engine& e) { return vec(e.gravity()); })
         .def_property_readonly("contact", [](const Engine& e) { return e.contact(); })
         .def_property_readonly("neighbor_builds", &Engine::neighbor_builds)
-        .def("phase_times",
-             [](const Engine& e) {
-                 const auto& p = e.phase_times();
-                 py::dict d;
-                 d["kick_drift"] = p.kick_drift;
-                 d["neighbor"] = p.neighbor;
-                 d["pair_forces"] = p.pair_forces;
-                 d["walls"] = p.walls;
-                 d["steps"] = p.steps;
-                 return d;
-             },
-             "Seconds per step-loop phase since the last reset (worker 0's clock).")
+        .def(
+            "phase_times",
+            [](const Engine& e) {
+                const auto& p = e.phase_times();
+                py::dict d;
+                d["kick_drift"] = p.kick_drift;
+                d["neighbor"] = p.neighbor;
+                d["pair_forces"] = p.pair_forces;
+                d["walls"] = p.walls;
+                d["steps"] = p.steps;
+                return d;
+            },
+            "Seconds per step-loop phase since the last reset (worker 0's clock).")
         .def("reset_phase_times", &Engine::reset_phase_times)
         .def("contact_time", &Engine::contact_time)
         .def("max_safe_dt", &Engine::max_safe_dt)
@@ -194,17 +208,27 @@ void export_engine(py::module_& m) {
         .def("angular_momentum", [](const Engine& e) { return vec(e.angular_momentum()); })
         .def("neighbor_pairs", [](Engine& e) { return pairs_array(e.neighbor_pairs()); })
         .def("contact_pairs", [](Engine& e) { return pairs_array(e.contact_pairs()); })
-        .def_property_readonly("positions", [](const Engine& e) { return view(e.state().position, e.state().n, 3); })
-        .def_property_readonly("velocities", [](const Engine& e) { return view(e.state().velocity, e.state().n, 3); })
-        .def_property_readonly("angular_velocities",
-                               [](const Engine& e) { return view(e.state().angular_velocity, e.state().n, 3); })
-        .def_property_readonly("forces", [](const Engine& e) { return view(e.state().force, e.state().n, 3); })
-        .def_property_readonly("torques", [](const Engine& e) { return view(e.state().torque, e.state().n, 3); })
-        .def_property_readonly("radii", [](const Engine& e) { return view(e.state().radius, e.state().n, 1); })
-        .def_property_readonly("masses", [](const Engine& e) { return view(e.state().mass, e.state().n, 1); })
-        .def_property_readonly("species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
-        .def_property_readonly("images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
-        .def_property_readonly("wall_springs", [](Engine& e) { return view(e.cylinder_springs(), e.state().n, 3); })
+        .def_property_readonly(
+            "positions", [](const Engine& e) { return view(e.state().position, e.state().n, 3); })
+        .def_property_readonly(
+            "velocities", [](const Engine& e) { return view(e.state().velocity, e.state().n, 3); })
+        .def_property_readonly(
+            "angular_velocities",
+            [](const Engine& e) { return view(e.state().angular_velocity, e.state().n, 3); })
+        .def_property_readonly(
+            "forces", [](const Engine& e) { return view(e.state().force, e.state().n, 3); })
+        .def_property_readonly(
+            "torques", [](const Engine& e) { return view(e.state().torque, e.state().n, 3); })
+        .def_property_readonly(
+            "radii", [](const Engine& e) { return view(e.state().radius, e.state().n, 1); })
+        .def_property_readonly("masses",
+                               [](const Engine& e) { return view(e.state().mass, e.state().n, 1); })
+        .def_property_readonly(
+            "species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
+        .def_property_readonly(
+            "images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
+        .def_property_readonly("wall_springs",
+                               [](Engine& e) { return view(e.cylinder_springs(), e.state().n, 3); })
         .def_property_readonly("end_wall_springs", [](Engine& e) {
             return py::make_tuple(view(e.end_wall_springs(0), e.state().n, 3),
                                   view(e.end_wall_springs(1), e.state().n, 3));

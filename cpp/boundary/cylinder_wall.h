@@ -12,7 +12,8 @@ struct CylinderWall {
     double omega = 0.0;   //!< angular velocity about +z [rad/s]; > 0 counter-clockwise from +z
 
     //! Kinematics of sphere (x, v, w, R) against the wall; false if they do not touch.
-    bool contact(const Vec3& x, const Vec3& v, const Vec3& w, double r, ContactKinematics& c) const {
+    bool contact(const Vec3& x, const Vec3& v, const Vec3& w, double r,
+                 ContactKinematics& c) const {
         const double rho2 = x[0] * x[0] + x[1] * x[1];
         const double reach = radius - r;
         if (rho2 <= reach * reach) return false;

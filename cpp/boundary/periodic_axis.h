@@ -6,8 +6,8 @@
 namespace tumbler {
 
 struct Axis {
-    double length = 0.0;    //!< drum length L [m]
-    bool periodic = true;   //!< false: flat end walls instead
+    double length = 0.0;   //!< drum length L [m]
+    bool periodic = true;  //!< false: flat end walls instead
 
     //! Minimum-image separation along z; valid for |dz| < L (positions are kept wrapped).
     double minimum_image(double dz) const {

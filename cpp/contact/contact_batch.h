@@ -60,7 +60,8 @@ inline void evaluate_particle_contacts(ContactBatch& b, const double* v, const d
         const double nx = dx[k] * inv, ny = dy[k] * inv, nz = dz[k] * inv;
         const double overlap = ri + rj - dist;
         ratio[k] = overlap / (ri < rj ? ri : rj);
-        // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x n
+        // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x
+        // n
         const double sx = ri * w[3 * i] + rj * w[3 * j];
         const double sy = ri * w[3 * i + 1] + rj * w[3 * j + 1];
         const double sz = ri * w[3 * i + 2] + rj * w[3 * j + 2];
@@ -71,7 +72,8 @@ inline void evaluate_particle_contacts(ContactBatch& b, const double* v, const d
         const double f_n = normal_force(k_n, t.gamma_n[p], overlap, vn);
         // Tangential: viscous friction capped by Coulomb (paper eq. 2).
         const double tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
-        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, t.gamma_s[p], mu * f_n);
+        const double ft =
+            viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, t.gamma_s[p], mu * f_n);
         const double ftx = ft * tx, fty = ft * ty, ftz = ft * tz;
         // Rolling resistance on the relative angular velocity perpendicular to n.
         const double wx = w[3 * i] - w[3 * j], wy = w[3 * i + 1] - w[3 * j + 1];

@@ -18,17 +18,18 @@ struct PairCoefficients {
 
 //! Output of one contact evaluation, as felt by particle i.
 struct ContactResult {
-    Vec3 force;         //!< total force on i [N]
-    Vec3 torque;        //!< torque on i about its centre [N m]
-    Vec3 tangential;    //!< tangential force on i [N]; the partner's lever arm needs it
-    Vec3 rolling;       //!< rolling-resistance torque on i [N m]; the partner gets minus this
-    double normal;      //!< normal force magnitude [N]
+    Vec3 force;       //!< total force on i [N]
+    Vec3 torque;      //!< torque on i about its centre [N m]
+    Vec3 tangential;  //!< tangential force on i [N]; the partner's lever arm needs it
+    Vec3 rolling;     //!< rolling-resistance torque on i [N m]; the partner gets minus this
+    double normal;    //!< normal force magnitude [N]
 };
 
 //! Particle-particle: spring-dashpot + viscous Coulomb friction + rolling resistance.
 //! Torque on j is  -R_j/R_i * (tangential torque on i) - rolling; see force_loop in the engine.
-inline ContactResult particle_particle_contact(const ContactKinematics& c, const PairCoefficients& p,
-                                               double gamma_s, double radius_i, double dt) {
+inline ContactResult particle_particle_contact(const ContactKinematics& c,
+                                               const PairCoefficients& p, double gamma_s,
+                                               double radius_i, double dt) {
     ContactResult r;
     r.normal = normal_force(p.k_n, p.gamma_n, c.overlap, c.v_rel.dot(c.n));
     r.tangential = viscous_coulomb_friction(tangential_part(c.v_rel, c.n), gamma_s, p.mu, r.normal);

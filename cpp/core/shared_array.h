@@ -11,7 +11,7 @@ namespace tumbler {
 
 template <class T>
 class SharedArray {
-public:
+  public:
     SharedArray() = default;
     explicit SharedArray(std::size_t size, T fill = T{})
         : data_(new T[size > 0 ? size : 1], std::default_delete<T[]>()), size_(size) {
@@ -30,7 +30,7 @@ public:
     std::size_t size() const { return size_; }
     const std::shared_ptr<T>& owner() const { return data_; }
 
-private:
+  private:
     std::shared_ptr<T> data_;
     std::size_t size_ = 0;
 };

@@ -33,8 +33,10 @@ std::string fmt(double v) {
 Engine::Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec3& gravity,
                const EngineOptions& options)
     : drum_(drum), contact_(contact), gravity_(gravity), options_(options) {
-    require(std::isfinite(drum.radius) && drum.radius > 0.0, "drum radius must be finite and > 0 [m]");
-    require(std::isfinite(drum.length) && drum.length > 0.0, "drum length must be finite and > 0 [m]");
+    require(std::isfinite(drum.radius) && drum.radius > 0.0,
+            "drum radius must be finite and > 0 [m]");
+    require(std::isfinite(drum.length) && drum.length > 0.0,
+            "drum length must be finite and > 0 [m]");
     require(std::isfinite(drum.omega), "drum omega must be finite [rad/s]");
     require(finite3(gravity.data()), "gravity must be finite [m/s^2]");
     require(std::isfinite(options.skin), "skin must be finite [m] (negative: automatic)");
@@ -78,7 +80,8 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
                 "density" + at + " = " + fmt(density[k]) + " must be finite and > 0 [kg/m^3]");
         const double* x = position + 3 * k;
         require(finite3(x), "positions" + at + " must be finite");
-        require(velocity == nullptr || finite3(velocity + 3 * k), "velocities" + at + " must be finite");
+        require(velocity == nullptr || finite3(velocity + 3 * k),
+                "velocities" + at + " must be finite");
         require(angular_velocity == nullptr || finite3(angular_velocity + 3 * k),
                 "angular_velocities" + at + " must be finite");
         const double rho = std::hypot(x[0], x[1]);
@@ -115,7 +118,8 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         for (int d = 0; d < 3; ++d) {
             state_.position[3 * i + d] = position[3 * k + d];
             state_.velocity[3 * i + d] = velocity ? velocity[3 * k + d] : 0.0;
-            state_.angular_velocity[3 * i + d] = angular_velocity ? angular_velocity[3 * k + d] : 0.0;
+            state_.angular_velocity[3 * i + d] =
+                angular_velocity ? angular_velocity[3 * k + d] : 0.0;
             state_.force[3 * i + d] = 0.0;
             state_.torque[3 * i + d] = 0.0;
         }
@@ -125,10 +129,11 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         double r_max = 0.0;
         for (std::size_t i = 0; i < state_.n; ++i) r_max = std::max(r_max, state_.radius[i]);
         if (axis_.periodic) {
-            require(2.0 * (2.0 * r_max + skin()) < drum_.length,
-                    "drum length " + fmt(drum_.length) +
-                        " m is too short for the periodic axis: it must exceed 2 (2 R_max + skin) = " +
-                        fmt(2.0 * (2.0 * r_max + skin())) + " m");
+            require(
+                2.0 * (2.0 * r_max + skin()) < drum_.length,
+                "drum length " + fmt(drum_.length) +
+                    " m is too short for the periodic axis: it must exceed 2 (2 R_max + skin) = " +
+                    fmt(2.0 * (2.0 * r_max + skin())) + " m");
         }
         if (dt_automatic_) {
             update_dt();
@@ -141,7 +146,8 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
             const double* a = state_.position.data() + 3 * p.i;
             const double* b = state_.position.data() + 3 * p.j;
             const double dz = axis_.minimum_image(a[2] - b[2]);
-            const double d = std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + dz * dz);
+            const double d =
+                std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + dz * dz);
             const double overlap = state_.radius[p.i] + state_.radius[p.j] - d;
             const double r_small = std::min(state_.radius[p.i], state_.radius[p.j]);
             require(overlap <= allowed * r_small,
@@ -180,8 +186,8 @@ double Engine::contact_time() const {
     const double pw = tumbler::contact_time(contact_.k_n, m1, damping_ratio_pw_);
     // The wall's tangential spring acts on the contact point, of effective mass 2/7 m.
     const double ks = contact_.wall_tangential_stiffness();
-    const double tangential = ks > 0.0 ? kPi * std::sqrt((2.0 / 7.0) * m1 / ks)
-                                       : std::numeric_limits<double>::infinity();
+    const double tangential =
+        ks > 0.0 ? kPi * std::sqrt((2.0 / 7.0) * m1 / ks) : std::numeric_limits<double>::infinity();
     return std::min({pp, pw, tangential});
 }
 
@@ -245,7 +251,8 @@ void Engine::set_gravity(const Vec3& gravity) {
 
 void Engine::restore_forces(const double* force, const double* torque) {
     for (std::size_t k = 0; k < 3 * state_.n; ++k) {
-        require(std::isfinite(force[k]) && std::isfinite(torque[k]), "forces and torques must be finite");
+        require(std::isfinite(force[k]) && std::isfinite(torque[k]),
+                "forces and torques must be finite");
     }
     std::copy(force, force + 3 * state_.n, state_.force.data());
     std::copy(torque, torque + 3 * state_.n, state_.torque.data());
@@ -254,7 +261,8 @@ void Engine::restore_forces(const double* force, const double* torque) {
 }
 
 void Engine::rebuild_list() {
-    verlet_.build(state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_, skin());
+    verlet_.build(state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_,
+                  skin());
     update_pair_coefficients();
     list_valid_ = true;
 }
@@ -310,7 +318,8 @@ double Engine::elastic_energy() const {
         e += 0.5 * k_s * vec3_at(cylinder_spring_.data(), i).squaredNorm();
         if (drum_.end_walls) {
             for (int side = 0; side < 2; ++side) {
-                if (end_walls_.contact(side, xi, zero, zero, ri, c)) e += 0.5 * k_n * c.overlap * c.overlap;
+                if (end_walls_.contact(side, xi, zero, zero, ri, c))
+                    e += 0.5 * k_n * c.overlap * c.overlap;
                 e += 0.5 * k_s * vec3_at(end_spring_[side].data(), i).squaredNorm();
             }
         }
@@ -320,7 +329,8 @@ double Engine::elastic_energy() const {
 
 Vec3 Engine::momentum() const {
     Vec3 p = Vec3::Zero();
-    for (std::size_t i = 0; i < state_.n; ++i) p += state_.mass[i] * vec3_at(state_.velocity.data(), i);
+    for (std::size_t i = 0; i < state_.n; ++i)
+        p += state_.mass[i] * vec3_at(state_.velocity.data(), i);
     return p;
 }
 

@@ -18,7 +18,7 @@ namespace tumbler {
 
 //! A run that blew up: NaN, a particle outside the drum, or an overlap above the limit.
 class SimulationError : public std::runtime_error {
-public:
+  public:
     using std::runtime_error::runtime_error;
 };
 
@@ -30,9 +30,9 @@ struct DrumGeometry {
 };
 
 struct EngineOptions {
-    double skin = -1.0;                 //!< Verlet skin [m]; < 0: 0.3 x the smallest radius
-    double dt_fraction = 1.0 / 25.0;    //!< automatic dt = dt_fraction x contact time
-    double max_overlap_fraction = 0.25; //!< overlap / smaller radius that counts as a blow-up
+    double skin = -1.0;                  //!< Verlet skin [m]; < 0: 0.3 x the smallest radius
+    double dt_fraction = 1.0 / 25.0;     //!< automatic dt = dt_fraction x contact time
+    double max_overlap_fraction = 0.25;  //!< overlap / smaller radius that counts as a blow-up
     int threads = 1;
 };
 
@@ -41,7 +41,7 @@ struct Pair {
 };
 
 class Engine {
-public:
+  public:
     Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec3& gravity,
            const EngineOptions& options);
 
@@ -61,7 +61,10 @@ public:
     void use_automatic_dt();
     void set_omega(double omega);
     void set_gravity(const Vec3& gravity);
-    void set_time(double time, std::int64_t step) { time_ = time; step_ = step; }
+    void set_time(double time, std::int64_t step) {
+        time_ = time;
+        step_ = step;
+    }
     //! Restore the force-side state of a checkpoint: (N, 3) forces and torques of the last
     //! evaluation, so that the next step uses them instead of re-evaluating (which would
     //! advance the wall springs twice and differ from the uninterrupted run).
@@ -69,7 +72,10 @@ public:
 
     // --- queries -------------------------------------------------------------------------
     const ParticleState& state() const { return state_; }
-    ParticleState& mutable_state() { invalidate(); return state_; }
+    ParticleState& mutable_state() {
+        invalidate();
+        return state_;
+    }
     const DrumGeometry& drum() const { return drum_; }
     const ContactParams& contact() const { return contact_; }
     const EngineOptions& options() const { return options_; }
@@ -82,11 +88,11 @@ public:
     //! Smallest contact time over the pairs present (SPEC 2) [s]; NaN without particles.
     double contact_time() const;
     double max_safe_dt() const { return contact_time() / 5.0; }
-    double kinetic_energy() const;  //!< translational + rotational [J]
-    double potential_energy() const;  //!< gravitational, -sum m g . x [J]
-    double elastic_energy() const;    //!< springs of the current contacts [J]
-    Vec3 momentum() const;            //!< [kg m/s]
-    Vec3 angular_momentum() const;    //!< about the origin, spins included [kg m^2/s]
+    double kinetic_energy() const;       //!< translational + rotational [J]
+    double potential_energy() const;     //!< gravitational, -sum m g . x [J]
+    double elastic_energy() const;       //!< springs of the current contacts [J]
+    Vec3 momentum() const;               //!< [kg m/s]
+    Vec3 angular_momentum() const;       //!< about the origin, spins included [kg m^2/s]
     std::vector<Pair> neighbor_pairs();  //!< Verlet list pairs (fresh build)
     std::vector<Pair> contact_pairs();   //!< pairs overlapping now
     //! Wall static-friction springs: (N, 3) for the cylinder; (N, 3) per end wall.
@@ -96,17 +102,20 @@ public:
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
     //! by worker 0 (waits at barriers included in the phase that waits).
     struct PhaseTimes {
-        double kick_drift = 0.0;     //!< half kick, drift, displacement check
-        double neighbor = 0.0;       //!< Verlet list rebuilds
-        double pair_forces = 0.0;    //!< particle-particle contacts
-        double walls = 0.0;          //!< merging worker buffers, walls, gravity, second half kick
+        double kick_drift = 0.0;   //!< half kick, drift, displacement check
+        double neighbor = 0.0;     //!< Verlet list rebuilds
+        double pair_forces = 0.0;  //!< particle-particle contacts
+        double walls = 0.0;        //!< merging worker buffers, walls, gravity, second half kick
         std::int64_t steps = 0;
     };
     const PhaseTimes& phase_times() const { return phase_times_; }
     void reset_phase_times() { phase_times_ = PhaseTimes{}; }
 
-private:
-    void invalidate() { forces_valid_ = false; list_valid_ = false; }
+  private:
+    void invalidate() {
+        forces_valid_ = false;
+        list_valid_ = false;
+    }
     void prepare();
     void rebuild_list();
     void update_pair_coefficients();
@@ -137,8 +146,8 @@ private:
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     struct Worker {
-        std::vector<double> force, torque;  // (N, 3) contributions of this worker's pairs
-        std::size_t begin = 0, end = 0;     // particles owned for kicks, drifts and walls
+        std::vector<double> force, torque;         // (N, 3) contributions of this worker's pairs
+        std::size_t begin = 0, end = 0;            // particles owned for kicks, drifts and walls
         std::size_t pair_begin = 0, pair_end = 0;  // i-range of pair rows, balanced by pairs
         double worst_overlap = 0.0;
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;

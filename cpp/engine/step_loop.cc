@@ -198,7 +198,8 @@ void Engine::pair_forces(int t) {
             if (d2 >= reach * reach) continue;
             if (d2 == 0.0) {  // coincident centres: no normal exists
                 note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
-                             static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i, w.worst_j);
+                             static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i,
+                             w.worst_j);
                 continue;
             }
             b.i[count] = static_cast<std::int32_t>(i);
@@ -232,7 +233,8 @@ void Engine::pair_forces(int t) {
         torque[3 * j] += b.tjx[k];
         torque[3 * j + 1] += b.tjy[k];
         torque[3 * j + 2] += b.tjz[k];
-        if (b.ratio[k] > limit) note_overlap(b.ratio[k], 1.0, limit, i, j, w.worst_overlap, w.worst_i, w.worst_j);
+        if (b.ratio[k] > limit)
+            note_overlap(b.ratio[k], 1.0, limit, i, j, w.worst_overlap, w.worst_i, w.worst_j);
     }
 }
 

@@ -28,14 +28,16 @@ inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_
 
 //! x += dt v for particles [begin, end), wrapped along a periodic axis. Returns the first
 //! index whose position is not finite, or -1.
-inline long drift(ParticleState& s, double dt, const Axis& axis, std::size_t begin, std::size_t end) {
+inline long drift(ParticleState& s, double dt, const Axis& axis, std::size_t begin,
+                  std::size_t end) {
     double* x = s.position.data();
     const double* v = s.velocity.data();
     long bad = -1;
     for (std::size_t i = begin; i < end; ++i) {
         for (int k = 0; k < 3; ++k) x[3 * i + k] += dt * v[3 * i + k];
         axis.wrap(x[3 * i + 2], s.image[i]);
-        if (bad < 0 && !std::isfinite(x[3 * i] + x[3 * i + 1] + x[3 * i + 2])) bad = static_cast<long>(i);
+        if (bad < 0 && !std::isfinite(x[3 * i] + x[3 * i + 1] + x[3 * i + 2]))
+            bad = static_cast<long>(i);
     }
     return bad;
 }

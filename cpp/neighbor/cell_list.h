@@ -9,7 +9,7 @@
 namespace tumbler {
 
 class CellList {
-public:
+  public:
     //! Bin n particle centres into cells no smaller than min_cell_size [m] over the box
     //! [-half_width, half_width]^2 x [-L/2, L/2).
     void build(const double* position, std::size_t n, double half_width, const Axis& axis,
@@ -24,7 +24,7 @@ public:
     const std::vector<std::int32_t>& particles() const { return particles_; }
     int n_cells() const { return nx_ * ny_ * nz_; }
 
-private:
+  private:
     int nx_ = 1, ny_ = 1, nz_ = 1;
     double origin_[3] = {0, 0, 0};
     double inv_size_[3] = {1, 1, 1};

@@ -13,7 +13,7 @@
 namespace tumbler {
 
 class VerletList {
-public:
+  public:
     //! Pairs with |r_ij| < R_i + R_j + skin; remembers positions to detect the next rebuild.
     void build(const double* position, const double* radius, std::size_t n, double half_width,
                const Axis& axis, double skin);
@@ -28,7 +28,7 @@ public:
     double skin() const { return skin_; }
     std::int64_t builds() const { return builds_; }
 
-private:
+  private:
     CellList cells_;
     std::vector<std::int32_t> offsets_;   // n + 1
     std::vector<std::int32_t> partners_;  // j of each pair, grouped by i

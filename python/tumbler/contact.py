@@ -13,7 +13,9 @@ def _check(name: str, value: float | None) -> None:
         if value is None:
             return
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-            raise ValueError(f"{name} must be None (the default rule) or a finite number >= 0, got {value!r}")
+            raise ValueError(
+                f"{name} must be None (the default rule) or a finite number >= 0, got {value!r}"
+            )
         return
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise TypeError(f"{name} must be a finite number, got {value!r}")

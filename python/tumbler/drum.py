@@ -52,6 +52,13 @@ class Drum:
         return math.pi * self.radius**2 * self.length
 
     @classmethod
-    def from_omega(cls, diameter: float, length: float, omega: float, end_walls: bool = False) -> Drum:
+    def from_omega(
+        cls, diameter: float, length: float, omega: float, end_walls: bool = False
+    ) -> Drum:
         """A drum turning at ``omega`` [rad/s]."""
-        return cls(diameter=diameter, length=length, rpm=omega * 60.0 / (2.0 * math.pi), end_walls=end_walls)
+        return cls(
+            diameter=diameter,
+            length=length,
+            rpm=omega * 60.0 / (2.0 * math.pi),
+            end_walls=end_walls,
+        )

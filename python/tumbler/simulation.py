@@ -27,7 +27,11 @@ def _as_array(name: str, value: ArrayLike, dtype: type = float) -> np.ndarray:
 
 def _check_finite(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
-        bad = int(np.argwhere(~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1))[0, 0]) if arr.ndim else 0
+        bad = (
+            int(np.argwhere(~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1))[0, 0])
+            if arr.ndim
+            else 0
+        )
         raise ValueError(f"{name}[{bad}] is not finite (NaN or inf)")
 
 
@@ -62,7 +66,9 @@ class Simulation:
             raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
         contact = ContactParams.paper() if contact is None else contact
         if not isinstance(contact, ContactParams):
-            raise TypeError(f"contact must be a tumbler.ContactParams, got {type(contact).__name__}")
+            raise TypeError(
+                f"contact must be a tumbler.ContactParams, got {type(contact).__name__}"
+            )
         g = _as_array("gravity", gravity)
         if g.shape != (3,):
             raise ValueError(f"gravity must have 3 components, got shape {g.shape}")
@@ -360,6 +366,6 @@ class Simulation:
 
     def __repr__(self) -> str:
         return (
-            f"Simulation(n_particles={self.n_particles}, time={self.time:.6g} s, dt={self.dt:.3g} s, "
-            f"drum={self._drum})"
+            f"Simulation(n_particles={self.n_particles}, time={self.time:.6g} s, "
+            f"dt={self.dt:.3g} s, drum={self._drum})"
         )

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from theory import contact_duration, damping_ratio, frictionless, sphere_mass
 
 import tumbler
+from theory import contact_duration, damping_ratio, frictionless, sphere_mass
 
 
 def collide_pair(make_sim, r1: float, r2: float, speed: float, dt_fraction: float | None = None):
@@ -84,7 +84,9 @@ def test_particle_wall_contact_duration(make_sim):
 
 def test_damping_ratio_matches_independent_inversion():
     for e in (0.3, 0.831, 0.97, 1.0):
-        assert tumbler.contact.damping_ratio(e) == pytest.approx(damping_ratio(e), rel=1e-9, abs=1e-12)
+        assert tumbler.contact.damping_ratio(e) == pytest.approx(
+            damping_ratio(e), rel=1e-9, abs=1e-12
+        )
 
 
 def test_contact_time_and_default_dt(make_sim):
@@ -100,7 +102,7 @@ def test_contact_time_and_default_dt(make_sim):
 
 
 def test_energy_conserved_without_dissipation(make_sim, rng):
-    """e = 1, no friction, no rolling resistance: total energy is conserved over > 100 collisions."""
+    """e = 1, no friction, no rolling resistance: energy is conserved over > 100 collisions."""
     contact = frictionless(e_pp=1.0, e_pw=1.0)
     sim = make_sim(diameter=0.02, length=0.01, contact=contact)
     n, r = 60, 1.0e-3
@@ -109,7 +111,10 @@ def test_energy_conserved_without_dissipation(make_sim, rng):
         p = np.array([*rng.uniform(-0.008, 0.008, 2), rng.uniform(-0.005, 0.005)])
         if np.hypot(p[0], p[1]) > 0.0085:
             continue
-        if all(np.linalg.norm(np.r_[p[:2] - q[:2], (p[2] - q[2] + 0.005) % 0.01 - 0.005]) > 2.1 * r for q in positions):
+        if all(
+            np.linalg.norm(np.r_[p[:2] - q[:2], (p[2] - q[2] + 0.005) % 0.01 - 0.005]) > 2.1 * r
+            for q in positions
+        ):
             positions.append(p)
     sim.add_particles(np.array(positions), np.full(n, r), velocities=rng.normal(0, 0.3, (n, 3)))
     e0 = sim.total_energy()

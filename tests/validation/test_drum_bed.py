@@ -43,7 +43,9 @@ def test_bed_settles(settled):
 
 @pytest.mark.parametrize("rpm", [6.0, -6.0])
 def test_rotating_bed_stays_inside_and_follows_the_wall(settled, rpm):
-    sim = tumbler.Simulation(tumbler.Drum(D, L, rpm=rpm), contact=settled.contact, gravity=(0, -9.81, 0))
+    sim = tumbler.Simulation(
+        tumbler.Drum(D, L, rpm=rpm), contact=settled.contact, gravity=(0, -9.81, 0)
+    )
     sim.add_particles(settled.positions, settled.radii, settled.species)
     x0 = sim.positions[:, 0].mean()
     rho_max = 0.0

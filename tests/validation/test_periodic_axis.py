@@ -14,7 +14,10 @@ def oblique_pair(make_sim, z_centre: float):
     sep = 0.98 * (r1 + r2)  # already touching
     offset = np.array([0.3e-3, -0.2e-3, 0.0])
     dz = np.sqrt(sep**2 - offset @ offset)
-    positions = np.array([[0, 0, z_centre - dz / 2], [0, 0, z_centre + dz / 2]]) + [0 * offset, offset]
+    positions = np.array([[0, 0, z_centre - dz / 2], [0, 0, z_centre + dz / 2]]) + [
+        0 * offset,
+        offset,
+    ]
     velocities = [[0.02, 0.0, 0.3], [-0.01, 0.03, -0.2]]
     spins = [[50.0, -20.0, 10.0], [0.0, 30.0, -40.0]]
     sim.add_particles(positions, [r1, r2], velocities=velocities, angular_velocities=spins)
@@ -30,7 +33,9 @@ def test_pair_across_boundary_matches_unwrapped_pair(make_sim):
         inside.step(10)
         across.step(10)
         np.testing.assert_allclose(across.velocities, inside.velocities, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(across.angular_velocities, inside.angular_velocities, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            across.angular_velocities, inside.angular_velocities, rtol=1e-9, atol=1e-9
+        )
         np.testing.assert_allclose(across.forces, inside.forces, rtol=1e-7, atol=1e-10)
     shift = across.unwrapped_positions - inside.unwrapped_positions
     np.testing.assert_allclose(shift[:, 2], L / 2, rtol=1e-9)

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from theory import sphere_mass
 
 import tumbler
+from theory import sphere_mass
 
 G = 9.81
 R = 1.0e-3
