@@ -89,8 +89,8 @@ def test_run_rounds_to_whole_steps(two):
 
 
 def test_bitwise_deterministic(make_sim, rng):
-    def trajectory():
-        sim = make_sim(gravity=(0, -9.81, 0), diameter=0.03, length=0.012)
+    def trajectory(threads=1, steps=3000):
+        sim = make_sim(gravity=(0, -9.81, 0), diameter=0.03, length=0.012, threads=threads)
         r = np.random.default_rng(3)
         x = np.c_[r.uniform(-0.008, 0.008, (40, 2)), r.uniform(-0.006, 0.006, 40)]
         keep = [0]
@@ -100,11 +100,16 @@ def test_bitwise_deterministic(make_sim, rng):
         sim.add_particles(
             x[keep], np.full(len(keep), 1e-3), velocities=r.normal(0, 0.1, (len(keep), 3))
         )
-        sim.step(3000)
+        sim.step(steps)
         return np.array(sim.positions), np.array(sim.angular_velocities)
 
     a, b = trajectory(), trajectory()
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    # Two workers: bitwise reproducible too, and the same physics as one worker (the sums
+    # differ in order only, so before chaos sets in the runs agree to round-off).
+    c, d = trajectory(threads=2), trajectory(threads=2)
+    assert np.array_equal(c[0], d[0]) and np.array_equal(c[1], d[1])
+    np.testing.assert_allclose(c[0], a[0], rtol=0, atol=1e-9)
 
 
 def test_energy_bookkeeping(two):

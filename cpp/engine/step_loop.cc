@@ -90,7 +90,7 @@ void Engine::resize_scratch() {
         Worker& w = workers_[t];
         w.begin = state_.n * t / workers;
         w.end = state_.n * (t + 1) / workers;
-        if (workers > 1) {
+        if (workers > 1 && t > 0) {
             w.force.resize(3 * state_.n);
             w.torque.resize(3 * state_.n);
         }
@@ -171,9 +171,9 @@ void Engine::kick_drift(int t) {
 void Engine::pair_forces(int t) {
     Worker& w = workers_[t];
     const std::size_t n = state_.n;
-    const bool shared = workers_.size() > 1;
-    double* force = shared ? w.force.data() : state_.force.data();
-    double* torque = shared ? w.torque.data() : state_.torque.data();
+    // Worker 0 accumulates straight into the state; the others into buffers of their own.
+    double* force = t == 0 ? state_.force.data() : w.force.data();
+    double* torque = t == 0 ? state_.torque.data() : w.torque.data();
     std::fill(force, force + 3 * n, 0.0);
     std::fill(torque, torque + 3 * n, 0.0);
     w.worst_overlap = 0.0;
@@ -258,62 +258,70 @@ void Engine::finish_forces(int t, bool kick) {
     wc.mu = contact_.mu_wall;
     wc.r0 = contact_.rolling_r0;
     w.outside = -1;
-    for (std::size_t i = w.begin; i < w.end; ++i) {
-        if (workers > 1) {
-            // Fixed summation order over workers: deterministic for a given thread count.
-            for (int k = 0; k < 3; ++k) {
-                double f = 0.0, tq = 0.0;
-                for (std::size_t u = 0; u < workers; ++u) {
-                    f += workers_[u].force[3 * i + k];
-                    tq += workers_[u].torque[3 * i + k];
-                }
-                force[3 * i + k] = f;
-                torque[3 * i + k] = tq;
-            }
-        }
-        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
-        const double ri = radius[i];
-        const std::int32_t ii = static_cast<std::int32_t>(i);
-        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
-        // Wall coefficients are needed only on contact: most particles touch no wall.
-        const auto wall_coefficients = [&] {
-            wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
-            wc.inertia_eff = 1.0 / inv_inertia[i];
-        };
-        ContactKinematics c;
-        Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
-        if (cylinder_.contact(xi, vi, wi, ri, c)) {
-            wall_coefficients();
-            note_overlap(c.overlap, ri, limit, ii, -1, w.worst_overlap, w.worst_i, w.worst_j);
-            Vec3 s = spring;
-            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
-            spring = s;
-            vec3_at(force, i) += r.force;
-            vec3_at(torque, i) += r.torque;
-        } else {
-            spring.setZero();  // the history is forgotten when the contact ends
-        }
-        if (drum_.end_walls) {
-            if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
-            for (int side = 0; side < 2; ++side) {
-                Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
-                if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
-                    wall_coefficients();
-                    note_overlap(c.overlap, ri, limit, ii, -2 - side, w.worst_overlap, w.worst_i,
-                                 w.worst_j);
-                    Vec3 s = es;
-                    const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
-                    es = s;
-                    vec3_at(force, i) += r.force;
-                    vec3_at(torque, i) += r.torque;
-                } else {
-                    es.setZero();
+    // Wall contacts gather at the bottom of the drum, i.e. in a few index ranges when the bed
+    // was filled layer by layer; dealing blocks out round-robin keeps the workers balanced.
+    // Blocks of 64 particles keep each worker's writes on cache lines of its own.
+    constexpr std::size_t kBlock = 64;
+    const std::size_t n = state_.n;
+    for (std::size_t first = kBlock * t; first < n; first += kBlock * workers) {
+        const std::size_t last = std::min(n, first + kBlock);
+        for (std::size_t i = first; i < last; ++i) {
+            if (workers > 1) {
+                // Fixed summation order over workers: deterministic for a given thread count.
+                for (int k = 0; k < 3; ++k) {
+                    double f = force[3 * i + k], tq = torque[3 * i + k];  // worker 0's share
+                    for (std::size_t u = 1; u < workers; ++u) {
+                        f += workers_[u].force[3 * i + k];
+                        tq += workers_[u].torque[3 * i + k];
+                    }
+                    force[3 * i + k] = f;
+                    torque[3 * i + k] = tq;
                 }
             }
+            const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
+            const double ri = radius[i];
+            const std::int32_t ii = static_cast<std::int32_t>(i);
+            if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
+            // Wall coefficients are needed only on contact: most particles touch no wall.
+            const auto wall_coefficients = [&] {
+                wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
+                wc.inertia_eff = 1.0 / inv_inertia[i];
+            };
+            ContactKinematics c;
+            Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
+            if (cylinder_.contact(xi, vi, wi, ri, c)) {
+                wall_coefficients();
+                note_overlap(c.overlap, ri, limit, ii, -1, w.worst_overlap, w.worst_i, w.worst_j);
+                Vec3 s = spring;
+                const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
+                spring = s;
+                vec3_at(force, i) += r.force;
+                vec3_at(torque, i) += r.torque;
+            } else {
+                spring.setZero();  // the history is forgotten when the contact ends
+            }
+            if (drum_.end_walls) {
+                if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
+                for (int side = 0; side < 2; ++side) {
+                    Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
+                    if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
+                        wall_coefficients();
+                        note_overlap(c.overlap, ri, limit, ii, -2 - side, w.worst_overlap,
+                                     w.worst_i, w.worst_j);
+                        Vec3 s = es;
+                        const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
+                        es = s;
+                        vec3_at(force, i) += r.force;
+                        vec3_at(torque, i) += r.torque;
+                    } else {
+                        es.setZero();
+                    }
+                }
+            }
+            vec3_at(force, i) += mass[i] * gravity_;
         }
-        vec3_at(force, i) += mass[i] * gravity_;
+        if (kick) half_kick(state_, dt_, first, last);
     }
-    if (kick) half_kick(state_, dt_, w.begin, w.end);
 }
 
 bool Engine::merge_thread_reports(long* bad_particle) {
