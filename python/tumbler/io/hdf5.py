@@ -317,7 +317,7 @@ class Trajectory:
         if not self.path.exists():
             raise FileNotFoundError(f"{self.path} does not exist")
         try:
-            self.file = h5py.File(self.path, "r")
+            self.file = h5py.File(self.path, "r", locking=False)
         except OSError as err:
             raise OSError(f"{self.path} is not a readable HDF5 file: {err}") from None
         if f"particles/{GROUP}" not in self.file:
@@ -556,7 +556,7 @@ def resume(
         end_step = int(round(until / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
-    remaining = max(0, end_step - sim.step_count) // steps_per_sample
+    remaining = max(0, round((end_step - sim.step_count) / steps_per_sample))
     obs = as_observers(observers, sim)
     writer = TrajectoryWriter.reopen(path, obs)
     if until is not None:

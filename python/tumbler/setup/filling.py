@@ -25,7 +25,7 @@ from tumbler.setup.mixtures import Mixture
 
 ARRANGEMENTS = ("mixed", "split")
 INITIAL_PACKING = 0.50  #: bead volume fraction of the placement region when the drum has room
-MAX_INITIAL_PACKING = 0.58  #: above this a random relaxation stops converging quickly
+MAX_INITIAL_PACKING = 0.62  #: above this a random relaxation stops converging quickly
 GAP = 2e-3  #: relative gap left between placed beads (radii inflated by 1 + GAP)
 
 

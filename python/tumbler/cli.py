@@ -1,0 +1,136 @@
+"""The ``tumbler`` command line: run a config, inspect a file, draw a snapshot.
+
+tumbler run CONFIG.toml -o RUN.h5 [--threads N] [--resume] [--force] [--no-progress]
+tumbler info RUN.h5
+tumbler snapshot RUN.h5 --time 5.3 -o snap.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="tumbler",
+        description="DEM simulations of rotating drums (Dury & Ristow 1998). "
+        "Configs are TOML files (see examples/*.toml); results are HDF5 (H5MD layout).",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="fill, settle and run a config, writing an HDF5 trajectory")
+    r.add_argument("config", type=Path, help="experiment config (TOML)")
+    r.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
+    r.add_argument("--threads", type=int, default=1, help="engine threads (default 1)")
+    r.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue OUTPUT from its last checkpoint up to the config's duration",
+    )
+    r.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    i = sub.add_parser("info", help="summarise an HDF5 trajectory")
+    i.add_argument("file", type=Path)
+    i.add_argument("--json", action="store_true", help="print JSON")
+    s = sub.add_parser("snapshot", help="cross-section image of one frame")
+    s.add_argument("file", type=Path)
+    s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
+    s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
+    return p
+
+
+def _run(args) -> int:
+    import tumbler
+    from tumbler.io import resume
+    from tumbler.presets import Config
+
+    cfg = Config.from_toml(args.config)  # ConfigError before anything runs
+    if args.threads < 1:
+        raise ValueError(f"--threads must be >= 1, got {args.threads}")
+    if args.resume:
+        if not args.output.exists():
+            raise FileNotFoundError(f"--resume: {args.output} does not exist")
+        res = resume(args.output, threads=args.threads, until=cfg.run.duration,
+                     progress=not args.no_progress)  # fmt: skip
+        print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
+        return 0
+    if args.output.exists() and not args.force:
+        raise FileExistsError(f"{args.output} exists: use --resume to continue it or --force")
+    sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
+    print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
+    print(sim.settle())
+    res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
+                  output=args.output, frame_every=cfg.run.frame_every,
+                  progress=not args.no_progress)  # fmt: skip
+    print(
+        f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
+        f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
+    )
+    return 0
+
+
+def _info(args) -> int:
+    from tumbler.io import Trajectory
+
+    with Trajectory(args.file) as tr:
+        info = tr.summary()
+        cfg = tr.config
+    if args.json:
+        print(json.dumps(info, indent=2, default=str))
+        return 0
+    print(f"{info['file']}  ({info['status']})")
+    print(f"  tumbler {info['tumbler_version']}, git {info['git_commit']}")
+    if cfg is not None:
+        print(f"  config: {cfg.name}: {cfg.description}")
+    d = info["drum"]
+    print(f"  drum: D = {d['diameter']} m, L = {d['length']} m, {d['rpm']} rpm")
+    print(f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s")
+    tr_ = info["time_range"]
+    span = f"t = {tr_[0]:.4g} .. {tr_[1]:.4g} s" if tr_ else "no frame"
+    print(f"  {info['n_frames']} frames, {span}")
+    if info["planned_end_time"] is not None:
+        print(f"  planned end: t = {info['planned_end_time']:.4g} s")
+    if info["checkpoint"]:
+        ck = info["checkpoint"]
+        print(f"  checkpoint: t = {ck['time']:.4g} s (step {ck['step']})")
+    for name, o in info["observables"].items():
+        extra = f", last {o['last']:.4g}, mean {o['mean']:.4g}" if "last" in o else ""
+        print(f"  observable {name}: {o['n']} samples{extra}")
+    if "settle" in info:
+        s = info["settle"]
+        print(f"  settled: {bool(s['converged'])} after {s['time']:.3g} s; f = "
+              f"{s['filling_fraction']:.3f}, eta = {s['packing_fraction']:.3f}")  # fmt: skip
+    return 0
+
+
+def _snapshot(args) -> int:
+    from tumbler.io import save_snapshot
+
+    out, t = save_snapshot(args.file, args.output, time=args.time)
+    print(f"wrote {out} (frame at t = {t:.4g} s)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``tumbler`` command. Returns the exit code."""
+    from tumbler.presets import ConfigError
+
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": _run, "info": _info, "snapshot": _snapshot}[args.command](args)
+    except ConfigError as err:
+        print(f"tumbler: config error: {err}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, FileExistsError, ValueError, KeyError, OSError) as err:
+        print(f"tumbler: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("tumbler: interrupted; the output file is intact (continue with --resume)",
+              file=sys.stderr)  # fmt: skip
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Small, soft-spring systems so that the experiment tests stay within a few minutes."""
+
+from __future__ import annotations
+
+import pytest
+
+import tumbler
+from tumbler.presets import Config, DrumConfig, FillConfig, MixtureConfig, RunConfig
+
+
+def small_config(fill: float = 0.5, arrangement: str = "mixed", seed: int = 1) -> Config:
+    """D = 4 cm, L = 8 mm, k_n = 200 N/m: ~470 beads at f = 0.5, dt = 2e-5 s."""
+    cfg = Config(
+        name="test",
+        seed=seed,
+        drum=DrumConfig(diameter=0.04, length=0.008, rpm=15.0),
+        mixture=MixtureConfig(r_small=1.0e-3, r_large=1.5e-3, small_fraction=0.5),
+        fill=FillConfig(filling_fraction=fill, arrangement=arrangement, packing=0.63),
+        run=RunConfig(duration=0.1, sample_interval=0.02),
+    )
+    cfg.contact.k_n = 200.0
+    cfg.settle.max_time = 1.5
+    return cfg.validate()
+
+
+@pytest.fixture(scope="session")
+def settled_state():
+    """A settled small drum (positions, velocities) to start runs from without re-settling."""
+    sim = tumbler.Simulation.from_config(small_config(), threads=1)
+    sim.settle()
+    return sim
