@@ -4,11 +4,12 @@ The paper's drum: D = 7 cm, 50 % fill, radii 1.0 / 1.5 mm, 50 % small-bead volum
 glass (2500 kg/m^3), 15 rpm counter-clockwise seen from +z, periodic along z. A slab of length
 L = 2.5 cm (about 4.4k beads) is filled, settled under gravity and then rotated for a while at a
 SOFT spring constant (``K_N_SOFT`` = 600 N/m, dt = 1e-5 s: a hundred times cheaper than the
-paper's 6e4 N/m at 1e-6 s), and cached as .npz under benchmarks/cache/. Longer drums
-(17k, 70k, 280k beads) are built by replicating that slab along the periodic axis (4, 16 and 64
-copies). :func:`load_simulation` then switches to the paper's k_n = 6e4 N/m and dt = 1e-6 s and
-lets the bed relax from the soft overlaps for a few thousand steps (``stiffen``), so that what is
-timed afterwards is the paper's stiff, rotating drum.
+paper's 6e4 N/m at 1e-6 s), and cached as .npz under benchmarks/cache/. The soft slab is then
+brought to the paper's k_n = 6e4 N/m and dt = 1e-6 s by a geometric ramp of k_n
+(:func:`ramp_stiffness`; switching at once makes the bed explode) followed by 10000 steps at
+6e4 N/m, and cached again (slab_stiff.npz). Longer drums (17k, 70k, 280k beads) are built by
+replicating a slab along the periodic axis (4, 16 and 64 copies), so that what the benchmarks
+time is the paper's stiff, rotating drum.
 
 Units: SI (m, s, kg, rad).
 """
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 import tumbler
 
 HERE = Path(__file__).resolve().parent
@@ -230,8 +232,8 @@ def replicate(slab: Bed, copies: int) -> Bed:
     )
 
 
-def bed(size: str) -> Bed:
-    """The soft, rotating bed of a size name of :data:`SIZES`."""
+def soft_bed(size: str) -> Bed:
+    """The soft (k_n = 600 N/m), rotating bed of a size name of :data:`SIZES`."""
     return replicate(prepare_slab(), SIZES[size])
 
 
@@ -263,7 +265,61 @@ def make_simulation(
     return sim
 
 
-def stiffen(sim: tumbler.Simulation, steps: int) -> None:
-    """Let a soft-prepared bed relax at its current (stiff) k_n for ``steps`` steps."""
-    if steps > 0:
-        sim.step(steps)
+def ramp_stiffness(
+    sim: tumbler.Simulation,
+    k_n: float = K_N_PAPER,
+    dt: float = DT_PAPER,
+    increments: int = 48,
+    steps_each: int = 200,
+) -> None:
+    """Raise k_n geometrically from its current value to ``k_n`` in ``increments`` stages of
+    ``steps_each`` steps, with dt scaled as 1/sqrt(k_n) down to ``dt``.
+
+    Switching a soft bed to the stiff spring at once makes it explode (its overlaps are a hundred
+    times too deep); this ramp keeps it calm (contacts and kinetic energy change by about 1 %)."""
+    k0 = sim.contact.k_n
+    for i in range(1, increments + 1):
+        k = k0 * (k_n / k0) ** (i / increments)
+        c = sim.contact
+        c.k_n = k
+        sim.contact = c
+        sim.dt = dt * math.sqrt(k_n / k)
+        sim.step(steps_each)
+
+
+def prepare_stiff_slab(
+    path: Path = CACHE / "slab_stiff.npz",
+    soft: Path = CACHE / "slab_soft.npz",
+    relax_steps: int = 10000,
+    verbose: bool = True,
+    ramp_increments: int = 48,
+    ramp_steps: int = 200,
+    **slab_kwargs,
+) -> Bed:
+    """The soft slab ramped to k_n = 6e4 N/m, dt = 1e-6 s and rotated ``relax_steps`` more
+    steps there; cached (or loaded from the cache)."""
+    if path.exists():
+        return Bed.load(path)
+    t0 = time.perf_counter()
+    slab = prepare_slab(soft, verbose=verbose, **slab_kwargs)
+    sim = make_simulation(slab, K_N_SOFT, DT_SOFT, threads=2)
+    ramp_stiffness(sim, increments=ramp_increments, steps_each=ramp_steps)
+    sim.dt = DT_PAPER
+    sim.step(relax_steps)
+    note = (
+        f"{slab.note}; then k_n ramped to {K_N_PAPER} N/m ({ramp_increments} geometric stages "
+        f"of {ramp_steps} steps, dt down to {DT_PAPER} s) and {relax_steps} more steps at the "
+        f"paper's k_n and dt ({time.perf_counter() - t0:.0f} s wall)"
+    )
+    bed = Bed.from_simulation(sim, note)
+    bed.save(path)
+    if verbose:
+        print(
+            f"# cached {path.name}: {bed.n} beads, {len(sim.contact_pairs())} contacts", flush=True
+        )
+    return bed
+
+
+def stiff_bed(size: str) -> Bed:
+    """The stiff (k_n = 6e4 N/m), rotating bed of a size name of :data:`SIZES`."""
+    return replicate(prepare_stiff_slab(), SIZES[size])

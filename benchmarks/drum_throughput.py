@@ -6,10 +6,11 @@ r0 = 2.5e-5 m), filled, settled and rotating, timed over ``--steps`` steps (defa
 ``--repeats`` times in a row (default 3; the median is reported), for N = 4.4k (L = 2.5 cm) and
 longer drums of 17k, 70k and 280k beads, with 1 and 2 engine threads.
 
-Preparation (see benchmarks/drum_beds.py): the beds are prepared ONCE at a soft k_n = 600 N/m
-(dt = 1e-5 s: filled, settled, rotated 1 s) and cached under benchmarks/cache/; the longer drums
-replicate the 2.5 cm slab along the periodic axis. Each case then switches to k_n = 6e4 N/m and
-dt = 1e-6 s and runs ``--warmup`` untimed steps (default 3000) before the timed part.
+Preparation (see benchmarks/drum_beds.py): the 2.5 cm slab is prepared ONCE at a soft
+k_n = 600 N/m (dt = 1e-5 s: filled, settled, rotated 1 s), then ramped to k_n = 6e4 N/m,
+dt = 1e-6 s and rotated 10000 steps there; both states are cached under benchmarks/cache/. The
+longer drums replicate the stiff slab along the periodic axis. Each case runs ``--warmup``
+untimed steps (default 2000) at k_n = 6e4 N/m, dt = 1e-6 s before the timed part.
 
 Each case runs in its own subprocess, so that its peak memory can be measured (VmHWM of the
 process, reset after the imports and the bed are loaded). The time per step is split into phases
@@ -47,7 +48,7 @@ PAPER_RUN_DT = 1.2e-6
 PAPER_RUN_PSTEPS = PAPER_RUN_N * PAPER_RUN_TIME / PAPER_RUN_DT
 
 #: A few hundred beads in a 3 cm x 1 cm drum: for smoke tests only (not the paper's drum).
-TINY = {"diameter": 0.03, "length": 0.01, "settle_max": 0.15, "rotate": 0.05}
+TINY = {"diameter": 0.03, "length": 0.01, "settle_max": 0.06, "rotate": 0.02}
 DEFAULT_SIZES = "4.4k,17k,70k"
 PHASE_NAMES = ("phase_times", "phase_timers", "timers", "profile", "timings")
 
@@ -116,8 +117,16 @@ def _phase_reader(engine):
 # ----------------------------------------------------------------------------- one case
 def _bed_for(size: str, cache: Path):
     if size == "tiny":
-        return drum_beds.prepare_slab(cache / "tiny_soft.npz", verbose=False, **TINY)
-    slab = drum_beds.prepare_slab(cache / "slab_soft.npz", verbose=False)
+        return drum_beds.prepare_stiff_slab(
+            cache / "tiny_stiff.npz",
+            cache / "tiny_soft.npz",
+            relax_steps=200,
+            ramp_increments=24,
+            ramp_steps=100,
+            verbose=False,
+            **TINY,
+        )
+    slab = drum_beds.prepare_stiff_slab(cache / "slab_stiff.npz", cache / "slab_soft.npz")
     return drum_beds.replicate(slab, drum_beds.SIZES[size])
 
 
@@ -133,7 +142,7 @@ def run_case(size: str, threads: int, steps: int, repeats: int, warmup: int, cac
     gc.collect()
     peak_reset = _reset_peak_rss()
     t0 = time.perf_counter()
-    drum_beds.stiffen(sim, warmup)
+    sim.step(warmup)
     warmup_wall = time.perf_counter() - t0
     read_phases = _phase_reader(sim._engine)
     rates, walls, builds, phases = [], [], [], []
@@ -277,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", default="1,2", help="comma list of engine thread counts")
     p.add_argument("--steps", type=int, default=20000, help="timed steps per repeat")
     p.add_argument("--repeats", type=int, default=3, help="timed repeats (median reported)")
-    p.add_argument("--warmup", type=int, default=3000, help="untimed steps at k_n = 6e4 first")
+    p.add_argument("--warmup", type=int, default=2000, help="untimed steps before timing")
     p.add_argument("--json", type=Path, default=HERE / "results" / "drum_throughput.json")
     p.add_argument("--cache-dir", type=Path, default=drum_beds.CACHE)
     p.add_argument("--_case", help=argparse.SUPPRESS)
@@ -302,8 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         bed = _bed_for(s, args.cache_dir)
         print(f"# bed {s}: {bed.n} beads, L = {bed.length * 100:.1f} cm", flush=True)
     print(
-        f"# preparation: soft k_n = {drum_beds.K_N_SOFT} N/m at dt = {drum_beds.DT_SOFT} s, "
-        f"cached in {args.cache_dir}; longer drums replicate the 2.5 cm slab along z.\n"
+        f"# preparation: filled and settled at soft k_n = {drum_beds.K_N_SOFT} N/m, dt = "
+        f"{drum_beds.DT_SOFT} s, k_n then ramped to 6e4 N/m; cached in {args.cache_dir}; "
+        "longer drums replicate the 2.5 cm slab along z.\n"
         f"# timed: k_n = {drum_beds.K_N_PAPER} N/m, dt = {drum_beds.DT_PAPER} s, 15 rpm, "
         f"after {args.warmup} untimed steps; {args.repeats} x {args.steps} steps per case",
         flush=True,
@@ -357,8 +367,9 @@ def main(argv: list[str] | None = None) -> int:
             "repeats": args.repeats,
             "warmup": args.warmup,
             "preparation": (
-                f"soft k_n = {drum_beds.K_N_SOFT} N/m, dt = {drum_beds.DT_SOFT} s; replicated "
-                "along z for the longer drums; timed at k_n = 6e4 N/m, dt = 1e-6 s"
+                f"filled, settled and rotated at soft k_n = {drum_beds.K_N_SOFT} N/m, dt = "
+                f"{drum_beds.DT_SOFT} s; k_n ramped to 6e4 N/m; replicated along z for the "
+                "longer drums; timed at k_n = 6e4 N/m, dt = 1e-6 s"
             ),
         },
         "results": results,

@@ -229,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--size", default="4.4k", choices=list(drum_beds.SIZES))
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--warmup", type=int, default=3000)
+    p.add_argument("--warmup", type=int, default=2000)
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")
     p.add_argument("--codes", default="tumbler,lammps,liggghts")
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     ensure_peers()
     work = args.workdir
     work.mkdir(parents=True, exist_ok=True)
-    bed = drum_beds.bed(args.size)
+    bed = drum_beds.stiff_bed(args.size)
     radius = 0.5 * drum_beds.DIAMETER
     state = (bed.positions, bed.radii, bed.species, bed.density)
     vel = (bed.velocities, bed.angular_velocities)
@@ -250,8 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     codes = [c.strip() for c in args.codes.split(",")]
     print(
         f"# bed {args.size}: {bed.n} beads, L = {100 * bed.length:.1f} cm (prepared at soft "
-        f"k_n = {drum_beds.K_N_SOFT} N/m; timed at k_n = 6e4 N/m, dt = 1e-6 s after "
-        f"{args.warmup} untimed steps); {args.repeats} x {args.steps} timed steps per run",
+        f"k_n = {drum_beds.K_N_SOFT} N/m, ramped to 6e4 N/m; timed at k_n = 6e4 N/m, dt = 1e-6 s "
+        f"after {args.warmup} untimed steps); {args.repeats} x {args.steps} timed steps per run",
         flush=True,
     )
     out: dict = {
