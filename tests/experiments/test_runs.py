@@ -25,8 +25,18 @@ def _fresh(threads=1):
 
 
 def _state(sim):
-    return [np.array(a) for a in (sim.positions, sim.velocities, sim.angular_velocities,
-                                  sim.forces, sim.torques, sim.wall_springs, sim._engine.images)]  # fmt: skip
+    return [
+        np.array(a)
+        for a in (
+            sim.positions,
+            sim.velocities,
+            sim.angular_velocities,
+            sim.forces,
+            sim.torques,
+            sim.wall_springs,
+            sim._engine.images,
+        )
+    ]
 
 
 def test_restart_is_bitwise_exact(tmp_path):
@@ -39,8 +49,12 @@ def test_restart_is_bitwise_exact(tmp_path):
     for x, y in zip(_state(a), _state(rb.simulation), strict=True):
         assert np.array_equal(x, y)
     with h5py.File(tmp_path / "a.h5") as fa, h5py.File(tmp_path / "b.h5") as fb:
-        for name in ("particles/beads/position/value", "particles/beads/velocity/value",
-                     "observables/q/value", "observables/kinetic_energy/time"):  # fmt: skip
+        for name in (
+            "particles/beads/position/value",
+            "particles/beads/velocity/value",
+            "observables/q/value",
+            "observables/kinetic_energy/time",
+        ):
             assert np.array_equal(fa[name][()], fb[name][()]), name
         assert fb["tumbler/status"][()].decode() == "complete"
     assert len(ra.time) == 5
@@ -67,9 +81,16 @@ def test_same_seed_same_trajectory():
 def test_run_records_observables(settled_state, tmp_path):
     sim = settled_state
     seen = []
-    res = sim.run(0.04, sample_interval=0.02, observers=[*tumbler.runner.default_observers(sim),
-                  tumbler.runner.FunctionObserver("n_contacts", lambda s: len(s.contact_pairs()))],
-                  output=tmp_path / "r.h5", progress=False)  # fmt: skip
+    res = sim.run(
+        0.04,
+        sample_interval=0.02,
+        observers=[
+            *tumbler.runner.default_observers(sim),
+            tumbler.runner.FunctionObserver("n_contacts", lambda s: len(s.contact_pairs())),
+        ],
+        output=tmp_path / "r.h5",
+        progress=False,
+    )
     seen.append(res)
     assert set(res.observables) == {"kinetic_energy", "q", "angle_of_repose", "n_contacts"}
     assert len(res.time) == 3 and np.all(np.isfinite(res["q"]))
@@ -122,18 +143,39 @@ def test_cli_round_trip(tmp_path):
     cfg.settle.max_time = 0.2
     cfg.write_toml(tmp_path / "c.toml")
     cli = [sys.executable, "-m", "tumbler.cli"]
-    run = subprocess.run([*cli, "run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o.h5"),
-                          "--threads", "1", "--no-progress"], env=ENV, capture_output=True,
-                         text=True)  # fmt: skip
+    run = subprocess.run(
+        [
+            *cli,
+            "run",
+            str(tmp_path / "c.toml"),
+            "-o",
+            str(tmp_path / "o.h5"),
+            "--threads",
+            "1",
+            "--no-progress",
+        ],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
-    again = subprocess.run([*cli, "run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o.h5")],
-                           env=ENV, capture_output=True, text=True)  # fmt: skip
+    again = subprocess.run(
+        [*cli, "run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o.h5")],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
     assert again.returncode == 1 and "--resume" in again.stderr
-    info = subprocess.run([*cli, "info", str(tmp_path / "o.h5")], env=ENV, capture_output=True,
-                          text=True)  # fmt: skip
+    info = subprocess.run(
+        [*cli, "info", str(tmp_path / "o.h5")], env=ENV, capture_output=True, text=True
+    )
     assert info.returncode == 0 and "3 frames" in info.stdout, info.stdout + info.stderr
-    snap = subprocess.run([*cli, "snapshot", str(tmp_path / "o.h5"), "--time", "0.02", "-o",
-                           str(tmp_path / "s.png")], env=ENV, capture_output=True, text=True)  # fmt: skip
+    snap = subprocess.run(
+        [*cli, "snapshot", str(tmp_path / "o.h5"), "--time", "0.02", "-o", str(tmp_path / "s.png")],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
     assert snap.returncode == 0, snap.stderr
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True)
@@ -141,8 +183,20 @@ def test_cli_round_trip(tmp_path):
     # resume of a complete run to a longer end
     cfg.run.duration = 0.06
     cfg.write_toml(tmp_path / "c2.toml")
-    res = subprocess.run([*cli, "run", str(tmp_path / "c2.toml"), "-o", str(tmp_path / "o.h5"),
-                          "--resume", "--no-progress"], env=ENV, capture_output=True, text=True)  # fmt: skip
+    res = subprocess.run(
+        [
+            *cli,
+            "run",
+            str(tmp_path / "c2.toml"),
+            "-o",
+            str(tmp_path / "o.h5"),
+            "--resume",
+            "--no-progress",
+        ],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     with Trajectory(tmp_path / "o.h5") as tr:
         assert tr.n_frames == 4
@@ -166,8 +220,12 @@ def test_bad_config_names_key_and_nothing_runs(tmp_path, text, words):
     for w in words:
         assert w in str(err.value)
     out = tmp_path / "never.h5"
-    r = subprocess.run([sys.executable, "-m", "tumbler.cli", "run", str(tmp_path / "bad.toml"),
-                        "-o", str(out)], env=ENV, capture_output=True, text=True)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-m", "tumbler.cli", "run", str(tmp_path / "bad.toml"), "-o", str(out)],
+        env=ENV,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "config error" in r.stderr and not out.exists()
 
 

@@ -99,11 +99,12 @@ def make_quick(cfg: Config) -> Config:
         f"quick: fill.packing {q.fill.packing:g} -> {QUICK_PACKING:g}: the soft springs compress "
         "the settled bed to eta ~ 0.63 (measured; 0.605 with k_n = 6e4 N/m)",
         f"quick: {q.run.duration:g} s -> {QUICK_DURATION:g} s of rotation (about one paper t_c): "
-        "q(t) rises but does not saturate",
+        "q(t) rises but does not saturate; samples every 0.2 s (q costs ~0.5 s per sample)",
     ]
     q.drum.length = QUICK_LENGTH
     q.contact.k_n = QUICK_K_N
     q.run.duration = min(q.run.duration, QUICK_DURATION)
+    q.run.sample_interval = max(q.run.sample_interval, 0.2)
     if q.fill.filling_fraction is not None:
         q.fill.packing = QUICK_PACKING
     q.settle.max_time = min(q.settle.max_time, 1.5)

@@ -1,0 +1,59 @@
+"""The main job: the quick preset settled, run with a progress bar into an HDF5 file, q(t) and its
+saturation fit, a q(t) plot and a cross-section snapshot. About 2-3 minutes on 2 cores.
+
+    PYTHONPATH=python python examples/quickstart.py [OUTPUT_DIR]
+
+The quick preset (tumbler.presets.quick) keeps the paper's drum diameter, rotation, beads and
+contact law except: an 8 mm periodic drum length, k_n = 200 N/m and 8 s of rotation (its
+``notes`` say why). TUMBLER_QUICKSTART_DURATION=<seconds> shortens the run (used by tests).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+import tumbler
+from tumbler.analysis import fit_saturation
+from tumbler.analysis.plots import plot_order_parameter
+from tumbler.io import Trajectory, save_snapshot
+
+
+def main(out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cfg = tumbler.presets.quick(fill=0.5, r_small=1.0e-3, small_fraction=0.5)
+    cfg.run.duration = float(os.environ.get("TUMBLER_QUICKSTART_DURATION", cfg.run.duration))
+    print(cfg.description)
+    for note in cfg.notes:
+        print("  -", note)
+    sim = tumbler.Simulation.from_config(cfg, threads=2)
+    print(f"{sim.n_particles} beads, dt = {sim.dt:.3g} s")
+    print(sim.settle())
+    h5 = out_dir / "quickstart.h5"
+    result = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval, output=h5)
+
+    with Trajectory(h5) as tr:
+        t, q = tr.observable("q")
+        _, angle = tr.observable("angle_of_repose")
+    fit = fit_saturation(t, q) if len(t) >= 4 else None
+    fig = plot_order_parameter(t, q, fit, label="quick preset")
+    FigureCanvasAgg(fig)
+    fig.savefig(out_dir / "quickstart_q.png", dpi=150, bbox_inches="tight")
+    snap, t_snap = save_snapshot(h5, out_dir / "quickstart_snapshot.png")
+
+    print(f"run: {result.steps} steps in {result.wall_time:.1f} s "
+          f"({result.particle_steps_per_second:.3g} particle-steps/s)")  # fmt: skip
+    print(f"q: {q[0]:.3f} at t = 0 -> {q[-1]:.3f} at t = {t[-1]:.2f} s")
+    if fit is not None:
+        print(f"fit q_inf (1 - exp(-t/t_c)): q_inf = {fit.q_inf:.3f}, t_c = {fit.t_c:.2f} s "
+              "(paper, full run: 0.644, 6.1 s)")  # fmt: skip
+    half = len(angle) // 2
+    print(f"dynamic angle of repose (second half): {abs(angle[half:]).mean():.1f} deg")
+    print(f"wrote {h5}, {h5.with_suffix('.xdmf')}, {out_dir / 'quickstart_q.png'}, {snap}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("quickstart_output"))

@@ -1,0 +1,41 @@
+import os
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+ROOT = Path(__file__).resolve().parents[2]
+NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
+
+
+def test_notebook_is_stored_without_outputs():
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None
+
+
+@pytest.mark.parametrize("duration", ["0.4"])
+def test_notebook_runs(tmp_path, duration, monkeypatch):
+    """The quickstart notebook with a 0.4 s run (the full one: ``-m slow``)."""
+    monkeypatch.setenv("TUMBLER_QUICKSTART_DURATION", duration)
+    monkeypatch.setenv(
+        "PYTHONPATH", str(ROOT / "python") + os.pathsep + os.environ.get("PYTHONPATH", "")
+    )
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(
+        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
+    assert (tmp_path / "quickstart.h5").exists()
+
+
+@pytest.mark.slow
+def test_notebook_full_run(tmp_path, monkeypatch):
+    monkeypatch.delenv("TUMBLER_QUICKSTART_DURATION", raising=False)
+    monkeypatch.setenv("PYTHONPATH", str(ROOT / "python"))
+    nb = nbformat.read(NOTEBOOK, as_version=4)
+    NotebookClient(
+        nb, timeout=1200, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
