@@ -20,9 +20,12 @@ struct ContactBatch {
     // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m], overlap ratio.
     std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ratio;
     std::size_t count = 0;
+    //! Contacts per batch: big enough to amortise the loop, small enough (about 120 KB) to
+    //! stay in the L2 cache between the sweep, the law and the scatter.
+    static constexpr std::size_t kCapacity = 1024;
 
-    //! Room for `n` contacts; called at list rebuilds, so the step loop never allocates.
-    void reserve(std::size_t n) {
+    //! Allocate the fixed capacity once; the step loop never allocates.
+    void reserve(std::size_t n = kCapacity) {
         for (auto* a : {&i, &j, &pair}) a->resize(n);
         for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &ratio})
             a->resize(n);
@@ -36,11 +39,11 @@ struct PairTables {
     const double* inertia_eff;  //!< [kg m^2]
 };
 
-//! Evaluate contacts [0, b.count). v, w: (N, 3) velocities [m/s] and angular velocities
+//! Evaluate contacts [0, count). v, w: (N, 3) velocities [m/s] and angular velocities
 //! [rad/s]; radius: (N,) [m].
-inline void evaluate_particle_contacts(ContactBatch& b, const double* v, const double* w,
-                                       const double* radius, const PairTables& t, double k_n,
-                                       double mu, double r0, double dt) {
+inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const double* v,
+                                       const double* w, const double* radius, const PairTables& t,
+                                       double k_n, double mu, double r0, double dt) {
     const std::int32_t* bi = b.i.data();
     const std::int32_t* bj = b.j.data();
     const std::int32_t* bp = b.pair.data();
@@ -50,7 +53,6 @@ inline void evaluate_particle_contacts(ContactBatch& b, const double* v, const d
     double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
     double* ratio = b.ratio.data();
     const double inv_dt = 1.0 / dt;
-    const std::size_t count = b.count;
 #pragma omp simd
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = bi[k], j = bj[k], p = bp[k];

@@ -125,6 +125,8 @@ class Engine {
     void pair_forces(int t);
     void finish_forces(int t, bool kick);
     bool merge_thread_reports(long* bad_particle);
+    struct Worker;
+    void flush_contacts(Worker& w, double* force, double* torque);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;

@@ -64,7 +64,6 @@ void Engine::update_pair_coefficients() {
         }
     }
     resize_scratch();
-    for (Worker& w : workers_) w.contacts.reserve(pairs);
     // Balance the pair rows by their number of partners, not by particles.
     const std::size_t workers = workers_.size();
     for (std::size_t t = 0; t < workers; ++t) {
@@ -90,6 +89,7 @@ void Engine::resize_scratch() {
         Worker& w = workers_[t];
         w.begin = state_.n * t / workers;
         w.end = state_.n * (t + 1) / workers;
+        w.contacts.reserve();
         if (workers > 1 && t > 0) {
             w.force.resize(3 * state_.n);
             w.torque.resize(3 * state_.n);
@@ -186,39 +186,55 @@ void Engine::pair_forces(int t) {
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();
     ContactBatch& b = w.contacts;
-    std::size_t count = 0;
-    for (std::size_t i = w.pair_begin; i < w.pair_end; ++i) {
-        const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
-        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
-            const std::int32_t j = partners[p];
-            const double dx = xi - x[3 * j], dy = yi - x[3 * j + 1];
-            const double dz = axis_.minimum_image(zi - x[3 * j + 2]);
-            const double reach = ri + radius[j];
-            const double d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 >= reach * reach) continue;
-            if (d2 == 0.0) {  // coincident centres: no normal exists
-                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
-                             static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i,
-                             w.worst_j);
-                continue;
+    // Segments of rows with at most kCapacity list pairs, so a segment's contacts always fit the
+    // batch and the sweep needs no capacity check (one row alone holds far fewer partners).
+    for (std::size_t first = w.pair_begin; first < w.pair_end;) {
+        std::size_t last = first + 1;
+        while (last < w.pair_end && static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <=
+                                        ContactBatch::kCapacity)
+            ++last;
+        std::size_t count = 0;
+        for (std::size_t i = first; i < last; ++i) {
+            const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
+            for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+                const std::int32_t j = partners[p];
+                const double dx = xi - x[3 * j], dy = yi - x[3 * j + 1];
+                const double dz = axis_.minimum_image(zi - x[3 * j + 2]);
+                const double reach = ri + radius[j];
+                const double d2 = dx * dx + dy * dy + dz * dz;
+                if (d2 >= reach * reach) continue;
+                if (d2 == 0.0) {  // coincident centres: no normal exists
+                    note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
+                                 static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i,
+                                 w.worst_j);
+                    continue;
+                }
+                b.i[count] = static_cast<std::int32_t>(i);
+                b.j[count] = j;
+                b.pair[count] = p;
+                b.dx[count] = dx;
+                b.dy[count] = dy;
+                b.dz[count] = dz;
+                ++count;
             }
-            b.i[count] = static_cast<std::int32_t>(i);
-            b.j[count] = j;
-            b.pair[count] = p;
-            b.dx[count] = dx;
-            b.dy[count] = dy;
-            b.dz[count] = dz;
-            ++count;
         }
+        b.count = count;
+        flush_contacts(w, force, torque);
+        first = last;
     }
-    b.count = count;
+}
 
+void Engine::flush_contacts(Worker& w, double* force, double* torque) {
+    ContactBatch& b = w.contacts;
+    const std::size_t count = b.count;
+    b.count = 0;
     // 2. The contact law over the batch (vectorised).
     const PairTables tables{pair_gamma_n_.data(), pair_gamma_s_.data(), pair_inertia_eff_.data()};
-    evaluate_particle_contacts(b, state_.velocity.data(), state_.angular_velocity.data(), radius,
-                               tables, contact_.k_n, contact_.mu, contact_.rolling_r0, dt_);
-
+    evaluate_particle_contacts(b, count, state_.velocity.data(), state_.angular_velocity.data(),
+                               state_.radius.data(), tables, contact_.k_n, contact_.mu,
+                               contact_.rolling_r0, dt_);
     // 3. Scatter in contact order (fixed by the sorted list): deterministic sums.
+    const double limit = options_.max_overlap_fraction;
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = b.i[k], j = b.j[k];
         force[3 * i] += b.fx[k];
