@@ -70,7 +70,9 @@ def ensure_peers() -> None:
 
 
 def _launch(exe: str, deck: Path, ranks: int, workdir: Path, log: Path) -> str:
-    cmd = [exe, "-in", deck.name, "-log", log.name, "-echo", "none", "-screen", "none"]
+    # LIGGGHTS crashes with "-screen none" (it prints to the screen while reading meshes)
+    screen = log.with_name(log.name.replace("log.", "screen.", 1))
+    cmd = [exe, "-in", deck.name, "-log", log.name, "-echo", "none", "-screen", screen.name]
     if ranks > 1:
         cmd = ["mpirun", "--allow-run-as-root", "--bind-to", "none", "-np", str(ranks), *cmd]
     env = dict(os.environ, OMP_NUM_THREADS="1")
@@ -146,9 +148,9 @@ def analyse(frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]) -> d
     angles = [
         abs(free_surface(x, r, radius).angle_deg)
         for t, x, _, r in frames
-        if t >= 0.5 * REVOLUTION - 1e-9
+        if t >= 0.5 * t_end - 1e-9
     ]
-    late = [(x, v, r) for t, x, v, r in frames if t >= t_end - 0.5 + 1e-9]
+    late = [(x, v, r) for t, x, v, r in frames if t >= t_end - min(0.5, 0.5 * t_end) - 1e-9]
     xs = np.concatenate([f[0] for f in late])
     vs = np.concatenate([f[1] for f in late])
     rs = np.concatenate([f[2] for f in late])
@@ -162,14 +164,19 @@ def analyse(frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]) -> d
         "layer_depth_frames_mean_m": float(np.mean(depths)),
         "layer_depth_frames_std_m": float(np.std(depths)),
         "layer_mean_velocity": float(layer.mean_velocity),
+        "layer_method": layer.method,
+        "profile_depth_m": [float(x) for x in layer.profile_depth],
+        "profile_velocity_m_s": [
+            None if not np.isfinite(x) else float(x) for x in layer.profile_velocity
+        ],
         "depth_frames": len(late),
         "t_end": t_end,
     }
 
 
-def cross_check(bed: drum_beds.Bed, workdir: Path, threads: int) -> dict:
+def cross_check(bed: drum_beds.Bed, workdir: Path, threads: int, duration: float) -> dict:
     every = int(round(FRAME_EVERY / CROSS_DT))
-    total = int(round(REVOLUTION / CROSS_DT))
+    total = int(round(duration / CROSS_DT))
     # ours
     t0 = time.perf_counter()
     sim = drum_beds.make_simulation(bed, CROSS_KN, CROSS_DT, threads, rolling_r0=0.0)
@@ -232,6 +239,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--warmup", type=int, default=2000)
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")
+    p.add_argument(
+        "--crosscheck-duration",
+        type=float,
+        default=REVOLUTION,
+        help="simulated time of the cross-check [s] (default: one revolution, 4 s)",
+    )
     p.add_argument("--codes", default="tumbler,lammps,liggghts")
     p.add_argument("--workdir", type=Path, default=drum_beds.CACHE / "peers")
     p.add_argument("--json", type=Path, default=BENCH / "results" / "peers.json")
@@ -300,18 +313,20 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_crosscheck:
         print(
             f"\n# cross-check vs LAMMPS: k_n = {CROSS_KN} N/m, dt = {CROSS_DT} s, rolling_r0 = 0, "
-            f"one revolution ({REVOLUTION} s), 2 threads / 2 ranks",
+            f"{args.crosscheck_duration} s ({args.crosscheck_duration / REVOLUTION:.2f} "
+            "revolutions), 2 threads / 2 ranks",
             flush=True,
         )
         slab = drum_beds.prepare_slab()
-        cc = cross_check(slab, work, threads=2)
+        cc = cross_check(slab, work, threads=2, duration=args.crosscheck_duration)
         out["crosscheck"] = cc
         for code in ("tumbler", "lammps"):
             c = cc[code]
             print(
                 f"{code:8s}: angle {c['angle_deg_mean']:.2f} +- {c['angle_deg_std']:.2f} deg "
-                f"({c['angle_frames']} frames, t >= {0.5 * REVOLUTION} s); flowing-layer depth "
-                f"{1e3 * c['layer_depth_m']:.2f} mm (stacked last 0.5 s; per frame "
+                f"({c['angle_frames']} frames, second half); flowing-layer depth "
+                f"{1e3 * c['layer_depth_m']:.2f} mm ({c['depth_frames']} last frames stacked; per "
+                "frame "
                 f"{1e3 * c['layer_depth_frames_mean_m']:.2f} +- "
                 f"{1e3 * c['layer_depth_frames_std_m']:.2f} mm); <v> "
                 f"{100 * c['layer_mean_velocity']:.1f} cm/s; {c['wall_s']:.0f} s wall"
