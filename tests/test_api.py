@@ -117,3 +117,27 @@ def test_energy_bookkeeping(two):
     assert two.kinetic_energy() == pytest.approx(ke)
     assert two.potential_energy() == pytest.approx(9.81 * (two.masses * two.positions[:, 1]).sum())
     assert two.elastic_energy() == 0.0
+
+
+def test_spatial_sort_reorders_rows_consistently(make_sim):
+    """sort_every reorders every per-particle array together; ids say which row is which,
+    and the physics is the same as without sorting (to round-off over a short run)."""
+    r = np.random.default_rng(5)
+    grid = np.mgrid[-0.012:0.012:9j, -0.025:-0.005:7j, -0.01:0.01:6j].reshape(3, -1).T
+    grid = r.permutation(grid + r.uniform(-1e-4, 1e-4, grid.shape))
+    radii = r.choice([0.75e-3, 1.0e-3], len(grid))
+    species = (radii > 0.9e-3).astype(int)
+    runs = []
+    for sort_every in (0, 40):
+        sim = make_sim(gravity=(0, -9.81, 0), rpm=10.0, sort_every=sort_every)
+        sim.add_particles(grid, radii, species)
+        sim.step(200)
+        runs.append(sim)
+    plain, sorted_ = runs
+    np.testing.assert_array_equal(plain.ids, np.arange(len(grid)))
+    assert not np.array_equal(sorted_.ids, np.arange(len(grid)))  # rows really moved
+    rows = np.argsort(sorted_.ids)  # row of each id
+    np.testing.assert_array_equal(sorted_.species[rows], species)
+    np.testing.assert_array_equal(sorted_.radii[rows], radii)
+    np.testing.assert_allclose(sorted_.positions[rows], plain.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sorted_.velocities[rows], plain.velocities, rtol=0, atol=1e-9)

@@ -99,16 +99,17 @@ void export_engine(py::module_& m) {
     py::class_<Engine>(m, "Engine")
         .def(py::init([](double radius, double length, double omega, bool end_walls,
                          const ContactParams& contact, std::array<double, 3> gravity, double skin,
-                         double dt_fraction, double max_overlap_fraction, int threads) {
+                         double dt_fraction, double max_overlap_fraction, int threads,
+                         std::int64_t sort_every) {
                  DrumGeometry d{radius, length, omega, end_walls};
-                 EngineOptions o{skin, dt_fraction, max_overlap_fraction, threads};
+                 EngineOptions o{skin, dt_fraction, max_overlap_fraction, threads, sort_every};
                  return std::make_unique<Engine>(d, contact,
                                                  Vec3(gravity[0], gravity[1], gravity[2]), o);
              }),
              py::arg("radius"), py::arg("length"), py::arg("omega"), py::arg("end_walls"),
              py::arg("contact"), py::arg("gravity"), py::arg("skin") = -1.0,
              py::arg("dt_fraction") = 1.0 / 25.0, py::arg("max_overlap_fraction") = 0.25,
-             py::arg("threads") = 1)
+             py::arg("threads") = 1, py::arg("sort_every") = 0)
         .def(
             "add_particles",
             [](Engine& e, const py::object& positions, const py::object& radii,
@@ -166,6 +167,16 @@ void export_engine(py::module_& m) {
                      throw py::value_error("images must have shape (" +
                                            std::to_string(e.state().n) + ",)");
                  std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().image.data());
+             })
+        .def("set_ids",
+             [](Engine& e, const py::object& ids) {
+                 auto a =
+                     py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(
+                         ids);
+                 if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
+                     throw py::value_error("ids must have shape (" + std::to_string(e.state().n) +
+                                           ",)");
+                 std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().id.data());
              })
         .def("restore_forces",
              [](Engine& e, const py::object& forces, const py::object& torques) {
@@ -227,6 +238,8 @@ void export_engine(py::module_& m) {
             "species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
         .def_property_readonly(
             "images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
+        .def_property_readonly("ids",
+                               [](const Engine& e) { return view(e.state().id, e.state().n, 1); })
         .def_property_readonly("wall_springs",
                                [](Engine& e) { return view(e.cylinder_springs(), e.state().n, 3); })
         .def_property_readonly("end_wall_springs", [](Engine& e) {

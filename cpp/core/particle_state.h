@@ -21,6 +21,7 @@ struct ParticleState {
     SharedArray<double> inv_inertia;       //!< (N,) [1/(kg m^2)], solid sphere I = 2/5 m R^2
     SharedArray<std::int32_t> species;     //!< (N,) user label, not used by the physics
     SharedArray<std::int64_t> image;       //!< (N,) periodic images crossed along z
+    SharedArray<std::int64_t> id;          //!< (N,) particle id: the order of addition
 
     //! Grow to n + extra particles, keeping the existing values.
     void grow(std::size_t extra) {
@@ -36,6 +37,7 @@ struct ParticleState {
         inv_inertia = inv_inertia.resized(m);
         species = species.resized(m);
         image = image.resized(m);
+        id = id.resized(m);
         n = m;
     }
 };

@@ -47,6 +47,7 @@ Engine::Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec
                 options.max_overlap_fraction < 1.0,
             "max_overlap_fraction must be in (0, 1)");
     require(options.threads >= 1, "threads must be >= 1");
+    require(options.sort_every >= 0, "sort_every must be >= 0 steps (0: never)");
     validate(contact);
     axis_.length = drum.length;
     axis_.periodic = !drum.end_walls;
@@ -115,6 +116,7 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         state_.inv_inertia[i] = 1.0 / (0.4 * m * r * r);
         state_.species[i] = species[k];
         state_.image[i] = 0;
+        state_.id[i] = static_cast<std::int64_t>(i);
         for (int d = 0; d < 3; ++d) {
             state_.position[3 * i + d] = position[3 * k + d];
             state_.velocity[3 * i + d] = velocity ? velocity[3 * k + d] : 0.0;

@@ -34,6 +34,10 @@ struct EngineOptions {
     double dt_fraction = 1.0 / 25.0;     //!< automatic dt = dt_fraction x contact time
     double max_overlap_fraction = 0.25;  //!< overlap / smaller radius that counts as a blow-up
     int threads = 1;
+    //! Reorder particles in memory by cell every this many steps (0: never). Keeps neighbours
+    //! close in memory for large beds; rows of every array move together, `id` tells which is
+    //! which.
+    std::int64_t sort_every = 0;
 };
 
 struct Pair {
@@ -119,6 +123,7 @@ class Engine {
     void prepare();
     void rebuild_list();
     void update_pair_coefficients();
+    void sort_particles();
     // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
     void resize_scratch();
     void kick_drift(int t);
@@ -159,6 +164,7 @@ class Engine {
     };
     std::vector<Worker> workers_;
     PhaseTimes phase_times_;
+    std::vector<double> sort_scratch_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;
     bool dt_automatic_ = true;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "contact/contact_law.h"
 #include "engine/engine.h"
@@ -78,6 +79,35 @@ void Engine::update_pair_coefficients() {
     }
 }
 
+void Engine::sort_particles() {
+    rebuild_list();
+    const std::vector<std::int32_t>& order = verlet_.cell_order();  // new slot k <- old order[k]
+    const std::size_t n = state_.n;
+    sort_scratch_.resize(3 * n);
+    auto permute3 = [&](double* a) {
+        for (std::size_t k = 0; k < n; ++k)
+            for (int d = 0; d < 3; ++d) sort_scratch_[3 * k + d] = a[3 * order[k] + d];
+        std::copy(sort_scratch_.begin(), sort_scratch_.end(), a);
+    };
+    auto permute1 = [&](auto* a) {
+        using T = std::remove_pointer_t<decltype(a)>;
+        static_assert(sizeof(T) <= sizeof(double), "scratch holds doubles");
+        T* tmp = reinterpret_cast<T*>(sort_scratch_.data());
+        for (std::size_t k = 0; k < n; ++k) tmp[k] = a[order[k]];
+        std::copy(tmp, tmp + n, a);
+    };
+    for (double* a : {state_.position.data(), state_.velocity.data(),
+                      state_.angular_velocity.data(), state_.force.data(), state_.torque.data(),
+                      cylinder_spring_.data(), end_spring_[0].data(), end_spring_[1].data()})
+        permute3(a);
+    for (double* a : {state_.radius.data(), state_.mass.data(), state_.inv_mass.data(),
+                      state_.inv_inertia.data()})
+        permute1(a);
+    permute1(state_.species.data());
+    permute1(state_.image.data());
+    permute1(state_.id.data());
+}
+
 void Engine::resize_scratch() {
     std::size_t workers = static_cast<std::size_t>(options_.threads);
 #ifndef TUMBLER_HAVE_OPENMP
@@ -139,6 +169,10 @@ void Engine::step(std::int64_t n) {
             {
                 bool rebuild = false;
                 for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
+                if (options_.sort_every > 0 && step_ % options_.sort_every == 0) {
+                    sort_particles();  // uses the cell order of a fresh build
+                    rebuild = true;
+                }
                 if (rebuild) rebuild_list();
             }
             if (t == 0) clock.neighbor += seconds_since(mark);

@@ -27,6 +27,8 @@ class VerletList {
     const std::vector<std::int32_t>& partners() const { return partners_; }
     double skin() const { return skin_; }
     std::int64_t builds() const { return builds_; }
+    //! Particle indices in cell order as of the last build (a spatially coherent order).
+    const std::vector<std::int32_t>& cell_order() const { return cells_.particles(); }
 
   private:
     CellList cells_;

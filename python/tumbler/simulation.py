@@ -49,6 +49,9 @@ class Simulation:
         skin: Verlet-list skin [m]; None: 0.3 x the smallest radius.
         max_overlap_fraction: an overlap above this fraction of the smaller radius stops the
             run with :class:`tumbler.SimulationError`.
+        sort_every: reorder the particles in memory by position every this many steps
+            (0: never). Large beds run faster when neighbours sit close in memory; every
+            per-particle array is reordered together and :attr:`ids` says which row is which.
     """
 
     def __init__(
@@ -61,6 +64,7 @@ class Simulation:
         dt: float | None = None,
         skin: float | None = None,
         max_overlap_fraction: float = 0.25,
+        sort_every: int = 0,
     ) -> None:
         if not isinstance(drum, Drum):
             raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
@@ -77,6 +81,10 @@ class Simulation:
             raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise TypeError(f"seed must be an integer, got {seed!r}")
+        if isinstance(sort_every, bool) or not isinstance(sort_every, (int, np.integer)):
+            raise TypeError(f"sort_every must be an integer number of steps, got {sort_every!r}")
+        if sort_every < 0:
+            raise ValueError(f"sort_every must be >= 0 steps (0: never), got {sort_every!r}")
         if skin is not None and not (math.isfinite(skin) and skin >= 0):
             raise ValueError(f"skin must be None or a finite length >= 0 [m], got {skin!r}")
         self._drum = drum
@@ -92,6 +100,7 @@ class Simulation:
             skin=-1.0 if skin is None else float(skin),
             max_overlap_fraction=float(max_overlap_fraction),
             threads=int(threads),
+            sort_every=int(sort_every),
         )
         self._fixed_dt = dt
         if dt is not None:
@@ -317,6 +326,12 @@ class Simulation:
     def species(self) -> NDArray[np.int32]:
         """(N,) integer labels. Read-only view."""
         return self._engine.species
+
+    @property
+    def ids(self) -> NDArray[np.int64]:
+        """(N,) id of the particle in each row: its index in the order of addition. Rows are
+        reordered only with ``sort_every > 0``. Read-only view."""
+        return self._engine.ids
 
     @property
     def wall_springs(self) -> NDArray[np.float64]:
