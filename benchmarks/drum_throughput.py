@@ -72,8 +72,15 @@ def _reset_peak_rss() -> bool:
 
 
 def _engine_bytes(sim, threads: int, pairs: int) -> dict:
-    """Bytes of the engine arrays we know of (views exposed to numpy plus the neighbour list)."""
+    """An ESTIMATE of the bytes of the engine's main arrays, from what cpp/engine/engine.h,
+    cpp/core/particle_state.h and cpp/neighbor/*.h held when this was written: the particle
+    state (sizes of the numpy views plus inverse mass, inverse inertia and id, 24 B), the wall
+    springs incl. the unused end-wall ones, the Verlet list (int32 partner and three doubles of
+    pair coefficients per pair, row offsets, positions at the last build) and the cell list
+    (two int32 per particle), and the per-thread (N, 3) force and torque buffers with more than
+    one thread. The measured peak RSS growth is the number to trust."""
     e = sim._engine
+    n = sim.n_particles
     views = [
         e.positions,
         e.velocities,
@@ -86,12 +93,12 @@ def _engine_bytes(sim, threads: int, pairs: int) -> dict:
         e.images,
         e.wall_springs,
     ]
-    state = sum(int(v.nbytes) for v in views)
-    state += 2 * 3 * 8 * sim.n_particles  # end-wall springs (allocated, unused on a periodic axis)
-    state += 8 * sim.n_particles  # inverse inertia
-    verlet = pairs * (4 + 3 * 8) + 4 * (sim.n_particles + 1)  # partners, pair coefficients, rows
-    workers = (threads * 6 * 8 * sim.n_particles) if threads > 1 else 0
-    return {"state": state, "verlet": verlet, "worker_buffers": workers}
+    state = sum(int(v.nbytes) for v in views) + 3 * 8 * n  # + inv_mass, inv_inertia, id
+    state += 2 * 3 * 8 * n  # end-wall springs (allocated, unused on a periodic axis)
+    verlet = pairs * (4 + 3 * 8) + 4 * (n + 1) + 3 * 8 * n
+    cells = 2 * 4 * n
+    workers = (threads * 6 * 8 * n) if threads > 1 else 0
+    return {"state": state, "verlet": verlet, "cells": cells, "worker_buffers": workers}
 
 
 # ----------------------------------------------------------------------------- phases
@@ -194,6 +201,7 @@ def run_case(size: str, threads: int, steps: int, repeats: int, warmup: int, cac
             k: v / n for k, v in _engine_bytes(sim, threads, pairs).items()
         },
         "loadavg_after": os.getloadavg(),
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "(unset: libgomp default)"),
         "bed": note,
     }
 
@@ -213,6 +221,14 @@ def _machine() -> dict:
     return info
 
 
+def case_env(policy: str) -> dict:
+    """Environment of a case: OMP_WAIT_POLICY as asked ("inherit": leave it as it is)."""
+    env = dict(os.environ)
+    if policy != "inherit":
+        env["OMP_WAIT_POLICY"] = policy
+    return env
+
+
 def _run_in_subprocess(args: argparse.Namespace, size: str, threads: int) -> dict:
     cmd = [
         sys.executable,
@@ -228,7 +244,9 @@ def _run_in_subprocess(args: argparse.Namespace, size: str, threads: int) -> dic
         "--cache-dir",
         str(args.cache_dir),
     ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, check=False, env=case_env(args.omp_wait_policy)
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"case {size}/{threads} failed:\n{proc.stdout}\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -289,6 +307,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--warmup", type=int, default=2000, help="untimed steps before timing")
     p.add_argument("--json", type=Path, default=HERE / "results" / "drum_throughput.json")
     p.add_argument("--cache-dir", type=Path, default=drum_beds.CACHE)
+    p.add_argument(
+        "--omp-wait-policy",
+        default="inherit",
+        choices=["inherit", "active", "passive"],
+        help="OMP_WAIT_POLICY of the cases (default: inherit the environment). On a shared\n"
+        "machine 'passive' keeps idle threads from spinning while their partner waits\n"
+        "for a core.",
+    )
     p.add_argument("--_case", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.steps < 1 or args.repeats < 1 or args.warmup < 0:
@@ -315,7 +341,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{drum_beds.DT_SOFT} s, k_n then ramped to 6e4 N/m; cached in {args.cache_dir}; "
         "longer drums replicate the 2.5 cm slab along z.\n"
         f"# timed: k_n = {drum_beds.K_N_PAPER} N/m, dt = {drum_beds.DT_PAPER} s, 15 rpm, "
-        f"after {args.warmup} untimed steps; {args.repeats} x {args.steps} steps per case",
+        f"after {args.warmup} untimed steps; {args.repeats} x {args.steps} steps per case; "
+        f"OMP_WAIT_POLICY {args.omp_wait_policy}",
         flush=True,
     )
     results = []
@@ -325,7 +352,8 @@ def main(argv: list[str] | None = None) -> int:
             results.append(r)
             print(
                 f"# {s} threads={t}: median {_fmt(r['median_rate'])} p-steps/s "
-                f"(runs: {', '.join(_fmt(x) for x in r['rates'])})",
+                f"(runs: {', '.join(_fmt(x) for x in r['rates'])}; load average "
+                f"{r['loadavg_after'][0]:.1f})",
                 flush=True,
             )
     print()
@@ -355,8 +383,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"thread speed-up {key} vs 1: {v:.2f}")
     print(
         "peak RSS B/p: growth of the process's peak resident memory from before the Simulation "
-        "was built, per particle; arrays B/p: the engine arrays we can account for (state, "
-        "Verlet list with pair coefficients, per-thread force buffers)."
+        "was built, per particle (includes the fixed cost of the OpenMP runtime, which dominates "
+        "for tiny N); arrays B/p: an estimate of the engine's main arrays (state, Verlet list "
+        "with pair coefficients, cell list, per-thread force buffers), see _engine_bytes."
     )
     doc = {
         "benchmark": "drum_throughput",
@@ -366,6 +395,7 @@ def main(argv: list[str] | None = None) -> int:
             "steps": args.steps,
             "repeats": args.repeats,
             "warmup": args.warmup,
+            "omp_wait_policy": args.omp_wait_policy,
             "preparation": (
                 f"filled, settled and rotated at soft k_n = {drum_beds.K_N_SOFT} N/m, dt = "
                 f"{drum_beds.DT_SOFT} s; k_n ramped to 6e4 N/m; replicated along z for the "

@@ -10,7 +10,8 @@
    wall, no rolling resistance in either code: tumbler's rolling_r0 = 0) at a softer
    k_n = 600 N/m and dt = 1e-5 s, both from the same bed: one revolution (4 s), dynamic angle of
    repose averaged over its second half and flowing-layer depth at its end (frames of the last
-   0.5 s stacked), analysed for both codes with tumbler.analysis.free_surface / flowing_layer.
+   0.5 s stacked), analysed for both codes with tumbler.analysis.free_surface / flowing_layer;
+   1 thread and 1 rank by default (--crosscheck-cores 2 for 2).
    Pass: within 1.5 degrees and one small-bead diameter (2 mm).
 
 Prints the tables and ratios; writes JSON (default benchmarks/results/peers.json).
@@ -130,7 +131,10 @@ def ours_throughput(threads: int, args) -> dict:
         "--warmup",
         str(args.warmup),
     ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    env = dict(os.environ)
+    if args.omp_wait_policy != "inherit":
+        env["OMP_WAIT_POLICY"] = args.omp_wait_policy
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     if proc.returncode != 0:
         raise RuntimeError(f"tumbler case failed:\n{proc.stdout}\n{proc.stderr}")
     r = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -154,8 +158,10 @@ def analyse(frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]) -> d
     xs = np.concatenate([f[0] for f in late])
     vs = np.concatenate([f[1] for f in late])
     rs = np.concatenate([f[2] for f in late])
-    layer = flowing_layer(xs, vs, rs, radius, OMEGA)
-    depths = [flowing_layer(x, v, r, radius, OMEGA).depth for x, v, r in late]
+    # the paper's criterion (zero of the downhill velocity): "auto" would switch to "rigid"
+    # whenever the fitted surface lies a hair above the axis, as it may at 50 % fill
+    layer = flowing_layer(xs, vs, rs, radius, OMEGA, method="zero")
+    depths = [flowing_layer(x, v, r, radius, OMEGA, method="zero").depth for x, v, r in late]
     return {
         "angle_deg_mean": float(np.mean(angles)),
         "angle_deg_std": float(np.std(angles)),
@@ -174,12 +180,12 @@ def analyse(frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]]) -> d
     }
 
 
-def cross_check(bed: drum_beds.Bed, workdir: Path, threads: int, duration: float) -> dict:
+def cross_check(bed: drum_beds.Bed, workdir: Path, cores: int, duration: float) -> dict:
     every = int(round(FRAME_EVERY / CROSS_DT))
     total = int(round(duration / CROSS_DT))
     # ours
     t0 = time.perf_counter()
-    sim = drum_beds.make_simulation(bed, CROSS_KN, CROSS_DT, threads, rolling_r0=0.0)
+    sim = drum_beds.make_simulation(bed, CROSS_KN, CROSS_DT, cores, rolling_r0=0.0)
     zero = np.zeros((sim.n_particles, 3))
     sim._engine.set_wall_springs(zero, zero, zero)  # LAMMPS cannot import them: start both at 0
     frames = [(0.0, np.array(sim.positions), np.array(sim.velocities), np.array(sim.radii))]
@@ -203,14 +209,14 @@ def cross_check(bed: drum_beds.Bed, workdir: Path, threads: int, duration: float
             omega=OMEGA,
             drum_radius=0.5 * drum_beds.DIAMETER,
             runs=[total],
-            processors=(1, 1, 2),
+            processors=(1, 1, cores),
             dump=("crosscheck.dump", every),
             **PARAMS,
         )
     )
     dump = workdir / "crosscheck.dump"
     dump.unlink(missing_ok=True)
-    _launch("lmp", deck, 2, workdir, workdir / "log.crosscheck")
+    _launch("lmp", deck, cores, workdir, workdir / "log.crosscheck")
     lf = decks.read_dump(dump)
     theirs = analyse([(f["step"] * CROSS_DT, f["x"], f["v"], f["radius"]) for f in lf])
     theirs["wall_s"] = time.perf_counter() - t0
@@ -219,6 +225,7 @@ def cross_check(bed: drum_beds.Bed, workdir: Path, threads: int, duration: float
     return {
         "k_n": CROSS_KN,
         "dt": CROSS_DT,
+        "cores": cores,
         "duration_s": total * CROSS_DT,
         "rolling_r0": 0.0,
         "tumbler": ours,
@@ -237,6 +244,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--warmup", type=int, default=2000)
+    p.add_argument(
+        "--omp-wait-policy",
+        default="inherit",
+        choices=["inherit", "active", "passive"],
+        help="OMP_WAIT_POLICY of tumbler's throughput runs (default: inherit)",
+    )
+    p.add_argument("--crosscheck-cores", type=int, default=1, choices=[1, 2])
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")
     p.add_argument(
@@ -314,11 +328,11 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"\n# cross-check vs LAMMPS: k_n = {CROSS_KN} N/m, dt = {CROSS_DT} s, rolling_r0 = 0, "
             f"{args.crosscheck_duration} s ({args.crosscheck_duration / REVOLUTION:.2f} "
-            "revolutions), 2 threads / 2 ranks",
+            f"revolutions), {args.crosscheck_cores} thread(s) / rank(s)",
             flush=True,
         )
         slab = drum_beds.prepare_slab()
-        cc = cross_check(slab, work, threads=2, duration=args.crosscheck_duration)
+        cc = cross_check(slab, work, args.crosscheck_cores, args.crosscheck_duration)
         out["crosscheck"] = cc
         for code in ("tumbler", "lammps"):
             c = cc[code]
