@@ -141,3 +141,32 @@ def test_spatial_sort_reorders_rows_consistently(make_sim):
     np.testing.assert_array_equal(sorted_.radii[rows], radii)
     np.testing.assert_allclose(sorted_.positions[rows], plain.positions, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sorted_.velocities[rows], plain.velocities, rtol=0, atol=1e-9)
+
+
+def test_fewer_threads_than_workers_give_the_same_result(tmp_path):
+    """If OpenMP grants fewer threads than asked (here a limit of 1), each thread runs several
+    workers' shares: the result is bitwise that of the full team."""
+    import os
+    import subprocess
+    import sys
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import numpy as np, sys, tumbler\n"
+        "sim = tumbler.Simulation(tumbler.Drum(0.03, 0.012, rpm=20), gravity=(0, -9.81, 0),"
+        " threads=2)\n"
+        "g = np.mgrid[-0.008:0.008:7j, -0.01:-0.004:3j, -0.003:0.003:3j].reshape(3, -1).T\n"
+        "sim.add_particles(g, np.full(len(g), 1.0e-3))\n"
+        "sim.step(2000)\n"
+        "np.save(sys.argv[1], np.asarray(sim.positions))\n"
+    )
+    results = []
+    for limit in (None, "1"):
+        env = dict(os.environ)
+        env.pop("OMP_THREAD_LIMIT", None)
+        if limit:
+            env["OMP_THREAD_LIMIT"] = limit
+        out = tmp_path / f"x{limit}.npy"
+        subprocess.run([sys.executable, str(script), str(out)], check=True, env=env, timeout=120)
+        results.append(np.load(out))
+    assert np.array_equal(results[0], results[1])

@@ -20,12 +20,17 @@ struct ContactBatch {
     // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m], overlap ratio.
     std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ratio;
     std::size_t count = 0;
+    std::size_t capacity() const { return i.size(); }
     //! Contacts per batch: big enough to amortise the loop, small enough (about 120 KB) to
     //! stay in the L2 cache between the sweep, the law and the scatter.
     static constexpr std::size_t kCapacity = 1024;
 
-    //! Allocate the fixed capacity once; the step loop never allocates.
-    void reserve(std::size_t n = kCapacity) {
+    //! Room for at least n contacts (never less than kCapacity). Called at list rebuilds with
+    //! the longest Verlet row, so that even one row alone always fits: the step loop never
+    //! allocates.
+    void reserve(std::size_t n) {
+        n = n < kCapacity ? kCapacity : n;
+        if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
         for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &ratio})
             a->resize(n);

@@ -27,13 +27,18 @@ double seconds_since(std::chrono::steady_clock::time_point& mark) {
     return s;
 }
 
-int worker_index() {
+//! This thread's place in the team and the team's size. OpenMP may give fewer threads than
+//! asked (nested regions, thread limits): each thread then runs several workers' shares, so the
+//! physics never depends on how many threads actually came.
+struct Team {
+    int me = 0, size = 1;
+    Team() {
 #ifdef TUMBLER_HAVE_OPENMP
-    return omp_get_thread_num();
-#else
-    return 0;
+        me = omp_get_thread_num();
+        size = omp_get_num_threads();
 #endif
-}
+    }
+};
 
 void note_overlap(double overlap, double r_small, double limit, std::int32_t i, std::int32_t j,
                   double& worst, std::int32_t& worst_i, std::int32_t& worst_j) {
@@ -65,6 +70,10 @@ void Engine::update_pair_coefficients() {
         }
     }
     resize_scratch();
+    std::size_t longest_row = 0;
+    for (std::size_t i = 0; i < state_.n; ++i)
+        longest_row = std::max(longest_row, static_cast<std::size_t>(offsets[i + 1] - offsets[i]));
+    for (Worker& w : workers_) w.contacts.reserve(longest_row);
     // Balance the pair rows by their number of partners, not by particles.
     const std::size_t workers = workers_.size();
     for (std::size_t t = 0; t < workers; ++t) {
@@ -119,7 +128,6 @@ void Engine::resize_scratch() {
         Worker& w = workers_[t];
         w.begin = state_.n * t / workers;
         w.end = state_.n * (t + 1) / workers;
-        w.contacts.reserve();
         if (workers > 1 && t > 0) {
             w.force.resize(3 * state_.n);
             w.torque.resize(3 * state_.n);
@@ -134,10 +142,10 @@ void Engine::prepare() {
         const int workers = static_cast<int>(workers_.size());
 #pragma omp parallel num_threads(workers) if (workers > 1)
         {
-            const int t = worker_index();
-            pair_forces(t);
+            const Team team;
+            for (int t = team.me; t < workers; t += team.size) pair_forces(t);
 #pragma omp barrier
-            finish_forces(t, false);
+            for (int t = team.me; t < workers; t += team.size) finish_forces(t, false);
         }
         long bad = -1;
         merge_thread_reports(&bad);  // the set-up checks have already vetted this state
@@ -158,13 +166,14 @@ void Engine::step(std::int64_t n) {
     long bad = -1;
 #pragma omp parallel num_threads(workers) if (workers > 1)
     {
-        const int t = worker_index();
+        const Team team;
+        const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
         auto mark = std::chrono::steady_clock::now();
         for (std::int64_t s = 0; s < n; ++s) {
-            kick_drift(t);
+            for (int t = team.me; t < workers; t += team.size) kick_drift(t);
 #pragma omp barrier
-            if (t == 0) clock.kick_drift += seconds_since(mark);
+            if (timer) clock.kick_drift += seconds_since(mark);
 #pragma omp single
             {
                 bool rebuild = false;
@@ -175,11 +184,11 @@ void Engine::step(std::int64_t n) {
                 }
                 if (rebuild) rebuild_list();
             }
-            if (t == 0) clock.neighbor += seconds_since(mark);
-            pair_forces(t);
+            if (timer) clock.neighbor += seconds_since(mark);
+            for (int t = team.me; t < workers; t += team.size) pair_forces(t);
 #pragma omp barrier
-            if (t == 0) clock.pair_forces += seconds_since(mark);
-            finish_forces(t, true);
+            if (timer) clock.pair_forces += seconds_since(mark);
+            for (int t = team.me; t < workers; t += team.size) finish_forces(t, true);
 #pragma omp barrier
 #pragma omp single
             {
@@ -188,7 +197,7 @@ void Engine::step(std::int64_t n) {
                 ++clock.steps;
                 failed = merge_thread_reports(&bad);
             }
-            if (t == 0) clock.walls += seconds_since(mark);
+            if (timer) clock.walls += seconds_since(mark);
             if (failed) break;
         }
     }
@@ -220,12 +229,13 @@ void Engine::pair_forces(int t) {
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();
     ContactBatch& b = w.contacts;
-    // Segments of rows with at most kCapacity list pairs, so a segment's contacts always fit the
-    // batch and the sweep needs no capacity check (one row alone holds far fewer partners).
+    // Segments of rows with at most `capacity` list pairs, so a segment's contacts always fit
+    // the batch and the sweep needs no capacity check (the capacity covers the longest row).
+    const std::size_t capacity = b.capacity();
     for (std::size_t first = w.pair_begin; first < w.pair_end;) {
         std::size_t last = first + 1;
-        while (last < w.pair_end && static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <=
-                                        ContactBatch::kCapacity)
+        while (last < w.pair_end &&
+               static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <= capacity)
             ++last;
         std::size_t count = 0;
         for (std::size_t i = first; i < last; ++i) {
