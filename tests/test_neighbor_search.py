@@ -73,3 +73,29 @@ def test_pairs_stay_complete_while_particles_move(rng):
         touching = {tuple(p) for p in sim.contact_pairs().tolist()}
         assert touching == brute_force_pairs(sim.positions, sim.radii, 0.012, 0.0)
     assert sim._engine.neighbor_builds > builds  # the list was rebuilt on the way
+
+
+def test_one_particle_with_thousands_of_partners():
+    """A large sphere among tiny ones: its Verlet row is longer than a contact batch."""
+    big, small, skin = 8.0e-3, 0.3e-3, 2.0e-3
+    a = 2.05 * small
+    ticks = np.arange(-0.011, 0.011, a)
+    g = np.stack(np.meshgrid(ticks, ticks, ticks, indexing="ij"), -1).reshape(-1, 3)
+    d = np.linalg.norm(g, axis=1)
+    g = g[(d > big + small * 0.95) & (d < big + small + skin)]  # a shell touching the big one
+    x = np.vstack([[0.0, 0.0, 0.0], g])
+    r = np.r_[big, np.full(len(g), small)]
+    sim = tumbler.Simulation(tumbler.Drum(0.07, 0.04), gravity=(0, 0, 0), skin=skin)
+    sim.add_particles(x, r)
+    pairs = sim.neighbor_pairs()
+    row = np.sort(pairs[pairs[:, 0] == 0, 1])
+    dz = x[:, 2] - 0.04 * np.round(x[:, 2] / 0.04)
+    dist = np.sqrt(x[:, 0] ** 2 + x[:, 1] ** 2 + dz**2)
+    expected = np.nonzero(dist[1:] < big + small + skin)[0] + 1
+    assert len(row) > 3000  # far beyond one batch of contacts
+    np.testing.assert_array_equal(row, expected)
+    p0 = sim.momentum()
+    sim.step(50)
+    assert np.all(np.isfinite(sim.positions))
+    np.testing.assert_allclose(sim.momentum(), p0, atol=1e-15)
+    assert np.linalg.norm(sim.velocities[1:], axis=1).max() > 0  # the shell was pushed out
