@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from tumbler.analysis.free_surface import FreeSurface
 
 R_DRUM = 0.035  # m, the paper's drum

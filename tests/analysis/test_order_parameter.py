@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from synthetic_beds import LENGTH, R_DRUM, make_bed
+
 from tumbler import analysis as ta
 
 CASES = [(f, phi) for f in (0.3, 0.5, 0.8) for phi in (0.33, 0.5)]

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 from synthetic_beds import R_DRUM, make_bed
+
 from tumbler import analysis as ta
 from tumbler.analysis import plots
 

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from synthetic_beds import R_DRUM, make_bed
+
 from tumbler import analysis as ta
 
 
