@@ -170,3 +170,10 @@ def test_fewer_threads_than_workers_give_the_same_result(tmp_path):
         subprocess.run([sys.executable, str(script), str(out)], check=True, env=env, timeout=120)
         results.append(np.load(out))
     assert np.array_equal(results[0], results[1])
+
+
+def test_recorded_run_refuses_reordered_rows(make_sim, tmp_path):
+    sim = make_sim(sort_every=100)
+    sim.add_particles([[0, 0, 0]], [1e-3])
+    with pytest.raises(ValueError, match="sort_every=0"):
+        sim.run(1e-4, sample_interval=5e-5, output=tmp_path / "run.h5", progress=False)

@@ -214,6 +214,11 @@ def run(
         raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
     if sim.n_particles == 0:
         raise ValueError("add particles (sim.fill) before running")
+    if output is not None and sim.sort_every:
+        raise ValueError(
+            "a recorded run stores radii and species once, in row order: use sort_every=0 "
+            f"(got {sim.sort_every}) when writing an output file"
+        )
     cfg = getattr(sim, "config", None)
     if sample_interval is None:
         sample_interval = cfg.run.sample_interval if cfg is not None else 0.1

@@ -103,6 +103,7 @@ class Simulation:
             sort_every=int(sort_every),
         )
         self._fixed_dt = dt
+        self._sort_every = int(sort_every)
         if dt is not None:
             self._engine.set_dt(float(dt))
 
@@ -326,6 +327,11 @@ class Simulation:
     def species(self) -> NDArray[np.int32]:
         """(N,) integer labels. Read-only view."""
         return self._engine.species
+
+    @property
+    def sort_every(self) -> int:
+        """Steps between spatial reorderings of the rows (0: never)."""
+        return self._sort_every
 
     @property
     def ids(self) -> NDArray[np.int64]:
