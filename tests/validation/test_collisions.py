@@ -102,32 +102,36 @@ def test_contact_time_and_default_dt(make_sim):
 
 
 def test_energy_conserved_without_dissipation(make_sim, rng):
-    """e = 1, no friction, no rolling resistance: energy is conserved over > 100 collisions."""
+    """e = 1, no friction, no rolling resistance: energy is conserved over > 100 collisions.
+
+    Checked at every sample, during contacts too. Velocity Verlet's error per collision falls
+    as dt^3 (2e-4 of the pair's energy at most at dt = t_c/25, 3e-6 at t_c/100, see
+    docs/model.md), so this test runs at dt = t_c/100 to resolve the contacts well.
+    """
     contact = frictionless(e_pp=1.0, e_pw=1.0)
     sim = make_sim(diameter=0.02, length=0.01, contact=contact)
     n, r = 60, 1.0e-3
-    positions = []
+    positions: list[np.ndarray] = []
     while len(positions) < n:  # random, non-overlapping, away from the wall
         p = np.array([*rng.uniform(-0.008, 0.008, 2), rng.uniform(-0.005, 0.005)])
         if np.hypot(p[0], p[1]) > 0.0085:
             continue
-        if all(
-            np.linalg.norm(np.r_[p[:2] - q[:2], (p[2] - q[2] + 0.005) % 0.01 - 0.005]) > 2.1 * r
-            for q in positions
-        ):
+        gaps = [np.r_[p[:2] - q[:2], (p[2] - q[2] + 0.005) % 0.01 - 0.005] for q in positions]
+        if all(np.linalg.norm(g) > 2.1 * r for g in gaps):
             positions.append(p)
     sim.add_particles(np.array(positions), np.full(n, r), velocities=rng.normal(0, 0.3, (n, 3)))
+    sim.dt = sim.contact_time() / 100
     e0 = sim.total_energy()
     p0 = sim.momentum()
-    collisions, previous = 0, set()
+    collisions, previous, worst = 0, set(), 0.0
     while collisions < 150:
-        sim.step(5)
+        sim.step(10)
         current = {tuple(p) for p in sim.contact_pairs()}
         collisions += len(current - previous)
         previous = current
-    assert abs(sim.total_energy() - e0) / e0 < 1e-4
-    assert sim.time > 0  # walls took part too (momentum is not conserved with walls)
-    assert not np.allclose(sim.momentum(), p0)
+        worst = max(worst, abs(sim.total_energy() - e0) / e0)
+    assert worst < 1e-4
+    assert not np.allclose(sim.momentum(), p0)  # the walls took part (they take momentum)
 
 
 def test_momentum_conserved_in_particle_collisions(make_sim, rng):
