@@ -171,3 +171,11 @@ def test_particle_leaving_drum_is_reported(make_sim):
         tumbler.SimulationError, match="particle 0 (left the drum|overlaps the cylinder)"
     ):
         sim.run(0.01)
+
+
+def test_dt_fraction(make_sim):
+    sim = make_sim(dt_fraction=0.01)
+    sim.add_particles([[0, 0, 0]], [1e-3])
+    assert sim.dt == pytest.approx(0.01 * sim.contact_time())
+    with pytest.raises(ValueError, match="dt_fraction"):
+        make_sim(dt_fraction=0.3)

@@ -45,7 +45,9 @@ class Simulation:
         seed: seed of the random numbers used by set-up helpers (filling); the engine itself
             is deterministic.
         threads: worker threads of the engine.
-        dt: time step [s]; None chooses contact_time() / 25 and follows the particles added.
+        dt: time step [s]; None chooses dt_fraction x contact_time() and follows the particles
+            added.
+        dt_fraction: the automatic time step as a fraction of the contact time, in (0, 0.2].
         skin: Verlet-list skin [m]; None: 0.3 x the smallest radius.
         max_overlap_fraction: an overlap above this fraction of the smaller radius stops the
             run with :class:`tumbler.SimulationError`.
@@ -62,6 +64,7 @@ class Simulation:
         seed: int = 0,
         threads: int = 1,
         dt: float | None = None,
+        dt_fraction: float = 1.0 / 25.0,
         skin: float | None = None,
         max_overlap_fraction: float = 0.25,
         sort_every: int = 0,
@@ -98,6 +101,7 @@ class Simulation:
             contact=contact.to_core(),
             gravity=tuple(float(c) for c in g),
             skin=-1.0 if skin is None else float(skin),
+            dt_fraction=float(dt_fraction),
             max_overlap_fraction=float(max_overlap_fraction),
             threads=int(threads),
             sort_every=int(sort_every),
