@@ -179,6 +179,7 @@ def prepare_slab(
     length: float = SLAB_LENGTH,
     settle_max: float = SOFT_SETTLE_MAX,
     rotate: float = SOFT_ROTATE,
+    threads: int = 1,
 ) -> Bed:
     """Fill, settle and rotate the slab at the soft k_n; cache it (or load the cache).
 
@@ -191,7 +192,7 @@ def prepare_slab(
         contact=contact(K_N_SOFT),
         dt=DT_SOFT,
         seed=1998,
-        threads=2,
+        threads=threads,
     )
     how = _fill(sim, settle_max)
     sim.run(rotate)
@@ -294,6 +295,7 @@ def prepare_stiff_slab(
     verbose: bool = True,
     ramp_increments: int = 48,
     ramp_steps: int = 200,
+    threads: int = 1,
     **slab_kwargs,
 ) -> Bed:
     """The soft slab ramped to k_n = 6e4 N/m, dt = 1e-6 s and rotated ``relax_steps`` more
@@ -301,8 +303,8 @@ def prepare_stiff_slab(
     if path.exists():
         return Bed.load(path)
     t0 = time.perf_counter()
-    slab = prepare_slab(soft, verbose=verbose, **slab_kwargs)
-    sim = make_simulation(slab, K_N_SOFT, DT_SOFT, threads=2)
+    slab = prepare_slab(soft, verbose=verbose, threads=threads, **slab_kwargs)
+    sim = make_simulation(slab, K_N_SOFT, DT_SOFT, threads=threads)
     ramp_stiffness(sim, increments=ramp_increments, steps_each=ramp_steps)
     sim.dt = DT_PAPER
     sim.step(relax_steps)

@@ -16,6 +16,7 @@ SCRIPT = ROOT / "benchmarks" / "drum_throughput.py"
 def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
     out = tmp_path / "result.json"
     env = dict(os.environ)
+    env.setdefault("OMP_WAIT_POLICY", "passive")  # idle threads must not spin on a busy machine
     env["PYTHONPATH"] = os.pathsep.join(
         [str(ROOT / "python"), *filter(None, [env.get("PYTHONPATH")])]
     )
