@@ -89,6 +89,15 @@ void set_rows(Engine& e, const py::object& values, SharedArray<double>& target, 
     std::copy(data, data + 3 * e.state().n, target.data());
 }
 
+void set_int64(Engine& e, const py::object& values, SharedArray<std::int64_t>& target,
+               const char* name) {
+    auto a = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(values);
+    if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
+        throw py::value_error(std::string(name) + " must have shape (" +
+                              std::to_string(e.state().n) + ",)");
+    std::copy(a.data(), a.data() + a.shape(0), target.data());
+}
+
 py::tuple vec(const Vec3& v) { return py::make_tuple(v[0], v[1], v[2]); }
 
 }  // namespace
@@ -160,23 +169,11 @@ void export_engine(py::module_& m) {
              })
         .def("set_images",
              [](Engine& e, const py::object& images) {
-                 auto a =
-                     py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(
-                         images);
-                 if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
-                     throw py::value_error("images must have shape (" +
-                                           std::to_string(e.state().n) + ",)");
-                 std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().image.data());
+                 set_int64(e, images, e.mutable_state().image, "images");
              })
         .def("set_ids",
              [](Engine& e, const py::object& ids) {
-                 auto a =
-                     py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(
-                         ids);
-                 if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != e.state().n)
-                     throw py::value_error("ids must have shape (" + std::to_string(e.state().n) +
-                                           ",)");
-                 std::copy(a.data(), a.data() + a.shape(0), e.mutable_state().id.data());
+                 set_int64(e, ids, e.mutable_state().id, "ids");
              })
         .def("restore_forces",
              [](Engine& e, const py::object& forces, const py::object& torques) {

@@ -342,41 +342,32 @@ void Engine::finish_forces(int t, bool kick) {
             const double ri = radius[i];
             const std::int32_t ii = static_cast<std::int32_t>(i);
             if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
-            // Wall coefficients are needed only on contact: most particles touch no wall.
-            const auto wall_coefficients = [&] {
+            // One wall contact: coefficients (needed only on contact: most particles touch
+            // no wall), the composed law with the contact's spring, and the overlap watch.
+            // A spring is forgotten when its contact ends.
+            ContactKinematics c;
+            const auto touch = [&](bool touching, double* spring_data, std::int32_t wall_code) {
+                Eigen::Map<Vec3> spring = vec3_at(spring_data, i);
+                if (!touching) {
+                    spring.setZero();
+                    return;
+                }
                 wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
                 wc.inertia_eff = 1.0 / inv_inertia[i];
-            };
-            ContactKinematics c;
-            Eigen::Map<Vec3> spring = vec3_at(cylinder_spring_.data(), i);
-            if (cylinder_.contact(xi, vi, wi, ri, c)) {
-                wall_coefficients();
-                note_overlap(c.overlap, ri, limit, ii, -1, w.worst_overlap, w.worst_i, w.worst_j);
+                note_overlap(c.overlap, ri, limit, ii, wall_code, w.worst_overlap, w.worst_i,
+                             w.worst_j);
                 Vec3 s = spring;
                 const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
                 spring = s;
                 vec3_at(force, i) += r.force;
                 vec3_at(torque, i) += r.torque;
-            } else {
-                spring.setZero();  // the history is forgotten when the contact ends
-            }
+            };
+            touch(cylinder_.contact(xi, vi, wi, ri, c), cylinder_spring_.data(), -1);
             if (drum_.end_walls) {
                 if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
-                for (int side = 0; side < 2; ++side) {
-                    Eigen::Map<Vec3> es = vec3_at(end_spring_[side].data(), i);
-                    if (end_walls_.contact(side, xi, vi, wi, ri, c)) {
-                        wall_coefficients();
-                        note_overlap(c.overlap, ri, limit, ii, -2 - side, w.worst_overlap,
-                                     w.worst_i, w.worst_j);
-                        Vec3 s = es;
-                        const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
-                        es = s;
-                        vec3_at(force, i) += r.force;
-                        vec3_at(torque, i) += r.torque;
-                    } else {
-                        es.setZero();
-                    }
-                }
+                for (int side = 0; side < 2; ++side)
+                    touch(end_walls_.contact(side, xi, vi, wi, ri, c), end_spring_[side].data(),
+                          -2 - side);
             }
             vec3_at(force, i) += mass[i] * gravity_;
         }
