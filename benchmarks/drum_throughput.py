@@ -14,8 +14,8 @@ untimed steps (default 2000) at k_n = 6e4 N/m, dt = 1e-6 s before the timed part
 
 Each case runs in its own subprocess, so that its peak memory can be measured (VmHWM of the
 process, reset after the imports and the bed are loaded). The time per step is split into phases
-only if the engine exposes phase timers (``sim._engine.phase_times()`` or similar); the current
-engine does not, which the output says.
+only if the engine exposes phase timers (``sim._engine.phase_times()``, cumulative seconds by
+phase; added by the core author during this work); otherwise the output says so.
 
 Examples:
     PYTHONPATH=python python benchmarks/drum_throughput.py                  # 4.4k, 17k, 70k
@@ -51,6 +51,7 @@ PAPER_RUN_PSTEPS = PAPER_RUN_N * PAPER_RUN_TIME / PAPER_RUN_DT
 TINY = {"diameter": 0.03, "length": 0.01, "settle_max": 0.06, "rotate": 0.02}
 DEFAULT_SIZES = "4.4k,17k,70k"
 PHASE_NAMES = ("phase_times", "phase_timers", "timers", "profile", "timings")
+PHASE_COUNTERS = ("steps", "calls", "count")
 
 
 # ----------------------------------------------------------------------------- memory
@@ -164,7 +165,10 @@ def run_case(size: str, threads: int, steps: int, repeats: int, warmup: int, cac
         builds.append(sim._engine.neighbor_builds - b0)
         if read_phases:
             p1 = read_phases()
-            phases.append({k: (p1[k] - p0.get(k, 0.0)) / steps for k in p1})
+            # seconds per step by phase; counters (the engine's "steps") are not times
+            d = {k: (p1[k] - p0.get(k, 0.0)) / steps for k in p1 if k not in PHASE_COUNTERS}
+            d["other"] = wall / steps - sum(d.values())  # Python call, gaps between phases
+            phases.append(d)
     hwm = _status_kb("VmHWM")
     pairs = len(sim.neighbor_pairs())
     contacts = len(sim.contact_pairs())
