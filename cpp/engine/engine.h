@@ -131,7 +131,7 @@ class Engine {
     void finish_forces(int t, bool kick);
     bool merge_thread_reports(long* bad_particle);
     struct Worker;
-    void flush_contacts(Worker& w, double* force, double* torque);
+    void flush_contacts(Worker& w);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;
@@ -152,10 +152,15 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
+    //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
+    //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
+    //! particle past `end` (j > i always) goes to the worker's halo, merged by j's owner.
     struct Worker {
-        std::vector<double> force, torque;         // (N, 3) contributions of this worker's pairs
-        std::size_t begin = 0, end = 0;            // particles owned for kicks, drifts and walls
-        std::size_t pair_begin = 0, pair_end = 0;  // i-range of pair rows, balanced by pairs
+        std::size_t begin = 0, end = 0;
+        std::vector<double> halo_force, halo_torque;  // (N, 3), valid where halo_stamp == stamp
+        std::vector<std::uint32_t> halo_stamp;        // (N,) step stamp of the last write
+        std::vector<std::int32_t> halo;               // particles in the halo this step
+        std::uint32_t stamp = 0;
         double worst_overlap = 0.0;
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;

@@ -83,8 +83,8 @@ void Engine::update_pair_coefficients() {
                 std::lower_bound(offsets.begin(), offsets.begin() + state_.n, wanted) -
                 offsets.begin());
         };
-        workers_[t].pair_begin = t == 0 ? 0 : target(t);
-        workers_[t].pair_end = t + 1 == workers ? state_.n : target(t + 1);
+        workers_[t].begin = t == 0 ? 0 : target(t);
+        workers_[t].end = t + 1 == workers ? state_.n : target(t + 1);
     }
 }
 
@@ -124,13 +124,14 @@ void Engine::resize_scratch() {
 #endif
     workers = std::max<std::size_t>(1, std::min(workers, std::max<std::size_t>(1, state_.n)));
     workers_.resize(workers);
-    for (std::size_t t = 0; t < workers; ++t) {
+    for (std::size_t t = 0; t + 1 < workers; ++t) {  // the last worker never has a halo
         Worker& w = workers_[t];
-        w.begin = state_.n * t / workers;
-        w.end = state_.n * (t + 1) / workers;
-        if (workers > 1 && t > 0) {
-            w.force.resize(3 * state_.n);
-            w.torque.resize(3 * state_.n);
+        if (w.halo_stamp.size() != state_.n) {
+            w.halo_force.assign(3 * state_.n, 0.0);
+            w.halo_torque.assign(3 * state_.n, 0.0);
+            w.halo_stamp.assign(state_.n, 0);
+            w.halo.reserve(state_.n);
+            w.stamp = 0;
         }
     }
 }
@@ -213,12 +214,10 @@ void Engine::kick_drift(int t) {
 
 void Engine::pair_forces(int t) {
     Worker& w = workers_[t];
-    const std::size_t n = state_.n;
-    // Worker 0 accumulates straight into the state; the others into buffers of their own.
-    double* force = t == 0 ? state_.force.data() : w.force.data();
-    double* torque = t == 0 ? state_.torque.data() : w.torque.data();
-    std::fill(force, force + 3 * n, 0.0);
-    std::fill(torque, torque + 3 * n, 0.0);
+    std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
+    std::fill(state_.torque.data() + 3 * w.begin, state_.torque.data() + 3 * w.end, 0.0);
+    ++w.stamp;
+    w.halo.clear();
     w.worst_overlap = 0.0;
     w.worst_i = w.worst_j = -1;
     const double limit = options_.max_overlap_fraction;
@@ -232,9 +231,9 @@ void Engine::pair_forces(int t) {
     // Segments of rows with at most `capacity` list pairs, so a segment's contacts always fit
     // the batch and the sweep needs no capacity check (the capacity covers the longest row).
     const std::size_t capacity = b.capacity();
-    for (std::size_t first = w.pair_begin; first < w.pair_end;) {
+    for (std::size_t first = w.begin; first < w.end;) {
         std::size_t last = first + 1;
-        while (last < w.pair_end &&
+        while (last < w.end &&
                static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <= capacity)
             ++last;
         std::size_t count = 0;
@@ -263,12 +262,15 @@ void Engine::pair_forces(int t) {
             }
         }
         b.count = count;
-        flush_contacts(w, force, torque);
+        flush_contacts(w);
         first = last;
     }
 }
 
-void Engine::flush_contacts(Worker& w, double* force, double* torque) {
+void Engine::flush_contacts(Worker& w) {
+    double* force = state_.force.data();
+    double* torque = state_.torque.data();
+    const std::int32_t own_end = static_cast<std::int32_t>(w.end);
     ContactBatch& b = w.contacts;
     const std::size_t count = b.count;
     b.count = 0;
@@ -284,15 +286,27 @@ void Engine::flush_contacts(Worker& w, double* force, double* torque) {
         force[3 * i] += b.fx[k];
         force[3 * i + 1] += b.fy[k];
         force[3 * i + 2] += b.fz[k];
-        force[3 * j] -= b.fx[k];
-        force[3 * j + 1] -= b.fy[k];
-        force[3 * j + 2] -= b.fz[k];
         torque[3 * i] += b.tix[k];
         torque[3 * i + 1] += b.tiy[k];
         torque[3 * i + 2] += b.tiz[k];
-        torque[3 * j] += b.tjx[k];
-        torque[3 * j + 1] += b.tjy[k];
-        torque[3 * j + 2] += b.tjz[k];
+        double* fj = force;
+        double* tj = torque;
+        if (j >= own_end) {  // another worker's particle: into the halo
+            if (w.halo_stamp[j] != w.stamp) {
+                w.halo_stamp[j] = w.stamp;
+                w.halo.push_back(j);
+                for (int d = 0; d < 3; ++d)
+                    w.halo_force[3 * j + d] = w.halo_torque[3 * j + d] = 0.0;
+            }
+            fj = w.halo_force.data();
+            tj = w.halo_torque.data();
+        }
+        fj[3 * j] -= b.fx[k];
+        fj[3 * j + 1] -= b.fy[k];
+        fj[3 * j + 2] -= b.fz[k];
+        tj[3 * j] += b.tjx[k];
+        tj[3 * j + 1] += b.tjy[k];
+        tj[3 * j + 2] += b.tjz[k];
         if (b.ratio[k] > limit)
             note_overlap(b.ratio[k], 1.0, limit, i, j, w.worst_overlap, w.worst_i, w.worst_j);
     }
@@ -300,7 +314,6 @@ void Engine::flush_contacts(Worker& w, double* force, double* torque) {
 
 void Engine::finish_forces(int t, bool kick) {
     Worker& w = workers_[t];
-    const std::size_t workers = workers_.size();
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
@@ -318,61 +331,53 @@ void Engine::finish_forces(int t, bool kick) {
     wc.mu = contact_.mu_wall;
     wc.r0 = contact_.rolling_r0;
     w.outside = -1;
-    // Wall contacts gather at the bottom of the drum, i.e. in a few index ranges when the bed
-    // was filled layer by layer; dealing blocks out round-robin keeps the workers balanced.
-    // Blocks of 64 particles keep each worker's writes on cache lines of its own.
-    constexpr std::size_t kBlock = 64;
-    const std::size_t n = state_.n;
-    for (std::size_t first = kBlock * t; first < n; first += kBlock * workers) {
-        const std::size_t last = std::min(n, first + kBlock);
-        for (std::size_t i = first; i < last; ++i) {
-            if (workers > 1) {
-                // Fixed summation order over workers: deterministic for a given thread count.
-                for (int k = 0; k < 3; ++k) {
-                    double f = force[3 * i + k], tq = torque[3 * i + k];  // worker 0's share
-                    for (std::size_t u = 1; u < workers; ++u) {
-                        f += workers_[u].force[3 * i + k];
-                        tq += workers_[u].torque[3 * i + k];
-                    }
-                    force[3 * i + k] = f;
-                    torque[3 * i + k] = tq;
-                }
+    // Halo contributions from the workers before this one, in worker order: deterministic.
+    for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
+        const Worker& o = workers_[u];
+        for (const std::int32_t k : o.halo) {
+            if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
+                continue;
+            for (int d = 0; d < 3; ++d) {
+                force[3 * k + d] += o.halo_force[3 * k + d];
+                torque[3 * k + d] += o.halo_torque[3 * k + d];
             }
-            const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
-            const double ri = radius[i];
-            const std::int32_t ii = static_cast<std::int32_t>(i);
-            if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
-            // One wall contact: coefficients (needed only on contact: most particles touch
-            // no wall), the composed law with the contact's spring, and the overlap watch.
-            // A spring is forgotten when its contact ends.
-            ContactKinematics c;
-            const auto touch = [&](bool touching, double* spring_data, std::int32_t wall_code) {
-                Eigen::Map<Vec3> spring = vec3_at(spring_data, i);
-                if (!touching) {
-                    spring.setZero();
-                    return;
-                }
-                wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
-                wc.inertia_eff = 1.0 / inv_inertia[i];
-                note_overlap(c.overlap, ri, limit, ii, wall_code, w.worst_overlap, w.worst_i,
-                             w.worst_j);
-                Vec3 s = spring;
-                const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
-                spring = s;
-                vec3_at(force, i) += r.force;
-                vec3_at(torque, i) += r.torque;
-            };
-            touch(cylinder_.contact(xi, vi, wi, ri, c), cylinder_spring_.data(), -1);
-            if (drum_.end_walls) {
-                if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
-                for (int side = 0; side < 2; ++side)
-                    touch(end_walls_.contact(side, xi, vi, wi, ri, c), end_spring_[side].data(),
-                          -2 - side);
-            }
-            vec3_at(force, i) += mass[i] * gravity_;
         }
-        if (kick) half_kick(state_, dt_, first, last);
     }
+    for (std::size_t i = w.begin; i < w.end; ++i) {
+        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
+        const double ri = radius[i];
+        const std::int32_t ii = static_cast<std::int32_t>(i);
+        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
+        // One wall contact: coefficients (needed only on contact: most particles touch
+        // no wall), the composed law with the contact's spring, and the overlap watch.
+        // A spring is forgotten when its contact ends.
+        ContactKinematics c;
+        const auto touch = [&](bool touching, double* spring_data, std::int32_t wall_code) {
+            Eigen::Map<Vec3> spring = vec3_at(spring_data, i);
+            if (!touching) {
+                spring.setZero();
+                return;
+            }
+            wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
+            wc.inertia_eff = 1.0 / inv_inertia[i];
+            note_overlap(c.overlap, ri, limit, ii, wall_code, w.worst_overlap, w.worst_i,
+                         w.worst_j);
+            Vec3 s = spring;
+            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
+            spring = s;
+            vec3_at(force, i) += r.force;
+            vec3_at(torque, i) += r.torque;
+        };
+        touch(cylinder_.contact(xi, vi, wi, ri, c), cylinder_spring_.data(), -1);
+        if (drum_.end_walls) {
+            if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
+            for (int side = 0; side < 2; ++side)
+                touch(end_walls_.contact(side, xi, vi, wi, ri, c), end_spring_[side].data(),
+                      -2 - side);
+        }
+        vec3_at(force, i) += mass[i] * gravity_;
+    }
+    if (kick) half_kick(state_, dt_, w.begin, w.end);
 }
 
 bool Engine::merge_thread_reports(long* bad_particle) {
