@@ -245,6 +245,7 @@ def make_simulation(
     threads: int = 1,
     rolling_r0: float | None = None,
     rpm: float = RPM,
+    sort_every: int = 0,
 ) -> tumbler.Simulation:
     """A Simulation holding the bed's state with the given k_n and dt."""
     sim = tumbler.Simulation(
@@ -252,6 +253,7 @@ def make_simulation(
         contact=contact(k_n, rolling_r0),
         dt=dt,
         threads=threads,
+        sort_every=sort_every,
     )
     sim.add_particles(
         b.positions,

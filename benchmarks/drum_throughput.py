@@ -138,12 +138,16 @@ def _bed_for(size: str, cache: Path):
     return drum_beds.replicate(slab, drum_beds.SIZES[size])
 
 
-def run_case(size: str, threads: int, steps: int, repeats: int, warmup: int, cache: Path) -> dict:
+def run_case(
+    size: str, threads: int, steps: int, repeats: int, warmup: int, cache: Path, sort_every: int = 0
+) -> dict:
     """Time one (size, threads) case in this process; returns a JSON-able dict."""
     gc.collect()
     rss0 = _status_kb("VmRSS")
     bed = _bed_for(size, cache)
-    sim = drum_beds.make_simulation(bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, threads)
+    sim = drum_beds.make_simulation(
+        bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, threads, sort_every=sort_every
+    )
     n = sim.n_particles
     length, note = bed.length, bed.note
     del bed
@@ -247,6 +251,8 @@ def _run_in_subprocess(args: argparse.Namespace, size: str, threads: int) -> dic
         str(args.warmup),
         "--cache-dir",
         str(args.cache_dir),
+        "--sort-every",
+        str(args.sort_every),
     ]
     proc = subprocess.run(
         cmd, capture_output=True, text=True, check=False, env=case_env(args.omp_wait_policy)
@@ -319,6 +325,12 @@ def main(argv: list[str] | None = None) -> int:
         "machine 'passive' keeps idle threads from spinning while their partner waits\n"
         "for a core.",
     )
+    p.add_argument(
+        "--sort-every",
+        type=int,
+        default=0,
+        help="engine's spatial reordering interval in steps (0: never, the engine default)",
+    )
     p.add_argument("--_case", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.steps < 1 or args.repeats < 1 or args.warmup < 0:
@@ -326,7 +338,9 @@ def main(argv: list[str] | None = None) -> int:
 
     if args._case:
         size, thr = args._case.split(":")
-        res = run_case(size, int(thr), args.steps, args.repeats, args.warmup, args.cache_dir)
+        res = run_case(
+            size, int(thr), args.steps, args.repeats, args.warmup, args.cache_dir, args.sort_every
+        )
         print(json.dumps(res))
         return 0
 
@@ -346,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         "longer drums replicate the 2.5 cm slab along z.\n"
         f"# timed: k_n = {drum_beds.K_N_PAPER} N/m, dt = {drum_beds.DT_PAPER} s, 15 rpm, "
         f"after {args.warmup} untimed steps; {args.repeats} x {args.steps} steps per case; "
-        f"OMP_WAIT_POLICY {args.omp_wait_policy}",
+        f"OMP_WAIT_POLICY {args.omp_wait_policy}, sort_every {args.sort_every}",
         flush=True,
     )
     results = []

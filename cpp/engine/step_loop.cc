@@ -245,20 +245,21 @@ void Engine::pair_forces(int t) {
                 const double dz = axis_.minimum_image(zi - x[3 * j + 2]);
                 const double reach = ri + radius[j];
                 const double d2 = dx * dx + dy * dy + dz * dz;
-                if (d2 >= reach * reach) continue;
-                if (d2 == 0.0) {  // coincident centres: no normal exists
+                if (d2 == 0.0) {  // coincident centres: no normal exists (never, in practice)
                     note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
                                  static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i,
                                  w.worst_j);
                     continue;
                 }
+                // Branch-free compaction: write every candidate, keep it only if it touches.
+                // Touching or not is a coin flip for the branch predictor; this costs a store.
                 b.i[count] = static_cast<std::int32_t>(i);
                 b.j[count] = j;
                 b.pair[count] = p;
                 b.dx[count] = dx;
                 b.dy[count] = dy;
                 b.dz[count] = dz;
-                ++count;
+                count += d2 < reach * reach ? 1 : 0;
             }
         }
         b.count = count;
