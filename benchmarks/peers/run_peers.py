@@ -130,6 +130,8 @@ def ours_throughput(threads: int, args) -> dict:
         str(args.repeats),
         "--warmup",
         str(args.warmup),
+        "--sort-every",
+        str(args.sort_every),
     ]
     env = dict(os.environ)
     if args.omp_wait_policy != "inherit":
@@ -251,6 +253,12 @@ def main(argv: list[str] | None = None) -> int:
         help="OMP_WAIT_POLICY of tumbler's throughput runs (default: inherit)",
     )
     p.add_argument("--crosscheck-cores", type=int, default=1, choices=[1, 2])
+    p.add_argument(
+        "--sort-every",
+        type=int,
+        default=2000,
+        help="tumbler's spatial reordering interval in steps for the throughput runs (0: never)",
+    )
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")
     p.add_argument(
