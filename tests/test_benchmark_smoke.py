@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from subprocess_env import python_path
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "drum_throughput.py"
 
@@ -17,9 +19,7 @@ def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
     out = tmp_path / "result.json"
     env = dict(os.environ)
     env.setdefault("OMP_WAIT_POLICY", "passive")  # idle threads must not spin on a busy machine
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(ROOT / "python"), *filter(None, [env.get("PYTHONPATH")])]
-    )
+    env["PYTHONPATH"] = python_path()
     proc = subprocess.run(
         [
             sys.executable,

@@ -1,9 +1,10 @@
-import os
 from pathlib import Path
 
 import nbformat
 import pytest
 from nbclient import NotebookClient
+
+from subprocess_env import python_path
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
@@ -20,9 +21,7 @@ def test_notebook_is_stored_without_outputs():
 def test_notebook_runs(tmp_path, duration, monkeypatch):
     """The quickstart notebook with a 0.4 s run (the full one: ``-m slow``)."""
     monkeypatch.setenv("TUMBLER_QUICKSTART_DURATION", duration)
-    monkeypatch.setenv(
-        "PYTHONPATH", str(ROOT / "python") + os.pathsep + os.environ.get("PYTHONPATH", "")
-    )
+    monkeypatch.setenv("PYTHONPATH", python_path())
     monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(NOTEBOOK, as_version=4)
     NotebookClient(
@@ -34,7 +33,7 @@ def test_notebook_runs(tmp_path, duration, monkeypatch):
 @pytest.mark.slow
 def test_notebook_full_run(tmp_path, monkeypatch):
     monkeypatch.delenv("TUMBLER_QUICKSTART_DURATION", raising=False)
-    monkeypatch.setenv("PYTHONPATH", str(ROOT / "python"))
+    monkeypatch.setenv("PYTHONPATH", python_path())
     nb = nbformat.read(NOTEBOOK, as_version=4)
     NotebookClient(
         nb, timeout=1200, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}

@@ -1,4 +1,3 @@
-import os
 import signal
 import subprocess
 import sys
@@ -10,12 +9,13 @@ import numpy as np
 import pytest
 
 import tumbler
+from subprocess_env import subprocess_env
 from tumbler.io import Trajectory, load_checkpoint, resume
 
 from .conftest import small_config
 
 ROOT = Path(__file__).resolve().parents[2]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT / "python")}
+ENV = subprocess_env()
 
 
 def _fresh(threads=1):

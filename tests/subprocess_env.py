@@ -1,0 +1,25 @@
+"""Environment for tests that start Python subprocesses (CLI, notebook, benchmark scripts).
+
+The subprocess must import the same tumbler as the test process: the installed package in CI,
+or the source tree (with its built extension) during development. So its location is taken from
+the imported package, never assumed to be the source tree.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import tumbler
+
+PACKAGE_ROOT = Path(tumbler.__file__).resolve().parents[1]
+
+
+def python_path() -> str:
+    """PYTHONPATH that puts the tested tumbler first."""
+    return os.pathsep.join([str(PACKAGE_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
+
+
+def subprocess_env(**extra: str) -> dict[str, str]:
+    """os.environ with that PYTHONPATH and the extra variables."""
+    return {**os.environ, "PYTHONPATH": python_path(), **extra}
