@@ -1,5 +1,6 @@
 """The main job: the quick preset settled, run with a progress bar into an HDF5 file, q(t) and its
-saturation fit, a q(t) plot and a cross-section snapshot. About 1 minute on 2 idle cores (50 s measured).
+saturation fit, a q(t) plot and a cross-section snapshot. About 1 minute on 2 idle cores (50 s
+measured).
 
     PYTHONPATH=python python examples/quickstart.py [OUTPUT_DIR]
 
