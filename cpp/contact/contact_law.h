@@ -1,5 +1,6 @@
 #pragma once
-//! The composed contact laws: particle-particle and particle-wall, built from the sub-laws.
+//! The composed particle-wall law, built from the sub-laws. (The particle-particle law, composed
+//! from the same sub-laws, runs over batches of contacts: contact_batch.h.)
 #include "contact/contact_kinematics.h"
 #include "contact/normal_force.h"
 #include "contact/rolling_resistance.h"
@@ -24,21 +25,6 @@ struct ContactResult {
     Vec3 rolling;     //!< rolling-resistance torque on i [N m]; the partner gets minus this
     double normal;    //!< normal force magnitude [N]
 };
-
-//! Particle-particle: spring-dashpot + viscous Coulomb friction + rolling resistance.
-//! Torque on j is  -R_j/R_i * (tangential torque on i) - rolling; see force_loop in the engine.
-inline ContactResult particle_particle_contact(const ContactKinematics& c,
-                                               const PairCoefficients& p, double gamma_s,
-                                               double radius_i, double dt) {
-    ContactResult r;
-    r.normal = normal_force(p.k_n, p.gamma_n, c.overlap, c.v_rel.dot(c.n));
-    r.tangential = viscous_coulomb_friction(tangential_part(c.v_rel, c.n), gamma_s, p.mu, r.normal);
-    r.rolling = rolling_resistance_torque(c.w_rel, c.n, p.r0, r.normal, p.inertia_eff, dt);
-    r.force = r.normal * c.n + r.tangential;
-    // The tangential force acts at the contact point, -R_i n from i's centre.
-    r.torque = -radius_i * c.n.cross(r.tangential) + r.rolling;
-    return r;
-}
 
 //! Particle-wall: spring-dashpot + static-friction spring with history + rolling resistance.
 inline ContactResult particle_wall_contact(const ContactKinematics& c, const PairCoefficients& p,

@@ -17,11 +17,6 @@ inline double viscous_coulomb_factor(double speed2, double gamma_s, double limit
     return gamma_s * gamma_s * speed2 <= limit * limit ? -gamma_s : -limit / std::sqrt(speed2);
 }
 
-//! Force on i [N] from the tangential slip velocity v_t [m/s]: -min(gamma_s |v_t|, mu F_n) v_t^.
-inline Vec3 viscous_coulomb_friction(const Vec3& v_t, double gamma_s, double mu, double f_n) {
-    return viscous_coulomb_factor(v_t.squaredNorm(), gamma_s, mu * f_n) * v_t;
-}
-
 //! Force on i [N] from the static-friction spring; `spring` is the contact's accumulated
 //! tangential displacement [m], updated in place.
 inline Vec3 static_friction_spring(Vec3& spring, const Vec3& n, const Vec3& v_t, double dt,
