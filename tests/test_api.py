@@ -177,3 +177,13 @@ def test_recorded_run_refuses_reordered_rows(make_sim, tmp_path):
     sim.add_particles([[0, 0, 0]], [1e-3])
     with pytest.raises(ValueError, match="sort_every=0"):
         sim.run(1e-4, sample_interval=5e-5, output=tmp_path / "run.h5", progress=False)
+
+
+def test_setting_velocities_keeps_contact_bookkeeping(make_sim):
+    sim = make_sim()
+    sim.add_particles([[0.0, 0.0, 0.0], [1.9e-3, 0.0, 0.0]], [1e-3, 1e-3])  # overlapping by 0.1 mm
+    elastic = sim.elastic_energy()
+    assert elastic == pytest.approx(0.5 * 6e4 * (0.1e-3) ** 2)
+    sim.set_velocities(np.zeros((2, 3)))
+    assert sim.elastic_energy() == elastic
+    assert len(sim.contact_pairs()) == 1

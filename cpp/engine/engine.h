@@ -76,8 +76,10 @@ class Engine {
 
     // --- queries -------------------------------------------------------------------------
     const ParticleState& state() const { return state_; }
+    //! For the setters of velocities, spins, images and ids: none of them moves a particle, so
+    //! the neighbour list stays valid; the forces (which depend on velocities) do not.
     ParticleState& mutable_state() {
-        invalidate();
+        forces_valid_ = false;
         return state_;
     }
     const DrumGeometry& drum() const { return drum_; }
