@@ -246,6 +246,7 @@ def make_simulation(
     rolling_r0: float | None = None,
     rpm: float = RPM,
     sort_every: int = 0,
+    skin: float | None = None,
 ) -> tumbler.Simulation:
     """A Simulation holding the bed's state with the given k_n and dt."""
     sim = tumbler.Simulation(
@@ -254,6 +255,7 @@ def make_simulation(
         dt=dt,
         threads=threads,
         sort_every=sort_every,
+        skin=skin,
     )
     sim.add_particles(
         b.positions,

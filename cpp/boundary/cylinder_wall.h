@@ -1,49 +1,81 @@
 #pragma once
-//! The drum's cylindrical wall: radius R_d about the z axis, rotating at Omega about +z.
-//! Treated as a body of infinite mass and radius (paper section 2).
+//! The drum's walls: the rotating cylinder and, optionally, flat end walls turning with it.
+//! Treated as bodies of infinite mass and radius (paper section 2). Each wall answers two
+//! questions: does a particle touch it (cheap, asked of every particle every step), and the
+//! contact kinematics of the particles that do, written into a WallContactBatch.
 #include <cmath>
+#include <cstddef>
 
-#include "contact/contact_kinematics.h"
+#include "contact/wall_contact_batch.h"
 
 namespace tumbler {
 
+//! Velocity of a particle's surface at its contact point relative to the wall's, v - R w x n -
+//! v_wall, and its angular velocity relative to the wall's (Omega about z), into batch entry k.
+inline void write_relative_motion(WallContactBatch& b, std::size_t k, const double* v,
+                                  const double* w, double r, double wall_vx, double wall_vy,
+                                  double omega) {
+    const double nx = b.nx[k], ny = b.ny[k], nz = b.nz[k];
+    b.vx[k] = v[0] - r * (w[1] * nz - w[2] * ny) - wall_vx;
+    b.vy[k] = v[1] - r * (w[2] * nx - w[0] * nz) - wall_vy;
+    b.vz[k] = v[2] - r * (w[0] * ny - w[1] * nx);
+    b.wx[k] = w[0];
+    b.wy[k] = w[1];
+    b.wz[k] = w[2] - omega;
+}
+
+//! Radius R_d about the z axis, rotating at Omega about +z.
 struct CylinderWall {
     double radius = 0.0;  //!< R_d [m]
     double omega = 0.0;   //!< angular velocity about +z [rad/s]; > 0 counter-clockwise from +z
 
-    //! Kinematics of sphere (x, v, w, R) against the wall; false if they do not touch.
-    bool contact(const Vec3& x, const Vec3& v, const Vec3& w, double r,
-                 ContactKinematics& c) const {
-        const double rho2 = x[0] * x[0] + x[1] * x[1];
+    bool touches(double x, double y, double r) const {
         const double reach = radius - r;
-        if (rho2 <= reach * reach) return false;
-        const double rho = std::sqrt(rho2);
-        c.overlap = rho + r - radius;
-        c.n = Vec3(-x[0] / rho, -x[1] / rho, 0.0);  // inward, from the wall to the particle
-        // The wall point touched, at radius R_d, moves with Omega z^ x r_c.
-        const Vec3 wall_velocity(omega * radius * c.n[1], -omega * radius * c.n[0], 0.0);
-        c.v_rel = v - r * w.cross(c.n) - wall_velocity;
-        c.w_rel = w - Vec3(0.0, 0.0, omega);
-        return true;
+        return x * x + y * y > reach * reach;
+    }
+    //! Overlap [m] of a sphere centred at (x, y, .) of radius r; <= 0 when apart.
+    double overlap(double x, double y, double r) const {
+        return std::sqrt(x * x + y * y) + r - radius;
+    }
+    //! Kinematics of the batch's contacts [0, count) (b.index set). x, v, w: (N, 3) positions
+    //! [m], velocities [m/s], angular velocities [rad/s]; r: (N,) radii [m].
+    void kinematics(WallContactBatch& b, std::size_t count, const double* x, const double* v,
+                    const double* w, const double* r) const {
+#pragma omp simd
+        for (std::size_t k = 0; k < count; ++k) {
+            const std::size_t i = static_cast<std::size_t>(b.index[k]);
+            const double px = x[3 * i], py = x[3 * i + 1];
+            const double rho = std::sqrt(px * px + py * py);
+            b.overlap[k] = rho + r[i] - radius;
+            b.nx[k] = -px / rho;  // inward, from the wall to the particle
+            b.ny[k] = -py / rho;
+            b.nz[k] = 0.0;
+            // The wall point touched, at radius R_d, moves with Omega z^ x r_c.
+            write_relative_motion(b, k, v + 3 * i, w + 3 * i, r[i], omega * radius * b.ny[k],
+                                  -omega * radius * b.nx[k], omega);
+        }
     }
 };
 
-//! Flat end walls at z = -L/2 (normal +z) and z = +L/2 (normal -z), turning with the drum.
+//! Flat end walls at z = -L/2 (side 0, normal +z) and z = +L/2 (side 1, normal -z).
 struct EndWalls {
     double half_length = 0.0;  //!< L/2 [m]
     double omega = 0.0;        //!< [rad/s]
 
-    //! side 0: the wall at -L/2, side 1: the wall at +L/2.
-    bool contact(int side, const Vec3& x, const Vec3& v, const Vec3& w, double r,
-                 ContactKinematics& c) const {
-        const double gap = side == 0 ? x[2] + half_length : half_length - x[2];
-        if (gap >= r) return false;
-        c.overlap = r - gap;
-        c.n = Vec3(0.0, 0.0, side == 0 ? 1.0 : -1.0);
-        const Vec3 wall_velocity(-omega * x[1], omega * x[0], 0.0);
-        c.v_rel = v - r * w.cross(c.n) - wall_velocity;
-        c.w_rel = w - Vec3(0.0, 0.0, omega);
-        return true;
+    double overlap(int side, double z, double r) const {
+        return r - (side == 0 ? z + half_length : half_length - z);
+    }
+    bool touches(int side, double z, double r) const { return overlap(side, z, r) > 0.0; }
+    void kinematics(int side, WallContactBatch& b, std::size_t count, const double* x,
+                    const double* v, const double* w, const double* r) const {
+        for (std::size_t k = 0; k < count; ++k) {
+            const std::size_t i = static_cast<std::size_t>(b.index[k]);
+            b.overlap[k] = overlap(side, x[3 * i + 2], r[i]);
+            b.nx[k] = b.ny[k] = 0.0;
+            b.nz[k] = side == 0 ? 1.0 : -1.0;
+            write_relative_motion(b, k, v + 3 * i, w + 3 * i, r[i], -omega * x[3 * i + 1],
+                                  omega * x[3 * i], omega);
+        }
     }
 };
 

@@ -17,8 +17,9 @@ struct ContactBatch {
     // Inputs, one entry per touching pair (i < j), filled by the list sweep.
     std::vector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
     std::vector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
-    // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m], overlap ratio.
-    std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, ratio;
+    // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m],
+    // overlap [m] (for the blow-up watch).
+    std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, overlap;
     std::size_t count = 0;
     std::size_t capacity() const { return i.size(); }
     //! Contacts per batch: big enough to amortise the loop, small enough (about 120 KB) to
@@ -32,7 +33,7 @@ struct ContactBatch {
         n = n < kCapacity ? kCapacity : n;
         if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
-        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &ratio})
+        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &overlap})
             a->resize(n);
     }
 };
@@ -56,7 +57,7 @@ inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const
     double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
     double *tix = b.tix.data(), *tiy = b.tiy.data(), *tiz = b.tiz.data();
     double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
-    double* ratio = b.ratio.data();
+    double* overlap_out = b.overlap.data();
     const double inv_dt = 1.0 / dt;
 #pragma omp simd
     for (std::size_t k = 0; k < count; ++k) {
@@ -66,7 +67,7 @@ inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const
         const double inv = 1.0 / dist;
         const double nx = dx[k] * inv, ny = dy[k] * inv, nz = dz[k] * inv;
         const double overlap = ri + rj - dist;
-        ratio[k] = overlap / (ri < rj ? ri : rj);
+        overlap_out[k] = overlap;
         // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x
         // n
         const double sx = ri * w[3 * i] + rj * w[3 * j];

@@ -3,8 +3,6 @@
 //! velocity, capped so that within one step it can stop the rolling but never reverse it.
 #include <cmath>
 
-#include "core/vec3.h"
-
 namespace tumbler {
 
 //! The law as a factor: torque = factor * w_roll, with |w_roll|^2 = w2, resist = r0 |F_n| and
@@ -13,14 +11,6 @@ namespace tumbler {
 //! spares the square root whenever the cap applies (and at zero rolling).
 inline double rolling_resistance_factor(double w2, double resist, double stop_rate) {
     return stop_rate * stop_rate * w2 <= resist * resist ? -stop_rate : -resist / std::sqrt(w2);
-}
-
-//! Torque on i [N m]. w_rel: angular velocity of i minus the partner's [rad/s];
-//! inertia_eff: 1 / (1/I_i + 1/I_j), or I_i at a wall [kg m^2]. The partner gets minus this.
-inline Vec3 rolling_resistance_torque(const Vec3& w_rel, const Vec3& n, double r0, double f_n,
-                                      double inertia_eff, double dt) {
-    const Vec3 w_roll = w_rel - w_rel.dot(n) * n;
-    return rolling_resistance_factor(w_roll.squaredNorm(), r0 * f_n, inertia_eff / dt) * w_roll;
 }
 
 }  // namespace tumbler

@@ -1,10 +1,7 @@
 #pragma once
 //! Tangential laws: viscous friction capped by Coulomb between particles (paper eq. 2), and a
 //! static-friction spring with history, truncated at Coulomb, at the walls (paper eq. 3).
-#include <algorithm>
 #include <cmath>
-
-#include "core/vec3.h"
 
 namespace tumbler {
 
@@ -17,27 +14,36 @@ inline double viscous_coulomb_factor(double speed2, double gamma_s, double limit
     return gamma_s * gamma_s * speed2 <= limit * limit ? -gamma_s : -limit / std::sqrt(speed2);
 }
 
-//! Force on i [N] from the static-friction spring; `spring` is the contact's accumulated
-//! tangential displacement [m], updated in place.
-inline Vec3 static_friction_spring(Vec3& spring, const Vec3& n, const Vec3& v_t, double dt,
-                                   double k_s, double mu, double f_n) {
+//! The static-friction spring of one wall contact, in components so that a loop over many
+//! contacts vectorises. (sx, sy, sz): the contact's accumulated tangential displacement [m],
+//! updated in place; n: unit normal; (tx, ty, tz): tangential slip velocity [m/s]; limit: mu F_n
+//! [N]. Writes the tangential force on the particle [N] to (fx, fy, fz).
+inline void static_friction_spring(double& sx, double& sy, double& sz, double nx, double ny,
+                                   double nz, double tx, double ty, double tz, double dt,
+                                   double k_s, double limit, double& fx, double& fy, double& fz) {
     // The contact frame turns with the particle: keep the stored displacement in the current
     // tangent plane without changing its length, then add this step's slip.
-    const double stored = spring.norm();
-    Vec3 s = spring - spring.dot(n) * n;
-    const double projected = s.norm();
-    if (projected > 0.0) s *= stored / projected;
-    s += v_t * dt;
-    Vec3 force = -k_s * s;
-    const double limit = mu * f_n;
-    const double magnitude = force.norm();
-    if (magnitude > limit) {
-        // Sliding: the force sits at the Coulomb limit and the spring at the matching stretch.
-        force *= (magnitude > 0.0 ? limit / magnitude : 0.0);
-        s = -force / k_s;
-    }
-    spring = s;
-    return force;
+    const double stored2 = sx * sx + sy * sy + sz * sz;
+    const double sn = sx * nx + sy * ny + sz * nz;
+    double px = sx - sn * nx, py = sy - sn * ny, pz = sz - sn * nz;
+    const double projected2 = px * px + py * py + pz * pz;
+    const double keep_length = projected2 > 0.0 ? std::sqrt(stored2 / projected2) : 1.0;
+    px = px * keep_length + tx * dt;
+    py = py * keep_length + ty * dt;
+    pz = pz * keep_length + tz * dt;
+    fx = -k_s * px;
+    fy = -k_s * py;
+    fz = -k_s * pz;
+    // Sliding: the force sits at the Coulomb limit and the spring at the matching stretch.
+    const double magnitude2 = fx * fx + fy * fy + fz * fz;
+    const bool sliding = magnitude2 > limit * limit;  // then magnitude2 > 0
+    const double shrink = sliding ? limit / std::sqrt(magnitude2) : 1.0;
+    fx *= shrink;
+    fy *= shrink;
+    fz *= shrink;
+    sx = sliding ? -fx / k_s : px;
+    sy = sliding ? -fy / k_s : py;
+    sz = sliding ? -fz / k_s : pz;
 }
 
 }  // namespace tumbler

@@ -5,7 +5,6 @@
 #include <limits>
 #include <sstream>
 
-#include "contact/contact_law.h"
 #include "contact/restitution.h"
 #include "integrate/velocity_verlet.h"
 
@@ -311,17 +310,16 @@ double Engine::elastic_energy() const {
             }
         }
     }
-    ContactKinematics c;
-    const Vec3 zero = Vec3::Zero();
     for (std::size_t i = 0; i < state_.n; ++i) {
-        const Vec3 xi = vec3_at(x, i);
+        const double* xi = x + 3 * i;
         const double ri = state_.radius[i];
-        if (cylinder_.contact(xi, zero, zero, ri, c)) e += 0.5 * k_n * c.overlap * c.overlap;
+        const double overlap = cylinder_.overlap(xi[0], xi[1], ri);
+        if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
         e += 0.5 * k_s * vec3_at(cylinder_spring_.data(), i).squaredNorm();
         if (drum_.end_walls) {
             for (int side = 0; side < 2; ++side) {
-                if (end_walls_.contact(side, xi, zero, zero, ri, c))
-                    e += 0.5 * k_n * c.overlap * c.overlap;
+                const double o = end_walls_.overlap(side, xi[2], ri);
+                if (o > 0.0) e += 0.5 * k_n * o * o;
                 e += 0.5 * k_s * vec3_at(end_spring_[side].data(), i).squaredNorm();
             }
         }

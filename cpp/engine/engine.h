@@ -134,6 +134,8 @@ class Engine {
     bool merge_thread_reports(long* bad_particle);
     struct Worker;
     void flush_contacts(Worker& w);
+    //! Contacts of the worker's particles with one wall (-1: cylinder, 0/1: end walls).
+    void wall_contacts(Worker& w, int wall, double* spring);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;
@@ -153,6 +155,7 @@ class Engine {
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
+    std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
     //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
@@ -167,7 +170,8 @@ class Engine {
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;
         bool moved_far = false;
-        ContactBatch contacts;  // this worker's touching pairs of the current step
+        ContactBatch contacts;    // this worker's touching pairs of the current step
+        WallContactBatch walls;  // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
     PhaseTimes phase_times_;

@@ -9,7 +9,6 @@
 #include <limits>
 #include <type_traits>
 
-#include "contact/contact_law.h"
 #include "engine/engine.h"
 #include "integrate/velocity_verlet.h"
 
@@ -42,8 +41,9 @@ struct Team {
 
 void note_overlap(double overlap, double r_small, double limit, std::int32_t i, std::int32_t j,
                   double& worst, std::int32_t& worst_i, std::int32_t& worst_j) {
+    if (!(overlap > limit * r_small)) return;
     const double ratio = overlap / r_small;
-    if (ratio > limit && ratio > worst) {
+    if (ratio > worst) {
         worst = ratio;
         worst_i = i;
         worst_j = j;
@@ -58,11 +58,13 @@ void Engine::update_pair_coefficients() {
     pair_gamma_n_.resize(pairs);
     pair_gamma_s_.resize(pairs);
     pair_inertia_eff_.resize(pairs);
+    pair_row_.resize(pairs);
     const double* mass = state_.mass.data();
     const double* inv_inertia = state_.inv_inertia.data();
     for (std::size_t i = 0; i < state_.n; ++i) {
         for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
             const std::int32_t j = partners[p];
+            pair_row_[p] = static_cast<std::int32_t>(i);
             const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
             pair_gamma_n_[p] = 2.0 * damping_ratio_pp_ * std::sqrt(contact_.k_n * m_eff);
             pair_gamma_s_[p] = contact_.gamma_s < 0.0 ? pair_gamma_n_[p] : contact_.gamma_s;
@@ -236,31 +238,30 @@ void Engine::pair_forces(int t) {
         while (last < w.end &&
                static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <= capacity)
             ++last;
+        // One flat loop over the segment's pairs (rows hold about four pairs: a loop per row
+        // would mispredict its exit at every row).
         std::size_t count = 0;
-        for (std::size_t i = first; i < last; ++i) {
-            const double xi = x[3 * i], yi = x[3 * i + 1], zi = x[3 * i + 2], ri = radius[i];
-            for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
-                const std::int32_t j = partners[p];
-                const double dx = xi - x[3 * j], dy = yi - x[3 * j + 1];
-                const double dz = axis_.minimum_image(zi - x[3 * j + 2]);
-                const double reach = ri + radius[j];
-                const double d2 = dx * dx + dy * dy + dz * dz;
-                if (d2 == 0.0) {  // coincident centres: no normal exists (never, in practice)
-                    note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit,
-                                 static_cast<std::int32_t>(i), j, w.worst_overlap, w.worst_i,
-                                 w.worst_j);
-                    continue;
-                }
-                // Branch-free compaction: write every candidate, keep it only if it touches.
-                // Touching or not is a coin flip for the branch predictor; this costs a store.
-                b.i[count] = static_cast<std::int32_t>(i);
-                b.j[count] = j;
-                b.pair[count] = p;
-                b.dx[count] = dx;
-                b.dy[count] = dy;
-                b.dz[count] = dz;
-                count += d2 < reach * reach ? 1 : 0;
+        const std::int32_t* row = pair_row_.data();
+        for (std::int32_t p = offsets[first]; p < offsets[last]; ++p) {
+            const std::int32_t i = row[p], j = partners[p];
+            const double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1];
+            const double dz = axis_.minimum_image(x[3 * i + 2] - x[3 * j + 2]);
+            const double reach = radius[i] + radius[j];
+            const double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 == 0.0) {  // coincident centres: no normal exists (never, in practice)
+                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j,
+                             w.worst_overlap, w.worst_i, w.worst_j);
+                continue;
             }
+            // Branch-free compaction: write every candidate, keep it only if it touches.
+            // Touching or not is a coin flip for the branch predictor; this costs a store.
+            b.i[count] = i;
+            b.j[count] = j;
+            b.pair[count] = p;
+            b.dx[count] = dx;
+            b.dy[count] = dy;
+            b.dz[count] = dz;
+            count += d2 < reach * reach ? 1 : 0;
         }
         b.count = count;
         flush_contacts(w);
@@ -271,6 +272,7 @@ void Engine::pair_forces(int t) {
 void Engine::flush_contacts(Worker& w) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
+    const double* radius = state_.radius.data();
     const std::int32_t own_end = static_cast<std::int32_t>(w.end);
     ContactBatch& b = w.contacts;
     const std::size_t count = b.count;
@@ -308,8 +310,8 @@ void Engine::flush_contacts(Worker& w) {
         tj[3 * j] += b.tjx[k];
         tj[3 * j + 1] += b.tjy[k];
         tj[3 * j + 2] += b.tjz[k];
-        if (b.ratio[k] > limit)
-            note_overlap(b.ratio[k], 1.0, limit, i, j, w.worst_overlap, w.worst_i, w.worst_j);
+        note_overlap(b.overlap[k], std::min(radius[i], radius[j]), limit, i, j, w.worst_overlap,
+                     w.worst_i, w.worst_j);
     }
 }
 
@@ -318,20 +320,7 @@ void Engine::finish_forces(int t, bool kick) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
-    const double* v = state_.velocity.data();
-    const double* omega = state_.angular_velocity.data();
-    const double* radius = state_.radius.data();
     const double* mass = state_.mass.data();
-    const double* inv_inertia = state_.inv_inertia.data();
-    const double limit = options_.max_overlap_fraction;
-    const double k_s = contact_.wall_tangential_stiffness();
-    const double r_d2 = drum_.radius * drum_.radius;
-    const double gamma_scale = 2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n);
-    PairCoefficients wc;
-    wc.k_n = contact_.k_n;
-    wc.mu = contact_.mu_wall;
-    wc.r0 = contact_.rolling_r0;
-    w.outside = -1;
     // Halo contributions from the workers before this one, in worker order: deterministic.
     for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
         const Worker& o = workers_[u];
@@ -344,41 +333,102 @@ void Engine::finish_forces(int t, bool kick) {
             }
         }
     }
-    for (std::size_t i = w.begin; i < w.end; ++i) {
-        const Vec3 xi = vec3_at(x, i), vi = vec3_at(v, i), wi = vec3_at(omega, i);
-        const double ri = radius[i];
-        const std::int32_t ii = static_cast<std::int32_t>(i);
-        if (xi[0] * xi[0] + xi[1] * xi[1] > r_d2 && w.outside < 0) w.outside = ii;
-        // One wall contact: coefficients (needed only on contact: most particles touch
-        // no wall), the composed law with the contact's spring, and the overlap watch.
-        // A spring is forgotten when its contact ends.
-        ContactKinematics c;
-        const auto touch = [&](bool touching, double* spring_data, std::int32_t wall_code) {
-            Eigen::Map<Vec3> spring = vec3_at(spring_data, i);
-            if (!touching) {
-                spring.setZero();
-                return;
-            }
-            wc.gamma_n = gamma_scale * std::sqrt(mass[i]);
-            wc.inertia_eff = 1.0 / inv_inertia[i];
-            note_overlap(c.overlap, ri, limit, ii, wall_code, w.worst_overlap, w.worst_i,
-                         w.worst_j);
-            Vec3 s = spring;
-            const ContactResult r = particle_wall_contact(c, wc, k_s, s, ri, dt_);
-            spring = s;
-            vec3_at(force, i) += r.force;
-            vec3_at(torque, i) += r.torque;
-        };
-        touch(cylinder_.contact(xi, vi, wi, ri, c), cylinder_spring_.data(), -1);
-        if (drum_.end_walls) {
-            if (std::fabs(xi[2]) > end_walls_.half_length && w.outside < 0) w.outside = ii;
-            for (int side = 0; side < 2; ++side)
-                touch(end_walls_.contact(side, xi, vi, wi, ri, c), end_spring_[side].data(),
-                      -2 - side);
-        }
-        vec3_at(force, i) += mass[i] * gravity_;
+    // Gravity, and the watch for particles that left the drum.
+    const std::int64_t begin = static_cast<std::int64_t>(w.begin);
+    const std::int64_t end = static_cast<std::int64_t>(w.end);
+    const double gx = gravity_[0], gy = gravity_[1], gz = gravity_[2];
+    const double r_d2 = drum_.radius * drum_.radius;
+    std::int64_t outside = end;
+#pragma omp simd reduction(min : outside)
+    for (std::int64_t i = begin; i < end; ++i) {
+        force[3 * i] += mass[i] * gx;
+        force[3 * i + 1] += mass[i] * gy;
+        force[3 * i + 2] += mass[i] * gz;
+        const bool out = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] > r_d2;
+        outside = std::min(outside, out ? i : end);
     }
+    if (drum_.end_walls) {
+        const double half = end_walls_.half_length;
+        for (std::int64_t i = begin; i < outside; ++i)
+            if (std::fabs(x[3 * i + 2]) > half) outside = i;
+    }
+    w.outside = outside < end ? static_cast<std::int32_t>(outside) : -1;
+    wall_contacts(w, -1, cylinder_spring_.data());
+    if (drum_.end_walls)
+        for (int side = 0; side < 2; ++side) wall_contacts(w, side, end_spring_[side].data());
     if (kick) half_kick(state_, dt_, w.begin, w.end);
+}
+
+void Engine::wall_contacts(Worker& w, int wall, double* spring) {
+    double* force = state_.force.data();
+    double* torque = state_.torque.data();
+    const double* x = state_.position.data();
+    const double* v = state_.velocity.data();
+    const double* omega = state_.angular_velocity.data();
+    const double* radius = state_.radius.data();
+    const double limit = options_.max_overlap_fraction;
+    const WallLaw law{contact_.k_n, 2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
+                      contact_.wall_tangential_stiffness(), contact_.mu_wall,
+                      contact_.rolling_r0, dt_};
+    WallContactBatch& b = w.walls;
+    std::uint8_t* touching = b.touching.data();
+    for (std::size_t first = w.begin; first < w.end; first += WallContactBatch::kCapacity) {
+        const std::size_t m = std::min(WallContactBatch::kCapacity, w.end - first);
+        // 1. Which particles of the block touch (vectorised), and their indices.
+        if (wall < 0) {
+#pragma omp simd
+            for (std::size_t k = 0; k < m; ++k) {
+                const std::size_t i = first + k;
+                touching[k] = cylinder_.touches(x[3 * i], x[3 * i + 1], radius[i]);
+            }
+        } else {
+#pragma omp simd
+            for (std::size_t k = 0; k < m; ++k) {
+                const std::size_t i = first + k;
+                touching[k] = end_walls_.touches(wall, x[3 * i + 2], radius[i]);
+            }
+        }
+        std::size_t count = 0;
+        for (std::size_t k = 0; k < m; ++k) {  // branch-free compaction, as in the pair sweep
+            b.index[count] = static_cast<std::int32_t>(first + k);
+            count += touching[k];
+        }
+        // A spring is forgotten when its contact ends.
+#pragma omp simd
+        for (std::size_t k = 0; k < m; ++k)
+            for (int d = 0; d < 3; ++d) {
+                double& s = spring[3 * (first + k) + d];
+                s = touching[k] ? s : 0.0;
+            }
+        // 2. Kinematics and the law over the touching ones (vectorised).
+        if (wall < 0)
+            cylinder_.kinematics(b, count, x, v, omega, radius);
+        else
+            end_walls_.kinematics(wall, b, count, x, v, omega, radius);
+        for (std::size_t k = 0; k < count; ++k) {
+            const double* s = spring + 3 * b.index[k];
+            b.sx[k] = s[0];
+            b.sy[k] = s[1];
+            b.sz[k] = s[2];
+        }
+        evaluate_wall_contacts(b, count, radius, state_.mass.data(), state_.inv_inertia.data(),
+                               law);
+        // 3. Back into the particles' forces, torques and springs.
+        for (std::size_t k = 0; k < count; ++k) {
+            const std::int32_t i = b.index[k];
+            force[3 * i] += b.fx[k];
+            force[3 * i + 1] += b.fy[k];
+            force[3 * i + 2] += b.fz[k];
+            torque[3 * i] += b.tx[k];
+            torque[3 * i + 1] += b.ty[k];
+            torque[3 * i + 2] += b.tz[k];
+            spring[3 * i] = b.sx[k];
+            spring[3 * i + 1] = b.sy[k];
+            spring[3 * i + 2] = b.sz[k];
+            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, w.worst_overlap,
+                         w.worst_i, w.worst_j);
+        }
+    }
 }
 
 bool Engine::merge_thread_reports(long* bad_particle) {
