@@ -145,7 +145,8 @@ def test_spatial_sort_reorders_rows_consistently(make_sim):
 
 def test_fewer_threads_than_workers_give_the_same_result(tmp_path):
     """If OpenMP grants fewer threads than asked (here a limit of 1), each thread runs several
-    workers' shares: the result is bitwise that of the full team."""
+    workers' shares: the result is bitwise that of the full team (which here is kept for
+    every step: adaptive_threads=False)."""
     import os
     import subprocess
     import sys
@@ -154,22 +155,43 @@ def test_fewer_threads_than_workers_give_the_same_result(tmp_path):
     script.write_text(
         "import numpy as np, sys, tumbler\n"
         "sim = tumbler.Simulation(tumbler.Drum(0.03, 0.012, rpm=20), gravity=(0, -9.81, 0),"
-        " threads=2)\n"
+        " threads=2, adaptive_threads=sys.argv[2] == 'adaptive')\n"
         "g = np.mgrid[-0.008:0.008:7j, -0.01:-0.004:3j, -0.003:0.003:3j].reshape(3, -1).T\n"
         "sim.add_particles(g, np.full(len(g), 1.0e-3))\n"
         "sim.step(2000)\n"
         "np.save(sys.argv[1], np.asarray(sim.positions))\n"
     )
     results = []
-    for limit in (None, "1"):
+    for limit, mode in ((None, "fixed"), ("1", "adaptive")):
         env = dict(os.environ)
         env.pop("OMP_THREAD_LIMIT", None)
         if limit:
             env["OMP_THREAD_LIMIT"] = limit
         out = tmp_path / f"x{limit}.npy"
-        subprocess.run([sys.executable, str(script), str(out)], check=True, env=env, timeout=120)
+        subprocess.run(
+            [sys.executable, str(script), str(out), mode], check=True, env=env, timeout=120
+        )
         results.append(np.load(out))
     assert np.array_equal(results[0], results[1])
+
+
+def test_adaptive_threads_never_change_the_result(make_sim):
+    """The engine may run its workers on one OS thread or on the full team, chunk by chunk
+    (timed; a probe of the other choice every few chunks): bitwise the same trajectory as a
+    run that always uses the full team. The steps are accounted to one choice or the other."""
+    runs = []
+    for adaptive in (True, False):
+        sim = make_sim(gravity=(0, -9.81, 0), rpm=20.0, threads=2, adaptive_threads=adaptive)
+        g = np.mgrid[-0.008:0.008:7j, -0.01:-0.004:3j, -0.003:0.003:3j].reshape(3, -1).T
+        sim.add_particles(g, np.full(len(g), 1.0e-3))
+        sim.step(2500)  # chunks of 1000: a team chunk, a one-thread probe, more chunks
+        e = sim._engine
+        assert e.steps_single_thread + e.steps_full_team == 2500
+        runs.append((sim, e.steps_single_thread))
+    (adaptive, probed), (fixed, never) = runs
+    assert probed >= 100 and never == 0  # the adaptive run did try one thread
+    assert np.array_equal(adaptive.positions, fixed.positions)
+    assert np.array_equal(adaptive.angular_velocities, fixed.angular_velocities)
 
 
 def test_recorded_run_refuses_reordered_rows(make_sim, tmp_path):

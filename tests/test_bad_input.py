@@ -133,6 +133,8 @@ def test_simulation_rejects_bad_arguments():
         tumbler.Simulation("drum")
     with pytest.raises(ValueError, match="max_overlap_fraction"):
         tumbler.Simulation(drum, max_overlap_fraction=1.5)
+    with pytest.raises(TypeError, match="adaptive_threads"):
+        tumbler.Simulation(drum, adaptive_threads="yes")
 
 
 def test_short_periodic_drum_is_refused(make_sim):

@@ -109,16 +109,17 @@ void export_engine(py::module_& m) {
         .def(py::init([](double radius, double length, double omega, bool end_walls,
                          const ContactParams& contact, std::array<double, 3> gravity, double skin,
                          double dt_fraction, double max_overlap_fraction, int threads,
-                         std::int64_t sort_every) {
+                         std::int64_t sort_every, bool adaptive_threads) {
                  DrumGeometry d{radius, length, omega, end_walls};
-                 EngineOptions o{skin, dt_fraction, max_overlap_fraction, threads, sort_every};
+                 EngineOptions o{skin,    dt_fraction, max_overlap_fraction, threads, sort_every,
+                                 adaptive_threads};
                  return std::make_unique<Engine>(d, contact,
                                                  Vec3(gravity[0], gravity[1], gravity[2]), o);
              }),
              py::arg("radius"), py::arg("length"), py::arg("omega"), py::arg("end_walls"),
              py::arg("contact"), py::arg("gravity"), py::arg("skin") = -1.0,
              py::arg("dt_fraction") = 1.0 / 25.0, py::arg("max_overlap_fraction") = 0.25,
-             py::arg("threads") = 1, py::arg("sort_every") = 0)
+             py::arg("threads") = 1, py::arg("sort_every") = 0, py::arg("adaptive_threads") = true)
         .def(
             "add_particles",
             [](Engine& e, const py::object& positions, const py::object& radii,
@@ -206,6 +207,24 @@ void export_engine(py::module_& m) {
                 return d;
             },
             "Seconds per step-loop phase since the last reset (worker 0's clock).")
+        .def(
+            "worker_busy",
+            [](const Engine& e) {
+                py::list out;
+                for (std::size_t t = 0; t < e.n_workers(); ++t) {
+                    const double* b = e.worker_busy(t);
+                    py::dict d;
+                    d["kick_drift"] = b[0];
+                    d["pair_forces"] = b[1];
+                    d["walls"] = b[2];
+                    out.append(d);
+                }
+                return out;
+            },
+            "Per worker: busy seconds by phase since the last reset (waits excluded).")
+        .def_property_readonly("steps_single_thread", &Engine::steps_single_thread,
+                               "Steps run on one OS thread (the team was slower) since the reset.")
+        .def_property_readonly("steps_full_team", &Engine::steps_full_team)
         .def("reset_phase_times", &Engine::reset_phase_times)
         .def("contact_time", &Engine::contact_time)
         .def("max_safe_dt", &Engine::max_safe_dt)

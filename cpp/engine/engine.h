@@ -12,6 +12,7 @@
 #include "contact/contact_batch.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
+#include "engine/team_chooser.h"
 #include "neighbor/verlet_list.h"
 
 namespace tumbler {
@@ -38,6 +39,9 @@ struct EngineOptions {
     //! close in memory for large beds; rows of every array move together, `id` tells which is
     //! which.
     std::int64_t sort_every = 0;
+    //! Run the workers on one OS thread while that is measurably faster (busy machine; see
+    //! TeamChooser). Never changes the results.
+    bool adaptive_threads = true;
 };
 
 struct Pair {
@@ -115,7 +119,17 @@ class Engine {
         std::int64_t steps = 0;
     };
     const PhaseTimes& phase_times() const { return phase_times_; }
-    void reset_phase_times() { phase_times_ = PhaseTimes{}; }
+    //! Busy seconds of worker t in the phases kick_drift, pair_forces, walls (no waits).
+    const double* worker_busy(std::size_t t) const { return workers_.at(t).busy; }
+    std::size_t n_workers() const { return workers_.size(); }
+    //! Steps run on one OS thread and on the whole team (TeamChooser) since the last reset.
+    std::int64_t steps_single_thread() const { return steps_single_thread_; }
+    std::int64_t steps_full_team() const { return steps_full_team_; }
+    void reset_phase_times() {
+        phase_times_ = PhaseTimes{};
+        for (Worker& w : workers_) w.busy[0] = w.busy[1] = w.busy[2] = 0.0;
+        steps_single_thread_ = steps_full_team_ = 0;
+    }
 
   private:
     void invalidate() {
@@ -128,6 +142,8 @@ class Engine {
     void sort_particles();
     // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
     void resize_scratch();
+    //! n steps on `threads` OS threads; false unless a blow-up was detected (then *bad).
+    bool run_steps(std::int64_t n, int threads, long* bad);
     void kick_drift(int t);
     void pair_forces(int t);
     void finish_forces(int t, bool kick);
@@ -156,25 +172,32 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    std::vector<std::int32_t> near_wall_before_;  // particles near the cylinder in [0, i)
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
     //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
     //! particle past `end` (j > i always) goes to the worker's halo, merged by j's owner.
     struct Worker {
         std::size_t begin = 0, end = 0;
-        std::vector<double> halo_force, halo_torque;  // (N, 3), valid where halo_stamp == stamp
-        std::vector<std::uint32_t> halo_stamp;        // (N,) step stamp of the last write
-        std::vector<std::int32_t> halo;               // particles in the halo this step
+        // The halo is dense, so that its owner merges it by streaming through memory: entry s
+        // is particle halo[s], whose force and torque sums are halo_values[6 s .. 6 s + 6).
+        std::vector<std::int32_t> halo;         // particles in the halo this step
+        std::vector<double> halo_values;        // (capacity N) x 6
+        std::vector<std::int32_t> halo_slot;    // (N,) entry of particle j, valid if stamped
+        std::vector<std::uint32_t> halo_stamp;  // (N,) step stamp of j's entry
         std::uint32_t stamp = 0;
         double worst_overlap = 0.0;
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;
         bool moved_far = false;
+        double busy[3] = {0.0, 0.0, 0.0};  // seconds in kick_drift, pair_forces, walls
         ContactBatch contacts;    // this worker's touching pairs of the current step
         WallContactBatch walls;  // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
     PhaseTimes phase_times_;
+    TeamChooser team_;
+    std::int64_t steps_single_thread_ = 0, steps_full_team_ = 0;
     std::vector<double> sort_scratch_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;

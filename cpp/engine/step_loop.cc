@@ -76,17 +76,44 @@ void Engine::update_pair_coefficients() {
     for (std::size_t i = 0; i < state_.n; ++i)
         longest_row = std::max(longest_row, static_cast<std::size_t>(offsets[i + 1] - offsets[i]));
     for (Worker& w : workers_) w.contacts.reserve(longest_row);
-    // Balance the pair rows by their number of partners, not by particles.
+    // Balance the workers' ranges by their cost: list pairs (the pair sweep and law), plus
+    // particles (kicks, drifts, the wall check), plus particles within a skin of the cylinder
+    // (the wall law). Weights in units of one list pair, from the phase times per pair, per
+    // particle and per wall contact on the paper's drum (docs/performance.md). A fixed model,
+    // not measured times: the split, hence the summation order, must not depend on the
+    // machine's load.
+    constexpr double kParticleCost = 1.5, kWallContactCost = 3.0;
+    const double* x = state_.position.data();
+    const double* radius = state_.radius.data();
+    const double skin = verlet_.skin();
+    near_wall_before_.resize(state_.n + 1);
+    near_wall_before_[0] = 0;
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        const double reach = drum_.radius - radius[i] - skin;
+        const bool near = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] > reach * reach;
+        near_wall_before_[i + 1] = near_wall_before_[i] + (near ? 1 : 0);
+    }
+    const auto cost_before = [&](std::size_t i) {
+        return static_cast<double>(offsets[i]) + kParticleCost * static_cast<double>(i) +
+               kWallContactCost * static_cast<double>(near_wall_before_[i]);
+    };
+    const double total = cost_before(state_.n);
     const std::size_t workers = workers_.size();
+    std::size_t first = 0;
     for (std::size_t t = 0; t < workers; ++t) {
-        const auto target = [&](std::size_t k) {
-            const std::int32_t wanted = static_cast<std::int32_t>(pairs * k / workers);
-            return static_cast<std::size_t>(
-                std::lower_bound(offsets.begin(), offsets.begin() + state_.n, wanted) -
-                offsets.begin());
-        };
-        workers_[t].begin = t == 0 ? 0 : target(t);
-        workers_[t].end = t + 1 == workers ? state_.n : target(t + 1);
+        std::size_t last = state_.n;
+        if (t + 1 < workers) {  // the first particle whose cost prefix reaches the share
+            const double share = total * static_cast<double>(t + 1) / static_cast<double>(workers);
+            std::size_t lo = first, hi = state_.n;
+            while (lo < hi) {
+                const std::size_t mid = lo + (hi - lo) / 2;
+                (cost_before(mid) < share ? lo : hi) = mid + (cost_before(mid) < share ? 1 : 0);
+            }
+            last = lo;
+        }
+        workers_[t].begin = first;
+        workers_[t].end = last;
+        first = last;
     }
 }
 
@@ -129,8 +156,8 @@ void Engine::resize_scratch() {
     for (std::size_t t = 0; t + 1 < workers; ++t) {  // the last worker never has a halo
         Worker& w = workers_[t];
         if (w.halo_stamp.size() != state_.n) {
-            w.halo_force.assign(3 * state_.n, 0.0);
-            w.halo_torque.assign(3 * state_.n, 0.0);
+            w.halo_values.assign(6 * state_.n, 0.0);
+            w.halo_slot.assign(state_.n, 0);
             w.halo_stamp.assign(state_.n, 0);
             w.halo.reserve(state_.n);
             w.stamp = 0;
@@ -165,16 +192,41 @@ void Engine::step(std::int64_t n) {
     }
     prepare();
     const int workers = static_cast<int>(workers_.size());
+    if (team_.workers() != workers) team_.reset(workers, options_.adaptive_threads);
+    for (std::int64_t done = 0; done < n;) {
+        std::int64_t chunk = 0;
+        const int threads = team_.next(n - done, &chunk);
+        const auto start = std::chrono::steady_clock::now();
+        long bad = -1;
+        const bool failed = run_steps(chunk, threads, &bad);
+        const std::chrono::duration<double> wall = std::chrono::steady_clock::now() - start;
+        team_.record(threads, chunk, wall.count());
+        (threads == 1 ? steps_single_thread_ : steps_full_team_) += chunk;
+        done += chunk;
+        if (failed) raise_blow_up(bad);
+    }
+}
+
+bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
+    const int workers = static_cast<int>(workers_.size());
     bool failed = false;
-    long bad = -1;
-#pragma omp parallel num_threads(workers) if (workers > 1)
+#pragma omp parallel num_threads(threads) if (threads > 1)
     {
         const Team team;
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
         auto mark = std::chrono::steady_clock::now();
+        // Each worker's share of a phase is timed on its own (busy time, without the waits at
+        // the barrier), to show how evenly the work is split.
+        const auto run = [&](int phase, auto&& work) {
+            for (int t = team.me; t < workers; t += team.size) {
+                auto begin = std::chrono::steady_clock::now();
+                work(t);
+                workers_[t].busy[phase] += seconds_since(begin);
+            }
+        };
         for (std::int64_t s = 0; s < n; ++s) {
-            for (int t = team.me; t < workers; t += team.size) kick_drift(t);
+            run(0, [&](int t) { kick_drift(t); });
 #pragma omp barrier
             if (timer) clock.kick_drift += seconds_since(mark);
 #pragma omp single
@@ -188,23 +240,23 @@ void Engine::step(std::int64_t n) {
                 if (rebuild) rebuild_list();
             }
             if (timer) clock.neighbor += seconds_since(mark);
-            for (int t = team.me; t < workers; t += team.size) pair_forces(t);
+            run(1, [&](int t) { pair_forces(t); });
 #pragma omp barrier
             if (timer) clock.pair_forces += seconds_since(mark);
-            for (int t = team.me; t < workers; t += team.size) finish_forces(t, true);
+            run(2, [&](int t) { finish_forces(t, true); });
 #pragma omp barrier
 #pragma omp single
             {
                 time_ += dt_;
                 ++step_;
                 ++clock.steps;
-                failed = merge_thread_reports(&bad);
+                failed = merge_thread_reports(bad);
             }
             if (timer) clock.walls += seconds_since(mark);
             if (failed) break;
         }
     }
-    if (failed) raise_blow_up(bad);
+    return failed;
 }
 
 void Engine::kick_drift(int t) {
@@ -242,6 +294,8 @@ void Engine::pair_forces(int t) {
         // would mispredict its exit at every row).
         std::size_t count = 0;
         const std::int32_t* row = pair_row_.data();
+        std::int32_t *bi = b.i.data(), *bj = b.j.data(), *bp = b.pair.data();
+        double *bdx = b.dx.data(), *bdy = b.dy.data(), *bdz = b.dz.data();
         for (std::int32_t p = offsets[first]; p < offsets[last]; ++p) {
             const std::int32_t i = row[p], j = partners[p];
             const double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1];
@@ -255,12 +309,12 @@ void Engine::pair_forces(int t) {
             }
             // Branch-free compaction: write every candidate, keep it only if it touches.
             // Touching or not is a coin flip for the branch predictor; this costs a store.
-            b.i[count] = i;
-            b.j[count] = j;
-            b.pair[count] = p;
-            b.dx[count] = dx;
-            b.dy[count] = dy;
-            b.dz[count] = dz;
+            bi[count] = i;
+            bj[count] = j;
+            bp[count] = p;
+            bdx[count] = dx;
+            bdy[count] = dy;
+            bdz[count] = dz;
             count += d2 < reach * reach ? 1 : 0;
         }
         b.count = count;
@@ -282,36 +336,53 @@ void Engine::flush_contacts(Worker& w) {
     evaluate_particle_contacts(b, count, state_.velocity.data(), state_.angular_velocity.data(),
                                state_.radius.data(), tables, contact_.k_n, contact_.mu,
                                contact_.rolling_r0, dt_);
-    // 3. Scatter in contact order (fixed by the sorted list): deterministic sums.
+    // 3. Scatter in contact order (fixed by the sorted list): deterministic sums. Everything
+    // the loop reads is held in locals, so that its stores cannot be taken to alias them.
+    const std::int32_t* bi = b.i.data();
+    const std::int32_t* bj = b.j.data();
+    const double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
+    const double *tix = b.tix.data(), *tiy = b.tiy.data(), *tiz = b.tiz.data();
+    const double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
+    const double* overlap = b.overlap.data();
+    double* halo_values = w.halo_values.data();
+    std::int32_t* halo_slot = w.halo_slot.data();
+    std::uint32_t* halo_stamp = w.halo_stamp.data();
+    const std::uint32_t stamp = w.stamp;
     const double limit = options_.max_overlap_fraction;
+    double worst_excess = 0.0;  // the largest overlap - limit x smaller radius, if positive
     for (std::size_t k = 0; k < count; ++k) {
-        const std::int32_t i = b.i[k], j = b.j[k];
-        force[3 * i] += b.fx[k];
-        force[3 * i + 1] += b.fy[k];
-        force[3 * i + 2] += b.fz[k];
-        torque[3 * i] += b.tix[k];
-        torque[3 * i + 1] += b.tiy[k];
-        torque[3 * i + 2] += b.tiz[k];
-        double* fj = force;
-        double* tj = torque;
+        const std::int32_t i = bi[k], j = bj[k];
+        force[3 * i] += fx[k];
+        force[3 * i + 1] += fy[k];
+        force[3 * i + 2] += fz[k];
+        torque[3 * i] += tix[k];
+        torque[3 * i + 1] += tiy[k];
+        torque[3 * i + 2] += tiz[k];
+        double* fj = force + 3 * j;
+        double* tj = torque + 3 * j;
         if (j >= own_end) {  // another worker's particle: into the halo
-            if (w.halo_stamp[j] != w.stamp) {
-                w.halo_stamp[j] = w.stamp;
+            if (halo_stamp[j] != stamp) {
+                halo_stamp[j] = stamp;
+                halo_slot[j] = static_cast<std::int32_t>(w.halo.size());
                 w.halo.push_back(j);
-                for (int d = 0; d < 3; ++d)
-                    w.halo_force[3 * j + d] = w.halo_torque[3 * j + d] = 0.0;
+                std::fill(halo_values + 6 * halo_slot[j], halo_values + 6 * halo_slot[j] + 6, 0.0);
             }
-            fj = w.halo_force.data();
-            tj = w.halo_torque.data();
+            fj = halo_values + 6 * halo_slot[j];
+            tj = fj + 3;
         }
-        fj[3 * j] -= b.fx[k];
-        fj[3 * j + 1] -= b.fy[k];
-        fj[3 * j + 2] -= b.fz[k];
-        tj[3 * j] += b.tjx[k];
-        tj[3 * j + 1] += b.tjy[k];
-        tj[3 * j + 2] += b.tjz[k];
-        note_overlap(b.overlap[k], std::min(radius[i], radius[j]), limit, i, j, w.worst_overlap,
-                     w.worst_i, w.worst_j);
+        fj[0] -= fx[k];
+        fj[1] -= fy[k];
+        fj[2] -= fz[k];
+        tj[0] += tjx[k];
+        tj[1] += tjy[k];
+        tj[2] += tjz[k];
+        const double excess = overlap[k] - limit * std::min(radius[i], radius[j]);
+        worst_excess = excess > worst_excess ? excess : worst_excess;
+    }
+    if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
+        for (std::size_t k = 0; k < count; ++k)
+            note_overlap(overlap[k], std::min(radius[bi[k]], radius[bj[k]]), limit, bi[k], bj[k],
+                         w.worst_overlap, w.worst_i, w.worst_j);
     }
 }
 
@@ -324,12 +395,14 @@ void Engine::finish_forces(int t, bool kick) {
     // Halo contributions from the workers before this one, in worker order: deterministic.
     for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
         const Worker& o = workers_[u];
-        for (const std::int32_t k : o.halo) {
+        const double* values = o.halo_values.data();
+        for (std::size_t slot = 0; slot < o.halo.size(); ++slot) {
+            const std::int32_t k = o.halo[slot];
             if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
                 continue;
             for (int d = 0; d < 3; ++d) {
-                force[3 * k + d] += o.halo_force[3 * k + d];
-                torque[3 * k + d] += o.halo_torque[3 * k + d];
+                force[3 * k + d] += values[6 * slot + d];
+                torque[3 * k + d] += values[6 * slot + 3 + d];
             }
         }
     }

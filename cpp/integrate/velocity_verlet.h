@@ -17,8 +17,11 @@ inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_
     double* w = s.angular_velocity.data();
     const double* f = s.force.data();
     const double* t = s.torque.data();
+    const double* inv_mass = s.inv_mass.data();
+    const double* inv_inertia = s.inv_inertia.data();
+#pragma omp simd
     for (std::size_t i = begin; i < end; ++i) {
-        const double a = h * s.inv_mass[i], b = h * s.inv_inertia[i];
+        const double a = h * inv_mass[i], b = h * inv_inertia[i];
         for (int k = 0; k < 3; ++k) {
             v[3 * i + k] += a * f[3 * i + k];
             w[3 * i + k] += b * t[3 * i + k];
@@ -32,14 +35,22 @@ inline long drift(ParticleState& s, double dt, const Axis& axis, std::size_t beg
                   std::size_t end) {
     double* x = s.position.data();
     const double* v = s.velocity.data();
-    long bad = -1;
+    // Branch-free sweep; the rare cases (a wrap, a non-finite value) are found afterwards.
+    const double half = 0.5 * axis.length;
+    double poison = 0.0;  // becomes NaN if any position is not finite
+    bool any_wrap = false;
+#pragma omp simd reduction(+ : poison) reduction(|| : any_wrap)
     for (std::size_t i = begin; i < end; ++i) {
         for (int k = 0; k < 3; ++k) x[3 * i + k] += dt * v[3 * i + k];
-        axis.wrap(x[3 * i + 2], s.image[i]);
-        if (bad < 0 && !std::isfinite(x[3 * i] + x[3 * i + 1] + x[3 * i + 2]))
-            bad = static_cast<long>(i);
+        poison += 0.0 * (x[3 * i] + x[3 * i + 1] + x[3 * i + 2]);
+        any_wrap = any_wrap || x[3 * i + 2] >= half || x[3 * i + 2] < -half;
     }
-    return bad;
+    if (any_wrap && axis.periodic)
+        for (std::size_t i = begin; i < end; ++i) axis.wrap(x[3 * i + 2], s.image[i]);
+    if (poison == 0.0) return -1;
+    for (std::size_t i = begin; i < end; ++i)
+        if (!std::isfinite(x[3 * i] + x[3 * i + 1] + x[3 * i + 2])) return static_cast<long>(i);
+    return -1;
 }
 
 }  // namespace tumbler

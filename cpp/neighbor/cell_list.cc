@@ -20,6 +20,7 @@ void CellList::build(const double* position, std::size_t n, double half_width, c
     nx_ = ny_ = std::max(1, static_cast<int>(std::floor(width / min_cell_size)));
     nz_ = std::max(1, static_cast<int>(std::floor(axis.length / min_cell_size)));
     periodic_z_ = axis.periodic;
+    x_slowest_ = nx_ > nz_;
     origin_[0] = origin_[1] = -half_width;
     origin_[2] = -0.5 * axis.length;
     inv_size_[0] = inv_size_[1] = nx_ / width;
@@ -44,13 +45,15 @@ int CellList::cell_of(const double* x) const {
     const int ix = clamp_index((x[0] - origin_[0]) * inv_size_[0], nx_);
     const int iy = clamp_index((x[1] - origin_[1]) * inv_size_[1], ny_);
     const int iz = clamp_index((x[2] - origin_[2]) * inv_size_[2], nz_);
-    return (iz * ny_ + iy) * nx_ + ix;
+    return index(ix, iy, iz);
 }
 
 int CellList::neighbor_cells(int cell, int* out) const {
-    const int ix = cell % nx_;
-    const int iy = (cell / nx_) % ny_;
-    const int iz = cell / (nx_ * ny_);
+    const int fastest = x_slowest_ ? nz_ : nx_;
+    const int slowest_index = cell / (fastest * ny_), fastest_index = cell % fastest;
+    const int iy = (cell / fastest) % ny_;
+    const int ix = x_slowest_ ? slowest_index : fastest_index;
+    const int iz = x_slowest_ ? fastest_index : slowest_index;
     int zs[3];
     int nzs = 0;
     for (int dz = -1; dz <= 1; ++dz) {
@@ -67,7 +70,7 @@ int CellList::neighbor_cells(int cell, int* out) const {
     for (int a = 0; a < nzs; ++a)
         for (int y = std::max(0, iy - 1); y <= std::min(ny_ - 1, iy + 1); ++y)
             for (int x = std::max(0, ix - 1); x <= std::min(nx_ - 1, ix + 1); ++x)
-                out[count++] = (zs[a] * ny_ + y) * nx_ + x;
+                out[count++] = index(x, y, zs[a]);
     return count;
 }
 

@@ -25,7 +25,14 @@ class CellList {
     int n_cells() const { return nx_ * ny_ * nz_; }
 
   private:
+    //! Cells are numbered with the axis that has more cells (x or z) varying slowest, so that
+    //! particles sorted by cell and cut into contiguous ranges (one per thread) are cut across
+    //! the bed's longest extent: the smallest interfaces between the threads' ranges.
+    int index(int ix, int iy, int iz) const {
+        return x_slowest_ ? (ix * ny_ + iy) * nz_ + iz : (iz * ny_ + iy) * nx_ + ix;
+    }
     int nx_ = 1, ny_ = 1, nz_ = 1;
+    bool x_slowest_ = false;
     double origin_[3] = {0, 0, 0};
     double inv_size_[3] = {1, 1, 1};
     bool periodic_z_ = true;

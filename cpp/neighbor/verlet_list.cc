@@ -42,14 +42,18 @@ void VerletList::build(const double* position, const double* radius, std::size_t
 bool VerletList::needs_rebuild(const double* position, std::size_t begin, std::size_t end,
                                const Axis& axis) const {
     if (position_at_build_.size() < 3 * end) return true;
-    const double limit2 = 0.25 * skin_ * skin_;
+    // No early exit: almost every call scans the whole range, and without one it vectorises.
+    const double* x0 = position_at_build_.data();
+    double largest2 = 0.0;
+#pragma omp simd reduction(max : largest2)
     for (std::size_t i = begin; i < end; ++i) {
-        const double dx = position[3 * i] - position_at_build_[3 * i];
-        const double dy = position[3 * i + 1] - position_at_build_[3 * i + 1];
-        const double dz = axis.minimum_image(position[3 * i + 2] - position_at_build_[3 * i + 2]);
-        if (dx * dx + dy * dy + dz * dz > limit2) return true;
+        const double dx = position[3 * i] - x0[3 * i];
+        const double dy = position[3 * i + 1] - x0[3 * i + 1];
+        const double dz = axis.minimum_image(position[3 * i + 2] - x0[3 * i + 2]);
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        largest2 = d2 > largest2 ? d2 : largest2;
     }
-    return false;
+    return largest2 > 0.25 * skin_ * skin_;
 }
 
 }  // namespace tumbler

@@ -44,7 +44,10 @@ class Simulation:
         gravity: gravitational acceleration [m/s^2]; the paper's is (0, -9.81, 0).
         seed: seed of the random numbers used by set-up helpers (filling); the engine itself
             is deterministic.
-        threads: worker threads of the engine.
+        threads: worker threads of the engine. The work is split among this many workers;
+            while one OS thread runs them measurably faster than the full team (other
+            processes hold the cores), the engine uses one (``adaptive_threads``). The results
+            depend on ``threads`` only, never on that choice.
         dt: time step [s]; None chooses dt_fraction x contact_time() and follows the particles
             added.
         dt_fraction: the automatic time step as a fraction of the contact time, in (0, 0.2].
@@ -54,6 +57,8 @@ class Simulation:
         sort_every: reorder the particles in memory by position every this many steps
             (0: never). Large beds run faster when neighbours sit close in memory; every
             per-particle array is reordered together and :attr:`ids` says which row is which.
+        adaptive_threads: let the engine fall back to one OS thread while that is faster
+            (checked every few thousand steps); False always runs the full team.
     """
 
     def __init__(
@@ -68,6 +73,7 @@ class Simulation:
         skin: float | None = None,
         max_overlap_fraction: float = 0.25,
         sort_every: int = 0,
+        adaptive_threads: bool = True,
     ) -> None:
         if not isinstance(drum, Drum):
             raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
@@ -88,6 +94,8 @@ class Simulation:
             raise TypeError(f"sort_every must be an integer number of steps, got {sort_every!r}")
         if sort_every < 0:
             raise ValueError(f"sort_every must be >= 0 steps (0: never), got {sort_every!r}")
+        if not isinstance(adaptive_threads, (bool, np.bool_)):
+            raise TypeError(f"adaptive_threads must be True or False, got {adaptive_threads!r}")
         if skin is not None and not (math.isfinite(skin) and skin >= 0):
             raise ValueError(f"skin must be None or a finite length >= 0 [m], got {skin!r}")
         self._drum = drum
@@ -105,6 +113,7 @@ class Simulation:
             max_overlap_fraction=float(max_overlap_fraction),
             threads=int(threads),
             sort_every=int(sort_every),
+            adaptive_threads=bool(adaptive_threads),
         )
         self._fixed_dt = dt
         self._sort_every = int(sort_every)
