@@ -29,9 +29,10 @@ struct CylinderWall {
     double radius = 0.0;  //!< R_d [m]
     double omega = 0.0;   //!< angular velocity about +z [rad/s]; > 0 counter-clockwise from +z
 
-    bool touches(double x, double y, double r) const {
+    //! rho2 = x^2 + y^2 of the centre [m^2], r the sphere's radius [m].
+    bool touches(double rho2, double r) const {
         const double reach = radius - r;
-        return x * x + y * y > reach * reach;
+        return rho2 > reach * reach;
     }
     //! Overlap [m] of a sphere centred at (x, y, .) of radius r; <= 0 when apart.
     double overlap(double x, double y, double r) const {

@@ -151,7 +151,8 @@ class Engine {
     struct Worker;
     void flush_contacts(Worker& w);
     //! Contacts of the worker's particles with one wall (-1: cylinder, 0/1: end walls).
-    void wall_contacts(Worker& w, int wall, double* spring);
+    //! Returns the first particle past that wall (a blow-up), or the worker's end.
+    std::int64_t wall_contacts(Worker& w, int wall, double* spring);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;

@@ -390,8 +390,6 @@ void Engine::finish_forces(int t, bool kick) {
     Worker& w = workers_[t];
     double* force = state_.force.data();
     double* torque = state_.torque.data();
-    const double* x = state_.position.data();
-    const double* mass = state_.mass.data();
     // Halo contributions from the workers before this one, in worker order: deterministic.
     for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
         const Worker& o = workers_[u];
@@ -406,33 +404,23 @@ void Engine::finish_forces(int t, bool kick) {
             }
         }
     }
-    // Gravity, and the watch for particles that left the drum.
-    const std::int64_t begin = static_cast<std::int64_t>(w.begin);
-    const std::int64_t end = static_cast<std::int64_t>(w.end);
-    const double gx = gravity_[0], gy = gravity_[1], gz = gravity_[2];
-    const double r_d2 = drum_.radius * drum_.radius;
-    std::int64_t outside = end;
-#pragma omp simd reduction(min : outside)
-    for (std::int64_t i = begin; i < end; ++i) {
-        force[3 * i] += mass[i] * gx;
-        force[3 * i + 1] += mass[i] * gy;
-        force[3 * i + 2] += mass[i] * gz;
-        const bool out = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] > r_d2;
-        outside = std::min(outside, out ? i : end);
-    }
-    if (drum_.end_walls) {
-        const double half = end_walls_.half_length;
-        for (std::int64_t i = begin; i < outside; ++i)
-            if (std::fabs(x[3 * i + 2]) > half) outside = i;
-    }
-    w.outside = outside < end ? static_cast<std::int32_t>(outside) : -1;
-    wall_contacts(w, -1, cylinder_spring_.data());
+    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data());
     if (drum_.end_walls)
-        for (int side = 0; side < 2; ++side) wall_contacts(w, side, end_spring_[side].data());
-    if (kick) half_kick(state_, dt_, w.begin, w.end);
+        for (int side = 0; side < 2; ++side)
+            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data()));
+    w.outside = outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
+    // Gravity, the last term of the force, then the second half kick.
+    if (kick) {
+        half_kick(state_, dt_, w.begin, w.end, gravity_.data());
+    } else {
+        double* f = state_.force.data();
+        const double* mass = state_.mass.data();
+        for (std::size_t i = w.begin; i < w.end; ++i)
+            for (int d = 0; d < 3; ++d) f[3 * i + d] += mass[i] * gravity_[d];
+    }
 }
 
-void Engine::wall_contacts(Worker& w, int wall, double* spring) {
+std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
@@ -445,22 +433,33 @@ void Engine::wall_contacts(Worker& w, int wall, double* spring) {
                       contact_.rolling_r0, dt_};
     WallContactBatch& b = w.walls;
     std::uint8_t* touching = b.touching.data();
+    const std::int64_t end = static_cast<std::int64_t>(w.end);
+    const double r_d2 = drum_.radius * drum_.radius;
+    std::int64_t outside = end;
     for (std::size_t first = w.begin; first < w.end; first += WallContactBatch::kCapacity) {
         const std::size_t m = std::min(WallContactBatch::kCapacity, w.end - first);
-        // 1. Which particles of the block touch (vectorised), and their indices.
+        // 1. Which particles of the block touch (vectorised), and their indices; the first
+        // particle past the wall (a blow-up).
+        std::int64_t past = end;
         if (wall < 0) {
-#pragma omp simd
+#pragma omp simd reduction(min : past)
             for (std::size_t k = 0; k < m; ++k) {
                 const std::size_t i = first + k;
-                touching[k] = cylinder_.touches(x[3 * i], x[3 * i + 1], radius[i]);
+                const double rho2 = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1];
+                touching[k] = cylinder_.touches(rho2, radius[i]);
+                past = std::min(past, rho2 > r_d2 ? static_cast<std::int64_t>(i) : end);
             }
         } else {
-#pragma omp simd
+#pragma omp simd reduction(min : past)
             for (std::size_t k = 0; k < m; ++k) {
                 const std::size_t i = first + k;
                 touching[k] = end_walls_.touches(wall, x[3 * i + 2], radius[i]);
+                past = std::min(past, end_walls_.overlap(wall, x[3 * i + 2], 0.0) > 0.0
+                                          ? static_cast<std::int64_t>(i)
+                                          : end);
             }
         }
+        outside = std::min(outside, past);
         std::size_t count = 0;
         for (std::size_t k = 0; k < m; ++k) {  // branch-free compaction, as in the pair sweep
             b.index[count] = static_cast<std::int32_t>(first + k);
@@ -502,6 +501,7 @@ void Engine::wall_contacts(Worker& w, int wall, double* spring) {
                          w.worst_i, w.worst_j);
         }
     }
+    return outside;
 }
 
 bool Engine::merge_thread_reports(long* bad_particle) {

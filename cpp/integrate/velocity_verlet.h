@@ -10,19 +10,25 @@
 
 namespace tumbler {
 
-//! v += dt/2 F/m, w += dt/2 tau/I for particles [begin, end).
-inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_t end) {
+//! v += dt/2 F/m, w += dt/2 tau/I for particles [begin, end). With `weight` (the gravitational
+//! acceleration [m/s^2]), first F += m g: the last term of the force, added in the same pass.
+inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_t end,
+                      const double* weight = nullptr) {
     const double h = 0.5 * dt;
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
-    const double* f = s.force.data();
+    double* f = s.force.data();
     const double* t = s.torque.data();
+    const double* mass = s.mass.data();
     const double* inv_mass = s.inv_mass.data();
     const double* inv_inertia = s.inv_inertia.data();
+    const bool add = weight != nullptr;
+    const double g[3] = {add ? weight[0] : 0.0, add ? weight[1] : 0.0, add ? weight[2] : 0.0};
 #pragma omp simd
     for (std::size_t i = begin; i < end; ++i) {
         const double a = h * inv_mass[i], b = h * inv_inertia[i];
         for (int k = 0; k < 3; ++k) {
+            if (add) f[3 * i + k] += mass[i] * g[k];
             v[3 * i + k] += a * f[3 * i + k];
             w[3 * i + k] += b * t[3 * i + k];
         }
