@@ -5,24 +5,30 @@
 //! contact kinematics of the particles that do, written into a WallContactBatch.
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 
 #include "contact/wall_contact_batch.h"
 
 namespace tumbler {
 
 //! Velocity of a particle's surface at its contact point relative to the wall's, v - R w x n -
-//! v_wall, and its angular velocity relative to the wall's (Omega about z), into batch entry k.
-inline void write_relative_motion(WallContactBatch& b, std::size_t k, const double* v,
-                                  const double* w, double r, double wall_vx, double wall_vy,
-                                  double omega) {
-    const double nx = b.nx[k], ny = b.ny[k], nz = b.nz[k];
-    b.vx[k] = v[0] - r * (w[1] * nz - w[2] * ny) - wall_vx;
-    b.vy[k] = v[1] - r * (w[2] * nx - w[0] * nz) - wall_vy;
-    b.vz[k] = v[2] - r * (w[0] * ny - w[1] * nx);
-    b.wx[k] = w[0];
-    b.wy[k] = w[1];
-    b.wz[k] = w[2] - omega;
-}
+//! v_wall, and its angular velocity relative to the wall's (Omega about z), into batch entry k
+//! (whose normal is set).
+struct RelativeMotion {
+    double *nx, *ny, *nz, *vx, *vy, *vz, *wx, *wy, *wz;
+    explicit RelativeMotion(WallContactBatch& b)
+        : nx(b.nx.data()), ny(b.ny.data()), nz(b.nz.data()), vx(b.vx.data()), vy(b.vy.data()),
+          vz(b.vz.data()), wx(b.wx.data()), wy(b.wy.data()), wz(b.wz.data()) {}
+    void write(std::size_t k, const double* v, const double* w, double r, double wall_vx,
+               double wall_vy, double omega) const {
+        vx[k] = v[0] - r * (w[1] * nz[k] - w[2] * ny[k]) - wall_vx;
+        vy[k] = v[1] - r * (w[2] * nx[k] - w[0] * nz[k]) - wall_vy;
+        vz[k] = v[2] - r * (w[0] * ny[k] - w[1] * nx[k]);
+        wx[k] = w[0];
+        wy[k] = w[1];
+        wz[k] = w[2] - omega;
+    }
+};
 
 //! Radius R_d about the z axis, rotating at Omega about +z.
 struct CylinderWall {
@@ -42,18 +48,21 @@ struct CylinderWall {
     //! [m], velocities [m/s], angular velocities [rad/s]; r: (N,) radii [m].
     void kinematics(WallContactBatch& b, std::size_t count, const double* x, const double* v,
                     const double* w, const double* r) const {
+        const RelativeMotion out(b);
+        const std::int32_t* index = b.index.data();
+        double* overlap = b.overlap.data();
 #pragma omp simd
         for (std::size_t k = 0; k < count; ++k) {
-            const std::size_t i = static_cast<std::size_t>(b.index[k]);
+            const std::int32_t i = index[k];  // 32-bit indices: the loads vectorise as gathers
             const double px = x[3 * i], py = x[3 * i + 1];
             const double rho = std::sqrt(px * px + py * py);
-            b.overlap[k] = rho + r[i] - radius;
-            b.nx[k] = -px / rho;  // inward, from the wall to the particle
-            b.ny[k] = -py / rho;
-            b.nz[k] = 0.0;
+            overlap[k] = rho + r[i] - radius;
+            out.nx[k] = -px / rho;  // inward, from the wall to the particle
+            out.ny[k] = -py / rho;
+            out.nz[k] = 0.0;
             // The wall point touched, at radius R_d, moves with Omega z^ x r_c.
-            write_relative_motion(b, k, v + 3 * i, w + 3 * i, r[i], omega * radius * b.ny[k],
-                                  -omega * radius * b.nx[k], omega);
+            out.write(k, v + 3 * i, w + 3 * i, r[i], omega * radius * out.ny[k],
+                      -omega * radius * out.nx[k], omega);
         }
     }
 };
@@ -69,13 +78,14 @@ struct EndWalls {
     bool touches(int side, double z, double r) const { return overlap(side, z, r) > 0.0; }
     void kinematics(int side, WallContactBatch& b, std::size_t count, const double* x,
                     const double* v, const double* w, const double* r) const {
+        const RelativeMotion out(b);
         for (std::size_t k = 0; k < count; ++k) {
-            const std::size_t i = static_cast<std::size_t>(b.index[k]);
+            const std::int32_t i = b.index[k];
             b.overlap[k] = overlap(side, x[3 * i + 2], r[i]);
-            b.nx[k] = b.ny[k] = 0.0;
-            b.nz[k] = side == 0 ? 1.0 : -1.0;
-            write_relative_motion(b, k, v + 3 * i, w + 3 * i, r[i], -omega * x[3 * i + 1],
-                                  omega * x[3 * i], omega);
+            out.nx[k] = out.ny[k] = 0.0;
+            out.nz[k] = side == 0 ? 1.0 : -1.0;
+            out.write(k, v + 3 * i, w + 3 * i, r[i], -omega * x[3 * i + 1], omega * x[3 * i],
+                      omega);
         }
     }
 };

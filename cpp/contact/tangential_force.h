@@ -27,7 +27,10 @@ inline void static_friction_spring(double& sx, double& sy, double& sz, double nx
     const double sn = sx * nx + sy * ny + sz * nz;
     double px = sx - sn * nx, py = sy - sn * ny, pz = sz - sn * nz;
     const double projected2 = px * px + py * py + pz * pz;
-    const double keep_length = projected2 > 0.0 ? std::sqrt(stored2 / projected2) : 1.0;
+    // Every division is computed unconditionally and then selected: branch-free, so that the
+    // loop vectorises (a guarded division would be a branch).
+    const double keep_length =
+        projected2 > 0.0 ? std::sqrt(stored2 / (projected2 > 0.0 ? projected2 : 1.0)) : 1.0;
     px = px * keep_length + tx * dt;
     py = py * keep_length + ty * dt;
     pz = pz * keep_length + tz * dt;
@@ -37,10 +40,10 @@ inline void static_friction_spring(double& sx, double& sy, double& sz, double nx
     // Sliding: the force sits at the Coulomb limit and the spring at the matching stretch.
     const double magnitude2 = fx * fx + fy * fy + fz * fz;
     const bool sliding = magnitude2 > limit * limit;  // then magnitude2 > 0
-    const double shrink = sliding ? limit / std::sqrt(magnitude2) : 1.0;
-    fx *= shrink;
-    fy *= shrink;
-    fz *= shrink;
+    const double shrink = limit / std::sqrt(magnitude2 > 0.0 ? magnitude2 : 1.0);
+    fx = sliding ? fx * shrink : fx;
+    fy = sliding ? fy * shrink : fy;
+    fz = sliding ? fz * shrink : fz;
     sx = sliding ? -fx / k_s : px;
     sy = sliding ? -fy / k_s : py;
     sz = sliding ? -fz / k_s : pz;

@@ -19,8 +19,9 @@ struct WallContactBatch {
     // velocity of the particle's surface relative to the wall at the contact [m/s], angular
     // velocity relative to the wall's [rad/s].
     std::vector<double> nx, ny, nz, overlap, vx, vy, vz, wx, wy, wz;
-    // The contact's static-friction spring [m] (in and out), the force [N] and torque [N m].
-    std::vector<double> sx, sy, sz, fx, fy, fz, tx, ty, tz;
+    // The contact's static-friction spring [m] (in and out), the particle's normal damping
+    // [kg/s] and stopping rate I / dt [N m s] (in), the force [N] and torque [N m] (out).
+    std::vector<double> sx, sy, sz, gamma_n, stop_rate, fx, fy, fz, tx, ty, tz;
     std::vector<std::uint8_t> touching;  //!< per particle of the block being checked
     //! Particles per batch: a block of particles is checked against the wall at once.
     static constexpr std::size_t kCapacity = 1024;
@@ -29,7 +30,7 @@ struct WallContactBatch {
         index.resize(kCapacity);
         touching.resize(kCapacity);
         for (auto* a : {&nx, &ny, &nz, &overlap, &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
-                        &fx, &fy, &fz, &tx, &ty, &tz})
+                        &gamma_n, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz})
             a->resize(kCapacity);
     }
 };
@@ -44,25 +45,24 @@ struct WallLaw {
     double dt;           //!< [s]
 };
 
-//! Evaluate wall contacts [0, count). radius, mass, inv_inertia: (N,) per particle.
+//! Evaluate wall contacts [0, count). radius: (N,) per particle [m].
 inline void evaluate_wall_contacts(WallContactBatch& b, std::size_t count, const double* radius,
-                                   const double* mass, const double* inv_inertia,
                                    const WallLaw& law) {
     const std::int32_t* index = b.index.data();
     const double *nx = b.nx.data(), *ny = b.ny.data(), *nz = b.nz.data();
     const double *vx = b.vx.data(), *vy = b.vy.data(), *vz = b.vz.data();
     const double *wx = b.wx.data(), *wy = b.wy.data(), *wz = b.wz.data();
     const double* overlap = b.overlap.data();
+    const double *gamma_n = b.gamma_n.data(), *stop_rate = b.stop_rate.data();
     double *sx = b.sx.data(), *sy = b.sy.data(), *sz = b.sz.data();
     double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
     double *tx = b.tx.data(), *ty = b.ty.data(), *tz = b.tz.data();
-    const double inv_dt = 1.0 / law.dt;
 #pragma omp simd
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = index[k];
         const double r = radius[i];
         const double vn = vx[k] * nx[k] + vy[k] * ny[k] + vz[k] * nz[k];
-        const double f_n = normal_force(law.k_n, law.gamma_scale * std::sqrt(mass[i]), overlap[k], vn);
+        const double f_n = normal_force(law.k_n, gamma_n[k], overlap[k], vn);
         double ftx, fty, ftz;
         static_friction_spring(sx[k], sy[k], sz[k], nx[k], ny[k], nz[k], vx[k] - vn * nx[k],
                                vy[k] - vn * ny[k], vz[k] - vn * nz[k], law.dt, law.k_s,
@@ -72,7 +72,7 @@ inline void evaluate_wall_contacts(WallContactBatch& b, std::size_t count, const
         const double wn = wx[k] * nx[k] + wy[k] * ny[k] + wz[k] * nz[k];
         const double ux = wx[k] - wn * nx[k], uy = wy[k] - wn * ny[k], uz = wz[k] - wn * nz[k];
         const double fr = rolling_resistance_factor(ux * ux + uy * uy + uz * uz, law.r0 * f_n,
-                                                    inv_dt / inv_inertia[i]);
+                                                    stop_rate[k]);
         fx[k] = f_n * nx[k] + ftx;
         fy[k] = f_n * ny[k] + fty;
         fz[k] = f_n * nz[k] + ftz;

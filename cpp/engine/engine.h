@@ -106,8 +106,15 @@ class Engine {
     std::vector<Pair> neighbor_pairs();  //!< Verlet list pairs (fresh build)
     std::vector<Pair> contact_pairs();   //!< pairs overlapping now
     //! Wall static-friction springs: (N, 3) for the cylinder; (N, 3) per end wall.
-    SharedArray<double>& cylinder_springs() { return cylinder_spring_; }
-    SharedArray<double>& end_wall_springs(int side) { return end_spring_[side]; }
+    //! (Writable: the bookkeeping of which springs are set is redone before the next step.)
+    SharedArray<double>& cylinder_springs() {
+        spring_flags_valid_ = false;
+        return cylinder_spring_;
+    }
+    SharedArray<double>& end_wall_springs(int side) {
+        spring_flags_valid_ = false;
+        return end_spring_[side];
+    }
     std::int64_t neighbor_builds() const { return verlet_.builds(); }
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
     //! by worker 0 (waits at barriers included in the phase that waits).
@@ -135,7 +142,9 @@ class Engine {
     void invalidate() {
         forces_valid_ = false;
         list_valid_ = false;
+        spring_flags_valid_ = false;
     }
+    void refresh_spring_flags();
     void prepare();
     void rebuild_list();
     void update_pair_coefficients();
@@ -152,7 +161,7 @@ class Engine {
     void flush_contacts(Worker& w);
     //! Contacts of the worker's particles with one wall (-1: cylinder, 0/1: end walls).
     //! Returns the first particle past that wall (a blow-up), or the worker's end.
-    std::int64_t wall_contacts(Worker& w, int wall, double* spring);
+    std::int64_t wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;
@@ -168,6 +177,11 @@ class Engine {
     ParticleState state_;
     SharedArray<double> cylinder_spring_;
     SharedArray<double> end_spring_[2];
+    //! Per wall (cylinder, end walls) and particle: 1 if its spring may be non-zero. A spring
+    //! is forgotten when its contact ends; the flags spare touching every particle's spring
+    //! at every step to find the few that just lost their contact.
+    std::vector<std::uint8_t> spring_set_[3];
+    bool spring_flags_valid_ = false;
     VerletList verlet_;
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.

@@ -117,6 +117,19 @@ void Engine::update_pair_coefficients() {
     }
 }
 
+void Engine::refresh_spring_flags() {
+    const double* springs[3] = {cylinder_spring_.data(), end_spring_[0].data(),
+                                end_spring_[1].data()};
+    for (int wall = 0; wall < 3; ++wall) {
+        spring_set_[wall].resize(state_.n);
+        for (std::size_t i = 0; i < state_.n; ++i) {
+            const double* s = springs[wall] + 3 * i;
+            spring_set_[wall][i] = s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0;
+        }
+    }
+    spring_flags_valid_ = true;
+}
+
 void Engine::sort_particles() {
     rebuild_list();
     const std::vector<std::int32_t>& order = verlet_.cell_order();  // new slot k <- old order[k]
@@ -141,6 +154,7 @@ void Engine::sort_particles() {
     for (double* a : {state_.radius.data(), state_.mass.data(), state_.inv_mass.data(),
                       state_.inv_inertia.data()})
         permute1(a);
+    for (auto& flags : spring_set_) permute1(flags.data());
     permute1(state_.species.data());
     permute1(state_.image.data());
     permute1(state_.id.data());
@@ -166,6 +180,7 @@ void Engine::resize_scratch() {
 }
 
 void Engine::prepare() {
+    if (!spring_flags_valid_) refresh_spring_flags();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
     if (!forces_valid_) {
@@ -173,7 +188,13 @@ void Engine::prepare() {
 #pragma omp parallel num_threads(workers) if (workers > 1)
         {
             const Team team;
-            for (int t = team.me; t < workers; t += team.size) pair_forces(t);
+            for (int t = team.me; t < workers; t += team.size) {
+                const Worker& w = workers_[t];
+                std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
+                std::fill(state_.torque.data() + 3 * w.begin, state_.torque.data() + 3 * w.end,
+                          0.0);
+                pair_forces(t);
+            }
 #pragma omp barrier
             for (int t = team.me; t < workers; t += team.size) finish_forces(t, false);
         }
@@ -261,15 +282,12 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 
 void Engine::kick_drift(int t) {
     Worker& w = workers_[t];
-    half_kick(state_, dt_, w.begin, w.end);
-    w.bad = drift(state_, dt_, axis_, w.begin, w.end);
+    w.bad = kick_and_drift(state_, dt_, axis_, w.begin, w.end);  // also clears the forces
     w.moved_far = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
 }
 
 void Engine::pair_forces(int t) {
-    Worker& w = workers_[t];
-    std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
-    std::fill(state_.torque.data() + 3 * w.begin, state_.torque.data() + 3 * w.end, 0.0);
+    Worker& w = workers_[t];  // the worker's forces and torques are zero (kick_and_drift)
     ++w.stamp;
     w.halo.clear();
     w.worst_overlap = 0.0;
@@ -404,10 +422,11 @@ void Engine::finish_forces(int t, bool kick) {
             }
         }
     }
-    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data());
+    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data(), spring_set_[0].data());
     if (drum_.end_walls)
         for (int side = 0; side < 2; ++side)
-            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data()));
+            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data(),
+                                                      spring_set_[1 + side].data()));
     w.outside = outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
     // Gravity, the last term of the force, then the second half kick.
     if (kick) {
@@ -420,7 +439,8 @@ void Engine::finish_forces(int t, bool kick) {
     }
 }
 
-std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring) {
+std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring,
+                                   std::uint8_t* spring_set) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
@@ -431,6 +451,9 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring) {
     const WallLaw law{contact_.k_n, 2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
                       contact_.wall_tangential_stiffness(), contact_.mu_wall,
                       contact_.rolling_r0, dt_};
+    const double* mass = state_.mass.data();
+    const double* inv_inertia = state_.inv_inertia.data();
+    const double inv_dt = 1.0 / dt_;
     WallContactBatch& b = w.walls;
     std::uint8_t* touching = b.touching.data();
     const std::int64_t end = static_cast<std::int64_t>(w.end);
@@ -466,25 +489,28 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring) {
             count += touching[k];
         }
         // A spring is forgotten when its contact ends.
-#pragma omp simd
-        for (std::size_t k = 0; k < m; ++k)
-            for (int d = 0; d < 3; ++d) {
-                double& s = spring[3 * (first + k) + d];
-                s = touching[k] ? s : 0.0;
-            }
+        for (std::size_t k = 0; k < m; ++k) {
+            const std::size_t i = first + k;
+            if (spring_set[i] && !touching[k]) std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
+            spring_set[i] = touching[k];
+        }
         // 2. Kinematics and the law over the touching ones (vectorised).
         if (wall < 0)
             cylinder_.kinematics(b, count, x, v, omega, radius);
         else
             end_walls_.kinematics(wall, b, count, x, v, omega, radius);
         for (std::size_t k = 0; k < count; ++k) {
-            const double* s = spring + 3 * b.index[k];
+            const std::int32_t i = b.index[k];
+            const double* s = spring + 3 * i;
             b.sx[k] = s[0];
             b.sy[k] = s[1];
             b.sz[k] = s[2];
+            // The wall's mass and inertia are infinite: the particle's own set the damping and
+            // the rolling-resistance cap.
+            b.gamma_n[k] = law.gamma_scale * std::sqrt(mass[i]);
+            b.stop_rate[k] = inv_dt / inv_inertia[i];
         }
-        evaluate_wall_contacts(b, count, radius, state_.mass.data(), state_.inv_inertia.data(),
-                               law);
+        evaluate_wall_contacts(b, count, radius, law);
         // 3. Back into the particles' forces, torques and springs.
         for (std::size_t k = 0; k < count; ++k) {
             const std::int32_t i = b.index[k];
