@@ -206,10 +206,12 @@ class Engine {
         long bad = -1;
         bool moved_far = false;
         double busy[3] = {0.0, 0.0, 0.0};  // seconds in kick_drift, pair_forces, walls
+        RowBlock rows;            // its share of a Verlet list build
         ContactBatch contacts;    // this worker's touching pairs of the current step
         WallContactBatch walls;  // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
+    std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
     PhaseTimes phase_times_;
     TeamChooser team_;
     std::int64_t steps_single_thread_ = 0, steps_full_team_ = 0;

@@ -131,8 +131,9 @@ void Engine::refresh_spring_flags() {
 }
 
 void Engine::sort_particles() {
-    rebuild_list();
-    const std::vector<std::int32_t>& order = verlet_.cell_order();  // new slot k <- old order[k]
+    // new slot k <- old order[k]
+    const std::vector<std::int32_t>& order = verlet_.cell_order(
+        state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_, skin());
     const std::size_t n = state_.n;
     sort_scratch_.resize(3 * n);
     auto permute3 = [&](double* a) {
@@ -230,6 +231,8 @@ void Engine::step(std::int64_t n) {
 
 bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const int workers = static_cast<int>(workers_.size());
+    const double skin = this->skin();
+    row_blocks_.resize(workers_.size());
     bool failed = false;
 #pragma omp parallel num_threads(threads) if (threads > 1)
     {
@@ -250,15 +253,31 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             run(0, [&](int t) { kick_drift(t); });
 #pragma omp barrier
             if (timer) clock.kick_drift += seconds_since(mark);
+            // Every thread reads the same flags (written before the barrier), so all agree.
+            bool rebuild = options_.sort_every > 0 && step_ % options_.sort_every == 0;
+            for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
+            if (rebuild) {
 #pragma omp single
-            {
-                bool rebuild = false;
-                for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
-                if (options_.sort_every > 0 && step_ % options_.sort_every == 0) {
-                    sort_particles();  // uses the cell order of a fresh build
-                    rebuild = true;
+                {
+                    if (options_.sort_every > 0 && step_ % options_.sort_every == 0)
+                        sort_particles();
+                    verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
+                                        drum_.radius, axis_, skin);
                 }
-                if (rebuild) rebuild_list();
+                // The rows in equal shares of particles (the list does not depend on the split).
+                for (int t = team.me; t < workers; t += team.size) {
+                    RowBlock& rows = workers_[t].rows;
+                    rows.first = state_.n * static_cast<std::size_t>(t) / workers;
+                    rows.last = state_.n * static_cast<std::size_t>(t + 1) / workers;
+                    verlet_.build_rows(rows);
+                }
+#pragma omp barrier
+#pragma omp single
+                {
+                    for (int t = 0; t < workers; ++t) row_blocks_[t] = &workers_[t].rows;
+                    verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
+                    update_pair_coefficients();
+                }
             }
             if (timer) clock.neighbor += seconds_since(mark);
             run(1, [&](int t) { pair_forces(t); });

@@ -6,37 +6,86 @@ namespace tumbler {
 
 void VerletList::build(const double* position, const double* radius, std::size_t n,
                        double half_width, const Axis& axis, double skin) {
-    skin_ = skin;
-    ++builds_;
-    double max_radius = 0.0;
-    for (std::size_t i = 0; i < n; ++i) max_radius = std::max(max_radius, radius[i]);
-    cells_.build(position, n, half_width, axis, 2.0 * max_radius + skin);
+    begin_build(position, radius, n, half_width, axis, skin);
+    whole_.first = 0;
+    whole_.last = n;
+    build_rows(whole_);
+    const RowBlock* one = &whole_;
+    finish_build(&one, 1);
+}
 
+namespace {
+double largest(const double* radius, std::size_t n) {
+    double r = 0.0;
+    for (std::size_t i = 0; i < n; ++i) r = std::max(r, radius[i]);
+    return r;
+}
+}  // namespace
+
+void VerletList::begin_build(const double* position, const double* radius, std::size_t n,
+                             double half_width, const Axis& axis, double skin) {
+    position_ = position;
+    radius_ = radius;
+    n_ = n;
+    axis_ = axis;
+    skin_ = skin;
+    cells_.build(position, n, half_width, axis, 2.0 * largest(radius, n) + skin);
+}
+
+void VerletList::build_rows(RowBlock& block) const {
     const auto& start = cells_.cell_start();
     const auto& members = cells_.particles();
-    offsets_.resize(n + 1);
-    partners_.clear();
+    block.partners.clear();
+    block.lengths.clear();
     int around[27];
-    for (std::size_t i = 0; i < n; ++i) {
-        offsets_[i] = static_cast<std::int32_t>(partners_.size());
-        const double* xi = position + 3 * i;
+    for (std::size_t i = block.first; i < block.last; ++i) {
+        const std::size_t row_start = block.partners.size();
+        const double* xi = position_ + 3 * i;
         const int count = cells_.neighbor_cells(cells_.cell_of(xi), around);
         for (int k = 0; k < count; ++k) {
             const int c = around[k];
             for (int m = start[c]; m < start[c + 1]; ++m) {
                 const int j = members[m];
                 if (j <= static_cast<int>(i)) continue;
-                const double* xj = position + 3 * j;
+                const double* xj = position_ + 3 * j;
                 const double dx = xi[0] - xj[0], dy = xi[1] - xj[1];
-                const double dz = axis.minimum_image(xi[2] - xj[2]);
-                const double reach = radius[i] + radius[j] + skin;
-                if (dx * dx + dy * dy + dz * dz < reach * reach) partners_.push_back(j);
+                const double dz = axis_.minimum_image(xi[2] - xj[2]);
+                const double reach = radius_[i] + radius_[j] + skin_;
+                if (dx * dx + dy * dy + dz * dz < reach * reach) block.partners.push_back(j);
             }
         }
-        std::sort(partners_.begin() + offsets_[i], partners_.end());
+        std::sort(block.partners.begin() + static_cast<std::ptrdiff_t>(row_start),
+                  block.partners.end());
+        block.lengths.push_back(static_cast<std::int32_t>(block.partners.size() - row_start));
     }
-    offsets_[n] = static_cast<std::int32_t>(partners_.size());
-    position_at_build_.assign(position, position + 3 * n);
+}
+
+void VerletList::finish_build(const RowBlock* const* blocks, std::size_t count) {
+    ++builds_;
+    offsets_.resize(n_ + 1);
+    std::size_t pairs = 0;
+    for (std::size_t b = 0; b < count; ++b) pairs += blocks[b]->partners.size();
+    partners_.resize(pairs);
+    std::size_t at = 0;
+    for (std::size_t b = 0; b < count; ++b) {
+        const RowBlock& block = *blocks[b];
+        for (std::size_t k = 0; k < block.lengths.size(); ++k) {
+            offsets_[block.first + k] = static_cast<std::int32_t>(at);
+            at += static_cast<std::size_t>(block.lengths[k]);
+        }
+        std::copy(block.partners.begin(), block.partners.end(),
+                  partners_.begin() + static_cast<std::ptrdiff_t>(at - block.partners.size()));
+    }
+    offsets_[n_] = static_cast<std::int32_t>(pairs);
+    position_at_build_.assign(position_, position_ + 3 * n_);
+}
+
+const std::vector<std::int32_t>& VerletList::cell_order(const double* position,
+                                                        const double* radius, std::size_t n,
+                                                        double half_width, const Axis& axis,
+                                                        double skin) {
+    cells_.build(position, n, half_width, axis, 2.0 * largest(radius, n) + skin);
+    return cells_.particles();
 }
 
 bool VerletList::needs_rebuild(const double* position, std::size_t begin, std::size_t end,
