@@ -111,8 +111,8 @@ void export_engine(py::module_& m) {
                          double dt_fraction, double max_overlap_fraction, int threads,
                          std::int64_t sort_every, bool adaptive_threads) {
                  DrumGeometry d{radius, length, omega, end_walls};
-                 EngineOptions o{skin,    dt_fraction, max_overlap_fraction, threads, sort_every,
-                                 adaptive_threads};
+                 EngineOptions o{skin,    dt_fraction, max_overlap_fraction,
+                                 threads, sort_every,  adaptive_threads};
                  return std::make_unique<Engine>(d, contact,
                                                  Vec3(gravity[0], gravity[1], gravity[2]), o);
              }),

@@ -17,8 +17,15 @@ namespace tumbler {
 struct RelativeMotion {
     double *nx, *ny, *nz, *vx, *vy, *vz, *wx, *wy, *wz;
     explicit RelativeMotion(WallContactBatch& b)
-        : nx(b.nx.data()), ny(b.ny.data()), nz(b.nz.data()), vx(b.vx.data()), vy(b.vy.data()),
-          vz(b.vz.data()), wx(b.wx.data()), wy(b.wy.data()), wz(b.wz.data()) {}
+        : nx(b.nx.data()),
+          ny(b.ny.data()),
+          nz(b.nz.data()),
+          vx(b.vx.data()),
+          vy(b.vy.data()),
+          vz(b.vz.data()),
+          wx(b.wx.data()),
+          wy(b.wy.data()),
+          wz(b.wz.data()) {}
     void write(std::size_t k, const double* v, const double* w, double r, double wall_vx,
                double wall_vy, double omega) const {
         vx[k] = v[0] - r * (w[1] * nz[k] - w[2] * ny[k]) - wall_vx;

@@ -29,8 +29,8 @@ struct WallContactBatch {
     WallContactBatch() {
         index.resize(kCapacity);
         touching.resize(kCapacity);
-        for (auto* a : {&nx, &ny, &nz, &overlap, &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
-                        &gamma_n, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz})
+        for (auto* a : {&nx, &ny, &nz,      &overlap,   &vx, &vy, &vz, &wx, &wy, &wz, &sx,
+                        &sy, &sz, &gamma_n, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz})
             a->resize(kCapacity);
     }
 };
@@ -71,8 +71,8 @@ inline void evaluate_wall_contacts(WallContactBatch& b, std::size_t count, const
         // the wall's inertia is infinite, so the cap uses the particle's own.
         const double wn = wx[k] * nx[k] + wy[k] * ny[k] + wz[k] * nz[k];
         const double ux = wx[k] - wn * nx[k], uy = wy[k] - wn * ny[k], uz = wz[k] - wn * nz[k];
-        const double fr = rolling_resistance_factor(ux * ux + uy * uy + uz * uz, law.r0 * f_n,
-                                                    stop_rate[k]);
+        const double fr =
+            rolling_resistance_factor(ux * ux + uy * uy + uz * uz, law.r0 * f_n, stop_rate[k]);
         fx[k] = f_n * nx[k] + ftx;
         fy[k] = f_n * ny[k] + fty;
         fz[k] = f_n * nz[k] + ftz;

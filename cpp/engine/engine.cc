@@ -62,7 +62,7 @@ double Engine::skin() const {
     if (options_.skin >= 0.0) return options_.skin;
     double r_min = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < state_.n; ++i) r_min = std::min(r_min, state_.radius[i]);
-    return state_.n ? 0.3 * r_min : 0.0;
+    return state_.n ? 0.2 * r_min : 0.0;  // measured best on the paper's drum (docs/performance.md)
 }
 
 void Engine::add_particles(std::size_t count, const double* position, const double* radius,

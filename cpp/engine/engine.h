@@ -31,7 +31,7 @@ struct DrumGeometry {
 };
 
 struct EngineOptions {
-    double skin = -1.0;                  //!< Verlet skin [m]; < 0: 0.3 x the smallest radius
+    double skin = -1.0;                  //!< Verlet skin [m]; < 0: 0.2 x the smallest radius
     double dt_fraction = 1.0 / 25.0;     //!< automatic dt = dt_fraction x contact time
     double max_overlap_fraction = 0.25;  //!< overlap / smaller radius that counts as a blow-up
     int threads = 1;
@@ -186,7 +186,7 @@ class Engine {
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
-    std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    std::vector<std::int32_t> pair_row_;          // the row (particle i) of each Verlet pair
     std::vector<std::int32_t> near_wall_before_;  // particles near the cylinder in [0, i)
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
@@ -206,9 +206,9 @@ class Engine {
         long bad = -1;
         bool moved_far = false;
         double busy[3] = {0.0, 0.0, 0.0};  // seconds in kick_drift, pair_forces, walls
-        RowBlock rows;            // its share of a Verlet list build
-        ContactBatch contacts;    // this worker's touching pairs of the current step
-        WallContactBatch walls;  // and wall contacts, one block of particles at a time
+        RowBlock rows;                     // its share of a Verlet list build
+        ContactBatch contacts;             // this worker's touching pairs of the current step
+        WallContactBatch walls;            // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them

@@ -446,7 +446,8 @@ void Engine::finish_forces(int t, bool kick) {
         for (int side = 0; side < 2; ++side)
             outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data(),
                                                       spring_set_[1 + side].data()));
-    w.outside = outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
+    w.outside =
+        outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
     // Gravity, the last term of the force, then the second half kick.
     if (kick) {
         half_kick(state_, dt_, w.begin, w.end, gravity_.data());
@@ -458,8 +459,7 @@ void Engine::finish_forces(int t, bool kick) {
     }
 }
 
-std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring,
-                                   std::uint8_t* spring_set) {
+std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
@@ -467,9 +467,12 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring,
     const double* omega = state_.angular_velocity.data();
     const double* radius = state_.radius.data();
     const double limit = options_.max_overlap_fraction;
-    const WallLaw law{contact_.k_n, 2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
-                      contact_.wall_tangential_stiffness(), contact_.mu_wall,
-                      contact_.rolling_r0, dt_};
+    const WallLaw law{contact_.k_n,
+                      2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
+                      contact_.wall_tangential_stiffness(),
+                      contact_.mu_wall,
+                      contact_.rolling_r0,
+                      dt_};
     const double* mass = state_.mass.data();
     const double* inv_inertia = state_.inv_inertia.data();
     const double inv_dt = 1.0 / dt_;
@@ -542,8 +545,8 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring,
             spring[3 * i] = b.sx[k];
             spring[3 * i + 1] = b.sy[k];
             spring[3 * i + 2] = b.sz[k];
-            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, w.worst_overlap,
-                         w.worst_i, w.worst_j);
+            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, w.worst_overlap, w.worst_i,
+                         w.worst_j);
         }
     }
     return outside;

@@ -17,11 +17,11 @@ namespace tumbler {
 
 class TeamChooser {
   public:
-    static constexpr std::int64_t kChunk = 1000;      //!< steps per chunk
-    static constexpr std::int64_t kProbe = 100;       //!< steps of a chunk that tries the other size
-    static constexpr std::int64_t kMinTimed = 50;     //!< shorter chunks are not timed
-    static constexpr int kFirstInterval = 8;          //!< chunks between tries, at first
-    static constexpr int kLongestInterval = 512;      //!< and at most (it doubles each time)
+    static constexpr std::int64_t kChunk = 1000;   //!< steps per chunk
+    static constexpr std::int64_t kProbe = 100;    //!< steps of a chunk that tries the other size
+    static constexpr std::int64_t kMinTimed = 50;  //!< shorter chunks are not timed
+    static constexpr int kFirstInterval = 8;       //!< chunks between tries, at first
+    static constexpr int kLongestInterval = 512;   //!< and at most (it doubles each time)
 
     //! workers: the number of workers (the most threads that can be useful); adaptive: false
     //! keeps the whole team.
@@ -62,6 +62,7 @@ class TeamChooser {
         }
         until_probe_ = interval_;
     }
+
   private:
     int other(int team) const { return team == 1 ? workers_ : 1; }
     static int slot(int team) { return team == 1 ? 0 : 1; }

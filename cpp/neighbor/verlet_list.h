@@ -29,8 +29,8 @@ class VerletList {
     void build(const double* position, const double* radius, std::size_t n, double half_width,
                const Axis& axis, double skin);
     //! Phase 1: bin the particles. The arrays must stay unchanged until finish_build.
-    void begin_build(const double* position, const double* radius, std::size_t n,
-                     double half_width, const Axis& axis, double skin);
+    void begin_build(const double* position, const double* radius, std::size_t n, double half_width,
+                     const Axis& axis, double skin);
     //! Phase 2: the rows of particles [block.first, block.last); blocks may run concurrently.
     void build_rows(RowBlock& block) const;
     //! Phase 3: join blocks covering [0, n) in order.
@@ -49,8 +49,8 @@ class VerletList {
     //! Particle indices in cell order (a spatially coherent order) of the given positions:
     //! bins them, so the list itself must be rebuilt afterwards.
     const std::vector<std::int32_t>& cell_order(const double* position, const double* radius,
-                                                std::size_t n, double half_width,
-                                                const Axis& axis, double skin);
+                                                std::size_t n, double half_width, const Axis& axis,
+                                                double skin);
 
   private:
     CellList cells_;

@@ -51,12 +51,14 @@ class Simulation:
         dt: time step [s]; None chooses dt_fraction x contact_time() and follows the particles
             added.
         dt_fraction: the automatic time step as a fraction of the contact time, in (0, 0.2].
-        skin: Verlet-list skin [m]; None: 0.3 x the smallest radius.
+        skin: Verlet-list skin [m]; None: 0.2 x the smallest radius.
         max_overlap_fraction: an overlap above this fraction of the smaller radius stops the
             run with :class:`tumbler.SimulationError`.
         sort_every: reorder the particles in memory by position every this many steps
             (0: never). Large beds run faster when neighbours sit close in memory; every
             per-particle array is reordered together and :attr:`ids` says which row is which.
+            Recorded runs write their files in id order whatever the row order; configs
+            (``Simulation.from_config``) sort every 1000 steps by default (``engine.sort_every``).
         adaptive_threads: let the engine fall back to one OS thread while that is faster
             (checked every few thousand steps); False always runs the full team.
     """
