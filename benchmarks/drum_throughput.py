@@ -157,6 +157,10 @@ def run_case(
     sim.step(warmup)
     warmup_wall = time.perf_counter() - t0
     read_phases = _phase_reader(sim._engine)
+    engine = sim._engine
+    has_busy = hasattr(engine, "worker_busy")
+    if has_busy:
+        engine.reset_phase_times()  # busy times and team accounting count from here
     rates, walls, builds, phases = [], [], [], []
     for _ in range(repeats):
         b0 = sim._engine.neighbor_builds
@@ -174,6 +178,15 @@ def run_case(
             d["other"] = wall / steps - sum(d.values())  # Python call, gaps between phases
             phases.append(d)
     hwm = _status_kb("VmHWM")
+    timed = steps * repeats
+    busy = (
+        [{k: v / timed for k, v in d.items()} for d in engine.worker_busy()] if has_busy else None
+    )
+    team = (
+        {"single_thread": engine.steps_single_thread, "full_team": engine.steps_full_team}
+        if has_busy
+        else None
+    )
     pairs = len(sim.neighbor_pairs())
     contacts = len(sim.contact_pairs())
     med = statistics.median(rates)
@@ -203,6 +216,10 @@ def run_case(
         "verlet_pairs": pairs,
         "contacts": contacts,
         "phase_seconds_per_step": phase_median,
+        # per worker: seconds per step of work in each phase, waits at barriers excluded
+        "worker_busy_seconds_per_step": busy,
+        # steps run on one OS thread (the engine measured it faster) and on the full team
+        "team_steps": team,
         "phases_available": read_phases is not None,
         "peak_rss_bytes_per_particle": (hwm - rss0) * 1024 / n if peak_reset else None,
         "engine_bytes_per_particle": {
@@ -382,6 +399,17 @@ def main(argv: list[str] | None = None) -> int:
         for r in phases:
             parts = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in r["phase_seconds_per_step"].items())
             print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
+            for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
+                if r["threads"] > 1:
+                    work = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in d.items())
+                    print(f"      worker {t} busy (no waits): {work}")
+            team = r.get("team_steps")
+            if team and r["threads"] > 1:
+                total = team["single_thread"] + team["full_team"]
+                print(
+                    f"      steps on the full team: {team['full_team']} of {total} (the rest ran "
+                    "on one thread, measured faster at the time)"
+                )
     else:
         print(
             "\nphases: the engine exposes no phase timers (checked sim._engine for "

@@ -99,3 +99,26 @@ def test_one_particle_with_thousands_of_partners():
     assert np.all(np.isfinite(sim.positions))
     np.testing.assert_allclose(sim.momentum(), p0, atol=1e-15)
     assert np.linalg.norm(sim.velocities[1:], axis=1).max() > 0  # the shell was pushed out
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_list_built_by_threads_equals_brute_force(rng, threads):
+    """Inside the step loop the list is built by all threads (rows in shares, joined in
+    order), after a spatial sort. At a sort step the list is built from the positions the step
+    ends with, so the list in use must equal the brute force at those positions."""
+    params = tumbler.ContactParams.paper()
+    params.k_n = 600.0
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.03, 0.012), contact=params, gravity=(0, -9.81, 0), threads=threads,
+        sort_every=50, adaptive_threads=False, skin=0.8e-3,  # a generous skin: many pairs
+    )  # fmt: skip
+    x, r = random_bed(rng, 400, 0.015, 0.012, 0.5e-3, 1.0e-3)
+    keep = np.ones(len(r), bool)
+    for a, b in sorted(brute_force_pairs(x, r, 0.012, 0.0)):
+        if keep[a]:
+            keep[b] = False
+    sim.add_particles(x[keep], r[keep], velocities=rng.normal(0, 0.2, (keep.sum(), 3)))
+    sim.step(201)  # the last step is step 200: sort and build
+    in_use = {tuple(p) for p in sim._engine.list_pairs().tolist()}
+    assert in_use == brute_force_pairs(sim.positions, sim.radii, 0.012, sim.skin)
+    assert len(in_use) > 150  # not a trivially small list

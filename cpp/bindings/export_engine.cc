@@ -234,6 +234,9 @@ void export_engine(py::module_& m) {
         .def("momentum", [](const Engine& e) { return vec(e.momentum()); })
         .def("angular_momentum", [](const Engine& e) { return vec(e.angular_momentum()); })
         .def("neighbor_pairs", [](Engine& e) { return pairs_array(e.neighbor_pairs()); })
+        .def(
+            "list_pairs", [](Engine& e) { return pairs_array(e.list_pairs()); },
+            "Pairs of the Verlet list in use, as of its last build (no rebuild).")
         .def("contact_pairs", [](Engine& e) { return pairs_array(e.contact_pairs()); })
         .def_property_readonly(
             "positions", [](const Engine& e) { return view(e.state().position, e.state().n, 3); })

@@ -346,6 +346,11 @@ Vec3 Engine::angular_momentum() const {
 
 std::vector<Pair> Engine::neighbor_pairs() {
     rebuild_list();
+    return list_pairs();
+}
+
+std::vector<Pair> Engine::list_pairs() {
+    if (!list_valid_) rebuild_list();
     std::vector<Pair> out;
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();

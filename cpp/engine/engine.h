@@ -104,6 +104,7 @@ class Engine {
     Vec3 momentum() const;               //!< [kg m/s]
     Vec3 angular_momentum() const;       //!< about the origin, spins included [kg m^2/s]
     std::vector<Pair> neighbor_pairs();  //!< Verlet list pairs (fresh build)
+    std::vector<Pair> list_pairs();      //!< Verlet list pairs in use (as of the last build)
     std::vector<Pair> contact_pairs();   //!< pairs overlapping now
     //! Wall static-friction springs: (N, 3) for the cylinder; (N, 3) per end wall.
     //! (Writable: the bookkeeping of which springs are set is redone before the next step.)

@@ -1,0 +1,79 @@
+"""Quick throughput of one case, in this process: the measurement of the development loop.
+
+Builds the paper's drum from the cached bed (benchmarks/drum_beds.py; prepared on first use),
+runs 2000 untimed steps, then ``--repeats`` x ``--steps`` timed steps, and prints the median
+particle-steps per second, the time per step by phase (worker 0's clock, waits included) and
+each worker's busy time by phase (waits excluded), so that a change to the engine can be judged
+in a minute. For the full study (sizes, thread counts, memory, JSON) use drum_throughput.py.
+
+    PYTHONPATH=python python benchmarks/quick_rate.py --threads 2
+    PYTHONPATH=python python benchmarks/quick_rate.py --size 70k --steps 3000 --skin 2e-4
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import drum_beds  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--size", default="4.4k", choices=sorted(drum_beds.SIZES))
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--steps", type=int, default=10000, help="timed steps per repeat")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--skin", type=float, default=None, help="Verlet skin [m] (default: engine's)")
+    p.add_argument("--sort-every", type=int, default=1000)
+    a = p.parse_args(argv)
+    slab = drum_beds.prepare_stiff_slab(
+        drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
+    )
+    bed = drum_beds.replicate(slab, drum_beds.SIZES[a.size])
+    sim = drum_beds.make_simulation(
+        bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads, sort_every=a.sort_every,
+        skin=a.skin,
+    )  # fmt: skip
+    n = sim.n_particles
+    sim.step(2000)
+    engine = sim._engine
+    engine.reset_phase_times()
+    builds = engine.neighbor_builds
+    rates = []
+    for _ in range(a.repeats):
+        t0 = time.perf_counter()
+        sim.step(a.steps)
+        rates.append(n * a.steps / (time.perf_counter() - t0))
+    total = a.steps * a.repeats
+    us = 1e6 / total
+    phases = engine.phase_times()
+    print(
+        f"N = {n}, threads = {a.threads}, skin = {sim.skin * 1e3:.3f} mm: median "
+        f"{statistics.median(rates):.3e} p-steps/s (runs {', '.join(f'{r:.3e}' for r in rates)})"
+    )
+    print(
+        "  per step [us]: "
+        + ", ".join(f"{k} {v * us:.1f}" for k, v in phases.items() if k != "steps")
+        + f"; steps per list build {total / max(1, engine.neighbor_builds - builds):.0f}; "
+        f"{len(sim.neighbor_pairs())} list pairs"
+    )
+    for t, busy in enumerate(engine.worker_busy()):
+        print(
+            f"  worker {t} busy [us/step]: "
+            + ", ".join(f"{k} {v * us:.1f}" for k, v in busy.items())
+        )
+    print(
+        f"  steps on one thread / on the full team: {engine.steps_single_thread} / "
+        f"{engine.steps_full_team}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
