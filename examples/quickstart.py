@@ -1,6 +1,6 @@
 """The main job: the quick preset settled, run with a progress bar into an HDF5 file, q(t) and its
-saturation fit, a q(t) plot and a cross-section snapshot. About 1 minute on 2 idle cores (50 s
-measured).
+saturation fit, a q(t) plot and a cross-section snapshot. About half a minute on 2 idle cores
+(33 s measured; the preset's engine sorts its rows every 1000 steps, ``engine.sort_every``).
 
     PYTHONPATH=python python examples/quickstart.py [OUTPUT_DIR]
 

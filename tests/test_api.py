@@ -194,11 +194,25 @@ def test_adaptive_threads_never_change_the_result(make_sim):
     assert np.array_equal(adaptive.angular_velocities, fixed.angular_velocities)
 
 
-def test_recorded_run_refuses_reordered_rows(make_sim, tmp_path):
-    sim = make_sim(sort_every=100)
-    sim.add_particles([[0, 0, 0]], [1e-3])
-    with pytest.raises(ValueError, match="sort_every=0"):
-        sim.run(1e-4, sample_interval=5e-5, output=tmp_path / "run.h5", progress=False)
+def test_recorded_run_with_reordered_rows_writes_particle_ids(make_sim, tmp_path):
+    import h5py
+
+    from tumbler.runner import KineticEnergy
+
+    sim = make_sim(sort_every=1)  # a recorded run used to refuse sort_every > 0
+    x = np.array([[0.01, 0.01, 0.005], [0.0, 0.0, 0.0], [-0.01, -0.01, -0.005]])
+    radii, species = np.array([1.0e-3, 1.1e-3, 1.2e-3]), np.array([0, 1, 2])
+    sim.add_particles(x, radii, species=species, velocities=[[0.0, 0.0, 0.1]] * 3)
+    sim.run(2e-4, sample_interval=1e-4, observers=[KineticEnergy()],
+            output=tmp_path / "run.h5", progress=False)  # fmt: skip
+    assert np.array_equal(sim.ids, [2, 1, 0])  # sorted by cell: rows are no longer ids
+    with h5py.File(tmp_path / "run.h5") as f:
+        beads = f["particles/beads"]
+        assert np.array_equal(beads["radius"][()], radii)
+        assert np.array_equal(beads["species"][()], species)
+        frames = beads["position/value"][()]
+    assert np.array_equal(frames[0], x)
+    assert np.array_equal(frames[-1], np.asarray(sim.positions)[np.argsort(sim.ids)])
 
 
 def test_setting_velocities_keeps_contact_bookkeeping(make_sim):

@@ -86,7 +86,8 @@ def _info(args) -> int:
         print(f"  config: {cfg.name}: {cfg.description}")
     d = info["drum"]
     print(f"  drum: D = {d['diameter']} m, L = {d['length']} m, {d['rpm']} rpm")
-    print(f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s")
+    print(f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s, "
+          f"sort every {info['sort_every']} steps (rows of the file: particle ids)")  # fmt: skip
     tr_ = info["time_range"]
     span = f"t = {tr_[0]:.4g} .. {tr_[1]:.4g} s" if tr_ else "no frame"
     print(f"  {info['n_frames']} frames, {span}")

@@ -20,7 +20,12 @@ from tqdm.auto import tqdm
 # --------------------------------------------------------------------------- observers
 class Observer:
     """A quantity recorded at every sample: ``observer(sim)`` returns a number or a fixed-shape
-    array. Subclasses set ``name`` (the HDF5 group ``observables/<name>``) and ``unit``."""
+    array. Subclasses set ``name`` (the HDF5 group ``observables/<name>``) and ``unit``.
+
+    Observers see the engine's arrays in its current row order, which a Simulation with
+    ``sort_every > 0`` (the config default) changes as it runs: read every per-particle array
+    of the same moment together (positions, radii, species...), and order a per-particle result
+    by particle with ``sim.ids`` (row k holds particle ``sim.ids[k]``)."""
 
     name: str = "observer"
     unit: str = ""
@@ -189,6 +194,7 @@ def run(
     progress: bool = True,
     record_initial: bool = True,
     _writer=None,
+    _first_interval: int | None = None,
 ) -> RunResult:
     """Advance ``sim`` by ``duration`` [s], sampling every ``sample_interval`` [s].
 
@@ -201,7 +207,11 @@ def run(
         output: HDF5 file (H5MD layout, see :mod:`tumbler.io`) to create (an existing file is
             replaced); it gets every sample, a frame every ``frame_every`` samples, and a
             checkpoint at every sample, flushed each time (a killed run leaves a readable
-            file), plus an XDMF sidecar. None: keep the samples in memory only.
+            file), plus an XDMF sidecar. Per-particle data are written in particle-id order
+            (row k = particle k), whatever the engine's row order. With ``sim.sort_every > 0``
+            the checkpoint is instead taken at the last multiple of ``sort_every`` steps at or
+            before each sample, if one lies in the sample interval (a restart from such a step
+            is bitwise exact, see :mod:`tumbler.io.hdf5`). None: keep the samples in memory.
         frame_every: write positions and velocities every this many samples.
         progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
         record_initial: also sample the state before the first step.
@@ -214,11 +224,6 @@ def run(
         raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
     if sim.n_particles == 0:
         raise ValueError("add particles (sim.fill) before running")
-    if output is not None and sim.sort_every:
-        raise ValueError(
-            "a recorded run stores radii and species once, in row order: use sort_every=0 "
-            f"(got {sim.sort_every}) when writing an output file"
-        )
     cfg = getattr(sim, "config", None)
     if sample_interval is None:
         sample_interval = cfg.run.sample_interval if cfg is not None else 0.1
@@ -231,6 +236,9 @@ def run(
     dt = sim.dt
     steps_per_sample = max(1, int(round(sample_interval / dt)))
     n_samples = int(round(duration / (steps_per_sample * dt)))
+    # resume: steps from the checkpoint to the next sample of the file's grid
+    first_interval = steps_per_sample if _first_interval is None else int(_first_interval)
+    total_steps = first_interval + (n_samples - 1) * steps_per_sample if n_samples else 0
 
     writer = _writer
     if writer is None and output is not None:
@@ -238,11 +246,25 @@ def run(
 
         writer = TrajectoryWriter.create(
             output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
-            end_step=sim.step_count + n_samples * steps_per_sample,
+            end_step=sim.step_count + total_steps,
         )  # fmt: skip
     times: list[float] = []
     steps: list[int] = []
     values: dict[str, list] = {o.name: [] for o in obs}
+
+    # With sorting, checkpoints only at sort steps (step % sort_every == 0): see the docstring.
+    sort_every = int(sim.sort_every) if writer is not None else 0
+
+    def advance(n: int) -> None:
+        """``n`` steps; with sorting, checkpoint at the last sort step strictly inside them."""
+        start = sim.step_count
+        last_sort = (start + n) // sort_every * sort_every if sort_every else start
+        if start < last_sort < start + n:
+            sim.step(last_sort - start)
+            writer.write_checkpoint(sim)
+            sim.step(start + n - last_sort)
+        else:
+            sim.step(n)
 
     def sample() -> None:
         index = writer.n_samples if writer is not None else len(times)
@@ -252,9 +274,10 @@ def run(
         for k, v in row.items():
             values[k].append(v)
         if writer is not None:
-            writer.append(sim, row, frame=index % frame_every == 0)
+            checkpoint = sort_every == 0 or sim.step_count % sort_every == 0
+            writer.append(sim, row, frame=index % frame_every == 0, checkpoint=checkpoint)
 
-    t_end = sim.time + n_samples * steps_per_sample * dt
+    t_end = sim.time + total_steps * dt
     bar = _progress_bar(t_end, sim.time, disable=not progress)
     start_wall = _time.perf_counter()
     taken = 0
@@ -262,9 +285,10 @@ def run(
     try:
         if record_initial and (writer is None or writer.n_samples == 0):
             sample()
-        for _ in range(n_samples):
-            sim.step(steps_per_sample)
-            taken += steps_per_sample
+        for k in range(n_samples):
+            n = first_interval if k == 0 else steps_per_sample
+            advance(n)
+            taken += n
             sample()
             wall = _time.perf_counter() - start_wall
             bar.set_postfix_str(f"{sim.n_particles * taken / max(wall, 1e-9):.3g} particle-steps/s")

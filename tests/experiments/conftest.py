@@ -8,8 +8,15 @@ import tumbler
 from tumbler.presets import Config, DrumConfig, FillConfig, MixtureConfig, RunConfig
 
 
-def small_config(fill: float = 0.5, arrangement: str = "mixed", seed: int = 1) -> Config:
-    """D = 4 cm, L = 8 mm, k_n = 200 N/m: ~470 beads at f = 0.5, dt = 2e-5 s."""
+def small_config(
+    fill: float = 0.5,
+    arrangement: str = "mixed",
+    seed: int = 1,
+    sort_every: int | None = None,
+    dt: float | None = None,
+) -> Config:
+    """D = 4 cm, L = 8 mm, k_n = 200 N/m: ~490 beads at f = 0.5, dt = 2.04e-5 s (982 steps per
+    0.02 s sample). ``sort_every``: the engine's (None: the config default, 1000 steps)."""
     cfg = Config(
         name="test",
         seed=seed,
@@ -20,6 +27,9 @@ def small_config(fill: float = 0.5, arrangement: str = "mixed", seed: int = 1) -
     )
     cfg.contact.k_n = 200.0
     cfg.settle.max_time = 1.5
+    if sort_every is not None:
+        cfg.engine.sort_every = sort_every
+    cfg.dt = dt
     return cfg.validate()
 
 

@@ -18,10 +18,15 @@ ROOT = Path(__file__).resolve().parents[2]
 ENV = subprocess_env()
 
 
-def _fresh(threads=1):
-    sim = tumbler.Simulation.from_config(small_config(), threads=threads)
+def _fresh(threads=1, sort_every=0, dt=None):
+    cfg = small_config(sort_every=sort_every, dt=dt)
+    sim = tumbler.Simulation.from_config(cfg, threads=threads)
     sim.settle(max_time=0.3)
     return sim
+
+
+def _by_id(sim, values):
+    return np.asarray(values)[np.argsort(sim.ids)]
 
 
 def _state(sim):
@@ -39,13 +44,23 @@ def _state(sim):
     ]
 
 
-def test_restart_is_bitwise_exact(tmp_path):
-    a = _fresh()
+# Sorted: 982 steps per sample and a sort every 1000 steps, so that the checkpoints fall between
+# samples (at steps 1000, 2000, ...) and the resume starts with a partial interval. With two
+# threads too: the checkpoint is at a sort step, where the restarted engine rebuilds its
+# neighbour list and worker split exactly as the uninterrupted run does.
+@pytest.mark.parametrize("sort_every, threads", [(0, 1), (1000, 1), (1000, 2)])
+def test_restart_is_bitwise_exact(tmp_path, sort_every, threads):
+    a = _fresh(threads, sort_every)
     ra = a.run(0.08, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
-    b = _fresh()
+    b = _fresh(threads, sort_every)
     b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
-    rb = resume(tmp_path / "b.h5", threads=1, until=0.08, progress=False)
+    if sort_every:
+        assert load_checkpoint(tmp_path / "b.h5").step_count == 1000  # between samples
+        assert not np.array_equal(a.ids, np.arange(a.n_particles))  # the rows were sorted
+    rb = resume(tmp_path / "b.h5", threads=threads, until=0.08, progress=False)
     assert rb.simulation.step_count == a.step_count
+    assert rb.simulation.sort_every == sort_every
+    assert np.array_equal(a.ids, rb.simulation.ids)
     for x, y in zip(_state(a), _state(rb.simulation), strict=True):
         assert np.array_equal(x, y)
     with h5py.File(tmp_path / "a.h5") as fa, h5py.File(tmp_path / "b.h5") as fb:
@@ -54,20 +69,86 @@ def test_restart_is_bitwise_exact(tmp_path):
             "particles/beads/velocity/value",
             "observables/q/value",
             "observables/kinetic_energy/time",
+            "observables/kinetic_energy/value",
         ):
             assert np.array_equal(fa[name][()], fb[name][()]), name
         assert fb["tumbler/status"][()].decode() == "complete"
+        assert fb["particles/beads/position/value"].shape[0] == 5
     assert len(ra.time) == 5
 
 
-def test_checkpoint_restores_everything(tmp_path):
-    a = _fresh()
-    a.run(0.02, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
+@pytest.mark.parametrize("sort_every", [0, 1000])
+def test_checkpoint_restores_everything(tmp_path, sort_every):
+    a = _fresh(sort_every=sort_every, dt=2e-5)  # 1000 steps per sample: a checkpoint at each
+    a.run(0.04, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
     b = load_checkpoint(tmp_path / "c.h5")
-    assert (b.time, b.step_count, b.dt) == (a.time, a.step_count, a.dt)
+    assert (b.time, b.step_count, b.dt, b.sort_every) == (a.time, a.step_count, a.dt, sort_every)
+    assert np.array_equal(a.ids, b.ids)  # the engine's row order, not only the particles
     for x, y in zip(_state(a), _state(b), strict=True):
         assert np.array_equal(x, y)
-    assert np.array_equal(a.masses, b.masses)
+    for x, y in ((a.masses, b.masses), (a.radii, b.radii), (a.species, b.species)):
+        assert np.array_equal(x, y)
+
+
+def test_file_rows_are_particle_ids(tmp_path):
+    """A sorted run writes every per-particle array in id order (row k = the k-th added)."""
+    sim = _fresh(sort_every=100, dt=2e-5)  # 1000 steps per sample: ends at a checkpoint
+    placed = sim.fill_report.placement  # the inputs of add_particles, in id order
+    seen = {}
+
+    def by_id(s):  # each sample's positions in id order, to compare with the frames
+        seen[s.step_count] = (_by_id(s, s.positions), _by_id(s, s.velocities))
+        return seen[s.step_count][0]
+
+    sim.run(0.04, sample_interval=0.02, observers={"x": by_id}, output=tmp_path / "s.h5",
+            progress=False)  # fmt: skip
+    assert not np.array_equal(sim.ids, np.arange(sim.n_particles))
+    with h5py.File(tmp_path / "s.h5") as f:
+        beads = f["particles/beads"]
+        assert np.array_equal(beads["radius"][()], placed.radii)
+        assert np.array_equal(beads["species"][()], placed.species)
+        assert np.array_equal(beads["mass"][()], _by_id(sim, sim.masses))
+        x, v = beads["position/value"][()], beads["velocity/value"][()]
+        assert np.array_equal(beads["position/step"][()], f["observables/x/step"][()])
+        assert np.array_equal(x, f["observables/x/value"][()])
+        for k, step in enumerate(beads["position/step"][()]):
+            assert np.array_equal(x[k], seen[step][0]) and np.array_equal(v[k], seen[step][1])
+        assert np.array_equal(x[-1], _by_id(sim, sim.positions))
+        assert np.array_equal(beads["image/value"][-1, :, 2], _by_id(sim, sim._engine.images))
+        slot = f["tumbler/checkpoint/active"][0]
+        ck = f[f"tumbler/checkpoint/slot{slot}"]
+        assert np.array_equal(ck["row_ids"][()], sim.ids)
+        assert np.array_equal(ck["position"][()], x[-1])
+        assert f["parameters/simulation"].attrs["sort_every"] == 100
+    with Trajectory(tmp_path / "s.h5") as tr:  # the reader needs no permutation
+        assert np.array_equal(tr.position(tr.n_frames - 1), _by_id(sim, sim.positions))
+        assert np.array_equal(tr.radii, placed.radii)
+
+
+def test_checkpoint_of_a_file_without_row_ids(tmp_path):
+    """Files written before row_ids and sort_every were recorded still load (rows were ids)."""
+    a = _fresh()
+    a.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
+    with h5py.File(tmp_path / "o.h5", "a") as f:
+        del f["parameters/simulation"].attrs["sort_every"]
+        for slot in (0, 1):
+            del f[f"tumbler/checkpoint/slot{slot}/row_ids"]
+    b = load_checkpoint(tmp_path / "o.h5")
+    assert b.sort_every == 0 and b.step_count == a.step_count
+    for x, y in zip(_state(a), _state(b), strict=True):
+        assert np.array_equal(x, y)
+    rb = resume(tmp_path / "o.h5", until=0.04, progress=False)  # writes row_ids anew
+    assert rb.simulation.step_count == 2 * a.step_count
+
+
+def test_config_sort_every_reaches_the_engine():
+    cfg = small_config()
+    assert cfg.engine.sort_every == 1000  # the default of configs and presets
+    assert tumbler.Simulation.from_config(cfg, fill=False).sort_every == 1000
+    cfg.engine.sort_every = 0
+    assert tumbler.Simulation.from_config(cfg, fill=False).sort_every == 0
+    assert tumbler.presets.quick().engine.sort_every == 1000
+    assert "sort_every = 1000" in tumbler.presets.paper().to_toml()
 
 
 def test_same_seed_same_trajectory():
@@ -211,6 +292,9 @@ def test_cli_round_trip(tmp_path):
         ("speed = 3\n", ["speed", "allowed keys"]),
         ("[contact]\nmu = 'high'\n", ["mu"]),
         ("[fill]\nn_small = 10\n", ["n_large"]),
+        ("[engine]\nsort_every = -1\n", ["engine.sort_every", ">= 0"]),
+        ("[engine]\nsort_every = 2.5\n", ["engine.sort_every", "integer"]),
+        ("[engine]\nsort = 10\n", ["engine.sort", "sort_every"]),
     ],
 )
 def test_bad_config_names_key_and_nothing_runs(tmp_path, text, words):

@@ -8,16 +8,27 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
     /particles/beads/velocity/{value (T, N, 3) [m/s], step, time}
     /particles/beads/image/{value (T, N, 3) periodic images crossed (z only), step, time}
     /particles/beads/{species (N,), radius (N,) [m], mass (N,) [kg]}   fixed in time
+    (every per-particle array, frames and checkpoints included, is in particle-id order: row k
+    is the particle added k-th, whatever order the engine keeps its rows in, see sort_every)
     /observables/<name>/{value (M, ...), step (M,), time (M,) [s]}      every sample
     /parameters                attrs: tumbler_version, git_commit, config_toml, created
     /parameters/{drum, contact, simulation, run, settle}                attrs (SI)
     /tumbler/checkpoint/slot0|slot1/...  the full state at the last samples (two slots, so
-                               that a kill while writing one leaves the other valid)
+                               that a kill while writing one leaves the other valid), in id
+                               order, plus row_ids (N,): the engine's row order at that step
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
     /tumbler/status             "running" | "complete" | "interrupted"
 
 The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
 readable file holding every sample flushed before, and ``resume`` continues it bitwise exactly.
+
+With ``sort_every > 0`` the engine reorders its rows in memory; the checkpoint keeps that row
+order (``row_ids``) and the restart rebuilds it, because the next sort (a stable sort by cell)
+and the order of the force sums depend on it. Checkpoints are then taken only at steps that are
+multiples of ``sort_every`` (the last such step at or before each sample): the restarted engine
+sorts and rebuilds its neighbour list at its first step exactly as the uninterrupted run does,
+so that even the split of the particles between several threads (reset at each rebuild) is the
+same. See docs/experiments.md for what holds with several threads and ``sort_every = 0``.
 """
 
 from __future__ import annotations
@@ -58,20 +69,42 @@ def git_commit() -> str:
         return "unknown"
 
 
-def _state(sim) -> dict[str, np.ndarray]:
+def _by_id(values, ids: np.ndarray, dtype=None) -> np.ndarray:
+    """A copy of the per-row array ``values`` in particle-id order: ``out[ids[k]] = values[k]``."""
+    a = np.asarray(values, dtype=dtype)
+    out = np.empty_like(a)
+    out[ids] = a
+    return out
+
+
+def _row_ids(sim) -> np.ndarray:
+    """The id of the particle in each engine row (a copy)."""
+    return np.array(sim._engine.ids, dtype=np.int64)
+
+
+def _frame(sim, ids: np.ndarray) -> dict[str, np.ndarray]:
+    """Positions, velocities and images in id order."""
     e = sim._engine
-    end0, end1 = e.end_wall_springs
     return {
-        "position": np.array(e.positions),
-        "velocity": np.array(e.velocities),
-        "angular_velocity": np.array(e.angular_velocities),
-        "force": np.array(e.forces),
-        "torque": np.array(e.torques),
-        "wall_spring": np.array(e.wall_springs),
-        "end_spring0": np.array(end0),
-        "end_spring1": np.array(end1),
-        "image": np.array(e.images, dtype=np.int64),
+        "position": _by_id(e.positions, ids),
+        "velocity": _by_id(e.velocities, ids),
+        "image": _by_id(e.images, ids, np.int64),
     }
+
+
+def _state(sim) -> dict[str, np.ndarray]:
+    """The full state in id order, and ``row_ids`` (the engine's row order)."""
+    e = sim._engine
+    ids = _row_ids(sim)
+    end0, end1 = e.end_wall_springs
+    state = _frame(sim, ids)
+    for name, rows in (
+        ("angular_velocity", e.angular_velocities), ("force", e.forces), ("torque", e.torques),
+        ("wall_spring", e.wall_springs), ("end_spring0", end0), ("end_spring1", end1),
+    ):  # fmt: skip
+        state[name] = _by_id(rows, ids)
+    state["row_ids"] = ids
+    return state
 
 
 def _extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Dataset:
@@ -143,9 +176,10 @@ class TrajectoryWriter:
         _time_series(beads, "position", (n, 3), np.float64, "m")
         _time_series(beads, "velocity", (n, 3), np.float64, "m s-1")
         _time_series(beads, "image", (n, 3), np.int32)
-        beads.create_dataset("species", data=np.array(sim.species, dtype=np.int32))
-        beads.create_dataset("radius", data=np.array(sim.radii)).attrs["unit"] = "m"
-        beads.create_dataset("mass", data=np.array(sim.masses)).attrs["unit"] = "kg"
+        ids = _row_ids(sim)
+        beads.create_dataset("species", data=_by_id(sim.species, ids, np.int32))
+        beads.create_dataset("radius", data=_by_id(sim.radii, ids)).attrs["unit"] = "m"
+        beads.create_dataset("mass", data=_by_id(sim.masses, ids)).attrs["unit"] = "kg"
 
         obs_group = f.create_group("observables")
         probe = {o.name: np.asarray(o(sim)) for o in observers}
@@ -185,6 +219,7 @@ class TrajectoryWriter:
         s.attrs["dt"] = sim.dt
         s.attrs["skin"] = sim.skin
         s.attrs["n_particles"] = n
+        s.attrs["sort_every"] = int(sim.sort_every)
         r = par.create_group("run")
         r.attrs["steps_per_sample"] = int(steps_per_sample)
         r.attrs["sample_interval"] = steps_per_sample * sim.dt
@@ -206,6 +241,7 @@ class TrajectoryWriter:
             for name in _STATE_VECTORS:
                 g.create_dataset(name, shape=(n, 3), dtype=np.float64)
             g.create_dataset("image", shape=(n,), dtype=np.int64)
+            g.create_dataset("row_ids", shape=(n,), dtype=np.int64)
             for name in ("time", "dt"):
                 g.create_dataset(name, shape=(), dtype=np.float64)
             for name in ("step", "n_samples", "n_frames"):
@@ -254,13 +290,14 @@ class TrajectoryWriter:
     def n_frames(self) -> int:
         return self.file[f"particles/{GROUP}/position/step"].shape[0]
 
-    def append(self, sim, row: dict[str, Any], frame: bool = True) -> None:
-        """Write one sample (and a frame), flush, then write the checkpoint and flush again."""
+    def append(self, sim, row: dict[str, Any], frame: bool = True, checkpoint: bool = True) -> None:
+        """Write one sample (and a frame, in id order), flush, then (with ``checkpoint``) write
+        the checkpoint and flush again."""
         f = self.file
         step, time = sim.step_count, sim.time
         for name, value in row.items():
             _append_row(f[f"observables/{name}"], value, step, time)
-        state = _state(sim)
+        state = _state(sim) if checkpoint else _frame(sim, _row_ids(sim)) if frame else {}
         if frame:
             beads = f[f"particles/{GROUP}"]
             _append_row(beads["position"], state["position"], step, time)
@@ -269,13 +306,29 @@ class TrajectoryWriter:
             image[:, 2] = state["image"]
             _append_row(beads["image"], image, step, time)
         f.flush()
+        if checkpoint:
+            self.write_checkpoint(sim, state)
+        if frame:
+            self._frames_since_xdmf += 1
+            if self._frames_since_xdmf >= 50:
+                self.write_xdmf()
+
+    def write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
+        """Write the state of ``sim`` (``state``: its :func:`_state`, if already taken) into the
+        inactive slot, flush, then make that slot the active one and flush again. The
+        checkpoint records how many samples and frames the file holds at this moment."""
+        f = self.file
+        state = _state(sim) if state is None else state
         ck = f["tumbler/checkpoint"]
         slot = 1 - int(ck["active"][0]) if int(ck["active"][0]) >= 0 else 0
         g = ck[f"slot{slot}"]
+        if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
+            g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
         for name, value in state.items():
             g[name][...] = value
+        step = sim.step_count
         n_samples, n_frames = self.n_samples, self.n_frames
-        g["time"][()] = time
+        g["time"][()] = sim.time
         g["dt"][()] = sim.dt
         g["step"][()] = step
         g["n_samples"][()] = n_samples
@@ -283,10 +336,6 @@ class TrajectoryWriter:
         f.flush()
         ck["active"][...] = np.array([slot, step, n_samples, n_frames], dtype=np.int64)
         f.flush()
-        if frame:
-            self._frames_since_xdmf += 1
-            if self._frames_since_xdmf >= 50:
-                self.write_xdmf()
 
     def write_xdmf(self) -> None:
         from tumbler.io.xdmf import write_xdmf
@@ -429,6 +478,7 @@ class Trajectory:
                 for k, v in self.file["parameters/drum"].attrs.items()
             },  # fmt: skip
             "dt": float(self.file["parameters/simulation"].attrs["dt"]),
+            "sort_every": int(self.file["parameters/simulation"].attrs.get("sort_every", 0)),
             "n_frames": self.n_frames,
             "time_range": (float(t[0]), float(t[-1])) if len(t) else None,
             "observables": {},
@@ -470,10 +520,12 @@ def load_checkpoint(path: str | Path, threads: int = 1):
     """A :class:`tumbler.Simulation` in the state of the file's last checkpoint.
 
     Everything the next step needs is restored: positions, velocities, angular velocities,
-    periodic images, the wall springs (cylinder and end walls), time, step count, dt, and the
-    forces and torques of the last evaluation (the engine does not re-evaluate them, which would
-    advance the wall springs a second time). The engine is deterministic for a given thread
-    count, so a resumed run continues bitwise as if it had never stopped.
+    periodic images, the wall springs (cylinder and end walls), time, step count, dt, the forces
+    and torques of the last evaluation (the engine does not re-evaluate them, which would
+    advance the wall springs a second time), ``sort_every`` and the engine's row order at the
+    checkpoint (``sim.ids``; the file itself is in id order). With one thread a resumed run then
+    continues bitwise as if it had never stopped; with several threads too when ``sort_every >
+    0`` (the checkpoint is at a sort step, see the module docstring).
     """
     from tumbler.contact import ContactParams
     from tumbler.drum import Drum
@@ -486,6 +538,9 @@ def load_checkpoint(path: str | Path, threads: int = 1):
             raise ValueError(f"{path} holds no checkpoint")
         g = f[f"tumbler/checkpoint/slot{slot}"]
         state = {k: g[k][()] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
+        n = len(state["image"])
+        # files written before row_ids existed never sorted: rows were ids
+        row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
         c = {k: (None if isinstance(v, float) and math.isnan(v) else float(v))
@@ -493,26 +548,34 @@ def load_checkpoint(path: str | Path, threads: int = 1):
         s = f["parameters/simulation"].attrs
         gravity = tuple(float(x) for x in s["gravity"])
         seed, skin = int(s["seed"]), float(s["skin"])
+        sort_every = int(s.get("sort_every", 0))  # files from before sort_every: never sorted
         beads = f[f"particles/{GROUP}"]
         radius, mass = beads["radius"][()], beads["mass"][()]
         species = beads["species"][()]
         config_text = str(f["parameters"].attrs["config_toml"])
         settle = dict(f["parameters/settle"].attrs) if "parameters/settle" in f else None
+    if row_ids.shape != (n,) or not np.array_equal(np.sort(row_ids), np.arange(n)):
+        raise ValueError(f"{path}: the checkpoint's row_ids are not a permutation of 0..{n - 1}")
+    # Back to the engine's row order of the checkpoint: rows[k] = by_id[row_ids[k]].
+    rows = {k: (v[row_ids] if isinstance(v, np.ndarray) and v.ndim else v)
+            for k, v in state.items()}  # fmt: skip
+    radius, mass, species = radius[row_ids], mass[row_ids], species[row_ids]
     sim = Simulation(drum, ContactParams(**c), gravity=gravity, seed=seed, threads=threads,
-                     skin=skin)  # fmt: skip
+                     skin=skin, sort_every=sort_every)  # fmt: skip
     sim.add_particles(
-        state["position"], radius, species=species, density=_density_for(mass, radius),
-        velocities=state["velocity"], angular_velocities=state["angular_velocity"],
+        rows["position"], radius, species=species, density=_density_for(mass, radius),
+        velocities=rows["velocity"], angular_velocities=rows["angular_velocity"],
     )  # fmt: skip
     if not np.array_equal(np.asarray(sim.masses), mass):
         raise RuntimeError("could not restore the bead masses bitwise")
     e = sim._engine
-    e.set_images(state["image"])
-    e.set_wall_springs(state["wall_spring"], state["end_spring0"], state["end_spring1"])
+    e.set_ids(row_ids)
+    e.set_images(rows["image"])
+    e.set_wall_springs(rows["wall_spring"], rows["end_spring0"], rows["end_spring1"])
     e.set_dt(float(state["dt"]))
     sim._fixed_dt = float(state["dt"])
     e.set_time(float(state["time"]), int(state["step"]))
-    e.restore_forces(state["force"], state["torque"])  # last: nothing may invalidate them
+    e.restore_forces(rows["force"], rows["torque"])  # last: nothing may invalidate them
     if config_text:
         from tumbler.presets import Config
 
@@ -536,7 +599,9 @@ def resume(
 
     Args:
         path: a file written by ``Simulation.run(..., output=path)``.
-        threads: engine threads (use the original count for a bitwise continuation).
+        threads: engine threads (use the original count for a bitwise continuation; with
+            several threads and ``sort_every = 0`` it agrees to round-off only, see
+            docs/experiments.md).
         until: end time [s]; default the run's planned end.
         observers: as in the original run (default observers by default).
         progress: show the progress bar.
@@ -556,7 +621,12 @@ def resume(
         end_step = int(round(until / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
-    remaining = max(0, round((end_step - sim.step_count) / steps_per_sample))
+    # Samples lie on the grid start_step + k steps_per_sample. The checkpoint is at a sample,
+    # or (sort_every > 0) at the last sort step before one: the first interval may be shorter.
+    start_step = int(run_attrs["start_step"])
+    done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
+    first = start_step + (done + 1) * steps_per_sample - sim.step_count
+    remaining = max(0, round((end_step - start_step) / steps_per_sample) - done)
     obs = as_observers(observers, sim)
     writer = TrajectoryWriter.reopen(path, obs)
     if until is not None:
@@ -566,7 +636,7 @@ def resume(
         result = run(
             sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
             observers=obs, frame_every=frame_every, progress=progress, record_initial=False,
-            _writer=writer,
+            _writer=writer, _first_interval=first,
         )  # fmt: skip
         status = "complete"
     finally:

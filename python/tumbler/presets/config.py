@@ -154,6 +154,18 @@ class RunConfig:
         self.n_shells = _number(f"{p}.n_shells", self.n_shells, 1, None, False, True)
 
 
+@dataclass
+class EngineConfig:
+    """Engine options of a config's runs (settling included). ``sort_every``: steps between the
+    engine's spatial reorderings of its rows (0: never; see ``tumbler.Simulation``). Files are
+    written in particle-id order whatever the row order, so sorting only makes runs faster."""
+
+    sort_every: int = 1000
+
+    def validate(self, p: str = "engine") -> None:
+        self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, None, False, True)
+
+
 _SECTIONS = {
     "drum": DrumConfig,
     "contact": ContactParams,
@@ -161,12 +173,14 @@ _SECTIONS = {
     "fill": FillConfig,
     "settle": SettleConfig,
     "run": RunConfig,
+    "engine": EngineConfig,
 }
 
 
 @dataclass
 class Config:
-    """A complete experiment: drum, contact law, mixture, filling, settling and run.
+    """A complete experiment: drum, contact law, mixture, filling, settling, run and engine
+    options.
 
     Attributes:
         name: short identifier. description: one line. notes: what a preset changes and why.
@@ -185,6 +199,7 @@ class Config:
     fill: FillConfig = field(default_factory=FillConfig)
     settle: SettleConfig = field(default_factory=SettleConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    engine: EngineConfig = field(default_factory=EngineConfig)
 
     def validate(self) -> Config:
         """Check every value; raises :class:`ConfigError`. Returns self."""

@@ -559,7 +559,9 @@ def from_config(config, threads: int = 1, fill: bool = True):
     """A :class:`tumbler.Simulation` built from a :class:`tumbler.presets.Config`.
 
     Args:
-        config: the experiment (validated again here).
+        config: the experiment (validated again here); its ``engine.sort_every`` (default
+            1000 steps) is passed to the Simulation, so its rows are reordered by cell: index
+            particles through ``sim.ids`` (files are written in id order).
         threads: engine threads.
         fill: fill the drum as the config says (``fill`` section); False: empty.
     """
@@ -574,7 +576,8 @@ def from_config(config, threads: int = 1, fill: bool = True):
     d = cfg.drum
     contact = type(cfg.contact)(**asdict(cfg.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
-    sim = Simulation(drum, contact, seed=cfg.seed, threads=threads, dt=cfg.dt)
+    sim = Simulation(drum, contact, seed=cfg.seed, threads=threads, dt=cfg.dt,
+                     sort_every=cfg.engine.sort_every)  # fmt: skip
     sim.config = cfg
     if fill:
         m = cfg.mixture
