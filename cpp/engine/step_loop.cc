@@ -132,8 +132,9 @@ void Engine::refresh_spring_flags() {
 
 void Engine::sort_particles() {
     // new slot k <- old order[k]
-    const std::vector<std::int32_t>& order = verlet_.cell_order(
-        state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_, skin());
+    const std::vector<std::int32_t>& order =
+        verlet_.cell_order(state_.position.data(), state_.radius.data(), state_.n, drum_.radius,
+                           axis_, verlet_.skin());
     const std::size_t n = state_.n;
     sort_scratch_.resize(3 * n);
     auto permute3 = [&](double* a) {
@@ -222,7 +223,7 @@ void Engine::step(std::int64_t n) {
         long bad = -1;
         const bool failed = run_steps(chunk, threads, &bad);
         const std::chrono::duration<double> wall = std::chrono::steady_clock::now() - start;
-        team_.record(threads, chunk, wall.count());
+        team_.record(chunk, wall.count());
         (threads == 1 ? steps_single_thread_ : steps_full_team_) += chunk;
         done += chunk;
         if (failed) raise_blow_up(bad);
@@ -231,7 +232,7 @@ void Engine::step(std::int64_t n) {
 
 bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const int workers = static_cast<int>(workers_.size());
-    const double skin = this->skin();
+    const double skin = verlet_.skin();  // the list is valid (prepare): built with skin()
     row_blocks_.resize(workers_.size());
     bool failed = false;
 #pragma omp parallel num_threads(threads) if (threads > 1)
