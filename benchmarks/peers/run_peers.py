@@ -256,8 +256,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--sort-every",
         type=int,
-        default=2000,
-        help="tumbler's spatial reordering interval in steps for the throughput runs (0: never)",
+        default=1000,
+        help="tumbler's spatial reordering interval in steps for the throughput runs (0: never;\n"
+        "1000 is what the presets use)",
     )
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")
