@@ -14,8 +14,9 @@ untimed steps (default 2000) at k_n = 6e4 N/m, dt = 1e-6 s before the timed part
 
 Each case runs in its own subprocess, so that its peak memory can be measured (VmHWM of the
 process, reset after the imports and the bed are loaded). The time per step is split into phases
-only if the engine exposes phase timers (``sim._engine.phase_times()``, cumulative seconds by
-phase; added by the core author during this work); otherwise the output says so.
+(``sim._engine.phase_times()``) and, where the engine has them, each worker's busy times
+(``worker_busy()``; the guard lets the script time older engines too, as for
+benchmarks/results/sameday_20261212.txt).
 
 Examples:
     PYTHONPATH=python python benchmarks/drum_throughput.py                  # 4.4k, 17k, 70k
@@ -50,8 +51,6 @@ PAPER_RUN_PSTEPS = PAPER_RUN_N * PAPER_RUN_TIME / PAPER_RUN_DT
 #: A few hundred beads in a 3 cm x 1 cm drum: for smoke tests only (not the paper's drum).
 TINY = {"diameter": 0.03, "length": 0.01, "settle_max": 0.06, "rotate": 0.02}
 DEFAULT_SIZES = "4.4k,17k,70k"
-PHASE_NAMES = ("phase_times", "phase_timers", "timers", "profile", "timings")
-PHASE_COUNTERS = ("steps", "calls", "count")
 
 
 # ----------------------------------------------------------------------------- memory
@@ -102,26 +101,6 @@ def _engine_bytes(sim, threads: int, pairs: int) -> dict:
     return {"state": state, "verlet": verlet, "cells": cells, "worker_buffers": workers}
 
 
-# ----------------------------------------------------------------------------- phases
-def _phase_reader(engine):
-    """A function returning the engine's cumulative phase times {name: seconds}, or None."""
-    for name in PHASE_NAMES:
-        attr = getattr(engine, name, None)
-        if attr is None:
-            continue
-
-        def read(attr=attr):
-            value = attr() if callable(attr) else attr
-            return {str(k): float(v) for k, v in dict(value).items()}
-
-        try:
-            read()
-        except (TypeError, ValueError):
-            continue
-        return read
-    return None
-
-
 # ----------------------------------------------------------------------------- one case
 def _bed_for(size: str, cache: Path):
     if size == "tiny":
@@ -156,7 +135,6 @@ def run_case(
     t0 = time.perf_counter()
     sim.step(warmup)
     warmup_wall = time.perf_counter() - t0
-    read_phases = _phase_reader(sim._engine)
     engine = sim._engine
     has_busy = hasattr(engine, "worker_busy")
     if has_busy:
@@ -164,19 +142,18 @@ def run_case(
     rates, walls, builds, phases = [], [], [], []
     for _ in range(repeats):
         b0 = sim._engine.neighbor_builds
-        p0 = read_phases() if read_phases else None
+        p0 = engine.phase_times()
         t0 = time.perf_counter()
         sim.step(steps)
         wall = time.perf_counter() - t0
         walls.append(wall)
         rates.append(n * steps / wall)
         builds.append(sim._engine.neighbor_builds - b0)
-        if read_phases:
-            p1 = read_phases()
-            # seconds per step by phase; counters (the engine's "steps") are not times
-            d = {k: (p1[k] - p0.get(k, 0.0)) / steps for k in p1 if k not in PHASE_COUNTERS}
-            d["other"] = wall / steps - sum(d.values())  # Python call, gaps between phases
-            phases.append(d)
+        p1 = engine.phase_times()
+        # seconds per step by phase; the engine's step counter is not a time
+        d = {k: (p1[k] - p0[k]) / steps for k in p1 if k != "steps"}
+        d["other"] = wall / steps - sum(d.values())  # Python call, gaps between phases
+        phases.append(d)
     hwm = _status_kb("VmHWM")
     timed = steps * repeats
     busy = (
@@ -190,9 +167,7 @@ def run_case(
     pairs = len(sim.neighbor_pairs())
     contacts = len(sim.contact_pairs())
     med = statistics.median(rates)
-    phase_median = (
-        {k: statistics.median(p[k] for p in phases) for k in phases[0]} if phases else None
-    )
+    phase_median = {k: statistics.median(p[k] for p in phases) for k in phases[0]}
     return {
         "size": size,
         "n_particles": n,
@@ -220,7 +195,6 @@ def run_case(
         "worker_busy_seconds_per_step": busy,
         # steps run on one OS thread (the engine measured it faster) and on the full team
         "team_steps": team,
-        "phases_available": read_phases is not None,
         "peak_rss_bytes_per_particle": (hwm - rss0) * 1024 / n if peak_reset else None,
         "engine_bytes_per_particle": {
             k: v / n for k, v in _engine_bytes(sim, threads, pairs).items()
@@ -393,29 +367,21 @@ def main(argv: list[str] | None = None) -> int:
             )
     print()
     print(table(results))
-    phases = [r for r in results if r["phase_seconds_per_step"]]
-    if phases:
-        print("\ntime per step by phase [us]:")
-        for r in phases:
-            parts = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in r["phase_seconds_per_step"].items())
-            print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
-            for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
-                if r["threads"] > 1:
-                    work = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in d.items())
-                    print(f"      worker {t} busy (no waits): {work}")
-            team = r.get("team_steps")
-            if team and r["threads"] > 1:
-                total = team["single_thread"] + team["full_team"]
-                print(
-                    f"      steps on the full team: {team['full_team']} of {total} (the rest ran "
-                    "on one thread, measured faster at the time)"
-                )
-    else:
-        print(
-            "\nphases: the engine exposes no phase timers (checked sim._engine for "
-            f"{', '.join(PHASE_NAMES)}); only totals are reported (see docs/performance.md "
-            "for a perf profile)."
-        )
+    print("\ntime per step by phase [us]:")
+    for r in results:
+        parts = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in r["phase_seconds_per_step"].items())
+        print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
+        for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
+            if r["threads"] > 1:
+                work = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in d.items())
+                print(f"      worker {t} busy (no waits): {work}")
+        team = r.get("team_steps")
+        if team and r["threads"] > 1:
+            total = team["single_thread"] + team["full_team"]
+            print(
+                f"      steps on the full team: {team['full_team']} of {total} (the rest ran "
+                "on one thread, measured faster at the time)"
+            )
     summ = summary(results)
     for thr, hours in summ["projected_paper_qt_run_h"].items():
         print(

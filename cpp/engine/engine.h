@@ -187,8 +187,8 @@ class Engine {
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
-    std::vector<std::int32_t> pair_row_;          // the row (particle i) of each Verlet pair
-    std::vector<std::int32_t> near_wall_before_;  // particles near the cylinder in [0, i)
+    std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
     //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a

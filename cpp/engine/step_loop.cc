@@ -86,31 +86,28 @@ void Engine::update_pair_coefficients() {
     const double* x = state_.position.data();
     const double* radius = state_.radius.data();
     const double skin = verlet_.skin();
-    near_wall_before_.resize(state_.n + 1);
-    near_wall_before_[0] = 0;
+    cost_before_.resize(state_.n + 1);  // cost of the particles [0, i)
+    cost_before_[0] = 0.0;
     for (std::size_t i = 0; i < state_.n; ++i) {
         const double reach = drum_.radius - radius[i] - skin;
         const bool near = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] > reach * reach;
-        near_wall_before_[i + 1] = near_wall_before_[i] + (near ? 1 : 0);
+        cost_before_[i + 1] = cost_before_[i] + static_cast<double>(offsets[i + 1] - offsets[i]) +
+                              kParticleCost + (near ? kWallContactCost : 0.0);
     }
-    const auto cost_before = [&](std::size_t i) {
-        return static_cast<double>(offsets[i]) + kParticleCost * static_cast<double>(i) +
-               kWallContactCost * static_cast<double>(near_wall_before_[i]);
-    };
-    const double total = cost_before(state_.n);
     const std::size_t workers = workers_.size();
     std::size_t first = 0;
     for (std::size_t t = 0; t < workers; ++t) {
-        std::size_t last = state_.n;
-        if (t + 1 < workers) {  // the first particle whose cost prefix reaches the share
-            const double share = total * static_cast<double>(t + 1) / static_cast<double>(workers);
-            std::size_t lo = first, hi = state_.n;
-            while (lo < hi) {
-                const std::size_t mid = lo + (hi - lo) / 2;
-                (cost_before(mid) < share ? lo : hi) = mid + (cost_before(mid) < share ? 1 : 0);
-            }
-            last = lo;
-        }
+        // The first particle whose cost prefix reaches the worker's share; the last takes all.
+        const double share =
+            cost_before_[state_.n] * static_cast<double>(t + 1) / static_cast<double>(workers);
+        const std::size_t last =
+            t + 1 == workers
+                ? state_.n
+                : static_cast<std::size_t>(
+                      std::lower_bound(cost_before_.begin() + static_cast<std::ptrdiff_t>(first),
+                                       cost_before_.begin() + static_cast<std::ptrdiff_t>(state_.n),
+                                       share) -
+                      cost_before_.begin());
         workers_[t].begin = first;
         workers_[t].end = last;
         first = last;
@@ -255,13 +252,13 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 #pragma omp barrier
             if (timer) clock.kick_drift += seconds_since(mark);
             // Every thread reads the same flags (written before the barrier), so all agree.
-            bool rebuild = options_.sort_every > 0 && step_ % options_.sort_every == 0;
+            const bool sort = options_.sort_every > 0 && step_ % options_.sort_every == 0;
+            bool rebuild = sort;
             for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
             if (rebuild) {
 #pragma omp single
                 {
-                    if (options_.sort_every > 0 && step_ % options_.sort_every == 0)
-                        sort_particles();
+                    if (sort) sort_particles();
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
                 }
@@ -449,15 +446,10 @@ void Engine::finish_forces(int t, bool kick) {
                                                       spring_set_[1 + side].data()));
     w.outside =
         outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
-    // Gravity, the last term of the force, then the second half kick.
-    if (kick) {
-        half_kick(state_, dt_, w.begin, w.end, gravity_.data());
-    } else {
-        double* f = state_.force.data();
-        const double* mass = state_.mass.data();
-        for (std::size_t i = w.begin; i < w.end; ++i)
-            for (int d = 0; d < 3; ++d) f[3 * i + d] += mass[i] * gravity_[d];
-    }
+    if (kick)
+        add_weight_and_half_kick<true>(state_, gravity_.data(), dt_, w.begin, w.end);
+    else
+        add_weight_and_half_kick<false>(state_, gravity_.data(), dt_, w.begin, w.end);
 }
 
 std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set) {

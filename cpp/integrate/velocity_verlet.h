@@ -11,10 +11,12 @@
 
 namespace tumbler {
 
-//! v += dt/2 F/m, w += dt/2 tau/I for particles [begin, end). With `weight` (the gravitational
-//! acceleration [m/s^2]), first F += m g: the last term of the force, added in the same pass.
-inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_t end,
-                      const double* weight = nullptr) {
+//! The end of a force evaluation for particles [begin, end): F += m g, the last term of the
+//! force (g: gravitational acceleration [m/s^2]); then, with kKick, the second half kick
+//! v += dt/2 F/m, w += dt/2 tau/I, in the same pass.
+template <bool kKick>
+inline void add_weight_and_half_kick(ParticleState& s, const double* g, double dt,
+                                     std::size_t begin, std::size_t end) {
     const double h = 0.5 * dt;
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
@@ -23,15 +25,16 @@ inline void half_kick(ParticleState& s, double dt, std::size_t begin, std::size_
     const double* mass = s.mass.data();
     const double* inv_mass = s.inv_mass.data();
     const double* inv_inertia = s.inv_inertia.data();
-    const bool add = weight != nullptr;
-    const double g[3] = {add ? weight[0] : 0.0, add ? weight[1] : 0.0, add ? weight[2] : 0.0};
+    const double gravity[3] = {g[0], g[1], g[2]};
 #pragma omp simd
     for (std::size_t i = begin; i < end; ++i) {
         const double a = h * inv_mass[i], b = h * inv_inertia[i];
         for (int k = 0; k < 3; ++k) {
-            if (add) f[3 * i + k] += mass[i] * g[k];
-            v[3 * i + k] += a * f[3 * i + k];
-            w[3 * i + k] += b * t[3 * i + k];
+            f[3 * i + k] += mass[i] * gravity[k];
+            if constexpr (kKick) {  // a compile-time choice, so that the loop vectorises
+                v[3 * i + k] += a * f[3 * i + k];
+                w[3 * i + k] += b * t[3 * i + k];
+            }
         }
     }
 }
