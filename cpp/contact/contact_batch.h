@@ -3,6 +3,7 @@
 //! list are laid out as structure-of-arrays and the composed law (spring-dashpot + viscous
 //! Coulomb + rolling resistance) runs over them in one branch-light loop that the compiler
 //! vectorises. The sub-laws are the same inline functions the wall contacts use.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -21,7 +22,10 @@ struct ContactBatch {
     // overlap [m] (for the blow-up watch).
     std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, overlap;
     std::size_t count = 0;
-    std::size_t capacity() const { return i.size(); }
+    //! Entries past the capacity: the vectorised sweep (find_touching_pairs) stores four
+    //! lanes at a time.
+    static constexpr std::size_t kSlack = 4;
+    std::size_t capacity() const { return i.size() < kSlack ? 0 : i.size() - kSlack; }
     //! Contacts per batch: big enough to amortise the loop, small enough (about 120 KB) to
     //! stay in the L2 cache between the sweep, the law and the scatter.
     static constexpr std::size_t kCapacity = 1024;
@@ -30,7 +34,7 @@ struct ContactBatch {
     //! the longest Verlet row, so that even one row alone always fits: the step loop never
     //! allocates.
     void reserve(std::size_t n) {
-        n = n < kCapacity ? kCapacity : n;
+        n = (n < kCapacity ? kCapacity : n) + kSlack;
         if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
         for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &overlap})
@@ -46,10 +50,12 @@ struct PairTables {
 };
 
 //! Evaluate contacts [0, count). v, w: (N, 3) velocities [m/s] and angular velocities
-//! [rad/s]; radius: (N,) [m].
-inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const double* v,
-                                       const double* w, const double* radius, const PairTables& t,
-                                       double k_n, double mu, double r0, double dt) {
+//! [rad/s]; radius: (N,) [m]. Returns the largest overlap - overlap_limit x smaller radius
+//! [m] if positive, else 0: a contact past the blow-up limit.
+inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, const double* v,
+                                         const double* w, const double* radius, const PairTables& t,
+                                         double k_n, double mu, double r0, double dt,
+                                         double overlap_limit) {
     const std::int32_t* bi = b.i.data();
     const std::int32_t* bj = b.j.data();
     const std::int32_t* bp = b.pair.data();
@@ -59,7 +65,8 @@ inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const
     double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
     double* overlap_out = b.overlap.data();
     const double inv_dt = 1.0 / dt;
-#pragma omp simd
+    double worst_excess = 0.0;
+#pragma omp simd reduction(max : worst_excess)
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = bi[k], j = bj[k], p = bp[k];
         const double ri = radius[i], rj = radius[j];
@@ -68,6 +75,8 @@ inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const
         const double nx = dx[k] * inv, ny = dy[k] * inv, nz = dz[k] * inv;
         const double overlap = ri + rj - dist;
         overlap_out[k] = overlap;
+        const double excess = overlap - overlap_limit * std::min(ri, rj);
+        worst_excess = excess > worst_excess ? excess : worst_excess;
         // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x
         // n
         const double sx = ri * w[3 * i] + rj * w[3 * j];
@@ -102,6 +111,7 @@ inline void evaluate_particle_contacts(ContactBatch& b, std::size_t count, const
         tjy[k] = -rj * cy - fr * uy;
         tjz[k] = -rj * cz - fr * uz;
     }
+    return worst_excess;
 }
 
 }  // namespace tumbler

@@ -12,7 +12,9 @@
 #include "contact/contact_batch.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
+#include "core/rows4.h"
 #include "engine/team_chooser.h"
+#include "neighbor/touching_pairs.h"
 #include "neighbor/verlet_list.h"
 
 namespace tumbler {
@@ -188,6 +190,7 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    Rows4 packed_;                        // (x, y, z, R) per particle, for the pair sweep
     std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.

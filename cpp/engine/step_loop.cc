@@ -182,6 +182,8 @@ void Engine::prepare() {
     if (!spring_flags_valid_) refresh_spring_flags();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
+    packed_.resize(state_.n);  // the pair sweep's copy of the positions, refreshed each drift
+    pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
     if (!forces_valid_) {
         const int workers = static_cast<int>(workers_.size());
 #pragma omp parallel num_threads(workers) if (workers > 1)
@@ -258,7 +260,11 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             if (rebuild) {
 #pragma omp single
                 {
-                    if (sort) sort_particles();
+                    if (sort) {
+                        sort_particles();
+                        pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n,
+                                   packed_.data());
+                    }
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
                 }
@@ -300,6 +306,7 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 void Engine::kick_drift(int t) {
     Worker& w = workers_[t];
     w.bad = kick_and_drift(state_, dt_, axis_, w.begin, w.end);  // also clears the forces
+    pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
     w.moved_far = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
 }
 
@@ -312,46 +319,25 @@ void Engine::pair_forces(int t) {
     const double limit = options_.max_overlap_fraction;
 
     // 1. Sweep this worker's Verlet rows for touching pairs.
-    const double* x = state_.position.data();
-    const double* radius = state_.radius.data();
     const auto& offsets = verlet_.offsets();
-    const auto& partners = verlet_.partners();
     ContactBatch& b = w.contacts;
+    const auto coincident = [&](std::int32_t i, std::int32_t j) {  // no normal exists
+        note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j, w.worst_overlap,
+                     w.worst_i, w.worst_j);
+    };
     // Segments of rows with at most `capacity` list pairs, so a segment's contacts always fit
     // the batch and the sweep needs no capacity check (the capacity covers the longest row).
+    // One flat sweep over a segment's pairs: rows hold about four pairs, and a loop per row
+    // would mispredict its exit at every row.
     const std::size_t capacity = b.capacity();
     for (std::size_t first = w.begin; first < w.end;) {
         std::size_t last = first + 1;
         while (last < w.end &&
                static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <= capacity)
             ++last;
-        // One flat loop over the segment's pairs (rows hold about four pairs: a loop per row
-        // would mispredict its exit at every row).
-        std::size_t count = 0;
-        const std::int32_t* row = pair_row_.data();
-        std::int32_t *bi = b.i.data(), *bj = b.j.data(), *bp = b.pair.data();
-        double *bdx = b.dx.data(), *bdy = b.dy.data(), *bdz = b.dz.data();
-        for (std::int32_t p = offsets[first]; p < offsets[last]; ++p) {
-            const std::int32_t i = row[p], j = partners[p];
-            const double dx = x[3 * i] - x[3 * j], dy = x[3 * i + 1] - x[3 * j + 1];
-            const double dz = axis_.minimum_image(x[3 * i + 2] - x[3 * j + 2]);
-            const double reach = radius[i] + radius[j];
-            const double d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 == 0.0) {  // coincident centres: no normal exists (never, in practice)
-                note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j,
-                             w.worst_overlap, w.worst_i, w.worst_j);
-                continue;
-            }
-            // Branch-free compaction: write every candidate, keep it only if it touches.
-            // Touching or not is a coin flip for the branch predictor; this costs a store.
-            bi[count] = i;
-            bj[count] = j;
-            bp[count] = p;
-            bdx[count] = dx;
-            bdy[count] = dy;
-            bdz[count] = dz;
-            count += d2 < reach * reach ? 1 : 0;
-        }
+        const std::size_t count =
+            find_touching_pairs(packed_.data(), pair_row_.data(), verlet_.partners().data(),
+                                offsets[first], offsets[last], axis_, b, coincident);
         b.count = count;
         flush_contacts(w);
         first = last;
@@ -368,9 +354,10 @@ void Engine::flush_contacts(Worker& w) {
     b.count = 0;
     // 2. The contact law over the batch (vectorised).
     const PairTables tables{pair_gamma_n_.data(), pair_gamma_s_.data(), pair_inertia_eff_.data()};
-    evaluate_particle_contacts(b, count, state_.velocity.data(), state_.angular_velocity.data(),
-                               state_.radius.data(), tables, contact_.k_n, contact_.mu,
-                               contact_.rolling_r0, dt_);
+    const double limit = options_.max_overlap_fraction;
+    const double worst_excess = evaluate_particle_contacts(
+        b, count, state_.velocity.data(), state_.angular_velocity.data(), state_.radius.data(),
+        tables, contact_.k_n, contact_.mu, contact_.rolling_r0, dt_, limit);
     // 3. Scatter in contact order (fixed by the sorted list): deterministic sums. Everything
     // the loop reads is held in locals, so that its stores cannot be taken to alias them.
     const std::int32_t* bi = b.i.data();
@@ -383,8 +370,6 @@ void Engine::flush_contacts(Worker& w) {
     std::int32_t* halo_slot = w.halo_slot.data();
     std::uint32_t* halo_stamp = w.halo_stamp.data();
     const std::uint32_t stamp = w.stamp;
-    const double limit = options_.max_overlap_fraction;
-    double worst_excess = 0.0;  // the largest overlap - limit x smaller radius, if positive
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = bi[k], j = bj[k];
         force[3 * i] += fx[k];
@@ -411,8 +396,6 @@ void Engine::flush_contacts(Worker& w) {
         tj[0] += tjx[k];
         tj[1] += tjy[k];
         tj[2] += tjz[k];
-        const double excess = overlap[k] - limit * std::min(radius[i], radius[j]);
-        worst_excess = excess > worst_excess ? excess : worst_excess;
     }
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
         for (std::size_t k = 0; k < count; ++k)
