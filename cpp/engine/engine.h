@@ -1,7 +1,9 @@
 #pragma once
 //! The DEM engine: particle state, drum boundaries, neighbour list and the time-step loop.
 //! Units: SI (m, s, kg, rad). Nothing here knows about Python.
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -158,7 +160,11 @@ class Engine {
     bool run_steps(std::int64_t n, int threads, long* bad);
     void kick_drift(int t);
     void pair_forces(int t);
-    void finish_forces(int t, bool kick);
+    //! Walls, the halos of earlier workers, gravity and (if kick) the second half kick of
+    //! worker t. epoch >= 0: first wait until the earlier workers' pair sweeps of that step
+    //! are done (no barrier since them); < 0: they are (a barrier).
+    void finish_forces(int t, bool kick, std::int64_t epoch);
+    void wait_for_pairs(int u, std::int64_t epoch) const;
     bool merge_thread_reports(long* bad_particle);
     struct Worker;
     void flush_contacts(Worker& w);
@@ -216,6 +222,11 @@ class Engine {
     };
     std::vector<Worker> workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
+    //! Per worker: the epoch (a step number that never repeats) of its last finished pair
+    //! sweep, published for the later workers (finish_forces).
+    std::unique_ptr<std::atomic<std::int64_t>[]> pairs_done_;
+    std::size_t pairs_done_count_ = 0;
+    std::int64_t next_epoch_ = 0;
     PhaseTimes phase_times_;
     TeamChooser team_;
     std::int64_t steps_single_thread_ = 0, steps_full_team_ = 0;

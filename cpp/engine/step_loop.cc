@@ -197,7 +197,7 @@ void Engine::prepare() {
                 pair_forces(t);
             }
 #pragma omp barrier
-            for (int t = team.me; t < workers; t += team.size) finish_forces(t, false);
+            for (int t = team.me; t < workers; t += team.size) finish_forces(t, false, -1);
         }
         long bad = -1;
         merge_thread_reports(&bad);  // the set-up checks have already vetted this state
@@ -233,6 +233,14 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const int workers = static_cast<int>(workers_.size());
     const double skin = verlet_.skin();  // the list is valid (prepare): built with skin()
     row_blocks_.resize(workers_.size());
+    if (pairs_done_count_ != workers_.size()) {
+        pairs_done_ = std::make_unique<std::atomic<std::int64_t>[]>(workers_.size());
+        for (std::size_t t = 0; t < workers_.size(); ++t) pairs_done_[t].store(-1);
+        pairs_done_count_ = workers_.size();
+    }
+    // Epochs of this run's steps, above every epoch stored before.
+    const std::int64_t first_epoch = next_epoch_;
+    next_epoch_ += n;
     bool failed = false;
 #pragma omp parallel num_threads(threads) if (threads > 1)
     {
@@ -284,10 +292,15 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 }
             }
             if (timer) clock.neighbor += seconds_since(mark);
-            run(1, [&](int t) { pair_forces(t); });
-#pragma omp barrier
+            // No barrier after the pair forces: a worker waits only for the earlier workers'
+            // pair sweeps (finish_forces), so the first one goes straight on to its walls.
+            const std::int64_t epoch = first_epoch + s;
+            run(1, [&](int t) {
+                pair_forces(t);
+                pairs_done_[t].store(epoch, std::memory_order_release);
+            });
             if (timer) clock.pair_forces += seconds_since(mark);
-            run(2, [&](int t) { finish_forces(t, true); });
+            run(2, [&](int t) { finish_forces(t, true, epoch); });
 #pragma omp barrier
 #pragma omp single
             {
@@ -404,10 +417,22 @@ void Engine::flush_contacts(Worker& w) {
     }
 }
 
-void Engine::finish_forces(int t, bool kick) {
+void Engine::finish_forces(int t, bool kick, std::int64_t epoch) {
     Worker& w = workers_[t];
     double* force = state_.force.data();
     double* torque = state_.torque.data();
+    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data(), spring_set_[0].data());
+    if (drum_.end_walls)
+        for (int side = 0; side < 2; ++side)
+            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data(),
+                                                      spring_set_[1 + side].data()));
+    w.outside =
+        outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
+    // The earlier workers' pair sweeps read this worker's particles and fill the halos added
+    // next: wait for them (the walls above touch nothing they read). The later workers never
+    // read these particles (j > i), so no worker waits for the whole team here.
+    if (epoch >= 0)
+        for (int u = 0; u < t; ++u) wait_for_pairs(u, epoch);
     // Halo contributions from the workers before this one, in worker order: deterministic.
     for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
         const Worker& o = workers_[u];
@@ -422,17 +447,18 @@ void Engine::finish_forces(int t, bool kick) {
             }
         }
     }
-    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data(), spring_set_[0].data());
-    if (drum_.end_walls)
-        for (int side = 0; side < 2; ++side)
-            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data(),
-                                                      spring_set_[1 + side].data()));
-    w.outside =
-        outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
     if (kick)
         add_weight_and_half_kick<true>(state_, gravity_.data(), dt_, w.begin, w.end);
     else
         add_weight_and_half_kick<false>(state_, gravity_.data(), dt_, w.begin, w.end);
+}
+
+void Engine::wait_for_pairs(int u, std::int64_t epoch) const {
+    while (pairs_done_[u].load(std::memory_order_acquire) < epoch) {
+#if defined(__x86_64__) || defined(__i386__)
+        __builtin_ia32_pause();
+#endif
+    }
 }
 
 std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set) {
