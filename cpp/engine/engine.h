@@ -16,6 +16,7 @@
 #include "core/particle_state.h"
 #include "core/rows4.h"
 #include "engine/team_chooser.h"
+#include "integrate/velocity_verlet.h"
 #include "neighbor/touching_pairs.h"
 #include "neighbor/verlet_list.h"
 
@@ -158,12 +159,19 @@ class Engine {
     void resize_scratch();
     //! n steps on `threads` OS threads; false unless a blow-up was detected (then *bad).
     bool run_steps(std::int64_t n, int threads, long* bad);
-    void kick_drift(int t);
+    //! The first half of a step for worker t's particles: kick, drift, displacement check;
+    //! with end_previous_step, first the previous step's weight and second half kick.
+    void kick_drift(int t, bool end_previous_step);
     void pair_forces(int t);
-    //! Walls, the halos of earlier workers, gravity and (if kick) the second half kick of
-    //! worker t. epoch >= 0: first wait until the earlier workers' pair sweeps of that step
-    //! are done (no barrier since them); < 0: they are (a barrier).
-    void finish_forces(int t, bool kick, std::int64_t epoch);
+    enum FinishMode {
+        kForcesOnly,          //!< walls, halos, weight: the forces of the current state
+        kEndStep,             //!< and the second half kick
+        kEndStepAndStartNext  //!< and, in the same pass, the next step's kick and drift
+    };
+    //! The end of worker t's force evaluation: walls, the halos of earlier workers, gravity,
+    //! then what `mode` says. epoch >= 0: first wait until the earlier workers' pair sweeps of
+    //! that step are done (no barrier since them); < 0: they are (a barrier).
+    void finish_forces(int t, FinishMode mode, std::int64_t epoch);
     void wait_for_pairs(int u, std::int64_t epoch) const;
     bool merge_thread_reports(long* bad_particle);
     struct Worker;
@@ -196,6 +204,7 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    KickCoefficients kick_;               // per component, refreshed by prepare and sorts
     Rows4 packed_;                        // (x, y, z, R) per particle, for the pair sweep
     std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.

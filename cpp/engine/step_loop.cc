@@ -182,6 +182,7 @@ void Engine::prepare() {
     if (!spring_flags_valid_) refresh_spring_flags();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
+    kick_.update(state_, gravity_.data(), dt_);
     packed_.resize(state_.n);  // the pair sweep's copy of the positions, refreshed each drift
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
     if (!forces_valid_) {
@@ -197,7 +198,7 @@ void Engine::prepare() {
                 pair_forces(t);
             }
 #pragma omp barrier
-            for (int t = team.me; t < workers; t += team.size) finish_forces(t, false, -1);
+            for (int t = team.me; t < workers; t += team.size) finish_forces(t, kForcesOnly, -1);
         }
         long bad = -1;
         merge_thread_reports(&bad);  // the set-up checks have already vetted this state
@@ -258,8 +259,11 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             }
         };
         for (std::int64_t s = 0; s < n; ++s) {
-            run(0, [&](int t) { kick_drift(t); });
+            // A step's first half (kick, drift) was done by the previous step's last pass.
+            if (s == 0) {
+                run(0, [&](int t) { kick_drift(t, false); });
 #pragma omp barrier
+            }
             if (timer) clock.kick_drift += seconds_since(mark);
             // Every thread reads the same flags (written before the barrier), so all agree.
             const bool sort = options_.sort_every > 0 && step_ % options_.sort_every == 0;
@@ -270,6 +274,7 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 {
                     if (sort) {
                         sort_particles();
+                        kick_.update(state_, gravity_.data(), dt_);
                         pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n,
                                    packed_.data());
                     }
@@ -300,7 +305,8 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 pairs_done_[t].store(epoch, std::memory_order_release);
             });
             if (timer) clock.pair_forces += seconds_since(mark);
-            run(2, [&](int t) { finish_forces(t, true, epoch); });
+            const bool last = s + 1 == n;
+            run(2, [&](int t) { finish_forces(t, last ? kEndStep : kEndStepAndStartNext, epoch); });
 #pragma omp barrier
 #pragma omp single
             {
@@ -316,9 +322,11 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     return failed;
 }
 
-void Engine::kick_drift(int t) {
+void Engine::kick_drift(int t, bool end_previous_step) {
     Worker& w = workers_[t];
-    w.bad = kick_and_drift(state_, dt_, axis_, w.begin, w.end);  // also clears the forces
+    // Also clears the forces.
+    w.bad = end_previous_step ? kick_and_drift<true>(state_, kick_, dt_, axis_, w.begin, w.end)
+                              : kick_and_drift<false>(state_, kick_, dt_, axis_, w.begin, w.end);
     pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
     w.moved_far = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
 }
@@ -417,7 +425,7 @@ void Engine::flush_contacts(Worker& w) {
     }
 }
 
-void Engine::finish_forces(int t, bool kick, std::int64_t epoch) {
+void Engine::finish_forces(int t, FinishMode mode, std::int64_t epoch) {
     Worker& w = workers_[t];
     double* force = state_.force.data();
     double* torque = state_.torque.data();
@@ -447,10 +455,12 @@ void Engine::finish_forces(int t, bool kick, std::int64_t epoch) {
             }
         }
     }
-    if (kick)
-        add_weight_and_half_kick<true>(state_, gravity_.data(), dt_, w.begin, w.end);
+    if (mode == kEndStepAndStartNext)
+        kick_drift(t, true);  // no other worker reads these particles any more in this step
+    else if (mode == kEndStep)
+        add_weight_and_half_kick<true>(state_, kick_, w.begin, w.end);
     else
-        add_weight_and_half_kick<false>(state_, gravity_.data(), dt_, w.begin, w.end);
+        add_weight_and_half_kick<false>(state_, kick_, w.begin, w.end);
 }
 
 void Engine::wait_for_pairs(int u, std::int64_t epoch) const {

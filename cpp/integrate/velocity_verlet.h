@@ -5,36 +5,50 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "boundary/periodic_axis.h"
 #include "core/particle_state.h"
 
 namespace tumbler {
 
+//! Per-component kick coefficients, (N, 3) each: the kick loops then run over flat arrays of
+//! 3N doubles with unit stride (per-particle factors make the compiler shuffle lanes). Kept
+//! by the engine: refreshed before each run of steps and after a sort.
+struct KickCoefficients {
+    std::vector<double> a;       //!< dt/2 / m [s/kg]
+    std::vector<double> b;       //!< dt/2 / I [s/(kg m^2)]
+    std::vector<double> weight;  //!< m g [N]
+
+    void update(const ParticleState& s, const double* g, double dt) {
+        const double h = 0.5 * dt;
+        for (auto* c : {&a, &b, &weight}) c->resize(3 * s.n);
+        for (std::size_t i = 0; i < s.n; ++i)
+            for (int k = 0; k < 3; ++k) {
+                a[3 * i + k] = h * s.inv_mass[i];
+                b[3 * i + k] = h * s.inv_inertia[i];
+                weight[3 * i + k] = s.mass[i] * g[k];
+            }
+    }
+};
+
 //! The end of a force evaluation for particles [begin, end): F += m g, the last term of the
-//! force (g: gravitational acceleration [m/s^2]); then, with kKick, the second half kick
-//! v += dt/2 F/m, w += dt/2 tau/I, in the same pass.
+//! force; then, with kKick, the second half kick v += dt/2 F/m, w += dt/2 tau/I, in the same
+//! pass.
 template <bool kKick>
-inline void add_weight_and_half_kick(ParticleState& s, const double* g, double dt,
-                                     std::size_t begin, std::size_t end) {
-    const double h = 0.5 * dt;
+inline void add_weight_and_half_kick(ParticleState& s, const KickCoefficients& c, std::size_t begin,
+                                     std::size_t end) {
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
     double* f = s.force.data();
     const double* t = s.torque.data();
-    const double* mass = s.mass.data();
-    const double* inv_mass = s.inv_mass.data();
-    const double* inv_inertia = s.inv_inertia.data();
-    const double gravity[3] = {g[0], g[1], g[2]};
+    const double *a = c.a.data(), *b = c.b.data(), *weight = c.weight.data();
 #pragma omp simd
-    for (std::size_t i = begin; i < end; ++i) {
-        const double a = h * inv_mass[i], b = h * inv_inertia[i];
-        for (int k = 0; k < 3; ++k) {
-            f[3 * i + k] += mass[i] * gravity[k];
-            if constexpr (kKick) {  // a compile-time choice, so that the loop vectorises
-                v[3 * i + k] += a * f[3 * i + k];
-                w[3 * i + k] += b * t[3 * i + k];
-            }
+    for (std::size_t q = 3 * begin; q < 3 * end; ++q) {
+        f[q] += weight[q];
+        if constexpr (kKick) {  // a compile-time choice, so that the loop vectorises
+            v[q] += a[q] * f[q];
+            w[q] += b[q] * t[q];
         }
     }
 }
@@ -42,18 +56,18 @@ inline void add_weight_and_half_kick(ParticleState& s, const double* g, double d
 //! The first half of a step for particles [begin, end): v += dt/2 F/m, w += dt/2 tau/I, then
 //! x += dt v, wrapped along a periodic axis. F and tau are zeroed once used, ready for the
 //! next force evaluation to accumulate into. One pass over the particles: the arrays of large
-//! beds stream from memory, and each pass costs. Returns the first index whose position is not
-//! finite, or -1.
-inline long kick_and_drift(ParticleState& s, double dt, const Axis& axis, std::size_t begin,
-                           std::size_t end) {
-    const double h = 0.5 * dt;
+//! beds stream from memory, and each pass costs. With kEndPreviousStep, the same pass first
+//! ends the previous step as add_weight_and_half_kick<true> does, with the same operations in
+//! the same order. Returns the first index whose position is not finite, or -1.
+template <bool kEndPreviousStep = false>
+inline long kick_and_drift(ParticleState& s, const KickCoefficients& c, double dt, const Axis& axis,
+                           std::size_t begin, std::size_t end) {
     double* x = s.position.data();
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
     double* f = s.force.data();
     double* t = s.torque.data();
-    const double* inv_mass = s.inv_mass.data();
-    const double* inv_inertia = s.inv_inertia.data();
+    const double *a = c.a.data(), *b = c.b.data(), *weight = c.weight.data();
     // Blocks small enough for the second, checking loop to find them in the L1 cache; both
     // loops are branch-free, and the rare cases (a wrap, a non-finite value) come afterwards.
     const double half = 0.5 * axis.length;
@@ -63,15 +77,17 @@ inline long kick_and_drift(ParticleState& s, double dt, const Axis& axis, std::s
     for (std::size_t first = begin; first < end; first += kBlock) {
         const std::size_t last = first + kBlock < end ? first + kBlock : end;
 #pragma omp simd
-        for (std::size_t i = first; i < last; ++i) {
-            const double a = h * inv_mass[i], b = h * inv_inertia[i];
-            for (int k = 0; k < 3; ++k) {
-                const double vk = v[3 * i + k] + a * f[3 * i + k];
-                v[3 * i + k] = vk;
-                x[3 * i + k] += dt * vk;
-                w[3 * i + k] += b * t[3 * i + k];
+        for (std::size_t q = 3 * first; q < 3 * last; ++q) {
+            if constexpr (kEndPreviousStep) {
+                f[q] += weight[q];
+                v[q] += a[q] * f[q];
+                w[q] += b[q] * t[q];
             }
-            for (int k = 0; k < 3; ++k) f[3 * i + k] = t[3 * i + k] = 0.0;
+            const double vq = v[q] + a[q] * f[q];
+            v[q] = vq;
+            x[q] += dt * vq;
+            w[q] += b[q] * t[q];
+            f[q] = t[q] = 0.0;
         }
         for (std::size_t i = first; i < last; ++i) {
             const double zero = (x[3 * i] - x[3 * i]) + (x[3 * i + 1] - x[3 * i + 1]) +
