@@ -157,7 +157,15 @@ def run_case(
     hwm = _status_kb("VmHWM")
     timed = steps * repeats
     busy = (
-        [{k: v / timed for k, v in d.items()} for d in engine.worker_busy()] if has_busy else None
+        [
+            {
+                k: (v / timed if k in ("kick_drift", "pair_forces", "walls") else v)
+                for k, v in d.items()
+            }
+            for d in engine.worker_busy()
+        ]
+        if has_busy
+        else None
     )
     team = (
         {"single_thread": engine.steps_single_thread, "full_team": engine.steps_full_team}
@@ -373,8 +381,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
         for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
             if r["threads"] > 1:
-                work = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in d.items())
-                print(f"      worker {t} busy (no waits): {work}")
+                work = ", ".join(
+                    f"{k} {1e6 * d[k]:.1f}" for k in ("kick_drift", "pair_forces", "walls")
+                )
+                extent = (
+                    f"; particles {d['last'] - d['first']}, list pairs {d['list_pairs']}"
+                    if "list_pairs" in d
+                    else ""
+                )
+                print(f"      worker {t} busy (no waits) [us/step]: {work}{extent}")
         team = r.get("team_steps")
         if team and r["threads"] > 1:
             total = team["single_thread"] + team["full_team"]

@@ -64,9 +64,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(sim.neighbor_pairs())} list pairs"
     )
     for t, busy in enumerate(engine.worker_busy()):
+        phase_names = ("kick_drift", "pair_forces", "walls")
         print(
             f"  worker {t} busy [us/step]: "
-            + ", ".join(f"{k} {v * us:.1f}" for k, v in busy.items())
+            + ", ".join(f"{k} {busy[k] * us:.1f}" for k in phase_names)
+            + f"; particles {busy['last'] - busy['first']}, list pairs {busy['list_pairs']}"
         )
     print(
         f"  steps on one thread / on the full team: {engine.steps_single_thread} / "

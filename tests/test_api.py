@@ -175,6 +175,30 @@ def test_fewer_threads_than_workers_give_the_same_result(tmp_path):
     assert np.array_equal(results[0], results[1])
 
 
+def test_two_workers_run_many_short_steps_without_deadlock(tmp_path):
+    """Workers meet at only some points of a step (the first worker never waits for the second
+    between its pair forces and its next drift). On a tiny bed, whose steps take microseconds,
+    the threads' relative timing varies most: a flag read by one thread while the other has run
+    ahead into the next step once hung this within ten runs. A hang fails the timeout."""
+    import subprocess
+    import sys
+
+    from subprocess_env import subprocess_env
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import numpy as np, tumbler\n"
+        "g = np.mgrid[-0.008:0.008:7j, -0.01:-0.004:3j, -0.003:0.003:3j].reshape(3, -1).T\n"
+        "for trial in range(40):\n"
+        "    sim = tumbler.Simulation(tumbler.Drum(0.03, 0.012, rpm=20), gravity=(0, -9.81, 0),"
+        " threads=2, adaptive_threads=False, skin=2e-5)\n"
+        "    sim.add_particles(g, np.full(len(g), 1.0e-3))\n"
+        "    sim.step(20000)\n"
+        "    assert sim._engine.neighbor_builds > 10  # the rebuild decision was taken often\n"
+    )
+    subprocess.run([sys.executable, str(script)], check=True, env=subprocess_env(), timeout=60)
+
+
 def test_adaptive_threads_never_change_the_result(make_sim):
     """The engine may run its workers on one OS thread or on the full team, chunk by chunk
     (timed; a probe of the other choice every few chunks): bitwise the same trajectory as a

@@ -217,11 +217,15 @@ void export_engine(py::module_& m) {
                     d["kick_drift"] = b[0];
                     d["pair_forces"] = b[1];
                     d["walls"] = b[2];
+                    d["first"] = e.worker_first(t);
+                    d["last"] = e.worker_last(t);
+                    d["list_pairs"] = e.worker_list_pairs(t);
                     out.append(d);
                 }
                 return out;
             },
-            "Per worker: busy seconds by phase since the last reset (waits excluded).")
+            "Per worker: busy seconds by phase since the last reset (waits excluded), and its "
+            "particles [first, last) and Verlet list pairs.")
         .def_property_readonly("steps_single_thread", &Engine::steps_single_thread,
                                "Steps run on one OS thread (the team was slower) since the reset.")
         .def_property_readonly("steps_full_team", &Engine::steps_full_team)

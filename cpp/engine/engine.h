@@ -135,6 +135,15 @@ class Engine {
     //! Busy seconds of worker t in the phases kick_drift, pair_forces, walls (no waits).
     const double* worker_busy(std::size_t t) const { return workers_.at(t).busy; }
     std::size_t n_workers() const { return workers_.size(); }
+    //! Worker t's particles [first, last) and its Verlet list pairs (set at list rebuilds).
+    std::size_t worker_first(std::size_t t) const { return workers_.at(t).begin; }
+    std::size_t worker_last(std::size_t t) const { return workers_.at(t).end; }
+    std::size_t worker_list_pairs(std::size_t t) const {
+        const Worker& w = workers_.at(t);
+        const auto& offsets = verlet_.offsets();
+        return offsets.size() > w.end ? static_cast<std::size_t>(offsets[w.end] - offsets[w.begin])
+                                      : 0;
+    }
     //! Steps run on one OS thread and on the whole team (TeamChooser) since the last reset.
     std::int64_t steps_single_thread() const { return steps_single_thread_; }
     std::int64_t steps_full_team() const { return steps_full_team_; }
@@ -154,6 +163,8 @@ class Engine {
     void prepare();
     void rebuild_list();
     void update_pair_coefficients();
+    //! Split the particles into the workers' ranges by a fixed cost model (at list rebuilds).
+    void balance_workers();
     void sort_particles();
     // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
     void resize_scratch();
@@ -207,6 +218,8 @@ class Engine {
     KickCoefficients kick_;               // per component, refreshed by prepare and sorts
     Rows4 packed_;                        // (x, y, z, R) per particle, for the pair sweep
     std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
+    //! Worker ranges start at multiples of this many particles: 8 x 3 doubles = 3 cache lines.
+    static constexpr std::size_t kRangeGranule = 8;
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
     //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
@@ -223,11 +236,11 @@ class Engine {
         double worst_overlap = 0.0;
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;
-        bool moved_far = false;
-        double busy[3] = {0.0, 0.0, 0.0};  // seconds in kick_drift, pair_forces, walls
-        RowBlock rows;                     // its share of a Verlet list build
-        ContactBatch contacts;             // this worker's touching pairs of the current step
-        WallContactBatch walls;            // and wall contacts, one block of particles at a time
+        bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
+        double busy[3] = {0.0, 0.0, 0.0};    // seconds in kick_drift, pair_forces, walls
+        RowBlock rows;                       // its share of a Verlet list build
+        ContactBatch contacts;               // this worker's touching pairs of the current step
+        WallContactBatch walls;              // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them

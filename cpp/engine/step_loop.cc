@@ -76,6 +76,10 @@ void Engine::update_pair_coefficients() {
     for (std::size_t i = 0; i < state_.n; ++i)
         longest_row = std::max(longest_row, static_cast<std::size_t>(offsets[i + 1] - offsets[i]));
     for (Worker& w : workers_) w.contacts.reserve(longest_row);
+    balance_workers();
+}
+
+void Engine::balance_workers() {
     // Balance the workers' ranges by their cost: list pairs (the pair sweep and law), plus
     // particles (kicks, drifts, the wall check), plus particles within a skin of the cylinder
     // (the wall law). Weights in units of one list pair, from the phase times per pair, per
@@ -83,31 +87,33 @@ void Engine::update_pair_coefficients() {
     // not measured times: the split, hence the summation order, must not depend on the
     // machine's load.
     constexpr double kParticleCost = 1.5, kWallContactCost = 3.0;
+    const auto& offsets = verlet_.offsets();
     const double* x = state_.position.data();
     const double* radius = state_.radius.data();
     const double skin = verlet_.skin();
-    cost_before_.resize(state_.n + 1);  // cost of the particles [0, i)
+    const std::size_t n = state_.n, workers = workers_.size();
+    cost_before_.resize(n + 1);  // cost of the particles [0, i)
     cost_before_[0] = 0.0;
-    for (std::size_t i = 0; i < state_.n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
         const double reach = drum_.radius - radius[i] - skin;
         const bool near = x[3 * i] * x[3 * i] + x[3 * i + 1] * x[3 * i + 1] > reach * reach;
         cost_before_[i + 1] = cost_before_[i] + static_cast<double>(offsets[i + 1] - offsets[i]) +
                               kParticleCost + (near ? kWallContactCost : 0.0);
     }
-    const std::size_t workers = workers_.size();
     std::size_t first = 0;
     for (std::size_t t = 0; t < workers; ++t) {
-        // The first particle whose cost prefix reaches the worker's share; the last takes all.
+        // The first particle whose cost prefix reaches the worker's share, rounded to a
+        // multiple of kRangeGranule particles: the workers' stretches of the (N, 3)
+        // arrays then start on a cache line (their loops split no vector across two
+        // lines, and no line is written by two workers). The last worker takes the rest.
         const double share =
-            cost_before_[state_.n] * static_cast<double>(t + 1) / static_cast<double>(workers);
-        const std::size_t last =
-            t + 1 == workers
-                ? state_.n
-                : static_cast<std::size_t>(
-                      std::lower_bound(cost_before_.begin() + static_cast<std::ptrdiff_t>(first),
-                                       cost_before_.begin() + static_cast<std::ptrdiff_t>(state_.n),
-                                       share) -
-                      cost_before_.begin());
+            cost_before_[n] * static_cast<double>(t + 1) / static_cast<double>(workers);
+        const auto begin = cost_before_.begin() + static_cast<std::ptrdiff_t>(first);
+        const auto end = cost_before_.begin() + static_cast<std::ptrdiff_t>(n);
+        const auto found =
+            static_cast<std::size_t>(std::lower_bound(begin, end, share) - cost_before_.begin());
+        const std::size_t rounded = (found + kRangeGranule / 2) / kRangeGranule * kRangeGranule;
+        const std::size_t last = t + 1 == workers ? n : std::clamp(rounded, first, n);
         workers_[t].begin = first;
         workers_[t].end = last;
         first = last;
@@ -268,7 +274,7 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             // Every thread reads the same flags (written before the barrier), so all agree.
             const bool sort = options_.sort_every > 0 && step_ % options_.sort_every == 0;
             bool rebuild = sort;
-            for (const Worker& w : workers_) rebuild = rebuild || w.moved_far;
+            for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step_ & 1];
             if (rebuild) {
 #pragma omp single
                 {
@@ -328,7 +334,11 @@ void Engine::kick_drift(int t, bool end_previous_step) {
     w.bad = end_previous_step ? kick_and_drift<true>(state_, kick_, dt_, axis_, w.begin, w.end)
                               : kick_and_drift<false>(state_, kick_, dt_, axis_, w.begin, w.end);
     pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
-    w.moved_far = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
+    // The flag of the step this drift starts: a worker running ahead into the next step's
+    // drift must not change the flag that a slower thread is still reading for this step's
+    // rebuild decision (there is no barrier between them).
+    const std::int64_t starts = end_previous_step ? step_ + 1 : step_;
+    w.moved_far[starts & 1] = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
 }
 
 void Engine::pair_forces(int t) {

@@ -16,9 +16,9 @@ namespace tumbler {
 //! 3N doubles with unit stride (per-particle factors make the compiler shuffle lanes). Kept
 //! by the engine: refreshed before each run of steps and after a sort.
 struct KickCoefficients {
-    std::vector<double> a;       //!< dt/2 / m [s/kg]
-    std::vector<double> b;       //!< dt/2 / I [s/(kg m^2)]
-    std::vector<double> weight;  //!< m g [N]
+    AlignedVector<double> a;       //!< dt/2 / m [s/kg]
+    AlignedVector<double> b;       //!< dt/2 / I [s/(kg m^2)]
+    AlignedVector<double> weight;  //!< m g [N]
 
     void update(const ParticleState& s, const double* g, double dt) {
         const double h = 0.5 * dt;
