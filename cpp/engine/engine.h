@@ -215,7 +215,6 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
-    KickCoefficients kick_;               // per component, refreshed by prepare and sorts
     Rows4 packed_;                        // (x, y, z, R) per particle, for the pair sweep
     std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
     //! Worker ranges start at multiples of this many particles: 8 x 3 doubles = 3 cache lines.

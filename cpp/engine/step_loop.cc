@@ -188,7 +188,6 @@ void Engine::prepare() {
     if (!spring_flags_valid_) refresh_spring_flags();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
-    kick_.update(state_, gravity_.data(), dt_);
     packed_.resize(state_.n);  // the pair sweep's copy of the positions, refreshed each drift
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
     if (!forces_valid_) {
@@ -280,7 +279,6 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 {
                     if (sort) {
                         sort_particles();
-                        kick_.update(state_, gravity_.data(), dt_);
                         pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n,
                                    packed_.data());
                     }
@@ -331,8 +329,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 void Engine::kick_drift(int t, bool end_previous_step) {
     Worker& w = workers_[t];
     // Also clears the forces.
-    w.bad = end_previous_step ? kick_and_drift<true>(state_, kick_, dt_, axis_, w.begin, w.end)
-                              : kick_and_drift<false>(state_, kick_, dt_, axis_, w.begin, w.end);
+    const double* g = gravity_.data();
+    w.bad = end_previous_step ? kick_and_drift<true>(state_, g, dt_, axis_, w.begin, w.end)
+                              : kick_and_drift<false>(state_, g, dt_, axis_, w.begin, w.end);
     pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
     // The flag of the step this drift starts: a worker running ahead into the next step's
     // drift must not change the flag that a slower thread is still reading for this step's
@@ -468,9 +467,9 @@ void Engine::finish_forces(int t, FinishMode mode, std::int64_t epoch) {
     if (mode == kEndStepAndStartNext)
         kick_drift(t, true);  // no other worker reads these particles any more in this step
     else if (mode == kEndStep)
-        add_weight_and_half_kick<true>(state_, kick_, w.begin, w.end);
+        add_weight_and_half_kick<true>(state_, gravity_.data(), dt_, w.begin, w.end);
     else
-        add_weight_and_half_kick<false>(state_, kick_, w.begin, w.end);
+        add_weight_and_half_kick<false>(state_, gravity_.data(), dt_, w.begin, w.end);
 }
 
 void Engine::wait_for_pairs(int u, std::int64_t epoch) const {

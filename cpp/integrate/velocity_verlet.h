@@ -5,50 +5,54 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
-#include <vector>
 
 #include "boundary/periodic_axis.h"
 #include "core/particle_state.h"
 
+#if defined(__AVX2__)
+#include <immintrin.h>
+#endif
+
 namespace tumbler {
 
-//! Per-component kick coefficients, (N, 3) each: the kick loops then run over flat arrays of
-//! 3N doubles with unit stride (per-particle factors make the compiler shuffle lanes). Kept
-//! by the engine: refreshed before each run of steps and after a sort.
-struct KickCoefficients {
-    AlignedVector<double> a;       //!< dt/2 / m [s/kg]
-    AlignedVector<double> b;       //!< dt/2 / I [s/(kg m^2)]
-    AlignedVector<double> weight;  //!< m g [N]
-
-    void update(const ParticleState& s, const double* g, double dt) {
-        const double h = 0.5 * dt;
-        for (auto* c : {&a, &b, &weight}) c->resize(3 * s.n);
-        for (std::size_t i = 0; i < s.n; ++i)
-            for (int k = 0; k < 3; ++k) {
-                a[3 * i + k] = h * s.inv_mass[i];
-                b[3 * i + k] = h * s.inv_inertia[i];
-                weight[3 * i + k] = s.mass[i] * g[k];
-            }
-    }
-};
+#if defined(__AVX2__)
+namespace detail {
+//! Four particles' factors f spread over the lanes of their 12 components, which fill three
+//! registers: [f0 f0 f0 f1] [f1 f1 f2 f2] [f2 f3 f3 f3]. A loop over particles with a factor
+//! per particle is otherwise vectorised by GCC with a shuffle per component and array.
+inline void spread_over_components(__m256d f, __m256d out[3]) {
+    out[0] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(1, 0, 0, 0));
+    out[1] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(2, 2, 1, 1));
+    out[2] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(3, 3, 3, 2));
+}
+}  // namespace detail
+#endif
 
 //! The end of a force evaluation for particles [begin, end): F += m g, the last term of the
-//! force; then, with kKick, the second half kick v += dt/2 F/m, w += dt/2 tau/I, in the same
-//! pass.
+//! force (g: gravitational acceleration [m/s^2]); then, with kKick, the second half kick
+//! v += dt/2 F/m, w += dt/2 tau/I, in the same pass. (Once per run of steps: the steps in
+//! between end in kick_and_drift<true>.)
 template <bool kKick>
-inline void add_weight_and_half_kick(ParticleState& s, const KickCoefficients& c, std::size_t begin,
-                                     std::size_t end) {
+inline void add_weight_and_half_kick(ParticleState& s, const double* g, double dt,
+                                     std::size_t begin, std::size_t end) {
+    const double h = 0.5 * dt;
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
     double* f = s.force.data();
     const double* t = s.torque.data();
-    const double *a = c.a.data(), *b = c.b.data(), *weight = c.weight.data();
+    const double* mass = s.mass.data();
+    const double* inv_mass = s.inv_mass.data();
+    const double* inv_inertia = s.inv_inertia.data();
+    const double gravity[3] = {g[0], g[1], g[2]};
 #pragma omp simd
-    for (std::size_t q = 3 * begin; q < 3 * end; ++q) {
-        f[q] += weight[q];
-        if constexpr (kKick) {  // a compile-time choice, so that the loop vectorises
-            v[q] += a[q] * f[q];
-            w[q] += b[q] * t[q];
+    for (std::size_t i = begin; i < end; ++i) {
+        const double a = h * inv_mass[i], b = h * inv_inertia[i];
+        for (int k = 0; k < 3; ++k) {
+            f[3 * i + k] += mass[i] * gravity[k];
+            if constexpr (kKick) {  // a compile-time choice, so that the loop vectorises
+                v[3 * i + k] += a * f[3 * i + k];
+                w[3 * i + k] += b * t[3 * i + k];
+            }
         }
     }
 }
@@ -60,14 +64,35 @@ inline void add_weight_and_half_kick(ParticleState& s, const KickCoefficients& c
 //! ends the previous step as add_weight_and_half_kick<true> does, with the same operations in
 //! the same order. Returns the first index whose position is not finite, or -1.
 template <bool kEndPreviousStep = false>
-inline long kick_and_drift(ParticleState& s, const KickCoefficients& c, double dt, const Axis& axis,
+inline long kick_and_drift(ParticleState& s, const double* g, double dt, const Axis& axis,
                            std::size_t begin, std::size_t end) {
+    const double h = 0.5 * dt;
     double* x = s.position.data();
     double* v = s.velocity.data();
     double* w = s.angular_velocity.data();
     double* f = s.force.data();
     double* t = s.torque.data();
-    const double *a = c.a.data(), *b = c.b.data(), *weight = c.weight.data();
+    const double* mass = s.mass.data();
+    const double* inv_mass = s.inv_mass.data();
+    const double* inv_inertia = s.inv_inertia.data();
+    const double gravity[3] = {g[0], g[1], g[2]};
+    // One particle, as the vectorised loop does it for four.
+    const auto kick_one = [&](std::size_t i) {
+        const double a = h * inv_mass[i], b = h * inv_inertia[i];
+        for (int k = 0; k < 3; ++k) {
+            const std::size_t q = 3 * i + k;
+            if constexpr (kEndPreviousStep) {
+                f[q] += mass[i] * gravity[k];
+                v[q] += a * f[q];
+                w[q] += b * t[q];
+            }
+            const double vq = v[q] + a * f[q];
+            v[q] = vq;
+            x[q] += dt * vq;
+            w[q] += b * t[q];
+            f[q] = t[q] = 0.0;
+        }
+    };
     // Blocks small enough for the second, checking loop to find them in the L1 cache; both
     // loops are branch-free, and the rare cases (a wrap, a non-finite value) come afterwards.
     const double half = 0.5 * axis.length;
@@ -76,25 +101,49 @@ inline long kick_and_drift(ParticleState& s, const KickCoefficients& c, double d
     constexpr std::size_t kBlock = 512;
     for (std::size_t first = begin; first < end; first += kBlock) {
         const std::size_t last = first + kBlock < end ? first + kBlock : end;
-#pragma omp simd
-        for (std::size_t q = 3 * first; q < 3 * last; ++q) {
-            if constexpr (kEndPreviousStep) {
-                f[q] += weight[q];
-                v[q] += a[q] * f[q];
-                w[q] += b[q] * t[q];
+        std::size_t i = first;  // the next particle to kick
+#if defined(__AVX2__)
+        const __m256d half_dt = _mm256_set1_pd(h), step = _mm256_set1_pd(dt);
+        const __m256d zeros = _mm256_setzero_pd();
+        // g over the components of four particles: [gx gy gz gx] [gy gz gx gy] [gz gx gy gz]
+        const __m256d g_lanes[3] = {_mm256_setr_pd(g[0], g[1], g[2], g[0]),
+                                    _mm256_setr_pd(g[1], g[2], g[0], g[1]),
+                                    _mm256_setr_pd(g[2], g[0], g[1], g[2])};
+        for (; i + 4 <= last; i += 4) {
+            __m256d a[3], b[3], m[3];
+            detail::spread_over_components(_mm256_mul_pd(half_dt, _mm256_loadu_pd(inv_mass + i)),
+                                           a);
+            detail::spread_over_components(_mm256_mul_pd(half_dt, _mm256_loadu_pd(inv_inertia + i)),
+                                           b);
+            if constexpr (kEndPreviousStep)
+                detail::spread_over_components(_mm256_loadu_pd(mass + i), m);
+            for (int k = 0; k < 3; ++k) {
+                const std::size_t q = 3 * i + 4 * static_cast<std::size_t>(k);
+                __m256d fq = _mm256_loadu_pd(f + q), vq = _mm256_loadu_pd(v + q);
+                __m256d wq = _mm256_loadu_pd(w + q);
+                const __m256d tq = _mm256_loadu_pd(t + q);
+                if constexpr (kEndPreviousStep) {
+                    fq = _mm256_add_pd(fq, _mm256_mul_pd(m[k], g_lanes[k]));
+                    vq = _mm256_add_pd(vq, _mm256_mul_pd(a[k], fq));
+                    wq = _mm256_add_pd(wq, _mm256_mul_pd(b[k], tq));
+                }
+                vq = _mm256_add_pd(vq, _mm256_mul_pd(a[k], fq));
+                _mm256_storeu_pd(v + q, vq);
+                _mm256_storeu_pd(x + q,
+                                 _mm256_add_pd(_mm256_loadu_pd(x + q), _mm256_mul_pd(step, vq)));
+                _mm256_storeu_pd(w + q, _mm256_add_pd(wq, _mm256_mul_pd(b[k], tq)));
+                _mm256_storeu_pd(f + q, zeros);
+                _mm256_storeu_pd(t + q, zeros);
             }
-            const double vq = v[q] + a[q] * f[q];
-            v[q] = vq;
-            x[q] += dt * vq;
-            w[q] += b[q] * t[q];
-            f[q] = t[q] = 0.0;
         }
-        for (std::size_t i = first; i < last; ++i) {
-            const double zero = (x[3 * i] - x[3 * i]) + (x[3 * i + 1] - x[3 * i + 1]) +
-                                (x[3 * i + 2] - x[3 * i + 2]);
+#endif
+        for (; i < last; ++i) kick_one(i);
+        for (std::size_t k = first; k < last; ++k) {
+            const double zero = (x[3 * k] - x[3 * k]) + (x[3 * k + 1] - x[3 * k + 1]) +
+                                (x[3 * k + 2] - x[3 * k + 2]);
             nonfinite += zero != 0.0 ? 1 : 0;
-            wraps += x[3 * i + 2] >= half ? 1 : 0;
-            wraps += x[3 * i + 2] < -half ? 1 : 0;
+            wraps += x[3 * k + 2] >= half ? 1 : 0;
+            wraps += x[3 * k + 2] < -half ? 1 : 0;
         }
     }
     if (wraps > 0 && axis.periodic)
