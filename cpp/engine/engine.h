@@ -125,10 +125,14 @@ class Engine {
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
     //! by worker 0 (waits at barriers included in the phase that waits).
     struct PhaseTimes {
-        double kick_drift = 0.0;   //!< half kick, drift, displacement check
+        //! Half kick, drift, displacement check of a run's first step only: every later step's
+        //! are done in the pass that ends the step before (walls).
+        double kick_drift = 0.0;
         double neighbor = 0.0;     //!< Verlet list rebuilds
         double pair_forces = 0.0;  //!< particle-particle contacts
-        double walls = 0.0;        //!< merging worker buffers, walls, gravity, second half kick
+        //! Walls, merging the halos, gravity, the second half kick and the next step's kick,
+        //! drift and displacement check.
+        double walls = 0.0;
         std::int64_t steps = 0;
     };
     const PhaseTimes& phase_times() const { return phase_times_; }
