@@ -42,6 +42,9 @@ sys.path.insert(0, str(HERE))
 
 import drum_beds  # noqa: E402
 
+#: The step-loop phases of ``worker_busy()`` (its other entries are the worker's extent).
+BUSY_PHASES = ("kick_drift", "pair_forces", "walls")
+
 #: The paper's q(t) run (SPEC / issue 5): 4420 beads, 35 s of drum time at dt ~ 1.2e-6 s.
 PAPER_RUN_N = 4420
 PAPER_RUN_TIME = 35.0
@@ -161,10 +164,7 @@ def run_case(
     timed = steps * repeats
     busy = (
         [
-            {
-                k: (v / timed if k in ("kick_drift", "pair_forces", "walls") else v)
-                for k, v in d.items()
-            }
+            {k: (v / timed if k in BUSY_PHASES else v) for k, v in d.items()}
             for d in engine.worker_busy()
         ]
         if has_busy
@@ -384,9 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
         for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
             if r["threads"] > 1:
-                work = ", ".join(
-                    f"{k} {1e6 * d[k]:.1f}" for k in ("kick_drift", "pair_forces", "walls")
-                )
+                work = ", ".join(f"{k} {1e6 * d[k]:.1f}" for k in BUSY_PHASES)
                 extent = (
                     f"; particles {d['last'] - d['first']}, list pairs {d['list_pairs']}"
                     if "list_pairs" in d

@@ -1,40 +1,19 @@
 #pragma once
-//! (N, 4) arrays of doubles, 32-byte aligned: one particle's three components and a fourth
-//! value fill one AVX register, so that the pair sweep loads a particle in one instruction
-//! instead of four.
-#include <cstdint>
-#include <vector>
+//! (N, 4) rows of doubles: one particle's three components and a fourth value fill one AVX
+//! register, so that the pair sweep loads a particle in one instruction instead of four. The
+//! rows live in an AlignedVector<double> of 4 N (cache-line aligned, so every row is too).
+#include <cstddef>
 
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-#include <immintrin.h>
-#define TUMBLER_ROWS4_AVX512 1
-#endif
+#include "core/simd.h"
 
 namespace tumbler {
 
-class Rows4 {
-  public:
-    //! Room for n rows; new rows are zero. The data pointer changes only when n grows.
-    void resize(std::size_t n) {
-        if (storage_.size() < 4 * n + 4) {
-            storage_.assign(4 * n + 4, 0.0);
-            const auto address = reinterpret_cast<std::uintptr_t>(storage_.data());
-            data_ = storage_.data() + ((32 - address % 32) % 32) / sizeof(double);
-        }
-    }
-    double* data() { return data_; }
-    const double* data() const { return data_; }
-
-  private:
-    std::vector<double> storage_;
-    double* data_ = nullptr;
-};
-
-//! rows4[i] = (v[3 i], v[3 i + 1], v[3 i + 2], fourth[i]) for i in [begin, end).
+//! rows4[i] = (v[3 i], v[3 i + 1], v[3 i + 2], fourth[i]) for i in [begin, end); rows4 is
+//! 32-byte aligned.
 inline void pack_rows4(const double* v, const double* fourth, std::size_t begin, std::size_t end,
                        double* rows4) {
     if (begin >= end) return;
-#ifdef TUMBLER_ROWS4_AVX512
+#ifdef TUMBLER_AVX512
     // One load per row (as a loop over lanes, GCC gathers and scatters); its fourth lane, the
     // next row's first value, is replaced. The last row's load is masked, so as not to read
     // past the array.

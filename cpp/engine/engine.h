@@ -14,9 +14,7 @@
 #include "contact/contact_batch.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
-#include "core/rows4.h"
 #include "engine/team_chooser.h"
-#include "integrate/velocity_verlet.h"
 #include "neighbor/touching_pairs.h"
 #include "neighbor/verlet_list.h"
 
@@ -219,7 +217,7 @@ class Engine {
     // coefficients are paid once per rebuild instead of once per contact and step.
     std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
     std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
-    Rows4 packed_;                        // (x, y, z, R) per particle, for the pair sweep
+    AlignedVector<double> packed_;        // (x, y, z, R) rows (rows4.h), for the pair sweep
     std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
     //! Worker ranges start at multiples of this many particles: 8 x 3 doubles = 3 cache lines.
     static constexpr std::size_t kRangeGranule = 8;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "core/rows4.h"
 #include "engine/engine.h"
 #include "integrate/velocity_verlet.h"
 
@@ -172,6 +173,11 @@ void Engine::resize_scratch() {
 #endif
     workers = std::max<std::size_t>(1, std::min(workers, std::max<std::size_t>(1, state_.n)));
     workers_.resize(workers);
+    if (pairs_done_count_ != workers) {  // never during a run: the worker count is fixed then
+        pairs_done_ = std::make_unique<std::atomic<std::int64_t>[]>(workers);
+        for (std::size_t t = 0; t < workers; ++t) pairs_done_[t].store(-1);
+        pairs_done_count_ = workers;
+    }
     for (std::size_t t = 0; t + 1 < workers; ++t) {  // the last worker never has a halo
         Worker& w = workers_[t];
         if (w.halo_stamp.size() != state_.n) {
@@ -188,7 +194,7 @@ void Engine::prepare() {
     if (!spring_flags_valid_) refresh_spring_flags();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
-    packed_.resize(state_.n);  // the pair sweep's copy of the positions, refreshed each drift
+    packed_.resize(4 * state_.n);  // the pair sweep's copy of the positions, refreshed each drift
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
     if (!forces_valid_) {
         const int workers = static_cast<int>(workers_.size());
@@ -239,11 +245,6 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const int workers = static_cast<int>(workers_.size());
     const double skin = verlet_.skin();  // the list is valid (prepare): built with skin()
     row_blocks_.resize(workers_.size());
-    if (pairs_done_count_ != workers_.size()) {
-        pairs_done_ = std::make_unique<std::atomic<std::int64_t>[]>(workers_.size());
-        for (std::size_t t = 0; t < workers_.size(); ++t) pairs_done_[t].store(-1);
-        pairs_done_count_ = workers_.size();
-    }
     // Epochs of this run's steps, above every epoch stored before.
     const std::int64_t first_epoch = next_epoch_;
     next_epoch_ += n;

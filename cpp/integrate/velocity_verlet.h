@@ -8,14 +8,11 @@
 
 #include "boundary/periodic_axis.h"
 #include "core/particle_state.h"
-
-#if defined(__AVX2__)
-#include <immintrin.h>
-#endif
+#include "core/simd.h"
 
 namespace tumbler {
 
-#if defined(__AVX2__)
+#ifdef TUMBLER_AVX2
 namespace detail {
 //! Four particles' factors f spread over the lanes of their 12 components, which fill three
 //! registers: [f0 f0 f0 f1] [f1 f1 f2 f2] [f2 f3 f3 f3]. A loop over particles with a factor
@@ -102,7 +99,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
     for (std::size_t first = begin; first < end; first += kBlock) {
         const std::size_t last = first + kBlock < end ? first + kBlock : end;
         std::size_t i = first;  // the next particle to kick
-#if defined(__AVX2__)
+#ifdef TUMBLER_AVX2
         const __m256d half_dt = _mm256_set1_pd(h), step = _mm256_set1_pd(dt);
         const __m256d zeros = _mm256_setzero_pd();
         // g over the components of four particles: [gx gy gz gx] [gy gz gx gy] [gz gx gy gz]

@@ -12,11 +12,7 @@
 
 #include "boundary/periodic_axis.h"
 #include "contact/contact_batch.h"
-
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-#include <immintrin.h>
-#define TUMBLER_TOUCHING_PAIRS_AVX512 1
-#endif
+#include "core/simd.h"
 
 namespace tumbler {
 
@@ -32,7 +28,7 @@ std::size_t find_touching_pairs(const double* xyzr, const std::int32_t* row,
     double *bdx = b.dx.data(), *bdy = b.dy.data(), *bdz = b.dz.data();
     std::size_t count = 0;
     std::int32_t p = first;
-#ifdef TUMBLER_TOUCHING_PAIRS_AVX512
+#ifdef TUMBLER_AVX512
     const __m256d half = _mm256_set1_pd(0.5 * axis.length);
     const __m256d minus_half = _mm256_set1_pd(-0.5 * axis.length);
     const __m256d length = _mm256_set1_pd(axis.length);
