@@ -42,8 +42,9 @@ sys.path.insert(0, str(HERE))
 
 import drum_beds  # noqa: E402
 
-#: The step-loop phases of ``worker_busy()`` (its other entries are the worker's extent).
-BUSY_PHASES = ("kick_drift", "pair_forces", "walls")
+#: The entries of ``worker_busy()`` that are the worker's extent; the others are busy seconds by
+#: phase (their names depend on the engine's version).
+EXTENT_KEYS = ("first", "last", "list_pairs")
 
 #: The paper's q(t) run (SPEC / issue 5): 4420 beads, 35 s of drum time at dt ~ 1.2e-6 s.
 PAPER_RUN_N = 4420
@@ -164,7 +165,7 @@ def run_case(
     timed = steps * repeats
     busy = (
         [
-            {k: (v / timed if k in BUSY_PHASES else v) for k, v in d.items()}
+            {k: (v if k in EXTENT_KEYS else v / timed) for k, v in d.items()}
             for d in engine.worker_busy()
         ]
         if has_busy
@@ -384,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
         for t, d in enumerate(r.get("worker_busy_seconds_per_step") or []):
             if r["threads"] > 1:
-                work = ", ".join(f"{k} {1e6 * d[k]:.1f}" for k in BUSY_PHASES)
+                work = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in d.items() if k not in EXTENT_KEYS)
                 extent = (
                     f"; particles {d['last'] - d['first']}, list pairs {d['list_pairs']}"
                     if "list_pairs" in d

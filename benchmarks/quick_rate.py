@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(sim.neighbor_pairs())} list pairs"
     )
     for t, busy in enumerate(engine.worker_busy()):
-        phase_names = ("kick_drift", "pair_forces", "walls")
+        phase_names = ("first_kick", "pairs", "walls", "integration")
         print(
             f"  worker {t} busy [us/step]: "
             + ", ".join(f"{k} {busy[k] * us:.1f}" for k in phase_names)

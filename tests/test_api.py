@@ -247,3 +247,37 @@ def test_setting_velocities_keeps_contact_bookkeeping(make_sim):
     sim.set_velocities(np.zeros((2, 3)))
     assert sim.elastic_energy() == elastic
     assert len(sim.contact_pairs()) == 1
+
+
+@pytest.mark.parametrize("threads", [2, 3, 4])
+def test_workers_split_along_a_long_periodic_drum_agree_with_one(make_sim, threads):
+    """A drum much longer than wide is split along its periodic axis, so the first worker's
+    rows also read the last worker's particles across the periodic boundary, and every worker
+    but the last has rows reading the next one's: the shared particles must wait for those
+    sweeps and take their halos. The same physics as one worker (to round-off over a short
+    run) and bitwise repeatable, with more workers than cores too."""
+    r = np.random.default_rng(11)
+    # 2 mm apart, radii 0.9 and 1 mm: within the skin of their neighbours from the start
+    grid = np.mgrid[-0.006:0.006:7j, -0.012:-0.002:6j, -0.03:0.03:31j].reshape(3, -1).T
+    grid = grid + r.uniform(-2e-5, 2e-5, grid.shape)
+    radii = r.choice([0.9e-3, 1.0e-3], len(grid))
+    velocities = r.normal(0, 0.05, grid.shape)
+
+    def run(threads):
+        sim = make_sim(
+            diameter=0.03, length=0.062, rpm=30.0, gravity=(0, -9.81, 0), threads=threads,
+            sort_every=50, adaptive_threads=False,
+        )  # fmt: skip
+        sim.add_particles(grid, radii, velocities=velocities)
+        sim.step(400)
+        return sim
+
+    one = run(1)
+    a, b = run(threads), run(threads)
+    assert len(a.neighbor_pairs()) > 2 * len(grid)  # a dense bed: pairs cross every split
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.angular_velocities, b.angular_velocities)
+    rows_one, rows_a = np.argsort(one.ids), np.argsort(a.ids)
+    np.testing.assert_allclose(a.positions[rows_a], one.positions[rows_one], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a.velocities[rows_a], one.velocities[rows_one], rtol=0, atol=1e-7)
+    assert a.kinetic_energy() > 0.0

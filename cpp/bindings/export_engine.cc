@@ -51,10 +51,11 @@ const double* rows_of(const py::object& obj, std::size_t n, std::size_t cols, co
 
 void step_interruptible(Engine& e, std::int64_t n) {
     if (n < 0) throw py::value_error("n_steps must be >= 0");
-    // Chunks of ~2e6 particle-steps: short enough for Ctrl-C to answer within a fraction of a
-    // second, long enough that the GIL round trip costs nothing.
+    // Chunks of ~1e7 particle-steps: short enough for Ctrl-C to answer within about half a
+    // second, long enough that the GIL round trip costs nothing and that the extra kick pass
+    // of each call's first step (Engine::step) stays below 1 % on large beds.
     const std::int64_t chunk =
-        std::max<std::int64_t>(1, 2000000 / std::max<std::int64_t>(1, e.state().n));
+        std::max<std::int64_t>(1, 10000000 / std::max<std::int64_t>(1, e.state().n));
     for (std::int64_t done = 0; done < n;) {
         const std::int64_t k = std::min(chunk, n - done);
         {
@@ -199,14 +200,16 @@ void export_engine(py::module_& m) {
             [](const Engine& e) {
                 const auto& p = e.phase_times();
                 py::dict d;
-                d["kick_drift"] = p.kick_drift;
+                d["first_kick"] = p.first_kick;
                 d["neighbor"] = p.neighbor;
-                d["pair_forces"] = p.pair_forces;
-                d["walls"] = p.walls;
+                d["pass"] = p.pass;
+                d["sync"] = p.sync;
                 d["steps"] = p.steps;
                 return d;
             },
-            "Seconds per step-loop phase since the last reset (worker 0's clock).")
+            "Seconds per step-loop phase since the last reset (worker 0's clock): a run's first "
+            "kick, neighbour-list rebuilds, the fused pass (pair forces, walls, integration), "
+            "the synchronisation (waits for other workers, shared particles, barrier).")
         .def(
             "worker_busy",
             [](const Engine& e) {
@@ -214,9 +217,10 @@ void export_engine(py::module_& m) {
                 for (std::size_t t = 0; t < e.n_workers(); ++t) {
                     const double* b = e.worker_busy(t);
                     py::dict d;
-                    d["kick_drift"] = b[0];
-                    d["pair_forces"] = b[1];
+                    d["first_kick"] = b[0];
+                    d["pairs"] = b[1];
                     d["walls"] = b[2];
+                    d["integration"] = b[3];
                     d["first"] = e.worker_first(t);
                     d["last"] = e.worker_last(t);
                     d["list_pairs"] = e.worker_list_pairs(t);
@@ -224,7 +228,8 @@ void export_engine(py::module_& m) {
                 }
                 return out;
             },
-            "Per worker: busy seconds by phase since the last reset (waits excluded), and its "
+            "Per worker: busy seconds by phase since the last reset (waits excluded; pairs, "
+            "walls and integration share one pass, split by their cycle counts), and its "
             "particles [first, last) and Verlet list pairs.")
         .def_property_readonly("steps_single_thread", &Engine::steps_single_thread,
                                "Steps run on one OS thread (the team was slower) since the reset.")

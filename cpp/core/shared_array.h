@@ -10,21 +10,47 @@
 #include <type_traits>
 #include <vector>
 
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
+
 namespace tumbler {
 
 inline constexpr std::size_t kCacheLine = 64;  //!< [bytes]
 
-//! std::allocator with cache-line aligned storage, for vectors that vectorised loops stream.
+namespace detail {
+//! Arrays from this size on are aligned to 2 MiB and marked for transparent huge pages: a
+//! large bed's step streams some twenty arrays, and with 4 KiB pages the TLB misses of the
+//! streams cost as much as a phase (docs/performance.md).
+inline constexpr std::size_t kHugePage = std::size_t{2} << 20;  //!< [bytes]
+inline std::size_t alignment_for(std::size_t bytes) {
+    return bytes >= kHugePage ? kHugePage : kCacheLine;
+}
+inline void* allocate_bytes(std::size_t bytes) {
+    const std::size_t alignment = alignment_for(bytes);
+    void* p = ::operator new(bytes, std::align_val_t{alignment});
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (alignment == kHugePage)
+        madvise(p, bytes,
+                MADV_HUGEPAGE);  // a hint: failure is harmless  // a hint: failure is harmless
+#endif
+    return p;
+}
+inline void free_bytes(void* p, std::size_t bytes) {
+    ::operator delete(p, std::align_val_t{alignment_for(bytes)});
+}
+}  // namespace detail
+
+//! std::allocator with cache-line aligned storage (huge pages for large arrays), for vectors
+//! that vectorised loops stream.
 template <class T>
 struct CacheLineAllocator {
     using value_type = T;
     CacheLineAllocator() = default;
     template <class U>
     CacheLineAllocator(const CacheLineAllocator<U>&) {}
-    T* allocate(std::size_t n) {
-        return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{kCacheLine}));
-    }
-    void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t{kCacheLine}); }
+    T* allocate(std::size_t n) { return static_cast<T*>(detail::allocate_bytes(n * sizeof(T))); }
+    void deallocate(T* p, std::size_t n) { detail::free_bytes(p, n * sizeof(T)); }
     template <class U>
     bool operator==(const CacheLineAllocator<U>&) const {
         return true;
@@ -63,9 +89,8 @@ class SharedArray {
     static std::shared_ptr<T> allocate(std::size_t size) {
         static_assert(std::is_trivially_default_constructible_v<T>, "plain values only");
         const std::size_t bytes = (size > 0 ? size : 1) * sizeof(T);
-        T* p = static_cast<T*>(::operator new[](bytes, std::align_val_t{kCacheLine}));
-        return std::shared_ptr<T>(
-            p, [](T* q) { ::operator delete[](q, std::align_val_t{kCacheLine}); });
+        T* p = static_cast<T*>(detail::allocate_bytes(bytes));
+        return std::shared_ptr<T>(p, [bytes](T* q) { detail::free_bytes(q, bytes); });
     }
     std::shared_ptr<T> data_;
     std::size_t size_ = 0;

@@ -1,6 +1,7 @@
 #pragma once
 //! The DEM engine: particle state, drum boundaries, neighbour list and the time-step loop.
 //! Units: SI (m, s, kg, rad). Nothing here knows about Python.
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -121,20 +122,25 @@ class Engine {
     }
     std::int64_t neighbor_builds() const { return verlet_.builds(); }
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
-    //! by worker 0 (waits at barriers included in the phase that waits).
+    //! by worker 0 (waits included in the phase that waits).
     struct PhaseTimes {
         //! Half kick, drift, displacement check of a run's first step only: every later step's
-        //! are done in the pass that ends the step before (walls).
-        double kick_drift = 0.0;
-        double neighbor = 0.0;     //!< Verlet list rebuilds
-        double pair_forces = 0.0;  //!< particle-particle contacts
-        //! Walls, merging the halos, gravity, the second half kick and the next step's kick,
-        //! drift and displacement check.
-        double walls = 0.0;
+        //! are done in the pass that ends the step before.
+        double first_kick = 0.0;
+        double neighbor = 0.0;  //!< Verlet list rebuilds
+        //! One pass over the worker's particles: pair forces, wall forces, the end of the step
+        //! and the next step's kick and drift, block by block (force_pass).
+        double pass = 0.0;
+        //! The waits for other workers, their halos, the particles they share, the barrier at
+        //! the end of the step.
+        double sync = 0.0;
         std::int64_t steps = 0;
     };
     const PhaseTimes& phase_times() const { return phase_times_; }
-    //! Busy seconds of worker t in the phases kick_drift, pair_forces, walls (no waits).
+    //! Busy seconds of worker t (no waits) in: a run's first kick, pair forces (the sweep, the
+    //! law, the scatter), wall forces, integration (kicks, drifts, the displacement check, the
+    //! halos). The last three share one pass: its time is split by their cycle counts.
+    static constexpr int kBusyPhases = 4;
     const double* worker_busy(std::size_t t) const { return workers_.at(t).busy; }
     std::size_t n_workers() const { return workers_.size(); }
     //! Worker t's particles [first, last) and its Verlet list pairs (set at list rebuilds).
@@ -151,7 +157,7 @@ class Engine {
     std::int64_t steps_full_team() const { return steps_full_team_; }
     void reset_phase_times() {
         phase_times_ = PhaseTimes{};
-        for (Worker& w : workers_) w.busy[0] = w.busy[1] = w.busy[2] = 0.0;
+        for (Worker& w : workers_) std::fill(w.busy, w.busy + kBusyPhases, 0.0);
         steps_single_thread_ = steps_full_team_ = 0;
     }
 
@@ -166,32 +172,48 @@ class Engine {
     void rebuild_list();
     void update_pair_coefficients();
     //! Split the particles into the workers' ranges by a fixed cost model (at list rebuilds).
-    void balance_workers();
+    void balance_workers(bool with_shared);
     void sort_particles();
     // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
     void resize_scratch();
     //! n steps on `threads` OS threads; false unless a blow-up was detected (then *bad).
     bool run_steps(std::int64_t n, int threads, long* bad);
-    //! The first half of a step for worker t's particles: kick, drift, displacement check;
-    //! with end_previous_step, first the previous step's weight and second half kick.
-    void kick_drift(int t, bool end_previous_step);
-    void pair_forces(int t);
+    //! The first half of a step for worker t's particles: kick, drift, displacement check
+    //! (a run's first step; later steps do it in force_pass).
+    void kick_drift(int t, std::int64_t step);
     enum FinishMode {
-        kForcesOnly,          //!< walls, halos, weight: the forces of the current state
+        kForcesOnly,          //!< pair and wall forces, weight: the forces of the current state
         kEndStep,             //!< and the second half kick
         kEndStepAndStartNext  //!< and, in the same pass, the next step's kick and drift
     };
-    //! The end of worker t's force evaluation: walls, the halos of earlier workers, gravity,
-    //! then what `mode` says. epoch >= 0: first wait until the earlier workers' pair sweeps of
-    //! that step are done (no barrier since them); < 0: they are (a barrier).
-    void finish_forces(int t, FinishMode mode, std::int64_t epoch);
+    //! Worker t's force evaluation and what `mode` adds, in one pass over its Verlet rows in
+    //! increasing order: once the sweep is past particle i, no later row of the step reads i
+    //! (pairs are stored at their smaller index), so i's walls, kick and drift follow at once,
+    //! while its data is still in cache. The particles that other workers' rows read (shared
+    //! granules) wait until those workers' sweeps are done (epoch) and their halos are in.
+    void force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t step);
+    //! At rebuilds: which granules other workers read, and each worker's pre-swept tail.
+    void plan_passes();
     void wait_for_pairs(int u, std::int64_t epoch) const;
-    bool merge_thread_reports(long* bad_particle);
+    //! True if a worker reported a blow-up in the last step of this parity.
+    bool failed_in(int parity) const;
+    //! The workers' reports of that step into the engine's blow-up bookkeeping.
+    bool merge_thread_reports(int parity, long* bad_particle);
     struct Worker;
+    //! Sweep rows [first_row, last_row) in segments that fit the contact batch; after each
+    //! segment, after_segment(end of its rows).
+    template <class AfterSegment>
+    void sweep_rows(Worker& w, std::size_t first_row, std::size_t last_row,
+                    AfterSegment&& after_segment);
     void flush_contacts(Worker& w);
-    //! Contacts of the worker's particles with one wall (-1: cylinder, 0/1: end walls).
-    //! Returns the first particle past that wall (a blow-up), or the worker's end.
-    std::int64_t wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set);
+    //! Walls and `mode` for the worker's complete particles [w.finished, limit) outside the
+    //! shared granules (with shared: those inside them).
+    void finish_ready(Worker& w, std::size_t limit, FinishMode mode, bool shared);
+    void finish_particles(Worker& w, std::size_t first, std::size_t last, FinishMode mode);
+    //! Contacts of particles [first, last) with one wall (-1: cylinder, 0/1: end walls).
+    //! Returns the first particle past that wall (a blow-up), or last.
+    std::int64_t wall_contacts(Worker& w, std::size_t first, std::size_t last, int wall,
+                               double* spring, std::uint8_t* spring_set);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
     void check_dt(double dt) const;
@@ -210,21 +232,31 @@ class Engine {
     //! Per wall (cylinder, end walls) and particle: 1 if its spring may be non-zero. A spring
     //! is forgotten when its contact ends; the flags spare touching every particle's spring
     //! at every step to find the few that just lost their contact.
-    std::vector<std::uint8_t> spring_set_[3];
+    AlignedVector<std::uint8_t> spring_set_[3];
     bool spring_flags_valid_ = false;
     VerletList verlet_;
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
-    std::vector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
-    std::vector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
-    AlignedVector<double> packed_;        // (x, y, z, R) rows (rows4.h), for the pair sweep
-    std::vector<double> cost_before_;     // balance model: cost of the particles [0, i)
+    AlignedVector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
+    AlignedVector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
+    std::vector<double> cost_before_;       // balance model: cost of the particles [0, i)
+    std::vector<double> shared_cost_;       // and of each worker's shared particles
+    //! Per granule of kRangeGranule particles: 1 if another worker's rows read one of them
+    //! (its forces get halo contributions, and it may move only after that worker's sweep).
+    std::vector<std::uint8_t> shared_granule_;
     //! Worker ranges start at multiples of this many particles: 8 x 3 doubles = 3 cache lines.
     static constexpr std::size_t kRangeGranule = 8;
     //! What each worker accumulates; merged in a fixed order, so results are deterministic.
     //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
     //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
     //! particle past `end` (j > i always) goes to the worker's halo, merged by j's owner.
+    //! What a worker found wrong in one step (a blow-up), merged in worker order.
+    struct Report {
+        double worst_overlap = 0.0;  // above the limit, / smaller radius
+        std::int32_t worst_i = -1, worst_j = -1, outside = -1;
+        long bad = -1;  // a particle with a non-finite position
+    };
     struct Worker {
         std::size_t begin = 0, end = 0;
         // The halo is dense, so that its owner merges it by streaming through memory: entry s
@@ -234,19 +266,25 @@ class Engine {
         std::vector<std::int32_t> halo_slot;    // (N,) entry of particle j, valid if stamped
         std::vector<std::uint32_t> halo_stamp;  // (N,) step stamp of j's entry
         std::uint32_t stamp = 0;
-        double worst_overlap = 0.0;
-        std::int32_t worst_i = -1, worst_j = -1, outside = -1;
-        long bad = -1;
+        Report report[2];                    // by the parity of the step whose pass wrote it
+        Report* now = &report[0];            // the current pass's
+        std::int64_t pass_step = 0;          // the step the current pass ends
         bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
-        double busy[3] = {0.0, 0.0, 0.0};    // seconds in kick_drift, pair_forces, walls
-        RowBlock rows;                       // its share of a Verlet list build
-        ContactBatch contacts;               // this worker's touching pairs of the current step
-        WallContactBatch walls;              // and wall contacts, one block of particles at a time
+        double busy[kBusyPhases] = {};       // seconds (worker_busy)
+        std::uint64_t ticks[3] = {};         // cycles of one pass in pairs, walls, integration
+        // The pass plan (plan_passes): rows [tail_first, end) read other workers' particles
+        // and are swept first; once rows [begin, publish_row) are swept too, the halos are
+        // complete and the epoch is published.
+        std::size_t tail_first = 0, publish_row = 0;
+        std::size_t finished = 0;  // the pass has finished the particles [begin, finished)
+        RowBlock rows;             // its share of a Verlet list build
+        ContactBatch contacts;     // this worker's touching pairs of the current step
+        WallContactBatch walls;    // and wall contacts, one block of particles at a time
     };
     std::vector<Worker> workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
     //! Per worker: the epoch (a step number that never repeats) of its last finished pair
-    //! sweep, published for the later workers (finish_forces).
+    //! sweep, published for the later workers (force_pass).
     std::unique_ptr<std::atomic<std::int64_t>[]> pairs_done_;
     std::size_t pairs_done_count_ = 0;
     std::int64_t next_epoch_ = 0;

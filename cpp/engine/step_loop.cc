@@ -40,14 +40,15 @@ struct Team {
     }
 };
 
+template <class Report>
 void note_overlap(double overlap, double r_small, double limit, std::int32_t i, std::int32_t j,
-                  double& worst, std::int32_t& worst_i, std::int32_t& worst_j) {
+                  Report& report) {
     if (!(overlap > limit * r_small)) return;
     const double ratio = overlap / r_small;
-    if (ratio > worst) {
-        worst = ratio;
-        worst_i = i;
-        worst_j = j;
+    if (ratio > report.worst_overlap) {
+        report.worst_overlap = ratio;
+        report.worst_i = i;
+        report.worst_j = j;
     }
 }
 }  // namespace
@@ -77,17 +78,58 @@ void Engine::update_pair_coefficients() {
     for (std::size_t i = 0; i < state_.n; ++i)
         longest_row = std::max(longest_row, static_cast<std::size_t>(offsets[i + 1] - offsets[i]));
     for (Worker& w : workers_) w.contacts.reserve(longest_row);
-    balance_workers();
+    balance_workers(false);
+    plan_passes();
+    if (workers_.size() > 1) {  // once more, with the cost of the particles shared so split
+        balance_workers(true);
+        plan_passes();
+    }
 }
 
-void Engine::balance_workers() {
+void Engine::plan_passes() {
+    const auto& offsets = verlet_.offsets();
+    const auto& partners = verlet_.partners();
+    shared_granule_.assign((state_.n + kRangeGranule - 1) / kRangeGranule, 0);
+    for (Worker& w : workers_) {
+        // A pair is stored at its smaller index, so the rows that read other workers'
+        // particles read later ones. With spatially sorted particles they sit at the range's
+        // end (the next worker's side) and, along a periodic axis, at its start (the last
+        // worker's side). The end ones are swept first, so that the halos are complete early.
+        const std::size_t middle = w.begin + (w.end - w.begin) / 2;
+        std::size_t first_outer_late = w.end;
+        for (std::size_t i = w.begin; i < w.end; ++i) {
+            bool outer = false;
+            for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
+                const auto j = static_cast<std::size_t>(partners[p]);
+                if (j < w.end) continue;
+                shared_granule_[j / kRangeGranule] = 1;
+                outer = true;
+            }
+            if (outer && i >= middle) first_outer_late = std::min(first_outer_late, i);
+        }
+        w.tail_first = first_outer_late == w.end  // else from the start of its granule
+                           ? w.end
+                           : std::max(w.begin, first_outer_late / kRangeGranule * kRangeGranule);
+        w.publish_row = w.begin;
+        for (std::size_t i = w.begin; i < w.tail_first; ++i)
+            if (offsets[i + 1] > offsets[i] &&
+                static_cast<std::size_t>(partners[offsets[i + 1] - 1]) >= w.end)
+                w.publish_row = i + 1;  // partners are sorted: the last one is the largest
+    }
+}
+
+void Engine::balance_workers(bool with_shared) {
     // Balance the workers' ranges by their cost: list pairs (the pair sweep and law), plus
     // particles (kicks, drifts, the wall check), plus particles within a skin of the cylinder
     // (the wall law). Weights in units of one list pair, from the phase times per pair, per
     // particle and per wall contact on the paper's drum (docs/performance.md). A fixed model,
     // not measured times: the split, hence the summation order, must not depend on the
     // machine's load.
+    // With `with_shared`, a worker's share is lowered by its particles that the current split
+    // makes shared (plan_passes): their kicks write lines that another core has read.
     constexpr double kParticleCost = 1.5, kWallContactCost = 3.0;
+    // (2.5 list pairs per shared particle: their kicks on the paper's drum, 2 workers.)
+    constexpr double kSharedCost = 2.5;
     const auto& offsets = verlet_.offsets();
     const double* x = state_.position.data();
     const double* radius = state_.radius.data();
@@ -101,14 +143,24 @@ void Engine::balance_workers() {
         cost_before_[i + 1] = cost_before_[i] + static_cast<double>(offsets[i + 1] - offsets[i]) +
                               kParticleCost + (near ? kWallContactCost : 0.0);
     }
+    shared_cost_.assign(workers, 0.0);
+    if (with_shared)
+        for (std::size_t t = 0; t < workers; ++t) {
+            const Worker& w = workers_[t];
+            for (std::size_t g = w.begin / kRangeGranule; g * kRangeGranule < w.end; ++g)
+                shared_cost_[t] += shared_granule_[g] ? kSharedCost * kRangeGranule : 0.0;
+        }
+    double total = cost_before_[n];
+    for (double c : shared_cost_) total += c;
+    double target = 0.0;  // the prefix of particle costs at the end of worker t
     std::size_t first = 0;
     for (std::size_t t = 0; t < workers; ++t) {
+        target += total / static_cast<double>(workers) - shared_cost_[t];
         // The first particle whose cost prefix reaches the worker's share, rounded to a
         // multiple of kRangeGranule particles: the workers' stretches of the (N, 3)
         // arrays then start on a cache line (their loops split no vector across two
         // lines, and no line is written by two workers). The last worker takes the rest.
-        const double share =
-            cost_before_[n] * static_cast<double>(t + 1) / static_cast<double>(workers);
+        const double share = target;
         const auto begin = cost_before_.begin() + static_cast<std::ptrdiff_t>(first);
         const auto end = cost_before_.begin() + static_cast<std::ptrdiff_t>(n);
         const auto found =
@@ -198,21 +250,17 @@ void Engine::prepare() {
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
     if (!forces_valid_) {
         const int workers = static_cast<int>(workers_.size());
+        const std::int64_t epoch = next_epoch_++;
 #pragma omp parallel num_threads(workers) if (workers > 1)
         {
             const Team team;
-            for (int t = team.me; t < workers; t += team.size) {
-                const Worker& w = workers_[t];
-                std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
-                std::fill(state_.torque.data() + 3 * w.begin, state_.torque.data() + 3 * w.end,
-                          0.0);
-                pair_forces(t);
-            }
-#pragma omp barrier
-            for (int t = team.me; t < workers; t += team.size) finish_forces(t, kForcesOnly, -1);
+            // With fewer threads than workers, a thread runs its workers in increasing order,
+            // so the earlier workers a pass waits for are done or on other threads.
+            for (int t = team.me; t < workers; t += team.size)
+                force_pass(t, kForcesOnly, epoch, step_);
         }
         long bad = -1;
-        merge_thread_reports(&bad);  // the set-up checks have already vetted this state
+        merge_thread_reports(step_ & 1, &bad);  // the set-up checks have already vetted this state
         forces_valid_ = true;
     }
 }
@@ -248,33 +296,32 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     // Epochs of this run's steps, above every epoch stored before.
     const std::int64_t first_epoch = next_epoch_;
     next_epoch_ += n;
-    bool failed = false;
+    const std::int64_t first_step = step_;
+    std::int64_t done = n;  // steps done (fewer after a blow-up)
 #pragma omp parallel num_threads(threads) if (threads > 1)
     {
         const Team team;
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
         auto mark = std::chrono::steady_clock::now();
-        // Each worker's share of a phase is timed on its own (busy time, without the waits at
-        // the barrier), to show how evenly the work is split.
-        const auto run = [&](int phase, auto&& work) {
-            for (int t = team.me; t < workers; t += team.size) {
-                auto begin = std::chrono::steady_clock::now();
-                work(t);
-                workers_[t].busy[phase] += seconds_since(begin);
-            }
-        };
+        // Each thread counts the steps itself: with one barrier per step, no thread may
+        // write a shared counter that another still reads.
         for (std::int64_t s = 0; s < n; ++s) {
-            // A step's first half (kick, drift) was done by the previous step's last pass.
+            const std::int64_t step = first_step + s;
+            // A step's first half (kick, drift) was done by the previous step's pass.
             if (s == 0) {
-                run(0, [&](int t) { kick_drift(t, false); });
+                for (int t = team.me; t < workers; t += team.size) {
+                    auto begin = std::chrono::steady_clock::now();
+                    kick_drift(t, step);
+                    workers_[t].busy[0] += seconds_since(begin);
+                }
 #pragma omp barrier
+                if (timer) clock.first_kick += seconds_since(mark);
             }
-            if (timer) clock.kick_drift += seconds_since(mark);
             // Every thread reads the same flags (written before the barrier), so all agree.
-            const bool sort = options_.sort_every > 0 && step_ % options_.sort_every == 0;
+            const bool sort = options_.sort_every > 0 && step % options_.sort_every == 0;
             bool rebuild = sort;
-            for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step_ & 1];
+            for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step & 1];
             if (rebuild) {
 #pragma omp single
                 {
@@ -300,70 +347,133 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
                     update_pair_coefficients();
                 }
+                if (timer) clock.neighbor += seconds_since(mark);
             }
-            if (timer) clock.neighbor += seconds_since(mark);
-            // No barrier after the pair forces: a worker waits only for the earlier workers'
-            // pair sweeps (finish_forces), so the first one goes straight on to its walls.
-            const std::int64_t epoch = first_epoch + s;
-            run(1, [&](int t) {
-                pair_forces(t);
-                pairs_done_[t].store(epoch, std::memory_order_release);
-            });
-            if (timer) clock.pair_forces += seconds_since(mark);
             const bool last = s + 1 == n;
-            run(2, [&](int t) { finish_forces(t, last ? kEndStep : kEndStepAndStartNext, epoch); });
+            for (int t = team.me; t < workers; t += team.size)
+                force_pass(t, last ? kEndStep : kEndStepAndStartNext, first_epoch + s, step);
+            if (timer) clock.pass += seconds_since(mark);
 #pragma omp barrier
-#pragma omp single
-            {
-                time_ += dt_;
-                ++step_;
-                ++clock.steps;
-                failed = merge_thread_reports(bad);
+            // Every thread reads the same reports, so all leave at the same step.
+            const bool failed = failed_in(static_cast<int>(step & 1));
+            if (timer) clock.sync += seconds_since(mark);
+            if (failed) {
+                if (timer) done = s + 1;
+                break;
             }
-            if (timer) clock.walls += seconds_since(mark);
-            if (failed) break;
         }
     }
-    return failed;
+    for (std::int64_t s = 0; s < done; ++s) time_ += dt_;  // as step by step, to the last bit
+    step_ += done;
+    phase_times_.steps += done;
+    return merge_thread_reports(static_cast<int>((step_ - 1) & 1), bad);
 }
 
-void Engine::kick_drift(int t, bool end_previous_step) {
+void Engine::kick_drift(int t, std::int64_t step) {
     Worker& w = workers_[t];
-    // Also clears the forces.
-    const double* g = gravity_.data();
-    w.bad = end_previous_step ? kick_and_drift<true>(state_, g, dt_, axis_, w.begin, w.end)
-                              : kick_and_drift<false>(state_, g, dt_, axis_, w.begin, w.end);
+    // Also clears the forces. (A non-finite position shows again after the step's drift.)
+    kick_and_drift<false>(state_, gravity_.data(), dt_, axis_, w.begin, w.end);
     pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
-    // The flag of the step this drift starts: a worker running ahead into the next step's
-    // drift must not change the flag that a slower thread is still reading for this step's
-    // rebuild decision (there is no barrier between them).
-    const std::int64_t starts = end_previous_step ? step_ + 1 : step_;
-    w.moved_far[starts & 1] = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
+    w.moved_far[step & 1] = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
 }
 
-void Engine::pair_forces(int t) {
-    Worker& w = workers_[t];  // the worker's forces and torques are zero (kick_and_drift)
+namespace {
+//! A cheap clock for splitting one pass's time among its parts (a few reads per segment).
+std::uint64_t ticks_now() {
+#if defined(__x86_64__) || defined(__i386__)
+    return __builtin_ia32_rdtsc();
+#else
+    return static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+#endif
+}
+}  // namespace
+
+void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t step) {
+    Worker& w = workers_[t];
+    auto clock = std::chrono::steady_clock::now();
+    std::fill(w.ticks, w.ticks + 3, 0);
     ++w.stamp;
     w.halo.clear();
-    w.worst_overlap = 0.0;
-    w.worst_i = w.worst_j = -1;
-    const double limit = options_.max_overlap_fraction;
+    // The report and the flag of this step's parity: a worker running ahead into the next
+    // step must not change what a slower thread still reads for this one (there is one
+    // barrier per step, after the passes).
+    w.pass_step = step;
+    w.now = &w.report[step & 1];
+    *w.now = Report{};
+    if (mode == kEndStepAndStartNext) w.moved_far[(step + 1) & 1] = false;
+    if (mode == kForcesOnly) {  // otherwise the kicks and drifts have cleared them
+        std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
+        std::fill(state_.torque.data() + 3 * w.begin, state_.torque.data() + 3 * w.end, 0.0);
+    }
+    w.finished = w.begin;
+    bool published = false;
+    const auto publish = [&] {
+        if (published) return;
+        pairs_done_[t].store(epoch, std::memory_order_release);
+        published = true;
+    };
+    // The rows that fill the next worker's halo first, then the rest in increasing order.
+    sweep_rows(w, w.tail_first, w.end, [](std::size_t) {});
+    if (w.publish_row <= w.begin) publish();
+    sweep_rows(w, w.begin, w.tail_first, [&](std::size_t swept) {
+        if (swept >= w.publish_row) publish();
+        // Particles [begin, swept) have all their pair forces, in whole granules.
+        finish_ready(w, swept / kRangeGranule * kRangeGranule, mode, false);
+    });
+    publish();
+    finish_ready(w, w.end, mode, false);
+    double seconds = seconds_since(clock);  // split among the parts below
+    if (t > 0) {
+        // The earlier workers' sweeps read the shared particles and fill their halos.
+        for (int u = 0; u < t; ++u) wait_for_pairs(u, epoch);
+        clock = std::chrono::steady_clock::now();
+        auto lap = ticks_now();
+        double* force = state_.force.data();
+        double* torque = state_.torque.data();
+        // Halo contributions in worker order: deterministic.
+        for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
+            const Worker& o = workers_[u];
+            const double* values = o.halo_values.data();
+            for (std::size_t slot = 0; slot < o.halo.size(); ++slot) {
+                const std::int32_t k = o.halo[slot];
+                if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
+                    continue;
+                for (int d = 0; d < 3; ++d) {
+                    force[3 * k + d] += values[6 * slot + d];
+                    torque[3 * k + d] += values[6 * slot + 3 + d];
+                }
+            }
+        }
+        w.ticks[2] += ticks_now() - lap;
+        w.finished = w.begin;
+        finish_ready(w, w.end, mode, true);
+        seconds += seconds_since(clock);
+    }
+    // The pass's busy time, split among pairs, walls and integration by their cycles.
+    const double total = static_cast<double>(w.ticks[0] + w.ticks[1] + w.ticks[2]);
+    if (total > 0.0)
+        for (int k = 0; k < 3; ++k)
+            w.busy[1 + k] += seconds * static_cast<double>(w.ticks[k]) / total;
+}
 
-    // 1. Sweep this worker's Verlet rows for touching pairs.
+template <class AfterSegment>
+void Engine::sweep_rows(Worker& w, std::size_t first_row, std::size_t last_row,
+                        AfterSegment&& after_segment) {
+    const double limit = options_.max_overlap_fraction;
     const auto& offsets = verlet_.offsets();
     ContactBatch& b = w.contacts;
     const auto coincident = [&](std::int32_t i, std::int32_t j) {  // no normal exists
-        note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j, w.worst_overlap,
-                     w.worst_i, w.worst_j);
+        note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j, *w.now);
     };
     // Segments of rows with at most `capacity` list pairs, so a segment's contacts always fit
     // the batch and the sweep needs no capacity check (the capacity covers the longest row).
     // One flat sweep over a segment's pairs: rows hold about four pairs, and a loop per row
     // would mispredict its exit at every row.
     const std::size_t capacity = b.capacity();
-    for (std::size_t first = w.begin; first < w.end;) {
+    for (std::size_t first = first_row; first < last_row;) {
+        const auto lap = ticks_now();
         std::size_t last = first + 1;
-        while (last < w.end &&
+        while (last < last_row &&
                static_cast<std::size_t>(offsets[last + 1] - offsets[first]) <= capacity)
             ++last;
         const std::size_t count =
@@ -371,6 +481,8 @@ void Engine::pair_forces(int t) {
                                 offsets[first], offsets[last], axis_, b, coincident);
         b.count = count;
         flush_contacts(w);
+        w.ticks[0] += ticks_now() - lap;
+        after_segment(last);
         first = last;
     }
 }
@@ -431,46 +543,8 @@ void Engine::flush_contacts(Worker& w) {
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
         for (std::size_t k = 0; k < count; ++k)
             note_overlap(overlap[k], std::min(radius[bi[k]], radius[bj[k]]), limit, bi[k], bj[k],
-                         w.worst_overlap, w.worst_i, w.worst_j);
+                         *w.now);
     }
-}
-
-void Engine::finish_forces(int t, FinishMode mode, std::int64_t epoch) {
-    Worker& w = workers_[t];
-    double* force = state_.force.data();
-    double* torque = state_.torque.data();
-    std::int64_t outside = wall_contacts(w, -1, cylinder_spring_.data(), spring_set_[0].data());
-    if (drum_.end_walls)
-        for (int side = 0; side < 2; ++side)
-            outside = std::min(outside, wall_contacts(w, side, end_spring_[side].data(),
-                                                      spring_set_[1 + side].data()));
-    w.outside =
-        outside < static_cast<std::int64_t>(w.end) ? static_cast<std::int32_t>(outside) : -1;
-    // The earlier workers' pair sweeps read this worker's particles and fill the halos added
-    // next: wait for them (the walls above touch nothing they read). The later workers never
-    // read these particles (j > i), so no worker waits for the whole team here.
-    if (epoch >= 0)
-        for (int u = 0; u < t; ++u) wait_for_pairs(u, epoch);
-    // Halo contributions from the workers before this one, in worker order: deterministic.
-    for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
-        const Worker& o = workers_[u];
-        const double* values = o.halo_values.data();
-        for (std::size_t slot = 0; slot < o.halo.size(); ++slot) {
-            const std::int32_t k = o.halo[slot];
-            if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
-                continue;
-            for (int d = 0; d < 3; ++d) {
-                force[3 * k + d] += values[6 * slot + d];
-                torque[3 * k + d] += values[6 * slot + 3 + d];
-            }
-        }
-    }
-    if (mode == kEndStepAndStartNext)
-        kick_drift(t, true);  // no other worker reads these particles any more in this step
-    else if (mode == kEndStep)
-        add_weight_and_half_kick<true>(state_, gravity_.data(), dt_, w.begin, w.end);
-    else
-        add_weight_and_half_kick<false>(state_, gravity_.data(), dt_, w.begin, w.end);
 }
 
 void Engine::wait_for_pairs(int u, std::int64_t epoch) const {
@@ -481,7 +555,8 @@ void Engine::wait_for_pairs(int u, std::int64_t epoch) const {
     }
 }
 
-std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uint8_t* spring_set) {
+std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::size_t last_particle,
+                                   int wall, double* spring, std::uint8_t* spring_set) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* x = state_.position.data();
@@ -500,11 +575,12 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uin
     const double inv_dt = 1.0 / dt_;
     WallContactBatch& b = w.walls;
     std::uint8_t* touching = b.touching.data();
-    const std::int64_t end = static_cast<std::int64_t>(w.end);
+    const std::int64_t end = static_cast<std::int64_t>(last_particle);
     const double r_d2 = drum_.radius * drum_.radius;
     std::int64_t outside = end;
-    for (std::size_t first = w.begin; first < w.end; first += WallContactBatch::kCapacity) {
-        const std::size_t m = std::min(WallContactBatch::kCapacity, w.end - first);
+    for (std::size_t first = first_particle; first < last_particle;
+         first += WallContactBatch::kCapacity) {
+        const std::size_t m = std::min(WallContactBatch::kCapacity, last_particle - first);
         // 1. Which particles of the block touch (vectorised), and their indices; the first
         // particle past the wall (a blow-up).
         std::int64_t past = end;
@@ -567,24 +643,78 @@ std::int64_t Engine::wall_contacts(Worker& w, int wall, double* spring, std::uin
             spring[3 * i] = b.sx[k];
             spring[3 * i + 1] = b.sy[k];
             spring[3 * i + 2] = b.sz[k];
-            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, w.worst_overlap, w.worst_i,
-                         w.worst_j);
+            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, *w.now);
         }
     }
     return outside;
 }
 
-bool Engine::merge_thread_reports(long* bad_particle) {
+void Engine::finish_ready(Worker& w, std::size_t limit, FinishMode mode, bool shared) {
+    // Runs of whole granules of the wanted kind (the last worker's last one may be partial).
+    std::size_t first = w.finished;
+    while (first < limit) {
+        while (first < limit && (shared_granule_[first / kRangeGranule] != 0) != shared)
+            first += kRangeGranule;
+        std::size_t last = first;
+        while (last < limit && (shared_granule_[last / kRangeGranule] != 0) == shared)
+            last += kRangeGranule;
+        last = std::min(last, w.end);
+        if (first < last) finish_particles(w, first, last, mode);
+        first = last;
+    }
+    w.finished = std::max(w.finished, limit);
+}
+
+void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, FinishMode mode) {
+    auto lap = ticks_now();
+    std::int64_t outside =
+        wall_contacts(w, first, last, -1, cylinder_spring_.data(), spring_set_[0].data());
+    if (drum_.end_walls)
+        for (int side = 0; side < 2; ++side)
+            outside =
+                std::min(outside, wall_contacts(w, first, last, side, end_spring_[side].data(),
+                                                spring_set_[1 + side].data()));
+    if (outside < static_cast<std::int64_t>(last) && w.now->outside < 0)
+        w.now->outside = static_cast<std::int32_t>(outside);  // the first found
+    auto now = ticks_now();
+    w.ticks[1] += now - lap;
+    lap = now;
+    const double* g = gravity_.data();
+    if (mode == kEndStepAndStartNext) {
+        // Weight, second half kick, then the next step's kick and drift; clears the forces.
+        const long bad = kick_and_drift<true>(state_, g, dt_, axis_, first, last);
+        if (bad >= 0 && w.now->bad < 0) w.now->bad = bad;
+        pack_rows4(state_.position.data(), state_.radius.data(), first, last, packed_.data());
+        if (verlet_.needs_rebuild(state_.position.data(), first, last, axis_))
+            w.moved_far[(w.pass_step + 1) & 1] = true;
+    } else if (mode == kEndStep) {
+        add_weight_and_half_kick<true>(state_, g, dt_, first, last);
+    } else {
+        add_weight_and_half_kick<false>(state_, g, dt_, first, last);
+    }
+    w.ticks[2] += ticks_now() - lap;
+}
+
+bool Engine::failed_in(int parity) const {
+    for (const Worker& w : workers_) {
+        const Report& r = w.report[parity];
+        if (r.bad >= 0 || r.outside >= 0 || r.worst_i >= 0) return true;
+    }
+    return false;
+}
+
+bool Engine::merge_thread_reports(int parity, long* bad_particle) {
     worst_overlap_ = 0.0;
     worst_i_ = worst_j_ = outside_ = -1;
     *bad_particle = -1;
     for (const Worker& w : workers_) {
-        if (w.bad >= 0 && *bad_particle < 0) *bad_particle = w.bad;
-        if (w.outside >= 0 && outside_ < 0) outside_ = w.outside;
-        if (w.worst_i >= 0 && w.worst_overlap > worst_overlap_) {
-            worst_overlap_ = w.worst_overlap;
-            worst_i_ = w.worst_i;
-            worst_j_ = w.worst_j;
+        const Report& r = w.report[parity];
+        if (r.bad >= 0 && *bad_particle < 0) *bad_particle = r.bad;
+        if (r.outside >= 0 && outside_ < 0) outside_ = r.outside;
+        if (r.worst_i >= 0 && r.worst_overlap > worst_overlap_) {
+            worst_overlap_ = r.worst_overlap;
+            worst_i_ = r.worst_i;
+            worst_j_ = r.worst_j;
         }
     }
     return *bad_particle >= 0 || outside_ >= 0 || worst_i_ >= 0;

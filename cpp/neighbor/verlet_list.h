@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "boundary/periodic_axis.h"
+#include "core/shared_array.h"
 #include "neighbor/cell_list.h"
 
 namespace tumbler {
@@ -42,8 +43,8 @@ class VerletList {
     //! Number of particles the list was built for.
     std::size_t size() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
 
-    const std::vector<std::int32_t>& offsets() const { return offsets_; }
-    const std::vector<std::int32_t>& partners() const { return partners_; }
+    const AlignedVector<std::int32_t>& offsets() const { return offsets_; }
+    const AlignedVector<std::int32_t>& partners() const { return partners_; }
     double skin() const { return skin_; }
     std::int64_t builds() const { return builds_; }
     //! Particle indices in cell order (a spatially coherent order) of the given positions:
@@ -54,9 +55,9 @@ class VerletList {
 
   private:
     CellList cells_;
-    std::vector<std::int32_t> offsets_;   // n + 1
-    std::vector<std::int32_t> partners_;  // j of each pair, grouped by i
-    std::vector<double> position_at_build_;
+    AlignedVector<std::int32_t> offsets_;   // n + 1
+    AlignedVector<std::int32_t> partners_;  // j of each pair, grouped by i
+    AlignedVector<double> position_at_build_;
     RowBlock whole_;  // build()'s single block
     // The build in progress (phases 1-3).
     const double* position_ = nullptr;
