@@ -209,7 +209,7 @@ void export_engine(py::module_& m) {
             },
             "Seconds per step-loop phase since the last reset (worker 0's clock): a run's first "
             "kick, neighbour-list rebuilds, the fused pass (pair forces, walls, integration), "
-            "the synchronisation (waits for other workers, shared particles, barrier).")
+            "the barrier at the end of a step (waits for earlier workers count in the pass).")
         .def(
             "worker_busy",
             [](const Engine& e) {

@@ -131,8 +131,8 @@ class Engine {
         //! One pass over the worker's particles: pair forces, wall forces, the end of the step
         //! and the next step's kick and drift, block by block (force_pass).
         double pass = 0.0;
-        //! The waits for other workers, their halos, the particles they share, the barrier at
-        //! the end of the step.
+        //! The barrier at the end of the step and the blow-up check after it (the waits for
+        //! earlier workers before the shared particles count in `pass`).
         double sync = 0.0;
         std::int64_t steps = 0;
     };
@@ -210,6 +210,13 @@ class Engine {
     //! shared granules (with shared: those inside them).
     void finish_ready(Worker& w, std::size_t limit, FinishMode mode, bool shared);
     void finish_particles(Worker& w, std::size_t first, std::size_t last, FinishMode mode);
+    //! The first half of step `starts` for particles [first, last): kick (with
+    //! kEndPreviousStep, first the previous step's end), drift, packing, displacement check
+    //! (raising the rebuild flag of that step). Returns the first non-finite position or -1.
+    template <bool kEndPreviousStep>
+    long start_step(Worker& w, std::size_t first, std::size_t last, std::int64_t starts);
+    //! Add the halos of the workers before t to worker t's particles, in worker order.
+    void add_halos(int t);
     //! Contacts of particles [first, last) with one wall (-1: cylinder, 0/1: end walls).
     //! Returns the first particle past that wall (a blow-up), or last.
     std::int64_t wall_contacts(Worker& w, std::size_t first, std::size_t last, int wall,
@@ -256,6 +263,7 @@ class Engine {
         double worst_overlap = 0.0;  // above the limit, / smaller radius
         std::int32_t worst_i = -1, worst_j = -1, outside = -1;
         long bad = -1;  // a particle with a non-finite position
+        bool failed() const { return bad >= 0 || outside >= 0 || worst_i >= 0; }
     };
     struct Worker {
         std::size_t begin = 0, end = 0;
@@ -266,9 +274,9 @@ class Engine {
         std::vector<std::int32_t> halo_slot;    // (N,) entry of particle j, valid if stamped
         std::vector<std::uint32_t> halo_stamp;  // (N,) step stamp of j's entry
         std::uint32_t stamp = 0;
-        Report report[2];                    // by the parity of the step whose pass wrote it
-        Report* now = &report[0];            // the current pass's
-        std::int64_t pass_step = 0;          // the step the current pass ends
+        Report report[2];            // by the parity of the step whose pass wrote it
+        std::int64_t pass_step = 0;  // the step the current pass ends
+        Report& now() { return report[pass_step & 1]; }  // the current pass's
         bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
         double busy[kBusyPhases] = {};       // seconds (worker_busy)
         std::uint64_t ticks[3] = {};         // cycles of one pass in pairs, walls, integration

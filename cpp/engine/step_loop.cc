@@ -216,6 +216,7 @@ void Engine::sort_particles() {
     permute1(state_.species.data());
     permute1(state_.image.data());
     permute1(state_.id.data());
+    pack_rows4(state_.position.data(), state_.radius.data(), 0, n, packed_.data());
 }
 
 void Engine::resize_scratch() {
@@ -325,11 +326,7 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             if (rebuild) {
 #pragma omp single
                 {
-                    if (sort) {
-                        sort_particles();
-                        pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n,
-                                   packed_.data());
-                    }
+                    if (sort) sort_particles();
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
                 }
@@ -371,10 +368,20 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 
 void Engine::kick_drift(int t, std::int64_t step) {
     Worker& w = workers_[t];
-    // Also clears the forces. (A non-finite position shows again after the step's drift.)
-    kick_and_drift<false>(state_, gravity_.data(), dt_, axis_, w.begin, w.end);
-    pack_rows4(state_.position.data(), state_.radius.data(), w.begin, w.end, packed_.data());
-    w.moved_far[step & 1] = verlet_.needs_rebuild(state_.position.data(), w.begin, w.end, axis_);
+    w.moved_far[step & 1] = false;
+    // (A non-finite position shows again after the step's own drift.)
+    start_step<false>(w, w.begin, w.end, step);
+}
+
+template <bool kEndPreviousStep>
+long Engine::start_step(Worker& w, std::size_t first, std::size_t last, std::int64_t starts) {
+    // Also clears the forces.
+    const long bad =
+        kick_and_drift<kEndPreviousStep>(state_, gravity_.data(), dt_, axis_, first, last);
+    pack_rows4(state_.position.data(), state_.radius.data(), first, last, packed_.data());
+    if (verlet_.needs_rebuild(state_.position.data(), first, last, axis_))
+        w.moved_far[starts & 1] = true;
+    return bad;
 }
 
 namespace {
@@ -398,8 +405,7 @@ void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t
     // step must not change what a slower thread still reads for this one (there is one
     // barrier per step, after the passes).
     w.pass_step = step;
-    w.now = &w.report[step & 1];
-    *w.now = Report{};
+    w.now() = Report{};
     if (mode == kEndStepAndStartNext) w.moved_far[(step + 1) & 1] = false;
     if (mode == kForcesOnly) {  // otherwise the kicks and drifts have cleared them
         std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
@@ -427,23 +433,8 @@ void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t
         // The earlier workers' sweeps read the shared particles and fill their halos.
         for (int u = 0; u < t; ++u) wait_for_pairs(u, epoch);
         clock = std::chrono::steady_clock::now();
-        auto lap = ticks_now();
-        double* force = state_.force.data();
-        double* torque = state_.torque.data();
-        // Halo contributions in worker order: deterministic.
-        for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
-            const Worker& o = workers_[u];
-            const double* values = o.halo_values.data();
-            for (std::size_t slot = 0; slot < o.halo.size(); ++slot) {
-                const std::int32_t k = o.halo[slot];
-                if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
-                    continue;
-                for (int d = 0; d < 3; ++d) {
-                    force[3 * k + d] += values[6 * slot + d];
-                    torque[3 * k + d] += values[6 * slot + 3 + d];
-                }
-            }
-        }
+        const auto lap = ticks_now();
+        add_halos(t);
         w.ticks[2] += ticks_now() - lap;
         w.finished = w.begin;
         finish_ready(w, w.end, mode, true);
@@ -463,7 +454,7 @@ void Engine::sweep_rows(Worker& w, std::size_t first_row, std::size_t last_row,
     const auto& offsets = verlet_.offsets();
     ContactBatch& b = w.contacts;
     const auto coincident = [&](std::int32_t i, std::int32_t j) {  // no normal exists
-        note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j, *w.now);
+        note_overlap(std::numeric_limits<double>::infinity(), 1.0, limit, i, j, w.now());
     };
     // Segments of rows with at most `capacity` list pairs, so a segment's contacts always fit
     // the batch and the sweep needs no capacity check (the capacity covers the longest row).
@@ -543,7 +534,26 @@ void Engine::flush_contacts(Worker& w) {
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
         for (std::size_t k = 0; k < count; ++k)
             note_overlap(overlap[k], std::min(radius[bi[k]], radius[bj[k]]), limit, bi[k], bj[k],
-                         *w.now);
+                         w.now());
+    }
+}
+
+void Engine::add_halos(int t) {
+    Worker& w = workers_[t];
+    double* force = state_.force.data();
+    double* torque = state_.torque.data();
+    for (std::size_t u = 0; u < static_cast<std::size_t>(t); ++u) {
+        const Worker& o = workers_[u];
+        const double* values = o.halo_values.data();
+        for (std::size_t slot = 0; slot < o.halo.size(); ++slot) {
+            const std::int32_t k = o.halo[slot];
+            if (k < static_cast<std::int32_t>(w.begin) || k >= static_cast<std::int32_t>(w.end))
+                continue;
+            for (int d = 0; d < 3; ++d) {
+                force[3 * k + d] += values[6 * slot + d];
+                torque[3 * k + d] += values[6 * slot + 3 + d];
+            }
+        }
     }
 }
 
@@ -643,7 +653,7 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
             spring[3 * i] = b.sx[k];
             spring[3 * i + 1] = b.sy[k];
             spring[3 * i + 2] = b.sz[k];
-            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, *w.now);
+            note_overlap(b.overlap[k], radius[i], limit, i, -2 - wall, w.now());
         }
     }
     return outside;
@@ -674,19 +684,17 @@ void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, Fi
             outside =
                 std::min(outside, wall_contacts(w, first, last, side, end_spring_[side].data(),
                                                 spring_set_[1 + side].data()));
-    if (outside < static_cast<std::int64_t>(last) && w.now->outside < 0)
-        w.now->outside = static_cast<std::int32_t>(outside);  // the first found
+    Report& report = w.now();
+    if (outside < static_cast<std::int64_t>(last) && report.outside < 0)
+        report.outside = static_cast<std::int32_t>(outside);  // the first found
     auto now = ticks_now();
     w.ticks[1] += now - lap;
     lap = now;
     const double* g = gravity_.data();
     if (mode == kEndStepAndStartNext) {
-        // Weight, second half kick, then the next step's kick and drift; clears the forces.
-        const long bad = kick_and_drift<true>(state_, g, dt_, axis_, first, last);
-        if (bad >= 0 && w.now->bad < 0) w.now->bad = bad;
-        pack_rows4(state_.position.data(), state_.radius.data(), first, last, packed_.data());
-        if (verlet_.needs_rebuild(state_.position.data(), first, last, axis_))
-            w.moved_far[(w.pass_step + 1) & 1] = true;
+        // Weight, second half kick, then the next step's kick and drift.
+        const long bad = start_step<true>(w, first, last, w.pass_step + 1);
+        if (bad >= 0 && report.bad < 0) report.bad = bad;
     } else if (mode == kEndStep) {
         add_weight_and_half_kick<true>(state_, g, dt_, first, last);
     } else {
@@ -696,10 +704,8 @@ void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, Fi
 }
 
 bool Engine::failed_in(int parity) const {
-    for (const Worker& w : workers_) {
-        const Report& r = w.report[parity];
-        if (r.bad >= 0 || r.outside >= 0 || r.worst_i >= 0) return true;
-    }
+    for (const Worker& w : workers_)
+        if (w.report[parity].failed()) return true;
     return false;
 }
 
