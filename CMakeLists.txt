@@ -43,9 +43,14 @@ if(OpenMP_CXX_FOUND)
 endif()
 # -O3 without -ffast-math and without FMA contraction: results stay IEEE-reproducible (NaN
 # checks, bitwise determinism) and identical whichever instruction set the build targets.
-# -fno-math-errno only lets sqrt be one instruction (errno is never read).
+# -fno-math-errno only lets sqrt be one instruction (errno is never read). -fno-trapping-math
+# lets the compiler evaluate both sides of a select (the contact laws' caps divide on one
+# side): without it, GCC vectorises the contact loops only where AVX-512 masks the division,
+# and on an AVX2 machine they ran scalar, 3x slower. It changes no value, only the FP
+# exception flags, which are never read.
 option(TUMBLER_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
-target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contract=off -fno-math-errno)
+target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contract=off -fno-math-errno
+                                          -fno-trapping-math)
 if(TUMBLER_NATIVE)
   target_compile_options(tumbler_core PUBLIC -march=native)
 endif()

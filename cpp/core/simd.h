@@ -6,8 +6,8 @@
 #include <immintrin.h>
 #endif
 #if defined(__AVX2__)
-#define TUMBLER_AVX2 1  //!< the kick loop (integrate/velocity_verlet.h)
+#define TUMBLER_AVX2 1  //!< the kick loop and the pair sweep (256-bit, shuffles)
 #endif
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-#define TUMBLER_AVX512 1  //!< the pair sweep and the position packing (256-bit, masked ops)
+#define TUMBLER_AVX512 1  //!< the pair sweep's compression and the position packing (masks)
 #endif

@@ -3,9 +3,10 @@
 //! Units: SI (m).
 //!
 //! Reads positions packed as (x, y, z, R) per particle, 32-byte aligned (pack_rows4), so
-//! that one pair costs two vector loads instead of eight scalar ones. With AVX-512VL four pairs
-//! at a time are transposed into x, y, z, reach lanes and the touching ones are compressed into
-//! the batch; elsewhere a scalar loop does the same arithmetic. Both keep the list's pair
+//! that one pair costs two vector loads instead of eight scalar ones. With AVX2, four pairs at a
+//! time are transposed into x, y, z, reach lanes and the touching ones are compressed into the
+//! batch (by AVX-512VL's compress instructions, or by shuffles from a table with AVX2 alone);
+//! elsewhere a scalar loop does the same arithmetic. All paths keep the list's pair
 //! order and compute dx, dy, dz and |r|^2 with the same operations in the same order, so they
 //! give bitwise the same batch.
 #include <cstdint>
@@ -15,6 +16,71 @@
 #include "core/simd.h"
 
 namespace tumbler {
+
+namespace detail {
+#if defined(TUMBLER_AVX2) || defined(TUMBLER_AVX512)
+//! Separations of list pairs p .. p + 3 as x, y, z lanes, and their |r|^2 and (R_i + R_j)^2.
+struct FourPairs {
+    __m256d dx, dy, dz, d2, reach2;
+};
+inline FourPairs four_pairs(const double* xyzr, const std::int32_t* row,
+                            const std::int32_t* partner, std::int32_t p, const Axis& axis) {
+    __m256d v[4];
+    for (int k = 0; k < 4; ++k) {
+        const __m256d a = _mm256_load_pd(xyzr + 4 * row[p + k]);
+        const __m256d c = _mm256_load_pd(xyzr + 4 * partner[p + k]);
+        // (x_i - x_j, y_i - y_j, z_i - z_j, R_i + R_j)
+        v[k] = _mm256_blend_pd(_mm256_sub_pd(a, c), _mm256_add_pd(a, c), 0b1000);
+    }
+    const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
+    const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
+    FourPairs f;
+    f.dx = _mm256_permute2f128_pd(t0, t2, 0x20);
+    f.dy = _mm256_permute2f128_pd(t1, t3, 0x20);
+    f.dz = _mm256_permute2f128_pd(t0, t2, 0x31);
+    const __m256d reach = _mm256_permute2f128_pd(t1, t3, 0x31);
+    if (axis.periodic) {  // Axis::minimum_image, lane by lane (selects: exact)
+        const __m256d length = _mm256_set1_pd(axis.length);
+        const __m256d above = _mm256_cmp_pd(f.dz, _mm256_set1_pd(0.5 * axis.length), _CMP_GE_OQ);
+        const __m256d below = _mm256_cmp_pd(f.dz, _mm256_set1_pd(-0.5 * axis.length), _CMP_LT_OQ);
+        f.dz = _mm256_blendv_pd(f.dz, _mm256_sub_pd(f.dz, length), above);
+        f.dz = _mm256_blendv_pd(f.dz, _mm256_add_pd(f.dz, length), below);
+    }
+    f.d2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(f.dx, f.dx), _mm256_mul_pd(f.dy, f.dy)),
+                         _mm256_mul_pd(f.dz, f.dz));
+    f.reach2 = _mm256_mul_pd(reach, reach);
+    return f;
+}
+#endif
+#if defined(TUMBLER_AVX2) && !defined(TUMBLER_AVX512)
+//! For each 4-bit mask of touching lanes, the shuffles that move those lanes to the front: as
+//! eight 32-bit indices for four doubles, and as sixteen byte indices for four int32.
+struct CompressTable {
+    alignas(32) std::int32_t doubles[16][8];
+    alignas(16) std::uint8_t ints[16][16];
+    CompressTable() {
+        for (int mask = 0; mask < 16; ++mask) {
+            int out = 0;
+            for (int lane = 0; lane < 4; ++lane) {
+                if (!(mask & (1 << lane))) continue;
+                doubles[mask][2 * out] = 2 * lane;
+                doubles[mask][2 * out + 1] = 2 * lane + 1;
+                for (int b = 0; b < 4; ++b) ints[mask][4 * out + b] = std::uint8_t(4 * lane + b);
+                ++out;
+            }
+            for (; out < 4; ++out) {  // the lanes past the touching ones: any value will do
+                doubles[mask][2 * out] = doubles[mask][2 * out + 1] = 0;
+                for (int b = 0; b < 4; ++b) ints[mask][4 * out + b] = 0;
+            }
+        }
+    }
+};
+inline const CompressTable& compress_table() {
+    static const CompressTable table;
+    return table;
+}
+#endif
+}  // namespace detail
 
 //! Append to `b` (from its first entry) the touching pairs among list pairs [first, last):
 //! row[p] = i, partner[p] = j. The batch must have room for last - first contacts plus
@@ -28,55 +94,54 @@ std::size_t find_touching_pairs(const double* xyzr, const std::int32_t* row,
     double *bdx = b.dx.data(), *bdy = b.dy.data(), *bdz = b.dz.data();
     std::size_t count = 0;
     std::int32_t p = first;
-#ifdef TUMBLER_AVX512
-    const __m256d half = _mm256_set1_pd(0.5 * axis.length);
-    const __m256d minus_half = _mm256_set1_pd(-0.5 * axis.length);
-    const __m256d length = _mm256_set1_pd(axis.length);
-    const __m256d zero = _mm256_setzero_pd();
+#if defined(TUMBLER_AVX2) || defined(TUMBLER_AVX512)
     const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
     for (; p + 4 <= last; p += 4) {
-        __m256d v[4];
-        for (int k = 0; k < 4; ++k) {
-            const __m256d a = _mm256_load_pd(xyzr + 4 * row[p + k]);
-            const __m256d c = _mm256_load_pd(xyzr + 4 * partner[p + k]);
-            // (x_i - x_j, y_i - y_j, z_i - z_j, R_i + R_j)
-            v[k] = _mm256_blend_pd(_mm256_sub_pd(a, c), _mm256_add_pd(a, c), 0b1000);
-        }
-        const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
-        const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
-        const __m256d dx = _mm256_permute2f128_pd(t0, t2, 0x20);
-        const __m256d dy = _mm256_permute2f128_pd(t1, t3, 0x20);
-        __m256d dz = _mm256_permute2f128_pd(t0, t2, 0x31);
-        const __m256d reach = _mm256_permute2f128_pd(t1, t3, 0x31);
-        if (axis.periodic) {  // Axis::minimum_image, lane by lane
-            const __mmask8 above = _mm256_cmp_pd_mask(dz, half, _CMP_GE_OQ);
-            const __mmask8 below = _mm256_cmp_pd_mask(dz, minus_half, _CMP_LT_OQ);
-            dz = _mm256_mask_sub_pd(dz, above, dz, length);
-            dz = _mm256_mask_add_pd(dz, below, dz, length);
-        }
-        const __m256d d2 = _mm256_add_pd(
-            _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-        const __mmask8 coincident = _mm256_cmp_pd_mask(d2, zero, _CMP_EQ_OQ);
-        const __mmask8 touching =
-            _mm256_cmp_pd_mask(d2, _mm256_mul_pd(reach, reach), _CMP_LT_OQ) & ~coincident;
+        const detail::FourPairs f = detail::four_pairs(xyzr, row, partner, p, axis);
+        const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + p));
+        const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(partner + p));
+        const __m128i vp = _mm_add_epi32(_mm_set1_epi32(p), lane);
+#ifdef TUMBLER_AVX512
+        const __mmask8 coincident = _mm256_cmp_pd_mask(f.d2, _mm256_setzero_pd(), _CMP_EQ_OQ);
+        const __mmask8 touching = _mm256_cmp_pd_mask(f.d2, f.reach2, _CMP_LT_OQ) & ~coincident;
+#else
+        const int coincident =
+            _mm256_movemask_pd(_mm256_cmp_pd(f.d2, _mm256_setzero_pd(), _CMP_EQ_OQ));
+        const int touching =
+            _mm256_movemask_pd(_mm256_cmp_pd(f.d2, f.reach2, _CMP_LT_OQ)) & ~coincident;
+#endif
         if (coincident) {  // never, in practice
             for (int k = 0; k < 4; ++k)
                 if (coincident & (1 << k)) on_coincident(row[p + k], partner[p + k]);
         }
-        const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + p));
-        const __m128i vj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(partner + p));
-        const __m128i vp = _mm_add_epi32(_mm_set1_epi32(p), lane);
         // Full-width stores at `count`: the lanes past the touching ones are overwritten next.
+#ifdef TUMBLER_AVX512
         _mm_storeu_si128(reinterpret_cast<__m128i*>(bi + count),
                          _mm_maskz_compress_epi32(touching, vi));
         _mm_storeu_si128(reinterpret_cast<__m128i*>(bj + count),
                          _mm_maskz_compress_epi32(touching, vj));
         _mm_storeu_si128(reinterpret_cast<__m128i*>(bp + count),
                          _mm_maskz_compress_epi32(touching, vp));
-        _mm256_storeu_pd(bdx + count, _mm256_maskz_compress_pd(touching, dx));
-        _mm256_storeu_pd(bdy + count, _mm256_maskz_compress_pd(touching, dy));
-        _mm256_storeu_pd(bdz + count, _mm256_maskz_compress_pd(touching, dz));
-        count += static_cast<std::size_t>(__builtin_popcount(touching));
+        _mm256_storeu_pd(bdx + count, _mm256_maskz_compress_pd(touching, f.dx));
+        _mm256_storeu_pd(bdy + count, _mm256_maskz_compress_pd(touching, f.dy));
+        _mm256_storeu_pd(bdz + count, _mm256_maskz_compress_pd(touching, f.dz));
+#else
+        const detail::CompressTable& table = detail::compress_table();
+        const __m128i ints = _mm_load_si128(reinterpret_cast<const __m128i*>(table.ints[touching]));
+        const __m256i doubles =
+            _mm256_load_si256(reinterpret_cast<const __m256i*>(table.doubles[touching]));
+        const auto compress_pd = [&](__m256d x) {
+            return _mm256_castsi256_pd(
+                _mm256_permutevar8x32_epi32(_mm256_castpd_si256(x), doubles));
+        };
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(bi + count), _mm_shuffle_epi8(vi, ints));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(bj + count), _mm_shuffle_epi8(vj, ints));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(bp + count), _mm_shuffle_epi8(vp, ints));
+        _mm256_storeu_pd(bdx + count, compress_pd(f.dx));
+        _mm256_storeu_pd(bdy + count, compress_pd(f.dy));
+        _mm256_storeu_pd(bdz + count, compress_pd(f.dz));
+#endif
+        count += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(touching)));
     }
 #endif
     for (; p < last; ++p) {
