@@ -175,6 +175,18 @@ def test_particle_leaving_drum_is_reported(make_sim):
         sim.run(0.01)
 
 
+@pytest.mark.parametrize("speed", [1e13, 1e18])
+def test_particles_flung_far_in_one_step_are_reported_not_a_crash(make_sim, speed):
+    # After one drift their centres are 1e7 m and more away: the neighbour rebuild that comes
+    # first bins them into cells, and an index past INT_MAX once crashed the process.
+    rng = np.random.default_rng(1)
+    sim = make_sim()
+    x = np.stack([np.linspace(-0.02, 0.02, 10), np.zeros(10), np.zeros(10)], axis=1)
+    sim.add_particles(x, np.full(10, 1e-3), velocities=rng.normal(size=(10, 3)) * speed)
+    with pytest.raises(tumbler.SimulationError, match=r"step 1 .*left the drum"):
+        sim.step(5)
+
+
 def test_dt_fraction(make_sim):
     sim = make_sim(dt_fraction=0.01)
     sim.add_particles([[0, 0, 0]], [1e-3])

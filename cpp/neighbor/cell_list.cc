@@ -8,9 +8,10 @@ namespace tumbler {
 namespace {
 int clamp_index(double u, int n) {
     // Particles that left the box (a blow-up, reported by the engine) go to the edge cells.
+    // Compared before the conversion: a double past INT_MAX has no int (undefined behaviour).
     if (!(u >= 0.0)) return 0;
-    const int k = static_cast<int>(u);
-    return k >= n ? n - 1 : k;
+    if (!(u < static_cast<double>(n))) return n - 1;
+    return static_cast<int>(u);
 }
 }  // namespace
 
