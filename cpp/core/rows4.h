@@ -13,7 +13,7 @@ namespace tumbler {
 inline void pack_rows4(const double* v, const double* fourth, std::size_t begin, std::size_t end,
                        double* rows4) {
     if (begin >= end) return;
-#ifdef TUMBLER_AVX512
+#ifdef TUMBLER_AVX2
     // One load per row (as a loop over lanes, GCC gathers and scatters); its fourth lane, the
     // next row's first value, is replaced. The last row's load is masked, so as not to read
     // past the array.
@@ -21,7 +21,8 @@ inline void pack_rows4(const double* v, const double* fourth, std::size_t begin,
         _mm256_store_pd(rows4 + 4 * i, _mm256_blend_pd(_mm256_loadu_pd(v + 3 * i),
                                                        _mm256_broadcast_sd(fourth + i), 0b1000));
     const std::size_t k = end - 1;
-    _mm256_store_pd(rows4 + 4 * k, _mm256_blend_pd(_mm256_maskz_loadu_pd(0b0111, v + 3 * k),
+    const __m256i first_three = _mm256_setr_epi64x(-1, -1, -1, 0);
+    _mm256_store_pd(rows4 + 4 * k, _mm256_blend_pd(_mm256_maskload_pd(v + 3 * k, first_three),
                                                    _mm256_broadcast_sd(fourth + k), 0b1000));
 #else
     for (std::size_t i = begin; i < end; ++i) {

@@ -6,8 +6,8 @@
 #include <immintrin.h>
 #endif
 #if defined(__AVX2__)
-#define TUMBLER_AVX2 1  //!< the kick loop and the pair sweep (256-bit, shuffles)
+#define TUMBLER_AVX2 1  //!< the kick loop, the pair sweep and the position packing
 #endif
 #if defined(__AVX512F__) && defined(__AVX512VL__)
-#define TUMBLER_AVX512 1  //!< the pair sweep's compression and the position packing (masks)
+#define TUMBLER_AVX512 1  //!< the pair sweep's compression (compress instructions)
 #endif
