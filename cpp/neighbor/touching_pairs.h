@@ -25,6 +25,9 @@ struct FourPairs {
 };
 inline FourPairs four_pairs(const double* xyzr, const std::int32_t* row,
                             const std::int32_t* partner, std::int32_t p, const Axis& axis) {
+    FourPairs f;
+    __m256d reach;
+#ifdef TUMBLER_AVX512
     __m256d v[4];
     for (int k = 0; k < 4; ++k) {
         const __m256d a = _mm256_load_pd(xyzr + 4 * row[p + k]);
@@ -34,11 +37,31 @@ inline FourPairs four_pairs(const double* xyzr, const std::int32_t* row,
     }
     const __m256d t0 = _mm256_unpacklo_pd(v[0], v[1]), t1 = _mm256_unpackhi_pd(v[0], v[1]);
     const __m256d t2 = _mm256_unpacklo_pd(v[2], v[3]), t3 = _mm256_unpackhi_pd(v[2], v[3]);
-    FourPairs f;
     f.dx = _mm256_permute2f128_pd(t0, t2, 0x20);
     f.dy = _mm256_permute2f128_pd(t1, t3, 0x20);
     f.dz = _mm256_permute2f128_pd(t0, t2, 0x31);
-    const __m256d reach = _mm256_permute2f128_pd(t1, t3, 0x31);
+    reach = _mm256_permute2f128_pd(t1, t3, 0x31);
+#else
+    // Pairs k and k + 2 share a register, as (x, y) halves and as (z, R) halves; in-lane
+    // unpacks then give the x, y, z, reach lanes in pair order. No lane-crossing permute:
+    // those are slow where 256-bit operations are split in two (Zen 1).
+    const auto halves = [&](const std::int32_t* index, int k, int offset) {
+        return _mm256_insertf128_pd(
+            _mm256_castpd128_pd256(_mm_load_pd(xyzr + 4 * index[p + k] + offset)),
+            _mm_load_pd(xyzr + 4 * index[p + k + 2] + offset), 1);
+    };
+    __m256d xy[2], zr[2];
+    for (int k = 0; k < 2; ++k) {
+        xy[k] = _mm256_sub_pd(halves(row, k, 0), halves(partner, k, 0));
+        const __m256d a = halves(row, k, 2), c = halves(partner, k, 2);
+        // (z_i - z_j, R_i + R_j) for both pairs
+        zr[k] = _mm256_blend_pd(_mm256_sub_pd(a, c), _mm256_add_pd(a, c), 0b1010);
+    }
+    f.dx = _mm256_unpacklo_pd(xy[0], xy[1]);
+    f.dy = _mm256_unpackhi_pd(xy[0], xy[1]);
+    f.dz = _mm256_unpacklo_pd(zr[0], zr[1]);
+    reach = _mm256_unpackhi_pd(zr[0], zr[1]);
+#endif
     if (axis.periodic) {  // Axis::minimum_image, lane by lane (selects: exact)
         const __m256d length = _mm256_set1_pd(axis.length);
         const __m256d above = _mm256_cmp_pd(f.dz, _mm256_set1_pd(0.5 * axis.length), _CMP_GE_OQ);
