@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 
@@ -613,16 +614,25 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
             }
         }
         outside = std::min(outside, past);
+        // The touching ones' indices, and a spring is forgotten when its contact ends: eight
+        // particles (flags of 0 or 1) at a time, since most groups of the bed's interior have
+        // neither contact nor spring.
         std::size_t count = 0;
-        for (std::size_t k = 0; k < m; ++k) {  // branch-free compaction, as in the pair sweep
-            b.index[count] = static_cast<std::int32_t>(first + k);
-            count += touching[k];
-        }
-        // A spring is forgotten when its contact ends.
-        for (std::size_t k = 0; k < m; ++k) {
-            const std::size_t i = first + k;
-            if (spring_set[i] && !touching[k]) std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
-            spring_set[i] = touching[k];
+        for (std::size_t group = 0; group < m; group += 8) {
+            const std::size_t size = std::min<std::size_t>(8, m - group);
+            std::uint64_t now = 0, before = 0;
+            std::memcpy(&now, touching + group, size);
+            std::memcpy(&before, spring_set + first + group, size);
+            if (now != 0)
+                for (std::size_t k = group; k < group + size; ++k) {  // branch-free compaction
+                    b.index[count] = static_cast<std::int32_t>(first + k);
+                    count += touching[k];
+                }
+            for (std::uint64_t ended = before & ~now; ended != 0; ended &= ended - 1) {
+                const std::size_t i = first + group + __builtin_ctzll(ended) / 8;
+                std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
+            }
+            std::memcpy(spring_set + first + group, touching + group, size);
         }
         // 2. Kinematics and the law over the touching ones (vectorised).
         if (wall < 0)
