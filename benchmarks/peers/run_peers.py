@@ -1,7 +1,7 @@
 """tumbler against LIGGGHTS and LAMMPS on the paper's drum, on this machine, in one go.
 
 1. Installs the peers if missing (Debian packages ``liggghts`` and ``lammps``; needs root).
-2. Throughput: the same settled, rotating bed (the cached soft bed of benchmarks/drum_beds.py,
+2. Throughput: the same settled, rotating bed (the cached stiff bed of benchmarks/drum_beds.py,
    written as a LAMMPS data file) in the three codes at k_n = 6e4 N/m, dt = 1e-6 s, 15 rpm:
    ``--warmup`` untimed steps, then ``--repeats`` x ``--steps`` timed steps; median
    particle-steps per second with 1 core (1 thread / 1 MPI rank) and 2 cores (2 threads /
