@@ -18,7 +18,7 @@
 namespace tumbler {
 
 namespace detail {
-#if defined(TUMBLER_AVX2) || defined(TUMBLER_AVX512)
+#ifdef TUMBLER_AVX2
 //! Separations of list pairs p .. p + 3 as x, y, z lanes, and their |r|^2 and (R_i + R_j)^2.
 struct FourPairs {
     __m256d dx, dy, dz, d2, reach2;
@@ -117,8 +117,11 @@ std::size_t find_touching_pairs(const double* xyzr, const std::int32_t* row,
     double *bdx = b.dx.data(), *bdy = b.dy.data(), *bdz = b.dz.data();
     std::size_t count = 0;
     std::int32_t p = first;
-#if defined(TUMBLER_AVX2) || defined(TUMBLER_AVX512)
+#ifdef TUMBLER_AVX2
     const __m128i lane = _mm_setr_epi32(0, 1, 2, 3);
+#ifndef TUMBLER_AVX512
+    const detail::CompressTable& table = detail::compress_table();  // (once, not per pair)
+#endif
     for (; p + 4 <= last; p += 4) {
         const detail::FourPairs f = detail::four_pairs(xyzr, row, partner, p, axis);
         const __m128i vi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + p));
@@ -149,7 +152,6 @@ std::size_t find_touching_pairs(const double* xyzr, const std::int32_t* row,
         _mm256_storeu_pd(bdy + count, _mm256_maskz_compress_pd(touching, f.dy));
         _mm256_storeu_pd(bdz + count, _mm256_maskz_compress_pd(touching, f.dz));
 #else
-        const detail::CompressTable& table = detail::compress_table();
         const __m128i ints = _mm_load_si128(reinterpret_cast<const __m128i*>(table.ints[touching]));
         const __m256i doubles =
             _mm256_load_si256(reinterpret_cast<const __m256i*>(table.doubles[touching]));
