@@ -11,16 +11,17 @@
 #include "contact/normal_force.h"
 #include "contact/rolling_resistance.h"
 #include "contact/tangential_force.h"
+#include "core/shared_array.h"
 
 namespace tumbler {
 
 struct ContactBatch {
     // Inputs, one entry per touching pair (i < j), filled by the list sweep.
-    std::vector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
-    std::vector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
+    AlignedVector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
+    AlignedVector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
     // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m],
     // overlap [m] (for the blow-up watch).
-    std::vector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, overlap;
+    AlignedVector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, overlap;
     std::size_t count = 0;
     //! Entries past the capacity: the vectorised sweep (find_touching_pairs) stores four
     //! lanes at a time.

@@ -10,19 +10,20 @@
 #include "contact/normal_force.h"
 #include "contact/rolling_resistance.h"
 #include "contact/tangential_force.h"
+#include "core/shared_array.h"
 
 namespace tumbler {
 
 struct WallContactBatch {
-    std::vector<std::int32_t> index;  //!< the touching particle
+    AlignedVector<std::int32_t> index;  //!< the touching particle
     // Kinematics, written by the wall: unit normal from the wall to the particle, overlap [m],
     // velocity of the particle's surface relative to the wall at the contact [m/s], angular
     // velocity relative to the wall's [rad/s].
-    std::vector<double> nx, ny, nz, overlap, vx, vy, vz, wx, wy, wz;
+    AlignedVector<double> nx, ny, nz, overlap, vx, vy, vz, wx, wy, wz;
     // The contact's static-friction spring [m] (in and out), the particle's normal damping
     // [kg/s] and stopping rate I / dt [N m s] (in), the force [N] and torque [N m] (out).
-    std::vector<double> sx, sy, sz, gamma_n, stop_rate, fx, fy, fz, tx, ty, tz;
-    std::vector<std::uint8_t> touching;  //!< per particle of the block being checked
+    AlignedVector<double> sx, sy, sz, gamma_n, stop_rate, fx, fy, fz, tx, ty, tz;
+    AlignedVector<std::uint8_t> touching;  //!< per particle of the block being checked
     //! Particles per batch: a block of particles is checked against the wall at once.
     static constexpr std::size_t kCapacity = 1024;
 

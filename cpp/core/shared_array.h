@@ -30,9 +30,8 @@ inline void* allocate_bytes(std::size_t bytes) {
     const std::size_t alignment = alignment_for(bytes);
     void* p = ::operator new(bytes, std::align_val_t{alignment});
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
-    if (alignment == kHugePage)
-        madvise(p, bytes,
-                MADV_HUGEPAGE);  // a hint: failure is harmless  // a hint: failure is harmless
+    // A hint: failure is harmless.
+    if (alignment == kHugePage) madvise(p, bytes, MADV_HUGEPAGE);
 #endif
     return p;
 }

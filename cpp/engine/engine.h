@@ -265,7 +265,9 @@ class Engine {
         long bad = -1;  // a particle with a non-finite position
         bool failed() const { return bad >= 0 || outside >= 0 || worst_i >= 0; }
     };
-    struct Worker {
+    // Cache-line aligned, like Epoch below and the batches' buffers: what one core writes
+    // every batch never shares a line with what another core reads or writes.
+    struct alignas(64) Worker {
         std::size_t begin = 0, end = 0;
         // The halo is dense, so that its owner merges it by streaming through memory: entry s
         // is particle halo[s], whose force and torque sums are halo_values[6 s .. 6 s + 6).
@@ -293,7 +295,10 @@ class Engine {
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
     //! Per worker: the epoch (a step number that never repeats) of its last finished pair
     //! sweep, published for the later workers (force_pass).
-    std::unique_ptr<std::atomic<std::int64_t>[]> pairs_done_;
+    struct alignas(64) Epoch {
+        std::atomic<std::int64_t> value{-1};
+    };
+    std::unique_ptr<Epoch[]> pairs_done_;
     std::size_t pairs_done_count_ = 0;
     std::int64_t next_epoch_ = 0;
     PhaseTimes phase_times_;

@@ -228,8 +228,8 @@ void Engine::resize_scratch() {
     workers = std::max<std::size_t>(1, std::min(workers, std::max<std::size_t>(1, state_.n)));
     workers_.resize(workers);
     if (pairs_done_count_ != workers) {  // never during a run: the worker count is fixed then
-        pairs_done_ = std::make_unique<std::atomic<std::int64_t>[]>(workers);
-        for (std::size_t t = 0; t < workers; ++t) pairs_done_[t].store(-1);
+        pairs_done_ = std::make_unique<Epoch[]>(workers);
+        for (std::size_t t = 0; t < workers; ++t) pairs_done_[t].value.store(-1);
         pairs_done_count_ = workers;
     }
     for (std::size_t t = 0; t + 1 < workers; ++t) {  // the last worker never has a halo
@@ -416,7 +416,7 @@ void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t
     bool published = false;
     const auto publish = [&] {
         if (published) return;
-        pairs_done_[t].store(epoch, std::memory_order_release);
+        pairs_done_[t].value.store(epoch, std::memory_order_release);
         published = true;
     };
     // The rows that fill the next worker's halo first, then the rest in increasing order.
@@ -559,7 +559,7 @@ void Engine::add_halos(int t) {
 }
 
 void Engine::wait_for_pairs(int u, std::int64_t epoch) const {
-    while (pairs_done_[u].load(std::memory_order_acquire) < epoch) {
+    while (pairs_done_[u].value.load(std::memory_order_acquire) < epoch) {
 #if defined(__x86_64__) || defined(__i386__)
         __builtin_ia32_pause();
 #endif
