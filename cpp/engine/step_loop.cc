@@ -10,6 +10,10 @@
 #include <limits>
 #include <type_traits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/rows4.h"
 #include "engine/engine.h"
 #include "integrate/velocity_verlet.h"
@@ -40,6 +44,31 @@ struct Team {
 #endif
     }
 };
+
+//! dst[0..3) += (x[k], y[k], z[k]), or -= with Subtract: the scatter's read-modify-write of
+//! one 3-vector. With SSE2 as one 16-byte and one 8-byte access instead of three 8-byte ones:
+//! the scatter is bound by its stores. The same additions, so the same results.
+template <bool Subtract>
+inline void accumulate3(double* dst, const double* x, const double* y, const double* z,
+                        std::size_t k) {
+#if defined(__SSE2__)
+    const __m128d xy = _mm_loadh_pd(_mm_load_sd(x + k), y + k);
+    const __m128d zz = _mm_load_sd(z + k);
+    const __m128d old_xy = _mm_loadu_pd(dst), old_z = _mm_load_sd(dst + 2);
+    if constexpr (Subtract) {
+        _mm_storeu_pd(dst, _mm_sub_pd(old_xy, xy));
+        _mm_store_sd(dst + 2, _mm_sub_sd(old_z, zz));
+    } else {
+        _mm_storeu_pd(dst, _mm_add_pd(old_xy, xy));
+        _mm_store_sd(dst + 2, _mm_add_sd(old_z, zz));
+    }
+#else
+    const double sign = Subtract ? -1.0 : 1.0;
+    dst[0] += sign * x[k];
+    dst[1] += sign * y[k];
+    dst[2] += sign * z[k];
+#endif
+}
 
 template <class Report>
 void note_overlap(double overlap, double r_small, double limit, std::int32_t i, std::int32_t j,
@@ -507,12 +536,8 @@ void Engine::flush_contacts(Worker& w) {
     const std::uint32_t stamp = w.stamp;
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = bi[k], j = bj[k];
-        force[3 * i] += fx[k];
-        force[3 * i + 1] += fy[k];
-        force[3 * i + 2] += fz[k];
-        torque[3 * i] += tix[k];
-        torque[3 * i + 1] += tiy[k];
-        torque[3 * i + 2] += tiz[k];
+        accumulate3<false>(force + 3 * i, fx, fy, fz, k);
+        accumulate3<false>(torque + 3 * i, tix, tiy, tiz, k);
         double* fj = force + 3 * j;
         double* tj = torque + 3 * j;
         if (j >= own_end) {  // another worker's particle: into the halo
@@ -525,12 +550,8 @@ void Engine::flush_contacts(Worker& w) {
             fj = halo_values + 6 * halo_slot[j];
             tj = fj + 3;
         }
-        fj[0] -= fx[k];
-        fj[1] -= fy[k];
-        fj[2] -= fz[k];
-        tj[0] += tjx[k];
-        tj[1] += tjy[k];
-        tj[2] += tjz[k];
+        accumulate3<true>(fj, fx, fy, fz, k);
+        accumulate3<false>(tj, tjx, tjy, tjz, k);
     }
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
         for (std::size_t k = 0; k < count; ++k)
@@ -654,12 +675,8 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
         // 3. Back into the particles' forces, torques and springs.
         for (std::size_t k = 0; k < count; ++k) {
             const std::int32_t i = b.index[k];
-            force[3 * i] += b.fx[k];
-            force[3 * i + 1] += b.fy[k];
-            force[3 * i + 2] += b.fz[k];
-            torque[3 * i] += b.tx[k];
-            torque[3 * i + 1] += b.ty[k];
-            torque[3 * i + 2] += b.tz[k];
+            accumulate3<false>(force + 3 * i, b.fx.data(), b.fy.data(), b.fz.data(), k);
+            accumulate3<false>(torque + 3 * i, b.tx.data(), b.ty.data(), b.tz.data(), k);
             spring[3 * i] = b.sx[k];
             spring[3 * i + 1] = b.sy[k];
             spring[3 * i + 2] = b.sz[k];
