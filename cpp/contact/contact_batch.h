@@ -19,9 +19,8 @@ struct ContactBatch {
     // Inputs, one entry per touching pair (i < j), filled by the list sweep.
     AlignedVector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
     AlignedVector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
-    // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m],
-    // overlap [m] (for the blow-up watch).
-    AlignedVector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, overlap;
+    // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m].
+    AlignedVector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
     std::size_t count = 0;
     //! Entries past the capacity: the vectorised sweep (find_touching_pairs) stores four
     //! lanes at a time.
@@ -38,10 +37,16 @@ struct ContactBatch {
         n = (n < kCapacity ? kCapacity : n) + kSlack;
         if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
-        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz, &overlap})
+        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz})
             a->resize(n);
     }
 };
+
+//! |r_i - r_j| [m]. The law and the blow-up report (which recomputes the overlap rather than
+//! have the law store it for every contact) share it, so they agree to the last bit.
+inline double centre_distance(double dx, double dy, double dz) {
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
 
 //! Per-pair coefficients, indexed by Verlet pair.
 struct PairTables {
@@ -64,18 +69,16 @@ inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, con
     double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
     double *tix = b.tix.data(), *tiy = b.tiy.data(), *tiz = b.tiz.data();
     double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
-    double* overlap_out = b.overlap.data();
     const double inv_dt = 1.0 / dt;
     double worst_excess = 0.0;
 #pragma omp simd reduction(max : worst_excess)
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = bi[k], j = bj[k], p = bp[k];
         const double ri = radius[i], rj = radius[j];
-        const double dist = std::sqrt(dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k]);
+        const double dist = centre_distance(dx[k], dy[k], dz[k]);
         const double inv = 1.0 / dist;
         const double nx = dx[k] * inv, ny = dy[k] * inv, nz = dz[k] * inv;
         const double overlap = ri + rj - dist;
-        overlap_out[k] = overlap;
         const double excess = overlap - overlap_limit * std::min(ri, rj);
         worst_excess = excess > worst_excess ? excess : worst_excess;
         // Velocity of i's surface relative to j's at the contact: v_i - v_j - (R_i w_i + R_j w_j) x

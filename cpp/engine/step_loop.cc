@@ -529,7 +529,6 @@ void Engine::flush_contacts(Worker& w) {
     const double *fx = b.fx.data(), *fy = b.fy.data(), *fz = b.fz.data();
     const double *tix = b.tix.data(), *tiy = b.tiy.data(), *tiz = b.tiz.data();
     const double *tjx = b.tjx.data(), *tjy = b.tjy.data(), *tjz = b.tjz.data();
-    const double* overlap = b.overlap.data();
     double* halo_values = w.halo_values.data();
     std::int32_t* halo_slot = w.halo_slot.data();
     std::uint32_t* halo_stamp = w.halo_stamp.data();
@@ -554,9 +553,11 @@ void Engine::flush_contacts(Worker& w) {
         accumulate3<false>(tj, tjx, tjy, tjz, k);
     }
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
-        for (std::size_t k = 0; k < count; ++k)
-            note_overlap(overlap[k], std::min(radius[bi[k]], radius[bj[k]]), limit, bi[k], bj[k],
-                         w.now());
+        for (std::size_t k = 0; k < count; ++k) {
+            const double ri = radius[bi[k]], rj = radius[bj[k]];
+            const double overlap = ri + rj - centre_distance(b.dx[k], b.dy[k], b.dz[k]);
+            note_overlap(overlap, std::min(ri, rj), limit, bi[k], bj[k], w.now());
+        }
     }
 }
 
