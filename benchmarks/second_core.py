@@ -71,7 +71,7 @@ int main() {
 }
 """
 
-RATE = re.compile(r"median ([0-9.e+]+) p-steps/s")
+RATE = re.compile(r"N = (\d+),.* median ([0-9.e+]+) p-steps/s")
 BUSY = re.compile(r"worker (\d) busy \[us/step\]: first_kick ([0-9.]+), pairs ([0-9.]+), "
                   r"walls ([0-9.]+), integration ([0-9.]+)")  # fmt: skip
 
@@ -95,13 +95,14 @@ def quick_rate(threads: int, steps: int, repeats: int, env: dict[str, str]) -> s
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True)
 
 
-def parse(out: str) -> tuple[float, list[float]]:
-    """Median rate [p-steps/s] and each worker's busy time [us/step]."""
+def finish(proc: subprocess.Popen) -> tuple[int, float, list[float]]:
+    """Particles, median rate [p-steps/s] and each worker's busy time [us/step] of a run."""
+    out, _ = proc.communicate()
     match = RATE.search(out)
-    if match is None:
-        raise RuntimeError(f"quick_rate.py printed no rate:\n{out}")
+    if proc.returncode != 0 or match is None:
+        raise RuntimeError(f"quick_rate.py failed ({proc.returncode}):\n{out}")
     busy = [sum(float(x) for x in m.groups()[1:]) for m in BUSY.finditer(out)]
-    return float(match.group(1)), busy
+    return int(match.group(1)), float(match.group(2)), busy
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,22 +113,14 @@ def main(argv: list[str] | None = None) -> int:
     env = dict(os.environ)
     one_core = dict(env, OMP_THREAD_LIMIT="1")
 
-    def run(threads: int, case_env: dict[str, str]) -> tuple[float, list[float]]:
-        proc = quick_rate(threads, a.steps, a.repeats, case_env)
-        out, _ = proc.communicate()
-        if proc.returncode != 0:
-            raise RuntimeError(f"quick_rate.py failed ({proc.returncode})")
-        return parse(out)
-
-    # Make sure the cached bed exists before two processes race to prepare it.
-    ref_rate, ref_busy = run(1, env)
-    split_rate, split_busy = run(2, one_core)
-    team_rate, team_busy = run(2, env)
+    # One case at a time first: the cached bed exists before two processes race to prepare it.
+    n, ref_rate, ref_busy = finish(quick_rate(1, a.steps, a.repeats, env))
+    _, split_rate, split_busy = finish(quick_rate(2, a.steps, a.repeats, one_core))
+    _, team_rate, team_busy = finish(quick_rate(2, a.steps, a.repeats, env))
     both = [quick_rate(1, a.steps, a.repeats, env) for _ in range(2)]
-    pair_rates = [parse(proc.communicate()[0])[0] for proc in both]
+    pair_rates = [finish(proc)[1] for proc in both]
 
-    n = 4466
-    print("4.4k drum, median p-steps/s and busy time per worker [us/step]:")
+    print(f"{n} particles, median p-steps/s and busy time per worker [us/step]:")
     print(f"  1 worker on 1 core:            {ref_rate:.3e}   busy {ref_busy[0]:.1f}")
     print(f"  2 workers on 1 core:           {split_rate:.3e}   busy "
           + " + ".join(f"{b:.1f}" for b in split_busy) + f" = {sum(split_busy):.1f}")  # fmt: skip

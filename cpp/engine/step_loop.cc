@@ -63,10 +63,15 @@ inline void accumulate3(double* dst, const double* x, const double* y, const dou
         _mm_store_sd(dst + 2, _mm_add_sd(old_z, zz));
     }
 #else
-    const double sign = Subtract ? -1.0 : 1.0;
-    dst[0] += sign * x[k];
-    dst[1] += sign * y[k];
-    dst[2] += sign * z[k];
+    if constexpr (Subtract) {
+        dst[0] -= x[k];
+        dst[1] -= y[k];
+        dst[2] -= z[k];
+    } else {
+        dst[0] += x[k];
+        dst[1] += y[k];
+        dst[2] += z[k];
+    }
 #endif
 }
 
