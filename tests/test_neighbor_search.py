@@ -24,6 +24,17 @@ def random_bed(rng, n: int, radius: float, length: float, r_min: float, r_max: f
     return np.c_[rho * np.cos(phi), rho * np.sin(phi), z], radii
 
 
+def separated_bed(rng) -> tuple[np.ndarray, np.ndarray]:
+    """About 300 beads in a drum of radius 15 mm and length 12 mm, none touching another (one
+    of each touching pair of a random bed is dropped)."""
+    x, r = random_bed(rng, 400, 0.015, 0.012, 0.5e-3, 1.0e-3)
+    keep = np.ones(len(r), bool)
+    for a, b in sorted(brute_force_pairs(x, r, 0.012, 0.0)):
+        if keep[a]:
+            keep[b] = False
+    return x[keep], r[keep]
+
+
 @pytest.mark.parametrize(
     "n, length, r_min, r_max",
     [
@@ -61,18 +72,45 @@ def test_pairs_stay_complete_while_particles_move(rng):
     params = tumbler.ContactParams.paper()
     params.k_n = 600.0
     sim = tumbler.Simulation(tumbler.Drum(0.03, 0.012), contact=params, gravity=(0, -9.81, 0))
-    x, r = random_bed(rng, 400, 0.015, 0.012, 0.5e-3, 1.0e-3)
-    keep = np.ones(len(r), bool)
-    for a, b in sorted(brute_force_pairs(x, r, 0.012, 0.0)):
-        if keep[a]:
-            keep[b] = False  # drop one of each touching pair
-    sim.add_particles(x[keep], r[keep], velocities=rng.normal(0, 0.2, (keep.sum(), 3)))
+    x, r = separated_bed(rng)
+    sim.add_particles(x, r, velocities=rng.normal(0, 0.2, (len(r), 3)))
     builds = sim._engine.neighbor_builds
     for _ in range(5):
         sim.step(400)
         touching = {tuple(p) for p in sim.contact_pairs().tolist()}
         assert touching == brute_force_pairs(sim.positions, sim.radii, 0.012, 0.0)
     assert sim._engine.neighbor_builds > builds  # the list was rebuilt on the way
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_list_is_rebuilt_exactly_when_a_particle_has_moved_half_the_skin(rng, threads):
+    """The engine skips the exact displacement check while a bound (each step's fastest speed
+    x dt, summed since the build) proves that no particle has moved half the skin. The list
+    must still be rebuilt at the first step where one has, and never at another step."""
+    params = tumbler.ContactParams.paper()
+    params.k_n = 600.0
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.03, 0.012), contact=params, gravity=(0, -9.81, 0), threads=threads,
+        sort_every=0, adaptive_threads=False, skin=0.3e-3, max_overlap_fraction=0.5,
+    )  # fmt: skip
+    x, r = separated_bed(rng)
+    v = rng.normal(0, 0.2, (len(r), 3))
+    v[::97] *= 3.0  # a few fast particles: the fastest one changes as they collide
+    sim.add_particles(x, r, velocities=v)
+    sim.neighbor_pairs()  # builds the list at the initial positions
+    at_build = sim.unwrapped_positions.copy()
+    builds = sim._engine.neighbor_builds
+    rebuilds = 0
+    for _ in range(400):
+        sim.step(1)
+        moved = np.linalg.norm(sim.unwrapped_positions - at_build, axis=1).max()
+        rebuilt = sim._engine.neighbor_builds > builds
+        assert rebuilt == (moved > sim.skin / 2), (sim.step_count, moved / sim.skin)
+        if rebuilt:
+            at_build = sim.unwrapped_positions.copy()
+            builds = sim._engine.neighbor_builds
+            rebuilds += 1
+    assert rebuilds >= 8
 
 
 def test_one_particle_with_thousands_of_partners():
@@ -112,12 +150,8 @@ def test_list_built_by_threads_equals_brute_force(rng, threads):
         tumbler.Drum(0.03, 0.012), contact=params, gravity=(0, -9.81, 0), threads=threads,
         sort_every=50, adaptive_threads=False, skin=0.8e-3,  # a generous skin: many pairs
     )  # fmt: skip
-    x, r = random_bed(rng, 400, 0.015, 0.012, 0.5e-3, 1.0e-3)
-    keep = np.ones(len(r), bool)
-    for a, b in sorted(brute_force_pairs(x, r, 0.012, 0.0)):
-        if keep[a]:
-            keep[b] = False
-    sim.add_particles(x[keep], r[keep], velocities=rng.normal(0, 0.2, (keep.sum(), 3)))
+    x, r = separated_bed(rng)
+    sim.add_particles(x, r, velocities=rng.normal(0, 0.2, (len(r), 3)))
     sim.step(201)  # the last step is step 200: sort and build
     in_use = {tuple(p) for p in sim._engine.list_pairs().tolist()}
     assert in_use == brute_force_pairs(sim.positions, sim.radii, 0.012, sim.skin)

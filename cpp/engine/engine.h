@@ -215,6 +215,11 @@ class Engine {
     //! (raising the rebuild flag of that step). Returns the first non-finite position or -1.
     template <bool kEndPreviousStep>
     long start_step(Worker& w, std::size_t first, std::size_t last, std::int64_t starts);
+    //! False when no particle of worker w can have moved skin / 2 since the list was built,
+    //! from the fastest particle of each drift since then (fastest2: of the particles up to
+    //! `last` in the drift of step `starts`). The exact check reads every particle's position
+    //! at the build; with this bound it runs only in the last steps before a rebuild.
+    bool may_have_moved_far(Worker& w, std::size_t last, std::int64_t starts, double fastest2);
     //! Add the halos of the workers before t to worker t's particles, in worker order.
     void add_halos(int t);
     //! Contacts of particles [first, last) with one wall (-1: cylinder, 0/1: end walls).
@@ -267,6 +272,13 @@ class Engine {
     };
     // Cache-line aligned, like Epoch below and the batches' buffers: what one core writes
     // every batch never shares a line with what another core reads or writes.
+    //! A bound on how far a worker's particles moved since the list build `build`: the sum
+    //! of the fastest speed x dt over the completed drifts, and the fastest |v|^2 so far of
+    //! the drift of step `step` [m, m^2/s^2].
+    struct DriftBound {
+        std::int64_t build = -1, step = 0;
+        double past = 0.0, fastest2 = 0.0;
+    };
     struct alignas(64) Worker {
         std::size_t begin = 0, end = 0;
         // The halo is dense, so that its owner merges it by streaming through memory: entry s
@@ -280,6 +292,7 @@ class Engine {
         std::int64_t pass_step = 0;  // the step the current pass ends
         Report& now() { return report[pass_step & 1]; }  // the current pass's
         bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
+        DriftBound drift;                    // since the last list build
         double busy[kBusyPhases] = {};       // seconds (worker_busy)
         std::uint64_t ticks[3] = {};         // cycles of one pass in pairs, walls, integration
         // The pass plan (plan_passes): rows [tail_first, end) read other workers' particles

@@ -411,12 +411,31 @@ void Engine::kick_drift(int t, std::int64_t step) {
 template <bool kEndPreviousStep>
 long Engine::start_step(Worker& w, std::size_t first, std::size_t last, std::int64_t starts) {
     // Also clears the forces.
-    const long bad =
-        kick_and_drift<kEndPreviousStep>(state_, gravity_.data(), dt_, axis_, first, last);
+    double fastest2 = 0.0;
+    const long bad = kick_and_drift<kEndPreviousStep>(state_, gravity_.data(), dt_, axis_, first,
+                                                      last, fastest2);
     pack_rows4(state_.position.data(), state_.radius.data(), first, last, packed_.data());
-    if (verlet_.needs_rebuild(state_.position.data(), first, last, axis_))
+    if (may_have_moved_far(w, last, starts, fastest2) &&
+        verlet_.needs_rebuild(state_.position.data(), first, last, axis_))
         w.moved_far[starts & 1] = true;
     return bad;
+}
+
+bool Engine::may_have_moved_far(Worker& w, std::size_t last, std::int64_t starts, double fastest2) {
+    DriftBound& d = w.drift;
+    if (d.build != verlet_.builds() || verlet_.size() < last) {
+        d = DriftBound{verlet_.builds(), starts, 0.0, 0.0};
+    } else if (d.step != starts) {  // the drift of step d.step is complete
+        d.past += std::sqrt(d.fastest2) * dt_;
+        d.step = starts;
+        d.fastest2 = 0.0;
+    }
+    d.fastest2 = std::max(d.fastest2, fastest2);
+    // A particle moved at most past + |v| dt since the build. The margin covers the rounding
+    // of the drifts and of the check's own differences (relative 1e-12 or less).
+    constexpr double kMargin = 0.999;
+    return verlet_.size() < last ||
+           d.past + std::sqrt(fastest2) * dt_ > kMargin * 0.5 * verlet_.skin();
 }
 
 namespace {

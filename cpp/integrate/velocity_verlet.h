@@ -59,10 +59,12 @@ inline void add_weight_and_half_kick(ParticleState& s, const double* g, double d
 //! next force evaluation to accumulate into. One pass over the particles: the arrays of large
 //! beds stream from memory, and each pass costs. With kEndPreviousStep, the same pass first
 //! ends the previous step as add_weight_and_half_kick<true> does, with the same operations in
-//! the same order. Returns the first index whose position is not finite, or -1.
+//! the same order. Returns the first index whose position is not finite, or -1, and sets
+//! fastest2 to the largest |v|^2 of the drift [m^2/s^2] (a bound on how far any particle
+//! moved: the neighbour list's displacement check uses it).
 template <bool kEndPreviousStep = false>
 inline long kick_and_drift(ParticleState& s, const double* g, double dt, const Axis& axis,
-                           std::size_t begin, std::size_t end) {
+                           std::size_t begin, std::size_t end, double& fastest2) {
     const double h = 0.5 * dt;
     double* x = s.position.data();
     double* v = s.velocity.data();
@@ -95,6 +97,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
     const double half = 0.5 * axis.length;
     std::int64_t nonfinite = 0;  // non-finite positions (x - x is 0 unless x is inf or NaN)
     std::int64_t wraps = 0;      // particles past either end of the axis
+    double speed2 = 0.0;
     constexpr std::size_t kBlock = 512;
     for (std::size_t first = begin; first < end; first += kBlock) {
         const std::size_t last = first + kBlock < end ? first + kBlock : end;
@@ -141,8 +144,12 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
             nonfinite += zero != 0.0 ? 1 : 0;
             wraps += x[3 * k + 2] >= half ? 1 : 0;
             wraps += x[3 * k + 2] < -half ? 1 : 0;
+            const double v2 =
+                v[3 * k] * v[3 * k] + v[3 * k + 1] * v[3 * k + 1] + v[3 * k + 2] * v[3 * k + 2];
+            speed2 = v2 > speed2 ? v2 : speed2;
         }
     }
+    fastest2 = speed2;
     if (wraps > 0 && axis.periodic)
         for (std::size_t i = begin; i < end; ++i) axis.wrap(x[3 * i + 2], s.image[i]);
     if (nonfinite == 0) return -1;
