@@ -2,6 +2,7 @@
 //! Velocity Verlet for translation and rotation of spheres (isotropic inertia, so the angular
 //! update needs no orientation). Forces are evaluated with the half-step velocities. Each
 //! function works on a range of particles, so that threads can share the work without races.
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +22,19 @@ inline void spread_over_components(__m256d f, __m256d out[3]) {
     out[0] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(1, 0, 0, 0));
     out[1] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(2, 2, 1, 1));
     out[2] = _mm256_permute4x64_pd(f, _MM_SHUFFLE(3, 3, 3, 2));
+}
+//! |v|^2 of four particles from the squares of their 12 velocity components (three registers,
+//! laid out as for spread_over_components): the larger of particles 0 and 2 in the first lane,
+//! of 1 and 3 in the second. (Summed in another order than the scalar loop for 1 and 3: a
+//! bound for the displacement check, to within rounding.)
+inline __m128d speeds_squared(const __m256d sq[3]) {
+    const __m128d x0y0 = _mm256_castpd256_pd128(sq[0]), z0x1 = _mm256_extractf128_pd(sq[0], 1);
+    const __m128d y1z1 = _mm256_castpd256_pd128(sq[1]), x2y2 = _mm256_extractf128_pd(sq[1], 1);
+    const __m128d z2x3 = _mm256_castpd256_pd128(sq[2]), y3z3 = _mm256_extractf128_pd(sq[2], 1);
+    // hadd: [x0 + y0, y1 + z1]; adding [z0, x1] completes |v0|^2 and |v1|^2.
+    const __m128d v01 = _mm_add_pd(_mm_hadd_pd(x0y0, y1z1), z0x1);
+    const __m128d v23 = _mm_add_pd(_mm_hadd_pd(x2y2, y3z3), z2x3);
+    return _mm_max_pd(v01, v23);
 }
 }  // namespace detail
 #endif
@@ -75,6 +89,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
     const double* inv_mass = s.inv_mass.data();
     const double* inv_inertia = s.inv_inertia.data();
     const double gravity[3] = {g[0], g[1], g[2]};
+    double speed2 = 0.0;  // the largest |v|^2 of the drift
     // One particle, as the vectorised loop does it for four.
     const auto kick_one = [&](std::size_t i) {
         const double a = h * inv_mass[i], b = h * inv_inertia[i];
@@ -91,13 +106,18 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
             w[q] += b * t[q];
             f[q] = t[q] = 0.0;
         }
+        const double v2 =
+            v[3 * i] * v[3 * i] + v[3 * i + 1] * v[3 * i + 1] + v[3 * i + 2] * v[3 * i + 2];
+        speed2 = v2 > speed2 ? v2 : speed2;
     };
     // Blocks small enough for the second, checking loop to find them in the L1 cache; both
     // loops are branch-free, and the rare cases (a wrap, a non-finite value) come afterwards.
     const double half = 0.5 * axis.length;
     std::int64_t nonfinite = 0;  // non-finite positions (x - x is 0 unless x is inf or NaN)
     std::int64_t wraps = 0;      // particles past either end of the axis
-    double speed2 = 0.0;
+#ifdef TUMBLER_AVX2
+    __m128d fastest_pairs = _mm_setzero_pd();  // the largest |v|^2 of even and odd particles
+#endif
     constexpr std::size_t kBlock = 512;
     for (std::size_t first = begin; first < end; first += kBlock) {
         const std::size_t last = first + kBlock < end ? first + kBlock : end;
@@ -117,6 +137,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
                                            b);
             if constexpr (kEndPreviousStep)
                 detail::spread_over_components(_mm256_loadu_pd(mass + i), m);
+            __m256d v_squared[3];
             for (int k = 0; k < 3; ++k) {
                 const std::size_t q = 3 * i + 4 * static_cast<std::size_t>(k);
                 __m256d fq = _mm256_loadu_pd(f + q), vq = _mm256_loadu_pd(v + q);
@@ -128,6 +149,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
                     wq = _mm256_add_pd(wq, _mm256_mul_pd(b[k], tq));
                 }
                 vq = _mm256_add_pd(vq, _mm256_mul_pd(a[k], fq));
+                v_squared[k] = _mm256_mul_pd(vq, vq);
                 _mm256_storeu_pd(v + q, vq);
                 _mm256_storeu_pd(x + q,
                                  _mm256_add_pd(_mm256_loadu_pd(x + q), _mm256_mul_pd(step, vq)));
@@ -135,6 +157,7 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
                 _mm256_storeu_pd(f + q, zeros);
                 _mm256_storeu_pd(t + q, zeros);
             }
+            fastest_pairs = _mm_max_pd(fastest_pairs, detail::speeds_squared(v_squared));
         }
 #endif
         for (; i < last; ++i) kick_one(i);
@@ -144,11 +167,13 @@ inline long kick_and_drift(ParticleState& s, const double* g, double dt, const A
             nonfinite += zero != 0.0 ? 1 : 0;
             wraps += x[3 * k + 2] >= half ? 1 : 0;
             wraps += x[3 * k + 2] < -half ? 1 : 0;
-            const double v2 =
-                v[3 * k] * v[3 * k] + v[3 * k + 1] * v[3 * k + 1] + v[3 * k + 2] * v[3 * k + 2];
-            speed2 = v2 > speed2 ? v2 : speed2;
         }
     }
+#ifdef TUMBLER_AVX2
+    double lanes[2];
+    _mm_storeu_pd(lanes, fastest_pairs);
+    speed2 = std::max(speed2, std::max(lanes[0], lanes[1]));
+#endif
     fastest2 = speed2;
     if (wraps > 0 && axis.periodic)
         for (std::size_t i = begin; i < end; ++i) axis.wrap(x[3 * i + 2], s.image[i]);
