@@ -67,3 +67,39 @@ def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
         assert any(line.split()[:2] == [str(r["n_particles"]), str(r["threads"])]
                    for line in proc.stdout.splitlines())  # fmt: skip
     assert "machine" in doc and "summary" in doc
+
+
+def test_peers_ratios_pool_the_runs_of_all_rounds():
+    """run_peers.py --rounds: each (code, cores) is the median of all its runs; the ratios of
+    one round use that round's runs only."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "run_peers", ROOT / "benchmarks" / "peers" / "run_peers.py"
+    )
+    run_peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(run_peers)
+    rates = {  # (code, cores): runs of round 0, runs of round 1
+        ("tumbler", 1): ([10.0, 11.0, 12.0], [8.0, 9.0, 13.0]),
+        ("tumbler", 2): ([20.0, 21.0, 22.0], [16.0, 17.0, 18.0]),
+        ("lammps", 1): ([3.0, 3.5, 4.0], [2.0, 2.5, 3.0]),
+        ("lammps", 2): ([6.0, 6.5, 7.0], [5.0, 5.5, 6.0]),
+        ("liggghts", 1): ([4.0, 4.0, 5.0], [3.0, 3.2, 3.4]),
+        ("liggghts", 2): ([7.0, 8.0, 9.0], [1.0, 2.0, 3.0]),
+    }
+    results = [
+        {"code": code, "cores": cores, "round": k, "rates": runs[k]}
+        for (code, cores), runs in rates.items()
+        for k in (0, 1)
+    ]
+    table = run_peers.pooled_medians(results)
+    assert table[("tumbler", 1)] == 10.5  # median of 8, 9, 10, 11, 12, 13
+    assert table[("liggghts", 2)] == 5.0  # median of 1, 2, 3, 7, 8, 9
+    codes = ["tumbler", "lammps", "liggghts"]
+    pooled = run_peers.throughput_ratios(results, codes)
+    assert pooled["tumbler/fastest peer 1 core(s)"] == 10.5 / 3.7  # liggghts 3.7, lammps 3.0
+    assert pooled["tumbler/fastest peer 2 core(s)"] == 19.0 / 6.0  # lammps 6.0, liggghts 5.0
+    assert pooled["tumbler 2 threads / 1 thread"] == 19.0 / 10.5
+    first = run_peers.throughput_ratios([r for r in results if r["round"] == 0], codes)
+    assert first["tumbler/lammps 1 core(s)"] == 11.0 / 3.5
+    assert first["tumbler/fastest peer 2 core(s)"] == 21.0 / 8.0  # liggghts in round 0

@@ -240,11 +240,45 @@ def cross_check(bed: drum_beds.Bed, workdir: Path, cores: int, duration: float) 
 
 
 # ----------------------------------------------------------------------------- main
+def pooled_medians(results: list[dict]) -> dict[tuple[str, int], float]:
+    """Median particle-steps per second of each (code, cores) over all its runs."""
+    pooled: dict[tuple[str, int], list[float]] = {}
+    for r in results:
+        pooled.setdefault((r["code"], r["cores"]), []).extend(r["rates"])
+    return {key: statistics.median(rates) for key, rates in pooled.items()}
+
+
+def throughput_ratios(results: list[dict], codes: list[str]) -> dict[str, float]:
+    """tumbler against each peer and the fastest one, per core count, and 2 threads / 1."""
+    table = pooled_medians(results)
+    ratios: dict[str, float] = {}
+    if "tumbler" not in codes:
+        return ratios
+    for cores in (1, 2):
+        ours = table[("tumbler", cores)]
+        for code in codes:
+            if code != "tumbler":
+                ratios[f"tumbler/{code} {cores} core(s)"] = ours / table[(code, cores)]
+        peers = [table[(c, cores)] for c in codes if c != "tumbler"]
+        if peers:
+            ratios[f"tumbler/fastest peer {cores} core(s)"] = ours / max(peers)
+    ratios["tumbler 2 threads / 1 thread"] = table[("tumbler", 2)] / table[("tumbler", 1)]
+    return ratios
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--size", default="4.4k", choices=list(drum_beds.SIZES))
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="run every code and core count this many times in turn (each with --repeats runs),\n"
+        "so that a drift of the machine's speed affects all codes alike; the table pools\n"
+        "the runs of all rounds, and each round's ratios are printed too",
+    )
     p.add_argument("--warmup", type=int, default=2000)
     p.add_argument(
         "--omp-wait-policy",
@@ -299,37 +333,40 @@ def main(argv: list[str] | None = None) -> int:
     }
     if not args.no_throughput:
         results = []
-        for cores in (1, 2):
-            for code in codes:
-                if code == "tumbler":
-                    r = ours_throughput(cores, args)
-                else:
-                    r = peer_throughput(code, cores, args, work, bed.n, bed.length)
-                r["cores"] = cores
-                results.append(r)
-                rates = ", ".join(f"{x:.3g}" for x in r["rates"])
-                print(
-                    f"# {code:8s} {cores} core(s): median {r['median_rate']:.3g} p-steps/s "
-                    f"({rates})",
-                    flush=True,
-                )
+        for round_ in range(args.rounds):
+            for cores in (1, 2):
+                for code in codes:
+                    if code == "tumbler":
+                        r = ours_throughput(cores, args)
+                    else:
+                        r = peer_throughput(code, cores, args, work, bed.n, bed.length)
+                    r["cores"] = cores
+                    r["round"] = round_
+                    results.append(r)
+                    rates = ", ".join(f"{x:.3g}" for x in r["rates"])
+                    print(
+                        f"# round {round_ + 1}/{args.rounds} {code:8s} {cores} core(s): median "
+                        f"{r['median_rate']:.3g} p-steps/s ({rates})",
+                        flush=True,
+                    )
         out["throughput"] = results
+        if args.rounds > 1:
+            for round_ in range(args.rounds):
+                rows = [r for r in results if r["round"] == round_]
+                ratios = throughput_ratios(rows, codes)
+                print(
+                    f"# round {round_ + 1}: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items())
+                )
+            out["round_ratios"] = [
+                throughput_ratios([r for r in results if r["round"] == k], codes)
+                for k in range(args.rounds)
+            ]
         print(f"\n{'code':10s} {'1 core':>10s} {'2 cores':>10s}   (median particle-steps/s)")
-        table = {(r["code"], r["cores"]): r["median_rate"] for r in results}
+        table = pooled_medians(results)
         for code in codes:
             a, b = table.get((code, 1), float("nan")), table.get((code, 2), float("nan"))
             print(f"{code:10s} {a:10.3g} {b:10.3g}")
-        ratios = {}
-        if "tumbler" in codes:
-            for cores in (1, 2):
-                ours = table[("tumbler", cores)]
-                for code in codes:
-                    if code != "tumbler":
-                        ratios[f"tumbler/{code} {cores} core(s)"] = ours / table[(code, cores)]
-                peers = [table[(c, cores)] for c in codes if c != "tumbler"]
-                if peers:
-                    ratios[f"tumbler/fastest peer {cores} core(s)"] = ours / max(peers)
-            ratios["tumbler 2 threads / 1 thread"] = table[("tumbler", 2)] / table[("tumbler", 1)]
+        ratios = throughput_ratios(results, codes)
         for k, v in ratios.items():
             print(f"ratio {k}: {v:.2f}")
         out["ratios"] = ratios
