@@ -351,16 +351,12 @@ def main(argv: list[str] | None = None) -> int:
                     )
         out["throughput"] = results
         if args.rounds > 1:
-            for round_ in range(args.rounds):
-                rows = [r for r in results if r["round"] == round_]
-                ratios = throughput_ratios(rows, codes)
-                print(
-                    f"# round {round_ + 1}: " + ", ".join(f"{k} {v:.2f}" for k, v in ratios.items())
-                )
             out["round_ratios"] = [
                 throughput_ratios([r for r in results if r["round"] == k], codes)
                 for k in range(args.rounds)
             ]
+            for k, ratios in enumerate(out["round_ratios"]):
+                print(f"# round {k + 1}: " + ", ".join(f"{n} {v:.2f}" for n, v in ratios.items()))
         print(f"\n{'code':10s} {'1 core':>10s} {'2 cores':>10s}   (median particle-steps/s)")
         table = pooled_medians(results)
         for code in codes:

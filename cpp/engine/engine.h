@@ -270,8 +270,6 @@ class Engine {
         long bad = -1;  // a particle with a non-finite position
         bool failed() const { return bad >= 0 || outside >= 0 || worst_i >= 0; }
     };
-    // Cache-line aligned, like Epoch below and the batches' buffers: what one core writes
-    // every batch never shares a line with what another core reads or writes.
     //! A bound on how far a worker's particles moved since the list build `build`: the sum
     //! of the fastest speed x dt over the completed drifts, and the fastest |v|^2 so far of
     //! the drift of step `step` [m, m^2/s^2].
@@ -279,6 +277,8 @@ class Engine {
         std::int64_t build = -1, step = 0;
         double past = 0.0, fastest2 = 0.0;
     };
+    // Cache-line aligned, like Epoch below and the batches' buffers: what one core writes
+    // every batch never shares a line with what another core reads or writes.
     struct alignas(64) Worker {
         std::size_t begin = 0, end = 0;
         // The halo is dense, so that its owner merges it by streaming through memory: entry s

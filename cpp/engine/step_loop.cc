@@ -422,8 +422,9 @@ long Engine::start_step(Worker& w, std::size_t first, std::size_t last, std::int
 }
 
 bool Engine::may_have_moved_far(Worker& w, std::size_t last, std::int64_t starts, double fastest2) {
+    if (verlet_.size() < last) return true;  // no list for these particles: check exactly
     DriftBound& d = w.drift;
-    if (d.build != verlet_.builds() || verlet_.size() < last) {
+    if (d.build != verlet_.builds()) {
         d = DriftBound{verlet_.builds(), starts, 0.0, 0.0};
     } else if (d.step != starts) {  // the drift of step d.step is complete
         d.past += std::sqrt(d.fastest2) * dt_;
@@ -434,8 +435,7 @@ bool Engine::may_have_moved_far(Worker& w, std::size_t last, std::int64_t starts
     // A particle moved at most past + |v| dt since the build. The margin covers the rounding
     // of the drifts and of the check's own differences (relative 1e-12 or less).
     constexpr double kMargin = 0.999;
-    return verlet_.size() < last ||
-           d.past + std::sqrt(fastest2) * dt_ > kMargin * 0.5 * verlet_.skin();
+    return d.past + std::sqrt(fastest2) * dt_ > kMargin * 0.5 * verlet_.skin();
 }
 
 namespace {
