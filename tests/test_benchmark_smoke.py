@@ -103,3 +103,36 @@ def test_peers_ratios_pool_the_runs_of_all_rounds():
     first = run_peers.throughput_ratios([r for r in results if r["round"] == 0], codes)
     assert first["tumbler/lammps 1 core(s)"] == 11.0 / 3.5
     assert first["tumbler/fastest peer 2 core(s)"] == 21.0 / 8.0  # liggghts in round 0
+
+
+def test_liggghts_drum_mesh_never_cuts_into_the_true_cylinder(tmp_path):
+    """The peers' STL drum: every strip's midline on the cylinder of radius R and its edges
+    outside it by R (1/cos(pi/n) - 1), so a bed prepared against the true cylinder is nowhere
+    compressed by the mesh (a mesh a few um inside it blows the bed apart)."""
+    import importlib.util
+    import math
+
+    import numpy as np
+
+    spec = importlib.util.spec_from_file_location(
+        "decks", ROOT / "benchmarks" / "peers" / "decks.py"
+    )
+    decks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(decks)
+    radius, length, segments = 0.035, 0.025, 90
+    path = tmp_path / "drum.stl"
+    decks.write_cylinder_stl(path, radius, length, segments)
+    lines = path.read_text().splitlines()
+    vertices = np.array([[float(v) for v in ln.split()[1:]] for ln in lines if "vertex" in ln])
+    normals = np.array([[float(v) for v in ln.split()[2:]] for ln in lines if "facet normal" in ln])
+    assert len(normals) == 2 * segments and len(vertices) == 6 * segments
+    triangles = vertices.reshape(-1, 3, 3)
+    # distance of each triangle's plane from the axis, along its inward normal
+    plane_distance = -np.einsum("ij,ij->i", triangles[:, 0, :], normals)
+    np.testing.assert_allclose(plane_distance, radius, rtol=1e-9)
+    vertex_radius = np.hypot(vertices[:, 0], vertices[:, 1])
+    np.testing.assert_allclose(vertex_radius, radius / math.cos(math.pi / segments), rtol=1e-9)
+    assert np.allclose(np.abs(vertices[:, 2]), 0.5 * length)
+    # the normals point to the axis: towards the beds
+    centres = triangles.mean(axis=1)
+    assert np.all(np.einsum("ij,ij->i", centres[:, :2], normals[:, :2]) < 0)

@@ -104,12 +104,13 @@ def write_data(
 
 def write_cylinder_stl(path: Path, radius: float, length: float, segments: int = 90) -> None:
     """An ASCII STL of the drum's side wall: ``segments`` flat strips (2 triangles each), normals
-    pointing inwards, z from -L/2 to L/2. The vertex radius is chosen so that the mean distance
-    of a strip from the axis equals ``radius`` (strip midlines lie slightly inside, vertices
-    slightly outside the true cylinder)."""
+    pointing inwards, z from -L/2 to L/2. The strips' midlines lie on the true cylinder and their
+    edges outside it (by ``radius`` (1/cos(pi/segments) - 1), 21 um for the paper's drum), so
+    that the mesh cuts nowhere into a bed prepared against the true cylinder: a mesh inside it
+    by a few um would compress the wall's beads by a hundred times their equilibrium overlap
+    and blow the bed apart at the first step."""
     half = math.pi / segments
-    # mean of r_v cos(phi) over phi in [-half, half] = r_v sin(half) / half
-    r_v = radius * half / math.sin(half)
+    r_v = radius / math.cos(half)
     out = ["solid drum"]
     z0, z1 = -0.5 * length, 0.5 * length
     for k in range(segments):
