@@ -86,7 +86,14 @@ def _launch(exe: str, deck: Path, ranks: int, workdir: Path, log: Path) -> str:
 
 def peer_throughput(code: str, ranks: int, args, workdir: Path, n: int, length: float) -> dict:
     runs = [args.warmup] + [args.steps] * args.repeats
-    kw = dict(k_n=drum_beds.K_N_PAPER, dt=drum_beds.DT_PAPER, omega=OMEGA, runs=runs, **PARAMS)
+    kw = dict(
+        k_n=drum_beds.K_N_PAPER,
+        dt=drum_beds.DT_PAPER,
+        omega=OMEGA,
+        runs=runs,
+        skin=args.peer_skin,
+        **PARAMS,
+    )
     procs = (1, 1, ranks)
     if code == "lammps":
         text = decks.lammps_deck(
@@ -293,6 +300,13 @@ def main(argv: list[str] | None = None) -> int:
         default=1000,
         help="tumbler's spatial reordering interval in steps for the throughput runs (0: never;\n"
         "1000 is what the presets use)",
+    )
+    p.add_argument(
+        "--peer-skin",
+        type=float,
+        default=3e-4,
+        help="the peers' neighbour skin in the throughput runs [m] (`neighbor SKIN bin`;\n"
+        "default 3e-4; a scan of 1.5e-4 to 4.5e-4 is in benchmarks/peers/README.md)",
     )
     p.add_argument("--no-throughput", action="store_true")
     p.add_argument("--no-crosscheck", action="store_true")

@@ -48,20 +48,20 @@ inline double centre_distance(double dx, double dy, double dz) {
     return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
 
-//! Per-pair coefficients, indexed by Verlet pair.
+//! Per-pair coefficients, indexed by Verlet pair, and the tangential damping, which is either
+//! one value for all pairs or each pair's gamma_n (no third table to stream).
 struct PairTables {
     const double* gamma_n;      //!< [kg/s]
-    const double* gamma_s;      //!< [kg/s]
     const double* inertia_eff;  //!< [kg m^2]
+    double gamma_s;             //!< [kg/s]; < 0: the pair's gamma_n
 };
 
-//! Evaluate contacts [0, count). v, w: (N, 3) velocities [m/s] and angular velocities
-//! [rad/s]; radius: (N,) [m]. Returns the largest overlap - overlap_limit x smaller radius
-//! [m] if positive, else 0: a contact past the blow-up limit.
-inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, const double* v,
-                                         const double* w, const double* radius, const PairTables& t,
-                                         double k_n, double mu, double r0, double dt,
-                                         double overlap_limit) {
+namespace detail {
+//! evaluate_particle_contacts, with gamma_s either each pair's gamma_n or t.gamma_s.
+template <bool kGammaSIsGammaN>
+inline double evaluate_contacts(ContactBatch& b, std::size_t count, const double* v,
+                                const double* w, const double* radius, const PairTables& t,
+                                double k_n, double mu, double r0, double dt, double overlap_limit) {
     const std::int32_t* bi = b.i.data();
     const std::int32_t* bj = b.j.data();
     const std::int32_t* bp = b.pair.data();
@@ -90,11 +90,12 @@ inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, con
         const double vy = v[3 * i + 1] - v[3 * j + 1] - (sz * nx - sx * nz);
         const double vz = v[3 * i + 2] - v[3 * j + 2] - (sx * ny - sy * nx);
         const double vn = vx * nx + vy * ny + vz * nz;
-        const double f_n = normal_force(k_n, t.gamma_n[p], overlap, vn);
+        const double gamma_n = t.gamma_n[p];
+        const double f_n = normal_force(k_n, gamma_n, overlap, vn);
         // Tangential: viscous friction capped by Coulomb (paper eq. 2).
         const double tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
-        const double ft =
-            viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, t.gamma_s[p], mu * f_n);
+        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz,
+                                                 kGammaSIsGammaN ? gamma_n : t.gamma_s, mu * f_n);
         const double ftx = ft * tx, fty = ft * ty, ftz = ft * tz;
         // Rolling resistance on the relative angular velocity perpendicular to n.
         const double wx = w[3 * i] - w[3 * j], wy = w[3 * i + 1] - w[3 * j + 1];
@@ -116,6 +117,21 @@ inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, con
         tjz[k] = -rj * cz - fr * uz;
     }
     return worst_excess;
+}
+}  // namespace detail
+
+//! Evaluate contacts [0, count). v, w: (N, 3) velocities [m/s] and angular velocities
+//! [rad/s]; radius: (N,) [m]. Returns the largest overlap - overlap_limit x smaller radius
+//! [m] if positive, else 0: a contact past the blow-up limit.
+inline double evaluate_particle_contacts(ContactBatch& b, std::size_t count, const double* v,
+                                         const double* w, const double* radius, const PairTables& t,
+                                         double k_n, double mu, double r0, double dt,
+                                         double overlap_limit) {
+    if (t.gamma_s < 0.0)
+        return detail::evaluate_contacts<true>(b, count, v, w, radius, t, k_n, mu, r0, dt,
+                                               overlap_limit);
+    return detail::evaluate_contacts<false>(b, count, v, w, radius, t, k_n, mu, r0, dt,
+                                            overlap_limit);
 }
 
 }  // namespace tumbler

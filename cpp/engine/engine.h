@@ -249,7 +249,7 @@ class Engine {
     VerletList verlet_;
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
-    AlignedVector<double> pair_gamma_n_, pair_gamma_s_, pair_inertia_eff_;
+    AlignedVector<double> pair_gamma_n_, pair_inertia_eff_;
     AlignedVector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
     AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
     std::vector<double> cost_before_;       // balance model: cost of the particles [0, i)

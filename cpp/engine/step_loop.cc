@@ -93,7 +93,6 @@ void Engine::update_pair_coefficients() {
     const auto& partners = verlet_.partners();
     const std::size_t pairs = partners.size();
     pair_gamma_n_.resize(pairs);
-    pair_gamma_s_.resize(pairs);
     pair_inertia_eff_.resize(pairs);
     pair_row_.resize(pairs);
     const double* mass = state_.mass.data();
@@ -104,7 +103,6 @@ void Engine::update_pair_coefficients() {
             pair_row_[p] = static_cast<std::int32_t>(i);
             const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
             pair_gamma_n_[p] = 2.0 * damping_ratio_pp_ * std::sqrt(contact_.k_n * m_eff);
-            pair_gamma_s_[p] = contact_.gamma_s < 0.0 ? pair_gamma_n_[p] : contact_.gamma_s;
             pair_inertia_eff_[p] = 1.0 / (inv_inertia[i] + inv_inertia[j]);
         }
     }
@@ -541,7 +539,7 @@ void Engine::flush_contacts(Worker& w) {
     const std::size_t count = b.count;
     b.count = 0;
     // 2. The contact law over the batch (vectorised).
-    const PairTables tables{pair_gamma_n_.data(), pair_gamma_s_.data(), pair_inertia_eff_.data()};
+    const PairTables tables{pair_gamma_n_.data(), pair_inertia_eff_.data(), contact_.gamma_s};
     const double limit = options_.max_overlap_fraction;
     const double worst_excess = evaluate_particle_contacts(
         b, count, state_.velocity.data(), state_.angular_velocity.data(), state_.radius.data(),

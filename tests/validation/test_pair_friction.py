@@ -1,0 +1,77 @@
+"""The particle-particle tangential law (paper eq. 2, SPEC 2): viscous friction
+F_t = -gamma_s v_t below the Coulomb limit, -mu F_n v_t^ above it, acting at the contact point
+of each bead (no rolling resistance here: test_wall_friction.py). Two overlapping beads at rest in the normal direction, one sliding past the
+other; forces and torques of the first evaluation against the closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import tumbler
+from theory import damping_ratio, sphere_mass
+
+R1, R2 = 1.0e-3, 1.5e-3
+OVERLAP = 1.0e-6  # [m]
+
+
+def sliding_pair(make_sim, slip: float, gamma_s: float | None = None, threads: int = 1):
+    """Bead 1 (left) slides along +y past bead 2 (right), centres on the x axis."""
+    params = tumbler.ContactParams.paper()
+    params.gamma_s = gamma_s
+    # Without rolling resistance: the friction's torque spins the beads at once, and their
+    # relative rolling would add r0 F_n to the torques.
+    params.rolling_r0 = 0.0
+    sim = make_sim(contact=params, threads=threads)
+    x1 = -R1 + 0.5 * OVERLAP
+    x2 = R2 - 0.5 * OVERLAP
+    sim.add_particles([[x1, 0, 0], [x2, 0, 0]], [R1, R2], velocities=[[0, slip, 0], [0, 0, 0]])
+    # A step so short that the state the forces are evaluated at is the initial one
+    # (relative change of the velocities below 1e-9).
+    sim.dt = 1e-13
+    sim.step(1)
+    return sim, params
+
+
+def pair_gamma_n(params: tumbler.ContactParams) -> float:
+    m1, m2 = sphere_mass(R1), sphere_mass(R2)
+    return 2.0 * damping_ratio(params.e_pp) * math.sqrt(params.k_n * m1 * m2 / (m1 + m2))
+
+
+def check_pair(sim, params, friction: float) -> None:
+    """Forces: normal k_n overlap apart, friction against bead 1's slip (on 2: reversed).
+    Torques: the friction force at -R_i n on each bead (n from 2 to 1 = -x)."""
+    normal = params.k_n * OVERLAP
+    f1 = np.array([-normal, -friction, 0.0])
+    np.testing.assert_allclose(sim.forces[0], f1, rtol=1e-7, atol=1e-12 * normal)
+    np.testing.assert_allclose(sim.forces[1], -f1, rtol=1e-7, atol=1e-12 * normal)
+    # (R1 x^) x (-f y^) = -R1 f z^ ; (-R2 x^) x (+f y^) = -R2 f z^
+    np.testing.assert_allclose(sim.torques[0], [0, 0, -R1 * friction], rtol=1e-6, atol=1e-18)
+    np.testing.assert_allclose(sim.torques[1], [0, 0, -R2 * friction], rtol=1e-6, atol=1e-18)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_slow_slip_is_viscous_with_the_pairs_gamma_n(make_sim, threads):
+    slip = 1e-4  # gamma_n slip ~ 5e-6 N, well below mu k_n overlap = 1.1e-2 N
+    sim, params = sliding_pair(make_sim, slip, threads=threads)
+    gamma = pair_gamma_n(params)
+    assert gamma * slip < 0.01 * params.mu * params.k_n * OVERLAP
+    check_pair(sim, params, gamma * slip)
+
+
+def test_slow_slip_is_viscous_with_a_given_gamma_s(make_sim):
+    slip, gamma_s = 1e-4, 0.02  # [m/s], [kg/s]
+    sim, params = sliding_pair(make_sim, slip, gamma_s=gamma_s)
+    assert gamma_s != pytest.approx(pair_gamma_n(params), rel=0.1)
+    check_pair(sim, params, gamma_s * slip)
+
+
+@pytest.mark.parametrize("gamma_s", [None, 0.02])
+def test_fast_slip_is_capped_at_mu_times_the_normal_force(make_sim, gamma_s):
+    slip = 5.0  # viscous force 0.1-0.3 N, above mu k_n overlap = 1.1e-2 N
+    sim, params = sliding_pair(make_sim, slip, gamma_s=gamma_s)
+    gamma = pair_gamma_n(params) if gamma_s is None else gamma_s
+    assert gamma * slip > 5 * params.mu * params.k_n * OVERLAP
+    check_pair(sim, params, params.mu * params.k_n * OVERLAP)
