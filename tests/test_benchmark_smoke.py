@@ -136,3 +136,19 @@ def test_liggghts_drum_mesh_never_cuts_into_the_true_cylinder(tmp_path):
     # the normals point to the axis: towards the beds
     centres = triangles.mean(axis=1)
     assert np.all(np.einsum("ij,ij->i", centres[:, :2], normals[:, :2]) < 0)
+
+
+def test_ab_compare_alternates_the_order_and_ratios_are_per_round():
+    """benchmarks/ab_compare.py: every build runs first in half of the rounds, and each round's
+    ratios are to the first build's run of that same round."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ab", ROOT / "benchmarks" / "ab_compare.py")
+    ab = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ab)
+    orders = [ab.order_of_round(k, 3) for k in range(4)]
+    assert orders == [[0, 1, 2], [2, 1, 0], [0, 1, 2], [2, 1, 0]]
+    firsts = [o[0] for o in orders]
+    assert firsts.count(0) == firsts.count(2) == 2
+    rates = [[10.0, 11.0, 9.0], [8.0, 9.0, 8.0]]
+    assert ab.round_ratios(rates) == [[1.0, 1.1, 0.9], [1.0, 9.0 / 8.0, 1.0]]
