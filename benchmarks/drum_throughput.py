@@ -80,11 +80,12 @@ def _engine_bytes(sim, threads: int, pairs: int) -> dict:
     cpp/core/particle_state.h and cpp/neighbor/*.h held when this was written: the particle
     state (sizes of the numpy views plus inverse mass, inverse inertia and id, 24 B), the wall
     springs incl. the unused end-wall ones, the packed (x, y, z, R) rows of the pair sweep, the
-    Verlet list (int32 partner and row and three doubles of pair coefficients per pair, row
+    Verlet list (int32 partner and row and two doubles of pair coefficients per pair, row
     offsets, positions at the last build) and the cell list (two int32 per particle), and the
     per-thread (N, 3) force and torque buffers with more than one thread. The measured peak RSS
     growth is the number to trust. (Results written before 2026-12-16 left out the packed rows
-    and the pair rows: 32 B per particle and 4 B per pair.)"""
+    and the pair rows: 32 B per particle and 4 B per pair; results written before the night of
+    2026-12-16 count the gamma_s table, since removed: 8 B per pair.)"""
     e = sim._engine
     n = sim.n_particles
     views = [
@@ -102,7 +103,7 @@ def _engine_bytes(sim, threads: int, pairs: int) -> dict:
     state = sum(int(v.nbytes) for v in views) + 3 * 8 * n  # + inv_mass, inv_inertia, id
     state += 2 * 3 * 8 * n  # end-wall springs (allocated, unused on a periodic axis)
     state += 4 * 8 * n  # packed (x, y, z, R) rows for the pair sweep
-    verlet = pairs * (2 * 4 + 3 * 8) + 4 * (n + 1) + 3 * 8 * n
+    verlet = pairs * (2 * 4 + 2 * 8) + 4 * (n + 1) + 3 * 8 * n
     cells = 2 * 4 * n
     workers = (threads * 6 * 8 * n) if threads > 1 else 0
     return {"state": state, "verlet": verlet, "cells": cells, "worker_buffers": workers}
