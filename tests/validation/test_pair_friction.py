@@ -1,7 +1,8 @@
 """The particle-particle tangential law (paper eq. 2, SPEC 2): viscous friction
 F_t = -gamma_s v_t below the Coulomb limit, -mu F_n v_t^ above it, acting at the contact point
-of each bead (no rolling resistance here: test_wall_friction.py). Two overlapping beads at rest in the normal direction, one sliding past the
-other; forces and torques of the first evaluation against the closed form."""
+of each bead (no rolling resistance here: test_wall_friction.py). Two overlapping beads at rest
+in the normal direction, one sliding past the other; forces and torques of the first
+evaluation against the closed form."""
 
 from __future__ import annotations
 
