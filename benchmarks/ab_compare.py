@@ -71,20 +71,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 2:
         p.error("--rounds must be >= 2, so that each build runs both first and last")
     n = len(args.builds)
+    orders = [order_of_round(k, n) for k in range(args.rounds)]
     rates: list[list[float]] = []
-    for k in range(args.rounds):
+    for k, order in enumerate(orders):
         row = [0.0] * n
-        for b in order_of_round(k, n):
+        for b in order:
             row[b] = run_once(args.builds[b], args)
         rates.append(row)
-        runs = "  ".join(f"{args.builds[b].name} {row[b]:.4g}" for b in order_of_round(k, n))
+        runs = "  ".join(f"{args.builds[b].name} {row[b]:.4g}" for b in order)
         print(f"round {k + 1}: {runs}", flush=True)
     ratios = round_ratios(rates)
     print(f"\nratio to {args.builds[0].name} (same round), median over {args.rounds} rounds:")
     for b in range(1, n):
         mine = [r[b] for r in ratios]
-        first = [r[b] for k, r in enumerate(ratios) if order_of_round(k, n)[0] == 0]
-        later = [r[b] for k, r in enumerate(ratios) if order_of_round(k, n)[0] != 0]
+        first = [r[b] for r, order in zip(ratios, orders, strict=True) if order[0] == 0]
+        later = [r[b] for r, order in zip(ratios, orders, strict=True) if order[0] != 0]
         print(
             f"  {args.builds[b].name}: {statistics.median(mine):.4f} (rounds: "
             + ", ".join(f"{x:.3f}" for x in mine)

@@ -15,6 +15,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "drum_throughput.py"
 
 
+def load_benchmark(relative: str):
+    """A benchmark script (path under benchmarks/) as a module, for its pure functions."""
+    import importlib.util
+
+    path = ROOT / "benchmarks" / relative
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
     out = tmp_path / "result.json"
     env = dict(os.environ)
@@ -72,13 +83,7 @@ def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
 def test_peers_ratios_pool_the_runs_of_all_rounds():
     """run_peers.py --rounds: each (code, cores) is the median of all its runs; the ratios of
     one round use that round's runs only."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "run_peers", ROOT / "benchmarks" / "peers" / "run_peers.py"
-    )
-    run_peers = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(run_peers)
+    run_peers = load_benchmark("peers/run_peers.py")
     rates = {  # (code, cores): runs of round 0, runs of round 1
         ("tumbler", 1): ([10.0, 11.0, 12.0], [8.0, 9.0, 13.0]),
         ("tumbler", 2): ([20.0, 21.0, 22.0], [16.0, 17.0, 18.0]),
@@ -109,16 +114,11 @@ def test_liggghts_drum_mesh_never_cuts_into_the_true_cylinder(tmp_path):
     """The peers' STL drum: every strip's midline on the cylinder of radius R and its edges
     outside it by R (1/cos(pi/n) - 1), so a bed prepared against the true cylinder is nowhere
     compressed by the mesh (a mesh a few um inside it blows the bed apart)."""
-    import importlib.util
     import math
 
     import numpy as np
 
-    spec = importlib.util.spec_from_file_location(
-        "decks", ROOT / "benchmarks" / "peers" / "decks.py"
-    )
-    decks = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(decks)
+    decks = load_benchmark("peers/decks.py")
     radius, length, segments = 0.035, 0.025, 90
     path = tmp_path / "drum.stl"
     decks.write_cylinder_stl(path, radius, length, segments)
@@ -141,11 +141,7 @@ def test_liggghts_drum_mesh_never_cuts_into_the_true_cylinder(tmp_path):
 def test_ab_compare_alternates_the_order_and_ratios_are_per_round():
     """benchmarks/ab_compare.py: every build runs first in half of the rounds, and each round's
     ratios are to the first build's run of that same round."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("ab", ROOT / "benchmarks" / "ab_compare.py")
-    ab = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ab)
+    ab = load_benchmark("ab_compare.py")
     orders = [ab.order_of_round(k, 3) for k in range(4)]
     assert orders == [[0, 1, 2], [2, 1, 0], [0, 1, 2], [2, 1, 0]]
     firsts = [o[0] for o in orders]
