@@ -8,11 +8,21 @@ the second for reasons that have nothing to do with the builds, and alternating 
 order effect out of the median ratio. Comparing a build with itself (``A A``) measures the
 effect and the noise that any real difference must stand out from.
 
+With ``--side-by-side`` (two builds, one thread each) a round runs both builds at the same time,
+each pinned to its own CPU, and swaps the CPUs from round to round. Where the host's clock or
+its other tenants change the speed of the whole VM from one minute to the next (seen on
+2026-12-17: the same build at 1.1e7 and 1.5e7 p-steps/s in successive runs), both runs of a
+round see the same host, and the ratio keeps only what the builds change. This needs two
+processes side by side to cost each other nothing: ``second_core.py`` measures that (its case
+4; 0.99-1.00 on the VMs so far).
+
 Prints every run, each round's ratio of every build to the first one (same round), and the
-median of those ratios over the rounds, by position as well (first or second in its round).
+median of those ratios over the rounds, by position as well (first or second in its round;
+with ``--side-by-side``: on the first or the second CPU).
 
     python benchmarks/ab_compare.py /tmp/old /tmp/new --rounds 6
     python benchmarks/ab_compare.py /tmp/old /tmp/old --rounds 6          # order effect, noise
+    python benchmarks/ab_compare.py /tmp/old /tmp/new --rounds 8 --side-by-side
 """
 
 from __future__ import annotations
@@ -29,18 +39,39 @@ HERE = Path(__file__).resolve().parent
 _MEDIAN = re.compile(r"median ([0-9.eE+-]+) p-steps/s")
 
 
-def run_once(build: Path, args: argparse.Namespace) -> float:
+def _start(build: Path, args: argparse.Namespace, cpu: int | None = None) -> subprocess.Popen:
     cmd = [sys.executable, str(HERE / "quick_rate.py"), "--size", args.size]
     cmd += ["--threads", str(args.threads), "--steps", str(args.steps)]
     cmd += ["--repeats", str(args.repeats)]
     env = dict(os.environ, PYTHONPATH=str(build))
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
-    found = _MEDIAN.search(out.stdout)
-    if out.returncode != 0 or found is None:
-        raise RuntimeError(
-            f"{build}: quick_rate.py failed:\n{out.stdout[-2000:]}{out.stderr[-2000:]}"
-        )
+    if cpu is not None:  # OpenMP's one thread inherits the affinity; so does the BLAS pool
+        env["OMP_NUM_THREADS"] = "1"
+    pin = None if cpu is None else (lambda: os.sched_setaffinity(0, {cpu}))
+    return subprocess.Popen(
+        cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=pin
+    )
+
+
+def _rate(build: Path, proc: subprocess.Popen) -> float:
+    stdout, stderr = proc.communicate()
+    found = _MEDIAN.search(stdout)
+    if proc.returncode != 0 or found is None:
+        raise RuntimeError(f"{build}: quick_rate.py failed:\n{stdout[-2000:]}{stderr[-2000:]}")
     return float(found.group(1))
+
+
+def run_once(build: Path, args: argparse.Namespace) -> float:
+    return _rate(build, _start(build, args))
+
+
+def cpus_of_round(k: int) -> list[int]:
+    """--side-by-side: the CPU of build 0 and of build 1 in round k (swapped every round)."""
+    return [0, 1] if k % 2 == 0 else [1, 0]
+
+
+def run_side_by_side(builds: list[Path], k: int, args: argparse.Namespace) -> list[float]:
+    procs = [_start(b, args, cpu) for b, cpu in zip(builds, cpus_of_round(k), strict=True)]
+    return [_rate(b, proc) for b, proc in zip(builds, procs, strict=True)]
 
 
 def order_of_round(k: int, n_builds: int) -> list[int]:
@@ -62,25 +93,43 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=10000)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument(
+        "--side-by-side",
+        action="store_true",
+        help="run the two builds of a round at once, one per CPU (one thread each)",
+    )
     args = p.parse_args(argv)
     if len(args.builds) < 2:
         p.error("give at least two builds")
+    if args.side_by_side:
+        if len(args.builds) != 2 or args.threads != 1:
+            p.error("--side-by-side compares exactly two builds on one thread each")
+        if not {0, 1} <= os.sched_getaffinity(0):
+            p.error("--side-by-side needs CPUs 0 and 1")
     for b in args.builds:
         if not (b / "tumbler" / "__init__.py").exists():
             p.error(f"{b} holds no tumbler package")
     if args.rounds < 2:
         p.error("--rounds must be >= 2, so that each build runs both first and last")
     n = len(args.builds)
-    orders = [order_of_round(k, n) for k in range(args.rounds)]
+    # With --side-by-side, "order" is the builds by CPU: order[0] runs on CPU 0.
+    if args.side_by_side:
+        orders = [[cpus_of_round(k).index(c) for c in (0, 1)] for k in range(args.rounds)]
+    else:
+        orders = [order_of_round(k, n) for k in range(args.rounds)]
     rates: list[list[float]] = []
     for k, order in enumerate(orders):
-        row = [0.0] * n
-        for b in order:
-            row[b] = run_once(args.builds[b], args)
+        if args.side_by_side:
+            row = run_side_by_side(args.builds, k, args)
+        else:
+            row = [0.0] * n
+            for b in order:
+                row[b] = run_once(args.builds[b], args)
         rates.append(row)
         runs = "  ".join(f"{args.builds[b].name} {row[b]:.4g}" for b in order)
         print(f"round {k + 1}: {runs}", flush=True)
     ratios = round_ratios(rates)
+    where = ("on CPU 0", "on CPU 1") if args.side_by_side else ("first", "last")
     print(f"\nratio to {args.builds[0].name} (same round), median over {args.rounds} rounds:")
     for b in range(1, n):
         mine = [r[b] for r in ratios]
@@ -89,8 +138,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"  {args.builds[b].name}: {statistics.median(mine):.4f} (rounds: "
             + ", ".join(f"{x:.3f}" for x in mine)
-            + f"; {args.builds[0].name} first {statistics.median(first):.4f}, "
-            f"last {statistics.median(later):.4f})"
+            + f"; {args.builds[0].name} {where[0]} {statistics.median(first):.4f}, "
+            f"{where[1]} {statistics.median(later):.4f})"
         )
     return 0
 

@@ -148,3 +148,19 @@ def test_ab_compare_alternates_the_order_and_ratios_are_per_round():
     assert firsts.count(0) == firsts.count(2) == 2
     rates = [[10.0, 11.0, 9.0], [8.0, 9.0, 8.0]]
     assert ab.round_ratios(rates) == [[1.0, 1.1, 0.9], [1.0, 9.0 / 8.0, 1.0]]
+
+
+def test_ab_compare_side_by_side_swaps_the_cpus_every_round():
+    """benchmarks/ab_compare.py --side-by-side: the two builds of a round run on different CPUs,
+    and each build runs on each CPU in half of the rounds."""
+    ab = load_benchmark("ab_compare.py")
+    cpus = [ab.cpus_of_round(k) for k in range(4)]
+    assert all(sorted(c) == [0, 1] for c in cpus)
+    assert [c[0] for c in cpus] == [0, 1, 0, 1]
+
+
+def test_thread_scaling_alternates_which_simulation_runs_first():
+    """benchmarks/thread_scaling.py: each thread count runs first in half of the chunks."""
+    ts = load_benchmark("thread_scaling.py")
+    orders = [ts.chunk_order(k, 2) for k in range(4)]
+    assert orders == [[0, 1], [1, 0], [0, 1], [1, 0]]
