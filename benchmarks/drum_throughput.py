@@ -380,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     print()
     print(table(results))
-    print("\ntime per step by phase [us]:")
+    print("\ntime per step by phase [us] (each phase: median of the runs; busy: mean of the runs):")
     for r in results:
         parts = ", ".join(f"{k} {1e6 * v:.1f}" for k, v in r["phase_seconds_per_step"].items())
         print(f"  N={r['n_particles']} threads={r['threads']}: {parts}")
@@ -392,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
                     if "list_pairs" in d
                     else ""
                 )
-                print(f"      worker {t} busy (no waits) [us/step]: {work}{extent}")
+                print(f"      worker {t} busy (no waits, mean) [us/step]: {work}{extent}")
         team = r.get("team_steps")
         if team and r["threads"] > 1:
             total = team["single_thread"] + team["full_team"]
