@@ -14,7 +14,8 @@ its other tenants change the speed of the whole VM from one minute to the next (
 2026-12-17: the same build at 1.1e7 and 1.5e7 p-steps/s in successive runs), both runs of a
 round see the same host, and the ratio keeps only what the builds change. This needs two
 processes side by side to cost each other nothing: ``second_core.py`` measures that (its case
-4; 0.99-1.00 on the VMs so far).
+4: 0.99-1.00 in most runs; 0.83 once on the Zen 3 VM of 2026-12-17, whose two vCPUs change
+speed independently of each other, which this mode cannot cancel).
 
 Prints every run, each round's ratio of every build to the first one (same round), and the
 median of those ratios over the rounds, by position as well (first or second in its round;
@@ -64,20 +65,22 @@ def run_once(build: Path, args: argparse.Namespace) -> float:
     return _rate(build, _start(build, args))
 
 
+def order_of_round(k: int, n_builds: int) -> list[int]:
+    """Builds in order for round k: forwards in even rounds, backwards in odd ones. With
+    --side-by-side, order[c] is the build that runs on CPU c."""
+    order = list(range(n_builds))
+    return order if k % 2 == 0 else order[::-1]
+
+
 def cpus_of_round(k: int) -> list[int]:
     """--side-by-side: the CPU of build 0 and of build 1 in round k (swapped every round)."""
-    return [0, 1] if k % 2 == 0 else [1, 0]
+    order = order_of_round(k, 2)
+    return [order.index(b) for b in range(2)]
 
 
 def run_side_by_side(builds: list[Path], k: int, args: argparse.Namespace) -> list[float]:
     procs = [_start(b, args, cpu) for b, cpu in zip(builds, cpus_of_round(k), strict=True)]
     return [_rate(b, proc) for b, proc in zip(builds, procs, strict=True)]
-
-
-def order_of_round(k: int, n_builds: int) -> list[int]:
-    """Builds in order for round k: forwards in even rounds, backwards in odd ones."""
-    order = list(range(n_builds))
-    return order if k % 2 == 0 else order[::-1]
 
 
 def round_ratios(rates: list[list[float]]) -> list[list[float]]:
@@ -112,11 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 2:
         p.error("--rounds must be >= 2, so that each build runs both first and last")
     n = len(args.builds)
-    # With --side-by-side, "order" is the builds by CPU: order[0] runs on CPU 0.
-    if args.side_by_side:
-        orders = [[cpus_of_round(k).index(c) for c in (0, 1)] for k in range(args.rounds)]
-    else:
-        orders = [order_of_round(k, n) for k in range(args.rounds)]
+    orders = [order_of_round(k, n) for k in range(args.rounds)]
     rates: list[list[float]] = []
     for k, order in enumerate(orders):
         if args.side_by_side:

@@ -24,12 +24,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import drum_beds  # noqa: E402
+from ab_compare import order_of_round  # noqa: E402
 
-
-def chunk_order(k: int, n: int) -> list[int]:
-    """Simulations in order for chunk k: forwards in even chunks, backwards in odd ones."""
-    order = list(range(n))
-    return order if k % 2 == 0 else order[::-1]
+#: Simulations in order for chunk k: alternated as ab_compare alternates its rounds.
+chunk_order = order_of_round
 
 
 def main(argv: list[str] | None = None) -> int:
