@@ -49,15 +49,15 @@ inline double centre_distance(double dx, double dy, double dz) {
 }
 
 //! Per-pair coefficients, indexed by Verlet pair, and the tangential damping, which is either
-//! one value for all pairs or each pair's gamma_n (no third table to stream).
+//! one value for all pairs or a multiple of each pair's gamma_n (no third table to stream).
 struct PairTables {
     const double* gamma_n;      //!< [kg/s]
     const double* inertia_eff;  //!< [kg m^2]
-    double gamma_s;             //!< [kg/s]; < 0: the pair's gamma_n
+    double gamma_s;             //!< [kg/s]; < 0: -gamma_s x the pair's gamma_n
 };
 
 namespace detail {
-//! evaluate_particle_contacts, with gamma_s either each pair's gamma_n or t.gamma_s.
+//! evaluate_particle_contacts, with gamma_s either -t.gamma_s x each pair's gamma_n or t.gamma_s.
 template <bool kGammaSIsGammaN>
 inline double evaluate_contacts(ContactBatch& b, std::size_t count, const double* v,
                                 const double* w, const double* radius, const PairTables& t,
@@ -94,8 +94,9 @@ inline double evaluate_contacts(ContactBatch& b, std::size_t count, const double
         const double f_n = normal_force(k_n, gamma_n, overlap, vn);
         // Tangential: viscous friction capped by Coulomb (paper eq. 2).
         const double tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;
-        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz,
-                                                 kGammaSIsGammaN ? gamma_n : t.gamma_s, mu * f_n);
+        const double ft =
+            viscous_coulomb_factor(tx * tx + ty * ty + tz * tz,
+                                   kGammaSIsGammaN ? -t.gamma_s * gamma_n : t.gamma_s, mu * f_n);
         const double ftx = ft * tx, fty = ft * ty, ftz = ft * tz;
         // Rolling resistance on the relative angular velocity perpendicular to n.
         const double wx = w[3 * i] - w[3 * j], wy = w[3 * i + 1] - w[3 * j + 1];

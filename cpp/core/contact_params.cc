@@ -19,7 +19,7 @@ void validate(const ContactParams& p) {
     require(std::isfinite(p.mu) && p.mu >= 0.0, "mu must be finite and >= 0");
     require(std::isfinite(p.mu_wall) && p.mu_wall >= 0.0, "mu_wall must be finite and >= 0");
     require(std::isfinite(p.gamma_s),
-            "gamma_s must be finite (or negative for the pair's gamma_n)");
+            "gamma_s must be finite (negative: -gamma_s x the pair's gamma_n)");
     require(std::isfinite(p.k_s), "k_s must be finite (or negative for 2/7 k_n)");
     require(std::isfinite(p.rolling_r0) && p.rolling_r0 >= 0.0,
             "rolling_r0 must be finite and >= 0 [m]");

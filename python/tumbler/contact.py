@@ -17,6 +17,12 @@ def _check(name: str, value: float | None) -> None:
                 f"{name} must be None (the default rule) or a finite number >= 0, got {value!r}"
             )
         return
+    if name == "gamma_s_ratio":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise TypeError(f"gamma_s_ratio must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"gamma_s_ratio must be a finite number > 0, got {value!r}")
+        return
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise TypeError(f"{name} must be a finite number, got {value!r}")
     if name == "k_n" and not value > 0:
@@ -39,7 +45,11 @@ class ContactParams:
         e_pw: particle-wall restitution in (0, 1].
         mu: particle-particle Coulomb coefficient of the viscous friction (paper eq. 2).
         mu_wall: particle-wall Coulomb coefficient of the static friction (paper eq. 3).
-        gamma_s: particle-particle tangential damping [kg/s]; None: the pair's gamma_n.
+        gamma_s: particle-particle tangential damping [kg/s]; None: ``gamma_s_ratio`` times
+            the pair's gamma_n.
+        gamma_s_ratio: gamma_s / gamma_n of each pair when ``gamma_s`` is None (default 1).
+            Large values (1e4) make the friction between beads pure Coulomb at any slip speed
+            that matters, whatever the stiffness.
         k_s: particle-wall tangential spring [N/m]; None: 2/7 k_n.
         rolling_r0: rolling-resistance length r0 [m] (paper appendix).
     """
@@ -50,6 +60,7 @@ class ContactParams:
     mu: float = 0.19
     mu_wall: float = 0.6
     gamma_s: float | None = None
+    gamma_s_ratio: float = 1.0
     k_s: float | None = None
     rolling_r0: float = 2.5e-5
 
@@ -67,13 +78,18 @@ class ContactParams:
     def to_core(self) -> _core.ContactParams:
         core = _core.ContactParams()
         for f in fields(self):
+            if f.name == "gamma_s_ratio":
+                continue
             value = getattr(self, f.name)
             setattr(core, f.name, -1.0 if value is None else value)
+        if self.gamma_s is None:  # the engine reads a negative gamma_s as -ratio x gamma_n
+            core.gamma_s = -self.gamma_s_ratio
         return core
 
     @classmethod
     def from_core(cls, core: _core.ContactParams) -> ContactParams:
-        values = {f.name: getattr(core, f.name) for f in fields(cls)}
+        values = {f.name: getattr(core, f.name) for f in fields(cls) if f.name != "gamma_s_ratio"}
+        values["gamma_s_ratio"] = -values["gamma_s"] if values["gamma_s"] < 0 else 1.0
         for name in ("gamma_s", "k_s"):
             if values[name] < 0:
                 values[name] = None

@@ -75,6 +75,25 @@ def test_spectrum_sees_harmonic():
     assert top[1] == pytest.approx(1.25, rel=0.04)
 
 
+def test_main_peak_ignores_the_fit_misfit_in_the_lowest_bins():
+    """A run that has not saturated: q(t) follows a slower curve than the fit can take, so the
+    residual's lowest bins are the highest. The main peak is the recirculation period below
+    max_period (default: a third of the span), not the run length."""
+    t = np.arange(0.0, 20.0, 0.1)
+    q = 0.5 * t / 20.0 + 0.05 * np.sin(2 * np.pi * t / 20.0) + 0.01 * np.sin(2 * np.pi * t / 2.5)
+    fit = ta.SaturationFit(q_inf=0.3, t_c=8.0, q_inf_err=0.01, t_c_err=0.1,
+                           covariance=np.eye(2), residual_rms=0.0)  # fmt: skip
+    spec = ta.fluctuation_spectrum(t, q, fit, max_period=np.inf)
+    assert spec.dominant_period > 6.0  # what the unbounded search reports
+    assert ta.fluctuation_spectrum(t, q, fit).dominant_period == pytest.approx(2.5, abs=0.2)
+    bounded = ta.fluctuation_spectrum(t, q, fit, max_period=6.0)
+    assert bounded.dominant_period == pytest.approx(2.5, abs=0.2)
+    with pytest.raises(ValueError, match="max_period"):
+        ta.fluctuation_spectrum(t, q, fit, max_period=-1.0)
+    with pytest.raises(ValueError, match="too short"):
+        _ = ta.fluctuation_spectrum(t, q, fit, max_period=0.1).dominant_period
+
+
 def test_spectrum_rejects_non_uniform_times():
     t = np.sort(np.random.default_rng(0).uniform(0, 10, 50))
     with pytest.raises(ValueError, match="uniformly"):

@@ -18,10 +18,12 @@ R1, R2 = 1.0e-3, 1.5e-3
 OVERLAP = 1.0e-6  # [m]
 
 
-def sliding_pair(make_sim, slip: float, gamma_s: float | None = None, threads: int = 1):
+def sliding_pair(make_sim, slip: float, gamma_s: float | None = None, threads: int = 1,
+                 gamma_s_ratio: float = 1.0):  # fmt: skip
     """Bead 1 (left) slides along +y past bead 2 (right), centres on the x axis."""
     params = tumbler.ContactParams.paper()
     params.gamma_s = gamma_s
+    params.gamma_s_ratio = gamma_s_ratio
     # Without rolling resistance: the friction's torque spins the beads at once, and their
     # relative rolling would add r0 F_n to the torques.
     params.rolling_r0 = 0.0
@@ -67,6 +69,34 @@ def test_slow_slip_is_viscous_with_a_given_gamma_s(make_sim):
     sim, params = sliding_pair(make_sim, slip, gamma_s=gamma_s)
     assert gamma_s != pytest.approx(pair_gamma_n(params), rel=0.1)
     check_pair(sim, params, gamma_s * slip)
+
+
+@pytest.mark.parametrize("ratio", [10.0, 0.25])
+def test_gamma_s_ratio_scales_the_pairs_gamma_n(make_sim, ratio):
+    """gamma_s = ratio x gamma_n of the pair (the calibration's "10 gamma_n"); a ratio that were
+    ignored (1 x gamma_n) or applied as an absolute value (ratio kg/s) fails."""
+    slip = 1e-5
+    sim, params = sliding_pair(make_sim, slip, gamma_s_ratio=ratio)
+    gamma = ratio * pair_gamma_n(params)
+    assert gamma * slip < 0.01 * params.mu * params.k_n * OVERLAP
+    check_pair(sim, params, gamma * slip)
+    assert sim.contact.gamma_s is None and sim.contact.gamma_s_ratio == ratio
+
+
+def test_a_huge_gamma_s_ratio_is_pure_coulomb(make_sim):
+    """gamma_s_ratio = 1e4 (the calibration's pure Coulomb): already at 1 mm/s of slip the force
+    sits at mu F_n."""
+    sim, params = sliding_pair(make_sim, 1e-3, gamma_s_ratio=1e4)
+    assert 1e4 * pair_gamma_n(params) * 1e-3 > params.mu * params.k_n * OVERLAP
+    check_pair(sim, params, params.mu * params.k_n * OVERLAP)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("inf"), float("nan")])
+def test_gamma_s_ratio_must_be_positive_and_finite(bad):
+    params = tumbler.ContactParams.paper()
+    with pytest.raises(ValueError, match="gamma_s_ratio"):
+        params.gamma_s_ratio = bad
+    assert params.gamma_s_ratio == 1.0
 
 
 @pytest.mark.parametrize("gamma_s", [None, 0.02])

@@ -4,6 +4,13 @@ The paper (Fig. 5) finds the main peak at the particle recirculation period T (2
 50 % fill, 3.18 +- 0.15 s at 80 %), plus harmonics. The uncertainty of a peak period is half a
 frequency bin, dT = T^2 df / 2 with df = 1 / (M dt): for a 35 s series at T = 2.56 s this is the
 paper's 0.09 s.
+
+The main peak is searched only at periods up to ``max_period``: the lowest bins carry the misfit
+of the saturation curve (a slow drift of q(t) about the fit), not a recirculation, and on a run
+that has not saturated they are the highest. By default ``max_period`` is a third of the series
+span (the lowest two bins are left out); give the physical bound when it is known, e.g. 1.5
+drum revolutions (6 s at 15 rpm): the recirculation period alpha/Omega + l/<v> is below one
+revolution plus the time in the layer.
 """
 
 from __future__ import annotations
@@ -29,12 +36,14 @@ class FluctuationSpectrum:
         power: power spectral density of the residual at those frequencies, shape (K,) [1/Hz].
         frequency_resolution: df = 1 / (M dt) [Hz].
         residual: q - fit at the sample times, shape (M,).
+        max_period: the main peak (``dominant_*``) is the highest at periods <= this [s].
     """
 
     frequencies: NDArray[np.float64]
     power: NDArray[np.float64]
     frequency_resolution: float
     residual: NDArray[np.float64]
+    max_period: float = np.inf
 
     @property
     def periods(self) -> NDArray[np.float64]:
@@ -43,12 +52,19 @@ class FluctuationSpectrum:
 
     @property
     def dominant_frequency(self) -> float:
-        """Frequency of the highest peak [Hz]."""
-        return float(self.frequencies[int(np.argmax(self.power))])
+        """Frequency of the highest peak at periods <= ``max_period`` [Hz]."""
+        allowed = self.frequencies >= 1.0 / self.max_period
+        if not allowed.any():
+            raise ValueError(
+                f"no frequency bin at periods <= max_period = {self.max_period:.4g} s "
+                f"(resolution {self.frequency_resolution:.4g} Hz): the series is too short"
+            )
+        power = np.where(allowed, self.power, -np.inf)
+        return float(self.frequencies[int(np.argmax(power))])
 
     @property
     def dominant_period(self) -> float:
-        """Period of the highest peak [s]."""
+        """Period of the highest peak at periods <= ``max_period`` [s]."""
         return 1.0 / self.dominant_frequency
 
     @property
@@ -74,6 +90,7 @@ def fluctuation_spectrum(
     *,
     window: str = "hann",
     t_min: float = 0.0,
+    max_period: float | None = None,
 ) -> FluctuationSpectrum:
     """Power spectrum of q(t) minus its saturation fit.
 
@@ -84,6 +101,8 @@ def fluctuation_spectrum(
         window: window applied before the FFT (any :func:`scipy.signal.get_window` name;
             ``"boxcar"`` for none). The residual's mean is removed first.
         t_min: use only samples with t >= t_min [s] (e.g. to skip the initial transient).
+        max_period: longest period [s] at which the main peak is searched (see the module
+            docstring); default: a third of the span of the samples used; ``np.inf``: none.
 
     Returns:
         A :class:`FluctuationSpectrum` (``.periods``, ``.power``, ``.dominant_period``).
@@ -111,9 +130,15 @@ def fluctuation_spectrum(
         freq, power = periodogram(residual, fs=1.0 / step, window=window, detrend="constant")
     except ValueError as exc:
         raise ValueError(f"window {window!r}: {exc}") from None
+    span = residual.size * step
+    if max_period is None:
+        max_period = span / 3.0
+    elif not (isinstance(max_period, (int, float)) and max_period == np.inf):  # inf: no bound
+        max_period = v.positive_scalar("max_period", max_period, "s")
     return FluctuationSpectrum(
         frequencies=freq[1:],
         power=power[1:],
-        frequency_resolution=1.0 / (residual.size * step),
+        frequency_resolution=1.0 / span,
         residual=residual,
+        max_period=float(max_period),
     )

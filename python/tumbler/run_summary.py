@@ -1,0 +1,205 @@
+"""The paper's observables of one recorded run, read back from its HDF5 file.
+
+:func:`summarize` turns a trajectory written by ``tumbler run`` (or a sweep case) into one flat
+row of numbers: the saturation fit of q(t) with its standard errors, n_c, the main period of the
+residual's Fourier spectrum, the dynamic angle of repose, the flowing-layer depth and <v>, the
+recirculation period from <v>, the settled packing, and for split starts the centroid fits.
+Everything is recomputed from the file, so a table built from these rows is never the only copy
+of a result. Units: SI (s, m, m/s), angles in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tumbler.analysis import (
+    fit_damped_cosine,
+    fit_saturation,
+    fit_stretched_cosine,
+    flowing_layer,
+    fluctuation_spectrum,
+    projected_separation,
+)
+from tumbler.io import Trajectory
+
+__all__ = ["RunSummary", "summarize", "q_series"]
+
+#: Flow is taken as steady after this many drum revolutions (the angle, layer and <v> averages).
+STEADY_AFTER_REVOLUTIONS = 1.0
+#: The residual's main peak is searched at periods up to this many revolutions (see spectrum.py).
+MAX_PERIOD_REVOLUTIONS = 1.5
+#: Frames used for the flowing-layer average (evenly spaced among the steady ones).
+LAYER_FRAMES = 40
+
+_NAN = float("nan")
+
+
+@dataclass
+class RunSummary:
+    """One run's observables (NaN where the run does not have them). Times [s], lengths [m],
+    velocities [m/s], angles [deg]."""
+
+    status: str = ""
+    n_particles: int = 0
+    duration: float = _NAN
+    dt: float = _NAN
+    filling_fraction: float = _NAN
+    packing_fraction: float = _NAN
+    q_final: float = _NAN
+    q_inf: float = _NAN
+    q_inf_err: float = _NAN
+    t_c: float = _NAN
+    t_c_err: float = _NAN
+    n_c: float = _NAN
+    n_c_err: float = _NAN
+    fit_residual_rms: float = _NAN
+    fit_reliable: bool = False
+    residual_period: float = _NAN
+    residual_period_err: float = _NAN
+    angle_of_repose: float = _NAN
+    angle_of_repose_std: float = _NAN
+    layer_depth: float = _NAN
+    layer_depth_std: float = _NAN
+    mean_velocity: float = _NAN
+    recirculation_period: float = _NAN
+    centroid_period: float = _NAN
+    centroid_t_c: float = _NAN
+    centroid_t_c_err: float = _NAN
+    stretched_t_c: float = _NAN
+    stretched_t_c_err: float = _NAN
+    stretched_beta: float = _NAN
+    stretched_beta_err: float = _NAN
+    centroid_distance_final: float = _NAN
+
+    def as_row(self) -> dict[str, float | int | str | bool]:
+        return asdict(self)
+
+
+def q_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], q) of a run file."""
+    with Trajectory(path) as tr:
+        return tr.observable("q")
+
+
+def _fit_is_reliable(fit, duration: float) -> bool:
+    """A saturation fit is trusted when the run covers at least two t_c and both parameters are
+    known to better than half their value."""
+    ok = all(math.isfinite(x) for x in (fit.q_inf, fit.t_c, fit.q_inf_err, fit.t_c_err))
+    return bool(
+        ok
+        and fit.t_c > 0
+        and fit.q_inf_err > 0
+        and fit.t_c_err > 0
+        and duration >= 2.0 * fit.t_c
+        and fit.q_inf_err < 0.5 * abs(fit.q_inf)
+        and fit.t_c_err < 0.5 * fit.t_c
+    )
+
+
+def summarize(path: str | Path) -> RunSummary:
+    """The observables of one run file (see the module docstring)."""
+    out = RunSummary()
+    with Trajectory(path) as tr:
+        out.status = tr.status
+        out.n_particles = tr.n_particles
+        info = tr.summary()
+        out.dt = float(info["dt"])
+        rpm = float(info["drum"]["rpm"])
+        omega = rpm * 2.0 * math.pi / 60.0
+        revolution = 2.0 * math.pi / abs(omega) if omega else _NAN
+        if "settle" in info:
+            out.filling_fraction = float(info["settle"]["filling_fraction"])
+            out.packing_fraction = float(info["settle"]["packing_fraction"])
+        names = tr.observable_names
+        radii, species = tr.radii, tr.species
+        drum_radius = tr.drum_radius
+        frame_t = tr.frame_times
+        t_steady = STEADY_AFTER_REVOLUTIONS * revolution if omega else 0.0
+        if "q" in names:
+            t, q = tr.observable("q")
+            out.duration = float(t[-1]) if len(t) else _NAN
+            if len(q):
+                out.q_final = float(np.mean(q[t >= t[-1] - 0.1 * t[-1]]))
+            if len(t) >= 8:
+                try:
+                    fit = fit_saturation(t, q)
+                except (RuntimeError, ValueError):
+                    fit = None
+                if fit is not None:
+                    out.q_inf, out.q_inf_err = fit.q_inf, fit.q_inf_err
+                    out.t_c, out.t_c_err = fit.t_c, fit.t_c_err
+                    out.fit_residual_rms = fit.residual_rms
+                    out.fit_reliable = _fit_is_reliable(fit, out.duration)
+                    if omega:
+                        out.n_c, out.n_c_err = fit.n_c(omega), fit.n_c_err(omega)
+                    try:
+                        spec = fluctuation_spectrum(
+                            t, q, fit, max_period=MAX_PERIOD_REVOLUTIONS * revolution
+                        )
+                        out.residual_period = spec.dominant_period
+                        out.residual_period_err = spec.dominant_period_err
+                    except ValueError:
+                        pass
+        if "angle_of_repose" in names:
+            t, angle = tr.observable("angle_of_repose")
+            out.duration = float(t[-1]) if len(t) else out.duration
+            steady = np.abs(angle[t >= t_steady])
+            if steady.size:
+                out.angle_of_repose = float(steady.mean())
+                out.angle_of_repose_std = float(steady.std())
+        steady_frames = np.nonzero(frame_t >= t_steady)[0]
+        if omega and steady_frames.size:
+            pick = steady_frames[
+                np.unique(np.linspace(0, steady_frames.size - 1, LAYER_FRAMES).astype(int))
+            ]
+            depths, speeds, periods = [], [], []
+            for k in pick:
+                try:
+                    layer = flowing_layer(tr.position(k), tr.velocity(k), radii, drum_radius, omega)
+                except ValueError:
+                    continue
+                depths.append(layer.depth)
+                speeds.append(layer.mean_velocity)
+                if layer.mean_velocity > 0:
+                    periods.append(layer.recirculation_period)
+            if depths:
+                out.layer_depth = float(np.mean(depths))
+                out.layer_depth_std = float(np.std(depths))
+                out.mean_velocity = float(np.mean(speeds))
+            if periods:
+                out.recirculation_period = float(np.mean(periods))
+        config = tr.config
+        if config is not None and config.fill.arrangement == "split" and len(frame_t) >= 8:
+            _centroid_fits(tr, species, out)
+    return out
+
+
+def _centroid_fits(tr: Trajectory, species: np.ndarray, out: RunSummary) -> None:
+    """xi_c(t) of a split start, its damped and stretched cosine fits, and the final centroid
+    distance (the paper's Figs. 9 and 10)."""
+    from tumbler.analysis import centroid_distance
+
+    t = tr.frame_times
+    frames = np.stack([tr.position(k) for k in range(len(t))])
+    small = np.asarray(species) == 0  # species 0: the small beads (tumbler.setup.mixtures)
+    xi = projected_separation(frames, small)
+    try:
+        damped = fit_damped_cosine(t, xi)
+        out.centroid_period = damped.period
+        out.centroid_t_c, out.centroid_t_c_err = damped.t_c, damped.t_c_err
+    except (RuntimeError, ValueError):
+        pass
+    try:
+        stretched = fit_stretched_cosine(t, xi)
+        out.stretched_t_c, out.stretched_t_c_err = stretched.t_c, stretched.t_c_err
+        out.stretched_beta, out.stretched_beta_err = stretched.beta, stretched.beta_err
+    except (RuntimeError, ValueError):
+        pass
+    distance = centroid_distance(frames, small)
+    tail = distance[t >= 0.8 * t[-1]]
+    if tail.size:
+        out.centroid_distance_final = float(tail.mean())

@@ -1,0 +1,241 @@
+"""Calibration of the paper's unstated choices on its headline case (issue 18, part 1).
+
+The headline case: D = 7 cm, 50 % fill, r = 1.0 mm / R = 1.5 mm, 50 % small by volume, 15 rpm,
+mixed start, 35 s of rotation (the span of the paper's Fig. 2). The open choices varied: the
+normal stiffness k_n, the tangential damping between beads gamma_s (as a multiple of each pair's
+gamma_n; 1e4 is pure Coulomb friction at every slip speed that matters) and the rolling-
+resistance length r0. Each case is one ``tumbler run`` of a generated config (its TOML is kept
+beside the trajectory); the trajectories stay in the work directory (default
+``/work/runs/calibration``; never committed), and each finished case leaves two small tables in
+``reproduction/calibration/results/``: ``<case>.q.csv`` (t, q, angle of repose) and
+``<case>.json`` (its parameters and :func:`tumbler.run_summary.summarize`). ``summary.csv`` is
+rebuilt from those files.
+
+    python reproduction/calibration/calibrate.py --list
+    nice -n 19 python reproduction/calibration/calibrate.py --workers 2 [--commit] [--only PATTERN]
+    python reproduction/calibration/calibrate.py --summarize   # rebuild summary.csv
+
+Unfinished cases resume from their last checkpoint (``tumbler run --resume``); finished ones
+are skipped. ``--commit`` commits each finished case's tables at once (``git commit -- paths``),
+so an interrupted session loses at most the cases still running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import fnmatch
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+REPO = HERE.parent.parent
+
+DURATION = 35.0  #: seconds of rotation: the span of the paper's Fig. 2
+SHORT_LENGTH = 0.008  #: periodic drum length of the calibration runs [m] (paper: 25 mm)
+
+
+@dataclass(frozen=True)
+class Case:
+    k_n: float
+    gamma_s_ratio: float
+    rolling_r0: float
+    seed: int
+    length: float = SHORT_LENGTH
+
+    @property
+    def name(self) -> str:
+        return (
+            f"kn{self.k_n:g}_gs{self.gamma_s_ratio:g}_r0{self.rolling_r0 * 1e6:g}um"
+            f"_L{self.length * 1e3:g}mm_s{self.seed}"
+        )
+
+    def config(self):
+        import tumbler
+
+        cfg = tumbler.presets.paper(fill=0.5, r_small=1.0e-3, small_fraction=0.5)
+        cfg.name = "calibration-" + self.name
+        cfg.description = f"issue 18 calibration: {self.name}"
+        cfg.seed = self.seed
+        cfg.drum.length = self.length
+        cfg.contact.k_n = self.k_n
+        cfg.contact.gamma_s = None
+        cfg.contact.gamma_s_ratio = self.gamma_s_ratio
+        cfg.contact.rolling_r0 = self.rolling_r0
+        cfg.run.duration = DURATION
+        cfg.run.sample_interval = 0.1
+        # Soft springs compress the settled bed more (presets.QUICK_PACKING for 200 N/m).
+        cfg.fill.packing = 0.62 if self.k_n < 1e3 else 0.60
+        return cfg.validate()
+
+
+def cases() -> list[Case]:
+    """All cases, in the order they run: the cheap soft-spring matrix first, the drum-length
+    check, then the stiffer springs (each ~3x dearer per decade of k_n)."""
+    out: list[Case] = []
+    matrix = [(g, r0) for g in (1.0, 10.0, 1e4) for r0 in (0.0, 2.5e-5)]
+    for seed in (0, 1):
+        out += [Case(600.0, g, r0, seed) for g, r0 in matrix]
+    out += [Case(600.0, 1.0, 2.5e-5, seed, length=0.025) for seed in (0, 1)]
+    for seed in (0, 1):
+        out += [Case(6000.0, g, r0, seed) for g, r0 in matrix]
+    for seed in (0, 1):
+        out += [Case(60000.0, g, r0, seed) for g, r0 in matrix]
+    return out
+
+
+def _status(h5: Path) -> str:
+    if not h5.exists():
+        return "missing"
+    try:
+        import h5py
+
+        with h5py.File(h5, "r") as f:
+            return str(f["tumbler/status"][()].decode() if isinstance(
+                f["tumbler/status"][()], bytes) else f["tumbler/status"][()])  # fmt: skip
+    except Exception:  # an unreadable file (killed while being created): start again
+        return "unreadable"
+
+
+def run_case(case: Case, workdir: Path, threads: int) -> Path:
+    """Run (or resume) one case; returns its HDF5 file."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    toml = workdir / f"{case.name}.toml"
+    h5 = workdir / f"{case.name}.h5"
+    case.config().write_toml(toml)
+    status = _status(h5)
+    if status == "complete":
+        return h5
+    cmd = [sys.executable, "-m", "tumbler.cli", "run", str(toml), "-o", str(h5),
+           "--threads", str(threads), "--no-progress"]  # fmt: skip
+    if status in ("running", "interrupted"):
+        cmd.append("--resume")
+    elif status == "unreadable":
+        cmd.append("--force")
+    log = workdir / f"{case.name}.log"
+    start = time.time()
+    with log.open("a") as fh:
+        fh.write(f"$ {' '.join(cmd)}\n")
+        fh.flush()
+        rc = subprocess.call(cmd, stdout=fh, stderr=subprocess.STDOUT)
+    if rc != 0:
+        raise RuntimeError(f"{case.name}: tumbler run exited {rc} (see {log})")
+    with log.open("a") as fh:
+        fh.write(f"wall time {time.time() - start:.0f} s\n")
+    return h5
+
+
+def write_tables(case: Case, h5: Path) -> list[Path]:
+    """The case's q-series CSV and summary JSON in RESULTS; returns the paths written."""
+    from tumbler.io import Trajectory
+    from tumbler.run_summary import summarize
+
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with Trajectory(h5) as tr:
+        t, q = tr.observable("q")
+        _, angle = tr.observable("angle_of_repose")
+    series = RESULTS / f"{case.name}.q.csv"
+    with series.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "q", "angle_of_repose_deg"])
+        for row in zip(t, q, angle, strict=True):
+            w.writerow([f"{row[0]:.6g}", f"{row[1]:.6g}", f"{row[2]:.6g}"])
+    row = {"case": case.name, "k_n": case.k_n, "gamma_s_ratio": case.gamma_s_ratio,
+           "rolling_r0": case.rolling_r0, "seed": case.seed, "length": case.length,
+           **summarize(h5).as_row()}  # fmt: skip
+    log = h5.with_suffix(".log")
+    if log.exists():
+        for line in log.read_text().splitlines():
+            if line.startswith("wall time"):
+                row["wall_time_s"] = float(line.split()[2])
+    summary = RESULTS / f"{case.name}.json"
+    summary.write_text(json.dumps(row, indent=1, default=float) + "\n")
+    return [series, summary]
+
+
+def rebuild_summary() -> Path:
+    rows = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
+    out = HERE / "summary.csv"
+    if not rows:
+        return out
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with out.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    return out
+
+
+def _commit(paths: list[Path], message: str) -> None:
+    rel = [str(p.relative_to(REPO)) for p in paths]
+    for _ in range(10):
+        add = subprocess.run(["git", "-C", str(REPO), "add", "--", *rel], capture_output=True)
+        if add.returncode == 0:
+            done = subprocess.run(["git", "-C", str(REPO), "commit", "-q", "-m", message, "--",
+                                   *rel], capture_output=True)  # fmt: skip
+            if done.returncode == 0:
+                return
+        time.sleep(3)  # another git process holds the index lock
+    print(f"could not commit {rel}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--workdir", type=Path, default=Path("/work/runs/calibration"))
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--threads", type=int, default=1, help="engine threads per case")
+    p.add_argument("--only", default="*", help="run only cases whose name matches (fnmatch)")
+    p.add_argument("--list", action="store_true", help="list the cases and their state")
+    p.add_argument("--summarize", action="store_true", help="only rebuild summary.csv")
+    p.add_argument(
+        "--reanalyse",
+        action="store_true",
+        help="recompute the tables of every finished case found in the workdir",
+    )
+    p.add_argument("--commit", action="store_true", help="git-commit each case's tables")
+    args = p.parse_args(argv)
+    todo = [c for c in cases() if fnmatch.fnmatch(c.name, args.only)]
+    if args.list:
+        for c in todo:
+            done = (RESULTS / f"{c.name}.json").exists()
+            print(f"{c.name:45s} {'done' if done else _status(args.workdir / (c.name + '.h5'))}")
+        return 0
+    if args.summarize:
+        print(rebuild_summary())
+        return 0
+    if args.reanalyse:
+        for c in todo:
+            h5 = args.workdir / f"{c.name}.h5"
+            if _status(h5) == "complete":
+                write_tables(c, h5)
+        print(rebuild_summary())
+        return 0
+    todo = [c for c in todo if not (RESULTS / f"{c.name}.json").exists()]
+    print(f"{len(todo)} cases to run with {args.workers} workers", flush=True)
+
+    def one(case: Case) -> str:
+        try:
+            h5 = run_case(case, args.workdir, args.threads)
+            paths = write_tables(case, h5)
+            summary = rebuild_summary()
+            if args.commit:
+                _commit([*paths, summary], f"calibration: case {case.name} finished")
+            return f"{case.name}: done"
+        except Exception as err:  # one failed case must not stop the others
+            return f"{case.name}: FAILED: {err}"
+
+    with ThreadPoolExecutor(max_workers=args.workers) as pool:
+        for message in pool.map(one, todo):
+            print(time.strftime("%H:%M:%S"), message, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
