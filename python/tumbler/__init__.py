@@ -11,4 +11,21 @@ from tumbler.simulation import Simulation
 
 __version__ = "0.1.0"
 
-__all__ = ["ContactParams", "Drum", "Simulation", "SimulationError", "__version__", "presets"]
+
+def sweep(sweep_file, out_dir, **options):
+    """Run a sweep (many cases, one table) on dask.distributed; returns a pandas DataFrame.
+    See :func:`tumbler.sweeps.sweep` (imported on first use: dask and pandas load slowly)."""
+    from tumbler.sweeps import sweep as run_sweep
+
+    return run_sweep(sweep_file, out_dir, **options)
+
+
+__all__ = [
+    "ContactParams",
+    "Drum",
+    "Simulation",
+    "SimulationError",
+    "__version__",
+    "presets",
+    "sweep",
+]

@@ -3,6 +3,7 @@
 tumbler run CONFIG.toml -o RUN.h5 [--threads N] [--resume] [--force] [--no-progress]
 tumbler info RUN.h5
 tumbler snapshot RUN.h5 --time 5.3 -o snap.png
+tumbler sweep SWEEP.toml -o DIR [--scheduler ADDRESS] [--workers N] [--threads-per-run T] [--plan]
 """
 
 from __future__ import annotations
@@ -38,6 +39,18 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file", type=Path)
     s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
     s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
+    w = sub.add_parser("sweep", help="run many cases of a sweep file on dask, one results table")
+    w.add_argument("sweep", type=Path, help="sweep file (TOML, see tumbler.sweeps)")
+    w.add_argument("-o", "--output", type=Path, help="directory of the case files and table")
+    w.add_argument("--scheduler", help="address of a running dask scheduler (default: a "
+                   "LocalCluster on this machine)")  # fmt: skip
+    w.add_argument("--workers", type=int, default=None,
+                   help="local workers (default: cores // threads-per-run)")  # fmt: skip
+    w.add_argument("--threads-per-run", type=int, default=1, help="engine threads of each case")
+    w.add_argument("--plan", action="store_true",
+                   help="print the cases and their projected cost; run nothing")  # fmt: skip
+    w.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
@@ -114,14 +127,51 @@ def _snapshot(args) -> int:
     return 0
 
 
+def _duration(seconds: float) -> str:
+    if not seconds == seconds:  # NaN: not measured
+        return "an unknown time"
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _sweep(args) -> int:
+    from tumbler import sweeps
+
+    spec = sweeps.load_sweep(args.sweep)  # SweepError before anything runs
+    if args.plan:
+        table = sweeps.plan(spec, workers=args.workers, threads_per_run=args.threads_per_run)
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+        a = table.attrs
+        print(f"{len(table)} cases, {a['total_particle_steps']:.3g} particle-steps; measured "
+              f"{a['particle_steps_per_second']:.3g} particle-steps/s per run with "
+              f"{a['threads_per_run']} thread(s); {a['workers']} workers in parallel: about "
+              f"{_duration(a['projected_wall_s'])} of wall time")  # fmt: skip
+        return 0
+    if args.output is None:
+        raise ValueError("tumbler sweep: -o/--output DIR is required (except with --plan)")
+    table = sweeps.sweep(spec, args.output, scheduler=args.scheduler, workers=args.workers,
+                         threads_per_run=args.threads_per_run, retry_failed=args.retry_failed,
+                         progress=not args.no_progress)  # fmt: skip
+    counts = table["status"].value_counts().to_dict()
+    print(
+        f"wrote {args.output / sweeps.TABLE}: {len(table)} cases "
+        + ", ".join(f"{v} {k}" for k, v in counts.items())
+    )
+    return 0 if counts.get("complete", 0) == len(table) else 3
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tumbler`` command. Returns the exit code."""
     from tumbler.presets import ConfigError
 
     args = _parser().parse_args(argv)
     try:
-        return {"run": _run, "info": _info, "snapshot": _snapshot}[args.command](args)
-    except ConfigError as err:
+        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "sweep": _sweep}
+        return commands[args.command](args)
+    except ConfigError as err:  # also tumbler.sweeps.SweepError
         print(f"tumbler: config error: {err}", file=sys.stderr)
         return 2
     except (FileNotFoundError, FileExistsError, ValueError, KeyError, OSError) as err:

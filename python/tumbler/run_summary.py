@@ -28,7 +28,8 @@ from tumbler.io import Trajectory
 
 __all__ = ["RunSummary", "summarize", "q_series"]
 
-#: Flow is taken as steady after this many drum revolutions (the angle, layer and <v> averages).
+#: Flow is taken as steady after this many drum revolutions, or after half the run if that is
+#: shorter (the angle, layer and <v> averages).
 STEADY_AFTER_REVOLUTIONS = 1.0
 #: The residual's main peak is searched at periods up to this many revolutions (see spectrum.py).
 MAX_PERIOD_REVOLUTIONS = 1.5
@@ -119,6 +120,8 @@ def summarize(path: str | Path) -> RunSummary:
         drum_radius = tr.drum_radius
         frame_t = tr.frame_times
         t_steady = STEADY_AFTER_REVOLUTIONS * revolution if omega else 0.0
+        if len(frame_t):
+            t_steady = min(t_steady, 0.5 * float(frame_t[-1]))
         if "q" in names:
             t, q = tr.observable("q")
             out.duration = float(t[-1]) if len(t) else _NAN

@@ -1,0 +1,617 @@
+"""Sweeps: many drum runs as one study, each case one task on dask.distributed.
+
+A sweep file (TOML) names a base experiment and what to vary::
+
+    name = "filling"                      # optional; a label for the table
+    base = "paper"                        # a preset (paper, paper_split, quick, quick_split,
+                                          # paper_mixed = paper, quick_mixed = quick)
+                                          # or a config file, relative to the sweep file
+    analyses = ["saturation", "spectrum", "angle_of_repose", "flowing_layer"]   # optional
+
+    [set]                                 # optional: applied to every case
+    "drum.length" = 0.008
+    "run.duration" = 20.0
+
+    [vary]                                # optional: every combination (the product)
+    "fill.filling_fraction" = [0.3, 0.5, 0.7]
+    seed = [0, 1, 2]
+
+    [[cases]]                             # optional: explicit cases; with [vary], each of
+    "mixture.r_small" = 0.75e-3           # them is combined with every combination of it
+    [[cases]]
+    "mixture.r_small" = 1.0e-3
+
+Keys are config keys (``section.key`` or the top-level ``seed`` and ``dt``), values as in a
+config file. Every case's config is built and validated before anything runs: a bad key or value
+is refused with the case and key named.
+
+Running (:func:`sweep`, ``tumbler sweep``): one task per case on a dask.distributed cluster (a
+``LocalCluster`` on this machine by default: as many single-threaded workers as cores divided by
+the engine threads of a run, so the cores are used and not oversubscribed, or an existing
+scheduler). Each case writes ``DIR/<case>.h5`` (its trajectory) and ``DIR/<case>.json`` (its
+parameters, status, error text, wall time and speed); the table ``DIR/results.csv`` (and
+``results.parquet`` when pyarrow is installed) is rebuilt from those files by :func:`collect`, so
+it is never the only copy. Finished cases are skipped when a sweep is run again, unfinished ones
+continue from their last checkpoint, a case that raises is recorded as failed without stopping
+the others, and a worker that dies mid-case has its case rescheduled by dask (it resumes from the
+checkpoint) or, past dask's ``allowed-failures``, recorded as failed. A lock file refuses a
+second sweep on the same directory. Units: SI, as in the configs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import itertools
+import json
+import math
+import os
+import re
+import time
+import traceback
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+import pandas as pd
+
+from tumbler import presets
+from tumbler.presets import Config, ConfigError
+from tumbler.run_summary import RunSummary, summarize
+
+__all__ = [
+    "ANALYSES",
+    "Case",
+    "Sweep",
+    "SweepError",
+    "SweepLockedError",
+    "collect",
+    "load_sweep",
+    "plan",
+    "run_case",
+    "sweep",
+]
+
+#: The analyses a sweep can gather, and the table columns each brings (from RunSummary).
+ANALYSES: dict[str, tuple[str, ...]] = {
+    "saturation": ("q_final", "q_inf", "q_inf_err", "t_c", "t_c_err", "n_c", "n_c_err",
+                   "fit_residual_rms", "fit_reliable"),
+    "spectrum": ("residual_period", "residual_period_err"),
+    "angle_of_repose": ("angle_of_repose", "angle_of_repose_std"),
+    "flowing_layer": ("layer_depth", "layer_depth_std", "mean_velocity", "recirculation_period"),
+    "centroids": ("centroid_period", "centroid_t_c", "centroid_t_c_err", "stretched_t_c",
+                  "stretched_t_c_err", "stretched_beta", "stretched_beta_err",
+                  "centroid_distance_final"),
+}  # fmt: skip
+_ALWAYS = ("n_particles", "duration", "dt", "filling_fraction", "packing_fraction")
+_TOP_LEVEL_KEYS = ("seed", "dt")
+#: Preset names a sweep's ``base`` may use (``examples/<name>.toml`` are the same presets).
+PRESETS = {"paper": presets.paper, "quick": presets.quick, **presets.EXAMPLES}
+TABLE = "results.csv"
+LOCK = ".sweep.lock"
+
+
+class SweepError(ConfigError):
+    """A sweep file or sweep argument is not valid (nothing has run)."""
+
+
+class SweepLockedError(OSError):
+    """Another sweep holds the output directory."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a sweep: its name (also its file names), the keys it sets and its config."""
+
+    name: str
+    parameters: dict[str, Any]
+    config: Config = field(repr=False, compare=False)
+
+
+@dataclass
+class Sweep:
+    """A validated sweep: its cases and what to gather."""
+
+    name: str
+    cases: list[Case]
+    analyses: tuple[str, ...] = tuple(ANALYSES)
+    varied: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.cases)
+
+
+# --------------------------------------------------------------------------- the sweep file
+def _set_key(cfg: Config, key: str, value: Any) -> None:
+    """cfg[key] = value for a dotted config key; raises ConfigError naming the key."""
+    if not isinstance(key, str) or not key:
+        raise ConfigError(f"a key must be a non-empty string, got {key!r}")
+    parts = key.split(".")
+    if len(parts) == 1:
+        if key not in _TOP_LEVEL_KEYS:
+            sections = ", ".join(f.name for f in dataclasses.fields(Config)
+                                 if f.name not in ("name", "description", "notes"))  # fmt: skip
+            raise ConfigError(f"unknown key {key!r}: use seed, dt or section.key "
+                              f"(sections and top-level keys: {sections})")  # fmt: skip
+        setattr(cfg, key, value)
+        return
+    if len(parts) != 2:
+        raise ConfigError(f"unknown key {key!r}: keys are 'section.key' or seed / dt")
+    section, name = parts
+    part = getattr(cfg, section, None) if section in _sections() else None
+    if part is None:
+        raise ConfigError(f"unknown section in key {key!r}; sections: {', '.join(_sections())}")
+    allowed = [f.name for f in dataclasses.fields(part)]
+    if name not in allowed:
+        raise ConfigError(f"unknown key {key!r}; allowed in [{section}]: {', '.join(allowed)}")
+    if section == "fill" and name in ("n_small", "n_large"):
+        cfg.fill.filling_fraction = None
+    if section == "fill" and name == "filling_fraction" and value is not None:
+        cfg.fill.n_small = cfg.fill.n_large = None
+    try:
+        setattr(part, name, value)  # ContactParams validates here
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{key}: {err}") from None
+
+
+def _sections() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(Config)
+                 if f.name not in ("name", "description", "notes", "seed", "dt"))  # fmt: skip
+
+
+def _base_config(base: Any, root: Path) -> Config:
+    if isinstance(base, Config):
+        return base.copy()
+    if not isinstance(base, str) or not base:
+        raise SweepError(f"base must be a preset name or a config file, got {base!r}")
+    if base in PRESETS:
+        return PRESETS[base]()
+    path = Path(base)
+    path = path if path.is_absolute() else root / path
+    if not path.exists():
+        raise SweepError(f"base {base!r} is neither a preset ({', '.join(PRESETS)}) "
+                         f"nor an existing config file ({path})")  # fmt: skip
+    return Config.from_toml(path)
+
+
+def _format_value(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def case_name(parameters: Mapping[str, Any]) -> str:
+    """A file-name-safe name made of the keys a case sets: the same case always gets the same
+    name (so a rerun finds its files), different cases different names."""
+    if not parameters:
+        return "base"
+    text = "__".join(f"{k}={_format_value(v)}" for k, v in parameters.items())
+    return re.sub(r"[^A-Za-z0-9_.=+-]", "_", text)
+
+
+def _as_list(key: str, value: Any) -> list:
+    if isinstance(value, list):
+        if not value:
+            raise SweepError(f"[vary] {key!r}: the list of values is empty")
+        return value
+    return [value]
+
+
+def parse_sweep(data: Mapping[str, Any], root: str | Path = ".") -> Sweep:
+    """A :class:`Sweep` from the tables of a sweep file (see the module docstring); raises
+    :class:`SweepError` naming the case and key of the first bad entry."""
+    if not isinstance(data, Mapping):
+        raise SweepError("a sweep must be a table of keys")
+    allowed = {"name", "base", "analyses", "set", "vary", "cases"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise SweepError(f"unknown sweep key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
+    root = Path(root)
+    name = data.get("name", "sweep")
+    if not isinstance(name, str):
+        raise SweepError(f"name must be a string, got {name!r}")
+    try:
+        base = _base_config(data.get("base", "paper"), root)
+    except ConfigError as err:
+        raise SweepError(f"base: {err}") from None
+    analyses = data.get("analyses", list(ANALYSES))
+    if not isinstance(analyses, list) or not all(isinstance(a, str) for a in analyses):
+        raise SweepError(f"analyses must be a list of names, got {analyses!r}")
+    bad = [a for a in analyses if a not in ANALYSES]
+    if bad:
+        raise SweepError(f"unknown analysis {bad[0]!r}; known: {', '.join(ANALYSES)}")
+    common = data.get("set", {})
+    vary = data.get("vary", {})
+    explicit = data.get("cases", [{}])
+    for label, table in (("set", common), ("vary", vary)):
+        if not isinstance(table, Mapping):
+            raise SweepError(f"[{label}] must be a table of config keys")
+    if not isinstance(explicit, list) or not all(isinstance(c, Mapping) for c in explicit):
+        raise SweepError("[[cases]] must be an array of tables of config keys")
+    explicit = explicit or [{}]
+    try:
+        for key, value in common.items():
+            _set_key(base, key, value)
+        base.validate()
+    except ConfigError as err:
+        raise SweepError(f"[set]: {err}") from None
+    keys = list(vary)
+    grid = list(itertools.product(*(_as_list(k, vary[k]) for k in keys)))
+    cases: list[Case] = []
+    seen: dict[str, int] = {}
+    for extra in explicit:
+        for values in grid:
+            parameters = {**dict(extra), **dict(zip(keys, values, strict=True))}
+            cfg = base.copy()
+            label = case_name(parameters)
+            try:
+                for key, value in parameters.items():
+                    _set_key(cfg, key, value)
+                cfg.name = f"{name}/{label}"
+                cfg.validate()
+            except ConfigError as err:
+                raise SweepError(f"case {label}: {err}") from None
+            if label in seen:
+                raise SweepError(f"case {label} appears twice")
+            seen[label] = len(cases)
+            cases.append(Case(label, parameters, cfg))
+    varied = tuple(dict.fromkeys(k for c in cases for k in c.parameters))
+    return Sweep(name=name, cases=cases, analyses=tuple(analyses), varied=varied)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep file (TOML)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise SweepError(f"sweep file {str(path)!r} does not exist") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise SweepError(f"{path}: not a valid TOML sweep file: {err}") from None
+    return parse_sweep(data, root=path.parent)
+
+
+# --------------------------------------------------------------------------- one case
+def _file_status(h5: Path) -> str:
+    """'missing', 'unreadable' or the file's own status ('running', 'complete', ...)."""
+    if not h5.exists():
+        return "missing"
+    try:
+        from tumbler.io import Trajectory
+
+        with Trajectory(h5) as tr:
+            return tr.status
+    except Exception:  # killed while the file was being created
+        return "unreadable"
+
+
+def _has_checkpoint(h5: Path) -> bool:
+    try:
+        import h5py
+
+        with h5py.File(h5, "r") as f:
+            return int(f["tumbler/checkpoint/active"][0]) >= 0
+    except Exception:
+        return False
+
+
+def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]:
+    """Run one case to completion (the task a sweep submits). Resumes a file that holds a
+    checkpoint, skips a complete one, and never raises: a failure is returned as
+    ``{"status": "failed", "error": ...}``. Returns what the case's JSON record holds besides
+    its parameters: status, error, wall time [s], particle-steps/s, and how it was started."""
+    import tumbler
+    from tumbler.io import resume
+
+    h5 = Path(h5_path)
+    out: dict[str, Any] = {"status": "failed", "error": "", "wall_time_s": math.nan,
+                           "particle_steps_per_second": math.nan, "started_as": "new",
+                           "resumed_from_t": math.nan, "host": os.uname().nodename,
+                           "pid": os.getpid()}  # fmt: skip
+    start = time.perf_counter()
+    try:
+        cfg = Config.from_toml_string(config_toml)
+        status = _file_status(h5)
+        if status == "complete":
+            out.update(status="complete", started_as="skipped")
+            return out
+        if status in ("running", "interrupted", "failed") and _has_checkpoint(h5):
+            from tumbler.io import Trajectory
+
+            with Trajectory(h5) as tr:
+                out["resumed_from_t"] = float(tr.summary()["checkpoint"]["time"])
+            out["started_as"] = "resumed"
+            result = resume(h5, threads=threads, until=cfg.run.duration, progress=False)
+        else:
+            if h5.exists():
+                h5.unlink()  # unreadable, or created without a checkpoint: nothing to keep
+            sim = tumbler.Simulation.from_config(cfg, threads=threads)
+            sim.settle()
+            result = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
+                             output=h5, frame_every=cfg.run.frame_every,
+                             progress=False)  # fmt: skip
+        out["particle_steps_per_second"] = float(result.particle_steps_per_second)
+        out["status"] = "complete"
+    except Exception as err:  # recorded, never raised: one case must not stop the others
+        out["error"] = f"{type(err).__name__}: {err}"
+        out["traceback"] = traceback.format_exc(limit=8)
+    out["wall_time_s"] = time.perf_counter() - start
+    return out
+
+
+def _record_path(out_dir: Path, case: Case) -> Path:
+    return out_dir / f"{case.name}.json"
+
+
+def _write_record(out_dir: Path, case: Case, outcome: Mapping[str, Any]) -> None:
+    """The case's JSON record, written atomically (a temporary file renamed over it)."""
+    path = _record_path(out_dir, case)
+    old = _read_record(path)
+    record = {"case": case.name, "parameters": case.parameters, **outcome}
+    if outcome.get("started_as") == "skipped" and old:  # keep the run's own timing
+        record = {**old, "status": outcome["status"]}
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(record, indent=1, default=_json_default) + "\n")
+    os.replace(tmp, path)
+
+
+def _json_default(value: Any) -> Any:
+    if hasattr(value, "item"):
+        return value.item()
+    return str(value)
+
+
+def _read_record(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+# --------------------------------------------------------------------------- the table
+def _row(out_dir: Path, case: Case, analyses: Sequence[str]) -> dict[str, Any]:
+    record = _read_record(_record_path(out_dir, case)) or {}
+    h5 = out_dir / f"{case.name}.h5"
+    row: dict[str, Any] = {"case": case.name, **case.parameters}
+    status = record.get("status", "not run")
+    file_status = _file_status(h5)
+    if file_status == "complete":
+        status = "complete"
+    elif status == "complete":  # the record says complete but the file does not: trust the file
+        status = f"file {file_status}"
+    row["status"] = status
+    row["error"] = record.get("error", "")
+    row["started_as"] = record.get("started_as", "")
+    row["resumed_from_t"] = record.get("resumed_from_t", math.nan)
+    row["wall_time_s"] = record.get("wall_time_s", math.nan)
+    row["particle_steps_per_second"] = record.get("particle_steps_per_second", math.nan)
+    summary = RunSummary()
+    if file_status not in ("missing", "unreadable"):
+        try:
+            summary = summarize(h5)
+        except Exception as err:
+            row["error"] = row["error"] or f"summary: {type(err).__name__}: {err}"
+    values = summary.as_row()
+    for key in _ALWAYS:
+        row[key] = values[key]
+    for analysis in analyses:
+        for key in ANALYSES[analysis]:
+            row[key] = values[key]
+    return row
+
+
+def collect(sweep_: Sweep | str | Path, out_dir: str | Path, write: bool = True) -> pd.DataFrame:
+    """The results table of a sweep, rebuilt from its case files (one row per case, in the
+    sweep's order); with ``write``, also saved as ``results.csv`` (and ``results.parquet`` when
+    pyarrow is installed) in ``out_dir``."""
+    spec = sweep_ if isinstance(sweep_, Sweep) else load_sweep(sweep_)
+    out = Path(out_dir)
+    table = pd.DataFrame([_row(out, c, spec.analyses) for c in spec.cases])
+    if write:
+        out.mkdir(parents=True, exist_ok=True)
+        tmp = out / (TABLE + ".tmp")
+        table.to_csv(tmp, index=False)
+        os.replace(tmp, out / TABLE)
+        try:
+            import pyarrow  # noqa: F401
+
+            table.to_parquet(out / "results.parquet", index=False)
+        except ImportError:
+            pass
+    return table
+
+
+# --------------------------------------------------------------------------- running
+class _DirectoryLock:
+    """An exclusive lock on a sweep's output directory (flock on DIR/.sweep.lock), released
+    when the sweep ends or its process dies."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / LOCK
+        self.fd: int | None = None
+
+    def __enter__(self) -> _DirectoryLock:
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            holder = self.path.read_text().strip() or "another process"
+            raise SweepLockedError(f"{self.path.parent} is in use by another sweep ({holder}); "
+                                   "wait for it to finish or use another directory") from None  # fmt: skip
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on {os.uname().nodename}\n".encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.fd is not None:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+            self.fd = None
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def default_layout(threads_per_run: int = 1, workers: int | None = None) -> tuple[int, int]:
+    """(workers, threads per run) that use this machine's cores without oversubscribing them:
+    one thread per run and one worker per core by default (the most runs per hour)."""
+    if isinstance(threads_per_run, bool) or not isinstance(threads_per_run, int) or \
+            threads_per_run < 1:  # fmt: skip
+        raise SweepError(f"threads_per_run must be an integer >= 1, got {threads_per_run!r}")
+    cores = _cores()
+    if workers is None:
+        workers = max(1, cores // threads_per_run)
+    elif isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise SweepError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers, threads_per_run
+
+
+def sweep(
+    sweep_file: str | Path | Sweep,
+    out_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    threads_per_run: int = 1,
+    progress: bool = True,
+    retry_failed: bool = False,
+    on_case_done=None,
+) -> pd.DataFrame:
+    """Run every case of a sweep (see the module docstring) and return the results table.
+
+    Args:
+        sweep_file: a sweep file (TOML) or a :class:`Sweep`.
+        out_dir: directory of the case files and the table (created; locked while running).
+        scheduler: address of a running dask scheduler (``tcp://host:8786``); None: a
+            ``LocalCluster`` on this machine with ``workers`` worker processes.
+        workers: local workers; default: cores // threads_per_run.
+        threads_per_run: engine threads of each case.
+        progress: a progress bar over the cases (done / running / failed).
+        retry_failed: run again the cases recorded as failed (they resume from their last
+            checkpoint if they have one); by default they are kept as they are.
+        on_case_done: called as ``on_case_done(case, record)`` after each case (e.g. to commit
+            its results).
+
+    Returns:
+        the table :func:`collect` builds (also written to ``out_dir/results.csv``).
+    """
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm.auto import tqdm
+
+    spec = sweep_file if isinstance(sweep_file, Sweep) else load_sweep(sweep_file)
+    n_workers, threads = default_layout(threads_per_run, workers)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with _DirectoryLock(out):
+        todo = []
+        for case in spec.cases:
+            h5 = out / f"{case.name}.h5"
+            record = _read_record(_record_path(out, case))
+            if _file_status(h5) == "complete" and record and record.get("status") == "complete":
+                continue  # finished: nothing to do
+            if record and record.get("status") == "failed" and not retry_failed:
+                continue
+            todo.append(case)
+        if todo:
+            cluster = None
+            if scheduler is None:
+                cluster = LocalCluster(n_workers=min(n_workers, len(todo)), threads_per_worker=1,
+                                       processes=True, dashboard_address=":0",
+                                       silence_logs=40)  # fmt: skip
+                client = Client(cluster)
+            else:
+                client = Client(scheduler, timeout="30s")
+            try:
+                if progress and client.dashboard_link:
+                    print(f"dask dashboard: {client.dashboard_link}")
+                futures = {}
+                for case in todo:
+                    future = client.submit(run_case, case.config.to_toml(),
+                                           str((out / f"{case.name}.h5").resolve()), threads,
+                                           key=f"tumbler-case-{spec.name}-{case.name}-"
+                                           f"{time.time_ns()}", pure=False)  # fmt: skip
+                    futures[future] = case
+                done = failed = 0
+                bar = tqdm(total=len(spec.cases), initial=len(spec.cases) - len(todo),
+                           unit="case", desc=spec.name, disable=not progress)  # fmt: skip
+                for future in as_completed(futures):
+                    case = futures[future]
+                    try:
+                        outcome = future.result()
+                    except Exception as err:  # the worker died too often (KilledWorker), ...
+                        outcome = {"status": "failed", "error": f"{type(err).__name__}: {err}"}
+                    _write_record(out, case, outcome)
+                    done += 1
+                    failed += outcome.get("status") != "complete"
+                    running = len(todo) - done
+                    bar.set_postfix_str(f"done {done - failed}, failed {failed}, "
+                                        f"left {running}")  # fmt: skip
+                    bar.update(1)
+                    if on_case_done is not None:
+                        on_case_done(case, outcome)
+                bar.close()
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        return collect(spec, out)
+
+
+# --------------------------------------------------------------------------- the cost
+def plan(
+    sweep_file: str | Path | Sweep,
+    *,
+    workers: int | None = None,
+    threads_per_run: int = 1,
+    measure_seconds: float = 2.0,
+) -> pd.DataFrame:
+    """What a sweep costs before it runs: per case the particle count, time step, steps
+    (settling cap + run), particle-steps and the projected wall time on this machine, from a
+    short measured run of the largest case (``measure_seconds`` of wall time, 0: no measurement;
+    the projection is then NaN). ``attrs`` of the returned table hold the totals."""
+    import tumbler
+
+    spec = sweep_file if isinstance(sweep_file, Sweep) else load_sweep(sweep_file)
+    n_workers, threads = default_layout(threads_per_run, workers)
+    rows, largest = [], None
+    for case in spec.cases:
+        sim = tumbler.Simulation.from_config(case.config, threads=threads)
+        cfg = case.config
+        steps = math.ceil(cfg.settle.max_time / sim.dt) + math.ceil(cfg.run.duration / sim.dt)
+        rows.append({"case": case.name, **case.parameters, "n_particles": sim.n_particles,
+                     "dt": sim.dt, "steps": steps,
+                     "particle_steps": float(sim.n_particles) * steps})  # fmt: skip
+        if largest is None or sim.n_particles > largest.n_particles:
+            largest = sim
+    table = pd.DataFrame(rows)
+    rate = math.nan
+    if measure_seconds > 0 and largest is not None:
+        sim, n = largest, 50
+        sim.step(n)  # warm-up: the neighbour list is built in the first step
+        t0 = time.perf_counter()
+        taken = 0
+        while time.perf_counter() - t0 < measure_seconds:
+            sim.step(n)
+            taken += n
+            n = min(2 * n, 20000)
+        elapsed = time.perf_counter() - t0
+        rate = sim.n_particles * taken / elapsed if elapsed > 0 else math.nan
+    table["projected_wall_s"] = table["particle_steps"] / rate
+    total = float(table["particle_steps"].sum())
+    table.attrs.update(workers=n_workers, threads_per_run=threads,
+                       particle_steps_per_second=rate, total_particle_steps=total,
+                       projected_wall_s=total / rate / n_workers if rate == rate else math.nan)  # fmt: skip
+    return table
