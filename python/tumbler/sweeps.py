@@ -296,7 +296,7 @@ def _has_checkpoint(h5: Path) -> bool:
     try:
         import h5py
 
-        with h5py.File(h5, "r") as f:
+        with h5py.File(h5, "r", locking=False) as f:
             return int(f["tumbler/checkpoint/active"][0]) >= 0
     except Exception:
         return False
@@ -444,8 +444,10 @@ class _DirectoryLock:
         except BlockingIOError:
             os.close(fd)
             holder = self.path.read_text().strip() or "another process"
-            raise SweepLockedError(f"{self.path.parent} is in use by another sweep ({holder}); "
-                                   "wait for it to finish or use another directory") from None  # fmt: skip
+            raise SweepLockedError(
+                f"{self.path.parent} is in use by another sweep ({holder}); "
+                "wait for it to finish or use another directory"
+            ) from None
         os.ftruncate(fd, 0)
         os.write(fd, f"pid {os.getpid()} on {os.uname().nodename}\n".encode())
         self.fd = fd
@@ -611,7 +613,7 @@ def plan(
         rate = sim.n_particles * taken / elapsed if elapsed > 0 else math.nan
     table["projected_wall_s"] = table["particle_steps"] / rate
     total = float(table["particle_steps"].sum())
-    table.attrs.update(workers=n_workers, threads_per_run=threads,
-                       particle_steps_per_second=rate, total_particle_steps=total,
-                       projected_wall_s=total / rate / n_workers if rate == rate else math.nan)  # fmt: skip
+    projected = total / rate / n_workers if rate == rate else math.nan  # rate is NaN unmeasured
+    table.attrs.update(workers=n_workers, threads_per_run=threads, particle_steps_per_second=rate,
+                       total_particle_steps=total, projected_wall_s=projected)  # fmt: skip
     return table
