@@ -81,6 +81,25 @@ def test_layer_depth_zero_method(filling, angle, omega, depth):
     assert 0.08 < layer.mean_velocity < 0.14
 
 
+def test_just_above_half_full_a_creeping_block_is_not_read_as_flow():
+    """f = 0.53 (the surface ~1.6 mm above the axis, as a bed settled denser than its target
+    sits), 5 cm/s at the surface, the solid block creeping 7 mm/s downhill relative to rigid
+    rotation (as in a k_n = 600 N/m drum): "auto"
+    must take the paper's zero criterion and find the 10 mm layer within a diameter; the
+    "rigid" criterion (what "auto" chose for any h > 0) reads the creep as flow, far deeper."""
+    rng = np.random.default_rng(7)
+    depth = 10e-3
+    pos, vel, rad, surf = _layer_frame(rng, 0.53, 25.0, 1.5708, depth, 0.05)
+    assert 0 < surf.distance < 0.1 * R_DRUM
+    block = surf.depth(pos[:, :2]) >= depth
+    vel[block, :2] += 0.007 * -surf.tangent  # downhill for omega > 0
+    layer = ta.flowing_layer(pos, vel, rad, R_DRUM, 1.5708)
+    assert layer.method == "zero"
+    assert abs(layer.depth - depth) < 2.0 * rad.max()
+    rigid = ta.flowing_layer(pos, vel, rad, R_DRUM, 1.5708, method="rigid")
+    assert rigid.depth > depth + 4.0 * rad.max()
+
+
 def test_layer_depth_rigid_method_above_half():
     rng = np.random.default_rng(4)
     depth = 9e-3

@@ -114,6 +114,11 @@ class FlowingLayer:
         return rotational_froude_number(self.omega, self.drum_radius)
 
 
+#: "auto" uses the paper's "zero" criterion up to a free surface this many drum radii above the
+#: axis: the bias of that criterion is at most this height, below one bead diameter.
+AUTO_ZERO_MAX_HEIGHT = 0.1
+
+
 def _crossing(depths: NDArray, values: NDArray, level: float) -> float:
     """First depth (from the top) where ``values`` falls to ``level``, linearly interpolated."""
     good = np.isfinite(values)
@@ -151,7 +156,8 @@ def flowing_layer(
       below ``threshold`` times its value in the top bin. Needed above half filling, where rigid
       rotation itself moves the block between the surface and the axis downhill, so that its
       zero is at the axis, not under the layer.
-    - ``"auto"`` (default): "zero" if the surface is at or below the axis, else "rigid".
+    - ``"auto"`` (default): "zero" if the surface lies at most ``AUTO_ZERO_MAX_HEIGHT`` R
+      (a tenth of the drum radius) above the axis (filling up to about 56 %), else "rigid".
 
     Args:
         positions: centres, shape (N, 3) [m].
@@ -209,7 +215,11 @@ def flowing_layer(
     # downhill velocity of rigid rotation on the centre line, at distance h - d from the axis
     profile_rigid = abs(w) * (h - centres)
 
-    chosen = ("zero" if h <= 0 else "rigid") if method == "auto" else method
+    # "zero" up to a surface a tenth of R above the axis (f ~ 0.56): a bed that settles a little
+    # denser than its target sits just above half full, where rigid rotation moves only the top
+    # h downhill, while the "rigid" criterion would read a slow creep of the block as flow.
+    auto = "zero" if h <= AUTO_ZERO_MAX_HEIGHT * radius else "rigid"
+    chosen = auto if method == "auto" else method
     if chosen == "zero":
         layer = _crossing(centres, profile, 0.0)
     else:
