@@ -76,39 +76,57 @@ class Case:
 
 
 def cases() -> list[Case]:
-    """All cases, in the order they run: the cheap soft-spring matrix first, the drum-length
-    check, then the stiffer springs (each ~3x dearer per decade of k_n)."""
-    out: list[Case] = []
-    matrix = [(g, r0) for g in (1.0, 10.0, 1e4) for r0 in (0.0, 2.5e-5)]
-    for seed in (0, 1):
-        out += [Case(600.0, g, r0, seed) for g, r0 in matrix]
+    """All cases, in the order they run: one seed of every stiffness first (soft, then 10x and
+    100x stiffer, each ~3x dearer), friction and rolling choices in order of interest, the
+    drum-length check once the soft matrix is known, then the second seed of everything."""
+    friction = [(1.0, 2.5e-5), (1e4, 2.5e-5), (1.0, 0.0), (1e4, 0.0), (10.0, 2.5e-5), (10.0, 0.0)]
+    soft = [(1e4, 0.0), (1e4, 2.5e-5), (10.0, 0.0), (10.0, 2.5e-5)]  # after the two run first
+    out: list[Case] = [Case(600.0, 1.0, 0.0, 0), Case(600.0, 1.0, 2.5e-5, 0)]
+    out += [Case(600.0, g, r0, 0) for g, r0 in soft]
+    out += [Case(6000.0, g, r0, 0) for g, r0 in friction]
     out += [Case(600.0, 1.0, 2.5e-5, seed, length=0.025) for seed in (0, 1)]
-    for seed in (0, 1):
-        out += [Case(6000.0, g, r0, seed) for g, r0 in matrix]
-    for seed in (0, 1):
-        out += [Case(60000.0, g, r0, seed) for g, r0 in matrix]
+    out += [Case(60000.0, g, r0, 0) for g, r0 in friction]
+    for k_n in (600.0, 6000.0, 60000.0):
+        out += [Case(k_n, g, r0, 1) for g, r0 in friction]
     return out
 
 
 def _status(h5: Path) -> str:
+    """'missing', 'unreadable' (killed while being created) or the file's own status. Read
+    without HDF5's file lock, so a file that a run is writing reads as 'running'."""
     if not h5.exists():
         return "missing"
-    try:
-        import h5py
+    from tumbler.io import Trajectory
 
-        with h5py.File(h5, "r") as f:
-            return str(f["tumbler/status"][()].decode() if isinstance(
-                f["tumbler/status"][()], bytes) else f["tumbler/status"][()])  # fmt: skip
-    except Exception:  # an unreadable file (killed while being created): start again
+    try:
+        with Trajectory(h5) as tr:
+            return tr.status
+    except (OSError, ValueError, KeyError):
         return "unreadable"
 
 
+def _held_by_a_writer(h5: Path) -> bool:
+    """True while another process has the file open for writing (HDF5's own file lock)."""
+    import h5py
+
+    try:
+        with h5py.File(h5, "r", locking=True):
+            return False
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+
+
 def run_case(case: Case, workdir: Path, threads: int) -> Path:
-    """Run (or resume) one case; returns its HDF5 file."""
+    """Run (or resume) one case; returns its HDF5 file. A file that another process is still
+    writing (a run left by an earlier driver) is waited for, never written by a second one."""
     workdir.mkdir(parents=True, exist_ok=True)
     toml = workdir / f"{case.name}.toml"
     h5 = workdir / f"{case.name}.h5"
     case.config().write_toml(toml)
+    while h5.exists() and _held_by_a_writer(h5):
+        time.sleep(30)
     status = _status(h5)
     if status == "complete":
         return h5
