@@ -33,12 +33,16 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 REPO = HERE.parent.parent
 
 DURATION = 35.0  #: seconds of rotation: the span of the paper's Fig. 2
 SHORT_LENGTH = 0.008  #: periodic drum length of the calibration runs [m] (paper: 25 mm)
+REPOSE_MU = 0.2  #: bead friction of the angle-of-repose cases (the appendix figure's middle)
+REPOSE_DURATION = 6.0  #: [s]: the angle is averaged from one revolution (4 s) on
 
 
 @dataclass(frozen=True)
@@ -48,13 +52,19 @@ class Case:
     rolling_r0: float
     seed: int
     length: float = SHORT_LENGTH
+    #: None: the headline mixture; a radius [m]: a monodisperse bed of those beads with
+    #: mu = REPOSE_MU, run REPOSE_DURATION s for its angle of repose (the appendix figure).
+    repose_radius: float | None = None
 
     @property
     def name(self) -> str:
-        return (
+        name = (
             f"kn{self.k_n:g}_gs{self.gamma_s_ratio:g}_r0{self.rolling_r0 * 1e6:g}um"
             f"_L{self.length * 1e3:g}mm_s{self.seed}"
         )
+        if self.repose_radius is not None:
+            name = f"repose_R{self.repose_radius * 1e3:g}mm_mu{REPOSE_MU:g}_" + name
+        return name
 
     def config(self):
         import tumbler
@@ -72,6 +82,11 @@ class Case:
         cfg.run.sample_interval = 0.1
         # Soft springs compress the settled bed more (presets.QUICK_PACKING for 200 N/m).
         cfg.fill.packing = 0.62 if self.k_n < 1e3 else 0.60
+        if self.repose_radius is not None:
+            cfg.mixture.r_small = self.repose_radius
+            cfg.mixture.small_fraction = 1.0
+            cfg.contact.mu = REPOSE_MU
+            cfg.run.duration = REPOSE_DURATION
         return cfg.validate()
 
 
@@ -82,9 +97,16 @@ def cases() -> list[Case]:
     friction = [(1.0, 2.5e-5), (1e4, 2.5e-5), (1.0, 0.0), (1e4, 0.0), (10.0, 2.5e-5), (10.0, 0.0)]
     soft = [(1e4, 0.0), (1e4, 2.5e-5), (10.0, 0.0), (10.0, 2.5e-5)]  # after the two run first
     out: list[Case] = [Case(600.0, 1.0, 0.0, 0), Case(600.0, 1.0, 2.5e-5, 0)]
-    out += [Case(600.0, g, r0, 0) for g, r0 in soft]
+    out += [Case(600.0, g, r0, 0) for g, r0 in soft[:2]]
+    # The appendix figure (angle of repose against r0 at mu = 0.2, 1.0 mm beads: paper 23.7,
+    # 28.9, 34.6 deg at r0 = 0, 0.025, 0.05 mm) is cheap: monodisperse, 6 s.
+    repose = [Case(k, g, r0, 0, repose_radius=1.0e-3) for k in (600.0, 6000.0, 60000.0)
+              for g in (1.0, 1e4, 10.0) for r0 in (0.0, 2.5e-5, 5e-5)]  # fmt: skip
+    out += repose[:18]  # the soft and the 10x stiffer springs
+    out += [Case(600.0, g, r0, 0) for g, r0 in soft[2:]]
     out += [Case(6000.0, g, r0, 0) for g, r0 in friction]
     out += [Case(600.0, 1.0, 2.5e-5, seed, length=0.025) for seed in (0, 1)]
+    out += repose[18:]
     out += [Case(60000.0, g, r0, 0) for g, r0 in friction]
     for k_n in (600.0, 6000.0, 60000.0):
         out += [Case(k_n, g, r0, 1) for g, r0 in friction]
@@ -156,8 +178,8 @@ def write_tables(case: Case, h5: Path) -> list[Path]:
 
     RESULTS.mkdir(parents=True, exist_ok=True)
     with Trajectory(h5) as tr:
-        t, q = tr.observable("q")
-        _, angle = tr.observable("angle_of_repose")
+        t, angle = tr.observable("angle_of_repose")
+        q = tr.observable("q")[1] if "q" in tr.observable_names else np.full(len(t), np.nan)
     series = RESULTS / f"{case.name}.q.csv"
     with series.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -166,6 +188,7 @@ def write_tables(case: Case, h5: Path) -> list[Path]:
             w.writerow([f"{row[0]:.6g}", f"{row[1]:.6g}", f"{row[2]:.6g}"])
     row = {"case": case.name, "k_n": case.k_n, "gamma_s_ratio": case.gamma_s_ratio,
            "rolling_r0": case.rolling_r0, "seed": case.seed, "length": case.length,
+           "repose_radius": case.repose_radius,
            **summarize(h5).as_row()}  # fmt: skip
     log = h5.with_suffix(".log")
     if log.exists():
