@@ -558,9 +558,9 @@ def sweep(
                     _write_record(out, case, outcome)
                     done += 1
                     failed += outcome.get("status") != "complete"
-                    running = len(todo) - done
-                    bar.set_postfix_str(f"done {done - failed}, failed {failed}, "
-                                        f"left {running}")  # fmt: skip
+                    bar.set_postfix_str(f"done {done - failed}, failed {failed}, running "
+                                        f"{_running(client)}, queued "
+                                        f"{len(todo) - done - _running(client)}")  # fmt: skip
                     bar.update(1)
                     if on_case_done is not None:
                         on_case_done(case, outcome)
@@ -570,6 +570,14 @@ def sweep(
                 if cluster is not None:
                     cluster.close()
         return collect(spec, out)
+
+
+def _running(client) -> int:
+    """Tasks the workers are running now (0 if the scheduler cannot say)."""
+    try:
+        return sum(len(keys) for keys in client.processing().values())
+    except Exception:
+        return 0
 
 
 # --------------------------------------------------------------------------- the cost
