@@ -23,6 +23,7 @@ from tumbler.analysis import (
     flowing_layer,
     fluctuation_spectrum,
     projected_separation,
+    saturation_fit_problems,
 )
 from tumbler.io import Trajectory
 
@@ -87,17 +88,8 @@ def q_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _fit_is_reliable(fit, duration: float) -> bool:
     """A saturation fit is trusted when the run covers at least two t_c and both parameters are
-    known to better than half their value."""
-    ok = all(math.isfinite(x) for x in (fit.q_inf, fit.t_c, fit.q_inf_err, fit.t_c_err))
-    return bool(
-        ok
-        and fit.t_c > 0
-        and fit.q_inf_err > 0
-        and fit.t_c_err > 0
-        and duration >= 2.0 * fit.t_c
-        and fit.q_inf_err < 0.5 * abs(fit.q_inf)
-        and fit.t_c_err < 0.5 * fit.t_c
-    )
+    known to better than half their value (``tumbler.analysis.saturation_fit_problems``)."""
+    return not saturation_fit_problems(fit.q_inf, fit.t_c, fit.q_inf_err, fit.t_c_err, duration)
 
 
 def summarize(path: str | Path) -> RunSummary:
@@ -126,7 +118,7 @@ def summarize(path: str | Path) -> RunSummary:
                 out.q_final = float(np.mean(q[t >= t[-1] - 0.1 * t[-1]]))
             if len(t) >= 8:
                 try:
-                    fit = fit_saturation(t, q)
+                    fit = fit_saturation(t, q, warn=False)
                 except (RuntimeError, ValueError):
                     fit = None
                 if fit is not None:

@@ -163,3 +163,60 @@ def test_size_ratio_fit_synthetic(rng):
     assert abs(fit.phi0 - 1.0) < 3 * fit.phi0_err
     assert fit(1.0) == pytest.approx(fit.c * (fit.phi0 - 1.0))
     assert ta.PHI_T == pytest.approx((2 - math.sqrt(3)) / math.sqrt(3))
+
+
+def test_saturation_fit_of_a_long_run_is_reliable_and_quiet():
+    """60 s of a t_c = 6.1 s series: reliable, no FitWarning (pytest turns warnings into
+    errors)."""
+    t, q = _q_series(np.random.default_rng(5))
+    fit = ta.fit_saturation(t, q)
+    assert fit.reliable and fit.problems == ()
+    assert fit.t_max == pytest.approx(t[-1])
+    assert "(reliable)" in str(fit)
+    band = fit.uncertainty([0.0, 6.1, 60.0])
+    assert band[0] == 0.0 and 0 < band[1] < 0.05 and band[2] == pytest.approx(fit.q_inf_err, 0.1)
+
+
+def test_saturation_fit_of_a_run_that_has_not_saturated_warns():
+    """The issue's case: an 8 s run of a slow segregation (t_c = 30 s) returned t_c of order
+    1e6 s +- 1e9 without a word. It must say that it cannot be trusted."""
+    t, q = _q_series(np.random.default_rng(6), q_inf=0.5, t_c=30.0, amp=0.0, noise=0.01,
+                     t_end=8.0, dt=0.2)  # fmt: skip
+    with pytest.warns(ta.FitWarning, match="not saturated") as caught:
+        fit = ta.fit_saturation(t, q)
+    assert len(caught) == 1
+    assert not fit.reliable
+    assert any("has not saturated" in p for p in fit.problems)
+    assert "NOT reliable" in str(fit)
+    quiet = ta.fit_saturation(t, q, warn=False)  # same result, no warning
+    assert quiet.problems == fit.problems
+    # a longer coverage demand flags a series that the default accepts
+    t2, q2 = _q_series(np.random.default_rng(7), t_end=15.0)
+    assert ta.fit_saturation(t2, q2).reliable
+    with pytest.warns(ta.FitWarning):
+        assert not ta.fit_saturation(t2, q2, min_coverage=3.0).reliable
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        ((0.6, 5.0, 0.0, 0.1, 20.0), "error of q_inf is zero"),
+        ((0.6, 5.0, 0.01, np.inf, 20.0), "not finite"),
+        ((0.6, 5.0, 0.01, 4.0, 20.0), "above half"),
+        ((0.6, 5.0, 0.01, 0.1, 9.0), "before 2 t_c"),
+    ],
+)
+def test_saturation_fit_problems(args, words):
+    problems = ta.saturation_fit_problems(*args)
+    assert len(problems) == 1 and words in problems[0]
+    assert ta.saturation_fit_problems(0.6, 5.0, 0.01, 0.1, 10.0) == ()
+
+
+def test_saturation_fit_of_a_series_saturated_from_the_start_is_not_reliable():
+    """q already at its plateau at the first sample after t = 0: t_c is below the sampling
+    and the covariance gives it a zero error, which says nothing."""
+    t = np.linspace(0.0, 20.0, 30)
+    q = np.full(t.size, 0.3) + np.random.default_rng(1).normal(0.0, 0.01, t.size)
+    with pytest.warns(ta.FitWarning, match="error of t_c is zero"):
+        fit = ta.fit_saturation(t, q)
+    assert not fit.reliable and fit.q_inf == pytest.approx(0.3, abs=0.02)

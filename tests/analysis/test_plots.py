@@ -105,3 +105,31 @@ def test_plots_reject_bad_input():
         plots.plot_centroid_distance([0, 1], [0, 1], ax="axes")
     with pytest.raises(ValueError, match="positions"):
         plots.plot_cross_section(np.zeros((0, 3)), [], R_DRUM)
+
+
+def _fit_line(fig):
+    ax = fig.axes[0]
+    labels = [ln.get_label() for ln in ax.lines]
+    return ax, labels, [lab for lab in labels if "fit:" in lab]
+
+
+def test_plot_order_parameter_shows_the_uncertainty(q_series):
+    t, q = q_series
+    fit = ta.fit_saturation(t, q)
+    ax, _, (fit_label,) = _fit_line(plots.plot_order_parameter(t, q, fit))
+    assert "±" in fit_label and not fit_label.startswith("unreliable")
+    assert f"{fit.t_c_err:.2g}" in fit_label
+    assert len(ax.collections) == 1  # the +-1 sigma band
+    assert not ax.texts
+
+
+def test_plot_order_parameter_marks_an_unreliable_fit():
+    t = np.arange(0.0, 8.0, 0.2)
+    q = 0.5 * (1 - np.exp(-t / 30.0)) + np.random.default_rng(3).normal(0, 0.01, t.size)
+    with pytest.warns(ta.FitWarning):
+        fit = ta.fit_saturation(t, q)
+    ax, _, (fit_label,) = _fit_line(plots.plot_order_parameter(t, q, fit))
+    assert fit_label.startswith("unreliable fit")
+    assert any("not reliable" in txt.get_text() for txt in ax.texts)
+    lo, hi = ax.get_ylim()
+    assert hi < 2.0  # a huge error band does not squash the data

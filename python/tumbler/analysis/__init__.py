@@ -18,6 +18,7 @@ from tumbler.analysis.centroids import centroid_distance, centroids, projected_s
 from tumbler.analysis.fits import (
     PHI_T,
     DampedCosineFit,
+    FitWarning,
     SaturationFit,
     SizeRatioFit,
     StretchedCosineFit,
@@ -27,6 +28,7 @@ from tumbler.analysis.fits import (
     fit_size_ratio,
     fit_stretched_cosine,
     saturation,
+    saturation_fit_problems,
     stretched_cosine,
 )
 from tumbler.analysis.flowing_layer import (
@@ -48,6 +50,7 @@ from tumbler.analysis.spectrum import FluctuationSpectrum, fluctuation_spectrum
 __all__ = [
     "PHI_T",
     "DampedCosineFit",
+    "FitWarning",
     "FlowingLayer",
     "FluctuationSpectrum",
     "FreeSurface",
@@ -73,6 +76,7 @@ __all__ = [
     "recirculation_period",
     "rotational_froude_number",
     "saturation",
+    "saturation_fit_problems",
     "shell_profiles",
     "stretched_cosine",
 ]

@@ -7,7 +7,12 @@
 
 All use :func:`scipy.optimize.curve_fit`. Without ``sigma`` the covariance is scaled by the reduced
 chi^2 of the residuals (``absolute_sigma=False``); with ``sigma`` it is absolute. An error that
-cannot be estimated is reported as ``inf`` (never a warning).
+cannot be estimated is reported as ``inf``.
+
+A saturation fit says when it cannot be trusted: :attr:`SaturationFit.reliable` is False (and
+:attr:`SaturationFit.problems` says why) when the series is shorter than ``min_coverage`` (2)
+characteristic times, or an error is zero, not finite or above half its value;
+:func:`fit_saturation` then also warns with a :class:`FitWarning` (``warn=False`` to keep quiet).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from tumbler.analysis import _validation as v
 
 __all__ = [
     "PHI_T",
+    "FitWarning",
     "DampedCosineFit",
     "SaturationFit",
     "SizeRatioFit",
@@ -33,9 +39,16 @@ __all__ = [
     "fit_saturation",
     "fit_stretched_cosine",
     "saturation",
+    "saturation_fit_problems",
     "damped_cosine",
     "stretched_cosine",
 ]
+
+
+class FitWarning(UserWarning):
+    """A fit whose parameters cannot be trusted (the run is too short, or the errors are zero,
+    infinite or larger than half the values); the result's ``problems`` say which."""
+
 
 #: Lower bound of the void-percolation regime, Phi_T = (2 - sqrt 3) / sqrt 3 (paper section 4.2).
 PHI_T = (2.0 - math.sqrt(3.0)) / math.sqrt(3.0)
@@ -108,6 +121,8 @@ class SaturationFit:
         t_c, t_c_err: characteristic segregation time and its standard error [s].
         covariance: 2 x 2 covariance of (q_inf, t_c).
         residual_rms: rms of q - fit.
+        problems: why the fit cannot be trusted (empty: it can), see :attr:`reliable`.
+        t_max: the last time of the fitted series [s] (NaN if unknown).
     """
 
     q_inf: float
@@ -116,6 +131,35 @@ class SaturationFit:
     t_c_err: float
     covariance: NDArray[np.float64]
     residual_rms: float
+    problems: tuple[str, ...] = ()
+    t_max: float = math.nan
+
+    @property
+    def reliable(self) -> bool:
+        """True when the fit can be trusted: the series covers at least ``min_coverage`` (2)
+        times t_c and both errors are finite, non-zero and below half their value."""
+        return not self.problems
+
+    def __str__(self) -> str:
+        text = (
+            f"q_inf = {self.q_inf:.4g} +- {self.q_inf_err:.2g}, "
+            f"t_c = {self.t_c:.4g} +- {self.t_c_err:.2g} s"
+        )
+        if self.problems:
+            return f"{text} (NOT reliable: {'; '.join(self.problems)})"
+        return f"{text} (reliable)"
+
+    def uncertainty(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Standard error of the fitted curve at times ``t`` [s], from the covariance (linear
+        propagation); ``inf`` where the covariance is not finite."""
+        t = np.asarray(t, dtype=np.float64)
+        e = np.exp(-t / self.t_c)
+        grad = np.stack([1.0 - e, -self.q_inf * t / self.t_c**2 * e], axis=-1)
+        cov = np.asarray(self.covariance, dtype=np.float64)
+        if not np.all(np.isfinite(cov)):
+            return np.full(t.shape, np.inf)
+        var = np.einsum("...i,ij,...j->...", grad, cov, grad)
+        return np.sqrt(np.maximum(var, 0.0))
 
     def __call__(self, t: ArrayLike) -> NDArray[np.float64]:
         """The fitted curve at times ``t`` [s]."""
@@ -130,8 +174,44 @@ class SaturationFit:
         return abs(v.nonzero_scalar("omega", omega, "rad/s")) * self.t_c_err / (2.0 * math.pi)
 
 
+def saturation_fit_problems(
+    q_inf: float,
+    t_c: float,
+    q_inf_err: float,
+    t_c_err: float,
+    t_max: float,
+    min_coverage: float = 2.0,
+) -> tuple[str, ...]:
+    """Why a saturation fit cannot be trusted (empty: it can).
+
+    The series must reach ``min_coverage`` x t_c (shorter, q has not saturated and q_inf, t_c
+    are extrapolations), and both standard errors must be finite, non-zero (zero: the data
+    carry no information on the scatter, e.g. as many points as parameters or exact data) and
+    below half their value.
+    """
+    problems = []
+    for name, value, err, unit in (("q_inf", q_inf, q_inf_err, ""), ("t_c", t_c, t_c_err, " s")):
+        if not (math.isfinite(value) and math.isfinite(err)):
+            problems.append(f"{name} = {value:.3g} +- {err:.3g}{unit} is not finite")
+        elif err <= 0.0:
+            problems.append(f"the error of {name} is zero (no scatter to estimate it from)")
+        elif err >= 0.5 * abs(value):
+            problems.append(f"{name} = {value:.3g} +- {err:.3g}{unit}: the error is above half "
+                            "the value")  # fmt: skip
+    if math.isfinite(t_c) and not t_max >= min_coverage * t_c:
+        problems.append(f"the series ends at t = {t_max:.3g} s, before {min_coverage:g} t_c = "
+                        f"{min_coverage * t_c:.3g} s: q(t) has not saturated")  # fmt: skip
+    return tuple(problems)
+
+
 def fit_saturation(
-    t: ArrayLike, q: ArrayLike, *, sigma: ArrayLike | None = None, p0: tuple | None = None
+    t: ArrayLike,
+    q: ArrayLike,
+    *,
+    sigma: ArrayLike | None = None,
+    p0: tuple | None = None,
+    min_coverage: float = 2.0,
+    warn: bool = True,
 ) -> SaturationFit:
     """Fit q(t) = q_inf (1 - exp(-t / t_c)).
 
@@ -140,10 +220,13 @@ def fit_saturation(
         q: order parameter at those times, shape (M,).
         sigma: optional standard deviations of q, shape (M,) (absolute errors).
         p0: optional start values (q_inf, t_c); default from the data.
+        min_coverage: the fit is reliable only if the series reaches this many t_c.
+        warn: emit a :class:`FitWarning` when the fit is not reliable.
 
     Returns:
-        A :class:`SaturationFit`.
+        A :class:`SaturationFit`; check :attr:`SaturationFit.reliable` before quoting it.
     """
+    min_coverage = v.positive_scalar("min_coverage", min_coverage, "characteristic times")
     t, q, sigma = _xy(t, q, "t", "q", 2, sigma)
     span = float(t.max() - t.min())
     if span <= 0:
@@ -158,14 +241,23 @@ def fit_saturation(
     popt, errs, pcov, rms = _curve_fit(
         saturation, t, q, p0, sigma, ([-np.inf, 1e-12 * span], [np.inf, np.inf])
     )
-    return SaturationFit(
+    t_max = float(t.max())
+    problems = saturation_fit_problems(
+        float(popt[0]), float(popt[1]), float(errs[0]), float(errs[1]), t_max, min_coverage
+    )
+    fit = SaturationFit(
         q_inf=float(popt[0]),
         t_c=float(popt[1]),
         q_inf_err=float(errs[0]),
         t_c_err=float(errs[1]),
         covariance=pcov,
         residual_rms=rms,
+        problems=problems,
+        t_max=t_max,
     )
+    if problems and warn:
+        warnings.warn(f"unreliable saturation fit: {fit}", FitWarning, stacklevel=2)
+    return fit
 
 
 @dataclass(frozen=True, eq=False)

@@ -70,6 +70,14 @@ def plot_shell_profile(profile: ShellProfiles, *, ax: Axes | None = None) -> Fig
     return fig
 
 
+def _fit_label(fit: SaturationFit) -> str:
+    text = (
+        rf"fit: $q_\infty$={fit.q_inf:.3f}±{fit.q_inf_err:.2g}, "
+        rf"$t_c$={fit.t_c:.3g}±{fit.t_c_err:.2g} s"
+    )
+    return text if fit.reliable else f"unreliable {text}"
+
+
 def plot_order_parameter(
     t: ArrayLike,
     q: ArrayLike,
@@ -78,27 +86,43 @@ def plot_order_parameter(
     label: str | None = None,
     ax: Axes | None = None,
 ) -> Figure:
-    """q(t) with its saturation fit q_inf (1 - exp(-t / t_c)) (paper Fig. 4)."""
+    """q(t) with its saturation fit q_inf (1 - exp(-t / t_c)) (paper Fig. 4).
+
+    The fit's label gives q_inf and t_c with their standard errors, and a shaded band its
+    standard error (from the covariance). A fit that is not :attr:`SaturationFit.reliable` is
+    drawn dotted, labelled "unreliable" and its reasons are written on the plot.
+    """
     t, q = _pair(t, q, "t", "q")
     fig, ax = _axes(ax)
     (line,) = ax.plot(t, q, lw=0.8, label=label)
+    bottom = min(0.0, float(q.min()))
+    top = float(q.max())
     if fit is not None:
         if not isinstance(fit, SaturationFit):
             raise TypeError(f"fit must be a SaturationFit, got {type(fit).__name__}")
         tt = np.linspace(0.0, float(t.max()), 400)
-        ax.plot(
-            tt,
-            fit(tt),
-            "--",
-            color=line.get_color(),
-            lw=1.0,
-            label=rf"fit: $q_\infty$={fit.q_inf:.3f}, $t_c$={fit.t_c:.2f} s",
-        )
+        curve = fit(tt)
+        color = line.get_color()
+        ax.plot(tt, curve, "--" if fit.reliable else ":", color=color, lw=1.0,
+                label=_fit_label(fit))  # fmt: skip
+        err = fit.uncertainty(tt)
+        finite = np.isfinite(err)
+        # the band is drawn where it is finite; the axis keeps to the data and the curve
+        ax.fill_between(tt[finite], (curve - err)[finite], (curve + err)[finite], color=color,
+                        alpha=0.2, lw=0, label=r"fit $\pm 1\sigma$")  # fmt: skip
+        if np.all(np.isfinite(curve)):
+            bottom = min(bottom, float(curve.min()))
+            top = max(top, float(curve.max()))
+        if not fit.reliable:
+            ax.text(0.02, 0.98, "fit not reliable:\n" + "\n".join(fit.problems),
+                    transform=ax.transAxes, va="top", ha="left", fontsize="x-small",
+                    color="C3", wrap=True)  # fmt: skip
     ax.set_xlabel("t [s]")
     ax.set_ylabel("q(t)")
-    ax.set_ylim(bottom=min(0.0, float(q.min())))
+    pad = 0.08 * (top - bottom) if top > bottom else 0.1
+    ax.set_ylim(bottom, top + (3.0 if fit is not None and not fit.reliable else 1.0) * pad)
     if label is not None or fit is not None:
-        ax.legend(frameon=False)
+        ax.legend(frameon=False, loc="lower right", fontsize="small")
     return fig
 
 

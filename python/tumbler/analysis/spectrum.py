@@ -118,7 +118,7 @@ def fluctuation_spectrum(
     if np.ptp(dt) > 1e-6 * float(dt.mean()):
         raise ValueError("t must be uniformly spaced (resample q(t) first)")
     if fit is None:
-        fit = fit_saturation(t, q)
+        fit = fit_saturation(t, q, warn=False)  # only the trend is subtracted
     elif not isinstance(fit, SaturationFit):
         raise TypeError(f"fit must be a SaturationFit or None, got {type(fit).__name__}")
     keep = t >= t_min
