@@ -193,6 +193,7 @@ def run(
     frame_every: int = 1,
     progress: bool = True,
     record_initial: bool = True,
+    author: str | None = None,
     _writer=None,
     _first_interval: int | None = None,
 ) -> RunResult:
@@ -215,6 +216,8 @@ def run(
         frame_every: write positions and velocities every this many samples.
         progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
         record_initial: also sample the state before the first step.
+        author: the file's H5MD author, "Name" or "Name <email>"; default ``$TUMBLER_AUTHOR``,
+            else the login name.
 
     Returns:
         a :class:`RunResult`. Ctrl-C closes the file (status "interrupted", last checkpoint
@@ -246,7 +249,7 @@ def run(
 
         writer = TrajectoryWriter.create(
             output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
-            end_step=sim.step_count + total_steps,
+            end_step=sim.step_count + total_steps, author=author,
         )  # fmt: skip
     times: list[float] = []
     steps: list[int] = []

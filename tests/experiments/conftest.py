@@ -43,9 +43,11 @@ def settled_state():
 
 @pytest.fixture(scope="session")
 def recorded_run(tmp_path_factory):
-    """A short recorded run (0.06 s, 4 frames of ~490 beads): its HDF5 path. Read it only."""
+    """A short recorded run (0.06 s, 4 frames of ~490 beads) by an author with an email: its
+    HDF5 path. Read it only."""
     out = tmp_path_factory.mktemp("recorded") / "run.h5"
     sim = tumbler.Simulation.from_config(small_config(), threads=1)
     sim.settle(max_time=0.2)
-    sim.run(0.06, sample_interval=0.02, output=out, progress=False)
+    sim.run(0.06, sample_interval=0.02, output=out, progress=False,
+            author="Ada Lovelace <ada@example.org>")  # fmt: skip
     return out

@@ -45,6 +45,7 @@ import h5py
 import numpy as np
 
 import tumbler
+from tumbler.io import h5md
 
 GROUP = "beads"
 _STATE_VECTORS = ("position", "velocity", "angular_velocity", "force", "torque", "wall_spring",
@@ -119,19 +120,18 @@ def _time_series(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str =
     g = parent.create_group(name)
     v = _extendable(g, "value", shape, dtype)
     if unit:
-        v.attrs["unit"] = unit
+        h5md.set_unit(v, unit)
     _extendable(g, "step", (), np.int64)
-    t = _extendable(g, "time", (), np.float64)
-    t.attrs["unit"] = "s"
+    h5md.set_unit(_extendable(g, "time", (), np.float64), "s")
     return g
 
 
 def _append_row(group: h5py.Group, value: Any, step: int, time: float) -> None:
-    for name, item in (("value", value), ("step", step), ("time", time)):
-        ds = group[name]
-        n = ds.shape[0]
-        ds.resize(n + 1, axis=0)
-        ds[n] = item
+    ds = group["value"]
+    n = ds.shape[0]
+    ds.resize(n + 1, axis=0)
+    ds[n] = value
+    h5md.extend_step_time(group, step, time)  # step, time: unless hard links already extended
 
 
 def _truncate(group: h5py.Group, n: int) -> None:
@@ -151,35 +151,32 @@ class TrajectoryWriter:
     # ----------------------------------------------------------------- creation
     @classmethod
     def create(cls, path, sim, observers, steps_per_sample: int, frame_every: int = 1,
-               end_step: int | None = None) -> TrajectoryWriter:  # fmt: skip
-        """Create (replace) ``path`` for a run of ``sim`` recording ``observers``."""
+               end_step: int | None = None,
+               author: str | None = None) -> TrajectoryWriter:  # fmt: skip
+        """Create (replace) ``path`` for a run of ``sim`` recording ``observers``. ``author``:
+        the H5MD author, "Name" or "Name <email>" (default ``$TUMBLER_AUTHOR``, else the login
+        name)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         f = h5py.File(path, "w")
         n = sim.n_particles
-        h5 = f.create_group("h5md")
-        h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
-        h5.create_group("author").attrs["name"] = "tumbler user"
-        creator = h5.create_group("creator")
-        creator.attrs["name"] = "tumbler"
-        creator.attrs["version"] = tumbler.__version__
+        h5md.write_header(f, author)
 
         beads = f.create_group(f"particles/{GROUP}")
         box = beads.create_group("box")
         box.attrs["dimension"] = 3
-        box.attrs["boundary"] = np.array(
-            ["none", "none", "none" if sim.drum.end_walls else "periodic"],
-            dtype=h5py.string_dtype(),
+        box.attrs["boundary"] = h5md.fixed_strings(
+            ["none", "none", "none" if sim.drum.end_walls else "periodic"]
         )
-        box.create_dataset("edges", data=np.array([sim.drum.diameter, sim.drum.diameter,
-                                                   sim.drum.length]))  # fmt: skip
-        _time_series(beads, "position", (n, 3), np.float64, "m")
-        _time_series(beads, "velocity", (n, 3), np.float64, "m s-1")
-        _time_series(beads, "image", (n, 3), np.int32)
+        position = _time_series(beads, "position", (n, 3), np.float64, "m")
+        for name, shape, dtype, unit in (("velocity", (n, 3), np.float64, "m s-1"),
+                                         ("image", (n, 3), np.int32, ""),
+                                         ("box/edges", (3,), np.float64, "m")):  # fmt: skip
+            h5md.link_step_time(_time_series(beads, name, shape, dtype, unit), position)
         ids = _row_ids(sim)
         beads.create_dataset("species", data=_by_id(sim.species, ids, np.int32))
-        beads.create_dataset("radius", data=_by_id(sim.radii, ids)).attrs["unit"] = "m"
-        beads.create_dataset("mass", data=_by_id(sim.masses, ids)).attrs["unit"] = "kg"
+        h5md.set_unit(beads.create_dataset("radius", data=_by_id(sim.radii, ids)), "m")
+        h5md.set_unit(beads.create_dataset("mass", data=_by_id(sim.masses, ids)), "kg")
 
         obs_group = f.create_group("observables")
         probe = {o.name: np.asarray(o(sim)) for o in observers}
@@ -269,8 +266,9 @@ class TrajectoryWriter:
                 raise ValueError(f"{path} holds no checkpoint yet: start the run again")
             for name in names:
                 _truncate(f[f"observables/{name}"], n_samples)
-            for name in ("position", "velocity", "image"):
-                _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
+            for name in ("position", "velocity", "image", "box/edges"):
+                if isinstance(f[f"particles/{GROUP}"].get(name), h5py.Group):  # not a fixed box
+                    _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
             f["tumbler/status"][()] = "running"
             f.flush()
         except BaseException:
@@ -305,6 +303,9 @@ class TrajectoryWriter:
             image = np.zeros((sim.n_particles, 3), dtype=np.int32)
             image[:, 2] = state["image"]
             _append_row(beads["image"], image, step, time)
+            if isinstance(beads["box/edges"], h5py.Group):  # older files: a fixed box
+                d = sim.drum
+                _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
         f.flush()
         if checkpoint:
             self.write_checkpoint(sim, state)

@@ -56,7 +56,7 @@ def sync_frame_views(f: h5py.File) -> int:
     if "drum_points" not in root:
         d = f["parameters/drum"].attrs
         points, cells = _drum_mesh(0.5 * float(d["diameter"]), float(d["length"]))
-        root.create_dataset("drum_points", data=points).attrs["unit"] = "m"
+        root.create_dataset("drum_points", data=points).attrs["unit"] = np.bytes_(b"m")
         root.create_dataset("drum_cells", data=cells)
     for name in list(root):
         if name.startswith("frame") and int(name[5:]) >= n_frames:

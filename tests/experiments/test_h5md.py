@@ -1,0 +1,102 @@
+"""The run file against H5MD 1.1 (https://www.nongnu.org/h5md/), read with h5py and pyh5md."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+from tumbler.io import h5md
+
+SERIES = ("velocity", "image", "box/edges")
+
+
+def _is_fixed_string(attrs, name):
+    dtype = attrs.get_id(name).dtype
+    info = h5py.check_string_dtype(dtype)
+    return info is not None and info.length is not None
+
+
+def test_step_and_time_are_hard_links_to_position(recorded_run):
+    with h5py.File(recorded_run, "r") as f:
+        beads = f["particles/beads"]
+        for name in SERIES:
+            for part in ("step", "time"):
+                assert beads[f"{name}/{part}"] == beads[f"position/{part}"], (name, part)
+        n = beads["position/step"].shape[0]
+        assert n == 4
+        for name in SERIES:
+            assert beads[f"{name}/value"].shape[0] == n
+        assert np.all(beads["box/edges/value"][()] == [0.04, 0.04, 0.008])
+
+
+def test_h5md_group_units_and_fixed_length_strings(recorded_run):
+    with h5py.File(recorded_run, "r") as f:
+        h = f["h5md"]
+        assert list(h.attrs["version"]) == [1, 1]
+        assert h["author"].attrs["name"] == b"Ada Lovelace"
+        assert h["author"].attrs["email"] == b"ada@example.org"
+        assert h["creator"].attrs["name"] == b"tumbler"
+        units = h["modules/units"]
+        assert list(units.attrs["version"]) == [1, 0] and units.attrs["system"] == b"SI"
+        for obj, name in (
+            (h["author"], "name"),
+            (h["creator"], "version"),
+            (f["particles/beads/box"], "boundary"),
+        ):
+            assert _is_fixed_string(obj.attrs, name), name
+        assert list(f["particles/beads/box"].attrs["boundary"]) == [b"none", b"none", b"periodic"]
+        units_seen = {}
+
+        def collect(name, obj):  # returns None: visititems goes on
+            if "unit" in obj.attrs:
+                units_seen[name] = obj.attrs["unit"]
+
+        f.visititems(collect)
+        assert units_seen["particles/beads/position/value"] == b"m"
+        assert units_seen["particles/beads/velocity/value"] == b"m s-1"
+        assert f["particles/beads/position/time"].attrs["unit"] == b"s"  # visited once, linked
+        for name in units_seen:
+            assert _is_fixed_string(f[name].attrs, "unit"), name
+
+
+def test_pyh5md_opens_the_file(recorded_run):
+    pyh5md = pytest.importorskip("pyh5md")
+    with h5py.File(recorded_run, "r") as raw:
+        x = raw["particles/beads/position/value"][()]
+        t = raw["particles/beads/position/time"][()]
+    f = pyh5md.File(str(recorded_run), "r")  # checks the h5md, author and creator groups
+    try:
+        beads = f.particles_group("beads")
+        pos = pyh5md.element(beads, "position")
+        vel = pyh5md.element(beads, "velocity")
+        edges = pyh5md.element(beads["box"], "edges")
+        assert pos.element_type == vel.element_type == edges.element_type == "TimeElement"
+        assert np.array_equal(pos.value[()], x)
+        assert np.array_equal(vel.time[()], t) and np.array_equal(pos.step[()], vel.step[()])
+        assert edges.value.shape == (4, 3)
+        assert pyh5md.element(beads, "species").element_type == "FixedElement"
+    finally:
+        f.close()
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("Ada Lovelace <ada@example.org>", ("Ada Lovelace", "ada@example.org")),
+        ("  Emmy Noether ", ("Emmy Noether", None)),
+        ("<solo@example.org>", ("solo@example.org", "solo@example.org")),
+    ],
+)
+def test_author_parsing(text, expected):
+    assert h5md.parse_author(text) == expected
+
+
+def test_default_author_from_the_environment(monkeypatch):
+    monkeypatch.setenv("TUMBLER_AUTHOR", "Lise Meitner <lise@example.org>")
+    assert h5md.parse_author(None) == ("Lise Meitner", "lise@example.org")
+    monkeypatch.delenv("TUMBLER_AUTHOR")
+    name, _ = h5md.parse_author(None)
+    assert name and name != "tumbler user"
+    with pytest.raises(ValueError, match="author"):
+        h5md.parse_author("  ")
