@@ -63,3 +63,25 @@ python_add_library(_core MODULE
 target_link_libraries(_core PRIVATE tumbler_core pybind11::headers)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 install(TARGETS _core DESTINATION tumbler)
+
+# The git commit of the sources, recorded at build time (tumbler/_build_info.py), so that files
+# written by an installed copy name the commit they came from; "unknown" outside a git clone.
+find_package(Git QUIET)
+set(TUMBLER_GIT_COMMIT "unknown")
+if(GIT_FOUND)
+  execute_process(COMMAND "${GIT_EXECUTABLE}" rev-parse HEAD
+    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}" RESULT_VARIABLE _git_rc
+    OUTPUT_VARIABLE _git_head OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(_git_rc EQUAL 0 AND _git_head)
+    execute_process(COMMAND "${GIT_EXECUTABLE}" status --porcelain --untracked-files=no -- python cpp CMakeLists.txt pyproject.toml
+      WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
+      OUTPUT_VARIABLE _git_dirty OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    set(TUMBLER_GIT_COMMIT "${_git_head}")
+    if(_git_dirty)
+      set(TUMBLER_GIT_COMMIT "${_git_head}-dirty")
+    endif()
+  endif()
+endif()
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py"
+  "\"\"\"Written by the build (CMakeLists.txt).\"\"\"\n\nGIT_COMMIT = \"${TUMBLER_GIT_COMMIT}\"\n")
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py" DESTINATION tumbler)

@@ -1,8 +1,11 @@
 """The ``tumbler`` command line: run a config, inspect a file, draw a snapshot.
 
 tumbler run CONFIG.toml -o RUN.h5 [--threads N] [--resume] [--force] [--no-progress]
-tumbler info RUN.h5
+            [--author "Name <email>"]
+tumbler info RUN.h5 [--json]
 tumbler snapshot RUN.h5 --time 5.3 -o snap.png
+tumbler export RUN.h5 --format lammps-dump|vtu -o OUT [--frames a:b]
+tumbler --version
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ def _parser() -> argparse.ArgumentParser:
         description="DEM simulations of rotating drums (Dury & Ristow 1998). "
         "Configs are TOML files (see examples/*.toml); results are HDF5 (H5MD layout).",
     )
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     r = sub.add_parser("run", help="fill, settle and run a config, writing an HDF5 trajectory")
     r.add_argument("config", type=Path, help="experiment config (TOML)")
@@ -31,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--author", default=None,
+                   help='the file\'s H5MD author, "Name" or "Name <email>" (default: '
+                        "$TUMBLER_AUTHOR, else the login name)")  # fmt: skip
     i = sub.add_parser("info", help="summarise an HDF5 trajectory")
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true", help="print JSON")
@@ -38,7 +45,16 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file", type=Path)
     s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
     s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
+    from tumbler.io.export import add_parser as add_export_parser
+
+    add_export_parser(sub)
     return p
+
+
+def _version() -> str:
+    from tumbler._provenance import version_string
+
+    return version_string()
 
 
 def _run(args) -> int:
@@ -63,7 +79,7 @@ def _run(args) -> int:
     print(sim.settle())
     res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
                   output=args.output, frame_every=cfg.run.frame_every,
-                  progress=not args.no_progress)  # fmt: skip
+                  progress=not args.no_progress, author=args.author)  # fmt: skip
     print(
         f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
         f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
@@ -72,11 +88,14 @@ def _run(args) -> int:
 
 
 def _info(args) -> int:
+    from tumbler.analysis.fits import fit_summary
     from tumbler.io import Trajectory
 
     with Trajectory(args.file) as tr:
         info = tr.summary()
         cfg = tr.config
+        if "q" in tr.observable_names:
+            info["q_fit"] = fit_summary(*tr.observable("q"))
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
@@ -99,6 +118,9 @@ def _info(args) -> int:
     for name, o in info["observables"].items():
         extra = f", last {o['last']:.4g}, mean {o['mean']:.4g}" if "last" in o else ""
         print(f"  observable {name}: {o['n']} samples{extra}")
+    fit = info.get("q_fit")
+    if fit is not None:
+        print(f"  q fit: {fit['text']}")
     if "settle" in info:
         s = info["settle"]
         print(f"  settled: {bool(s['converged'])} after {s['time']:.3g} s; f = "
@@ -120,7 +142,10 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        return {"run": _run, "info": _info, "snapshot": _snapshot}[args.command](args)
+        from tumbler.io.export import run_cli as _export
+
+        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "export": _export}
+        return commands[args.command](args)
     except ConfigError as err:
         print(f"tumbler: config error: {err}", file=sys.stderr)
         return 2

@@ -179,7 +179,7 @@ def test_run_records_observables(settled_state, tmp_path):
         info = tr.summary()
         assert tr.config.fill.arrangement == "mixed"
     assert info["n_frames"] == 3 and info["git_commit"] and info["tumbler_version"]
-    assert (tmp_path / "r.xdmf").read_text().count("<Time ") == 3
+    assert (tmp_path / "r.xdmf").read_text().count("<Time ") == 2 * 3  # the drum and the beads
 
 
 KILL_SCRIPT = """

@@ -37,6 +37,7 @@ __all__ = [
     "fit_damped_cosine",
     "fit_size_ratio",
     "fit_saturation",
+    "fit_summary",
     "fit_stretched_cosine",
     "saturation",
     "saturation_fit_problems",
@@ -258,6 +259,30 @@ def fit_saturation(
     if problems and warn:
         warnings.warn(f"unreliable saturation fit: {fit}", FitWarning, stacklevel=2)
     return fit
+
+
+def fit_summary(t: ArrayLike, q: ArrayLike, min_points: int = 4) -> dict:
+    """The saturation fit of a q(t) series as plain values (for ``tumbler info``, JSON):
+    ``q_inf``, ``q_inf_err``, ``t_c``, ``t_c_err``, ``reliable``, ``problems`` and ``text`` (one
+    line). Never warns; a series too short or a fit that fails gives ``reliable: False``."""
+    t = np.asarray(t, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if t.size < min_points:
+        why = f"{t.size} samples, a fit needs at least {min_points}"
+        return {"reliable": False, "problems": [why], "text": f"not fitted ({why})"}
+    try:
+        fit = fit_saturation(t, q, warn=False)
+    except ValueError as err:
+        return {"reliable": False, "problems": [str(err)], "text": f"not fitted ({err})"}
+    return {
+        "q_inf": fit.q_inf,
+        "q_inf_err": fit.q_inf_err,
+        "t_c": fit.t_c,
+        "t_c_err": fit.t_c_err,
+        "reliable": fit.reliable,
+        "problems": list(fit.problems),
+        "text": str(fit),
+    }
 
 
 @dataclass(frozen=True, eq=False)

@@ -36,7 +36,6 @@ from __future__ import annotations
 import datetime
 import json
 import math
-import subprocess
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -45,29 +44,12 @@ import h5py
 import numpy as np
 
 import tumbler
+from tumbler._provenance import git_commit
 from tumbler.io import h5md
 
 GROUP = "beads"
 _STATE_VECTORS = ("position", "velocity", "angular_velocity", "force", "torque", "wall_spring",
                   "end_spring0", "end_spring1")  # fmt: skip
-
-
-def git_commit() -> str:
-    """The git commit of the tumbler sources (with "-dirty" for local changes), or "unknown"."""
-    here = Path(__file__).resolve().parent
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
-        )
-        if commit.returncode != 0:
-            return "unknown"
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
-            cwd=here.parent, capture_output=True, text=True, timeout=5,
-        )  # fmt: skip
-        return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def _by_id(values, ids: np.ndarray, dtype=None) -> np.ndarray:
