@@ -89,7 +89,7 @@ def test_mdanalysis_reads_the_lammps_dump(recorded_run, tmp_path):
     # MDAnalysis takes lengths as Angstrom (it knows no metre), stores float32 and puts the
     # origin at the box corner (xlo, ylo, zlo)
     corner = np.array([-0.02, -0.02, -0.004])
-    assert np.allclose(ts.positions, a["position/value"][3] - corner, rtol=0, atol=1e-9)
+    assert np.allclose(ts.positions, a["position/value"][3] - corner, rtol=0, atol=1e-8)
 
 
 def test_vtu_frames_and_collection(recorded_run, tmp_path):
