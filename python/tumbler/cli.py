@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import textwrap
 from pathlib import Path
 
 
@@ -41,6 +42,8 @@ def _parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="summarise an HDF5 trajectory")
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true", help="print JSON")
+    i.add_argument("--config", action="store_true",
+                   help="print the config stored in the file (TOML, defaults filled)")  # fmt: skip
     s = sub.add_parser("snapshot", help="cross-section image of one frame")
     s.add_argument("file", type=Path)
     s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
@@ -74,9 +77,12 @@ def _run(args) -> int:
         return 0
     if args.output.exists() and not args.force:
         raise FileExistsError(f"{args.output} exists: use --resume to continue it or --force")
+    print(f"{args.config}, with every default filled in (stored in the output file, see "
+          "`tumbler info --config`):")  # fmt: skip
+    print(textwrap.indent(cfg.to_toml().rstrip(), "    "))
     sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
     print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
-    print(sim.settle())
+    print(sim.settle(progress=not args.no_progress))
     res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
                   output=args.output, frame_every=cfg.run.frame_every,
                   progress=not args.no_progress, author=args.author)  # fmt: skip
@@ -94,8 +100,12 @@ def _info(args) -> int:
     with Trajectory(args.file) as tr:
         info = tr.summary()
         cfg = tr.config
+        config_toml = tr.config_toml
         if "q" in tr.observable_names:
             info["q_fit"] = fit_summary(*tr.observable("q"))
+    if args.config:
+        print(config_toml if cfg is not None else "# the file stores no config")
+        return 0
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0

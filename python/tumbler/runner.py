@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
+
+from tumbler._progress import progress_bar, set_progress
 
 
 # --------------------------------------------------------------------------- observers
@@ -170,8 +171,8 @@ class RunResult:
         return self.observables[name]
 
 
-def _progress_bar(total: float, start: float, disable: bool) -> tqdm:
-    return tqdm(
+def _progress_bar(total: float, start: float, disable: bool):
+    return progress_bar(
         total=round(total, 9),
         initial=round(start, 9),
         unit="s",
@@ -295,8 +296,7 @@ def run(
             sample()
             wall = _time.perf_counter() - start_wall
             bar.set_postfix_str(f"{sim.n_particles * taken / max(wall, 1e-9):.3g} particle-steps/s")
-            bar.n = round(sim.time, 9)
-            bar.refresh()
+            set_progress(bar, round(sim.time, 9))
     except KeyboardInterrupt:
         interrupted = True
         bar.write(

@@ -431,6 +431,7 @@ def settle(
     check_interval: float = 0.01,
     min_time: float | None = None,
     reset_clock: bool = True,
+    progress: bool = False,
 ) -> SettleReport:
     """Let the beads come to rest under gravity with the drum at rest.
 
@@ -447,6 +448,8 @@ def settle(
         min_time: earliest stop [s]; None: the free-fall time from the highest bead to the drum
             bottom, sqrt(2 (y_max + R_d) / g), plus 2 check intervals.
         reset_clock: set time and step count to 0 afterwards, so that a run starts at t = 0.
+        progress: show a progress line (settling time against ``max_time``, and E_kin / E_ref
+            against ``tolerance``); the run usually stops well before ``max_time``.
 
     Returns:
         a :class:`SettleReport` (also kept as ``sim.settle_report``).
@@ -474,6 +477,12 @@ def settle(
     calm = 0
     converged = False
     ratio = float("inf")
+    from tumbler._progress import progress_bar, set_progress
+
+    bar = progress_bar(
+        total=round(n_max * sim.dt, 9), disable=not progress, desc="settling", unit="s",
+        bar_format="{desc}: t = {n:.2f} s (at most {total:.2f} s) [{elapsed}{postfix}]",
+    )  # fmt: skip
     try:
         while steps < n_max:
             k = min(n_check, n_max - steps)
@@ -481,10 +490,14 @@ def settle(
             steps += k
             ratio = sim.kinetic_energy() / e_ref
             calm = calm + 1 if ratio < tolerance else 0
+            bar.set_postfix_str(f"E_kin/E_ref = {ratio:.1e}, at rest below {tolerance:.0e}",
+                                refresh=False)  # fmt: skip
+            set_progress(bar, round(steps * sim.dt, 9))
             if calm >= 2 and steps * sim.dt >= min_time:
                 converged = True
                 break
     finally:
+        bar.close()
         if rotating:
             sim.drum = drum
     settle_time = steps * sim.dt
