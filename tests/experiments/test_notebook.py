@@ -28,6 +28,35 @@ def test_notebook_runs(tmp_path, duration, monkeypatch):
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     ).execute()
     assert (tmp_path / "quickstart.h5").exists()
+    check_outputs(nb)
+
+
+def _text(cell) -> str:
+    out = []
+    for o in cell.outputs:
+        if o.output_type == "stream":
+            out.append(o.text)
+        elif "data" in o:
+            out.append(o.data.get("text/plain", ""))
+    return "".join(out)
+
+
+def check_outputs(nb) -> None:
+    """Every cell that draws shows an image; no progress bar printed as text; no warnings."""
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    # cells that draw: a plot function called outside the import lines
+    plotting = [c for c in code if any(("plot_" in ln or "_figure(" in ln) and "import" not in ln
+                                       for ln in c.source.splitlines())]  # fmt: skip
+    assert len(plotting) == 2
+    for cell in plotting:
+        images = [o for o in cell.outputs if "image/png" in o.get("data", {})]
+        assert images, f"no image output from the cell:\n{cell.source}\n{_text(cell)}"
+    for cell in code:
+        text = _text(cell)
+        assert "IProgress" not in text and "TqdmWarning" not in text, text
+        assert "Warning" not in text, text
+        # a text bar in a notebook prints every refresh on a new line
+        assert text.count("%|") <= 2, text
 
 
 @pytest.mark.slow

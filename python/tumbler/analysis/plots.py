@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, FancyArrowPatch, Patch
 from numpy.typing import ArrayLike
 
 from tumbler.analysis import _validation as v
@@ -231,10 +231,15 @@ def plot_cross_section(
     surface: FreeSurface | None = None,
     title: str | None = None,
     ax: Axes | None = None,
+    labels: tuple[str, str] | None = ("small", "large"),
+    rotation: float | None = None,
 ) -> Figure:
     """Snapshot of the cross-section: small beads light, large beads dark (paper Fig. 9).
 
     Beads are drawn as circles of their true radius, projected along z (front beads on top).
+    ``labels``: the key's names of the light and dark beads (None: no key). ``rotation``: the
+    drum's rotation rate (any unit; its sign matters: > 0 counter-clockwise seen from +z), drawn
+    as an arrow along the wall; None or 0: no arrow.
     """
     pos = v.positions_array("positions", positions)
     rad = v.vector_array("radii", radii, pos.shape[0], positive=True)
@@ -258,6 +263,30 @@ def plot_cross_section(
         )
     )
     ax.add_patch(Circle((0.0, 0.0), radius * 1000.0, fill=False, lw=1.2, color="k"))
+    if labels is not None:
+        light, dark = (str(x) for x in labels)
+        n_light = int(mask.sum())
+        handles = [
+            Patch(facecolor=(0.93, 0.93, 0.93), edgecolor="0.5", label=f"{light} ({n_light})"),
+            Patch(facecolor=(0.25, 0.25, 0.25), edgecolor="0.5",
+                  label=f"{dark} ({mask.size - n_light})"),
+        ]  # fmt: skip
+        ax.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
+                  bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2)  # fmt: skip
+    if rotation is not None and v.real_scalar("rotation", rotation) != 0.0:
+        r_mm = radius * 1000.0
+        sense = 1.0 if rotation > 0 else -1.0
+        start, end = np.radians(20.0), np.radians(70.0)  # upper right, outside the wall
+        a, b = (start, end) if sense > 0 else (end, start)
+        ax.add_patch(FancyArrowPatch(
+            (1.06 * r_mm * np.cos(a), 1.06 * r_mm * np.sin(a)),
+            (1.06 * r_mm * np.cos(b), 1.06 * r_mm * np.sin(b)),
+            connectionstyle=f"arc3,rad={0.2 * sense}", arrowstyle="-|>", mutation_scale=12,
+            lw=1.2, color="C3", label="rotation",
+        ))  # fmt: skip
+        ax.text(1.1 * r_mm * np.cos(np.radians(45)), 1.1 * r_mm * np.sin(np.radians(45)),
+                "ccw" if sense > 0 else "cw", color="C3", fontsize="small", ha="left",
+                va="bottom")  # fmt: skip
     if surface is not None:
         if not isinstance(surface, FreeSurface):
             raise TypeError(f"surface must be a FreeSurface, got {type(surface).__name__}")
@@ -265,7 +294,7 @@ def plot_cross_section(
         c = surface.distance * surface.normal
         ends = np.array([c - half * surface.tangent, c + half * surface.tangent]) * 1000.0
         ax.plot(ends[:, 0], ends[:, 1], "r-", lw=0.8)
-    lim = radius * 1000.0 * 1.03
+    lim = radius * 1000.0 * (1.2 if rotation else 1.03)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")

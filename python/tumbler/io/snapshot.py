@@ -14,21 +14,29 @@ def snapshot_figure(
     drum_radius: float,
     species: np.ndarray | None = None,
     title: str | None = None,
+    rpm: float | None = None,
 ) -> Figure:
-    """A matplotlib Figure of the cross-section (uses ``tumbler.analysis.plots``).
+    """A matplotlib Figure of the cross-section (uses ``tumbler.analysis.plots``), with a key of
+    the species and, given ``rpm``, an arrow for the sense of rotation.
 
     Args:
         positions: (N, 3) [m]. radii: (N,) [m]. drum_radius: [m].
         species: (N,) labels; label 0 is drawn as the small (light) species. Default: by radius.
+        rpm: the drum's rotation rate (> 0 counter-clockwise seen from +z); None: no arrow.
     """
     from tumbler.analysis.plots import plot_cross_section
 
     small = None
+    labels = ("small", "large")
     if species is not None:
         species = np.asarray(species)
         if (species == 0).any() and (species != 0).any():
             small = species == 0
-    return plot_cross_section(positions, radii, drum_radius, small, title=title)
+            labels = ("species 0 (small)", "other species")
+            if len(np.unique(species)) == 2:
+                labels = ("species 0 (small)", f"species {int(species[species != 0][0])} (large)")
+    return plot_cross_section(positions, radii, drum_radius, small, title=title, labels=labels,
+                              rotation=rpm)  # fmt: skip
 
 
 def save_snapshot(
@@ -55,14 +63,15 @@ def save_snapshot(
             if k < 0:
                 raise ValueError(f"{source} holds no frame")
             t = float(tr.frame_times[k])
+            rpm = float(tr.file["parameters/drum"].attrs["rpm"])
             fig = snapshot_figure(tr.position(k), tr.radii, tr.drum_radius, tr.species,
-                                  title=f"t = {t:.2f} s")  # fmt: skip
+                                  title=f"t = {t:.2f} s", rpm=rpm)  # fmt: skip
     else:
         if time is not None:
             raise ValueError("time= selects a frame of a file; a Simulation is drawn as it is")
         t = source.time
         fig = snapshot_figure(source.positions, source.radii, source.drum.radius, source.species,
-                              title=f"t = {t:.2f} s")  # fmt: skip
+                              title=f"t = {t:.2f} s", rpm=source.drum.rpm)  # fmt: skip
     FigureCanvasAgg(fig)
     output = Path(output)
     fig.savefig(output, dpi=dpi, bbox_inches="tight")
