@@ -32,14 +32,15 @@ def main(out_dir: Path) -> None:
         print("  -", note)
     sim = tumbler.Simulation.from_config(cfg, threads=2)
     print(f"{sim.n_particles} beads, dt = {sim.dt:.3g} s")
-    print(sim.settle())
+    print(sim.settle(progress=True))
     h5 = out_dir / "quickstart.h5"
     result = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval, output=h5)
 
     with Trajectory(h5) as tr:
         t, q = tr.observable("q")
         _, angle = tr.observable("angle_of_repose")
-    fit = fit_saturation(t, q) if len(t) >= 4 else None
+    # warn=False: the verdict (fit.reliable, fit.problems) is printed below and drawn on the plot
+    fit = fit_saturation(t, q, warn=False) if len(t) >= 4 else None
     fig = plot_order_parameter(t, q, fit, label="quick preset")
     FigureCanvasAgg(fig)
     fig.savefig(out_dir / "quickstart_q.png", dpi=150, bbox_inches="tight")
@@ -49,8 +50,11 @@ def main(out_dir: Path) -> None:
           f"({result.particle_steps_per_second:.3g} particle-steps/s)")  # fmt: skip
     print(f"q: {q[0]:.3f} at t = 0 -> {q[-1]:.3f} at t = {t[-1]:.2f} s")
     if fit is not None:
-        print(f"fit q_inf (1 - exp(-t/t_c)): q_inf = {fit.q_inf:.3f}, t_c = {fit.t_c:.2f} s "
-              "(paper, full run: 0.644, 6.1 s)")  # fmt: skip
+        print(f"fit q_inf (1 - exp(-t/t_c)): {fit} (paper, 40 s run: 0.644 +- 0.040, "
+              "6.1 +- 0.3 s)")  # fmt: skip
+        if not fit.reliable:
+            print("  the run is too short or too noisy for q_inf and t_c to mean much: run "
+                  "longer (cfg.run.duration) before quoting them")  # fmt: skip
     half = len(angle) // 2
     print(f"dynamic angle of repose (second half): {abs(angle[half:]).mean():.1f} deg")
     print(f"wrote {h5}, {h5.with_suffix('.xdmf')}, {out_dir / 'quickstart_q.png'}, {snap}")

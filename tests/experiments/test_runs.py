@@ -1,3 +1,4 @@
+import json
 import signal
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 import tumbler
+import tumbler.runner
 from subprocess_env import subprocess_env
 from tumbler.io import Trajectory, load_checkpoint, resume
 
@@ -234,12 +236,22 @@ def test_cli_round_trip(tmp_path):
             "--threads",
             "1",
             "--no-progress",
+            "--author",
+            "Emmy Noether <emmy@example.org>",
         ],
         env=ENV,
         capture_output=True,
         text=True,
     )
     assert run.returncode == 0, run.stderr
+    # the resolved config is printed first (every default filled in) and stored
+    assert "[engine]\n    sort_every = 1000" in run.stdout and "[settle]" in run.stdout
+    with h5py.File(tmp_path / "o.h5", "r") as f:
+        assert f["h5md/author"].attrs["name"] == b"Emmy Noether"
+        assert f["h5md/author"].attrs["email"] == b"emmy@example.org"
+    stored = subprocess.run([*cli, "info", str(tmp_path / "o.h5"), "--config"], env=ENV,
+                            capture_output=True, text=True)  # fmt: skip
+    assert tumbler.presets.Config.from_toml_string(stored.stdout) == cfg
     again = subprocess.run(
         [*cli, "run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o.h5")],
         env=ENV,
@@ -251,6 +263,7 @@ def test_cli_round_trip(tmp_path):
         [*cli, "info", str(tmp_path / "o.h5")], env=ENV, capture_output=True, text=True
     )
     assert info.returncode == 0 and "3 frames" in info.stdout, info.stdout + info.stderr
+    assert "q fit: not fitted (3 samples" in info.stdout
     snap = subprocess.run(
         [*cli, "snapshot", str(tmp_path / "o.h5"), "--time", "0.02", "-o", str(tmp_path / "s.png")],
         env=ENV,
@@ -281,6 +294,10 @@ def test_cli_round_trip(tmp_path):
     assert res.returncode == 0, res.stderr
     with Trajectory(tmp_path / "o.h5") as tr:
         assert tr.n_frames == 4
+    info = subprocess.run([*cli, "info", str(tmp_path / "o.h5"), "--json"], env=ENV,
+                          capture_output=True, text=True)  # fmt: skip
+    fit = json.loads(info.stdout)["q_fit"]  # 0.06 s of rotation: no fit to trust
+    assert fit["reliable"] is False and fit["problems"] and "t_c" in fit
 
 
 @pytest.mark.parametrize(
