@@ -133,3 +133,29 @@ def test_plot_order_parameter_marks_an_unreliable_fit():
     assert any("not reliable" in txt.get_text() for txt in ax.texts)
     lo, hi = ax.get_ylim()
     assert hi < 2.0  # a huge error band does not squash the data
+
+
+@pytest.mark.parametrize("rotation, sense", [(15.0, "ccw"), (-15.0, "cw"), (None, None)])
+def test_cross_section_has_a_species_key_and_a_rotation_arrow(bed, rotation, sense):
+    from matplotlib.patches import FancyArrowPatch
+
+    pos, rad, *_ = bed
+    small = rad < rad.mean()
+    fig = plots.plot_cross_section(pos, rad, R_DRUM, small, rotation=rotation,
+                                   labels=("small", "large"))  # fmt: skip
+    ax = fig.axes[0]
+    keys = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert keys == [f"small ({small.sum()})", f"large ({(~small).sum()})"]
+    arrows = [p for p in ax.patches if isinstance(p, FancyArrowPatch)]
+    texts = [t.get_text() for t in ax.texts]
+    if sense is None:
+        assert not arrows and not texts
+    else:
+        assert len(arrows) == 1 and texts == [sense]
+        (x0, y0), (x1, y1) = arrows[0]._posA_posB
+        # counter-clockwise: the arrow ends at a larger polar angle than it starts
+        turn = np.arctan2(y1, x1) - np.arctan2(y0, x0)
+        assert np.sign(turn) == (1 if sense == "ccw" else -1)
+    assert (
+        plots.plot_cross_section(pos, rad, R_DRUM, small, labels=None).axes[0].get_legend() is None
+    )

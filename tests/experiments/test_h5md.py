@@ -100,3 +100,31 @@ def test_default_author_from_the_environment(monkeypatch):
     assert name and name != "tumbler user"
     with pytest.raises(ValueError, match="author"):
         h5md.parse_author("  ")
+
+
+def test_files_of_the_earlier_layout_still_resume(recorded_run, tmp_path):
+    """Files written before: step/time copied per series, a fixed box, no XDMF views."""
+    import shutil
+
+    from tumbler.io import resume
+
+    old = tmp_path / "old.h5"
+    shutil.copy(recorded_run, old)
+    with h5py.File(old, "a") as f:
+        beads = f["particles/beads"]
+        for name in ("velocity", "image"):
+            for part in ("step", "time"):
+                data = beads[f"{name}/{part}"][()]
+                del beads[f"{name}/{part}"]
+                beads[name].create_dataset(part, data=data, maxshape=(None,), chunks=(256,))
+        del beads["box/edges"]
+        beads["box"].create_dataset("edges", data=[0.04, 0.04, 0.008])
+        del f["tumbler/xdmf"]
+    res = resume(old, until=0.1, progress=False)
+    assert res.simulation.time == pytest.approx(0.1, abs=1e-4)
+    with h5py.File(old, "r") as f:
+        beads = f["particles/beads"]
+        steps = beads["position/step"][()]
+        assert len(steps) == 6 and np.array_equal(beads["velocity/step"][()], steps)
+        assert np.array_equal(beads["image/time"][()], beads["position/time"][()])
+        assert beads["velocity/value"].shape[0] == 6 and "frame5" in f["tumbler/xdmf"]
