@@ -46,5 +46,4 @@ def set_progress(bar, value: float) -> None:
     """Move ``bar`` to ``value``, clamped to [0, total] (round-off in the simulated time can
     put the last sample a hair past the end, which tqdm warns about and shows as ETA -00:00)."""
     total = bar.total if bar.total is not None else value
-    bar.n = min(max(value, 0.0), total)
-    bar.refresh()
+    bar.update(min(max(value, 0.0), total) - bar.n)  # redraws at most every mininterval
