@@ -67,3 +67,4 @@ def test_notebook_full_run(tmp_path, monkeypatch):
     NotebookClient(
         nb, timeout=1200, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     ).execute()
+    check_outputs(nb)
