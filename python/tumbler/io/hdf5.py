@@ -2,11 +2,13 @@
 
 Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
 
-    /h5md                      version, author, creator (tumbler + version)
-    /particles/beads/box       dimension = 3, boundary = (none, none, periodic), edges [m]
+    /h5md                      version, author, creator, modules/units (see tumbler.io.h5md)
+    /particles/beads/box       dimension = 3, boundary = (none, none, periodic),
+                               edges/{value (T, 3) [m], step, time}
     /particles/beads/position/{value (T, N, 3) [m], step (T,), time (T,) [s]}
     /particles/beads/velocity/{value (T, N, 3) [m/s], step, time}
     /particles/beads/image/{value (T, N, 3) periodic images crossed (z only), step, time}
+    (the step and time of velocity, image and box/edges are hard links to position's)
     /particles/beads/{species (N,), radius (N,) [m], mass (N,) [kg]}   fixed in time
     (every per-particle array, frames and checkpoints included, is in particle-id order: row k
     is the particle added k-th, whatever order the engine keeps its rows in, see sort_every)
@@ -18,6 +20,7 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
                                order, plus row_ids (N,): the engine's row order at that step
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
     /tumbler/status             "running" | "complete" | "interrupted"
+    /tumbler/xdmf               per-frame views for the XDMF sidecar (see tumbler.io.xdmf)
 
 The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
 readable file holding every sample flushed before, and ``resume`` continues it bitwise exactly.
