@@ -1,4 +1,5 @@
-"""Files: HDF5 trajectories (H5MD layout), checkpoints and restarts, XDMF sidecars, snapshots."""
+"""Files: HDF5 trajectories (H5MD layout), checkpoints and restarts, XDMF sidecars, snapshots,
+export to LAMMPS dumps and VTU (``export_frames``, :mod:`tumbler.io.export`)."""
 
 from tumbler.io.hdf5 import (
     Trajectory,
@@ -7,12 +8,14 @@ from tumbler.io.hdf5 import (
     load_checkpoint,
     resume,
 )
+from tumbler.io.export import export as export_frames
 from tumbler.io.snapshot import save_snapshot, snapshot_figure
 from tumbler.io.xdmf import write_xdmf, xdmf_path
 
 __all__ = [
     "Trajectory",
     "TrajectoryWriter",
+    "export_frames",
     "git_commit",
     "load_checkpoint",
     "resume",
