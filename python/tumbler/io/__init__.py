@@ -1,6 +1,7 @@
 """Files: HDF5 trajectories (H5MD layout), checkpoints and restarts, XDMF sidecars, snapshots,
 export to LAMMPS dumps and VTU (``export_frames``, :mod:`tumbler.io.export`)."""
 
+from tumbler.io.export import export as export_frames
 from tumbler.io.hdf5 import (
     Trajectory,
     TrajectoryWriter,
@@ -8,7 +9,6 @@ from tumbler.io.hdf5 import (
     load_checkpoint,
     resume,
 )
-from tumbler.io.export import export as export_frames
 from tumbler.io.snapshot import save_snapshot, snapshot_figure
 from tumbler.io.xdmf import write_xdmf, xdmf_path
 
