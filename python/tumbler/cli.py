@@ -1,9 +1,12 @@
 """The ``tumbler`` command line: run a config, inspect a file, draw a snapshot.
 
 tumbler run CONFIG.toml -o RUN.h5 [--threads N] [--resume] [--force] [--no-progress]
-tumbler info RUN.h5
+            [--author "Name <email>"]
+tumbler info RUN.h5 [--json]
 tumbler snapshot RUN.h5 --time 5.3 -o snap.png
+tumbler export RUN.h5 --format lammps-dump|vtu -o OUT [--frames a:b]
 tumbler sweep SWEEP.toml -o DIR [--scheduler ADDRESS] [--workers N] [--threads-per-run T] [--plan]
+tumbler --version
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import textwrap
 from pathlib import Path
 
 
@@ -20,6 +24,7 @@ def _parser() -> argparse.ArgumentParser:
         description="DEM simulations of rotating drums (Dury & Ristow 1998). "
         "Configs are TOML files (see examples/*.toml); results are HDF5 (H5MD layout).",
     )
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     r = sub.add_parser("run", help="fill, settle and run a config, writing an HDF5 trajectory")
     r.add_argument("config", type=Path, help="experiment config (TOML)")
@@ -32,13 +37,21 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--author", default=None,
+                   help='the file\'s H5MD author, "Name" or "Name <email>" (default: '
+                        "$TUMBLER_AUTHOR, else the login name)")  # fmt: skip
     i = sub.add_parser("info", help="summarise an HDF5 trajectory")
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true", help="print JSON")
+    i.add_argument("--config", action="store_true",
+                   help="print the config stored in the file (TOML, defaults filled)")  # fmt: skip
     s = sub.add_parser("snapshot", help="cross-section image of one frame")
     s.add_argument("file", type=Path)
     s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
     s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
+    from tumbler.io.export import add_parser as add_export_parser
+
+    add_export_parser(sub)
     w = sub.add_parser("sweep", help="run many cases of a sweep file on dask, one results table")
     w.add_argument("sweep", type=Path, help="sweep file (TOML, see tumbler.sweeps)")
     w.add_argument("-o", "--output", type=Path, help="directory of the case files and table")
@@ -52,6 +65,12 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--retry-failed", action="store_true", help="run failed cases again")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _version() -> str:
+    from tumbler._provenance import version_string
+
+    return version_string()
 
 
 def _run(args) -> int:
@@ -71,12 +90,15 @@ def _run(args) -> int:
         return 0
     if args.output.exists() and not args.force:
         raise FileExistsError(f"{args.output} exists: use --resume to continue it or --force")
+    print(f"{args.config}, with every default filled in (stored in the output file, see "
+          "`tumbler info --config`):")  # fmt: skip
+    print(textwrap.indent(cfg.to_toml().rstrip(), "    "))
     sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
     print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
-    print(sim.settle())
+    print(sim.settle(progress=not args.no_progress))
     res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
                   output=args.output, frame_every=cfg.run.frame_every,
-                  progress=not args.no_progress)  # fmt: skip
+                  progress=not args.no_progress, author=args.author)  # fmt: skip
     print(
         f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
         f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
@@ -85,11 +107,18 @@ def _run(args) -> int:
 
 
 def _info(args) -> int:
+    from tumbler.analysis.fits import fit_summary
     from tumbler.io import Trajectory
 
     with Trajectory(args.file) as tr:
         info = tr.summary()
         cfg = tr.config
+        config_toml = tr.config_toml
+        if "q" in tr.observable_names:
+            info["q_fit"] = fit_summary(*tr.observable("q"))
+    if args.config:
+        print(config_toml if cfg is not None else "# the file stores no config")
+        return 0
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
@@ -112,6 +141,9 @@ def _info(args) -> int:
     for name, o in info["observables"].items():
         extra = f", last {o['last']:.4g}, mean {o['mean']:.4g}" if "last" in o else ""
         print(f"  observable {name}: {o['n']} samples{extra}")
+    fit = info.get("q_fit")
+    if fit is not None:
+        print(f"  q fit: {fit['text']}")
     if "settle" in info:
         s = info["settle"]
         print(f"  settled: {bool(s['converged'])} after {s['time']:.3g} s; f = "
@@ -169,7 +201,10 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "sweep": _sweep}
+        from tumbler.io.export import run_cli as _export
+
+        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "export": _export,
+                    "sweep": _sweep}  # fmt: skip
         return commands[args.command](args)
     except ConfigError as err:  # also tumbler.sweeps.SweepError
         print(f"tumbler: config error: {err}", file=sys.stderr)

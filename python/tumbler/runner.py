@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm.auto import tqdm
+
+from tumbler._progress import progress_bar, set_progress
 
 
 # --------------------------------------------------------------------------- observers
@@ -170,8 +171,8 @@ class RunResult:
         return self.observables[name]
 
 
-def _progress_bar(total: float, start: float, disable: bool) -> tqdm:
-    return tqdm(
+def _progress_bar(total: float, start: float, disable: bool):
+    return progress_bar(
         total=round(total, 9),
         initial=round(start, 9),
         unit="s",
@@ -193,6 +194,7 @@ def run(
     frame_every: int = 1,
     progress: bool = True,
     record_initial: bool = True,
+    author: str | None = None,
     _writer=None,
     _first_interval: int | None = None,
 ) -> RunResult:
@@ -215,6 +217,8 @@ def run(
         frame_every: write positions and velocities every this many samples.
         progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
         record_initial: also sample the state before the first step.
+        author: the file's H5MD author, "Name" or "Name <email>"; default ``$TUMBLER_AUTHOR``,
+            else the login name.
 
     Returns:
         a :class:`RunResult`. Ctrl-C closes the file (status "interrupted", last checkpoint
@@ -246,7 +250,7 @@ def run(
 
         writer = TrajectoryWriter.create(
             output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
-            end_step=sim.step_count + total_steps,
+            end_step=sim.step_count + total_steps, author=author,
         )  # fmt: skip
     times: list[float] = []
     steps: list[int] = []
@@ -292,8 +296,7 @@ def run(
             sample()
             wall = _time.perf_counter() - start_wall
             bar.set_postfix_str(f"{sim.n_particles * taken / max(wall, 1e-9):.3g} particle-steps/s")
-            bar.n = round(sim.time, 9)
-            bar.refresh()
+            set_progress(bar, round(sim.time, 9))
     except KeyboardInterrupt:
         interrupted = True
         bar.write(

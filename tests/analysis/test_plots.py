@@ -105,3 +105,57 @@ def test_plots_reject_bad_input():
         plots.plot_centroid_distance([0, 1], [0, 1], ax="axes")
     with pytest.raises(ValueError, match="positions"):
         plots.plot_cross_section(np.zeros((0, 3)), [], R_DRUM)
+
+
+def _fit_line(fig):
+    ax = fig.axes[0]
+    labels = [ln.get_label() for ln in ax.lines]
+    return ax, labels, [lab for lab in labels if "fit:" in lab]
+
+
+def test_plot_order_parameter_shows_the_uncertainty(q_series):
+    t, q = q_series
+    fit = ta.fit_saturation(t, q)
+    ax, _, (fit_label,) = _fit_line(plots.plot_order_parameter(t, q, fit))
+    assert "±" in fit_label and not fit_label.startswith("unreliable")
+    assert f"{fit.t_c_err:.2g}" in fit_label
+    assert len(ax.collections) == 1  # the +-1 sigma band
+    assert not ax.texts
+
+
+def test_plot_order_parameter_marks_an_unreliable_fit():
+    t = np.arange(0.0, 8.0, 0.2)
+    q = 0.5 * (1 - np.exp(-t / 30.0)) + np.random.default_rng(3).normal(0, 0.01, t.size)
+    with pytest.warns(ta.FitWarning):
+        fit = ta.fit_saturation(t, q)
+    ax, _, (fit_label,) = _fit_line(plots.plot_order_parameter(t, q, fit))
+    assert fit_label.startswith("unreliable fit")
+    assert any("not reliable" in txt.get_text() for txt in ax.texts)
+    lo, hi = ax.get_ylim()
+    assert hi < 2.0  # a huge error band does not squash the data
+
+
+@pytest.mark.parametrize("rotation, sense", [(15.0, "ccw"), (-15.0, "cw"), (None, None)])
+def test_cross_section_has_a_species_key_and_a_rotation_arrow(bed, rotation, sense):
+    from matplotlib.patches import FancyArrowPatch
+
+    pos, rad, *_ = bed
+    small = rad < rad.mean()
+    fig = plots.plot_cross_section(pos, rad, R_DRUM, small, rotation=rotation,
+                                   labels=("small", "large"))  # fmt: skip
+    ax = fig.axes[0]
+    keys = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert keys == [f"small ({small.sum()})", f"large ({(~small).sum()})"]
+    arrows = [p for p in ax.patches if isinstance(p, FancyArrowPatch)]
+    texts = [t.get_text() for t in ax.texts]
+    if sense is None:
+        assert not arrows and not texts
+    else:
+        assert len(arrows) == 1 and texts == [sense]
+        (x0, y0), (x1, y1) = arrows[0]._posA_posB
+        # counter-clockwise: the arrow ends at a larger polar angle than it starts
+        turn = np.arctan2(y1, x1) - np.arctan2(y0, x0)
+        assert np.sign(turn) == (1 if sense == "ccw" else -1)
+    assert (
+        plots.plot_cross_section(pos, rad, R_DRUM, small, labels=None).axes[0].get_legend() is None
+    )

@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, FancyArrowPatch, Patch
 from numpy.typing import ArrayLike
 
 from tumbler.analysis import _validation as v
@@ -70,6 +70,14 @@ def plot_shell_profile(profile: ShellProfiles, *, ax: Axes | None = None) -> Fig
     return fig
 
 
+def _fit_label(fit: SaturationFit) -> str:
+    text = (
+        rf"fit: $q_\infty$={fit.q_inf:.3f}±{fit.q_inf_err:.2g}, "
+        rf"$t_c$={fit.t_c:.3g}±{fit.t_c_err:.2g} s"
+    )
+    return text if fit.reliable else f"unreliable {text}"
+
+
 def plot_order_parameter(
     t: ArrayLike,
     q: ArrayLike,
@@ -78,27 +86,43 @@ def plot_order_parameter(
     label: str | None = None,
     ax: Axes | None = None,
 ) -> Figure:
-    """q(t) with its saturation fit q_inf (1 - exp(-t / t_c)) (paper Fig. 4)."""
+    """q(t) with its saturation fit q_inf (1 - exp(-t / t_c)) (paper Fig. 4).
+
+    The fit's label gives q_inf and t_c with their standard errors, and a shaded band its
+    standard error (from the covariance). A fit that is not :attr:`SaturationFit.reliable` is
+    drawn dotted, labelled "unreliable" and its reasons are written on the plot.
+    """
     t, q = _pair(t, q, "t", "q")
     fig, ax = _axes(ax)
     (line,) = ax.plot(t, q, lw=0.8, label=label)
+    bottom = min(0.0, float(q.min()))
+    top = float(q.max())
     if fit is not None:
         if not isinstance(fit, SaturationFit):
             raise TypeError(f"fit must be a SaturationFit, got {type(fit).__name__}")
         tt = np.linspace(0.0, float(t.max()), 400)
-        ax.plot(
-            tt,
-            fit(tt),
-            "--",
-            color=line.get_color(),
-            lw=1.0,
-            label=rf"fit: $q_\infty$={fit.q_inf:.3f}, $t_c$={fit.t_c:.2f} s",
-        )
+        curve = fit(tt)
+        color = line.get_color()
+        ax.plot(tt, curve, "--" if fit.reliable else ":", color=color, lw=1.0,
+                label=_fit_label(fit))  # fmt: skip
+        err = fit.uncertainty(tt)
+        finite = np.isfinite(err)
+        # the band is drawn where it is finite; the axis keeps to the data and the curve
+        ax.fill_between(tt[finite], (curve - err)[finite], (curve + err)[finite], color=color,
+                        alpha=0.2, lw=0, label=r"fit $\pm 1\sigma$")  # fmt: skip
+        if np.all(np.isfinite(curve)):
+            bottom = min(bottom, float(curve.min()))
+            top = max(top, float(curve.max()))
+        if not fit.reliable:
+            ax.text(0.02, 0.98, "fit not reliable:\n" + "\n".join(fit.problems),
+                    transform=ax.transAxes, va="top", ha="left", fontsize="x-small",
+                    color="C3", wrap=True)  # fmt: skip
     ax.set_xlabel("t [s]")
     ax.set_ylabel("q(t)")
-    ax.set_ylim(bottom=min(0.0, float(q.min())))
+    pad = 0.08 * (top - bottom) if top > bottom else 0.1
+    ax.set_ylim(bottom, top + (3.0 if fit is not None and not fit.reliable else 1.0) * pad)
     if label is not None or fit is not None:
-        ax.legend(frameon=False)
+        ax.legend(frameon=False, loc="lower right", fontsize="small")
     return fig
 
 
@@ -207,10 +231,15 @@ def plot_cross_section(
     surface: FreeSurface | None = None,
     title: str | None = None,
     ax: Axes | None = None,
+    labels: tuple[str, str] | None = ("small", "large"),
+    rotation: float | None = None,
 ) -> Figure:
     """Snapshot of the cross-section: small beads light, large beads dark (paper Fig. 9).
 
     Beads are drawn as circles of their true radius, projected along z (front beads on top).
+    ``labels``: the key's names of the light and dark beads (None: no key). ``rotation``: the
+    drum's rotation rate (any unit; its sign matters: > 0 counter-clockwise seen from +z), drawn
+    as an arrow along the wall; None or 0: no arrow.
     """
     pos = v.positions_array("positions", positions)
     rad = v.vector_array("radii", radii, pos.shape[0], positive=True)
@@ -234,6 +263,30 @@ def plot_cross_section(
         )
     )
     ax.add_patch(Circle((0.0, 0.0), radius * 1000.0, fill=False, lw=1.2, color="k"))
+    if labels is not None:
+        light, dark = (str(x) for x in labels)
+        n_light = int(mask.sum())
+        handles = [
+            Patch(facecolor=(0.93, 0.93, 0.93), edgecolor="0.5", label=f"{light} ({n_light})"),
+            Patch(facecolor=(0.25, 0.25, 0.25), edgecolor="0.5",
+                  label=f"{dark} ({mask.size - n_light})"),
+        ]  # fmt: skip
+        ax.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
+                  bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2)  # fmt: skip
+    if rotation is not None and v.real_scalar("rotation", rotation) != 0.0:
+        r_mm = radius * 1000.0
+        sense = 1.0 if rotation > 0 else -1.0
+        start, end = np.radians(20.0), np.radians(70.0)  # upper right, outside the wall
+        a, b = (start, end) if sense > 0 else (end, start)
+        ax.add_patch(FancyArrowPatch(
+            (1.06 * r_mm * np.cos(a), 1.06 * r_mm * np.sin(a)),
+            (1.06 * r_mm * np.cos(b), 1.06 * r_mm * np.sin(b)),
+            connectionstyle=f"arc3,rad={0.2 * sense}", arrowstyle="-|>", mutation_scale=12,
+            lw=1.2, color="C3", label="rotation",
+        ))  # fmt: skip
+        ax.text(1.1 * r_mm * np.cos(np.radians(45)), 1.1 * r_mm * np.sin(np.radians(45)),
+                "ccw" if sense > 0 else "cw", color="C3", fontsize="small", ha="left",
+                va="bottom")  # fmt: skip
     if surface is not None:
         if not isinstance(surface, FreeSurface):
             raise TypeError(f"surface must be a FreeSurface, got {type(surface).__name__}")
@@ -241,7 +294,7 @@ def plot_cross_section(
         c = surface.distance * surface.normal
         ends = np.array([c - half * surface.tangent, c + half * surface.tangent]) * 1000.0
         ax.plot(ends[:, 0], ends[:, 1], "r-", lw=0.8)
-    lim = radius * 1000.0 * 1.03
+    lim = radius * 1000.0 * (1.2 if rotation else 1.03)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
