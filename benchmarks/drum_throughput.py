@@ -15,8 +15,8 @@ untimed steps (default 2000) at k_n = 6e4 N/m, dt = 1e-6 s before the timed part
 Each case runs in its own subprocess, so that its peak memory can be measured (VmHWM of the
 process, reset after the imports and the bed are loaded). The time per step is split into phases
 (``sim._engine.phase_times()``) and, where the engine has them, each worker's busy times
-(``worker_busy()``; the guard lets the script time older engines too, as for
-benchmarks/results/sameday_20261212.txt).
+(``worker_busy()``; the guard lets the script time older engines too, e.g. an old commit built
+in a git worktree beside the current one).
 
 Examples:
     PYTHONPATH=python python benchmarks/drum_throughput.py                  # 4.4k, 17k, 70k
