@@ -302,6 +302,49 @@ def _has_checkpoint(h5: Path) -> bool:
         return False
 
 
+_IGNORED = {("name",), ("description",), ("notes",), ("run", "duration")}
+
+
+def _flatten(data: Mapping[str, Any], prefix: tuple = ()) -> dict[tuple, Any]:
+    out: dict[tuple, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, (*prefix, key)))
+        else:
+            out[(*prefix, key)] = value
+    return out
+
+
+def config_mismatch(old: Config, new: Config) -> str | None:
+    """What differs between the config a case's file was made with and the config the sweep
+    now gives it, other than its name and a longer run (None: nothing). A sweep refuses to
+    reuse a file made with other settings: its results would be passed off as the new ones."""
+    a, b = _flatten(old.to_dict()), _flatten(new.to_dict())
+    for key in sorted(set(a) | set(b), key=str):
+        if key in _IGNORED or a.get(key) == b.get(key):
+            continue
+        return f"{'.'.join(key)}: {a.get(key)!r} in the file, {b.get(key)!r} in the sweep"
+    if new.run.duration < old.run.duration - 1e-9:
+        return (f"run.duration: {old.run.duration!r} s in the file, {new.run.duration!r} s in "
+                "the sweep (a sweep never shortens a run)")  # fmt: skip
+    return None
+
+
+def _covers(h5: Path, duration: float) -> bool:
+    """True when the file's samples reach ``duration`` [s]: its last sample lies within half a
+    sample interval of it (samples fall on whole steps, so rarely on the duration itself)."""
+    import h5py
+
+    from tumbler.io import Trajectory
+
+    with Trajectory(h5) as tr:
+        t, _ = tr.observable(tr.observable_names[0])
+        dt = float(tr.summary()["dt"])
+    with h5py.File(h5, "r", locking=False) as f:
+        interval = int(f["parameters/run"].attrs["steps_per_sample"]) * dt
+    return len(t) > 0 and float(t[-1]) >= duration - 0.5 * interval
+
+
 def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]:
     """Run one case to completion (the task a sweep submits). Resumes a file that holds a
     checkpoint, skips a complete one, and never raises: a failure is returned as
@@ -319,10 +362,10 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
     try:
         cfg = Config.from_toml_string(config_toml)
         status = _file_status(h5)
-        if status == "complete":
+        if status == "complete" and _covers(h5, cfg.run.duration):
             out.update(status="complete", started_as="skipped")
             return out
-        if status in ("running", "interrupted", "failed") and _has_checkpoint(h5):
+        if status in ("running", "interrupted", "failed", "complete") and _has_checkpoint(h5):
             from tumbler.io import Trajectory
 
             with Trajectory(h5) as tr:
@@ -460,6 +503,23 @@ class _DirectoryLock:
             self.fd = None
 
 
+def _check_existing_files(spec: Sweep, out: Path) -> None:
+    """Refuse (SweepError, before anything runs) a directory whose case files were made with
+    other settings than the sweep now gives those cases."""
+    from tumbler.io import Trajectory
+
+    for case in spec.cases:
+        h5 = out / f"{case.name}.h5"
+        if _file_status(h5) in ("missing", "unreadable"):
+            continue
+        with Trajectory(h5) as tr:
+            old = tr.config
+        problem = config_mismatch(old, case.config) if old is not None else None
+        if problem:
+            raise SweepError(f"case {case.name}: {h5} was made with other settings ({problem}); "
+                             "run this sweep in another directory")  # fmt: skip
+
+
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -518,11 +578,13 @@ def sweep(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with _DirectoryLock(out):
+        _check_existing_files(spec, out)
         todo = []
         for case in spec.cases:
             h5 = out / f"{case.name}.h5"
             record = _read_record(_record_path(out, case))
-            if _file_status(h5) == "complete" and record and record.get("status") == "complete":
+            if (_file_status(h5) == "complete" and record and record.get("status") == "complete"
+                    and _covers(h5, case.config.run.duration)):  # fmt: skip
                 continue  # finished: nothing to do
             if record and record.get("status") == "failed" and not retry_failed:
                 continue

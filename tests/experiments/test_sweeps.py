@@ -345,3 +345,30 @@ def test_layout_uses_the_cores_without_oversubscribing():
     for bad in (0, -1, 1.5, True):
         with pytest.raises(sweeps.SweepError):
             sweeps.default_layout(threads_per_run=bad)
+
+
+def test_changed_settings_are_refused_and_a_longer_run_continues_the_file(tmp_path):
+    """A rerun whose [set] changed a setting would pass the old file off as the new case: it is
+    refused, naming the key. A longer run.duration continues the file from its checkpoint; a
+    shorter one is refused (a sweep never shortens a run)."""
+    out = tmp_path / "out"
+    path = write_sweep(tmp_path, "[vary]\nseed = [6]\n", duration=0.3)
+    first = tumbler.sweep(path, out, workers=1, progress=False)
+    assert first["status"].item() == "complete"
+    stiffer = write_sweep(tmp_path, '[vary]\nseed = [6]\n', duration=0.3, name="k.toml")
+    stiffer.write_text(stiffer.read_text().replace("[vary]", '"contact.k_n" = 400.0\n[vary]'))
+    with pytest.raises(sweeps.SweepError, match=r"case seed=6: .*contact\.k_n: 200\.0 in the "
+                       r"file, 400\.0 in the sweep"):  # fmt: skip
+        tumbler.sweep(stiffer, out, workers=1, progress=False)
+    shorter = write_sweep(tmp_path, "[vary]\nseed = [6]\n", duration=0.2, name="short.toml")
+    with pytest.raises(sweeps.SweepError, match="never shortens"):
+        tumbler.sweep(shorter, out, workers=1, progress=False)
+    longer = write_sweep(tmp_path, "[vary]\nseed = [6]\n", duration=0.5, name="long.toml")
+    table = tumbler.sweep(longer, out, workers=1, progress=False)
+    row = table.iloc[0]
+    assert row["status"] == "complete" and row["started_as"] == "resumed"
+    with Trajectory(out / "seed=6.h5") as tr:
+        t, _ = tr.observable("q")
+    assert t[-1] == pytest.approx(0.5, abs=0.03)
+    gaps = np.diff(t)
+    np.testing.assert_allclose(gaps, gaps[0], rtol=1e-9)  # the continuation kept the grid
