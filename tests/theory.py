@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import tumbler
@@ -25,6 +27,45 @@ def damping_ratio(e: float) -> float:
     if e == 1.0:
         return 0.0
     return brentq(lambda x: clamped_restitution(x) - e, 0.0, 0.999999, xtol=1e-15)
+
+
+def textbook_damping_ratio(e: float) -> float:
+    """The textbook x = -ln e / sqrt(pi^2 + ln^2 e): right for an attractive (unclamped)
+    dashpot, wrong for the clamped law (a plausible wrong engine uses it)."""
+    return -math.log(e) / math.sqrt(math.pi**2 + math.log(e) ** 2)
+
+
+def unclamped_restitution(x: float) -> float:
+    """Restitution of the unclamped law (the contact ends when the overlap does): a wrong law."""
+    return math.exp(-math.pi * x / math.sqrt(1.0 - x * x))
+
+
+def integrated_collision(x: float) -> tuple[float, float]:
+    """(restitution, force-carrying duration in units of 1/omega_0) of the clamped law for any
+    damping ratio x >= 0, by integrating xi'' = -xi - 2 x xi' from xi = 0, xi' = 1 until the
+    force xi + 2 x xi' returns to zero: a numerical route independent of both closed forms
+    (under- and overdamped) and of the engine."""
+
+    def rhs(_t, y):
+        return [y[1], -y[0] - 2.0 * x * y[1]]
+
+    def force(_t, y):
+        return y[0] + 2.0 * x * y[1]
+
+    force.terminal = True
+    force.direction = -1
+    sol = solve_ivp(rhs, (1e-9, 100.0), [1e-9, 1.0 - 2.0 * x * 1e-9], events=force,
+                    rtol=1e-12, atol=1e-15, method="DOP853")  # fmt: skip
+    t_end = float(sol.t_events[0][0])
+    return -float(sol.y_events[0][0][1]), t_end
+
+
+def damping_ratio_by_integration(e: float) -> float:
+    """x with integrated_collision(x)[0] == e, over both branches (x < 1 and x > 1)."""
+    hi = 1.0
+    while integrated_collision(hi)[0] > e:
+        hi *= 2.0
+    return brentq(lambda x: integrated_collision(x)[0] - e, 0.0, hi, xtol=1e-13, rtol=1e-13)
 
 
 def contact_duration(k: float, m_eff: float, e: float) -> float:

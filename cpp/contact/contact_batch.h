@@ -103,13 +103,22 @@ inline double evaluate_contacts(ContactBatch& b, std::size_t count, const double
         const double wz = w[3 * i + 2] - w[3 * j + 2];
         const double wn = wx * nx + wy * ny + wz * nz;
         const double ux = wx - wn * nx, uy = wy - wn * ny, uz = wz - wn * nz;
+#ifdef TUMBLER_MUTANT_NO_PAIR_ROLLING  // mutation check only (tests/mutation_check.py)
+        const double fr = 0.0 * rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n,
+                                                          t.inertia_eff[p] * inv_dt);
+#else
         const double fr = rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n,
                                                     t.inertia_eff[p] * inv_dt);
+#endif
         fx[k] = f_n * nx + ftx;
         fy[k] = f_n * ny + fty;
         fz[k] = f_n * nz + ftz;
         // The tangential force acts at -R_i n on i and, reversed, at +R_j n on j.
+#ifdef TUMBLER_MUTANT_TANGENTIAL_AT_CENTRE  // mutation check only: no lever arm
+        const double cx = 0.0 * ftx, cy = 0.0 * fty, cz = 0.0 * ftz;
+#else
         const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+#endif
         tix[k] = -ri * cx + fr * ux;
         tiy[k] = -ri * cy + fr * uy;
         tiz[k] = -ri * cz + fr * uz;

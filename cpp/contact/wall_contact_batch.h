@@ -61,7 +61,9 @@ inline void evaluate_wall_contacts(WallContactBatch& b, std::size_t count, const
 #pragma omp simd
     for (std::size_t k = 0; k < count; ++k) {
         const std::int32_t i = index[k];
+#ifndef TUMBLER_MUTANT_TANGENTIAL_AT_CENTRE
         const double r = radius[i];
+#endif
         const double vn = vx[k] * nx[k] + vy[k] * ny[k] + vz[k] * nz[k];
         const double f_n = normal_force(law.k_n, gamma_n[k], overlap[k], vn);
         double ftx, fty, ftz;
@@ -78,6 +80,9 @@ inline void evaluate_wall_contacts(WallContactBatch& b, std::size_t count, const
         fy[k] = f_n * ny[k] + fty;
         fz[k] = f_n * nz[k] + ftz;
         // The tangential force acts at -R n from the centre.
+#ifdef TUMBLER_MUTANT_TANGENTIAL_AT_CENTRE  // mutation check only: no lever arm
+        const double r = 0.0 * radius[i];
+#endif
         tx[k] = -r * (ny[k] * ftz - nz[k] * fty) + fr * ux;
         ty[k] = -r * (nz[k] * ftx - nx[k] * ftz) + fr * uy;
         tz[k] = -r * (nx[k] * fty - ny[k] * ftx) + fr * uz;

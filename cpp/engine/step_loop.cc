@@ -619,9 +619,14 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
     const double* omega = state_.angular_velocity.data();
     const double* radius = state_.radius.data();
     const double limit = options_.max_overlap_fraction;
+#ifdef TUMBLER_MUTANT_NO_END_WALL_SPRING  // mutation check only: no end-wall friction
+    const double k_s = wall < 0 ? contact_.wall_tangential_stiffness() : 0.0;
+#else
+    const double k_s = contact_.wall_tangential_stiffness();
+#endif
     const WallLaw law{contact_.k_n,
                       2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
-                      contact_.wall_tangential_stiffness(),
+                      k_s,
                       contact_.mu_wall,
                       contact_.rolling_r0,
                       dt_};
@@ -674,7 +679,9 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
                 }
             for (std::uint64_t ended = before & ~now; ended != 0; ended &= ended - 1) {
                 const std::size_t i = first + group + __builtin_ctzll(ended) / 8;
+#ifndef TUMBLER_MUTANT_SPRING_NEVER_RESET  // mutation check only (tests/mutation_check.py)
                 std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
+#endif
             }
             std::memcpy(spring_set + first + group, touching + group, size);
         }

@@ -10,6 +10,26 @@ from tumbler import analysis as ta
 OMEGA = 15 * 2 * math.pi / 60  # 15 rpm [rad/s]
 
 
+def _expected_errors(model, t, params, noise):
+    """Standard errors of a least-squares fit of ``model(t, *params)`` to data with white noise
+    of standard deviation ``noise``: sqrt(diag(noise^2 (J^T J)^-1)), J the model's Jacobian at the
+    true parameters by central differences. Independent of the fit code under test."""
+    params = np.asarray(params, dtype=float)
+    jac = []
+    for k in range(params.size):
+        h = 1e-6 * abs(params[k])
+        up, down = params.copy(), params.copy()
+        up[k] += h
+        down[k] -= h
+        jac.append((model(t, *up) - model(t, *down)) / (2 * h))
+    jac = np.array(jac).T
+    return noise * np.sqrt(np.diag(np.linalg.inv(jac.T @ jac)))
+
+
+def _damped(t, period, t_c, beta=1.0):
+    return np.cos(2 * np.pi * t / period) * np.exp(-((t / t_c) ** beta))
+
+
 def _q_series(rng, q_inf=0.644, t_c=6.1, period=2.56, amp=0.03, noise=0.02, t_end=60.0, dt=0.05):
     t = np.arange(0.0, t_end, dt)
     q = q_inf * (1 - np.exp(-t / t_c)) + amp * np.sin(2 * np.pi * t / period)
@@ -28,7 +48,13 @@ def test_saturation_fit_recovers_parameters_within_errors(seed):
     # within three standard errors (the residual is not white: it holds the sinusoid)
     assert abs(fit.q_inf - 0.644) < 3 * fit.q_inf_err
     assert abs(fit.t_c - 6.1) < 3 * fit.t_c_err
-    assert 0 < fit.q_inf_err < 0.02 and 0 < fit.t_c_err < 0.5
+    # ... and those errors are what the residual's scatter implies (noise 0.02 and the
+    # sinusoid's 0.03 / sqrt 2), to 10 % (measured within 1.7 %): an error estimate that were not scaled by the
+    # residual (1x the unit weights: 50 times larger) or a covariance left unsquare-rooted fail.
+    expected = _expected_errors(
+        lambda t, a, b: a * (1 - np.exp(-t / b)), t, (0.644, 6.1), math.hypot(0.02, 0.03 / 2**0.5)
+    )
+    np.testing.assert_allclose([fit.q_inf_err, fit.t_c_err], expected, rtol=0.1)
     assert fit.n_c(OMEGA) == pytest.approx(OMEGA * fit.t_c / (2 * math.pi))
     assert fit.n_c(-OMEGA) == fit.n_c(OMEGA)
 
@@ -117,6 +143,10 @@ def test_damped_cosine_fit(period, t_c, seed):
     )
     assert abs(fit.period - period) < 3 * fit.period_err
     assert abs(fit.t_c - t_c) < 3 * fit.t_c_err
+    # A bound on sigma: the reported errors are those white noise of 0.02 implies, to 10 % (measured within 2.8 %)
+    # (so "within 3 sigma" cannot pass by an inflated sigma).
+    expected = _expected_errors(_damped, t, (period, t_c), 0.02)
+    np.testing.assert_allclose([fit.period_err, fit.t_c_err], expected, rtol=0.1)
     assert fit.envelope(0.0) == pytest.approx(1.0)
 
 
@@ -132,6 +162,8 @@ def test_stretched_cosine_fit(t_c, beta, seed):
     assert abs(fit.period - 2.48) < 3 * fit.period_err
     assert abs(fit.t_c - t_c) < 3 * fit.t_c_err
     assert abs(fit.beta - beta) < 3 * fit.beta_err
+    expected = _expected_errors(_damped, t, (2.48, t_c, beta), 0.02)
+    np.testing.assert_allclose([fit.period_err, fit.t_c_err, fit.beta_err], expected, rtol=0.1)
 
 
 # The paper's Fig. 8 (q_inf against Phi), digitised from its picture coordinates:
