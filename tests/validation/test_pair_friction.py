@@ -106,3 +106,67 @@ def test_fast_slip_is_capped_at_mu_times_the_normal_force(make_sim, gamma_s):
     gamma = pair_gamma_n(params) if gamma_s is None else gamma_s
     assert gamma * slip > 5 * params.mu * params.k_n * OVERLAP
     check_pair(sim, params, params.mu * params.k_n * OVERLAP)
+
+
+def rolling_pair(make_sim, spin: float, r0: float, dt: float):
+    """Beads 1 and 2 as above (overlap 1 um, at rest), counter-rotating about y so that their
+    surfaces do not slip at the contact (R1 w1 + R2 w2 = 0) but roll on each other with the
+    relative angular velocity u = w1 - w2 = spin y^. mu = 0: no tangential force at all, so the
+    torques are the rolling resistance alone."""
+    params = tumbler.ContactParams.paper()
+    params.mu = 0.0
+    params.rolling_r0 = r0
+    sim = make_sim(contact=params)
+    w1 = spin * R2 / (R1 + R2)
+    w2 = -spin * R1 / (R1 + R2)
+    sim.add_particles([[-R1 + 0.5 * OVERLAP, 0, 0], [R2 - 0.5 * OVERLAP, 0, 0]], [R1, R2],
+                      angular_velocities=[[0, w1, 0], [0, w2, 0]])  # fmt: skip
+    sim.dt = dt
+    return sim, params
+
+
+def inertia(r: float) -> float:
+    return 0.4 * sphere_mass(r) * r * r
+
+
+def test_pair_rolling_resistance_is_r0_times_the_normal_force(make_sim):
+    """Torque -r0 F_n u^ on bead 1 and +r0 F_n u^ on bead 2 (paper appendix), to 1e-6. Rejects
+    pair rolling resistance switched off (every other pair test has r0 = 0), and a torque on
+    one bead only or of the same sign on both (angular momentum would not be conserved)."""
+    r0 = 2.5e-5
+    sim, params = rolling_pair(make_sim, 10.0, r0, 1e-13)  # the cap I_eff/dt is far above
+    sim.step(1)
+    torque = r0 * params.k_n * OVERLAP
+    assert inertia(R1) * 10.0 / 1e-13 > 1e6 * torque
+    np.testing.assert_allclose(sim.torques[0], [0, -torque, 0], rtol=1e-6, atol=1e-12 * torque)
+    np.testing.assert_allclose(sim.torques[1], [0, +torque, 0], rtol=1e-6, atol=1e-12 * torque)
+    # no tangential force: the forces are the normal ones alone
+    np.testing.assert_allclose(sim.forces[0], [-params.k_n * OVERLAP, 0, 0], rtol=1e-6)
+
+
+def test_pair_rolling_resistance_is_capped_by_the_pairs_effective_inertia(make_sim):
+    """Slow relative rolling: the torque is capped at I_eff |u| / dt with
+    I_eff = 1 / (1/I_1 + 1/I_2), which stops the relative rolling within one step and never
+    reverses it. The forces of a step are evaluated after its first half kick, which (capped)
+    halves u: the torques after step 1 are exactly -+I_eff (u0/2) / dt, and after the second
+    half kick u = u0/4 (to 1e-6). Rejects a cap with the paper's I of one bead (I_1: the
+    torque 2 % lower, I_2: the rolling reversed), no cap (r0 F_n, 3x the capped torque) and
+    no rolling resistance."""
+    r0, dt = 2.5e-5, 1e-7
+    i_eff = 1.0 / (1.0 / inertia(R1) + 1.0 / inertia(R2))
+    torque_limit = r0 * 6.0e4 * OVERLAP
+    spin = 0.3 * torque_limit * dt / i_eff  # the cap is 0.3 r0 F_n
+    sim, _ = rolling_pair(make_sim, spin, r0, dt)
+    sim.step(1)
+    capped = i_eff * 0.5 * spin / dt
+    np.testing.assert_allclose(sim.torques[0], [0, -capped, 0], rtol=1e-6, atol=1e-9 * capped)
+    np.testing.assert_allclose(sim.torques[1], [0, +capped, 0], rtol=1e-6, atol=1e-9 * capped)
+    w = sim.angular_velocities
+    assert w[0, 1] - w[1, 1] == pytest.approx(spin / 4, rel=1e-6)
+    for wrong in (inertia(R1), inertia(R2)):  # a cap with one bead's inertia: after the kick
+        u1 = spin * (1.0 - 0.5 * wrong / i_eff)  # u = 0.43 u0 (I_1), -3.8 u0 (I_2: reversed)
+        assert abs(wrong * u1 / dt / capped - 1.0) > 0.01
+    assert torque_limit > 3 * capped
+    for _ in range(20):  # and it never turns back
+        sim.step(1)
+        assert 0.0 <= sim.angular_velocities[0, 1] - sim.angular_velocities[1, 1] <= spin / 4
