@@ -402,8 +402,10 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 void Engine::kick_drift(int t, std::int64_t step) {
     Worker& w = workers_[t];
     w.moved_far[step & 1] = false;
-    // (A non-finite position shows again after the step's own drift.)
-    start_step<false>(w, w.begin, w.end, step);
+    // A non-finite position from this drift is reported by the step's pass (force_pass): a
+    // later drift would show it again only within the same call, and along a periodic axis
+    // nothing else sees it (a run of one-step calls never failed).
+    w.first_drift_bad = start_step<false>(w, w.begin, w.end, step);
 }
 
 template <bool kEndPreviousStep>
@@ -458,6 +460,10 @@ void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t
     // barrier per step, after the passes).
     w.pass_step = step;
     w.now() = Report{};
+    if (w.first_drift_bad >= 0) {  // from the run's first drift (kick_drift): this step's
+        w.now().bad = w.first_drift_bad;
+        w.first_drift_bad = -1;
+    }
     if (mode == kEndStepAndStartNext) w.moved_far[(step + 1) & 1] = false;
     if (mode == kForcesOnly) {  // otherwise the kicks and drifts have cleared them
         std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);

@@ -116,6 +116,7 @@ def _snapshot(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tumbler`` command. Returns the exit code."""
+    from tumbler import SimulationError
     from tumbler.presets import ConfigError
 
     args = _parser().parse_args(argv)
@@ -124,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"tumbler: config error: {err}", file=sys.stderr)
         return 2
+    except SimulationError as err:  # a blow-up: one line, not a traceback
+        print(f"tumbler: {err}", file=sys.stderr)
+        return 1
     except (FileNotFoundError, FileExistsError, ValueError, KeyError, OSError) as err:
         print(f"tumbler: error: {err}", file=sys.stderr)
         return 1
