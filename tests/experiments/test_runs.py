@@ -39,6 +39,7 @@ def _state(sim):
             sim.forces,
             sim.torques,
             sim.wall_springs,
+            *sim._engine.end_wall_springs,
             sim._engine.images,
         )
     ]
@@ -87,6 +88,37 @@ def test_checkpoint_restores_everything(tmp_path, sort_every):
     for x, y in zip(_state(a), _state(b), strict=True):
         assert np.array_equal(x, y)
     for x, y in ((a.masses, b.masses), (a.radii, b.radii), (a.species, b.species)):
+        assert np.array_equal(x, y)
+
+
+def _end_wall_drum(seed=3):
+    """28 beads of R = 1 mm in a turning drum with end walls 1.998 mm apart (fill places beads
+    on a periodic axis only): each bead is pinched between both end walls (1 um overlap with
+    each), so the walls' friction drags them round and both walls hold stretched springs."""
+    sim = tumbler.Simulation(tumbler.Drum(0.03, 1.998e-3, rpm=20.0, end_walls=True),
+                             gravity=(0.0, -9.81, 0.0))  # fmt: skip
+    g = np.mgrid[-0.007:0.007:7j, -0.010:-0.002:4j, 0:0:1j].reshape(3, -1).T
+    v = np.random.default_rng(seed).normal(0.0, 0.05, g.shape) * [1, 1, 0]
+    sim.add_particles(g, np.full(len(g), 1.0e-3), velocities=v)
+    return sim
+
+
+def test_restart_with_end_walls_is_bitwise_exact(tmp_path):
+    """The end walls' static-friction springs are part of the checkpoint: a run resumed from
+    it continues bitwise. A checkpoint that dropped them (or restored them to the wrong wall)
+    would restart those contacts from zero and the runs would differ at once."""
+    a = _end_wall_drum()
+    a.run(0.06, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
+    b = _end_wall_drum()
+    b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
+    c = load_checkpoint(tmp_path / "b.h5")
+    for springs, restored in zip(b._engine.end_wall_springs, c._engine.end_wall_springs,
+                                 strict=True):  # fmt: skip
+        assert np.count_nonzero(np.any(springs != 0.0, axis=1)) >= 3  # each wall holds some
+        assert np.array_equal(springs, restored)
+    rb = resume(tmp_path / "b.h5", until=0.06, progress=False)
+    assert rb.simulation.drum.end_walls and rb.simulation.step_count == a.step_count
+    for x, y in zip(_state(a), _state(rb.simulation), strict=True):
         assert np.array_equal(x, y)
 
 
