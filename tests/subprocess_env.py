@@ -23,3 +23,26 @@ def python_path() -> str:
 def subprocess_env(**extra: str) -> dict[str, str]:
     """os.environ with that PYTHONPATH and the extra variables."""
     return {**os.environ, "PYTHONPATH": python_path(), **extra}
+
+
+def lines_within(proc, idle_timeout: float):
+    """The lines a subprocess (started with stdout=PIPE, binary) prints, each within
+    ``idle_timeout`` seconds of the previous one: a process that stops making progress raises
+    TimeoutError, one that is merely slow (a loaded machine) does not. Ends at end of file."""
+    import select
+
+    fd = proc.stdout.fileno()
+    buffer = b""
+    while True:
+        ready, _, _ = select.select([fd], [], [], idle_timeout)
+        if not ready:
+            raise TimeoutError(f"no output for {idle_timeout} s")
+        chunk = os.read(fd, 65536)
+        if not chunk:
+            if buffer:
+                yield buffer.decode()
+            return
+        buffer += chunk
+        while b"\n" in buffer:
+            line, buffer = buffer.split(b"\n", 1)
+            yield line.decode()

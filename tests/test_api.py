@@ -179,11 +179,14 @@ def test_two_workers_run_many_short_steps_without_deadlock(tmp_path):
     """Workers meet at only some points of a step (the first worker never waits for the second
     between its pair forces and its next drift). On a tiny bed, whose steps take microseconds,
     the threads' relative timing varies most: a flag read by one thread while the other has run
-    ahead into the next step once hung this within ten runs. A hang fails the timeout."""
+    ahead into the next step once hung this within ten runs. A hang shows as a trial that does
+    not end: each trial prints a line, and 120 s without one fails (a trial takes about 0.2 s
+    on an idle machine). A loaded machine only slows the trials down; the whole run is capped
+    at 900 s."""
     import subprocess
     import sys
 
-    from subprocess_env import subprocess_env
+    from subprocess_env import lines_within, subprocess_env
 
     script = tmp_path / "run.py"
     script.write_text(
@@ -195,8 +198,19 @@ def test_two_workers_run_many_short_steps_without_deadlock(tmp_path):
         "    sim.add_particles(g, np.full(len(g), 1.0e-3))\n"
         "    sim.step(20000)\n"
         "    assert sim._engine.neighbor_builds > 10  # the rebuild decision was taken often\n"
+        "    print('trial', trial, flush=True)\n"
     )
-    subprocess.run([sys.executable, str(script)], check=True, env=subprocess_env(), timeout=60)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
+                            env=subprocess_env())  # fmt: skip
+    try:
+        trials = [line for line in lines_within(proc, 120.0) if line.startswith("trial")]
+        assert proc.wait(timeout=900) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=60)
+        proc.stdout.close()
+    assert len(trials) == 40
 
 
 def test_adaptive_threads_never_change_the_result(make_sim):

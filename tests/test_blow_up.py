@@ -32,8 +32,8 @@ def test_non_finite_position_is_reported_first(make_sim):
     sim = make_sim(contact=params)
     sim.add_particles([[0, 0, 0], [0.01, 0, 0]], [R, R], velocities=[[0, 0, 0], [1e303, 0, 0]])
     assert np.isinf(1e303 * sim.dt)
-    with pytest.raises(tumbler.SimulationError,
-                       match=r"step 1 \(t = .*\): particle 1 has a non-finite position"):  # fmt: skip
+    message = r"step 1 \(t = .*\): particle 1 has a non-finite position"
+    with pytest.raises(tumbler.SimulationError, match=message):
         sim.step(1)
     assert sim.step_count == 1 and np.isinf(sim.positions[1, 0])
 
@@ -66,7 +66,9 @@ def test_wall_overlap_is_reported_with_its_size(make_sim, end_walls):
     v = np.zeros((1, 3))
     v[0, axis] = (depth * R + 1e-9) / sim.dt
     sim.set_velocities(v)
-    with pytest.raises(tumbler.SimulationError, match=f"step 1 .*particle 0 overlaps {wall}") as err:
+    with pytest.raises(
+        tumbler.SimulationError, match=f"step 1 .*particle 0 overlaps {wall}"
+    ) as err:
         sim.step(2)
     assert reported_percent(str(err.value)) == pytest.approx(100 * depth, abs=2e-6)
 
@@ -117,7 +119,9 @@ def test_reports_of_several_workers_name_the_worst_overlap(threads, first, secon
     overlap whichever worker found it, with 1 or 2 threads. A merge that kept the first
     worker's report fails (0.3, 0.4), one that kept the last fails (0.4, 0.3)."""
     sim = two_crashes(threads, first, second)
-    pair = "particle 0 overlaps particle 1" if first > second else "particle 30 overlaps particle 31"
+    pair = (
+        "particle 0 overlaps particle 1" if first > second else "particle 30 overlaps particle 31"
+    )
     with pytest.raises(tumbler.SimulationError, match=f"step 1 .*{pair}") as err:
         sim.step(2)
     assert reported_percent(str(err.value)) == pytest.approx(100 * max(first, second), abs=1e-4)

@@ -49,8 +49,8 @@ def test_saturation_fit_recovers_parameters_within_errors(seed):
     assert abs(fit.q_inf - 0.644) < 3 * fit.q_inf_err
     assert abs(fit.t_c - 6.1) < 3 * fit.t_c_err
     # ... and those errors are what the residual's scatter implies (noise 0.02 and the
-    # sinusoid's 0.03 / sqrt 2), to 10 % (measured within 1.7 %): an error estimate that were not scaled by the
-    # residual (1x the unit weights: 50 times larger) or a covariance left unsquare-rooted fail.
+    # sinusoid's 0.03 / sqrt 2), to 10 % (measured within 1.7 %): an error estimate that were
+    # not scaled by the residual (unit weights: 34 times larger), or an unbounded one, fails.
     expected = _expected_errors(
         lambda t, a, b: a * (1 - np.exp(-t / b)), t, (0.644, 6.1), math.hypot(0.02, 0.03 / 2**0.5)
     )
@@ -143,8 +143,8 @@ def test_damped_cosine_fit(period, t_c, seed):
     )
     assert abs(fit.period - period) < 3 * fit.period_err
     assert abs(fit.t_c - t_c) < 3 * fit.t_c_err
-    # A bound on sigma: the reported errors are those white noise of 0.02 implies, to 10 % (measured within 2.8 %)
-    # (so "within 3 sigma" cannot pass by an inflated sigma).
+    # A bound on sigma: the reported errors are those white noise of 0.02 implies, to 10 %
+    # (measured within 2.8 %), so "within 3 sigma" cannot pass by an inflated sigma.
     expected = _expected_errors(_damped, t, (period, t_c), 0.02)
     np.testing.assert_allclose([fit.period_err, fit.t_c_err], expected, rtol=0.1)
     assert fit.envelope(0.0) == pytest.approx(1.0)

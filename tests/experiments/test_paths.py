@@ -92,6 +92,7 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
     uninterrupted run, its first frames bitwise, the continuation equal to round-off (the
     two worker counts sum the pair forces in another order; 0.02 s is too short for the
     difference to grow: measured below 1e-9 m)."""
+
     def from_settled():
         sim = tumbler.Simulation.from_config(small_config(sort_every=0), fill=False)
         sim.add_particles(settled_state.positions, settled_state.radii, settled_state.species)

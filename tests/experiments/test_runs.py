@@ -1,7 +1,6 @@
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -9,19 +8,27 @@ import numpy as np
 import pytest
 
 import tumbler
-from subprocess_env import subprocess_env
+from subprocess_env import lines_within, subprocess_env
 from tumbler.io import Trajectory, load_checkpoint, resume
 
 from .conftest import small_config
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = subprocess_env()
+TIMEOUT = 300  # s, for each subprocess: a hang fails, a loaded machine does not
 
 
-def _fresh(threads=1, sort_every=0, dt=None):
+def _fresh(threads=1, sort_every=0, dt=None, start=None):
+    """A small drum, filled and settled from scratch, or (``start``: a settled Simulation, the
+    session's ``settled_state``) started from that bed's state without settling again."""
     cfg = small_config(sort_every=sort_every, dt=dt)
-    sim = tumbler.Simulation.from_config(cfg, threads=threads)
-    sim.settle(max_time=0.3)
+    if start is None:
+        sim = tumbler.Simulation.from_config(cfg, threads=threads)
+        sim.settle(max_time=0.3)
+        return sim
+    sim = tumbler.Simulation.from_config(cfg, threads=threads, fill=False)
+    sim.add_particles(start.positions, start.radii, start.species, velocities=start.velocities,
+                      angular_velocities=start.angular_velocities)  # fmt: skip
     return sim
 
 
@@ -50,10 +57,10 @@ def _state(sim):
 # threads too: the checkpoint is at a sort step, where the restarted engine rebuilds its
 # neighbour list and worker split exactly as the uninterrupted run does.
 @pytest.mark.parametrize("sort_every, threads", [(0, 1), (1000, 1), (1000, 2)])
-def test_restart_is_bitwise_exact(tmp_path, sort_every, threads):
-    a = _fresh(threads, sort_every)
+def test_restart_is_bitwise_exact(settled_state, tmp_path, sort_every, threads):
+    a = _fresh(threads, sort_every, start=settled_state)
     ra = a.run(0.08, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
-    b = _fresh(threads, sort_every)
+    b = _fresh(threads, sort_every, start=settled_state)
     b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
     if sort_every:
         assert load_checkpoint(tmp_path / "b.h5").step_count == 1000  # between samples
@@ -79,8 +86,10 @@ def test_restart_is_bitwise_exact(tmp_path, sort_every, threads):
 
 
 @pytest.mark.parametrize("sort_every", [0, 1000])
-def test_checkpoint_restores_everything(tmp_path, sort_every):
-    a = _fresh(sort_every=sort_every, dt=2e-5)  # 1000 steps per sample: a checkpoint at each
+def test_checkpoint_restores_everything(settled_state, tmp_path, sort_every):
+    a = _fresh(
+        sort_every=sort_every, dt=2e-5, start=settled_state
+    )  # 1000 steps per sample: a checkpoint at each
     a.run(0.04, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
     b = load_checkpoint(tmp_path / "c.h5")
     assert (b.time, b.step_count, b.dt, b.sort_every) == (a.time, a.step_count, a.dt, sort_every)
@@ -157,9 +166,9 @@ def test_file_rows_are_particle_ids(tmp_path):
         assert np.array_equal(tr.radii, placed.radii)
 
 
-def test_checkpoint_of_a_file_without_row_ids(tmp_path):
+def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
     """Files written before row_ids and sort_every were recorded still load (rows were ids)."""
-    a = _fresh()
+    a = _fresh(start=settled_state)
     a.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
     with h5py.File(tmp_path / "o.h5", "a") as f:
         del f["parameters/simulation"].attrs["sort_every"]
@@ -229,15 +238,17 @@ sim.run(100.0, sample_interval=0.01, observers={{"t": tell}}, output={out!r}, pr
 def test_sigkill_leaves_readable_file(tmp_path):
     out = tmp_path / "k.h5"
     code = KILL_SCRIPT.format(tests=str(Path(__file__).parent), out=str(out))
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=ENV, text=True)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=ENV)
     seen = 0
-    deadline = time.time() + 60
-    while seen < 5 and time.time() < deadline:
-        if p.stdout.readline().startswith("sample"):
-            seen += 1
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    p.stdout.close()
+    try:
+        for line in lines_within(p, 120.0):  # a sample every ~0.5 s; no line in 120 s fails
+            seen += line.startswith("sample")
+            if seen >= 5:
+                break
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=60)
+        p.stdout.close()
     assert seen >= 5
     with Trajectory(out) as tr:
         n = tr.n_frames
@@ -270,6 +281,7 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert run.returncode == 0, run.stderr
     again = subprocess.run(
@@ -277,10 +289,15 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert again.returncode == 1 and "--resume" in again.stderr
     info = subprocess.run(
-        [*cli, "info", str(tmp_path / "o.h5")], env=ENV, capture_output=True, text=True
+        [*cli, "info", str(tmp_path / "o.h5")],
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
     )
     assert info.returncode == 0 and "3 frames" in info.stdout, info.stdout + info.stderr
     snap = subprocess.run(
@@ -288,10 +305,12 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert snap.returncode == 0, snap.stderr
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
-    helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True)
+    helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True,
+                            timeout=TIMEOUT)  # fmt: skip
     assert helped.returncode == 0 and "snapshot" in helped.stdout
     # resume of a complete run to a longer end
     cfg.run.duration = 0.06
@@ -309,6 +328,7 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert res.returncode == 0, res.stderr
     with Trajectory(tmp_path / "o.h5") as tr:
@@ -341,6 +361,7 @@ def test_bad_config_names_key_and_nothing_runs(tmp_path, text, words):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert r.returncode == 2 and "config error" in r.stderr and not out.exists()
 

@@ -227,6 +227,8 @@ def test_contact_time_and_default_dt(make_sim):
     expected = np.pi / np.sqrt(6.0e4 / m_eff * (1 - x * x))
     assert sim.contact_time() == pytest.approx(expected, rel=1e-9)
     assert sim.dt == pytest.approx(expected / 25, rel=1e-9)
+
+
 def test_energy_conserved_without_dissipation(make_sim, rng):
     """e = 1, no friction, no rolling resistance: energy is conserved over > 100 collisions.
 
@@ -285,7 +287,9 @@ def angular_momentum(sim) -> np.ndarray:
     x, v = sim.unwrapped_positions, np.asarray(sim.velocities)
     m = np.asarray(sim.masses)
     inertia = 0.4 * m * np.asarray(sim.radii) ** 2
-    return (m[:, None] * np.cross(x, v)).sum(axis=0) + (inertia[:, None] * sim.angular_velocities).sum(axis=0)
+    return (m[:, None] * np.cross(x, v)).sum(axis=0) + (
+        inertia[:, None] * sim.angular_velocities
+    ).sum(axis=0)
 
 
 def colliding_cluster(make_sim, rng, contact):

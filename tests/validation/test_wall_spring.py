@@ -47,7 +47,9 @@ def resting_sphere(wall: str, rpm: float = 0.0, k_s: float | None = None, at=(0.
 
 
 def spring_of(sim, wall: str) -> np.ndarray:
-    return np.array(sim.wall_springs[0] if wall == "cylinder" else sim._engine.end_wall_springs[0][0])
+    return np.array(
+        sim.wall_springs[0] if wall == "cylinder" else sim._engine.end_wall_springs[0][0]
+    )
 
 
 @pytest.mark.parametrize("wall", ["cylinder", "end"])
@@ -133,9 +135,10 @@ def test_sphere_dropped_on_a_turning_wall_is_taken_along_at_its_surface_speed(wa
     point moves with the wall at |Omega z^ x r| (Omega R_d on the cylinder). From rest the
     friction impulse J gives v = J/m and R w = 5/2 J/m, so the slip ends at t* = V / (7/2
     mu_w g) with the centre at 2/7 V. Checked: the contact point's mean velocity after t*
-    against the wall's to 1e-4 (measured 1e-5), and the centre's speed against 2/7 V to 5e-3 (2e-3). Rejects a wall
-    speed halved (the contact point at V/2), a wrong sign, an end wall standing still or
-    without friction (the sphere stays at rest)."""
+    against the wall's to 1e-4 (measured 1e-5), and the centre's speed against 2/7 V to 5e-3
+    (measured 2e-3: the sphere climbs the wall a little). Rejects a wall speed halved (the
+    contact point at V/2), a wrong sign, an end wall standing still or without friction (the
+    sphere stays at rest)."""
     omega = rpm * 2 * math.pi / 60
     at = (0.0, 0.0) if wall == "cylinder" else (0.02, 0.01)
     sim, params = resting_sphere(wall, rpm=rpm, at=at)
