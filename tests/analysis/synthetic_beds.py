@@ -8,16 +8,78 @@ radius away from the free surface and the wall, like the centres of a real packi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-
-from tumbler.analysis.free_surface import FreeSurface
 
 R_DRUM = 0.035  # m, the paper's drum
 LENGTH = 0.025  # m
 R_SMALL = 1.0e-3  # m
 R_LARGE = 1.5e-3  # m
 ETA = 0.6
+
+
+def segment_area(radius: float, distance: float) -> float:
+    """Area of the part {p : n . p <= distance} of a disk of ``radius`` about the origin (n a
+    unit vector): R^2 (pi - acos(d / R)) + d sqrt(R^2 - d^2), d clamped to [-R, R]."""
+    d = min(max(distance, -radius), radius)
+    return radius**2 * (math.pi - math.acos(d / radius)) + d * math.sqrt(radius**2 - d**2)
+
+
+@dataclass(frozen=True)
+class TrueSurface:
+    """The straight free surface {p : n . p = distance}, n = (-sin a, cos a), of a bed below it
+    in a drum of ``drum_radius``; ``angle`` a [rad] counter-clockwise from the x axis."""
+
+    angle: float
+    distance: float
+    drum_radius: float
+
+    @classmethod
+    def from_filling(cls, filling: float, angle_deg: float, drum_radius: float) -> TrueSurface:
+        """The surface whose bed fills ``filling`` of the cross-section (bisection)."""
+        target = filling * math.pi * drum_radius**2
+        lo, hi = -drum_radius, drum_radius
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if segment_area(drum_radius, mid) < target else (lo, mid)
+        return cls(math.radians(angle_deg), 0.5 * (lo + hi), drum_radius)
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array([-math.sin(self.angle), math.cos(self.angle)])
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return np.array([math.cos(self.angle), math.sin(self.angle)])
+
+    @property
+    def offset(self) -> float:
+        """Height of the surface at x = 0 [m]."""
+        return self.distance / math.cos(self.angle)
+
+    @property
+    def chord_length(self) -> float:
+        return 2.0 * math.sqrt(self.drum_radius**2 - self.distance**2)
+
+    @property
+    def bed_area(self) -> float:
+        return segment_area(self.drum_radius, self.distance)
+
+    def area_below(self, radius: float) -> float:
+        """Area of the bed within ``radius`` of the axis."""
+        return segment_area(radius, self.distance)
+
+    def as_free_surface(self):
+        """The same line as the analysis code's FreeSurface (its plain constructor), to hand
+        to the functions that take a known surface."""
+        from tumbler.analysis.free_surface import FreeSurface
+
+        return FreeSurface(angle=self.angle, offset=self.offset, drum_radius=self.drum_radius)
+
+    def depth(self, xy: np.ndarray) -> np.ndarray:
+        """Depth of points (..., 2+) below the surface [m] (negative above it)."""
+        return self.distance - np.asarray(xy)[..., :2] @ self.normal
 
 
 def _sample(rng, n, accept, radius):
@@ -58,7 +120,7 @@ def make_bed(
 
     Returns (positions (N, 3), radii (N,), small mask (N,), surface, core radius r_s).
     """
-    surf = FreeSurface.from_filling(filling, angle_deg, drum_radius)
+    surf = TrueSurface.from_filling(filling, angle_deg, drum_radius)
     bed = surf.bed_area
     a_s = small_fraction * bed
     # radius r_s of the small core: area of the bed inside r_s equals A_s

@@ -28,7 +28,7 @@ def test_ideal_bed_exact_geometry_gives_one(filling, phi):
     """Uniform species at physical density, centres right up to the known surface."""
     rng = np.random.default_rng(int(filling * 100 + phi * 1000))
     pos, rad, small, surf, _ = make_bed(rng, filling, phi, angle_deg=25.0)
-    q = ta.order_parameter(pos, rad, R_DRUM, filling, surface=surf)
+    q = ta.order_parameter(pos, rad, R_DRUM, filling, surface=surf.as_free_surface())
     print(f"ideal, known surface: f={filling} phi={phi} q={q:.4f}")
     assert q == pytest.approx(1.0, abs=0.02)
 
@@ -73,16 +73,18 @@ def test_q_increases_with_segregation():
     mix = pos_i.copy()
     idx = np.nonzero(small_i)[0][::2]
     mix[idx] = pos_r[idx]
-    q = ta.order_parameter(mix, rad_i, R_DRUM, 0.5, surface=surf)
+    q = ta.order_parameter(mix, rad_i, R_DRUM, 0.5, surface=surf.as_free_surface())
     assert 0.3 < q < 0.7
 
 
 def test_explicit_small_mask_swaps_species():
     rng = np.random.default_rng(5)
     pos, rad, small, surf, _ = make_bed(rng, 0.5, 0.5)
-    q_default = ta.order_parameter(pos, rad, R_DRUM, 0.5, surface=surf)
-    q_mask = ta.order_parameter(pos, rad, R_DRUM, 0.5, small=small, surface=surf)
-    q_swapped = ta.order_parameter(pos, rad, R_DRUM, 0.5, small=~small, surface=surf)
+    q_default = ta.order_parameter(pos, rad, R_DRUM, 0.5, surface=surf.as_free_surface())
+    q_mask = ta.order_parameter(pos, rad, R_DRUM, 0.5, small=small, surface=surf.as_free_surface())
+    q_swapped = ta.order_parameter(
+        pos, rad, R_DRUM, 0.5, small=~small, surface=surf.as_free_surface()
+    )
     assert q_default == q_mask
     # counting the large beads instead: their excess sits in the outer shells, so the bed still
     # reads as strongly segregated, but not identically (the ideal reference differs)
@@ -99,7 +101,7 @@ def test_results_raise_before_compute():
 def test_shell_profiles_volume_fractions():
     rng = np.random.default_rng(9)
     pos, rad, small, surf, _ = make_bed(rng, 0.6, 0.5, kind="random", angle_deg=15.0)
-    prof = ta.shell_profiles(pos, rad, R_DRUM, LENGTH, surface=surf)
+    prof = ta.shell_profiles(pos, rad, R_DRUM, LENGTH, surface=surf.as_free_surface())
     ok = prof.areas > 0.3 * prof.areas.max()  # the small inner shells hold few large beads
     mean_total = np.sum(prof.total * prof.areas) / prof.areas.sum()
     assert mean_total == pytest.approx(0.6, abs=0.01)

@@ -67,7 +67,9 @@ def test_plot_size_ratio(tmp_path):
 def test_plot_cross_section(bed, tmp_path):
     pos, rad, small, surf, _ = bed
     _save(
-        plots.plot_cross_section(pos, rad, R_DRUM, surface=surf, title="t = 0 s"), tmp_path, "snap"
+        plots.plot_cross_section(pos, rad, R_DRUM, surface=surf.as_free_surface(), title="t = 0 s"),
+        tmp_path,
+        "snap",
     )
 
 

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from synthetic_beds import R_DRUM, make_bed
+from synthetic_beds import R_DRUM, TrueSurface, make_bed
 
 from tumbler import analysis as ta
 
@@ -33,6 +33,21 @@ def test_surface_ignores_flying_particles():
     pos[k, :2] += lift[:, None] * surf.normal
     fit = ta.free_surface(pos, rad, R_DRUM)
     assert abs(fit.angle_deg - 25.0) < 0.5
+
+
+@pytest.mark.parametrize("filling, angle", [(0.2, -20.0), (0.5, 30.0), (0.63, 5.0), (0.9, 41.0)])
+def test_free_surface_geometry_matches_the_segment_formulas(filling, angle):
+    """FreeSurface.from_filling against the circular-segment formulas of synthetic_beds (written
+    independently): distance, offset, chord, the bed's area and its area inside a radius."""
+    true = TrueSurface.from_filling(filling, angle, R_DRUM)
+    s = ta.FreeSurface.from_filling(filling, angle, R_DRUM)
+    assert s.distance == pytest.approx(true.distance, rel=1e-9, abs=1e-12)
+    assert s.offset == pytest.approx(true.offset, rel=1e-9, abs=1e-12)
+    assert s.chord_length == pytest.approx(true.chord_length, rel=1e-9)
+    assert s.bed_area == pytest.approx(true.bed_area, rel=1e-9)
+    assert s.area_below(0.02) == pytest.approx(true.area_below(0.02), rel=1e-9, abs=1e-15)
+    xy = np.array([[0.01, -0.02], [-0.005, 0.003]])
+    np.testing.assert_allclose(s.depth(xy), true.depth(xy), rtol=1e-9, atol=1e-15)
 
 
 def test_from_filling_and_geometry():
@@ -76,7 +91,10 @@ def test_layer_depth_zero_method(filling, angle, omega, depth):
         f"<v>={layer.mean_velocity:.4f}, method {layer.method}"
     )
     assert layer.method == "zero"
-    assert abs(layer.depth - depth) < 2.0 * rad.max()  # one (large) particle diameter
+    # Measured errors 0.07, 0.39 and 0.18 mm; to 1 mm. Rejects the depth where the flow has
+    # fallen to half its surface speed (depth / 2: 3-6 mm off) and a depth from the rigid
+    # part's deviation at the noise level (several mm deeper).
+    assert abs(layer.depth - depth) < 1.0e-3
     # <v> of V (1 - d / depth) over the layer: about V / 2 (less near the chord's ends)
     assert 0.08 < layer.mean_velocity < 0.14
 
@@ -88,7 +106,7 @@ def test_layer_depth_rigid_method_above_half():
     layer = ta.flowing_layer(pos, vel, rad, R_DRUM, 1.5708)
     print(f"f=0.7: depth {layer.depth * 1e3:.2f} mm (true {depth * 1e3} mm), {layer.method}")
     assert layer.method == "rigid"
-    assert abs(layer.depth - depth) < 2.0 * rad.max()
+    assert abs(layer.depth - depth) < 1.5e-3  # measured 1.07 mm; depth / 2 would be 4.5 mm off
     assert layer.length == pytest.approx(surf.chord_length, rel=0.02)
 
 
