@@ -57,6 +57,10 @@ def check_pair(sim, params, friction: float) -> None:
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_slow_slip_is_viscous_with_the_pairs_gamma_n(make_sim, threads):
+    """F_t = gamma_n slip to 1e-7, at the contact point (torques -R_i F_t): rejects gamma_s
+    from another mass than the pair's m_eff, Coulomb friction at low slip (mu F_n, 2000x), the
+    force applied at the centre (no torque) or at the midpoint of the centres (torque
+    (R1 + R2)/2 F_t on both)."""
     slip = 1e-4  # gamma_n slip ~ 5e-6 N, well below mu k_n overlap = 1.1e-2 N
     sim, params = sliding_pair(make_sim, slip, threads=threads)
     gamma = pair_gamma_n(params)
@@ -101,6 +105,8 @@ def test_gamma_s_ratio_must_be_positive_and_finite(bad):
 
 @pytest.mark.parametrize("gamma_s", [None, 0.02])
 def test_fast_slip_is_capped_at_mu_times_the_normal_force(make_sim, gamma_s):
+    """Fast slip: mu F_n to 1e-7: rejects an uncapped viscous force (5x and more) and a cap
+    from the wall's mu_w (0.6 instead of 0.19)."""
     slip = 5.0  # viscous force 0.1-0.3 N, above mu k_n overlap = 1.1e-2 N
     sim, params = sliding_pair(make_sim, slip, gamma_s=gamma_s)
     gamma = pair_gamma_n(params) if gamma_s is None else gamma_s

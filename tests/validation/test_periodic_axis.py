@@ -25,6 +25,9 @@ def oblique_pair(make_sim, z_centre: float):
 
 
 def test_pair_across_boundary_matches_unwrapped_pair(make_sim):
+    """An oblique, spinning pair across z = +-L/2 against the same pair inside, to 1e-9: rejects
+    a separation without the minimum image (no contact at all) or with the image applied to
+    the wrong partner (the normal reversed)."""
     inside = oblique_pair(make_sim, 0.0)
     across = oblique_pair(make_sim, L / 2)  # centred on the boundary: one is wrapped to -L/2
     assert across.positions[1, 2] < 0 < across.positions[0, 2]
@@ -44,6 +47,8 @@ def test_pair_across_boundary_matches_unwrapped_pair(make_sim):
 
 
 def test_particle_crossing_boundary_keeps_moving(make_sim):
+    """Wrapped and unwrapped positions to 1e-12 m: rejects a wrap that loses the image count or
+    shifts by anything but L."""
     sim = make_sim(length=L)
     sim.add_particles([[0, 0, L / 2 - 1e-4]], [1e-3], velocities=[[0, 0, 1.0]])
     sim.run(1e-3)

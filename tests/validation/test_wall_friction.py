@@ -37,6 +37,9 @@ def trace(sim, samples: int, every: int):
 
 
 def test_sliding_sphere_decelerates_at_mu_wall_g():
+    """Sliding: -mu_w g to 1 %; then rolling at 5/7 v0 to 1 %. Rejects the particles' mu (0.19)
+    at the wall (3x slower), a viscous law (deceleration falling with the slip), and the
+    friction applied at the centre (no spin-up: it would slide to rest instead of rolling)."""
     v0 = 0.2
     sim = sphere_on_wall(v0=v0)
     t, v, _ = trace(sim, 400, 50)
@@ -50,6 +53,7 @@ def test_sliding_sphere_decelerates_at_mu_wall_g():
 
 @pytest.mark.parametrize("mu_wall", [0.2, 0.6])
 def test_sliding_scales_with_mu_wall(mu_wall):
+    """mu_w g for two mu_w, to 1 %: rejects a Coulomb limit that ignored mu_wall."""
     sim = sphere_on_wall(mu_wall=mu_wall, v0=0.3)
     t, v, _ = trace(sim, 100, 50)
     sliding = v > (5 / 7) * 0.3 * 1.02
@@ -57,6 +61,10 @@ def test_sliding_scales_with_mu_wall(mu_wall):
 
 
 def test_rolling_resistance_decelerates_stops_and_never_reverses():
+    """Deceleration (5/7) r0 g / R and stopping time to 1 %; at rest afterwards. Rejects no
+    rolling resistance (rolls on), the resistance applied as a force r0 F_n / R on the centre
+    (r0 g / R: 40 % more), and an uncapped torque (it would turn the sphere back once
+    stopped)."""
     r0, v0 = 1.0e-4, 0.05
     sim = sphere_on_wall(r0=r0, v0=v0, rolling=True)
     t, v, z = trace(sim, 1000, 100)
@@ -73,12 +81,15 @@ def test_rolling_resistance_decelerates_stops_and_never_reverses():
 
 
 def test_rolling_without_resistance_rolls_on():
+    """r0 = 0: the rolling speed is kept to 1e-6 (a spurious wall friction on rolling fails)."""
     sim = sphere_on_wall(r0=0.0, v0=0.05, rolling=True)
     _, v, _ = trace(sim, 50, 100)
     assert np.allclose(v, 0.05, rtol=1e-6)
 
 
 def test_rolling_resistance_torque_is_r0_times_normal_force():
+    """The rolling torque at the wall is r0 F_n = r0 m g to 1e-3: rejects the particle's
+    weight times another lever (R, or a torque proportional to the spin), to 1e-3."""
     r0 = 2.5e-5
     sim = sphere_on_wall(r0=r0, v0=0.05, rolling=True)
     sim.step(10)
