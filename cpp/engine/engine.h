@@ -292,7 +292,7 @@ class Engine {
         std::int64_t pass_step = 0;  // the step the current pass ends
         Report& now() { return report[pass_step & 1]; }  // the current pass's
         bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
-        long first_drift_bad = -1;  // a non-finite position from a run's first drift
+        long first_drift_bad = -1;           // a non-finite position from a run's first drift
         DriftBound drift;                    // since the last list build
         double busy[kBusyPhases] = {};       // seconds (worker_busy)
         std::uint64_t ticks[3] = {};         // cycles of one pass in pairs, walls, integration
