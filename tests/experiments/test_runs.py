@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 import tumbler
+import tumbler.runner
 from subprocess_env import lines_within, subprocess_env
+from tumbler.analysis import free_surface
 from tumbler.io import Trajectory, load_checkpoint, resume
 
 from .conftest import small_config
@@ -201,7 +203,10 @@ def test_same_seed_same_trajectory():
 
 
 def test_run_records_observables(settled_state, tmp_path):
-    sim = settled_state
+    """Each observable's last sample is its value on the final state, exactly, and the file
+    holds the same samples as the result (a sample taken before the step or written with
+    another's name fails)."""
+    sim = _fresh(start=settled_state)  # the shared bed itself stays untouched
     seen = []
     res = sim.run(
         0.04,
@@ -216,6 +221,14 @@ def test_run_records_observables(settled_state, tmp_path):
     seen.append(res)
     assert set(res.observables) == {"kinetic_energy", "q", "angle_of_repose", "n_contacts"}
     assert len(res.time) == 3 and np.all(np.isfinite(res["q"]))
+    assert res["kinetic_energy"][-1] == sim.kinetic_energy()
+    assert res["n_contacts"][-1] == len(sim.contact_pairs()) > 0
+    surface = free_surface(sim.positions, sim.radii, drum_radius=sim.drum.radius)
+    assert res["angle_of_repose"][-1] == surface.angle_deg
+    assert res.time[-1] == sim.time
+    with h5py.File(tmp_path / "r.h5") as f:
+        for name in res.observables:
+            assert np.array_equal(f[f"observables/{name}/value"][()], res[name]), name
     with Trajectory(tmp_path / "r.h5") as tr:
         info = tr.summary()
         assert tr.config.fill.arrangement == "mixed"
