@@ -121,6 +121,32 @@ def test_particle_wall_restitution(make_sim):
     assert abs(pair_mass / 0.97 - 1.0) > 3 * TOL_ONE and 1.0 / 0.97 - 1.0 > 3 * TOL_ONE
 
 
+def end_wall_rebound(phase: float, speed: float = 0.4) -> float:
+    """Restitution of a normal impact on the end wall at z = -L/2 of a turning drum."""
+    r, half = 1.0e-3, 0.0125
+    drum = tumbler.Drum(0.07, 2 * half, rpm=30.0, end_walls=True)
+    probe = tumbler.Simulation(drum, contact=frictionless(), gravity=(0, 0, 0),
+                               dt_fraction=DT_FRACTION)  # fmt: skip
+    probe.add_particles([[0, 0, 0]], [r])
+    gap = (40 + phase) * speed * probe.dt
+    sim = tumbler.Simulation(drum, contact=frictionless(), gravity=(0, 0, 0),
+                             dt_fraction=DT_FRACTION)  # fmt: skip
+    sim.add_particles([[0.01, 0, -(half - r - gap)]], [r], velocities=[[0, 0, -speed]])
+    sim.step(int(3 * contact_time_steps(sim)) + 60)
+    assert sim.positions[0, 2] > -(half - r)  # back off the wall
+    return sim.velocities[0, 2] / speed
+
+
+def test_end_wall_restitution():
+    """The flat end walls have the cylinder's normal law: e_pw = 0.97 at dt = t_c/100, the mean
+    over 8 onsets to 1e-3, each to 2.5e-3 (off the axis of a turning drum: the wall's in-plane
+    motion must not leak into the normal law). Rejects an undamped end wall (e = 1) and one
+    damped with m/2 (0.979)."""
+    e = np.array([end_wall_rebound(k / PHASES) for k in range(PHASES)])
+    assert e.mean() == pytest.approx(0.97, rel=TOL_MEAN)
+    np.testing.assert_allclose(e, 0.97, rtol=TOL_ONE)
+
+
 @pytest.mark.parametrize("rpm", [-30.0, 30.0])
 def test_rotating_wall_restitution_is_unchanged_head_on(make_sim, rpm):
     """A normal impact on a turning, frictionless wall rebounds with e_pw as well (to 2.5e-3):
