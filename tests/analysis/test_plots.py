@@ -38,7 +38,11 @@ def test_plot_shell_profile(bed, tmp_path):
 def test_plot_order_parameter_and_spectrum(q_series, tmp_path):
     t, q = q_series
     fit = ta.fit_saturation(t, q)
-    _save(plots.plot_order_parameter(t, q, fit, label="50 %"), tmp_path, "q")
+    fig = plots.plot_order_parameter(t, q, fit, label="50 %")
+    drawn = [line for ax in fig.axes for line in ax.lines]
+    assert any(np.array_equal(line.get_ydata(), q) for line in drawn)  # the data, unaltered
+    assert any(np.allclose(line.get_ydata(), fit(line.get_xdata())) for line in drawn)  # the fit
+    _save(fig, tmp_path, "q")
     _save(plots.plot_spectrum(ta.fluctuation_spectrum(t, q, fit)), tmp_path, "spec")
 
 

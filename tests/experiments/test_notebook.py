@@ -5,6 +5,7 @@ import pytest
 from nbclient import NotebookClient
 
 from subprocess_env import python_path
+from tumbler.io import Trajectory
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "notebooks" / "quickstart.ipynb"
@@ -27,7 +28,13 @@ def test_notebook_runs(tmp_path, duration, monkeypatch):
     NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     ).execute()
-    assert (tmp_path / "quickstart.h5").exists()
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
+              if o.output_type == "error"]  # fmt: skip
+    assert not errors
+    with Trajectory(tmp_path / "quickstart.h5") as tr:  # the run it made is complete
+        info = tr.summary()
+    assert info["status"] == "complete" and info["n_frames"] >= 2
+    assert info["time_range"][1] == pytest.approx(float(duration), rel=0.05)
 
 
 @pytest.mark.slow
