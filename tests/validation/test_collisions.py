@@ -260,7 +260,10 @@ def test_energy_conserved_without_dissipation(make_sim, rng):
 
     Checked at every sample, during contacts too. Velocity Verlet's error per collision falls
     as dt^3 (2e-4 of the pair's energy at most at dt = t_c/25, 3e-6 at t_c/100, see
-    docs/model.md), so this test runs at dt = t_c/100 to resolve the contacts well.
+    docs/model.md), so this test runs at dt = t_c/100 to resolve the contacts well. Rejects any
+    damping left at e = 1 (the clamp or a dashpot: a collision at x = 0.001 loses 1e-3), an
+    integrator of lower order (explicit Euler gains about 3 % per collision here) and a wall
+    that is not elastic.
     """
     contact = frictionless(e_pp=1.0, e_pw=1.0)
     sim = make_sim(diameter=0.02, length=0.01, contact=contact)
@@ -289,7 +292,9 @@ def test_energy_conserved_without_dissipation(make_sim, rng):
 
 
 def test_momentum_conserved_in_particle_collisions(make_sim, rng):
-    """A cluster colliding far from the wall, with the full paper law: momentum to round-off."""
+    """A cluster colliding far from the wall, with the full paper law: momentum to round-off
+    (1e-13 of sum m |v|). Rejects pair forces that are not equal and opposite (a force given
+    to one partner only, or a halo entry lost between workers)."""
     sim = make_sim(diameter=0.2, length=0.05)
     n = 12
     radii = rng.uniform(0.75e-3, 1.5e-3, n)
