@@ -263,8 +263,7 @@ def test_energy_conserved_without_dissipation(make_sim, rng):
     docs/model.md), so this test runs at dt = t_c/100 to resolve the contacts well. Rejects any
     damping left at e = 1 (the clamp or a dashpot: a collision at x = 0.001 loses 1e-3), an
     integrator of lower order (explicit Euler gains (1 + (pi/100)^2)^100 - 1 = 10 % per
-    collision here) and a wall
-    that is not elastic.
+    collision here) and a wall that is not elastic.
     """
     contact = frictionless(e_pp=1.0, e_pw=1.0)
     sim = make_sim(diameter=0.02, length=0.01, contact=contact)
