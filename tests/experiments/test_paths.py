@@ -90,8 +90,9 @@ def test_frame_every_and_record_initial(settled_state, tmp_path, frame_every, re
 def test_resume_with_another_thread_count(settled_state, tmp_path):
     """A 1-thread run resumed on 2 threads (sort_every = 0): the steps and samples of an
     uninterrupted run, its first frames bitwise, the continuation equal to round-off (the
-    two worker counts sum the pair forces in another order; 0.02 s is too short for the
-    difference to grow: measured below 1e-9 m)."""
+    two worker counts sum the pair forces in another order; over 0.02 s the difference stays
+    at 1.6e-17 m, checked to 1e-12 m). Rejects a resume that ignored the thread count (one
+    worker) or continued from another state."""
 
     def from_settled():
         sim = tumbler.Simulation.from_config(small_config(sort_every=0), fill=False)
@@ -110,7 +111,7 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
         xb = fb["particles/beads/position/value"][()]
     assert xa.shape == xb.shape == (4, whole.n_particles, 3)
     assert np.array_equal(xa[:3], xb[:3])
-    np.testing.assert_allclose(xb[3], xa[3], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(xb[3], xa[3], rtol=0, atol=1e-12)
 
 
 def test_different_seeds_give_different_fills():
