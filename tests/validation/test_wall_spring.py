@@ -90,21 +90,31 @@ def test_sticking_spring_oscillates_at_the_contact_points_frequency(wall, k_s):
 
 @pytest.mark.parametrize("wall", ["cylinder", "end"])
 def test_spring_is_forgotten_when_the_contact_ends(wall):
-    """A sticking sphere is lifted off the wall: its spring, stretched by the slip, must be
-    exactly zero from the step the contact ends, and a new contact starts from zero (its
-    stretch after the first step is one step's slip at most). A spring never reset would keep
-    its stretch (here 1e-9 m) and carry it into the next contact."""
+    """A sticking sphere is lifted off the wall in one step: its spring, stretched by the slip,
+    must be exactly zero from the step the contact ends, and a new contact starts from zero
+    (its stretch after the first step is one step's slip at most). A spring never reset would
+    keep its stretch (here 1e-9 m) and carry it into the next contact.
+
+    The lift must not end the contact through the Coulomb truncation instead (a clamped F_n = 0
+    truncates the spring to zero in the contact's last evaluation, reset or not): the upward
+    speed is 2 overlaps per step, so the sphere is off within one drift while the last
+    evaluation still has F_n = k xi - gamma v > 0 (gamma v / k xi = 2 gamma / (k dt) = 0.44
+    at the default dt)."""
     v0 = 5.0e-5
     velocity = (0.0, 0.0, v0) if wall == "cylinder" else (v0, 0.0, 0.0)
-    sim, _ = resting_sphere(wall, velocity=velocity)
-    sim.step(40)  # about a quarter period: the spring near its largest stretch
+    sim, params = resting_sphere(wall, velocity=velocity, dt_fraction=1 / 25)
+    sim.step(17)  # about a quarter period: the spring near its largest stretch
     stretched = spring_of(sim, wall)
     assert np.linalg.norm(stretched) > 0.5e-9
+    x = sim.positions[0]
+    overlap = math.hypot(x[0], x[1]) + R - R_D if wall == "cylinder" else R - (x[2] + L / 2)
     up = 1 if wall == "cylinder" else 2  # away from the wall
     v = np.array(sim.velocities)
-    v[0, up] = 0.05  # leaves within a step (the overlap is 2e-9 m), returns after 10 ms
+    v[0, up] = 2.0 * overlap / sim.dt
+    gamma = 2 * tumbler.contact.damping_ratio(params.e_pw) * math.sqrt(params.k_n * M)
+    assert gamma * v[0, up] < 0.6 * params.k_n * overlap  # F_n > 0 in the last evaluation
     sim.set_velocities(v)
-    sim.step(2)
+    sim.step(1)
     assert np.array_equal(spring_of(sim, wall), [0.0, 0.0, 0.0])
     while np.all(spring_of(sim, wall) == 0.0):  # falls back
         sim.step(1)
