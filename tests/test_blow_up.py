@@ -125,6 +125,10 @@ def test_reports_of_several_workers_name_the_worst_overlap(threads, first, secon
     with pytest.raises(tumbler.SimulationError, match=f"step 1 .*{pair}") as err:
         sim.step(2)
     assert reported_percent(str(err.value)) == pytest.approx(100 * max(first, second), abs=1e-4)
+    if threads == 2:  # the two pairs were in different workers' ranges
+        ranges = [(w["first"], w["last"]) for w in sim._engine.worker_busy()]
+        assert len(ranges) == 2
+        assert ranges[0][0] == 0 and 1 < ranges[0][1] and ranges[1][0] <= 30 and ranges[1][1] == 32
 
 
 @pytest.mark.parametrize("threads", [1, 2])
