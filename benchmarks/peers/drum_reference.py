@@ -1,7 +1,7 @@
 """The LAMMPS reference of tests/validation/test_drum_bed.py: the same settled bed turned at
 6 rpm in LAMMPS, its centroid angle and free-surface angle over time.
 
-    PYTHONPATH=python python benchmarks/peers/drum_reference.py   # needs lmp (apt lammps)
+    python benchmarks/peers/drum_reference.py   # tumbler installed; needs lmp (apt lammps)
 
 Writes tests/validation/reference/drum_bed_lammps.json, which the test compares tumbler with.
 The bed is test_drum_bed.settled_bed() (about 500 beads, k_n = 600 N/m), written as a LAMMPS
