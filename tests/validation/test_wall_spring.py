@@ -57,8 +57,9 @@ def spring_of(sim, wall: str) -> np.ndarray:
 def test_sticking_spring_oscillates_at_the_contact_points_frequency(wall, k_s):
     """Frequency and amplitude of the stretch to 2e-3 (dt = t_c/100, 2.5 periods). Rejects
     k_s = k_n (w_t 1.87 x), the force applied at the centre instead of the contact point (no
-    torque: m_t = m, w_t 0.53 x), an end wall without its spring (u stays 0) and a
-    truncation at Coulomb while sticking (u would stop at mu_w m g / k_s < amplitude / 4)."""
+    torque: m_t = m, w_t 0.53 x), a given k_s ignored (3e4 N/m: w_t 1.32 x the default's), an
+    end wall without its spring (u stays 0) and a spring without history (no oscillation).
+    The Coulomb limit mu_w m g / k_s is more than 4 amplitudes away: it must not act."""
     v0 = 5.0e-5
     velocity = (0.0, 0.0, v0) if wall == "cylinder" else (v0, 0.0, 0.0)
     sim, params = resting_sphere(wall, k_s=k_s, velocity=velocity)
