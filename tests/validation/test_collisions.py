@@ -172,7 +172,7 @@ def force_duration(sim, n_max: int) -> float:
 def test_particle_particle_contact_duration(make_sim, r1, r2):
     """The force-carrying duration of the clamped law with the pair's m_eff, to 2e-3 (steps of
     t_c/2000). Rejects the unclamped law (the contact lasts until the overlap ends: +4.1 %),
-    an undamped one (+4.0 %), and the mass of the smaller bead for m_eff (+19 % and more)."""
+    an undamped one (+3.9 %), and the mass of the smaller bead for m_eff (+14 % and more)."""
     sim = collide_pair(make_sim, r1, r2, 0.5, DURATION_FRACTION)
     sim.step(35)  # the gap closes after 40 steps
     measured = force_duration(sim, 3000)
