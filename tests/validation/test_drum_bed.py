@@ -68,7 +68,7 @@ def test_rotating_bed_stays_inside_and_follows_the_wall(settled, rpm):
     against Omega t = 10.8 deg (the soft bed creeps: -5.5 %), checked to 10 %. Then
     avalanches hold the surface near its dynamic angle: 22.9 deg at t = 1 s (Omega t = 36
     deg), checked to lie in 15-28.8 deg. Rejects a wall that lets the bed slide
-    (mu_wall = 0.05: 5.5 deg at 0.3 s, 5.6 deg at 1 s), a wall speed halved (5.4 deg at 0.3 s),
+    (mu_wall = 0.05: 5.5 deg at 0.3 s, 5.6 deg at 1 s), a wall speed halved (about 5 deg at 0.3 s),
     the wrong sense of rotation, and a bed turning rigidly for ever (36 deg)."""
     sim = tumbler.Simulation(
         tumbler.Drum(D, L, rpm=rpm), contact=settled.contact, gravity=(0, -9.81, 0)

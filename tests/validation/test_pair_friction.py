@@ -156,7 +156,7 @@ def test_pair_rolling_resistance_is_capped_by_the_pairs_effective_inertia(make_s
     reverses it. The forces of a step are evaluated after its first half kick, which (capped)
     halves u: the torques after step 1 are exactly -+I_eff (u0/2) / dt, and after the second
     half kick u = u0/4 (to 1e-6). Rejects a cap with the paper's I of one bead (I_1: the
-    torque 2 % lower, I_2: the rolling reversed), no cap (r0 F_n, 3x the capped torque) and
+    torque 2 % lower, I_2: the rolling reversed), no cap (r0 F_n, 6.7x the capped torque) and
     no rolling resistance."""
     r0, dt = 2.5e-5, 1e-7
     i_eff = 1.0 / (1.0 / inertia(R1) + 1.0 / inertia(R2))
@@ -172,7 +172,7 @@ def test_pair_rolling_resistance_is_capped_by_the_pairs_effective_inertia(make_s
     for wrong in (inertia(R1), inertia(R2)):  # a cap with one bead's inertia: after the kick
         u1 = spin * (1.0 - 0.5 * wrong / i_eff)  # u = 0.43 u0 (I_1), -3.8 u0 (I_2: reversed)
         assert abs(wrong * u1 / dt / capped - 1.0) > 0.01
-    assert torque_limit > 3 * capped
+    assert torque_limit > 6 * capped
     for _ in range(20):  # and it never turns back
         sim.step(1)
         assert 0.0 <= sim.angular_velocities[0, 1] - sim.angular_velocities[1, 1] <= spin / 4
