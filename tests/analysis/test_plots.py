@@ -69,12 +69,19 @@ def test_plot_size_ratio(tmp_path):
 
 
 def test_plot_cross_section(bed, tmp_path):
+    """Every bead drawn at its centre [mm] (back to front), the surface line's ends on the drum
+    wall: a plot that dropped beads, mixed up units or drew the surface elsewhere fails."""
     pos, rad, small, surf, _ = bed
-    _save(
-        plots.plot_cross_section(pos, rad, R_DRUM, surface=surf.as_free_surface(), title="t = 0 s"),
-        tmp_path,
-        "snap",
-    )
+    fig = plots.plot_cross_section(pos, rad, R_DRUM, surface=surf.as_free_surface(), title="t")
+    ax = fig.axes[0]
+    (beads,) = ax.collections
+    order = np.argsort(pos[:, 2])
+    np.testing.assert_allclose(beads.get_offsets(), pos[order, :2] * 1000.0)
+    (line,) = ax.lines
+    ends = np.column_stack([line.get_xdata(), line.get_ydata()])
+    np.testing.assert_allclose(np.hypot(ends[:, 0], ends[:, 1]), R_DRUM * 1000.0, rtol=1e-9)
+    np.testing.assert_allclose(surf.depth(ends / 1000.0), 0.0, atol=1e-12)
+    _save(fig, tmp_path, "snap")
 
 
 def test_plot_centroids(tmp_path):
