@@ -103,7 +103,9 @@ def test_rotating_bed_against_lammps(settled):
     the avalanches are chaotic and only statistics compare: the mean surface angle of
     t >= 0.75 s (LAMMPS 16.18 deg, tumbler 15.61 deg; to 1.5 deg, the peers' cross-check
     tolerance) and the flowing layer's depth from the frames of t >= 1 s stacked (LAMMPS 3.54
-    mm, tumbler 3.81 mm; to 1.5 mm). Rejects rolling resistance left on (r0 = 2.5e-5 m: 21-23
+    mm, tumbler 3.81 mm; to 1.5 mm). Four tumbler runs with velocities perturbed by 1e-9 m/s
+    gave 15.6-16.0 deg and 3.1-3.8 mm: the tolerances are 2.5 and 3.6 times the largest
+    difference of a realisation. Rejects rolling resistance left on (r0 = 2.5e-5 m: 21-23
     deg) and a sliding wall (mu_wall = 0.05: 5.5 deg)."""
     ref = json.loads(REFERENCE.read_text())
     params = settled.contact
