@@ -402,8 +402,10 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
 void Engine::kick_drift(int t, std::int64_t step) {
     Worker& w = workers_[t];
     w.moved_far[step & 1] = false;
-    // (A non-finite position shows again after the step's own drift.)
-    start_step<false>(w, w.begin, w.end, step);
+    // A non-finite position from this drift is reported by the step's pass (force_pass): a
+    // later drift would show it again only within the same call, and along a periodic axis
+    // nothing else sees it (a run of one-step calls never failed).
+    w.first_drift_bad = start_step<false>(w, w.begin, w.end, step);
 }
 
 template <bool kEndPreviousStep>
@@ -458,6 +460,10 @@ void Engine::force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t
     // barrier per step, after the passes).
     w.pass_step = step;
     w.now() = Report{};
+    if (w.first_drift_bad >= 0) {  // from the run's first drift (kick_drift): this step's
+        w.now().bad = w.first_drift_bad;
+        w.first_drift_bad = -1;
+    }
     if (mode == kEndStepAndStartNext) w.moved_far[(step + 1) & 1] = false;
     if (mode == kForcesOnly) {  // otherwise the kicks and drifts have cleared them
         std::fill(state_.force.data() + 3 * w.begin, state_.force.data() + 3 * w.end, 0.0);
@@ -619,9 +625,14 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
     const double* omega = state_.angular_velocity.data();
     const double* radius = state_.radius.data();
     const double limit = options_.max_overlap_fraction;
+#ifdef TUMBLER_MUTANT_NO_END_WALL_SPRING  // mutation check only: no end-wall friction
+    const double k_s = wall < 0 ? contact_.wall_tangential_stiffness() : 0.0;
+#else
+    const double k_s = contact_.wall_tangential_stiffness();
+#endif
     const WallLaw law{contact_.k_n,
                       2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
-                      contact_.wall_tangential_stiffness(),
+                      k_s,
                       contact_.mu_wall,
                       contact_.rolling_r0,
                       dt_};
@@ -674,7 +685,9 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
                 }
             for (std::uint64_t ended = before & ~now; ended != 0; ended &= ended - 1) {
                 const std::size_t i = first + group + __builtin_ctzll(ended) / 8;
+#ifndef TUMBLER_MUTANT_SPRING_NEVER_RESET  // mutation check only (tests/mutation_check.py)
                 std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
+#endif
             }
             std::memcpy(spring_set + first + group, touching + group, size);
         }

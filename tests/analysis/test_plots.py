@@ -38,7 +38,11 @@ def test_plot_shell_profile(bed, tmp_path):
 def test_plot_order_parameter_and_spectrum(q_series, tmp_path):
     t, q = q_series
     fit = ta.fit_saturation(t, q)
-    _save(plots.plot_order_parameter(t, q, fit, label="50 %"), tmp_path, "q")
+    fig = plots.plot_order_parameter(t, q, fit, label="50 %")
+    drawn = [line for ax in fig.axes for line in ax.lines]
+    assert any(np.array_equal(line.get_ydata(), q) for line in drawn)  # the data, unaltered
+    assert any(np.allclose(line.get_ydata(), fit(line.get_xdata())) for line in drawn)  # the fit
+    _save(fig, tmp_path, "q")
     _save(plots.plot_spectrum(ta.fluctuation_spectrum(t, q, fit)), tmp_path, "spec")
 
 
@@ -65,10 +69,19 @@ def test_plot_size_ratio(tmp_path):
 
 
 def test_plot_cross_section(bed, tmp_path):
+    """Every bead drawn at its centre [mm] (back to front), the surface line's ends on the drum
+    wall: a plot that dropped beads, mixed up units or drew the surface elsewhere fails."""
     pos, rad, small, surf, _ = bed
-    _save(
-        plots.plot_cross_section(pos, rad, R_DRUM, surface=surf, title="t = 0 s"), tmp_path, "snap"
-    )
+    fig = plots.plot_cross_section(pos, rad, R_DRUM, surface=surf.as_free_surface(), title="t")
+    ax = fig.axes[0]
+    (beads,) = ax.collections
+    order = np.argsort(pos[:, 2])
+    np.testing.assert_allclose(beads.get_offsets(), pos[order, :2] * 1000.0)
+    (line,) = ax.lines
+    ends = np.column_stack([line.get_xdata(), line.get_ydata()])
+    np.testing.assert_allclose(np.hypot(ends[:, 0], ends[:, 1]), R_DRUM * 1000.0, rtol=1e-9)
+    np.testing.assert_allclose(surf.depth(ends / 1000.0), 0.0, atol=1e-12)
+    _save(fig, tmp_path, "snap")
 
 
 def test_plot_centroids(tmp_path):

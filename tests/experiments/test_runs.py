@@ -2,7 +2,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -11,19 +10,28 @@ import pytest
 
 import tumbler
 import tumbler.runner
-from subprocess_env import subprocess_env
+from subprocess_env import lines_within, subprocess_env
+from tumbler.analysis import free_surface
 from tumbler.io import Trajectory, load_checkpoint, resume
 
 from .conftest import small_config
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = subprocess_env()
+TIMEOUT = 300  # s, for each subprocess: a hang fails, a loaded machine does not
 
 
-def _fresh(threads=1, sort_every=0, dt=None):
+def _fresh(threads=1, sort_every=0, dt=None, start=None):
+    """A small drum, filled and settled from scratch, or (``start``: a settled Simulation, the
+    session's ``settled_state``) started from that bed's state without settling again."""
     cfg = small_config(sort_every=sort_every, dt=dt)
-    sim = tumbler.Simulation.from_config(cfg, threads=threads)
-    sim.settle(max_time=0.3)
+    if start is None:
+        sim = tumbler.Simulation.from_config(cfg, threads=threads)
+        sim.settle(max_time=0.3)
+        return sim
+    sim = tumbler.Simulation.from_config(cfg, threads=threads, fill=False)
+    sim.add_particles(start.positions, start.radii, start.species, velocities=start.velocities,
+                      angular_velocities=start.angular_velocities)  # fmt: skip
     return sim
 
 
@@ -41,6 +49,7 @@ def _state(sim):
             sim.forces,
             sim.torques,
             sim.wall_springs,
+            *sim._engine.end_wall_springs,
             sim._engine.images,
         )
     ]
@@ -51,10 +60,10 @@ def _state(sim):
 # threads too: the checkpoint is at a sort step, where the restarted engine rebuilds its
 # neighbour list and worker split exactly as the uninterrupted run does.
 @pytest.mark.parametrize("sort_every, threads", [(0, 1), (1000, 1), (1000, 2)])
-def test_restart_is_bitwise_exact(tmp_path, sort_every, threads):
-    a = _fresh(threads, sort_every)
+def test_restart_is_bitwise_exact(settled_state, tmp_path, sort_every, threads):
+    a = _fresh(threads, sort_every, start=settled_state)
     ra = a.run(0.08, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
-    b = _fresh(threads, sort_every)
+    b = _fresh(threads, sort_every, start=settled_state)
     b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
     if sort_every:
         assert load_checkpoint(tmp_path / "b.h5").step_count == 1000  # between samples
@@ -80,8 +89,10 @@ def test_restart_is_bitwise_exact(tmp_path, sort_every, threads):
 
 
 @pytest.mark.parametrize("sort_every", [0, 1000])
-def test_checkpoint_restores_everything(tmp_path, sort_every):
-    a = _fresh(sort_every=sort_every, dt=2e-5)  # 1000 steps per sample: a checkpoint at each
+def test_checkpoint_restores_everything(settled_state, tmp_path, sort_every):
+    a = _fresh(
+        sort_every=sort_every, dt=2e-5, start=settled_state
+    )  # 1000 steps per sample: a checkpoint at each
     a.run(0.04, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
     b = load_checkpoint(tmp_path / "c.h5")
     assert (b.time, b.step_count, b.dt, b.sort_every) == (a.time, a.step_count, a.dt, sort_every)
@@ -89,6 +100,37 @@ def test_checkpoint_restores_everything(tmp_path, sort_every):
     for x, y in zip(_state(a), _state(b), strict=True):
         assert np.array_equal(x, y)
     for x, y in ((a.masses, b.masses), (a.radii, b.radii), (a.species, b.species)):
+        assert np.array_equal(x, y)
+
+
+def _end_wall_drum(seed=3):
+    """28 beads of R = 1 mm in a turning drum with end walls 1.998 mm apart (fill places beads
+    on a periodic axis only): each bead is pinched between both end walls (1 um overlap with
+    each), so the walls' friction drags them round and both walls hold stretched springs."""
+    sim = tumbler.Simulation(tumbler.Drum(0.03, 1.998e-3, rpm=20.0, end_walls=True),
+                             gravity=(0.0, -9.81, 0.0))  # fmt: skip
+    g = np.mgrid[-0.007:0.007:7j, -0.010:-0.002:4j, 0:0:1j].reshape(3, -1).T
+    v = np.random.default_rng(seed).normal(0.0, 0.05, g.shape) * [1, 1, 0]
+    sim.add_particles(g, np.full(len(g), 1.0e-3), velocities=v)
+    return sim
+
+
+def test_restart_with_end_walls_is_bitwise_exact(tmp_path):
+    """The end walls' static-friction springs are part of the checkpoint: a run resumed from
+    it continues bitwise. A checkpoint that dropped them (or restored them to the wrong wall)
+    would restart those contacts from zero and the runs would differ at once."""
+    a = _end_wall_drum()
+    a.run(0.06, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
+    b = _end_wall_drum()
+    b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
+    c = load_checkpoint(tmp_path / "b.h5")
+    for springs, restored in zip(b._engine.end_wall_springs, c._engine.end_wall_springs,
+                                 strict=True):  # fmt: skip
+        assert np.count_nonzero(np.any(springs != 0.0, axis=1)) >= 3  # each wall holds some
+        assert np.array_equal(springs, restored)
+    rb = resume(tmp_path / "b.h5", until=0.06, progress=False)
+    assert rb.simulation.drum.end_walls and rb.simulation.step_count == a.step_count
+    for x, y in zip(_state(a), _state(rb.simulation), strict=True):
         assert np.array_equal(x, y)
 
 
@@ -127,9 +169,9 @@ def test_file_rows_are_particle_ids(tmp_path):
         assert np.array_equal(tr.radii, placed.radii)
 
 
-def test_checkpoint_of_a_file_without_row_ids(tmp_path):
+def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
     """Files written before row_ids and sort_every were recorded still load (rows were ids)."""
-    a = _fresh()
+    a = _fresh(start=settled_state)
     a.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
     with h5py.File(tmp_path / "o.h5", "a") as f:
         del f["parameters/simulation"].attrs["sort_every"]
@@ -162,7 +204,10 @@ def test_same_seed_same_trajectory():
 
 
 def test_run_records_observables(settled_state, tmp_path):
-    sim = settled_state
+    """Each observable's last sample is its value on the final state, exactly, and the file
+    holds the same samples as the result (a sample taken before the step or written with
+    another's name fails)."""
+    sim = _fresh(start=settled_state)  # the shared bed itself stays untouched
     seen = []
     res = sim.run(
         0.04,
@@ -177,6 +222,14 @@ def test_run_records_observables(settled_state, tmp_path):
     seen.append(res)
     assert set(res.observables) == {"kinetic_energy", "q", "angle_of_repose", "n_contacts"}
     assert len(res.time) == 3 and np.all(np.isfinite(res["q"]))
+    assert res["kinetic_energy"][-1] == sim.kinetic_energy()
+    assert res["n_contacts"][-1] == len(sim.contact_pairs()) > 0
+    surface = free_surface(sim.positions, sim.radii, drum_radius=sim.drum.radius)
+    assert res["angle_of_repose"][-1] == surface.angle_deg
+    assert res.time[-1] == sim.time
+    with h5py.File(tmp_path / "r.h5") as f:
+        for name in res.observables:
+            assert np.array_equal(f[f"observables/{name}/value"][()], res[name]), name
     with Trajectory(tmp_path / "r.h5") as tr:
         info = tr.summary()
         assert tr.config.fill.arrangement == "mixed"
@@ -199,15 +252,17 @@ sim.run(100.0, sample_interval=0.01, observers={{"t": tell}}, output={out!r}, pr
 def test_sigkill_leaves_readable_file(tmp_path):
     out = tmp_path / "k.h5"
     code = KILL_SCRIPT.format(tests=str(Path(__file__).parent), out=str(out))
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=ENV, text=True)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=ENV)
     seen = 0
-    deadline = time.time() + 60
-    while seen < 5 and time.time() < deadline:
-        if p.stdout.readline().startswith("sample"):
-            seen += 1
-    p.send_signal(signal.SIGKILL)
-    p.wait()
-    p.stdout.close()
+    try:
+        for line in lines_within(p, 120.0):  # a sample every ~0.5 s; no line in 120 s fails
+            seen += line.startswith("sample")
+            if seen >= 5:
+                break
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=60)
+        p.stdout.close()
     assert seen >= 5
     with Trajectory(out) as tr:
         n = tr.n_frames
@@ -242,6 +297,7 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert run.returncode == 0, run.stderr
     # the resolved config is printed first (every default filled in) and stored
@@ -257,10 +313,15 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert again.returncode == 1 and "--resume" in again.stderr
     info = subprocess.run(
-        [*cli, "info", str(tmp_path / "o.h5")], env=ENV, capture_output=True, text=True
+        [*cli, "info", str(tmp_path / "o.h5")],
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
     )
     assert info.returncode == 0 and "3 frames" in info.stdout, info.stdout + info.stderr
     assert "q fit: not fitted (3 samples" in info.stdout
@@ -269,10 +330,12 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert snap.returncode == 0, snap.stderr
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
-    helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True)
+    helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True,
+                            timeout=TIMEOUT)  # fmt: skip
     assert helped.returncode == 0 and "snapshot" in helped.stdout
     # resume of a complete run to a longer end
     cfg.run.duration = 0.06
@@ -290,6 +353,7 @@ def test_cli_round_trip(tmp_path):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert res.returncode == 0, res.stderr
     with Trajectory(tmp_path / "o.h5") as tr:
@@ -326,6 +390,7 @@ def test_bad_config_names_key_and_nothing_runs(tmp_path, text, words):
         env=ENV,
         capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
     assert r.returncode == 2 and "config error" in r.stderr and not out.exists()
 
