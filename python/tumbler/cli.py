@@ -44,26 +44,36 @@ def _parser() -> argparse.ArgumentParser:
 def _run(args) -> int:
     import tumbler
     from tumbler.io import resume
+    from tumbler.io.hdf5 import estimated_size
+    from tumbler.io.locking import OutputLock, check_free_space, check_writable
     from tumbler.presets import Config
 
     cfg = Config.from_toml(args.config)  # ConfigError before anything runs
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
-    if args.resume:
-        if not args.output.exists():
-            raise FileNotFoundError(f"--resume: {args.output} does not exist")
-        res = resume(args.output, threads=args.threads, until=cfg.run.duration,
-                     progress=not args.no_progress)  # fmt: skip
-        print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
-        return 0
-    if args.output.exists() and not args.force:
-        raise FileExistsError(f"{args.output} exists: use --resume to continue it or --force")
-    sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
-    print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
-    print(sim.settle())
-    res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
-                  output=args.output, frame_every=cfg.run.frame_every,
-                  progress=not args.no_progress)  # fmt: skip
+    # The output is checked and locked before anything else: a second run on the same file is
+    # refused here, and a run that cannot write fails before minutes of filling and settling.
+    with OutputLock(args.output) as lock:
+        if args.resume:
+            if not args.output.exists():
+                raise FileNotFoundError(f"--resume: {args.output} does not exist")
+            args.stage = "run"
+            res = resume(args.output, threads=args.threads, until=cfg.run.duration,
+                         progress=not args.no_progress, _lock=lock)  # fmt: skip
+            print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
+            return 0
+        check_writable(args.output, force=args.force)
+        args.stage = "set-up"
+        sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
+        samples = round(cfg.run.duration / cfg.run.sample_interval) + 1
+        check_free_space(args.output, estimated_size(sim.n_particles, samples,
+                                                     cfg.run.frame_every, 3))  # fmt: skip
+        print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
+        print(sim.settle())
+        args.stage = "run"
+        res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
+                      output=args.output, frame_every=cfg.run.frame_every,
+                      progress=not args.no_progress, _lock=lock)  # fmt: skip
     print(
         f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
         f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
@@ -116,6 +126,7 @@ def _snapshot(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tumbler`` command. Returns the exit code."""
+    from tumbler import SimulationError
     from tumbler.presets import ConfigError
 
     args = _parser().parse_args(argv)
@@ -127,9 +138,18 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, FileExistsError, ValueError, KeyError, OSError) as err:
         print(f"tumbler: error: {err}", file=sys.stderr)
         return 1
+    except SimulationError as err:
+        print(f"tumbler: simulation error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print("tumbler: interrupted; the output file is intact (continue with --resume)",
-              file=sys.stderr)  # fmt: skip
+        if getattr(args, "stage", None) == "run":
+            print("tumbler: interrupted; the output file is intact (continue with --resume)",
+                  file=sys.stderr)  # fmt: skip
+        elif args.command == "run":
+            print(f"tumbler: interrupted before the run started; {args.output} was not "
+                  "touched", file=sys.stderr)  # fmt: skip
+        else:
+            print("tumbler: interrupted", file=sys.stderr)
         return 130
 
 

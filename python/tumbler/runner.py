@@ -7,6 +7,7 @@ released): Python only runs at the samples. Units: SI (s, J, deg for angles).
 from __future__ import annotations
 
 import math
+import numbers
 import time as _time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -184,6 +185,33 @@ def _progress_bar(total: float, start: float, disable: bool) -> tqdm:
     )
 
 
+#: The most steps a run may reach: the engine counts steps in int64, the file records them so.
+MAX_STEPS = 2**62
+
+
+def _is_real(value) -> bool:
+    """A real number (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def failure_text(err: BaseException, sim) -> str:
+    """What a file marked "failed" records: the error and when it happened."""
+    return f"{type(err).__name__} at step {sim.step_count} (t = {sim.time:.6g} s): {err}"
+
+
+def close_writer(writer, status: str, error: str | None) -> None:
+    """Close ``writer`` with ``status``. If that fails while another error is propagating (a
+    full disk), keep that error and add this one to its message on stderr."""
+    import sys
+
+    try:
+        writer.close(status=status, error=error)
+    except Exception as close_err:
+        if status == "complete":
+            raise
+        print(f"tumbler: could not mark {writer.path} {status!r}: {close_err}", file=sys.stderr)
+
+
 def run(
     sim,
     duration: float,
@@ -195,6 +223,7 @@ def run(
     record_initial: bool = True,
     _writer=None,
     _first_interval: int | None = None,
+    _lock=None,
 ) -> RunResult:
     """Advance ``sim`` by ``duration`` [s], sampling every ``sample_interval`` [s].
 
@@ -205,7 +234,10 @@ def run(
             config's ``run.sample_interval``, else 0.1 s.
         observers: see :func:`as_observers`; default: kinetic energy, q, angle of repose.
         output: HDF5 file (H5MD layout, see :mod:`tumbler.io`) to create (an existing file is
-            replaced); it gets every sample, a frame every ``frame_every`` samples, and a
+            replaced, but only by a complete new file: see
+            :meth:`tumbler.io.TrajectoryWriter.create`; the output is locked for the run, and a
+            second writer of the same path is refused with
+            :class:`tumbler.io.locking.OutputBusyError`); it gets every sample, a frame every ``frame_every`` samples, and a
             checkpoint at every sample, flushed each time (a killed run leaves a readable
             file), plus an XDMF sidecar. Per-particle data are written in particle-id order
             (row k = particle k), whatever the engine's row order. With ``sim.sort_every > 0``
@@ -218,36 +250,66 @@ def run(
 
     Returns:
         a :class:`RunResult`. Ctrl-C closes the file (status "interrupted", last checkpoint
-        intact) and re-raises KeyboardInterrupt.
+        intact) and re-raises KeyboardInterrupt; any other exception (a
+        :class:`tumbler.SimulationError`, an observer that raises, a failed write) closes it
+        with status "failed" and the error in ``tumbler/error``, and is re-raised. Either way
+        the last checkpoint stays resumable.
     """
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
+    if not (_is_real(duration) and math.isfinite(duration) and duration >= 0):
         raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
+    duration = float(duration)
     if sim.n_particles == 0:
         raise ValueError("add particles (sim.fill) before running")
     cfg = getattr(sim, "config", None)
     if sample_interval is None:
         sample_interval = cfg.run.sample_interval if cfg is not None else 0.1
-    if not (isinstance(sample_interval, (int, float)) and math.isfinite(sample_interval)
-            and sample_interval > 0):  # fmt: skip
+    if not (_is_real(sample_interval) and math.isfinite(sample_interval) and sample_interval > 0):
         raise ValueError(f"sample_interval must be a finite time > 0 [s], got {sample_interval!r}")
-    if isinstance(frame_every, bool) or not isinstance(frame_every, int) or frame_every < 1:
+    sample_interval = float(sample_interval)
+    if (isinstance(frame_every, (bool, np.bool_)) or not isinstance(frame_every, (int, np.integer))
+            or frame_every < 1):  # fmt: skip
         raise ValueError(f"frame_every must be an integer >= 1, got {frame_every!r}")
+    frame_every = int(frame_every)
     obs = as_observers(observers, sim)
     dt = sim.dt
+    if sample_interval < 0.5 * dt:
+        raise ValueError(
+            f"sample_interval = {sample_interval!r} s is shorter than the time step dt = "
+            f"{dt:.4g} s: sample at most once per step (sample_interval >= dt)"
+        )
     steps_per_sample = max(1, int(round(sample_interval / dt)))
     n_samples = int(round(duration / (steps_per_sample * dt)))
     # resume: steps from the checkpoint to the next sample of the file's grid
     first_interval = steps_per_sample if _first_interval is None else int(_first_interval)
     total_steps = first_interval + (n_samples - 1) * steps_per_sample if n_samples else 0
+    if sim.step_count + total_steps > MAX_STEPS:
+        raise ValueError(
+            f"duration = {duration!r} s is {total_steps:.3g} steps of dt = {dt:.4g} s: more "
+            f"than the engine and the file can count (at most {MAX_STEPS:.3g} steps)"
+        )
 
     writer = _writer
+    lock = None
     if writer is None and output is not None:
-        from tumbler.io.hdf5 import TrajectoryWriter
-
-        writer = TrajectoryWriter.create(
-            output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
-            end_step=sim.step_count + total_steps,
+        from tumbler.io.hdf5 import TrajectoryWriter, estimated_size
+        from tumbler.io.locking import (
+            OutputLock, check_free_space, check_writable, remove_stale_partial,
         )  # fmt: skip
+
+        lock = _lock if _lock is not None else OutputLock(output)  # before touching output
+        try:
+            check_writable(output, force=True)  # the API replaces an existing file
+            size = estimated_size(sim.n_particles, n_samples + 1, frame_every, len(obs))
+            check_free_space(output, size)
+            remove_stale_partial(output)
+            writer = TrajectoryWriter.create(
+                output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
+                end_step=sim.step_count + total_steps,
+            )  # fmt: skip
+        except BaseException:
+            if _lock is None:
+                lock.release()
+            raise
     times: list[float] = []
     steps: list[int] = []
     values: dict[str, list] = {o.name: [] for o in obs}
@@ -282,6 +344,7 @@ def run(
     start_wall = _time.perf_counter()
     taken = 0
     interrupted = False
+    status, error = "complete", None
     try:
         if record_initial and (writer is None or writer.n_samples == 0):
             sample()
@@ -296,15 +359,23 @@ def run(
             bar.refresh()
     except KeyboardInterrupt:
         interrupted = True
+        status = "interrupted"
         bar.write(
             f"tumbler: interrupted at t = {sim.time:.4g} s; "
             + (f"{writer.path} is intact (resume with --resume)" if writer is not None else "")
         )
         raise
+    except BaseException as err:
+        status, error = "failed", failure_text(err, sim)
+        raise
     finally:
         bar.close()
         if writer is not None and _writer is None:
-            writer.close(status="interrupted" if interrupted else "complete")
+            try:
+                close_writer(writer, status, error)
+            finally:
+                if _lock is None:
+                    lock.release()
     wall = _time.perf_counter() - start_wall
     return RunResult(
         time=np.array(times),

@@ -17,7 +17,8 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
                                that a kill while writing one leaves the other valid), in id
                                order, plus row_ids (N,): the engine's row order at that step
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
-    /tumbler/status             "running" | "complete" | "interrupted"
+    /tumbler/status             "running" | "complete" | "interrupted" | "failed"
+    /tumbler/error              why a "failed" run stopped (only then)
 
 The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
 readable file holding every sample flushed before, and ``resume`` continues it bitwise exactly.
@@ -36,6 +37,8 @@ from __future__ import annotations
 import datetime
 import json
 import math
+import numbers
+import os
 import subprocess
 from dataclasses import asdict
 from pathlib import Path
@@ -131,12 +134,34 @@ def _append_row(group: h5py.Group, value: Any, step: int, time: float) -> None:
         ds = group[name]
         n = ds.shape[0]
         ds.resize(n + 1, axis=0)
-        ds[n] = item
+        _write(ds, n, item)
+
+
+def _write(ds: h5py.Dataset, index: Any, value: Any) -> None:
+    """``ds[index] = value``, then flush the dataset, so that a failed write (a full disk)
+    raises here. Without the flush, chunked data waits in the dataset's cache and a failure
+    surfaces only when the Dataset object is freed, where h5py can only print it."""
+    ds[index] = value
+    ds.flush()
 
 
 def _truncate(group: h5py.Group, n: int) -> None:
     for name in ("value", "step", "time"):
         group[name].resize(n, axis=0)
+
+
+class OutputWriteError(OSError):
+    """A write to the trajectory file failed (e.g. a full disk): the run stops."""
+
+
+def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observers: int) -> float:
+    """Bytes a run's file will take, roughly: frames (positions, velocities: float64; images:
+    int32), scalar observables with their step and time, the two checkpoint slots, headers."""
+    frames = math.ceil(n_samples / frame_every)
+    per_frame = n_particles * 3 * (8 + 8 + 4) + 3 * 16
+    per_sample = (n_observers + 1) * (8 + 8 + 8)
+    checkpoints = 2 * n_particles * (8 * 3 * 8 + 16)
+    return float(frames) * per_frame + float(n_samples) * per_sample + checkpoints + 2e5
 
 
 class TrajectoryWriter:
@@ -152,10 +177,36 @@ class TrajectoryWriter:
     @classmethod
     def create(cls, path, sim, observers, steps_per_sample: int, frame_every: int = 1,
                end_step: int | None = None) -> TrajectoryWriter:  # fmt: skip
-        """Create (replace) ``path`` for a run of ``sim`` recording ``observers``."""
+        """Create (replace) ``path`` for a run of ``sim`` recording ``observers``.
+
+        The observers are called once first (their values give the datasets' shapes), before
+        any file is touched. The file is then written under a temporary name in the same
+        directory (:func:`tumbler.io.locking.partial_path`) and renamed onto ``path`` only once
+        complete and flushed: an existing ``path`` is never truncated, and a kill during
+        creation leaves it as it was. The caller holds the output's lock
+        (:class:`tumbler.io.locking.OutputLock`)."""
+        from tumbler.io.locking import partial_path
+
         path = Path(path)
+        probe = {o.name: np.asarray(o(sim)) for o in observers}
         path.parent.mkdir(parents=True, exist_ok=True)
-        f = h5py.File(path, "w")
+        partial = partial_path(path)
+        f = h5py.File(partial, "w")
+        try:
+            cls._layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step)
+            f.flush()
+            os.replace(partial, path)
+        except BaseException:
+            f.close()
+            partial.unlink(missing_ok=True)
+            raise
+        writer = cls(path, f, observers)
+        writer.write_xdmf()
+        return writer
+
+    @staticmethod
+    def _layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step) -> None:
+        """The groups, datasets and parameters of a new file (see the module docstring)."""
         n = sim.n_particles
         h5 = f.create_group("h5md")
         h5.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -182,7 +233,6 @@ class TrajectoryWriter:
         beads.create_dataset("mass", data=_by_id(sim.masses, ids)).attrs["unit"] = "kg"
 
         obs_group = f.create_group("observables")
-        probe = {o.name: np.asarray(o(sim)) for o in observers}
         for o in observers:
             value = probe[o.name]
             dtype = (
@@ -247,12 +297,6 @@ class TrajectoryWriter:
             for name in ("step", "n_samples", "n_frames"):
                 g.create_dataset(name, shape=(), dtype=np.int64)
         ck.create_dataset("active", data=np.array([-1, -1, 0, 0], dtype=np.int64))
-        f.flush()
-        writer = cls(path, f, observers)
-        from tumbler.io.xdmf import write_xdmf
-
-        write_xdmf(path, handle=f)
-        return writer
 
     @classmethod
     def reopen(cls, path, observers) -> TrajectoryWriter:
@@ -271,7 +315,9 @@ class TrajectoryWriter:
                 _truncate(f[f"observables/{name}"], n_samples)
             for name in ("position", "velocity", "image"):
                 _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
-            f["tumbler/status"][()] = "running"
+            if "error" in f["tumbler"]:  # of an earlier, failed attempt
+                del f["tumbler/error"]
+            _write(f["tumbler/status"], (), "running")
             f.flush()
         except BaseException:
             f.close()
@@ -290,9 +336,32 @@ class TrajectoryWriter:
     def n_frames(self) -> int:
         return self.file[f"particles/{GROUP}/position/step"].shape[0]
 
+    def _failed(self, err: OSError, sim) -> OutputWriteError:
+        """The error a failed write stops the run with."""
+        ck = self.file["tumbler/checkpoint/active"]
+        try:
+            slot, step = (int(v) for v in ck[:2])
+            last = f"step {step}" if slot >= 0 else "none yet"
+        except Exception:  # the file may not even be readable any more
+            last = "unknown"
+        return OutputWriteError(
+            f"writing {self.path} failed at step {sim.step_count} (t = {sim.time:.6g} s): "
+            f"{err}. The run stops; the file keeps every sample up to its last good checkpoint "
+            f"({last}), and a resume continues from there once the cause (e.g. a full disk) is "
+            "fixed"
+        )
+
     def append(self, sim, row: dict[str, Any], frame: bool = True, checkpoint: bool = True) -> None:
         """Write one sample (and a frame, in id order), flush, then (with ``checkpoint``) write
-        the checkpoint and flush again."""
+        the checkpoint and flush again. A failed write raises :class:`OutputWriteError`."""
+        try:
+            self._append(sim, row, frame, checkpoint)
+        except OSError as err:
+            if isinstance(err, OutputWriteError):
+                raise
+            raise self._failed(err, sim) from err
+
+    def _append(self, sim, row: dict[str, Any], frame: bool, checkpoint: bool) -> None:
         f = self.file
         step, time = sim.step_count, sim.time
         for name, value in row.items():
@@ -307,7 +376,7 @@ class TrajectoryWriter:
             _append_row(beads["image"], image, step, time)
         f.flush()
         if checkpoint:
-            self.write_checkpoint(sim, state)
+            self._write_checkpoint(sim, state)
         if frame:
             self._frames_since_xdmf += 1
             if self._frames_since_xdmf >= 50:
@@ -316,7 +385,16 @@ class TrajectoryWriter:
     def write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
         """Write the state of ``sim`` (``state``: its :func:`_state`, if already taken) into the
         inactive slot, flush, then make that slot the active one and flush again. The
-        checkpoint records how many samples and frames the file holds at this moment."""
+        checkpoint records how many samples and frames the file holds at this moment. A failed
+        write raises :class:`OutputWriteError` (the previous checkpoint stays active)."""
+        try:
+            self._write_checkpoint(sim, state)
+        except OSError as err:
+            if isinstance(err, OutputWriteError):
+                raise
+            raise self._failed(err, sim) from err
+
+    def _write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
         f = self.file
         state = _state(sim) if state is None else state
         ck = f["tumbler/checkpoint"]
@@ -325,16 +403,15 @@ class TrajectoryWriter:
         if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
             g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
         for name, value in state.items():
-            g[name][...] = value
+            _write(g[name], ..., value)
         step = sim.step_count
         n_samples, n_frames = self.n_samples, self.n_frames
-        g["time"][()] = sim.time
-        g["dt"][()] = sim.dt
-        g["step"][()] = step
-        g["n_samples"][()] = n_samples
-        g["n_frames"][()] = n_frames
+        for name, value in (("time", sim.time), ("dt", sim.dt), ("step", step),
+                            ("n_samples", n_samples), ("n_frames", n_frames)):  # fmt: skip
+            _write(g[name], (), value)
         f.flush()
-        ck["active"][...] = np.array([slot, step, n_samples, n_frames], dtype=np.int64)
+        # Only once the slot is on disk: a failed write above leaves the other slot active.
+        _write(ck["active"], ..., np.array([slot, step, n_samples, n_frames], dtype=np.int64))
         f.flush()
 
     def write_xdmf(self) -> None:
@@ -343,13 +420,23 @@ class TrajectoryWriter:
         write_xdmf(self.path, handle=self.file)
         self._frames_since_xdmf = 0
 
-    def close(self, status: str = "complete") -> None:
+    def close(self, status: str = "complete", error: str | None = None) -> None:
+        """Record ``status`` ("complete", "interrupted", "failed"; with ``error``, the reason,
+        in ``tumbler/error``), flush and close. The file is closed even if these writes fail
+        (a full disk); their error is raised after."""
         if not self.file.id.valid:
             return
-        self.file["tumbler/status"][()] = status
-        self.file.flush()
-        self.write_xdmf()
-        self.file.close()
+        try:
+            tb = self.file["tumbler"]
+            if "error" in tb:
+                del tb["error"]
+            if error is not None:
+                tb.create_dataset("error", data=str(error), dtype=h5py.string_dtype())
+            _write(tb["status"], (), status)
+            self.file.flush()
+            self.write_xdmf()
+        finally:
+            self.file.close()
 
 
 # --------------------------------------------------------------------------- reading
@@ -594,6 +681,7 @@ def resume(
     until: float | None = None,
     observers=None,
     progress: bool = True,
+    _lock=None,
 ):
     """Continue the run stored in ``path`` from its last checkpoint, appending to the file.
 
@@ -602,15 +690,51 @@ def resume(
         threads: engine threads (use the original count for a bitwise continuation; with
             several threads and ``sort_every = 0`` it agrees to round-off only, see
             docs/experiments.md).
-        until: end time [s]; default the run's planned end.
+        until: end time [s]; default the run's planned end. An end before the last recorded
+            sample is refused (a resume never shortens a file); a complete file that already
+            reaches ``until`` is left untouched (0 steps).
         observers: as in the original run (default observers by default).
         progress: show the progress bar.
+
+    The file is locked for the resume (:class:`tumbler.io.locking.OutputLock`): a resume of a
+    file that another run is writing is refused. Samples and frames after the checkpoint are
+    dropped and computed again (they may be incomplete, e.g. after a failed write). The file
+    is closed with status "complete", "interrupted" or "failed" (with the error), as by
+    :func:`tumbler.runner.run`.
 
     Returns:
         the :class:`tumbler.runner.RunResult` of the continuation.
     """
-    from tumbler.runner import as_observers, run
+    from tumbler.io.locking import OutputLock
 
+    path = Path(path)
+    lock = _lock if _lock is not None else OutputLock(path)
+    try:
+        return _resume(path, threads, until, observers, progress)
+    finally:
+        if _lock is None:
+            lock.release()
+
+
+def _recorded_end(path: Path) -> tuple[int, float, str]:
+    """(step, time) of the last sample in the file, and its status."""
+    with h5py.File(path, "r") as f:
+        names = json.loads(f["parameters/run"].attrs["observers"])
+        g = f[f"observables/{names[0]}"] if names else f[f"particles/{GROUP}/position"]
+        steps, times = g["step"], g["time"]
+        n = steps.shape[0]
+        status = f["tumbler/status"][()]
+        status = status.decode() if isinstance(status, bytes) else str(status)
+        if n == 0:
+            return -1, math.nan, status
+        return int(steps[n - 1]), float(times[n - 1]), status
+
+
+def _resume(path: Path, threads, until, observers, progress):
+    from tumbler.runner import RunResult, as_observers, close_writer, failure_text, run
+
+    if not path.exists():
+        raise FileNotFoundError(f"{path} does not exist: nothing to resume")
     sim = load_checkpoint(path, threads=threads)
     with h5py.File(path, "r") as f:
         run_attrs = dict(f["parameters/run"].attrs)
@@ -618,29 +742,51 @@ def resume(
     frame_every = int(run_attrs["frame_every"])
     end_step = int(run_attrs["end_step"])
     if until is not None:
-        end_step = int(round(until / sim.dt))
+        if not (isinstance(until, numbers.Real) and math.isfinite(until) and until >= 0):
+            raise ValueError(f"until must be a finite time >= 0 [s], got {until!r}")
+        end_step = int(round(float(until) / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
     # Samples lie on the grid start_step + k steps_per_sample. The checkpoint is at a sample,
     # or (sort_every > 0) at the last sort step before one: the first interval may be shorter.
     start_step = int(run_attrs["start_step"])
+    target = round((end_step - start_step) / steps_per_sample)  # intervals at the end
+    last_step, last_time, status = _recorded_end(path)
+    recorded = (last_step - start_step) // steps_per_sample if last_step >= 0 else 0
+    if target < recorded:
+        asked = f"{until!r} s" if until is not None else f"t = {end_step * sim.dt:.6g} s"
+        raise ValueError(
+            f"{path} records the run up to t = {last_time:.6g} s; resuming to {asked} would "
+            f"end before that: a resume never shortens a file (give a duration >= "
+            f"{last_time:.6g} s)"
+        )
+    if target == recorded and status == "complete":  # nothing to add: leave the file as it is
+        result = RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
+                           output=path, steps=0)  # fmt: skip
+        result.simulation = sim
+        return result
     done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
     first = start_step + (done + 1) * steps_per_sample - sim.step_count
-    remaining = max(0, round((end_step - start_step) / steps_per_sample) - done)
+    remaining = max(0, target - done)
     obs = as_observers(observers, sim)
     writer = TrajectoryWriter.reopen(path, obs)
-    if until is not None:
-        writer.file["parameters/run"].attrs["end_step"] = end_step
-    status = "interrupted"
+    status, error = "interrupted", None
     try:
+        if until is not None:
+            writer.file["parameters/run"].attrs["end_step"] = end_step
         result = run(
             sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
             observers=obs, frame_every=frame_every, progress=progress, record_initial=False,
             _writer=writer, _first_interval=first,
         )  # fmt: skip
         status = "complete"
+    except KeyboardInterrupt:
+        raise
+    except BaseException as err:
+        status, error = "failed", failure_text(err, sim)
+        raise
     finally:
-        writer.close(status=status)
+        close_writer(writer, status, error)
     result.output = Path(path)
     result.simulation = sim
     return result
