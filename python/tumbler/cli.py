@@ -91,6 +91,8 @@ def _info(args) -> int:
         print(json.dumps(info, indent=2, default=str))
         return 0
     print(f"{info['file']}  ({info['status']})")
+    if info["error"]:
+        print(f"  error: {info['error']}")
     print(f"  tumbler {info['tumbler_version']}, git {info['git_commit']}")
     if cfg is not None:
         print(f"  config: {cfg.name}: {cfg.description}")

@@ -196,6 +196,10 @@ def _is_real(value) -> bool:
 
 def failure_text(err: BaseException, sim) -> str:
     """What a file marked "failed" records: the error and when it happened."""
+    from tumbler.io.hdf5 import OutputWriteError
+
+    if isinstance(err, OutputWriteError):  # says when itself
+        return f"{type(err).__name__}: {err}"
     return f"{type(err).__name__} at step {sim.step_count} (t = {sim.time:.6g} s): {err}"
 
 

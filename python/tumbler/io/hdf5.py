@@ -39,6 +39,7 @@ import json
 import math
 import numbers
 import os
+import shutil
 import subprocess
 from dataclasses import asdict
 from pathlib import Path
@@ -145,6 +146,19 @@ def _write(ds: h5py.Dataset, index: Any, value: Any) -> None:
     ds.flush()
 
 
+#: Bytes kept for the error text of a failed run (``tumbler/error``; longer texts are cut).
+ERROR_BYTES = 2048
+
+
+def _set_error(tb: h5py.Group, text: str) -> None:
+    """Record ``text`` in ``tumbler/error`` (in place; files from before it get one)."""
+    data = np.bytes_(text.encode("utf-8", errors="replace")[:ERROR_BYTES])
+    if "error" not in tb:
+        tb.create_dataset("error", data=data, dtype=f"S{ERROR_BYTES}")
+        return
+    _write(tb["error"], (), data)
+
+
 def _truncate(group: h5py.Group, n: int) -> None:
     for name in ("value", "step", "time"):
         group[name].resize(n, axis=0)
@@ -172,6 +186,7 @@ class TrajectoryWriter:
         self.file = handle
         self.observers = observers
         self._frames_since_xdmf = 0
+        self.write_failed = False
 
     # ----------------------------------------------------------------- creation
     @classmethod
@@ -285,6 +300,9 @@ class TrajectoryWriter:
 
         tb = f.create_group("tumbler")
         tb.create_dataset("status", data="running", dtype=h5py.string_dtype())
+        # Fixed size and written now, so that recording an error later needs no new space in
+        # the file (the disk may be full by then).
+        tb.create_dataset("error", data=np.bytes_(b""), dtype=f"S{ERROR_BYTES}")
         ck = tb.create_group("checkpoint")
         for slot in (0, 1):
             g = ck.create_group(f"slot{slot}")
@@ -315,8 +333,7 @@ class TrajectoryWriter:
                 _truncate(f[f"observables/{name}"], n_samples)
             for name in ("position", "velocity", "image"):
                 _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
-            if "error" in f["tumbler"]:  # of an earlier, failed attempt
-                del f["tumbler/error"]
+            _set_error(f["tumbler"], "")  # of an earlier, failed attempt
             _write(f["tumbler/status"], (), "running")
             f.flush()
         except BaseException:
@@ -336,16 +353,19 @@ class TrajectoryWriter:
     def n_frames(self) -> int:
         return self.file[f"particles/{GROUP}/position/step"].shape[0]
 
-    def _failed(self, err: OSError, sim) -> OutputWriteError:
-        """The error a failed write stops the run with."""
+    def _failed(self, err: Exception, sim) -> OutputWriteError:
+        """The error a failed write stops the run with. The samples after the last checkpoint
+        are not to be trusted any more: :meth:`close` drops them."""
+        self.write_failed = True
         ck = self.file["tumbler/checkpoint/active"]
         try:
             slot, step = (int(v) for v in ck[:2])
             last = f"step {step}" if slot >= 0 else "none yet"
         except Exception:  # the file may not even be readable any more
             last = "unknown"
+        full = " (the disk is full)" if "No space left" in str(err) else ""
         return OutputWriteError(
-            f"writing {self.path} failed at step {sim.step_count} (t = {sim.time:.6g} s): "
+            f"writing {self.path} failed{full} at step {sim.step_count} (t = {sim.time:.6g} s): "
             f"{err}. The run stops; the file keeps every sample up to its last good checkpoint "
             f"({last}), and a resume continues from there once the cause (e.g. a full disk) is "
             "fixed"
@@ -353,13 +373,34 @@ class TrajectoryWriter:
 
     def append(self, sim, row: dict[str, Any], frame: bool = True, checkpoint: bool = True) -> None:
         """Write one sample (and a frame, in id order), flush, then (with ``checkpoint``) write
-        the checkpoint and flush again. A failed write raises :class:`OutputWriteError`."""
+        the checkpoint and flush again. A failed write raises :class:`OutputWriteError`.
+
+        First the free space is checked: if the disk cannot take this sample and its checkpoint
+        with room to spare (twice that), the run stops with :class:`OutputWriteError` before
+        writing anything, so that the file stays consistent and can still record why it
+        stopped. (HDF5 cannot be trusted after a write that failed half-way.)"""
+        self._check_space(sim, frame, checkpoint)
         try:
             self._append(sim, row, frame, checkpoint)
-        except OSError as err:
-            if isinstance(err, OutputWriteError):
-                raise
+        except OutputWriteError:
+            raise
+        except (OSError, RuntimeError) as err:  # h5py raises both for failed writes
             raise self._failed(err, sim) from err
+
+    def _check_space(self, sim, frame: bool, checkpoint: bool) -> None:
+        n = sim.n_particles
+        needed = 2 * (n * 3 * (8 + 8 + 4) * frame + n * (8 * 3 * 8 + 16) * checkpoint + 4096)
+        try:
+            free = shutil.disk_usage(self.path.parent).free
+        except OSError:
+            return
+        if free < needed:
+            raise OutputWriteError(
+                f"writing {self.path} stopped (the disk is full) at step {sim.step_count} "
+                f"(t = {sim.time:.6g} s): {free} bytes free, the next sample needs about "
+                f"{needed // 2} with room to spare. The file keeps every sample written so far; "
+                "a resume continues from its last checkpoint once there is space"
+            )
 
     def _append(self, sim, row: dict[str, Any], frame: bool, checkpoint: bool) -> None:
         f = self.file
@@ -389,9 +430,9 @@ class TrajectoryWriter:
         write raises :class:`OutputWriteError` (the previous checkpoint stays active)."""
         try:
             self._write_checkpoint(sim, state)
-        except OSError as err:
-            if isinstance(err, OutputWriteError):
-                raise
+        except OutputWriteError:
+            raise
+        except (OSError, RuntimeError) as err:  # h5py raises both for failed writes
             raise self._failed(err, sim) from err
 
     def _write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
@@ -414,6 +455,23 @@ class TrajectoryWriter:
         _write(ck["active"], ..., np.array([slot, step, n_samples, n_frames], dtype=np.int64))
         f.flush()
 
+    def _drop_after_checkpoint(self) -> None:
+        """Cut every time series back to the counts of the active checkpoint, as far as the
+        file allows: a dataset whose last write failed may refuse to shrink, but its ``step``
+        and ``time`` (which give the counts readers use) are cut first."""
+        f = self.file
+        slot, _, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
+        groups = [(f"observables/{name}", n_samples)
+                  for name in json.loads(f["parameters/run"].attrs["observers"])]  # fmt: skip
+        groups += [(f"particles/{GROUP}/{name}", n_frames)
+                   for name in ("position", "velocity", "image")]  # fmt: skip
+        for group, n in groups:
+            for name in ("step", "time", "value"):
+                try:
+                    f[group][name].resize(n, axis=0)
+                except (OSError, RuntimeError, ValueError):
+                    pass
+
     def write_xdmf(self) -> None:
         from tumbler.io.xdmf import write_xdmf
 
@@ -428,13 +486,17 @@ class TrajectoryWriter:
             return
         try:
             tb = self.file["tumbler"]
-            if "error" in tb:
-                del tb["error"]
+            if self.write_failed:  # what came after the last checkpoint may not be on disk
+                self._drop_after_checkpoint()
             if error is not None:
-                tb.create_dataset("error", data=str(error), dtype=h5py.string_dtype())
+                _set_error(tb, error)
             _write(tb["status"], (), status)
             self.file.flush()
-            self.write_xdmf()
+            try:
+                self.write_xdmf()
+            except OSError:
+                if status == "complete":
+                    raise
         finally:
             self.file.close()
 
@@ -508,6 +570,13 @@ class Trajectory:
         return s.decode() if isinstance(s, bytes) else str(s)
 
     @property
+    def error(self) -> str:
+        """Why a run with status "failed" stopped ("" otherwise)."""
+        if "error" not in self.file["tumbler"]:
+            return ""
+        return self.file["tumbler/error"][()].decode("utf-8", errors="replace")
+
+    @property
     def config_toml(self) -> str:
         return str(self.file["parameters"].attrs["config_toml"])
 
@@ -553,6 +622,7 @@ class Trajectory:
         out: dict[str, Any] = {
             "file": str(self.path),
             "status": self.status,
+            "error": self.error,
             "tumbler_version": str(par.attrs["tumbler_version"]),
             "git_commit": str(par.attrs["git_commit"]),
             "n_particles": self.n_particles,

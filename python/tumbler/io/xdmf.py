@@ -67,6 +67,10 @@ def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
             f.close()
     out = xdmf_path(h5_path)
     tmp = out.with_suffix(".xdmf.tmp")
-    tmp.write_text("\n".join(lines))
-    os.replace(tmp, out)
+    try:
+        tmp.write_text("\n".join(lines))
+        os.replace(tmp, out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return out
