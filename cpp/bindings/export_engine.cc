@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <memory>
 
 #include "engine/engine.h"
@@ -51,19 +52,31 @@ const double* rows_of(const py::object& obj, std::size_t n, std::size_t cols, co
 
 void step_interruptible(Engine& e, std::int64_t n) {
     if (n < 0) throw py::value_error("n_steps must be >= 0");
-    // Chunks of ~1e7 particle-steps: short enough for Ctrl-C to answer within about half a
-    // second, long enough that the GIL round trip costs nothing and that the extra kick pass
-    // of each call's first step (Engine::step) stays below 1 % on large beds.
-    const std::int64_t chunk =
+    // Chunks of at most ~1e7 particle-steps (the GIL round trip then costs nothing, and the
+    // extra kick pass of each call's first step, Engine::step, stays below 1 % on large beds)
+    // and, as measured on the previous chunk, of about half a second: Ctrl-C answers within
+    // about that on any machine, with any thread count. The first chunk is short, to measure.
+    // The results do not depend on how the steps are split into calls.
+    const std::int64_t most =
         std::max<std::int64_t>(1, 10000000 / std::max<std::int64_t>(1, e.state().n));
+    constexpr double kChunkSeconds = 0.5;
+    std::int64_t chunk = std::max<std::int64_t>(1, most / 32);
     for (std::int64_t done = 0; done < n;) {
         const std::int64_t k = std::min(chunk, n - done);
+        const auto start = std::chrono::steady_clock::now();
         {
             py::gil_scoped_release release;
             e.step(k);
         }
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         done += k;
         if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+        const double aim = seconds > 0.0 ? kChunkSeconds * static_cast<double>(k) / seconds
+                                         : static_cast<double>(most);
+        chunk = std::clamp<std::int64_t>(
+            static_cast<std::int64_t>(std::min(aim, static_cast<double>(most))), 1,
+            std::max<std::int64_t>(1, std::min(most, 2 * k)));
     }
 }
 

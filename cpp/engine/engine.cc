@@ -69,33 +69,19 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
                            const std::int32_t* species, const double* density,
                            const double* velocity, const double* angular_velocity) {
     const double allowed = options_.max_overlap_fraction;
+    // The checks run on every particle; the messages are built only for the one that fails.
     for (std::size_t k = 0; k < count; ++k) {
-        const std::string at = "[" + std::to_string(k) + "]";
-        require(std::isfinite(radius[k]) && radius[k] > 0.0,
-                "radii" + at + " = " + fmt(radius[k]) + " must be finite and > 0 [m]");
-        require(radius[k] < drum_.radius, "radii" + at + " = " + fmt(radius[k]) +
-                                              " must be smaller than the drum radius " +
-                                              fmt(drum_.radius) + " m");
-        require(std::isfinite(density[k]) && density[k] > 0.0,
-                "density" + at + " = " + fmt(density[k]) + " must be finite and > 0 [kg/m^3]");
+        const double r = radius[k];
         const double* x = position + 3 * k;
-        require(finite3(x), "positions" + at + " must be finite");
-        require(velocity == nullptr || finite3(velocity + 3 * k),
-                "velocities" + at + " must be finite");
-        require(angular_velocity == nullptr || finite3(angular_velocity + 3 * k),
-                "angular_velocities" + at + " must be finite");
         const double rho = std::hypot(x[0], x[1]);
-        require(rho + radius[k] - drum_.radius <= allowed * radius[k],
-                "positions" + at + " is outside the drum: distance from the axis " + fmt(rho) +
-                    " m plus radius " + fmt(radius[k]) + " m exceeds the drum radius " +
-                    fmt(drum_.radius) + " m");
-        if (drum_.end_walls) {
-            require(std::fabs(x[2]) - 0.5 * drum_.length + radius[k] <= allowed * radius[k],
-                    "positions" + at + " is outside the drum: |z| + radius must be <= L/2 = " +
-                        fmt(0.5 * drum_.length) + " m");
-        }
+        const bool ok =
+            std::isfinite(r) && r > 0.0 && r < drum_.radius && std::isfinite(density[k]) &&
+            density[k] > 0.0 && finite3(x) && (velocity == nullptr || finite3(velocity + 3 * k)) &&
+            (angular_velocity == nullptr || finite3(angular_velocity + 3 * k)) &&
+            rho + r - drum_.radius <= allowed * r &&
+            (!drum_.end_walls || std::fabs(x[2]) - 0.5 * drum_.length + r <= allowed * r);
+        if (!ok) reject_particle(k, position, radius, density, velocity, angular_velocity);
     }
-
     // Tentatively grow; restore the old arrays if the enlarged system is not acceptable.
     const ParticleState old_state = state_;
     const SharedArray<double> old_springs[3] = {cylinder_spring_, end_spring_[0], end_spring_[1]};
@@ -168,6 +154,36 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
     }
 }
 
+void Engine::reject_particle(std::size_t k, const double* position, const double* radius,
+                             const double* density, const double* velocity,
+                             const double* angular_velocity) const {
+    const double allowed = options_.max_overlap_fraction;
+    const std::string at = "[" + std::to_string(k) + "]";
+    require(std::isfinite(radius[k]) && radius[k] > 0.0,
+            "radii" + at + " = " + fmt(radius[k]) + " must be finite and > 0 [m]");
+    require(radius[k] < drum_.radius, "radii" + at + " = " + fmt(radius[k]) +
+                                          " must be smaller than the drum radius " +
+                                          fmt(drum_.radius) + " m");
+    require(std::isfinite(density[k]) && density[k] > 0.0,
+            "density" + at + " = " + fmt(density[k]) + " must be finite and > 0 [kg/m^3]");
+    const double* x = position + 3 * k;
+    require(finite3(x), "positions" + at + " must be finite");
+    require(velocity == nullptr || finite3(velocity + 3 * k),
+            "velocities" + at + " must be finite");
+    require(angular_velocity == nullptr || finite3(angular_velocity + 3 * k),
+            "angular_velocities" + at + " must be finite");
+    const double rho = std::hypot(x[0], x[1]);
+    require(rho + radius[k] - drum_.radius <= allowed * radius[k],
+            "positions" + at + " is outside the drum: distance from the axis " + fmt(rho) +
+                " m plus radius " + fmt(radius[k]) + " m exceeds the drum radius " +
+                fmt(drum_.radius) + " m");
+    require(!drum_.end_walls ||
+                std::fabs(x[2]) - 0.5 * drum_.length + radius[k] <= allowed * radius[k],
+            "positions" + at + " is outside the drum: |z| + radius must be <= L/2 = " +
+                fmt(0.5 * drum_.length) + " m");
+    throw std::invalid_argument("particle" + at + " was rejected");  // not reached
+}
+
 double Engine::contact_time() const {
     if (state_.n == 0) return std::numeric_limits<double>::quiet_NaN();
     // The softest-to-stiffest ordering follows the effective mass: the two lightest particles
@@ -192,7 +208,16 @@ double Engine::contact_time() const {
     return std::min({pp, pw, tangential});
 }
 
-void Engine::update_dt() { dt_ = options_.dt_fraction * contact_time(); }
+void Engine::update_dt() {
+    const double dt = options_.dt_fraction * contact_time();
+    // Masses so small that the contact time underflows would give dt = 0: time would stand
+    // still. Refused (the caller restores the state it had).
+    require(std::isfinite(dt) && dt > 0.0,
+            "the automatic time step dt_fraction x contact time = " + fmt(dt) +
+                " s is not a usable time step (are the masses or the stiffness extreme? "
+                "contact time " + fmt(contact_time()) + " s)");
+    dt_ = dt;
+}
 
 void Engine::check_dt(double dt) const {
     require(std::isfinite(dt) && dt > 0.0, "dt must be finite and > 0 [s]");
@@ -209,8 +234,8 @@ void Engine::set_dt(double dt) {
 }
 
 void Engine::use_automatic_dt() {
-    dt_automatic_ = true;
     if (state_.n) update_dt();
+    dt_automatic_ = true;
 }
 
 void Engine::set_contact_params(const ContactParams& contact) {

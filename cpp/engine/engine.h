@@ -228,6 +228,10 @@ class Engine {
                                double* spring, std::uint8_t* spring_set);
     void raise_blow_up(long bad_particle) const;
     void update_dt();
+    //! Throws the message of the first check particle k of add_particles fails.
+    [[noreturn]] void reject_particle(std::size_t k, const double* position, const double* radius,
+                                      const double* density, const double* velocity,
+                                      const double* angular_velocity) const;
     void check_dt(double dt) const;
     [[noreturn]] void fail(const std::string& what) const;
 

@@ -32,6 +32,20 @@ double seconds_since(std::chrono::steady_clock::time_point& mark) {
     return s;
 }
 
+//! OS threads for a team of `wanted`: never more than the cores this process may use. More
+//! threads than cores only makes the workers' barriers wait for descheduled threads (1000
+//! threads on 2 cores: minutes for 50 steps); with fewer threads than workers each thread runs
+//! several workers' shares, so the results do not change (see Team).
+int os_threads(int wanted) {
+#ifdef TUMBLER_HAVE_OPENMP
+    static const int cores = std::max(1, omp_get_num_procs());
+    return std::max(1, std::min(wanted, cores));
+#else
+    (void)wanted;
+    return 1;
+#endif
+}
+
 //! This thread's place in the team and the team's size. OpenMP may give fewer threads than
 //! asked (nested regions, thread limits): each thread then runs several workers' shares, so the
 //! physics never depends on how many threads actually came.
@@ -285,7 +299,8 @@ void Engine::prepare() {
     if (!forces_valid_) {
         const int workers = static_cast<int>(workers_.size());
         const std::int64_t epoch = next_epoch_++;
-#pragma omp parallel num_threads(workers) if (workers > 1)
+        const int team_size = os_threads(workers);
+#pragma omp parallel num_threads(team_size) if (team_size > 1)
         {
             const Team team;
             // With fewer threads than workers, a thread runs its workers in increasing order,
@@ -332,7 +347,8 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     next_epoch_ += n;
     const std::int64_t first_step = step_;
     std::int64_t done = n;  // steps done (fewer after a blow-up)
-#pragma omp parallel num_threads(threads) if (threads > 1)
+    const int team_size = os_threads(threads);
+#pragma omp parallel num_threads(team_size) if (team_size > 1)
     {
         const Team team;
         const bool timer = team.me == 0;

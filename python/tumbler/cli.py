@@ -46,11 +46,16 @@ def _run(args) -> int:
     from tumbler.io import resume
     from tumbler.io.hdf5 import estimated_size
     from tumbler.io.locking import OutputLock, check_free_space, check_writable
-    from tumbler.presets import Config
+    from tumbler.presets import Config, ConfigError
 
     cfg = Config.from_toml(args.config)  # ConfigError before anything runs
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
+    cores = tumbler.simulation.available_cores()
+    if args.threads > cores:
+        print(f"tumbler: warning: --threads {args.threads} is more than the {cores} cores "
+              "available: the workers share them, no faster than fewer threads",
+              file=sys.stderr)  # fmt: skip
     # The output is checked and locked before anything else: a second run on the same file is
     # refused here, and a run that cannot write fails before minutes of filling and settling.
     with OutputLock(args.output) as lock:
@@ -65,6 +70,10 @@ def _run(args) -> int:
         check_writable(args.output, force=args.force)
         args.stage = "set-up"
         sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
+        if cfg.run.sample_interval < 0.5 * sim.dt:
+            raise ConfigError(f"{args.config}: run.sample_interval = {cfg.run.sample_interval!r}"
+                              f" s is shorter than the time step dt = {sim.dt:.4g} s (sample at "
+                              "most once per step)")  # fmt: skip
         samples = round(cfg.run.duration / cfg.run.sample_interval) + 1
         check_free_space(args.output, estimated_size(sim.n_particles, samples,
                                                      cfg.run.frame_every, 3))  # fmt: skip

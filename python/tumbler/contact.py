@@ -3,27 +3,35 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 
 from tumbler import _core
+
+
+def _real(value: object) -> bool:
+    """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and (
+        type(value).__name__ != "bool_"
+    )
 
 
 def _check(name: str, value: float | None) -> None:
     if name in ("gamma_s", "k_s"):
         if value is None:
             return
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        if not (_real(value) and math.isfinite(value) and value >= 0):
             raise ValueError(
                 f"{name} must be None (the default rule) or a finite number >= 0, got {value!r}"
             )
         return
     if name == "gamma_s_ratio":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not _real(value):
             raise TypeError(f"gamma_s_ratio must be a finite number > 0, got {value!r}")
         if not (math.isfinite(value) and value > 0):
             raise ValueError(f"gamma_s_ratio must be a finite number > 0, got {value!r}")
         return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not _real(value) or not math.isfinite(value):
         raise TypeError(f"{name} must be a finite number, got {value!r}")
     if name == "k_n" and not value > 0:
         raise ValueError(f"k_n must be > 0 [N/m], got {value!r}")

@@ -4,7 +4,15 @@ for. Units: SI (m, rad/s); rpm only as a convenience."""
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+
+
+def _real(value: object) -> bool:
+    """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and (
+        type(value).__name__ != "bool_"
+    )
 
 
 @dataclass(frozen=True)
@@ -25,14 +33,17 @@ class Drum:
     end_walls: bool = False
 
     def __post_init__(self) -> None:
+        for name in ("diameter", "length", "rpm"):
+            value = getattr(self, name)
+            if not _real(value):
+                unit = " [m]" if name != "rpm" else ""
+                raise TypeError(f"Drum {name} must be a number{unit}, got {value!r}")
+            if not isinstance(value, (int, float)):  # NumPy scalars: stored as Python floats
+                object.__setattr__(self, name, float(value))
         for name in ("diameter", "length"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise TypeError(f"Drum {name} must be a number [m], got {value!r}")
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"Drum {name} must be finite and > 0 [m], got {value!r}")
-        if isinstance(self.rpm, bool) or not isinstance(self.rpm, (int, float)):
-            raise TypeError(f"Drum rpm must be a number, got {self.rpm!r}")
         if not math.isfinite(self.rpm):
             raise ValueError(f"Drum rpm must be finite, got {self.rpm!r}")
 

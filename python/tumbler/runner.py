@@ -186,7 +186,7 @@ def _progress_bar(total: float, start: float, disable: bool) -> tqdm:
 
 
 #: The most steps a run may reach: the engine counts steps in int64, the file records them so.
-MAX_STEPS = 2**62
+MAX_STEPS = 2**62  # = tumbler.simulation.MAX_STEPS
 
 
 def _is_real(value) -> bool:

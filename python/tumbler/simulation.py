@@ -7,6 +7,8 @@ engine's memory (no copy); they stay valid, but stop following the run, once par
 from __future__ import annotations
 
 import math
+import numbers
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -35,6 +37,23 @@ def _check_finite(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name}[{bad}] is not finite (NaN or inf)")
 
 
+#: The most steps a simulation may reach (the engine counts them in int64).
+MAX_STEPS = 2**62
+
+
+def _is_real(value) -> bool:
+    """A real number (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 class Simulation:
     """A DEM simulation of spheres in a rotating drum.
 
@@ -47,7 +66,9 @@ class Simulation:
         threads: worker threads of the engine. The work is split among this many workers;
             while one OS thread runs them measurably faster than the full team (other
             processes hold the cores), the engine uses one (``adaptive_threads``). The results
-            depend on ``threads`` only, never on that choice.
+            depend on ``threads`` only, never on that choice. The engine never runs more OS
+            threads than the machine has cores: above that, threads run several workers each
+            (the same results, no speed-up; ``tumbler run --threads`` warns).
         dt: time step [s]; None chooses dt_fraction x contact_time() and follows the particles
             added.
         dt_fraction: the automatic time step as a fraction of the contact time, in (0, 0.2].
@@ -92,10 +113,15 @@ class Simulation:
             raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise TypeError(f"seed must be an integer, got {seed!r}")
+        if seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+
         if isinstance(sort_every, bool) or not isinstance(sort_every, (int, np.integer)):
             raise TypeError(f"sort_every must be an integer number of steps, got {sort_every!r}")
-        if sort_every < 0:
-            raise ValueError(f"sort_every must be >= 0 steps (0: never), got {sort_every!r}")
+        if not 0 <= sort_every <= MAX_STEPS:
+            raise ValueError(
+                f"sort_every must be >= 0 steps (0: never) and <= {MAX_STEPS}, got {sort_every!r}"
+            )
         if not isinstance(adaptive_threads, (bool, np.bool_)):
             raise TypeError(f"adaptive_threads must be True or False, got {adaptive_threads!r}")
         if skin is not None and not (math.isfinite(skin) and skin >= 0):
@@ -156,6 +182,14 @@ class Simulation:
         s = np.broadcast_to(s, (n,)) if s.ndim == 0 else s
         if s.shape != (n,):
             raise ValueError(f"species must have shape ({n},), got {s.shape}")
+        if s.dtype.kind != "b" and n:  # the engine stores int32 labels: no silent wrap-around
+            low, high = np.iinfo(np.int32).min, np.iinfo(np.int32).max
+            bad = np.flatnonzero((s < low) | (s > high))
+            if bad.size:
+                raise ValueError(
+                    f"species[{bad[0]}] = {s[bad[0]]} does not fit a species label "
+                    f"(integers in [{low}, {high}])"
+                )
         d = _as_array("density", density)
         d = np.full(n, float(d)) if d.ndim == 0 else d
         if d.shape != (n,):
@@ -200,6 +234,8 @@ class Simulation:
     @drum.setter
     def drum(self, drum: Drum) -> None:
         """Only the rotation rate can change during a run."""
+        if not isinstance(drum, Drum):
+            raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
         if (drum.diameter, drum.length, drum.end_walls) != (
             self._drum.diameter, self._drum.length, self._drum.end_walls,
         ):  # fmt: skip
@@ -224,6 +260,11 @@ class Simulation:
         """Advance ``n_steps`` time steps in C++ (the GIL is released; Ctrl-C stops it)."""
         if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
             raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
+        if self.step_count + int(n_steps) > MAX_STEPS:
+            raise ValueError(
+                f"n_steps = {n_steps} would take the step count past {MAX_STEPS} (the most the "
+                "engine and its files count)"
+            )
         if self.n_particles == 0 and n_steps > 0:
             raise ValueError("add particles before stepping")
         self._engine.step(int(n_steps))
@@ -244,11 +285,16 @@ class Simulation:
         :class:`tumbler.runner.RunResult`.
         """
         if sample_interval is None and observers is None and output is None and not options:
-            if not (
-                isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0
-            ):
+            if not (_is_real(duration) and math.isfinite(duration) and duration >= 0):
                 raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
-            n = int(round(duration / self.dt))
+            if self.n_particles == 0:
+                raise ValueError("add particles (sim.fill) before running")
+            n = int(round(float(duration) / self.dt))
+            if self.step_count + n > MAX_STEPS:
+                raise ValueError(
+                    f"duration = {duration!r} s is {n:.3g} steps of dt = {self.dt:.4g} s: more "
+                    f"than the engine can count (at most {MAX_STEPS:.3g} steps)"
+                )
             self.step(n)
             return n
         from tumbler.runner import run

@@ -26,6 +26,13 @@ class ConfigError(ValueError):
     """A configuration key is unknown or its value is not allowed."""
 
 
+#: The most samples a run may record: ~1e8 rows of each observable (and their step and time)
+#: are already gigabytes, and more would not fit the engine's step count at sensible dt.
+MAX_SAMPLES = 1e8
+#: The most steps the engine counts (int64, with room): = tumbler.simulation.MAX_STEPS.
+MAX_STEPS = 2**62
+
+
 def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
             low_open: bool = True, integer: bool = False) -> float | int:  # fmt: skip
     kind = "an integer" if integer else "a number"
@@ -152,6 +159,13 @@ class RunConfig:
         self.sample_interval = _number(f"{p}.sample_interval", self.sample_interval, 0.0)
         self.frame_every = _number(f"{p}.frame_every", self.frame_every, 1, None, False, True)
         self.n_shells = _number(f"{p}.n_shells", self.n_shells, 1, None, False, True)
+        samples = self.duration / self.sample_interval
+        if samples > MAX_SAMPLES:
+            raise ConfigError(
+                f"{p}.duration / {p}.sample_interval = {samples:.3g} samples: at most "
+                f"{MAX_SAMPLES:.0e} fit a run's file (shorten {p}.duration or lengthen "
+                f"{p}.sample_interval)"
+            )
 
 
 @dataclass
@@ -163,7 +177,7 @@ class EngineConfig:
     sort_every: int = 1000
 
     def validate(self, p: str = "engine") -> None:
-        self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, None, False, True)
+        self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, MAX_STEPS, False, True)
 
 
 _SECTIONS = {
@@ -216,7 +230,14 @@ class Config:
                 if not isinstance(part, ContactParams):
                     raise ConfigError("contact must be a tumbler.ContactParams")
                 continue  # validated on assignment
+            if not isinstance(part, _SECTIONS[section]):
+                raise ConfigError(f"[{section}] must be a table, got {part!r}")
             part.validate(section)
+        if self.dt is not None and self.run.sample_interval < 0.5 * self.dt:
+            raise ConfigError(
+                f"run.sample_interval = {self.run.sample_interval!r} s is shorter than the time "
+                f"step dt = {self.dt!r} s (sample at most once per step)"
+            )
         return self
 
     def copy(self) -> Config:
@@ -282,7 +303,15 @@ class Config:
             raise ConfigError(f"config file {str(path)!r} does not exist") from None
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"{path}: not valid TOML: {err}") from None
-        return cls.from_dict(data)
+        except UnicodeDecodeError as err:
+            raise ConfigError(f"{path}: not a TOML text file (not UTF-8: {err.reason} at byte "
+                              f"{err.start})") from None  # fmt: skip
+        except OSError as err:
+            raise ConfigError(f"config file {str(path)!r} cannot be read: {err.strerror}") from None
+        try:
+            return cls.from_dict(data)
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}") from None
 
     @classmethod
     def from_toml_string(cls, text: str) -> Config:
