@@ -132,10 +132,14 @@ def test_more_threads_than_cores_warns_on_the_command_line(tmp_path):
 
 
 INTERRUPTED = """
-import tumbler
+import numpy as np, tumbler
 sim = tumbler.Simulation(tumbler.Drum(0.03, 0.012), tumbler.ContactParams(k_n=200.0),
                          threads=256, adaptive_threads=False)
-sim.add_particles([[x, -0.008, 0.0] for x in (-0.006, -0.003, 0.0, 0.003, 0.006)], [1e-3] * 5)
+g = (np.arange(11) - 5) * 2.2e-3
+x, y, z = np.meshgrid(g, g, g[3:8], indexing="ij")
+x = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+x = x[np.hypot(x[:, 0], x[:, 1]) < 0.0125]
+sim.add_particles(x, np.full(len(x), 1e-3))  # ~400 beads: 256 workers
 print("stepping", flush=True)
 sim.step(10**12)
 """
