@@ -177,10 +177,10 @@ void Engine::reject_particle(std::size_t k, const double* position, const double
             "positions" + at + " is outside the drum: distance from the axis " + fmt(rho) +
                 " m plus radius " + fmt(radius[k]) + " m exceeds the drum radius " +
                 fmt(drum_.radius) + " m");
-    require(!drum_.end_walls ||
-                std::fabs(x[2]) - 0.5 * drum_.length + radius[k] <= allowed * radius[k],
-            "positions" + at + " is outside the drum: |z| + radius must be <= L/2 = " +
-                fmt(0.5 * drum_.length) + " m");
+    require(
+        !drum_.end_walls || std::fabs(x[2]) - 0.5 * drum_.length + radius[k] <= allowed * radius[k],
+        "positions" + at + " is outside the drum: |z| + radius must be <= L/2 = " +
+            fmt(0.5 * drum_.length) + " m");
     throw std::invalid_argument("particle" + at + " was rejected");  // not reached
 }
 
@@ -215,7 +215,8 @@ void Engine::update_dt() {
     require(std::isfinite(dt) && dt > 0.0,
             "the automatic time step dt_fraction x contact time = " + fmt(dt) +
                 " s is not a usable time step (are the masses or the stiffness extreme? "
-                "contact time " + fmt(contact_time()) + " s)");
+                "contact time " +
+                fmt(contact_time()) + " s)");
     dt_ = dt;
 }
 

@@ -15,6 +15,7 @@
 #endif
 
 #include "core/rows4.h"
+#include "core/tsan.h"
 #include "engine/engine.h"
 #include "integrate/velocity_verlet.h"
 
@@ -300,14 +301,18 @@ void Engine::prepare() {
         const int workers = static_cast<int>(workers_.size());
         const std::int64_t epoch = next_epoch_++;
         const int team_size = os_threads(workers);
+        TUMBLER_TSAN_RELEASE();
 #pragma omp parallel num_threads(team_size) if (team_size > 1)
         {
+            TUMBLER_TSAN_ACQUIRE();
             const Team team;
             // With fewer threads than workers, a thread runs its workers in increasing order,
             // so the earlier workers a pass waits for are done or on other threads.
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, kForcesOnly, epoch, step_);
+            TUMBLER_TSAN_RELEASE();
         }
+        TUMBLER_TSAN_ACQUIRE();
         long bad = -1;
         merge_thread_reports(step_ & 1, &bad);  // the set-up checks have already vetted this state
         forces_valid_ = true;
@@ -348,8 +353,10 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const std::int64_t first_step = step_;
     std::int64_t done = n;  // steps done (fewer after a blow-up)
     const int team_size = os_threads(threads);
+    TUMBLER_TSAN_RELEASE();
 #pragma omp parallel num_threads(team_size) if (team_size > 1)
     {
+        TUMBLER_TSAN_ACQUIRE();
         const Team team;
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
@@ -365,7 +372,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     kick_drift(t, step);
                     workers_[t].busy[0] += seconds_since(begin);
                 }
+                TUMBLER_TSAN_RELEASE();
 #pragma omp barrier
+                TUMBLER_TSAN_ACQUIRE();
                 if (timer) clock.first_kick += seconds_since(mark);
             }
             // Every thread reads the same flags (written before the barrier), so all agree.
@@ -373,12 +382,16 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             bool rebuild = sort;
             for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step & 1];
             if (rebuild) {
+                TUMBLER_TSAN_RELEASE();
 #pragma omp single
                 {
+                    TUMBLER_TSAN_ACQUIRE();
                     if (sort) sort_particles();
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
+                    TUMBLER_TSAN_RELEASE();
                 }
+                TUMBLER_TSAN_ACQUIRE();
                 // The rows in equal shares of particles (the list does not depend on the split).
                 for (int t = team.me; t < workers; t += team.size) {
                     RowBlock& rows = workers_[t].rows;
@@ -386,20 +399,26 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     rows.last = state_.n * static_cast<std::size_t>(t + 1) / workers;
                     verlet_.build_rows(rows);
                 }
+                TUMBLER_TSAN_RELEASE();
 #pragma omp barrier
+                TUMBLER_TSAN_ACQUIRE();
 #pragma omp single
                 {
                     for (int t = 0; t < workers; ++t) row_blocks_[t] = &workers_[t].rows;
                     verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
                     update_pair_coefficients();
+                    TUMBLER_TSAN_RELEASE();
                 }
+                TUMBLER_TSAN_ACQUIRE();
                 if (timer) clock.neighbor += seconds_since(mark);
             }
             const bool last = s + 1 == n;
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, last ? kEndStep : kEndStepAndStartNext, first_epoch + s, step);
             if (timer) clock.pass += seconds_since(mark);
+            TUMBLER_TSAN_RELEASE();
 #pragma omp barrier
+            TUMBLER_TSAN_ACQUIRE();
             // Every thread reads the same reports, so all leave at the same step.
             const bool failed = failed_in(static_cast<int>(step & 1));
             if (timer) clock.sync += seconds_since(mark);
@@ -408,7 +427,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 break;
             }
         }
+        TUMBLER_TSAN_RELEASE();
     }
+    TUMBLER_TSAN_ACQUIRE();
     for (std::int64_t s = 0; s < done; ++s) time_ += dt_;  // as step by step, to the last bit
     step_ += done;
     phase_times_.steps += done;

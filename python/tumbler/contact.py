@@ -11,8 +11,10 @@ from tumbler import _core
 
 def _real(value: object) -> bool:
     """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and (
-        type(value).__name__ != "bool_"
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and (type(value).__name__ != "bool_")
     )
 
 

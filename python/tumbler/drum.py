@@ -10,8 +10,10 @@ from dataclasses import dataclass
 
 def _real(value: object) -> bool:
     """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and (
-        type(value).__name__ != "bool_"
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and (type(value).__name__ != "bool_")
     )
 
 

@@ -241,9 +241,9 @@ def run(
             replaced, but only by a complete new file: see
             :meth:`tumbler.io.TrajectoryWriter.create`; the output is locked for the run, and a
             second writer of the same path is refused with
-            :class:`tumbler.io.locking.OutputBusyError`); it gets every sample, a frame every ``frame_every`` samples, and a
-            checkpoint at every sample, flushed each time (a killed run leaves a readable
-            file), plus an XDMF sidecar. Per-particle data are written in particle-id order
+            :class:`tumbler.io.locking.OutputBusyError`); it gets every sample, a frame every
+            ``frame_every`` samples, and a checkpoint at every sample, flushed each time (a
+            killed run leaves a readable file), plus an XDMF sidecar. Per-particle data are written in particle-id order
             (row k = particle k), whatever the engine's row order. With ``sim.sort_every > 0``
             the checkpoint is instead taken at the last multiple of ``sort_every`` steps at or
             before each sample, if one lies in the sample interval (a restart from such a step
@@ -297,7 +297,10 @@ def run(
     if writer is None and output is not None:
         from tumbler.io.hdf5 import TrajectoryWriter, estimated_size
         from tumbler.io.locking import (
-            OutputLock, check_free_space, check_writable, remove_stale_partial,
+            OutputLock,
+            check_free_space,
+            check_writable,
+            remove_stale_partial,
         )  # fmt: skip
 
         lock = _lock if _lock is not None else OutputLock(output)  # before touching output

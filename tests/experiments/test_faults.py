@@ -13,7 +13,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import h5py
@@ -23,7 +22,6 @@ import pytest
 import tumbler
 from subprocess_env import subprocess_env
 from tumbler.io import Trajectory, load_checkpoint, resume
-from tumbler.io.hdf5 import OutputWriteError
 from tumbler.io.locking import OutputBusyError, OutputLock, lock_path, partial_path
 
 from .conftest import small_config
@@ -75,13 +73,16 @@ def _config(duration=0.04, **kw):
 
 
 # ----------------------------------------------------------------- concurrent writers
-WRITER = PRELUDE + """
+WRITER = (
+    PRELUDE
+    + """
 sim = tumbler.Simulation.from_config(_config(), threads=1)
 def tell(s):
     print("sample", flush=True)
     return s.time
 sim.run(100.0, sample_interval=0.01, observers={{"t": tell}}, output={out!r}, progress=False)
 """
+)
 
 
 def _start_writer(out: Path) -> subprocess.Popen:
@@ -260,7 +261,9 @@ def test_an_observer_that_raises_marks_the_file_failed(tmp_path):
 
 
 # ----------------------------------------------------------------- kills
-KILLED_WHILE_CREATING = PRELUDE + """
+KILLED_WHILE_CREATING = (
+    PRELUDE
+    + """
 from tumbler.io import hdf5
 real = hdf5._time_series
 def dying(*args, **kw):  # killed in the middle of laying out the new file
@@ -270,6 +273,7 @@ def dying(*args, **kw):  # killed in the middle of laying out the new file
 hdf5._time_series = dying
 tumbler.Simulation.from_config(_config(), threads=1).run(0.02, output={out!r}, progress=False)
 """
+)
 
 
 def test_sigkill_while_the_file_is_created(tmp_path):
@@ -288,7 +292,9 @@ def test_sigkill_while_the_file_is_created(tmp_path):
     assert not partial_path(out).exists()  # removed by the next writer
 
 
-KILLED_IN_CHECKPOINT = PRELUDE + """
+KILLED_IN_CHECKPOINT = (
+    PRELUDE
+    + """
 from tumbler.io import hdf5
 real = hdf5._write
 seen = []
@@ -302,6 +308,7 @@ hdf5._write = dying
 sim = tumbler.Simulation.from_config(_config(dt=2e-5, sort_every=0), threads=1)
 sim.run(0.08, sample_interval=0.02, output={out!r}, progress=False)
 """
+)
 
 
 def test_sigkill_during_a_checkpoint(tmp_path):
@@ -364,7 +371,9 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(disk)], timeout=30)
 
 
-FILLS_THE_DISK = PRELUDE + """
+FILLS_THE_DISK = (
+    PRELUDE
+    + """
 from tumbler.io.hdf5 import OutputWriteError
 def fill_disk(s):  # once the run is under way, another program takes the rest of the disk
     if s.step_count == 3000:
@@ -380,6 +389,7 @@ try:
 except OutputWriteError as err:
     print("OutputWriteError:", err)
 """
+)
 
 
 def test_a_full_disk_stops_the_run_and_the_file_says_so(tmp_path, small_disk):
