@@ -244,10 +244,11 @@ def run(
             :class:`tumbler.io.locking.OutputBusyError`); it gets every sample, a frame every
             ``frame_every`` samples, and a checkpoint at every sample, flushed each time (a
             killed run leaves a readable file), plus an XDMF sidecar. Per-particle data are
-            written in particle-id order (row k = particle k), whatever the engine's row order. With ``sim.sort_every > 0``
-            the checkpoint is instead taken at the last multiple of ``sort_every`` steps at or
-            before each sample, if one lies in the sample interval (a restart from such a step
-            is bitwise exact, see :mod:`tumbler.io.hdf5`). None: keep the samples in memory.
+            written in particle-id order (row k = particle k), whatever the engine's row order.
+            With ``sim.sort_every > 0`` the checkpoint is instead taken at the last multiple of
+            ``sort_every`` steps at or before each sample, if one lies in the sample interval (a
+            restart from such a step is bitwise exact, see :mod:`tumbler.io.hdf5`). None: keep
+            the samples in memory.
         frame_every: write positions and velocities every this many samples.
         progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
         record_initial: also sample the state before the first step.
