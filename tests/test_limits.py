@@ -91,7 +91,7 @@ def test_huge_numbers_get_messages(two):
     [
         ("[run]\nduration = 1e300\n", ["run.duration / run.sample_interval", "samples"]),
         ("[run]\nsample_interval = 1e-300\n", ["run.sample_interval", "samples"]),
-        ("[engine]\nsort_every = 100000000000000000000\n", ["engine.sort_every", "integer"]),
+        ("[engine]\nsort_every = 100000000000000000000\n", ["engine.sort_every", "<= 4611"]),
         (
             "dt = 1e-5\n[run]\nduration = 0.1\nsample_interval = 1e-7\n",
             ["run.sample_interval", "time step"],

@@ -177,7 +177,10 @@ class EngineConfig:
     sort_every: int = 1000
 
     def validate(self, p: str = "engine") -> None:
-        self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, MAX_STEPS, False, True)
+        self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, None, False, True)
+        if self.sort_every > MAX_STEPS:
+            raise ConfigError(f"{p}.sort_every must be an integer >= 0 and <= {MAX_STEPS} "
+                              f"(steps the engine counts), got {self.sort_every!r}")  # fmt: skip
 
 
 _SECTIONS = {
