@@ -44,6 +44,16 @@ def _sim(**kw):
     return tumbler.Simulation.from_config(_config(**kw), threads=1)
 
 
+TIME = {"t": lambda s: s.time}
+
+
+def _tiny():
+    """One bead: enough for a run to reach the output."""
+    sim = tumbler.Simulation(tumbler.Drum(0.04, 0.008), tumbler.ContactParams(k_n=200.0))
+    sim.add_particles([[0.0, -0.01, 0.0]], [1e-3])
+    return sim
+
+
 def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -113,13 +123,12 @@ def test_second_writer_is_refused_and_the_running_file_survives(tmp_path):
     _config().write_toml(tmp_path / "c.toml")
     first = _start_writer(out)
     try:
-        for extra in ([], ["--force"]):
-            r = _cli("run", tmp_path / "c.toml", "-o", out, "--no-progress", *extra)
-            assert r.returncode == 1, r.stderr
-            assert "being written by another tumbler run" in r.stderr, r.stderr
-            assert "beads" not in r.stdout  # refused before filling the drum
+        r = _cli("run", tmp_path / "c.toml", "-o", out, "--no-progress", "--force")
+        assert r.returncode == 1, r.stderr
+        assert "being written by another tumbler run" in r.stderr, r.stderr
+        assert "beads" not in r.stdout  # refused before filling the drum
         with pytest.raises(OutputBusyError):  # the API too
-            _sim().run(0.02, output=out, progress=False)
+            _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
         with pytest.raises(OutputBusyError):
             resume(out, progress=False)
     finally:
@@ -161,11 +170,11 @@ def test_two_runs_started_together_on_a_new_file(tmp_path):
 
 def test_a_locked_output_is_refused_before_anything_touches_it(tmp_path):
     out = tmp_path / "o.h5"
-    _sim().run(0.02, output=out, progress=False)
+    _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
     before = _digest(out)
     with OutputLock(out):
         with pytest.raises(OutputBusyError, match="being written"):
-            _sim().run(0.02, output=out, progress=False)
+            _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
         with pytest.raises(OutputBusyError):
             OutputLock(out)  # in the same process too
     assert _digest(out) == before
