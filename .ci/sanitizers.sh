@@ -9,6 +9,7 @@
 # Each build is a plain CMake build of the _core module only, staged next to a copy of the
 # Python package and imported through PYTHONPATH: the installed tumbler is not touched.
 # Budget: < 15 min on 2 cores (builds included); the time of each part is printed.
+# TUMBLER_SANITIZERS=asan or =tsan runs one part only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -51,14 +52,15 @@ build() {
 }
 
 # check NAME RUNTIME_LIBS TESTS...: pytest on the staged package, the sanitizer runtime preloaded
-# (python itself is not instrumented)
+# (python itself is not instrumented). --capture=sys: a report written to fd 2 just before the
+# sanitizer ends the process must not vanish in pytest's captured output.
 check() {
     local name=$1 preload=$2
     shift 2
     local start=$SECONDS
-    LD_PRELOAD="$preload" PYTHONPATH="$BUILD/$name/pkg" \
+    "${PREFIX[@]}" env LD_PRELOAD="$preload" PYTHONPATH="$BUILD/$name/pkg" \
         "$PY" -m pytest -q -p no:cacheprovider -o addopts="--import-mode=importlib" \
-        -m "not slow" "$@"
+        --capture=sys -m "not slow" "$@"
     echo "sanitizers: $name tests passed in $((SECONDS - start)) s"
 }
 
@@ -67,18 +69,19 @@ lib() { "$CXX" -print-file-name="$1"; }
 # Reports end the process (halt_on_error) with a non-zero status: the CI fails.
 export ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1:detect_stack_use_after_return=0
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
-export TSAN_OPTIONS="halt_on_error=1:report_signal_unsafe=0:second_deadlock_stack=1"
+export TSAN_OPTIONS="halt_on_error=1:report_signal_unsafe=0:suppressions=$ROOT/.ci/tsan.supp"
 export OMP_WAIT_POLICY=passive  # sanitized spinning on 2 cores shared with other work
 total=$SECONDS
 
-build asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
-check asan "$(lib libasan.so) $(lib libubsan.so)" "${ASAN_TESTS[@]}"
-
-build tsan "-fsanitize=thread"
-# TSan needs a low-entropy address space (newer kernels randomise mmap too widely for it).
-setarch "$(uname -m)" -R true 2>/dev/null && NOASLR=(setarch "$(uname -m)" -R) || NOASLR=()
-"${NOASLR[@]}" env LD_PRELOAD="$(lib libtsan.so)" PYTHONPATH="$BUILD/tsan/pkg" \
-    "$PY" -m pytest -q -p no:cacheprovider -o addopts="--import-mode=importlib" \
-    -m "not slow" "${TSAN_TESTS[@]}"
-echo "sanitizers: tsan tests passed"
+PREFIX=()
+if [ "${TUMBLER_SANITIZERS:-asan,tsan}" != "${TUMBLER_SANITIZERS#*asan}" ]; then
+    build asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
+    check asan "$(lib libasan.so) $(lib libubsan.so)" "${ASAN_TESTS[@]}"
+fi
+if [ "${TUMBLER_SANITIZERS:-asan,tsan}" != "${TUMBLER_SANITIZERS#*tsan}" ]; then
+    build tsan "-fsanitize=thread"
+    # TSan needs a low-entropy address space (newer kernels randomise mmap too widely for it).
+    if setarch "$(uname -m)" -R true 2>/dev/null; then PREFIX=(setarch "$(uname -m)" -R); fi
+    check tsan "$(lib libtsan.so)" "${TSAN_TESTS[@]}"
+fi
 echo "sanitizers: all done in $((SECONDS - total)) s"
