@@ -301,18 +301,18 @@ void Engine::prepare() {
         const int workers = static_cast<int>(workers_.size());
         const std::int64_t epoch = next_epoch_++;
         const int team_size = os_threads(workers);
-        TUMBLER_TSAN_RELEASE();
+        TUMBLER_TSAN_FORK();
 #pragma omp parallel num_threads(team_size) if (team_size > 1)
         {
-            TUMBLER_TSAN_ACQUIRE();
+            TUMBLER_TSAN_REGION_BEGIN();
             const Team team;
             // With fewer threads than workers, a thread runs its workers in increasing order,
             // so the earlier workers a pass waits for are done or on other threads.
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, kForcesOnly, epoch, step_);
-            TUMBLER_TSAN_RELEASE();
+            TUMBLER_TSAN_REGION_END();
         }
-        TUMBLER_TSAN_ACQUIRE();
+        TUMBLER_TSAN_JOIN();
         long bad = -1;
         merge_thread_reports(step_ & 1, &bad);  // the set-up checks have already vetted this state
         forces_valid_ = true;
@@ -353,10 +353,10 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     const std::int64_t first_step = step_;
     std::int64_t done = n;  // steps done (fewer after a blow-up)
     const int team_size = os_threads(threads);
-    TUMBLER_TSAN_RELEASE();
+    TUMBLER_TSAN_FORK();
 #pragma omp parallel num_threads(team_size) if (team_size > 1)
     {
-        TUMBLER_TSAN_ACQUIRE();
+        TUMBLER_TSAN_REGION_BEGIN();
         const Team team;
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
@@ -372,9 +372,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     kick_drift(t, step);
                     workers_[t].busy[0] += seconds_since(begin);
                 }
-                TUMBLER_TSAN_RELEASE();
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
-                TUMBLER_TSAN_ACQUIRE();
+                TUMBLER_TSAN_BARRIER_AFTER();
                 if (timer) clock.first_kick += seconds_since(mark);
             }
             // Every thread reads the same flags (written before the barrier), so all agree.
@@ -382,16 +382,15 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             bool rebuild = sort;
             for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step & 1];
             if (rebuild) {
-                TUMBLER_TSAN_RELEASE();
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp single
                 {
-                    TUMBLER_TSAN_ACQUIRE();
                     if (sort) sort_particles();
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
-                    TUMBLER_TSAN_RELEASE();
+                    TUMBLER_TSAN_BARRIER_BEFORE();
                 }
-                TUMBLER_TSAN_ACQUIRE();
+                TUMBLER_TSAN_BARRIER_AFTER();
                 // The rows in equal shares of particles (the list does not depend on the split).
                 for (int t = team.me; t < workers; t += team.size) {
                     RowBlock& rows = workers_[t].rows;
@@ -399,26 +398,27 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     rows.last = state_.n * static_cast<std::size_t>(t + 1) / workers;
                     verlet_.build_rows(rows);
                 }
-                TUMBLER_TSAN_RELEASE();
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
-                TUMBLER_TSAN_ACQUIRE();
+                TUMBLER_TSAN_BARRIER_AFTER();
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp single
                 {
                     for (int t = 0; t < workers; ++t) row_blocks_[t] = &workers_[t].rows;
                     verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
                     update_pair_coefficients();
-                    TUMBLER_TSAN_RELEASE();
+                    TUMBLER_TSAN_BARRIER_BEFORE();
                 }
-                TUMBLER_TSAN_ACQUIRE();
+                TUMBLER_TSAN_BARRIER_AFTER();
                 if (timer) clock.neighbor += seconds_since(mark);
             }
             const bool last = s + 1 == n;
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, last ? kEndStep : kEndStepAndStartNext, first_epoch + s, step);
             if (timer) clock.pass += seconds_since(mark);
-            TUMBLER_TSAN_RELEASE();
+            TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
-            TUMBLER_TSAN_ACQUIRE();
+            TUMBLER_TSAN_BARRIER_AFTER();
             // Every thread reads the same reports, so all leave at the same step.
             const bool failed = failed_in(static_cast<int>(step & 1));
             if (timer) clock.sync += seconds_since(mark);
@@ -427,9 +427,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 break;
             }
         }
-        TUMBLER_TSAN_RELEASE();
+        TUMBLER_TSAN_REGION_END();
     }
-    TUMBLER_TSAN_ACQUIRE();
+    TUMBLER_TSAN_JOIN();
     for (std::int64_t s = 0; s < done; ++s) time_ += dt_;  // as step by step, to the last bit
     step_ += done;
     phase_times_.steps += done;
