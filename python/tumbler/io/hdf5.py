@@ -427,7 +427,9 @@ class TrajectoryWriter:
         """Write the state of ``sim`` (``state``: its :func:`_state`, if already taken) into the
         inactive slot, flush, then make that slot the active one and flush again. The
         checkpoint records how many samples and frames the file holds at this moment. A failed
-        write raises :class:`OutputWriteError` (the previous checkpoint stays active)."""
+        write raises :class:`OutputWriteError` (the previous checkpoint stays active), and so
+        does too little free space, before anything is written (see :meth:`append`)."""
+        self._check_space(sim, False, True)
         try:
             self._write_checkpoint(sim, state)
         except OutputWriteError:
