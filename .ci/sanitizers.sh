@@ -74,11 +74,12 @@ export OMP_WAIT_POLICY=passive  # sanitized spinning on 2 cores shared with othe
 total=$SECONDS
 
 PREFIX=()
-if [ "${TUMBLER_SANITIZERS:-asan,tsan}" != "${TUMBLER_SANITIZERS#*asan}" ]; then
+PARTS=${TUMBLER_SANITIZERS:-asan,tsan}
+if [[ $PARTS == *asan* ]]; then
     build asan "-fsanitize=address,undefined -fno-sanitize-recover=all"
     check asan "$(lib libasan.so) $(lib libubsan.so)" "${ASAN_TESTS[@]}"
 fi
-if [ "${TUMBLER_SANITIZERS:-asan,tsan}" != "${TUMBLER_SANITIZERS#*tsan}" ]; then
+if [[ $PARTS == *tsan* ]]; then
     build tsan "-fsanitize=thread"
     # TSan needs a low-entropy address space (newer kernels randomise mmap too widely for it).
     if setarch "$(uname -m)" -R true 2>/dev/null; then PREFIX=(setarch "$(uname -m)" -R); fi
