@@ -6,6 +6,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -153,6 +154,9 @@ def test_ctrl_c_answers_promptly_with_more_threads_than_cores():
     and the steps come in chunks of about half a second."""
     p = subprocess.Popen([sys.executable, "-c", INTERRUPTED], env=ENV, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)  # fmt: skip
+    watchdog = threading.Timer(TIMEOUT, p.kill)  # a blocking read cannot hang the test
+    watchdog.daemon = True
+    watchdog.start()
     try:
         assert p.stdout.readline().startswith("stepping")
         start = time.monotonic()
@@ -160,6 +164,7 @@ def test_ctrl_c_answers_promptly_with_more_threads_than_cores():
         _, stderr = p.communicate(timeout=60)
         waited = time.monotonic() - start
     finally:
+        watchdog.cancel()
         p.kill()
     assert "KeyboardInterrupt" in stderr, stderr
     assert waited < 30  # ~0.5 s on an idle machine; generous for a loaded one

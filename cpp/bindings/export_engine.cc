@@ -55,12 +55,20 @@ void step_interruptible(Engine& e, std::int64_t n) {
     // Chunks of at most ~1e7 particle-steps (the GIL round trip then costs nothing, and the
     // extra kick pass of each call's first step, Engine::step, stays below 1 % on large beds)
     // and, as measured on the previous chunk, of about half a second: Ctrl-C answers within
-    // about that on any machine, with any thread count. The first chunk is short, to measure.
+    // about that on any machine, with any thread count. The first chunk is sized by the speed
+    // of the last chunk run (by any engine: the GIL serialises this), or is one step when none
+    // ran yet: a step may take long on a machine whose cores are busy. Chunks at most double.
     // The results do not depend on how the steps are split into calls.
-    const std::int64_t most =
-        std::max<std::int64_t>(1, 10000000 / std::max<std::int64_t>(1, e.state().n));
+    const std::int64_t n_particles = std::max<std::int64_t>(1, e.state().n);
+    const std::int64_t most = std::max<std::int64_t>(1, 10000000 / n_particles);
     constexpr double kChunkSeconds = 0.5;
-    std::int64_t chunk = std::max<std::int64_t>(1, most / 32);
+    static double seconds_per_particle_step = 0.0;  // of the last chunk; 0: not known
+    std::int64_t chunk = 1;
+    if (seconds_per_particle_step > 0.0) {
+        const double aim = kChunkSeconds / (seconds_per_particle_step * n_particles);
+        chunk = std::clamp<std::int64_t>(
+            static_cast<std::int64_t>(std::min(aim, static_cast<double>(most))), 1, most);
+    }
     for (std::int64_t done = 0; done < n;) {
         const std::int64_t k = std::min(chunk, n - done);
         const auto start = std::chrono::steady_clock::now();
@@ -71,6 +79,8 @@ void step_interruptible(Engine& e, std::int64_t n) {
         const double seconds =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         done += k;
+        if (seconds > 0.0)
+            seconds_per_particle_step = seconds / static_cast<double>(k * n_particles);
         if (PyErr_CheckSignals() != 0) throw py::error_already_set();
         const double aim = seconds > 0.0 ? kChunkSeconds * static_cast<double>(k) / seconds
                                          : static_cast<double>(most);

@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import h5py
@@ -63,6 +64,14 @@ def _status(path: Path) -> tuple[str, str]:
         return tr.status, tr.error
 
 
+def _watchdog(p: subprocess.Popen) -> threading.Timer:
+    """Kills ``p`` after TIMEOUT s, so that a blocking read of its output cannot hang the test."""
+    timer = threading.Timer(TIMEOUT, p.kill)
+    timer.daemon = True
+    timer.start()
+    return timer
+
+
 def _cli(*args, **kw):
     return subprocess.run([*CLI, *map(str, args)], env=ENV, capture_output=True, text=True,
                           timeout=TIMEOUT, **kw)  # fmt: skip
@@ -99,6 +108,7 @@ def _start_writer(out: Path) -> subprocess.Popen:
     """A run writing ``out``, returned once it has written a few samples."""
     code = WRITER.format(out=str(out))
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=ENV, text=True)
+    _watchdog(p)  # the writer runs for at most TIMEOUT s
     seen = 0
     while seen < 4:
         line = p.stdout.readline()  # the writer prints a line per sample; EOF if it died
@@ -212,11 +222,13 @@ def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path):
     p = subprocess.Popen([*CLI, "run", str(tmp_path / "c.toml"), "-o", str(out)],
                          env=subprocess_env(PYTHONUNBUFFERED="1"), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)  # fmt: skip
+    watchdog = _watchdog(p)
     try:
         assert "beads" in p.stdout.readline()  # printed just before settling starts
         p.send_signal(signal.SIGINT)
         _, stderr = p.communicate(timeout=TIMEOUT)
     finally:
+        watchdog.cancel()
         p.kill()
     assert p.returncode == 130
     assert "before the run started" in stderr and "intact" not in stderr, stderr
