@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <memory>
 
 #include "engine/engine.h"
@@ -51,19 +52,41 @@ const double* rows_of(const py::object& obj, std::size_t n, std::size_t cols, co
 
 void step_interruptible(Engine& e, std::int64_t n) {
     if (n < 0) throw py::value_error("n_steps must be >= 0");
-    // Chunks of ~1e7 particle-steps: short enough for Ctrl-C to answer within about half a
-    // second, long enough that the GIL round trip costs nothing and that the extra kick pass
-    // of each call's first step (Engine::step) stays below 1 % on large beds.
-    const std::int64_t chunk =
-        std::max<std::int64_t>(1, 10000000 / std::max<std::int64_t>(1, e.state().n));
+    // Chunks of at most ~1e7 particle-steps (the GIL round trip then costs nothing, and the
+    // extra kick pass of each call's first step, Engine::step, stays below 1 % on large beds)
+    // and, as measured on the previous chunk, of about half a second: Ctrl-C answers within
+    // about that on any machine, with any thread count. The first chunk is sized by the speed
+    // of the last chunk run (by any engine: the GIL serialises this), or is one step when none
+    // ran yet: a step may take long on a machine whose cores are busy. Chunks at most double.
+    // The results do not depend on how the steps are split into calls.
+    const std::int64_t n_particles = std::max<std::int64_t>(1, e.state().n);
+    const std::int64_t most = std::max<std::int64_t>(1, 10000000 / n_particles);
+    constexpr double kChunkSeconds = 0.5;
+    static double seconds_per_particle_step = 0.0;  // of the last chunk; 0: not known
+    std::int64_t chunk = 1;
+    if (seconds_per_particle_step > 0.0) {
+        const double aim = kChunkSeconds / (seconds_per_particle_step * n_particles);
+        chunk = std::clamp<std::int64_t>(
+            static_cast<std::int64_t>(std::min(aim, static_cast<double>(most))), 1, most);
+    }
     for (std::int64_t done = 0; done < n;) {
         const std::int64_t k = std::min(chunk, n - done);
+        const auto start = std::chrono::steady_clock::now();
         {
             py::gil_scoped_release release;
             e.step(k);
         }
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         done += k;
+        if (seconds > 0.0)
+            seconds_per_particle_step = seconds / static_cast<double>(k * n_particles);
         if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+        const double aim = seconds > 0.0 ? kChunkSeconds * static_cast<double>(k) / seconds
+                                         : static_cast<double>(most);
+        chunk = std::clamp<std::int64_t>(
+            static_cast<std::int64_t>(std::min(aim, static_cast<double>(most))), 1,
+            std::max<std::int64_t>(1, std::min(most, 2 * k)));
     }
 }
 

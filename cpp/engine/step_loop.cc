@@ -15,6 +15,7 @@
 #endif
 
 #include "core/rows4.h"
+#include "core/tsan.h"
 #include "engine/engine.h"
 #include "integrate/velocity_verlet.h"
 
@@ -30,6 +31,20 @@ double seconds_since(std::chrono::steady_clock::time_point& mark) {
     const double s = std::chrono::duration<double>(now - mark).count();
     mark = now;
     return s;
+}
+
+//! OS threads for a team of `wanted`: never more than the cores this process may use. More
+//! threads than cores only makes the workers' barriers wait for descheduled threads (1000
+//! threads on 2 cores: minutes for 50 steps); with fewer threads than workers each thread runs
+//! several workers' shares, so the results do not change (see Team).
+int os_threads(int wanted) {
+#ifdef TUMBLER_HAVE_OPENMP
+    static const int cores = std::max(1, omp_get_num_procs());
+    return std::max(1, std::min(wanted, cores));
+#else
+    (void)wanted;
+    return 1;
+#endif
 }
 
 //! This thread's place in the team and the team's size. OpenMP may give fewer threads than
@@ -285,14 +300,19 @@ void Engine::prepare() {
     if (!forces_valid_) {
         const int workers = static_cast<int>(workers_.size());
         const std::int64_t epoch = next_epoch_++;
-#pragma omp parallel num_threads(workers) if (workers > 1)
+        const int team_size = os_threads(workers);
+        TUMBLER_TSAN_FORK();
+#pragma omp parallel num_threads(team_size) if (team_size > 1)
         {
+            TUMBLER_TSAN_REGION_BEGIN();
             const Team team;
             // With fewer threads than workers, a thread runs its workers in increasing order,
             // so the earlier workers a pass waits for are done or on other threads.
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, kForcesOnly, epoch, step_);
+            TUMBLER_TSAN_REGION_END();
         }
+        TUMBLER_TSAN_JOIN();
         long bad = -1;
         merge_thread_reports(step_ & 1, &bad);  // the set-up checks have already vetted this state
         forces_valid_ = true;
@@ -332,8 +352,11 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
     next_epoch_ += n;
     const std::int64_t first_step = step_;
     std::int64_t done = n;  // steps done (fewer after a blow-up)
-#pragma omp parallel num_threads(threads) if (threads > 1)
+    const int team_size = os_threads(threads);
+    TUMBLER_TSAN_FORK();
+#pragma omp parallel num_threads(team_size) if (team_size > 1)
     {
+        TUMBLER_TSAN_REGION_BEGIN();
         const Team team;
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
@@ -349,7 +372,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     kick_drift(t, step);
                     workers_[t].busy[0] += seconds_since(begin);
                 }
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
+                TUMBLER_TSAN_BARRIER_AFTER();
                 if (timer) clock.first_kick += seconds_since(mark);
             }
             // Every thread reads the same flags (written before the barrier), so all agree.
@@ -357,12 +382,15 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
             bool rebuild = sort;
             for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step & 1];
             if (rebuild) {
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp single
                 {
                     if (sort) sort_particles();
                     verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
                                         drum_.radius, axis_, skin);
+                    TUMBLER_TSAN_BARRIER_BEFORE();
                 }
+                TUMBLER_TSAN_BARRIER_AFTER();
                 // The rows in equal shares of particles (the list does not depend on the split).
                 for (int t = team.me; t < workers; t += team.size) {
                     RowBlock& rows = workers_[t].rows;
@@ -370,20 +398,27 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                     rows.last = state_.n * static_cast<std::size_t>(t + 1) / workers;
                     verlet_.build_rows(rows);
                 }
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
+                TUMBLER_TSAN_BARRIER_AFTER();
+                TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp single
                 {
                     for (int t = 0; t < workers; ++t) row_blocks_[t] = &workers_[t].rows;
                     verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
                     update_pair_coefficients();
+                    TUMBLER_TSAN_BARRIER_BEFORE();
                 }
+                TUMBLER_TSAN_BARRIER_AFTER();
                 if (timer) clock.neighbor += seconds_since(mark);
             }
             const bool last = s + 1 == n;
             for (int t = team.me; t < workers; t += team.size)
                 force_pass(t, last ? kEndStep : kEndStepAndStartNext, first_epoch + s, step);
             if (timer) clock.pass += seconds_since(mark);
+            TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
+            TUMBLER_TSAN_BARRIER_AFTER();
             // Every thread reads the same reports, so all leave at the same step.
             const bool failed = failed_in(static_cast<int>(step & 1));
             if (timer) clock.sync += seconds_since(mark);
@@ -392,7 +427,9 @@ bool Engine::run_steps(std::int64_t n, int threads, long* bad) {
                 break;
             }
         }
+        TUMBLER_TSAN_REGION_END();
     }
+    TUMBLER_TSAN_JOIN();
     for (std::int64_t s = 0; s < done; ++s) time_ += dt_;  // as step by step, to the last bit
     step_ += done;
     phase_times_.steps += done;

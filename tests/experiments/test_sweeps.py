@@ -355,7 +355,7 @@ def test_changed_settings_are_refused_and_a_longer_run_continues_the_file(tmp_pa
     path = write_sweep(tmp_path, "[vary]\nseed = [6]\n", duration=0.3)
     first = tumbler.sweep(path, out, workers=1, progress=False)
     assert first["status"].item() == "complete"
-    stiffer = write_sweep(tmp_path, '[vary]\nseed = [6]\n', duration=0.3, name="k.toml")
+    stiffer = write_sweep(tmp_path, "[vary]\nseed = [6]\n", duration=0.3, name="k.toml")
     stiffer.write_text(stiffer.read_text().replace("[vary]", '"contact.k_n" = 400.0\n[vary]'))
     with pytest.raises(sweeps.SweepError, match=r"case seed=6: .*contact\.k_n: 200\.0 in the "
                        r"file, 400\.0 in the sweep"):  # fmt: skip

@@ -103,3 +103,4 @@ def extend_step_time(group: h5py.Group, step: int, time: float) -> None:
         if ds.shape[0] < n:
             ds.resize(n, axis=0)
             ds[n - 1] = item
+            ds.flush()  # a failed write (a full disk) raises here, not when h5py frees it

@@ -19,7 +19,8 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
                                that a kill while writing one leaves the other valid), in id
                                order, plus row_ids (N,): the engine's row order at that step
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
-    /tumbler/status             "running" | "complete" | "interrupted"
+    /tumbler/status             "running" | "complete" | "interrupted" | "failed"
+    /tumbler/error              why a "failed" run stopped (only then)
     /tumbler/xdmf               per-frame views for the XDMF sidecar (see tumbler.io.xdmf)
 
 The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
@@ -39,6 +40,9 @@ from __future__ import annotations
 import datetime
 import json
 import math
+import numbers
+import os
+import shutil
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -115,13 +119,48 @@ def _append_row(group: h5py.Group, value: Any, step: int, time: float) -> None:
     ds = group["value"]
     n = ds.shape[0]
     ds.resize(n + 1, axis=0)
-    ds[n] = value
+    _write(ds, n, value)
     h5md.extend_step_time(group, step, time)  # step, time: unless hard links already extended
+
+
+def _write(ds: h5py.Dataset, index: Any, value: Any) -> None:
+    """``ds[index] = value``, then flush the dataset, so that a failed write (a full disk)
+    raises here. Without the flush, chunked data waits in the dataset's cache and a failure
+    surfaces only when the Dataset object is freed, where h5py can only print it."""
+    ds[index] = value
+    ds.flush()
+
+
+#: Bytes kept for the error text of a failed run (``tumbler/error``; longer texts are cut).
+ERROR_BYTES = 2048
+
+
+def _set_error(tb: h5py.Group, text: str) -> None:
+    """Record ``text`` in ``tumbler/error`` (in place; files from before it get one)."""
+    data = np.bytes_(text.encode("utf-8", errors="replace")[:ERROR_BYTES])
+    if "error" not in tb:
+        tb.create_dataset("error", data=data, dtype=f"S{ERROR_BYTES}")
+        return
+    _write(tb["error"], (), data)
 
 
 def _truncate(group: h5py.Group, n: int) -> None:
     for name in ("value", "step", "time"):
         group[name].resize(n, axis=0)
+
+
+class OutputWriteError(OSError):
+    """A write to the trajectory file failed (e.g. a full disk): the run stops."""
+
+
+def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observers: int) -> float:
+    """Bytes a run's file will take, roughly: frames (positions, velocities: float64; images:
+    int32), scalar observables with their step and time, the two checkpoint slots, headers."""
+    frames = math.ceil(n_samples / frame_every)
+    per_frame = n_particles * 3 * (8 + 8 + 4) + 3 * 16
+    per_sample = (n_observers + 1) * (8 + 8 + 8)
+    checkpoints = 2 * n_particles * (8 * 3 * 8 + 16)
+    return float(frames) * per_frame + float(n_samples) * per_sample + checkpoints + 2e5
 
 
 class TrajectoryWriter:
@@ -132,6 +171,7 @@ class TrajectoryWriter:
         self.file = handle
         self.observers = observers
         self._frames_since_xdmf = 0
+        self.write_failed = False
 
     # ----------------------------------------------------------------- creation
     @classmethod
@@ -140,10 +180,37 @@ class TrajectoryWriter:
                author: str | None = None) -> TrajectoryWriter:  # fmt: skip
         """Create (replace) ``path`` for a run of ``sim`` recording ``observers``. ``author``:
         the H5MD author, "Name" or "Name <email>" (default ``$TUMBLER_AUTHOR``, else the login
-        name)."""
+        name).
+
+        The observers are called once first (their values give the datasets' shapes), before
+        any file is touched. The file is then written under a temporary name in the same
+        directory (:func:`tumbler.io.locking.partial_path`) and renamed onto ``path`` only once
+        complete and flushed: an existing ``path`` is never truncated, and a kill during
+        creation leaves it as it was. The caller holds the output's lock
+        (:class:`tumbler.io.locking.OutputLock`)."""
+        from tumbler.io.locking import partial_path
+
         path = Path(path)
+        probe = {o.name: np.asarray(o(sim)) for o in observers}
         path.parent.mkdir(parents=True, exist_ok=True)
-        f = h5py.File(path, "w")
+        partial = partial_path(path)
+        f = h5py.File(partial, "w")
+        try:
+            cls._layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step, author)
+            f.flush()
+            os.replace(partial, path)
+        except BaseException:
+            f.close()
+            partial.unlink(missing_ok=True)
+            raise
+        writer = cls(path, f, observers)
+        writer.write_xdmf()
+        return writer
+
+    @staticmethod
+    def _layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step,
+                author=None) -> None:  # fmt: skip
+        """The groups, datasets and parameters of a new file (see the module docstring)."""
         n = sim.n_particles
         h5md.write_header(f, author)
 
@@ -164,7 +231,6 @@ class TrajectoryWriter:
         h5md.set_unit(beads.create_dataset("mass", data=_by_id(sim.masses, ids)), "kg")
 
         obs_group = f.create_group("observables")
-        probe = {o.name: np.asarray(o(sim)) for o in observers}
         for o in observers:
             value = probe[o.name]
             dtype = (
@@ -217,6 +283,9 @@ class TrajectoryWriter:
 
         tb = f.create_group("tumbler")
         tb.create_dataset("status", data="running", dtype=h5py.string_dtype())
+        # Fixed size and written now, so that recording an error later needs no new space in
+        # the file (the disk may be full by then).
+        tb.create_dataset("error", data=np.bytes_(b""), dtype=f"S{ERROR_BYTES}")
         ck = tb.create_group("checkpoint")
         for slot in (0, 1):
             g = ck.create_group(f"slot{slot}")
@@ -229,12 +298,6 @@ class TrajectoryWriter:
             for name in ("step", "n_samples", "n_frames"):
                 g.create_dataset(name, shape=(), dtype=np.int64)
         ck.create_dataset("active", data=np.array([-1, -1, 0, 0], dtype=np.int64))
-        f.flush()
-        writer = cls(path, f, observers)
-        from tumbler.io.xdmf import write_xdmf
-
-        write_xdmf(path, handle=f)
-        return writer
 
     @classmethod
     def reopen(cls, path, observers) -> TrajectoryWriter:
@@ -254,7 +317,8 @@ class TrajectoryWriter:
             for name in ("position", "velocity", "image", "box/edges"):
                 if isinstance(f[f"particles/{GROUP}"].get(name), h5py.Group):  # not a fixed box
                     _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
-            f["tumbler/status"][()] = "running"
+            _set_error(f["tumbler"], "")  # of an earlier, failed attempt
+            _write(f["tumbler/status"], (), "running")
             f.flush()
         except BaseException:
             f.close()
@@ -273,9 +337,56 @@ class TrajectoryWriter:
     def n_frames(self) -> int:
         return self.file[f"particles/{GROUP}/position/step"].shape[0]
 
+    def _failed(self, err: Exception, sim) -> OutputWriteError:
+        """The error a failed write stops the run with. The samples after the last checkpoint
+        are not to be trusted any more: :meth:`close` drops them."""
+        self.write_failed = True
+        ck = self.file["tumbler/checkpoint/active"]
+        try:
+            slot, step = (int(v) for v in ck[:2])
+            last = f"step {step}" if slot >= 0 else "none yet"
+        except Exception:  # the file may not even be readable any more
+            last = "unknown"
+        full = " (the disk is full)" if "No space left" in str(err) else ""
+        return OutputWriteError(
+            f"writing {self.path} failed{full} at step {sim.step_count} (t = {sim.time:.6g} s): "
+            f"{err}. The run stops; the file keeps every sample up to its last good checkpoint "
+            f"({last}), and a resume continues from there once the cause (e.g. a full disk) is "
+            "fixed"
+        )
+
     def append(self, sim, row: dict[str, Any], frame: bool = True, checkpoint: bool = True) -> None:
         """Write one sample (and a frame, in id order), flush, then (with ``checkpoint``) write
-        the checkpoint and flush again."""
+        the checkpoint and flush again. A failed write raises :class:`OutputWriteError`.
+
+        First the free space is checked: if the disk cannot take this sample and its checkpoint
+        with room to spare (twice that), the run stops with :class:`OutputWriteError` before
+        writing anything, so that the file stays consistent and can still record why it
+        stopped. (HDF5 cannot be trusted after a write that failed half-way.)"""
+        self._check_space(sim, frame, checkpoint)
+        try:
+            self._append(sim, row, frame, checkpoint)
+        except OutputWriteError:
+            raise
+        except (OSError, RuntimeError) as err:  # h5py raises both for failed writes
+            raise self._failed(err, sim) from err
+
+    def _check_space(self, sim, frame: bool, checkpoint: bool) -> None:
+        n = sim.n_particles
+        needed = 2 * (n * 3 * (8 + 8 + 4) * frame + n * (8 * 3 * 8 + 16) * checkpoint + 4096)
+        try:
+            free = shutil.disk_usage(self.path.parent).free
+        except OSError:
+            return
+        if free < needed:
+            raise OutputWriteError(
+                f"writing {self.path} stopped (the disk is full) at step {sim.step_count} "
+                f"(t = {sim.time:.6g} s): {free} bytes free, the next sample needs about "
+                f"{needed // 2} with room to spare. The file keeps every sample written so far; "
+                "a resume continues from its last checkpoint once there is space"
+            )
+
+    def _append(self, sim, row: dict[str, Any], frame: bool, checkpoint: bool) -> None:
         f = self.file
         step, time = sim.step_count, sim.time
         for name, value in row.items():
@@ -293,7 +404,7 @@ class TrajectoryWriter:
                 _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
         f.flush()
         if checkpoint:
-            self.write_checkpoint(sim, state)
+            self._write_checkpoint(sim, state)
         if frame:
             self._frames_since_xdmf += 1
             if self._frames_since_xdmf >= 50:
@@ -302,7 +413,18 @@ class TrajectoryWriter:
     def write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
         """Write the state of ``sim`` (``state``: its :func:`_state`, if already taken) into the
         inactive slot, flush, then make that slot the active one and flush again. The
-        checkpoint records how many samples and frames the file holds at this moment."""
+        checkpoint records how many samples and frames the file holds at this moment. A failed
+        write raises :class:`OutputWriteError` (the previous checkpoint stays active), and so
+        does too little free space, before anything is written (see :meth:`append`)."""
+        self._check_space(sim, False, True)
+        try:
+            self._write_checkpoint(sim, state)
+        except OutputWriteError:
+            raise
+        except (OSError, RuntimeError) as err:  # h5py raises both for failed writes
+            raise self._failed(err, sim) from err
+
+    def _write_checkpoint(self, sim, state: dict[str, np.ndarray] | None = None) -> None:
         f = self.file
         state = _state(sim) if state is None else state
         ck = f["tumbler/checkpoint"]
@@ -311,17 +433,35 @@ class TrajectoryWriter:
         if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
             g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
         for name, value in state.items():
-            g[name][...] = value
+            _write(g[name], ..., value)
         step = sim.step_count
         n_samples, n_frames = self.n_samples, self.n_frames
-        g["time"][()] = sim.time
-        g["dt"][()] = sim.dt
-        g["step"][()] = step
-        g["n_samples"][()] = n_samples
-        g["n_frames"][()] = n_frames
+        for name, value in (("time", sim.time), ("dt", sim.dt), ("step", step),
+                            ("n_samples", n_samples), ("n_frames", n_frames)):  # fmt: skip
+            _write(g[name], (), value)
         f.flush()
-        ck["active"][...] = np.array([slot, step, n_samples, n_frames], dtype=np.int64)
+        # Only once the slot is on disk: a failed write above leaves the other slot active.
+        _write(ck["active"], ..., np.array([slot, step, n_samples, n_frames], dtype=np.int64))
         f.flush()
+
+    def _drop_after_checkpoint(self) -> None:
+        """Cut every time series back to the counts of the active checkpoint, as far as the
+        file allows: a dataset whose last write failed may refuse to shrink, but its ``step``
+        and ``time`` (which give the counts readers use) are cut first."""
+        f = self.file
+        slot, _, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
+        groups = [(f"observables/{name}", n_samples)
+                  for name in json.loads(f["parameters/run"].attrs["observers"])]  # fmt: skip
+        beads = f[f"particles/{GROUP}"]
+        groups += [(f"particles/{GROUP}/{name}", n_frames)
+                   for name in ("position", "velocity", "image", "box/edges")
+                   if isinstance(beads.get(name), h5py.Group)]  # fmt: skip
+        for group, n in groups:
+            for name in ("step", "time", "value"):
+                try:
+                    f[group][name].resize(n, axis=0)
+                except (OSError, RuntimeError, ValueError):
+                    pass
 
     def write_xdmf(self) -> None:
         from tumbler.io.xdmf import write_xdmf
@@ -329,13 +469,27 @@ class TrajectoryWriter:
         write_xdmf(self.path, handle=self.file)
         self._frames_since_xdmf = 0
 
-    def close(self, status: str = "complete") -> None:
+    def close(self, status: str = "complete", error: str | None = None) -> None:
+        """Record ``status`` ("complete", "interrupted", "failed"; with ``error``, the reason,
+        in ``tumbler/error``), flush and close. The file is closed even if these writes fail
+        (a full disk); their error is raised after."""
         if not self.file.id.valid:
             return
-        self.file["tumbler/status"][()] = status
-        self.file.flush()
-        self.write_xdmf()
-        self.file.close()
+        try:
+            tb = self.file["tumbler"]
+            if self.write_failed:  # what came after the last checkpoint may not be on disk
+                self._drop_after_checkpoint()
+            if error is not None:
+                _set_error(tb, error)
+            _write(tb["status"], (), status)
+            self.file.flush()
+            try:
+                self.write_xdmf()
+            except OSError:
+                if status == "complete":
+                    raise
+        finally:
+            self.file.close()
 
 
 # --------------------------------------------------------------------------- reading
@@ -407,6 +561,13 @@ class Trajectory:
         return s.decode() if isinstance(s, bytes) else str(s)
 
     @property
+    def error(self) -> str:
+        """Why a run with status "failed" stopped ("" otherwise)."""
+        if "error" not in self.file["tumbler"]:
+            return ""
+        return self.file["tumbler/error"][()].decode("utf-8", errors="replace")
+
+    @property
     def config_toml(self) -> str:
         return str(self.file["parameters"].attrs["config_toml"])
 
@@ -452,6 +613,7 @@ class Trajectory:
         out: dict[str, Any] = {
             "file": str(self.path),
             "status": self.status,
+            "error": self.error,
             "tumbler_version": str(par.attrs["tumbler_version"]),
             "git_commit": str(par.attrs["git_commit"]),
             "n_particles": self.n_particles,
@@ -580,6 +742,7 @@ def resume(
     until: float | None = None,
     observers=None,
     progress: bool = True,
+    _lock=None,
 ):
     """Continue the run stored in ``path`` from its last checkpoint, appending to the file.
 
@@ -588,15 +751,51 @@ def resume(
         threads: engine threads (use the original count for a bitwise continuation; with
             several threads and ``sort_every = 0`` it agrees to round-off only, see
             docs/experiments.md).
-        until: end time [s]; default the run's planned end.
+        until: end time [s]; default the run's planned end. An end before the last recorded
+            sample is refused (a resume never shortens a file); a complete file that already
+            reaches ``until`` is left untouched (0 steps).
         observers: as in the original run (default observers by default).
         progress: show the progress bar.
+
+    The file is locked for the resume (:class:`tumbler.io.locking.OutputLock`): a resume of a
+    file that another run is writing is refused. Samples and frames after the checkpoint are
+    dropped and computed again (they may be incomplete, e.g. after a failed write). The file
+    is closed with status "complete", "interrupted" or "failed" (with the error), as by
+    :func:`tumbler.runner.run`.
 
     Returns:
         the :class:`tumbler.runner.RunResult` of the continuation.
     """
-    from tumbler.runner import as_observers, run
+    from tumbler.io.locking import OutputLock
 
+    path = Path(path)
+    lock = _lock if _lock is not None else OutputLock(path)
+    try:
+        return _resume(path, threads, until, observers, progress)
+    finally:
+        if _lock is None:
+            lock.release()
+
+
+def _recorded_end(path: Path) -> tuple[int, float, str]:
+    """(step, time) of the last sample in the file, and its status."""
+    with h5py.File(path, "r") as f:
+        names = json.loads(f["parameters/run"].attrs["observers"])
+        g = f[f"observables/{names[0]}"] if names else f[f"particles/{GROUP}/position"]
+        steps, times = g["step"], g["time"]
+        n = steps.shape[0]
+        status = f["tumbler/status"][()]
+        status = status.decode() if isinstance(status, bytes) else str(status)
+        if n == 0:
+            return -1, math.nan, status
+        return int(steps[n - 1]), float(times[n - 1]), status
+
+
+def _resume(path: Path, threads, until, observers, progress):
+    from tumbler.runner import RunResult, as_observers, close_writer, failure_text, run
+
+    if not path.exists():
+        raise FileNotFoundError(f"{path} does not exist: nothing to resume")
     sim = load_checkpoint(path, threads=threads)
     with h5py.File(path, "r") as f:
         run_attrs = dict(f["parameters/run"].attrs)
@@ -604,29 +803,51 @@ def resume(
     frame_every = int(run_attrs["frame_every"])
     end_step = int(run_attrs["end_step"])
     if until is not None:
-        end_step = int(round(until / sim.dt))
+        if not (isinstance(until, numbers.Real) and math.isfinite(until) and until >= 0):
+            raise ValueError(f"until must be a finite time >= 0 [s], got {until!r}")
+        end_step = int(round(float(until) / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
     # Samples lie on the grid start_step + k steps_per_sample. The checkpoint is at a sample,
     # or (sort_every > 0) at the last sort step before one: the first interval may be shorter.
     start_step = int(run_attrs["start_step"])
+    target = round((end_step - start_step) / steps_per_sample)  # intervals at the end
+    last_step, last_time, status = _recorded_end(path)
+    recorded = (last_step - start_step) // steps_per_sample if last_step >= 0 else 0
+    if target < recorded:
+        asked = f"{until!r} s" if until is not None else f"t = {end_step * sim.dt:.6g} s"
+        raise ValueError(
+            f"{path} records the run up to t = {last_time:.6g} s; resuming to {asked} would "
+            f"end before that: a resume never shortens a file (give a duration >= "
+            f"{last_time:.6g} s)"
+        )
+    if target == recorded and status == "complete":  # nothing to add: leave the file as it is
+        result = RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
+                           output=path, steps=0)  # fmt: skip
+        result.simulation = sim
+        return result
     done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
     first = start_step + (done + 1) * steps_per_sample - sim.step_count
-    remaining = max(0, round((end_step - start_step) / steps_per_sample) - done)
+    remaining = max(0, target - done)
     obs = as_observers(observers, sim)
     writer = TrajectoryWriter.reopen(path, obs)
-    if until is not None:
-        writer.file["parameters/run"].attrs["end_step"] = end_step
-    status = "interrupted"
+    status, error = "interrupted", None
     try:
+        if until is not None:
+            writer.file["parameters/run"].attrs["end_step"] = end_step
         result = run(
             sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
             observers=obs, frame_every=frame_every, progress=progress, record_initial=False,
             _writer=writer, _first_interval=first,
         )  # fmt: skip
         status = "complete"
+    except KeyboardInterrupt:
+        raise
+    except BaseException as err:
+        status, error = "failed", failure_text(err, sim)
+        raise
     finally:
-        writer.close(status=status)
+        close_writer(writer, status, error)
     result.output = Path(path)
     result.simulation = sim
     return result
