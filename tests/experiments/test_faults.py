@@ -224,7 +224,12 @@ def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path):
                          stderr=subprocess.PIPE, text=True)  # fmt: skip
     watchdog = _watchdog(p)
     try:
-        assert "beads" in p.stdout.readline()  # printed just before settling starts
+        # the resolved config comes first; "... beads, dt = ..." just before settling starts
+        for line in p.stdout:
+            if "beads" in line:
+                break
+        else:
+            pytest.fail("the run ended before it printed its bead count")
         p.send_signal(signal.SIGINT)
         _, stderr = p.communicate(timeout=TIMEOUT)
     finally:
