@@ -58,8 +58,10 @@ check() {
     local name=$1 preload=$2
     shift 2
     local start=$SECONDS
+    # The interpreter itself, not a launcher: `python` may be a shell script (a pyenv shim),
+    # and bash under a preloaded TSan runtime crashes before Python starts.
     "${PREFIX[@]}" env LD_PRELOAD="$preload" PYTHONPATH="$BUILD/$name/pkg" \
-        "$PY" -m pytest -q -p no:cacheprovider -o addopts="--import-mode=importlib" \
+        "$PY_EXE" -m pytest -q -p no:cacheprovider -o addopts="--import-mode=importlib" \
         --capture=sys -m "not slow" "$@"
     echo "sanitizers: $name tests passed in $((SECONDS - start)) s"
 }
