@@ -54,15 +54,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
 import pandas as pd
 
 from tumbler import presets
 from tumbler.presets import Config, ConfigError
+from tumbler.presets.config import read_toml
 from tumbler.run_summary import RunSummary, summarize
 
 __all__ = [
@@ -269,12 +265,9 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file (TOML)."""
     path = Path(path)
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise SweepError(f"sweep file {str(path)!r} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise SweepError(f"{path}: not a valid TOML sweep file: {err}") from None
+        data = read_toml(path, kind="sweep")
+    except ConfigError as err:
+        raise SweepError(str(err)) from None
     return parse_sweep(data, root=path.parent)
 
 
@@ -333,15 +326,12 @@ def config_mismatch(old: Config, new: Config) -> str | None:
 def _covers(h5: Path, duration: float) -> bool:
     """True when the file's samples reach ``duration`` [s]: its last sample lies within half a
     sample interval of it (samples fall on whole steps, so rarely on the duration itself)."""
-    import h5py
-
     from tumbler.io import Trajectory
 
     with Trajectory(h5) as tr:
         t, _ = tr.observable(tr.observable_names[0])
-        dt = float(tr.summary()["dt"])
-    with h5py.File(h5, "r", locking=False) as f:
-        interval = int(f["parameters/run"].attrs["steps_per_sample"]) * dt
+        par = tr.file["parameters"]
+        interval = int(par["run"].attrs["steps_per_sample"]) * float(par["simulation"].attrs["dt"])
     return len(t) > 0 and float(t[-1]) >= duration - 0.5 * interval
 
 

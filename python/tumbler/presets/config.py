@@ -62,6 +62,24 @@ def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
     return value
 
 
+def read_toml(path: str | Path, kind: str = "config") -> dict[str, Any]:
+    """The tables of a TOML file; a missing, unreadable or malformed file raises
+    :class:`ConfigError` naming it (``kind``: what the file is, for the messages)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{kind} file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a TOML text file (not UTF-8: {err.reason} at byte "
+                          f"{err.start})") from None  # fmt: skip
+    except OSError as err:
+        raise ConfigError(f"{kind} file {str(path)!r} cannot be read: {err.strerror}") from None
+
+
 @dataclass
 class DrumConfig:
     """diameter D [m], length L [m], rotation [rpm] (> 0 counter-clockwise seen from +z),
@@ -298,19 +316,7 @@ class Config:
     @classmethod
     def from_toml(cls, path: str | Path) -> Config:
         """Read a TOML file (see ``examples/*.toml``)."""
-        path = Path(path)
-        try:
-            with path.open("rb") as fh:
-                data = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ConfigError(f"config file {str(path)!r} does not exist") from None
-        except tomllib.TOMLDecodeError as err:
-            raise ConfigError(f"{path}: not valid TOML: {err}") from None
-        except UnicodeDecodeError as err:
-            raise ConfigError(f"{path}: not a TOML text file (not UTF-8: {err.reason} at byte "
-                              f"{err.start})") from None  # fmt: skip
-        except OSError as err:
-            raise ConfigError(f"config file {str(path)!r} cannot be read: {err.strerror}") from None
+        data = read_toml(path)
         try:
             return cls.from_dict(data)
         except ConfigError as err:
