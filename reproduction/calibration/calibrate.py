@@ -93,7 +93,8 @@ class Case:
 def cases() -> list[Case]:
     """All cases, in the order they run: one seed of every stiffness first (soft, then 10x and
     100x stiffer, each ~3x dearer), friction and rolling choices in order of interest, the
-    drum-length check once the soft matrix is known, then the second seed of everything."""
+    best choice's seeds and the drum-length check once the two softer matrices are known, then the
+    second seed of everything else."""
     friction = [(1.0, 2.5e-5), (1e4, 2.5e-5), (1.0, 0.0), (1e4, 0.0), (10.0, 2.5e-5), (10.0, 0.0)]
     soft = [(1e4, 0.0), (1e4, 2.5e-5), (10.0, 0.0), (10.0, 2.5e-5)]  # after the two run first
     out: list[Case] = [Case(600.0, 1.0, 0.0, 0), Case(600.0, 1.0, 2.5e-5, 0)]
@@ -105,11 +106,17 @@ def cases() -> list[Case]:
     out += repose[:18]  # the soft and the 10x stiffer springs
     out += [Case(600.0, g, r0, 0) for g, r0 in soft[2:]]
     out += [Case(6000.0, g, r0, 0) for g, r0 in friction]
-    out += [Case(600.0, 1.0, 2.5e-5, seed, length=0.025) for seed in (0, 1)]
+    # The best choice of the matrix so far (pure Coulomb friction, r0 = 0.025 mm): seeds 1 and 2
+    # for the seed-to-seed spread at both stiffnesses (is the stiffness's effect larger than
+    # it?), the paper's stiffness once, and the drum-length check (25 mm against 8 mm).
+    best = (1e4, 2.5e-5)
+    out += [Case(k_n, *best, seed) for k_n in (600.0, 6000.0) for seed in (1, 2)]
+    out += [Case(60000.0, *best, 0), Case(600.0, *best, 0, length=0.025)]
     out += repose[18:]
-    out += [Case(60000.0, g, r0, 0) for g, r0 in friction]
+    out += [Case(60000.0, g, r0, 0) for g, r0 in friction if (g, r0) != best]
+    out += [Case(600.0, *best, 1, length=0.025)]
     for k_n in (600.0, 6000.0, 60000.0):
-        out += [Case(k_n, g, r0, 1) for g, r0 in friction]
+        out += [Case(k_n, g, r0, 1) for g, r0 in friction if (g, r0) != best]
     return out
 
 
