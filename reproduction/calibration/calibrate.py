@@ -112,6 +112,7 @@ def cases() -> list[Case]:
     best = (1e4, 2.5e-5)
     out += [Case(k_n, *best, seed) for k_n in (600.0, 6000.0) for seed in (1, 2)]
     out += [Case(60000.0, *best, 0), Case(600.0, *best, 0, length=0.025)]
+    out += [Case(60000.0, *best, seed) for seed in (1, 2)]
     out += repose[18:]
     out += [Case(60000.0, g, r0, 0) for g, r0 in friction if (g, r0) != best]
     out += [Case(600.0, *best, 1, length=0.025)]
