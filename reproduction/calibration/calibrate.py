@@ -55,6 +55,8 @@ class Case:
     #: None: the headline mixture; a radius [m]: a monodisperse bed of those beads with
     #: mu = REPOSE_MU, run REPOSE_DURATION s for its angle of repose (the appendix figure).
     repose_radius: float | None = None
+    #: the wall's static-friction spring k_s / k_n (None: the model's default, 2/7)
+    k_s_ratio: float | None = None
 
     @property
     def name(self) -> str:
@@ -62,6 +64,8 @@ class Case:
             f"kn{self.k_n:g}_gs{self.gamma_s_ratio:g}_r0{self.rolling_r0 * 1e6:g}um"
             f"_L{self.length * 1e3:g}mm_s{self.seed}"
         )
+        if self.k_s_ratio is not None:
+            name += f"_ks{self.k_s_ratio:g}"
         if self.repose_radius is not None:
             name = f"repose_R{self.repose_radius * 1e3:g}mm_mu{REPOSE_MU:g}_" + name
         return name
@@ -78,6 +82,8 @@ class Case:
         cfg.contact.gamma_s = None
         cfg.contact.gamma_s_ratio = self.gamma_s_ratio
         cfg.contact.rolling_r0 = self.rolling_r0
+        if self.k_s_ratio is not None:
+            cfg.contact.k_s = self.k_s_ratio * self.k_n
         cfg.run.duration = DURATION
         cfg.run.sample_interval = 0.1
         # Soft springs compress the settled bed more (presets.QUICK_PACKING for 200 N/m).
@@ -112,6 +118,8 @@ def cases() -> list[Case]:
     best = (1e4, 2.5e-5)
     out += [Case(k_n, *best, seed) for k_n in (600.0, 6000.0) for seed in (1, 2)]
     out += [Case(60000.0, *best, 0), Case(600.0, *best, 0, length=0.025)]
+    # The wall spring, the third open choice: k_s = k_n instead of 2/7 k_n, once.
+    out += [Case(600.0, *best, 0, k_s_ratio=1.0)]
     out += [Case(60000.0, *best, seed) for seed in (1, 2)]
     out += repose[18:]
     out += [Case(60000.0, g, r0, 0) for g, r0 in friction if (g, r0) != best]
@@ -196,7 +204,7 @@ def write_tables(case: Case, h5: Path) -> list[Path]:
             w.writerow([f"{row[0]:.6g}", f"{row[1]:.6g}", f"{row[2]:.6g}"])
     row = {"case": case.name, "k_n": case.k_n, "gamma_s_ratio": case.gamma_s_ratio,
            "rolling_r0": case.rolling_r0, "seed": case.seed, "length": case.length,
-           "repose_radius": case.repose_radius,
+           "repose_radius": case.repose_radius, "k_s_ratio": case.k_s_ratio,
            **summarize(h5).as_row()}  # fmt: skip
     log = h5.with_suffix(".log")
     if log.exists():
