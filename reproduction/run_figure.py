@@ -2,17 +2,26 @@
 
     python reproduction/run_figure.py --list
     python reproduction/run_figure.py FIGURE [--workdir DIR] [--workers N] [--commit] [--plan]
+    python reproduction/run_figure.py FIGURE|all --export-only [--workdir DIR] [--commit]
 
 FIGURE is the name of a sweep file in ``reproduction/figures/`` (``filling``, ``time_series``,
 ...). The sweep runs with ``tumbler.sweep`` into ``DIR/FIGURE`` (trajectories, default
 ``/work/runs/reproduction``, never committed); after each case its small tables are written to
 ``reproduction/results/FIGURE/``:
 
-- ``<case>.series.csv``: t [s], q, angle of repose [deg] at every sample (mixtures), and for
-  split starts xi_c and the centroid distance d [m] at every frame;
+- ``<case>.series.csv``: t [s], q, angle of repose [deg] at every sample;
 - ``<case>.shells.csv``: shell profiles (mid-radius [m], small / large / total volume fraction)
   averaged over the frames of the last quarter of the run;
+- ``<case>.centroids.csv`` (split starts): t [s], xi_c and the centroid distance [m] per frame;
+- ``<case>.snapshots.csv`` (split starts): every bead (t [s], id, x, y, z [m], radius [m],
+  species) in the frames nearest to the snapshot times of the paper's split-drum figure, the
+  times its captions print (``PAPER_SNAPSHOT_TIMES``: 0, 1.6, 2.8, 5.3, 7.8 and 56.2 s; the
+  EPS file names cent_0.25 ... of its end matter are not times);
 - ``results.csv``: the sweep's table (one row per case, ``tumbler.sweeps.collect``).
+
+``--export-only`` runs nothing: it rewrites those tables for every finished case it finds in
+``DIR/FIGURE`` and rebuilds ``results.csv`` (``all``: every figure that has a work directory),
+e.g. after the export itself changed.
 
 ``--commit`` commits them as each case finishes, so an interrupted session loses only the cases
 still running; rerunning the same command skips finished cases and resumes unfinished ones.
@@ -41,7 +50,44 @@ RESULTS = HERE / "results"
 REPO = HERE.parent
 
 
-def export_case(h5: Path, out_dir: Path, case: str) -> list[Path]:
+#: Times [s] of the snapshots of the paper's split-drum figure (its captions; the text says the
+#: same: 1.6 s, 2.8 s, 5.3 s = two particle revolutions, 7.8 s, and 28 revolutions at the end).
+PAPER_SNAPSHOT_TIMES = (0.0, 1.6, 2.8, 5.3, 7.8, 56.2)
+
+
+def snapshot_frames(frame_times: np.ndarray, times=PAPER_SNAPSHOT_TIMES) -> list[int]:
+    """Indices of the frames nearest to ``times`` [s], in increasing order without repeats; a
+    time past the last frame by more than half a frame spacing has no frame (a shorter run
+    shows the snapshots it reached, not its last frame in place of a later one)."""
+    t = np.asarray(frame_times, dtype=float)
+    if t.size == 0:
+        return []
+    half = 0.5 * float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    picked = {int(np.argmin(np.abs(t - when))) for when in times if when <= t[-1] + half}
+    return sorted(picked)
+
+
+def export_snapshots(tr: Trajectory, path: Path, times=PAPER_SNAPSHOT_TIMES) -> Path | None:
+    """Every bead of the frames nearest to ``times`` as one long table (see the module
+    docstring); None when the file has no frame."""
+    frames = snapshot_frames(tr.frame_times, times)
+    if not frames:
+        return None
+    n = tr.n_particles
+    t_frames = tr.frame_times
+    positions = np.concatenate([tr.position(k) for k in frames])
+    pd.DataFrame({
+        "t_s": np.repeat(t_frames[frames], n),
+        "id": np.tile(np.arange(n), len(frames)),
+        "x_m": positions[:, 0], "y_m": positions[:, 1], "z_m": positions[:, 2],
+        "radius_m": np.tile(tr.radii, len(frames)),
+        "species": np.tile(tr.species, len(frames)),
+    }).to_csv(path, index=False, float_format="%.6g")  # fmt: skip
+    return path
+
+
+def export_case(h5: Path, out_dir: Path, case: str,
+                snapshot_times=PAPER_SNAPSHOT_TIMES) -> list[Path]:  # fmt: skip
     """The small tables of one finished case (see the module docstring)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -70,6 +116,8 @@ def export_case(h5: Path, out_dir: Path, case: str) -> list[Path]:
                               "distance_m": centroid_distance(frames, small)}
                              ).to_csv(path, index=False, float_format="%.6g")  # fmt: skip
                 written.append(path)
+                path = export_snapshots(tr, out_dir / f"{case}.snapshots.csv", snapshot_times)
+                written += [path] if path is not None else []
             last = np.nonzero(t_frames >= 0.75 * t_frames[-1])[0]
             profiles = [shell_profiles(tr.position(k), tr.radii, tr.drum_radius,
                                        config.drum.length, config.run.n_shells, small)
@@ -83,6 +131,27 @@ def export_case(h5: Path, out_dir: Path, case: str) -> list[Path]:
             }).to_csv(path, index=False, float_format="%.6g")  # fmt: skip
             written.append(path)
     return written
+
+
+def write_table(table: pd.DataFrame, out: Path) -> Path:
+    """results.csv of a figure: ``table`` is ``sweeps.collect``'s (its error text is dropped:
+    the case's JSON record in the work directory keeps it)."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.csv"
+    table.drop(columns=["error"]).to_csv(path, index=False, float_format="%.6g")
+    return path
+
+
+def export_figure(spec: sweeps.Sweep, work: Path, out: Path,
+                  snapshot_times=PAPER_SNAPSHOT_TIMES) -> list[Path]:  # fmt: skip
+    """The tables of every finished case of ``spec`` in ``work`` (running, failed and missing
+    cases are left out) and results.csv rebuilt from the case files, written to ``out``;
+    returns the paths written."""
+    table = sweeps.collect(spec, work, write=False)
+    paths = []
+    for case in table.loc[table["status"] == "complete", "case"]:
+        paths += export_case(work / f"{case}.h5", out, case, snapshot_times)
+    return [*paths, write_table(table, out)]
 
 
 def _commit(paths: list[Path], message: str) -> None:
@@ -105,10 +174,34 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads-per-run", type=int, default=1)
     p.add_argument("--plan", action="store_true", help="print the cost; run nothing")
     p.add_argument("--commit", action="store_true", help="git-commit each case's tables")
+    p.add_argument(
+        "--export-only",
+        action="store_true",
+        help="run nothing: rewrite the tables of every finished case in the work "
+        "directory and results.csv (FIGURE 'all': every figure with a work directory)",
+    )
     args = p.parse_args(argv)
     if args.list or not args.figure:
         for f in sorted(FIGURES.glob("*.toml")):
             print(f"{f.stem:20s} {len(sweeps.load_sweep(f)):3d} cases")
+        return 0
+    if args.export_only:
+        names = (
+            [args.figure]
+            if args.figure != "all"
+            else [
+                f.stem for f in sorted(FIGURES.glob("*.toml")) if (args.workdir / f.stem).is_dir()
+            ]
+        )
+        for name in names:
+            spec = sweeps.load_sweep(FIGURES / f"{name}.toml")
+            if not (args.workdir / name).is_dir():
+                print(f"{name}: no work directory {args.workdir / name}", file=sys.stderr)
+                return 1
+            paths = export_figure(spec, args.workdir / name, RESULTS / name)
+            print(f"{name}: {len(paths) - 1} tables of finished cases and results.csv")
+            if args.commit:
+                _commit(paths, f"reproduction {name}: tables re-exported")
         return 0
     spec_path = FIGURES / f"{args.figure}.toml"
     spec = sweeps.load_sweep(spec_path)
@@ -125,13 +218,9 @@ def main(argv: list[str] | None = None) -> int:
         paths = []
         if record.get("status") == "complete":
             paths = export_case(work / f"{case.name}.h5", out, case.name)
-        table = sweeps.collect(spec, work)
-        out.mkdir(parents=True, exist_ok=True)
-        table.drop(columns=["error"]).to_csv(out / "results.csv", index=False,
-                                             float_format="%.6g")  # fmt: skip
+        paths.append(write_table(sweeps.collect(spec, work), out))
         if args.commit:
-            _commit([*paths, out / "results.csv"], f"reproduction {args.figure}: {case.name} "
-                    f"{record.get('status')}")  # fmt: skip
+            _commit(paths, f"reproduction {args.figure}: {case.name} {record.get('status')}")
 
     table = tumbler.sweep(spec, work, workers=args.workers,
                           threads_per_run=args.threads_per_run, on_case_done=done)  # fmt: skip

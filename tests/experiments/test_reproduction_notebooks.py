@@ -1,19 +1,75 @@
 """The reproduction's notebooks (every notebook in notebooks/ but the quickstart): each runs
 against the committed tables of reproduction/ and every cell that draws a figure shows it as an
-image. They are stored without outputs."""
+image; they are stored without outputs. One of them also runs against the tables of a tiny fresh
+sweep (exported by reproduction/run_figure.py), which it must draw. And the exports themselves:
+the tables of finished cases, ``--export-only``, and the snapshots of split starts."""
 
 from __future__ import annotations
 
+import importlib.util
+import re
+import sys
 from pathlib import Path
 
 import nbformat
+import numpy as np
+import pandas as pd
 import pytest
 from nbclient import NotebookClient
 
+import tumbler
 from subprocess_env import python_path
+from tumbler import sweeps
+from tumbler.io import Trajectory
+
+from .conftest import small_config
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.stem != "quickstart")
+
+
+def _run_figure():
+    """reproduction/run_figure.py as a module (it is a script, not part of the package)."""
+    spec = importlib.util.spec_from_file_location("run_figure", ROOT / "reproduction" /
+                                                  "run_figure.py")  # fmt: skip
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("run_figure", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+run_figure = _run_figure()
+
+
+def execute(path: Path, tmp_path: Path, monkeypatch, results: Path | None = None):
+    """The executed notebook (run in tmp_path, headless, against ROOT's tables or ``results``)."""
+    monkeypatch.setenv("TUMBLER_REPO", str(ROOT))
+    if results is None:
+        monkeypatch.delenv("TUMBLER_RESULTS", raising=False)
+    else:
+        monkeypatch.setenv("TUMBLER_RESULTS", str(results))
+    monkeypatch.setenv("PYTHONPATH", python_path())
+    monkeypatch.setenv("MPLBACKEND", "Agg")  # what a headless run has; the notebook must cope
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(tmp_path)}}).execute()  # fmt: skip
+    return nb
+
+
+def check_figures(nb, name: str) -> None:
+    figure_cells = [c for c in nb.cells if c.cell_type == "code" and "plt.show()" in c.source]
+    assert figure_cells, f"{name} draws no figure"
+    for cell in figure_cells:
+        images = [o for o in cell.outputs if "image/png" in o.get("data", {})]
+        assert images, f"{name}: a figure cell shows no image:\n{cell.source[:200]}"
+    for cell in nb.cells:
+        for o in cell.get("outputs", []):
+            assert o.get("output_type") != "error", o
+
+
+def printed(nb) -> str:
+    return "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                   for o in c.outputs if o.get("output_type") == "stream")  # fmt: skip
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
@@ -25,16 +81,120 @@ def test_notebook_is_stored_without_outputs(path):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_every_figure_cell_shows_an_image(path, tmp_path, monkeypatch):
-    monkeypatch.setenv("TUMBLER_REPO", str(ROOT))
-    monkeypatch.setenv("PYTHONPATH", python_path())
-    monkeypatch.setenv("MPLBACKEND", "Agg")  # what a headless run has; the notebook must cope
-    nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()  # fmt: skip
-    figure_cells = [c for c in nb.cells if c.cell_type == "code" and "plt.show()" in c.source]
-    assert figure_cells, f"{path.name} draws no figure"
-    for cell in figure_cells:
-        images = [o for o in cell.outputs if "image/png" in o.get("data", {})]
-        assert images, f"{path.name}: a figure cell shows no image:\n{cell.source[:200]}"
-        for o in cell.outputs:
-            assert o.get("output_type") != "error", o
+    check_figures(execute(path, tmp_path, monkeypatch), path.name)
+
+
+# --------------------------------------------------------------------------- a tiny fresh sweep
+#: Two cases of the time_series figure (the same case names: 50 % fill, seeds 0 and 1) in a
+#: tiny soft drum: D = 3 cm, L = 8 mm, k_n = 200 N/m, ~280 beads, 0.4 s of rotation.
+TINY_TIME_SERIES = """
+name = "time_series"
+base = "quick"
+analyses = ["saturation", "spectrum", "angle_of_repose", "flowing_layer"]
+[set]
+"drum.diameter" = 0.03
+"run.duration" = 0.4
+"run.sample_interval" = 0.04
+"settle.max_time" = 0.3
+[vary]
+"fill.filling_fraction" = [0.5]
+seed = [0, 1]
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory):
+    """(sweep, work directory, results root, paths written) of the tiny time_series sweep, its
+    tables exported by run_figure.export_figure into <results root>/time_series/."""
+    pytest.importorskip("distributed")
+    base = tmp_path_factory.mktemp("tiny_sweep")
+    (base / "figures").mkdir()
+    sweep_file = base / "figures" / "time_series.toml"
+    sweep_file.write_text(TINY_TIME_SERIES)
+    spec = sweeps.load_sweep(sweep_file)
+    work = base / "work" / "time_series"
+    tumbler.sweep(spec, work, workers=1, progress=False)
+    results = base / "results"
+    written = run_figure.export_figure(spec, work, results / "time_series")
+    return spec, work, results, written
+
+
+def test_export_figure_writes_the_tables_of_the_finished_cases(tiny_sweep):
+    spec, work, results, written = tiny_sweep
+    out = results / "time_series"
+    table = pd.read_csv(out / "results.csv")
+    assert list(table["case"]) == [c.name for c in spec.cases]
+    assert (table["status"] == "complete").all()
+    assert list(table["fill.filling_fraction"]) == [0.5, 0.5] and list(table["seed"]) == [0, 1]
+    assert {"q_inf", "t_c", "residual_period", "mean_velocity", "n_particles"} <= set(table)
+    names = {p.name for p in written}
+    for case in spec.cases:
+        assert {f"{case.name}.series.csv", f"{case.name}.shells.csv"} <= names
+        assert f"{case.name}.snapshots.csv" not in names  # a mixed start has none
+        series = pd.read_csv(out / f"{case.name}.series.csv")
+        with Trajectory(work / f"{case.name}.h5") as tr:
+            t, q = tr.observable("q")
+        np.testing.assert_allclose(series["t_s"], t, rtol=1e-5, atol=1e-9)
+        np.testing.assert_allclose(series["q"], q, rtol=1e-5, atol=1e-9)
+        shells = pd.read_csv(out / f"{case.name}.shells.csv")
+        assert len(shells) == case.config.run.n_shells
+        filled = shells["total"] > 0
+        np.testing.assert_allclose(shells["small"][filled] + shells["large"][filled],
+                                   shells["total"][filled], rtol=1e-4)  # fmt: skip
+
+
+def test_export_only_rebuilds_the_same_tables(tiny_sweep, tmp_path, monkeypatch):
+    spec, work, results, written = tiny_sweep
+    monkeypatch.setattr(run_figure, "FIGURES", work.parents[1] / "figures")
+    monkeypatch.setattr(run_figure, "RESULTS", tmp_path)
+    assert run_figure.main(["time_series", "--export-only", "--workdir", str(work.parent)]) == 0
+    for path in written:
+        again = tmp_path / "time_series" / path.name
+        assert again.read_text() == path.read_text(), path.name
+    assert sorted(p.name for p in (tmp_path / "time_series").iterdir()) == \
+        sorted(p.name for p in written)  # fmt: skip
+
+
+def test_q_time_series_notebook_draws_a_fresh_sweep(tiny_sweep, tmp_path, monkeypatch):
+    _, _, results, _ = tiny_sweep
+    path = ROOT / "notebooks" / "fig_q_time_series.ipynb"
+    nb = execute(path, tmp_path, monkeypatch, results=results)
+    check_figures(nb, path.name)
+    text = printed(nb)
+    planned = len(sweeps.load_sweep(ROOT / "reproduction" / "figures" / "time_series.toml"))
+    assert f"time_series: 2 of {planned} cases finished [{results / 'time_series'}]" in text
+    assert "drew 2 of our q(t) series" in text
+    assert re.search(r"finished cases: \d+-\d+ beads", text)
+
+
+# --------------------------------------------------------------------------- split snapshots
+def test_snapshot_frames_are_the_nearest_reached_times():
+    frames = np.arange(0, 601) * 0.1  # a 60 s run with a frame every 0.1 s
+    assert run_figure.snapshot_frames(frames) == [0, 16, 28, 53, 78, 562]
+    assert run_figure.snapshot_frames(frames[:51]) == [0, 16, 28]  # 5 s: the later ones left out
+    assert run_figure.snapshot_frames(frames[:51], (0.0, 0.04, 5.04)) == [0, 50]  # no repeats
+    assert run_figure.snapshot_frames(np.zeros(0)) == []
+
+
+def test_split_start_exports_its_snapshots(tmp_path):
+    h5 = tmp_path / "split.h5"
+    sim = tumbler.Simulation.from_config(small_config(arrangement="split"), threads=1)
+    sim.settle(max_time=0.2)
+    sim.run(0.2, sample_interval=0.02, output=h5, progress=False)
+    written = run_figure.export_case(h5, tmp_path / "out", "split",
+                                     snapshot_times=(0.0, 0.1, 0.16, 5.0))  # fmt: skip
+    assert {p.name for p in written} >= {"split.centroids.csv", "split.snapshots.csv"}
+    snaps = pd.read_csv(tmp_path / "out" / "split.snapshots.csv")
+    assert list(snaps.columns) == ["t_s", "id", "x_m", "y_m", "z_m", "radius_m", "species"]
+    with Trajectory(h5) as tr:
+        n, t_frames = tr.n_particles, tr.frame_times
+        picked = [int(np.argmin(abs(t_frames - t))) for t in (0.0, 0.1, 0.16)]  # 5 s: not reached
+        assert len(snaps) == n * len(picked)
+        for k, (t, frame) in zip(picked, snaps.groupby("t_s", sort=True), strict=True):
+            assert t == pytest.approx(t_frames[k], abs=1e-6)
+            assert list(frame["id"]) == list(range(n))
+            np.testing.assert_array_equal(frame["species"], tr.species)
+            np.testing.assert_allclose(frame["radius_m"], tr.radii, rtol=1e-5)
+            np.testing.assert_allclose(frame[["x_m", "y_m", "z_m"]], tr.position(k), rtol=1e-5,
+                                       atol=1e-8)  # fmt: skip
+        assert set(tr.species) == {0, 1}

@@ -1,0 +1,156 @@
+"""What the reproduction's notebooks read: a figure's planned sweep and whatever of its tables
+exist (none, some or all of its cases may have finished).
+
+The notebooks in ``notebooks/fig_*.ipynb`` import this module from ``<repo>/reproduction``. The
+repository root is ``$TUMBLER_REPO`` (default: the parent of the working directory, i.e. the
+repository when a notebook runs in ``notebooks/``), the tables ``$TUMBLER_RESULTS/<figure>/``
+(default ``<repo>/reproduction/results``), laid out as ``run_figure.py`` writes them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from tumbler import sweeps
+from tumbler.run_summary import RunSummary
+
+__all__ = ["FigureResults", "load_figure", "over_seeds", "paths", "uniform_times"]
+
+
+def paths() -> tuple[Path, Path, Path]:
+    """(repository root, results root, the paper's figure data) from the environment."""
+    root = Path(os.environ.get("TUMBLER_REPO", "..")).resolve()
+    results = Path(os.environ.get("TUMBLER_RESULTS", root / "reproduction" / "results"))
+    return root, results.resolve(), root / "reproduction" / "paper_data"
+
+
+def _config_value(config, key: str):
+    if "." not in key:
+        return getattr(config, key)
+    section, name = key.split(".", 1)
+    return getattr(getattr(config, section), name)
+
+
+@dataclass
+class FigureResults:
+    """One figure: its planned sweep (``reproduction/figures/<name>.toml``), its results table
+    (every row of results.csv; empty when nothing has run) and the directory of its tables."""
+
+    name: str
+    sweep: sweeps.Sweep
+    table: pd.DataFrame
+    directory: Path
+
+    @property
+    def finished(self) -> pd.DataFrame:
+        """The rows of the finished cases (status complete), in the table's order; read a
+        parameter the table has no column for with :meth:`value`."""
+        if self.table.empty or "status" not in self.table:
+            return self.table.iloc[0:0]
+        return self.table[self.table["status"] == "complete"].reset_index(drop=True)
+
+    def status_line(self) -> str:
+        """'<figure>: k of n cases finished' (n: the planned cases), the line the notebooks print
+        and their test reads."""
+        planned = {c.name for c in self.sweep.cases}
+        done = set(self.finished["case"]) if "case" in self.finished else set()
+        extra = len(done - planned)
+        text = f"{self.name}: {len(done & planned)} of {len(planned)} cases finished"
+        if extra:
+            text += f" (and {extra} finished cases the sweep file no longer plans)"
+        return text + f" [{self.directory}]"
+
+    def value(self, rows: pd.DataFrame, key: str) -> np.ndarray:
+        """``key`` (a config key such as ``mixture.r_small`` or ``seed``) of each row: the table's
+        column where it has one, else the planned case's config, else the sweep's base value."""
+        if key in rows and rows[key].notna().all():
+            return rows[key].to_numpy()
+        by_name = {c.name: c.config for c in self.sweep.cases}
+        fallback = _config_value(self.sweep.cases[0].config, key)
+        return np.array([_config_value(by_name[c], key) if c in by_name else fallback
+                         for c in rows["case"]])  # fmt: skip
+
+    def table_of(self, case: str, kind: str) -> pd.DataFrame | None:
+        """``<case>.<kind>.csv`` (kind: series, shells, centroids, snapshots), None if absent."""
+        path = self.directory / f"{case}.{kind}.csv"
+        return pd.read_csv(path) if path.exists() else None
+
+    def scale(self) -> str:
+        """The scale the sweep runs at, read from its resolved case configs: drum length and
+        diameter, rotation rate, run duration, stiffness; and the bead counts of finished cases."""
+
+        def values(key: str, unit: str, factor: float = 1.0) -> str:
+            found = sorted({float(_config_value(c.config, key)) for c in self.sweep.cases})
+            return ", ".join(f"{factor * v:g}" for v in found) + (f" {unit}" if unit else "")
+
+        text = (f"{len(self.sweep)} cases; drum D = {values('drum.diameter', 'mm', 1e3)}, "
+                f"periodic length L = {values('drum.length', 'mm', 1e3)} (paper: 25 mm); "
+                f"{values('drum.rpm', 'rpm')}; {values('run.duration', 's')} of rotation per case; "
+                f"k_n = {values('contact.k_n', 'N/m')}, "
+                f"gamma_s/gamma_n = {values('contact.gamma_s_ratio', '')}")  # fmt: skip
+        done = self.finished
+        if len(done) and "n_particles" in done:
+            n = done["n_particles"].astype(int)
+            text += f"; finished cases: {n.min()}-{n.max()} beads"
+            if "duration" in done:
+                text += f", {done['duration'].min():.3g}-{done['duration'].max():.3g} s recorded"
+        return text
+
+
+def load_figure(name: str, root: Path | None = None, results: Path | None = None) -> FigureResults:
+    """The planned sweep ``reproduction/figures/<name>.toml`` and the tables found in
+    ``<results>/<name>/`` (:func:`paths` gives the defaults)."""
+    default_root, default_results, _ = paths()
+    root = default_root if root is None else Path(root)
+    results = default_results if results is None else Path(results)
+    spec = sweeps.load_sweep(root / "reproduction" / "figures" / f"{name}.toml")
+    directory = results / name
+    path = directory / "results.csv"
+    table = pd.read_csv(path) if path.exists() else pd.DataFrame(columns=["case", *spec.varied])
+    # Every observable column exists (NaN where the sweep did not ask for it, or nothing ran),
+    # so that a notebook reads them the same way whatever has finished.
+    for column, default in {"status": "", **RunSummary().as_row()}.items():
+        if column not in table:
+            table[column] = pd.Series(dtype=object if isinstance(default, str) else float)
+    return FigureResults(name=name, sweep=spec, table=table, directory=directory)
+
+
+def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.DataFrame:
+    """Mean and seed-to-seed standard deviation (ddof = 1; NaN for a single seed) of
+    ``columns`` over the rows that share the values of ``by``; ``n`` counts the seeds with a
+    finite value of the first column."""
+    out = []
+    for key, group in rows.groupby(by, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        row = dict(zip(by, key, strict=True))
+        for col in columns:
+            x = pd.to_numeric(group[col], errors="coerce").to_numpy(dtype=float)
+            x = x[np.isfinite(x)]
+            row[col] = float(x.mean()) if x.size else math.nan
+            row[f"{col}_spread"] = float(x.std(ddof=1)) if x.size > 1 else math.nan
+            if col == columns[0]:
+                row["n"] = int(x.size)
+        out.append(row)
+    return pd.DataFrame(out, columns=[*by, *(c for col in columns for c in (col, f"{col}_spread")),
+                                      "n"])  # fmt: skip
+
+
+def uniform_times(t) -> np.ndarray:
+    """The uniform sample times a committed series was recorded at, t_0 + k dt: the tables
+    print six significant digits, which leaves the spacing uneven by up to 1e-3 of a sample
+    interval, more than ``fluctuation_spectrum`` accepts. Raises ValueError if the times are
+    not uniform to within that rounding."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        return t
+    grid = np.linspace(t[0], t[-1], t.size)
+    step = (t[-1] - t[0]) / (t.size - 1)
+    if np.max(np.abs(t - grid)) > 1e-2 * step:
+        raise ValueError("the sample times are not uniformly spaced")
+    return grid
