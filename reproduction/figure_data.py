@@ -94,12 +94,15 @@ class FigureResults:
                 f"{values('drum.rpm', 'rpm')}; {values('run.duration', 's')} of rotation per case; "
                 f"k_n = {values('contact.k_n', 'N/m')}, "
                 f"gamma_s/gamma_n = {values('contact.gamma_s_ratio', '')}")  # fmt: skip
+
+        def span(x, unit: str) -> str:
+            lo, hi = f"{x.min():.3g}", f"{x.max():.3g}"
+            return f"{lo} {unit}" if lo == hi else f"{lo}-{hi} {unit}"
+
         done = self.finished
-        if len(done) and "n_particles" in done:
-            n = done["n_particles"].astype(int)
-            text += f"; finished cases: {n.min()}-{n.max()} beads"
-            if "duration" in done:
-                text += f", {done['duration'].min():.3g}-{done['duration'].max():.3g} s recorded"
+        if len(done):
+            text += f"; finished cases: {span(done['n_particles'].astype(float), 'beads')}"
+            text += f", {span(done['duration'].astype(float), 's')} recorded"
         return text
 
 
@@ -149,8 +152,9 @@ def uniform_times(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     if t.size < 2:
         return t
-    grid = np.linspace(t[0], t[-1], t.size)
-    step = (t[-1] - t[0]) / (t.size - 1)
+    k = np.arange(t.size)
+    step, start = np.polyfit(k, t, 1)  # least squares: every sample's rounding averages out
+    grid = start + step * k
     if np.max(np.abs(t - grid)) > 1e-2 * step:
         raise ValueError("the sample times are not uniformly spaced")
     return grid

@@ -34,6 +34,7 @@ import shutil
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -123,12 +124,12 @@ def export_case(h5: Path, out_dir: Path, case: str,
                                        config.drum.length, config.run.n_shells, small)
                         for k in last]  # fmt: skip
             path = out_dir / f"{case}.shells.csv"
-            pd.DataFrame({
-                "r_m": profiles[0].centers,
-                "small": np.nanmean([p.small for p in profiles], axis=0),
-                "large": np.nanmean([p.large for p in profiles], axis=0),
-                "total": np.nanmean([p.total for p in profiles], axis=0),
-            }).to_csv(path, index=False, float_format="%.6g")  # fmt: skip
+            with warnings.catch_warnings():  # a shell the bed never reaches is NaN, not an error
+                warnings.simplefilter("ignore", RuntimeWarning)
+                means = {k: np.nanmean([getattr(p, k) for p in profiles], axis=0)
+                         for k in ("small", "large", "total")}  # fmt: skip
+            pd.DataFrame({"r_m": profiles[0].centers, **means}).to_csv(
+                path, index=False, float_format="%.6g")  # fmt: skip
             written.append(path)
     return written
 

@@ -28,17 +28,17 @@ ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOKS = sorted(p for p in (ROOT / "notebooks").glob("*.ipynb") if p.stem != "quickstart")
 
 
-def _run_figure():
-    """reproduction/run_figure.py as a module (it is a script, not part of the package)."""
-    spec = importlib.util.spec_from_file_location("run_figure", ROOT / "reproduction" /
-                                                  "run_figure.py")  # fmt: skip
+def _script(name: str):
+    """reproduction/<name>.py as a module (the reproduction's scripts are not in the package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "reproduction" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("run_figure", module)
+    sys.modules.setdefault(name, module)  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
 
-run_figure = _run_figure()
+run_figure = _script("run_figure")
+figure_data = _script("figure_data")
 
 
 def execute(path: Path, tmp_path: Path, monkeypatch, results: Path | None = None):
@@ -164,7 +164,7 @@ def test_q_time_series_notebook_draws_a_fresh_sweep(tiny_sweep, tmp_path, monkey
     planned = len(sweeps.load_sweep(ROOT / "reproduction" / "figures" / "time_series.toml"))
     assert f"time_series: 2 of {planned} cases finished [{results / 'time_series'}]" in text
     assert "drew 2 of our q(t) series" in text
-    assert re.search(r"finished cases: \d+-\d+ beads", text)
+    assert re.search(r"finished cases: \d+(-\d+)? beads, 0.4 s recorded", text)
 
 
 # --------------------------------------------------------------------------- split snapshots
@@ -198,3 +198,30 @@ def test_split_start_exports_its_snapshots(tmp_path):
             np.testing.assert_allclose(frame[["x_m", "y_m", "z_m"]], tr.position(k), rtol=1e-5,
                                        atol=1e-8)  # fmt: skip
         assert set(tr.species) == {0, 1}
+
+
+# --------------------------------------------------------------------------- figure_data
+def test_over_seeds_and_uniform_times():
+    fd = figure_data
+    rows = pd.DataFrame(
+        {
+            "fill": [0.5, 0.5, 0.5, 0.8],
+            "seed": [0, 1, 2, 0],
+            "q_inf": [0.6, 0.7, np.nan, 0.4],
+            "t_c": [6.0, 8.0, 7.0, 9.0],
+        }
+    )
+    m = fd.over_seeds(rows, ["fill"], ["q_inf", "t_c"]).set_index("fill")
+    assert m.loc[0.5, "q_inf"] == pytest.approx(0.65)
+    assert m.loc[0.5, "q_inf_spread"] == pytest.approx(np.std([0.6, 0.7], ddof=1))
+    assert m.loc[0.5, "n"] == 2  # the NaN seed is not counted
+    assert m.loc[0.5, "t_c_spread"] == pytest.approx(1.0)
+    assert m.loc[0.8, "t_c"] == 9.0 and np.isnan(m.loc[0.8, "t_c_spread"])
+    exact = 0.0999801 * np.arange(351)  # samples on whole steps, as a run writes them
+    printed = np.array([float(f"{t:.6g}") for t in exact])
+    assert np.ptp(np.diff(printed)) > 1e-6 * 0.1  # what fluctuation_spectrum would refuse
+    grid = fd.uniform_times(printed)
+    assert np.ptp(np.diff(grid)) < 1e-12  # uniform
+    np.testing.assert_allclose(grid, exact, rtol=0, atol=2e-5)  # within the printed digits
+    with pytest.raises(ValueError, match="not uniformly spaced"):
+        fd.uniform_times(np.r_[0.0, 0.1, 0.3, 0.4])
