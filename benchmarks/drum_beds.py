@@ -160,7 +160,8 @@ def _fill(sim: tumbler.Simulation, settle_max: float) -> str:
     if setup is not None:
         mixture = setup.Mixture.binary(R_SMALL, R_LARGE, SMALL_FRACTION, DENSITY)
         setup.fill(sim, mixture, filling_fraction=FILLING)
-        report = setup.settle(sim, max_time=settle_max)
+        # tolerance given: the cached beds stay those of earlier builds (whose default was 1e-6)
+        report = setup.settle(sim, max_time=settle_max, tolerance=1e-6)
         return f"tumbler.setup.fill + settle ({report})"
     _fill_fallback(sim, sim.rng)
     steps = int(settle_max / sim.dt)

@@ -30,11 +30,12 @@ def main(out_dir: Path) -> None:
     print(cfg.description)
     for note in cfg.notes:
         print("  -", note)
-    sim = tumbler.Simulation.from_config(cfg, threads=2)
+    experiment = tumbler.from_config(cfg, threads=2)  # the Simulation, filled, and its config
+    sim = experiment.simulation
     print(f"{sim.n_particles} beads, dt = {sim.dt:.3g} s")
-    print(sim.settle(progress=True))
+    print(experiment.settle(progress=True))
     h5 = out_dir / "quickstart.h5"
-    result = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval, output=h5)
+    result = experiment.run(output=h5)  # the config's duration and sample interval
 
     with Trajectory(h5) as tr:
         t, q = tr.observable("q")

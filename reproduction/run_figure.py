@@ -34,6 +34,7 @@ import tumbler
 from tumbler import sweeps
 from tumbler.analysis import centroid_distance, projected_separation, shell_profiles
 from tumbler.io import Trajectory
+from tumbler.presets import Config
 
 HERE = Path(__file__).resolve().parent
 FIGURES = HERE / "figures"
@@ -61,7 +62,7 @@ def export_case(h5: Path, out_dir: Path, case: str) -> list[Path]:
             written.append(path)
         small = np.asarray(tr.species) == 0
         t_frames = tr.frame_times
-        config = tr.config
+        config = Config.from_trajectory(tr)
         if small.any() and (~small).any() and len(t_frames):
             if config is not None and config.fill.arrangement == "split":
                 frames = np.stack([tr.position(k) for k in range(len(t_frames))])

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import gc
 
+import h5py
 import numpy as np
 import pytest
 
 import tumbler
+from tumbler.io import HDF5Output
+from tumbler.recording import KineticEnergy, run
 
 
 @pytest.fixture
@@ -233,16 +236,12 @@ def test_adaptive_threads_never_change_the_result(make_sim):
 
 
 def test_recorded_run_with_reordered_rows_writes_particle_ids(make_sim, tmp_path):
-    import h5py
-
-    from tumbler.runner import KineticEnergy
-
     sim = make_sim(sort_every=1)  # a recorded run used to refuse sort_every > 0
     x = np.array([[0.01, 0.01, 0.005], [0.0, 0.0, 0.0], [-0.01, -0.01, -0.005]])
     radii, species = np.array([1.0e-3, 1.1e-3, 1.2e-3]), np.array([0, 1, 2])
     sim.add_particles(x, radii, species=species, velocities=[[0.0, 0.0, 0.1]] * 3)
-    sim.run(2e-4, sample_interval=1e-4, observers=[KineticEnergy()],
-            output=tmp_path / "run.h5", progress=False)  # fmt: skip
+    run(sim, 2e-4, sample_interval=1e-4, observers=[KineticEnergy()],
+        output=HDF5Output(tmp_path / "run.h5"), progress=False)  # fmt: skip
     assert np.array_equal(sim.ids, [2, 1, 0])  # sorted by cell: rows are no longer ids
     with h5py.File(tmp_path / "run.h5") as f:
         beads = f["particles/beads"]
@@ -295,3 +294,39 @@ def test_workers_split_along_a_long_periodic_drum_agree_with_one(make_sim, threa
     np.testing.assert_allclose(a.positions[rows_a], one.positions[rows_one], rtol=0, atol=1e-10)
     np.testing.assert_allclose(a.velocities[rows_a], one.velocities[rows_one], rtol=0, atol=1e-7)
     assert a.kinetic_energy() > 0.0
+
+
+def test_state_round_trip_continues_bitwise(make_sim, rng):
+    """``Simulation.from_state(sim.state())`` is the same simulation: after 600 more steps of
+    each (crossing sorts, rebuilds, the wall contacts of 12 beads, each across the periodic
+    boundary once), every array agrees
+    bitwise. A state that dropped the forces, the wall springs, the images or the row order, or
+    rounded the masses, would differ."""
+    options = {"gravity": (0.0, -9.81, 0.0), "sort_every": 50, "threads": 2}
+    contact = tumbler.ContactParams(k_n=2000.0, e_pw=0.3)  # the beads come to rest on the wall
+    sim = make_sim(diameter=0.03, length=0.012, rpm=30.0, contact=contact, **options)
+    # 12 beads along the bottom of the wall (10 degrees apart), all drifting along +z across
+    # the periodic boundary, added in a random order (the first sort reorders the rows)
+    phi = np.radians(np.arange(-145.0, -34.0, 10.0))
+    x = np.column_stack([0.01395 * np.cos(phi), 0.01395 * np.sin(phi), np.full(len(phi), 5.5e-3)])
+    order = rng.permutation(len(x))
+    v = np.tile([0.0, 0.0, 0.3], (len(x), 1))
+    sim.add_particles(x[order], np.full(len(x), 1.0e-3), species=order % 2,
+                      density=rng.uniform(2000.0, 3000.0, len(x)), velocities=v)  # fmt: skip
+    sim.step(1500)
+    state = sim.state()
+    assert state.n_particles == len(x) and state.step == 1500 and state.time == sim.time
+    assert not np.array_equal(state.ids, np.arange(len(x)))  # rows were sorted
+    assert np.all(np.any(state.wall_springs != 0.0, axis=1)) and np.all(state.images == 1)
+    copy = tumbler.Simulation.from_state(state, sim.drum, sim.contact, **options)
+    assert copy.dt == sim.dt and copy.step_count == 1500
+    assert np.array_equal(copy.masses, sim.masses)
+    sim.step(600)
+    copy.step(600)
+    for name in ("positions", "velocities", "angular_velocities", "forces", "torques",
+                 "wall_springs", "images", "ids"):  # fmt: skip
+        assert np.array_equal(getattr(copy, name), getattr(sim, name)), name
+    bad = sim.state()
+    bad.ids = np.zeros_like(bad.ids)
+    with pytest.raises(ValueError, match="permutation"):
+        tumbler.Simulation.from_state(bad, sim.drum)

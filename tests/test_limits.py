@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import tumbler
+import tumbler.recording
 from subprocess_env import subprocess_env
 from tumbler.presets import Config, ConfigError
 
@@ -64,8 +65,8 @@ def test_numpy_scalars_are_numbers():
     sim.add_particles([[0.0, -0.01, 0.0]], [1e-3])
     n = sim.run(np.float32(1e-3))
     assert n == round(float(np.float32(1e-3)) / sim.dt) and sim.step_count == n
-    res = sim.run(np.float32(2e-3), sample_interval=np.float64(1e-3),
-                  observers={"t": lambda s: s.time}, progress=False)  # fmt: skip
+    res = tumbler.recording.run(sim, np.float32(2e-3), sample_interval=np.float64(1e-3),
+                                observers={"t": lambda s: s.time}, progress=False)  # fmt: skip
     assert len(res.time) == 3
 
 
@@ -75,9 +76,9 @@ def test_huge_numbers_get_messages(two):
     with pytest.raises(ValueError, match="n_steps = 9223372036854775808 .* step count"):
         two.step(2**63)
     with pytest.raises(ValueError, match="more than the engine and the file can count"):
-        two.run(1e30, sample_interval=1.0, progress=False)
+        tumbler.recording.run(two, 1e30, sample_interval=1.0, progress=False)
     with pytest.raises(ValueError, match="sample_interval = 1e-300 s is shorter than the time"):
-        two.run(1.0, sample_interval=1e-300, progress=False)
+        tumbler.recording.run(two, 1.0, sample_interval=1e-300, progress=False)
     assert two.step_count == 0
     with pytest.raises(ValueError, match="seed must be an integer >= 0"):
         tumbler.Simulation(tumbler.Drum(0.03, 0.012), seed=-1)

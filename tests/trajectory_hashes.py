@@ -4,7 +4,7 @@ changes no trajectory bitwise.
     python tests/trajectory_hashes.py            # print the fingerprints of this build
     python tests/trajectory_hashes.py --record   # store them in tests/data/trajectory_hashes.json
 
-Each case builds its preset with ``Simulation.from_config`` (the fill), settles it for a fixed
+Each case builds its preset with ``tumbler.from_config`` (the fill), settles it for a fixed
 number of checks (so the settling loop is covered too), then rotates the drum for a fixed number
 of steps that cross spatial sorts and Verlet rebuilds. The fingerprint is the SHA-256 of the
 raw bytes of every state array in particle-id order. ``test_trajectory_hashes.py`` compares a
@@ -36,8 +36,9 @@ def fingerprint(name: str) -> dict:
 
     preset, threads, settle_time, steps = CASES[name]
     cfg = getattr(tumbler.presets, preset)()
-    sim = tumbler.Simulation.from_config(cfg, threads=threads)
-    sim.settle(max_time=settle_time, min_time=settle_time, tolerance=1e-12)
+    experiment = tumbler.from_config(cfg, threads=threads)
+    experiment.settle(max_time=settle_time, min_time=settle_time, tolerance=1e-12)
+    sim = experiment.simulation
     sim.step(steps)
     order = np.argsort(sim.ids)
     digest = hashlib.sha256()

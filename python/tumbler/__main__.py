@@ -4,4 +4,5 @@ import sys
 
 from tumbler.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # also importable, as every module of the package
+    sys.exit(main())

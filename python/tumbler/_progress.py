@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import sys
 
+from tqdm.std import tqdm as terminal_tqdm
+
 
 def in_notebook() -> bool:
     """True inside a Jupyter kernel (IPython's ZMQ shell)."""
@@ -21,24 +23,20 @@ def in_notebook() -> bool:
 def tqdm_class():
     """The tqdm class to use here, or None for no bar."""
     if in_notebook():
-        try:
+        try:  # only in Jupyter, and optional there: ipywidgets may be missing
             import ipywidgets  # noqa: F401  (tqdm.notebook needs it)
             from tqdm.notebook import tqdm
         except ImportError:
             return None
         return tqdm
-    from tqdm.std import tqdm
-
-    return tqdm
+    return terminal_tqdm
 
 
 def progress_bar(total: float, initial: float = 0.0, disable: bool = False, **options):
     """A tqdm bar over ``total`` (disabled where no bar fits, see :func:`tqdm_class`)."""
     cls = tqdm_class()
     if cls is None:
-        from tqdm.std import tqdm as cls
-
-        disable = True
+        cls, disable = terminal_tqdm, True
     return cls(total=total, initial=min(initial, total), disable=disable, **options)
 
 

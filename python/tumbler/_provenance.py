@@ -5,7 +5,8 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-import tumbler
+#: The package version (``tumbler.__version__``; pyproject.toml states it too).
+VERSION = "0.1.0"
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -35,6 +36,7 @@ def git_commit() -> str:
     ``PYTHONPATH`` asks git.
     """
     if (_PACKAGE / "_build_info.py").exists():
+        # Imported only when present: a source tree on PYTHONPATH has no _build_info.py.
         from tumbler import _build_info
 
         return str(_build_info.GIT_COMMIT)
@@ -43,4 +45,4 @@ def git_commit() -> str:
 
 def version_string() -> str:
     """``tumbler 0.1.0 (git <commit>)``."""
-    return f"tumbler {tumbler.__version__} (git {git_commit()})"
+    return f"tumbler {VERSION} (git {git_commit()})"

@@ -17,6 +17,18 @@ import sys
 import textwrap
 from pathlib import Path
 
+from tumbler._core import SimulationError
+from tumbler._provenance import version_string
+from tumbler.analysis.fits import fit_summary
+from tumbler.experiment import from_config
+from tumbler.io import Trajectory, resume, save_snapshot
+from tumbler.io.export import add_parser as add_export_parser
+from tumbler.io.export import run_cli as run_export
+from tumbler.io.hdf5 import estimated_size
+from tumbler.io.locking import OutputLock, check_free_space, check_writable
+from tumbler.presets import Config, ConfigError
+from tumbler.simulation import available_cores
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -24,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
         description="DEM simulations of rotating drums (Dury & Ristow 1998). "
         "Configs are TOML files (see examples/*.toml); results are HDF5 (H5MD layout).",
     )
-    p.add_argument("--version", action="version", version=_version())
+    p.add_argument("--version", action="version", version=version_string())
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     r = sub.add_parser("run", help="fill, settle and run a config, writing an HDF5 trajectory")
     r.add_argument("config", type=Path, help="experiment config (TOML)")
@@ -49,8 +61,6 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file", type=Path)
     s.add_argument("--time", type=float, default=None, help="time [s]; default the last frame")
     s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
-    from tumbler.io.export import add_parser as add_export_parser
-
     add_export_parser(sub)
     w = sub.add_parser("sweep", help="run many cases of a sweep file on dask, one results table")
     w.add_argument("sweep", type=Path, help="sweep file (TOML, see tumbler.sweeps)")
@@ -67,23 +77,11 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _version() -> str:
-    from tumbler._provenance import version_string
-
-    return version_string()
-
-
 def _run(args) -> int:
-    import tumbler
-    from tumbler.io import resume
-    from tumbler.io.hdf5 import estimated_size
-    from tumbler.io.locking import OutputLock, check_free_space, check_writable
-    from tumbler.presets import Config, ConfigError
-
     cfg = Config.from_toml(args.config)  # ConfigError before anything runs
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
-    cores = tumbler.simulation.available_cores()
+    cores = available_cores()
     if args.threads > cores:
         print(f"tumbler: warning: --threads {args.threads} is more than the {cores} cores "
               "available: the workers share them, no faster than fewer threads",
@@ -96,12 +94,13 @@ def _run(args) -> int:
                 raise FileNotFoundError(f"--resume: {args.output} does not exist")
             args.stage = "run"
             res = resume(args.output, threads=args.threads, until=cfg.run.duration,
-                         progress=not args.no_progress, _lock=lock)  # fmt: skip
+                         progress=not args.no_progress, lock=lock)  # fmt: skip
             print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
             return 0
         check_writable(args.output, force=args.force)
         args.stage = "set-up"
-        sim = tumbler.Simulation.from_config(cfg, threads=args.threads)
+        experiment = from_config(cfg, threads=args.threads)
+        sim = experiment.simulation
         if cfg.run.sample_interval < 0.5 * sim.dt:
             raise ConfigError(f"{args.config}: run.sample_interval = {cfg.run.sample_interval!r}"
                               f" s is shorter than the time step dt = {sim.dt:.4g} s (sample at "
@@ -113,12 +112,10 @@ def _run(args) -> int:
               "`tumbler info --config`):")  # fmt: skip
         print(textwrap.indent(cfg.to_toml().rstrip(), "    "))
         print(f"{cfg.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
-        print(sim.settle(progress=not args.no_progress))
+        print(experiment.settle(progress=not args.no_progress))
         args.stage = "run"
-        res = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
-                      output=args.output, frame_every=cfg.run.frame_every,
-                      progress=not args.no_progress, author=args.author,
-                      _lock=lock)  # fmt: skip
+        res = experiment.run(output=args.output, progress=not args.no_progress,
+                             author=args.author, lock=lock)  # fmt: skip
     print(
         f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
         f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
@@ -127,12 +124,9 @@ def _run(args) -> int:
 
 
 def _info(args) -> int:
-    from tumbler.analysis.fits import fit_summary
-    from tumbler.io import Trajectory
-
     with Trajectory(args.file) as tr:
         info = tr.summary()
-        cfg = tr.config
+        cfg = Config.from_trajectory(tr)
         config_toml = tr.config_toml
         if "q" in tr.observable_names:
             info["q_fit"] = fit_summary(*tr.observable("q"))
@@ -174,8 +168,6 @@ def _info(args) -> int:
 
 
 def _snapshot(args) -> int:
-    from tumbler.io import save_snapshot
-
     out, t = save_snapshot(args.file, args.output, time=args.time)
     print(f"wrote {out} (frame at t = {t:.4g} s)")
     return 0
@@ -192,7 +184,7 @@ def _duration(seconds: float) -> str:
 
 
 def _sweep(args) -> int:
-    from tumbler import sweeps
+    from tumbler import sweeps  # lazy: pandas and dask load slowly, and only sweeps need them
 
     spec = sweeps.load_sweep(args.sweep)  # SweepError before anything runs
     if args.plan:
@@ -219,14 +211,9 @@ def _sweep(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tumbler`` command. Returns the exit code."""
-    from tumbler import SimulationError
-    from tumbler.presets import ConfigError
-
     args = _parser().parse_args(argv)
     try:
-        from tumbler.io.export import run_cli as _export
-
-        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "export": _export,
+        commands = {"run": _run, "info": _info, "snapshot": _snapshot, "export": run_export,
                     "sweep": _sweep}  # fmt: skip
         return commands[args.command](args)
     except ConfigError as err:  # also tumbler.sweeps.SweepError

@@ -3,19 +3,10 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, fields
 
 from tumbler import _core
-
-
-def _real(value: object) -> bool:
-    """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
-    return (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and (type(value).__name__ != "bool_")
-    )
+from tumbler.validation import is_real as _real
 
 
 def _check(name: str, value: float | None) -> None:

@@ -4,17 +4,9 @@ for. Units: SI (m, rad/s); rpm only as a convenience."""
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
-
-def _real(value: object) -> bool:
-    """A real number, Python's or NumPy's (np.float32, np.int64...), not a bool."""
-    return (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and (type(value).__name__ != "bool_")
-    )
+from tumbler.validation import is_real
 
 
 @dataclass(frozen=True)
@@ -37,7 +29,7 @@ class Drum:
     def __post_init__(self) -> None:
         for name in ("diameter", "length", "rpm"):
             value = getattr(self, name)
-            if not _real(value):
+            if not is_real(value):
                 unit = " [m]" if name != "rpm" else ""
                 raise TypeError(f"Drum {name} must be a number{unit}, got {value!r}")
             if not isinstance(value, (int, float)):  # NumPy scalars: stored as Python floats

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tumbler.analysis import (
+    centroid_distance,
     fit_damped_cosine,
     fit_saturation,
     fit_stretched_cosine,
@@ -26,6 +27,7 @@ from tumbler.analysis import (
     saturation_fit_problems,
 )
 from tumbler.io import Trajectory
+from tumbler.presets import Config
 
 __all__ = ["RunSummary", "summarize", "q_series"]
 
@@ -167,7 +169,7 @@ def summarize(path: str | Path) -> RunSummary:
                 out.mean_velocity = float(np.mean(speeds))
             if periods:
                 out.recirculation_period = float(np.mean(periods))
-        config = tr.config
+        config = Config.from_trajectory(tr)
         if config is not None and config.fill.arrangement == "split" and len(frame_t) >= 8:
             _centroid_fits(tr, species, out)
     return out
@@ -176,8 +178,6 @@ def summarize(path: str | Path) -> RunSummary:
 def _centroid_fits(tr: Trajectory, species: np.ndarray, out: RunSummary) -> None:
     """xi_c(t) of a split start, its damped and stretched cosine fits, and the final centroid
     distance (the paper's Figs. 9 and 10)."""
-    from tumbler.analysis import centroid_distance
-
     t = tr.frame_times
     frames = np.stack([tr.position(k) for k in range(len(t))])
     small = np.asarray(species) == 0  # species 0: the small beads (tumbler.setup.mixtures)

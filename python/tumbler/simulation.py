@@ -7,43 +7,20 @@ engine's memory (no copy); they stay valid, but stop following the run, once par
 from __future__ import annotations
 
 import math
-import numbers
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tumbler import _core
+from tumbler import validation as check
 from tumbler.contact import ContactParams
 from tumbler.drum import Drum
 
-
-def _as_array(name: str, value: ArrayLike, dtype: type = float) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError) as err:
-        raise TypeError(f"{name} must be an array of numbers: {err}") from None
-    return arr
-
-
-def _check_finite(name: str, arr: np.ndarray) -> None:
-    if not np.all(np.isfinite(arr)):
-        bad = (
-            int(np.argwhere(~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1))[0, 0])
-            if arr.ndim
-            else 0
-        )
-        raise ValueError(f"{name}[{bad}] is not finite (NaN or inf)")
-
-
 #: The most steps a simulation may reach (the engine counts them in int64).
 MAX_STEPS = 2**62
-
-
-def _is_real(value) -> bool:
-    """A real number (Python or NumPy), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
 def available_cores() -> int:
@@ -79,7 +56,7 @@ class Simulation:
             (0: never). Large beds run faster when neighbours sit close in memory; every
             per-particle array is reordered together and :attr:`ids` says which row is which.
             Recorded runs write their files in id order whatever the row order; configs
-            (``Simulation.from_config``) sort every 1000 steps by default (``engine.sort_every``).
+            (``tumbler.from_config``) sort every 1000 steps by default (``engine.sort_every``).
         adaptive_threads: let the engine fall back to one OS thread while that is faster
             (checked every few thousand steps); False always runs the full team.
     """
@@ -105,27 +82,17 @@ class Simulation:
             raise TypeError(
                 f"contact must be a tumbler.ContactParams, got {type(contact).__name__}"
             )
-        g = _as_array("gravity", gravity)
+        g = check.as_array("gravity", gravity)
         if g.shape != (3,):
             raise ValueError(f"gravity must have 3 components, got shape {g.shape}")
-        _check_finite("gravity", g.reshape(1, 3))
-        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-            raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise TypeError(f"seed must be an integer, got {seed!r}")
-        if seed < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-
-        if isinstance(sort_every, bool) or not isinstance(sort_every, (int, np.integer)):
-            raise TypeError(f"sort_every must be an integer number of steps, got {sort_every!r}")
-        if not 0 <= sort_every <= MAX_STEPS:
-            raise ValueError(
-                f"sort_every must be >= 0 steps (0: never) and <= {MAX_STEPS}, got {sort_every!r}"
-            )
-        if not isinstance(adaptive_threads, (bool, np.bool_)):
-            raise TypeError(f"adaptive_threads must be True or False, got {adaptive_threads!r}")
-        if skin is not None and not (math.isfinite(skin) and skin >= 0):
-            raise ValueError(f"skin must be None or a finite length >= 0 [m], got {skin!r}")
+        check.finite_rows("gravity", g.reshape(1, 3))
+        threads = check.integer("threads", threads, 1, type_error=ValueError)
+        seed = check.integer("seed", seed, 0)
+        sort_every = check.integer("sort_every", sort_every, 0, MAX_STEPS)  # steps; 0: never
+        adaptive_threads = check.boolean("adaptive_threads", adaptive_threads)
+        if skin is not None:
+            skin = check.real("skin", skin, 0.0, low_open=False, unit="m", error=ValueError,
+                              type_error=ValueError, kind="None or a finite length")  # fmt: skip
         self._drum = drum
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
@@ -143,7 +110,6 @@ class Simulation:
             sort_every=int(sort_every),
             adaptive_threads=bool(adaptive_threads),
         )
-        self._fixed_dt = dt
         self._sort_every = int(sort_every)
         if dt is not None:
             self._engine.set_dt(float(dt))
@@ -168,11 +134,11 @@ class Simulation:
             velocities: (N, 3) [m/s], default zero.
             angular_velocities: (N, 3) [rad/s], default zero.
         """
-        r = np.atleast_1d(_as_array("radii", radii))
+        r = np.atleast_1d(check.as_array("radii", radii))
         if r.ndim != 1:
             raise ValueError(f"radii must be 1-d with shape (N,), got shape {r.shape}")
         n = len(r)
-        x = _as_array("positions", positions)
+        x = check.as_array("positions", positions)
         if x.shape != (n, 3):
             raise ValueError(f"positions must have shape ({n}, 3) to match radii, got {x.shape}")
         arrays = {"positions": x, "radii": r}
@@ -190,19 +156,19 @@ class Simulation:
                     f"species[{bad[0]}] = {s[bad[0]]} does not fit a species label "
                     f"(integers in [{low}, {high}])"
                 )
-        d = _as_array("density", density)
+        d = check.as_array("density", density)
         d = np.full(n, float(d)) if d.ndim == 0 else d
         if d.shape != (n,):
             raise ValueError(f"density must be a scalar or have shape ({n},), got {d.shape}")
         arrays["density"] = d
         for name, value in (("velocities", velocities), ("angular_velocities", angular_velocities)):
             if value is not None:
-                a = _as_array(name, value)
+                a = check.as_array(name, value)
                 if a.shape != (n, 3):
                     raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
                 arrays[name] = a
         for name, a in arrays.items():
-            _check_finite(name, a)
+            check.finite_rows(name, a)
         self._engine.add_particles(
             x, r, np.ascontiguousarray(s, dtype=np.int32), d,
             arrays.get("velocities"), arrays.get("angular_velocities"),
@@ -210,11 +176,12 @@ class Simulation:
 
     def set_velocities(self, velocities: ArrayLike) -> None:
         """Replace all velocities, (N, 3) [m/s]."""
-        self._engine.set_velocities(_as_array("velocities", velocities))
+        self._engine.set_velocities(check.as_array("velocities", velocities))
 
     def set_angular_velocities(self, angular_velocities: ArrayLike) -> None:
         """Replace all angular velocities, (N, 3) [rad/s]."""
-        self._engine.set_angular_velocities(_as_array("angular_velocities", angular_velocities))
+        w = check.as_array("angular_velocities", angular_velocities)
+        self._engine.set_angular_velocities(w)
 
     @property
     def contact(self) -> ContactParams:
@@ -258,75 +225,99 @@ class Simulation:
 
     def step(self, n_steps: int = 1) -> None:
         """Advance ``n_steps`` time steps in C++ (the GIL is released; Ctrl-C stops it)."""
-        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
-            raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
-        if self.step_count + int(n_steps) > MAX_STEPS:
+        n_steps = check.integer("n_steps", n_steps, 0, type_error=ValueError)
+        if self.step_count + n_steps > MAX_STEPS:
             raise ValueError(
                 f"n_steps = {n_steps} would take the step count past {MAX_STEPS} (the most the "
                 "engine and its files count)"
             )
         if self.n_particles == 0 and n_steps > 0:
             raise ValueError("add particles before stepping")
-        self._engine.step(int(n_steps))
+        self._engine.step(n_steps)
 
-    def run(
-        self,
-        duration: float,
-        sample_interval: float | None = None,
-        observers=None,
-        output=None,
-        **options,
-    ):
-        """Advance by ``duration`` seconds of simulated time (rounded to whole steps).
+    def run(self, duration: float) -> int:
+        """Advance by ``duration`` seconds of simulated time, rounded to whole steps, in one C++
+        call; returns the number of steps taken. A run that records observables or writes a
+        file is :func:`tumbler.recording.run` (the simulation imports no writer)."""
+        duration = check.real("duration", duration, 0.0, low_open=False, unit="s",
+                              type_error=ValueError, kind="a finite time")  # fmt: skip
+        if self.n_particles == 0:
+            raise ValueError("add particles (tumbler.setup.fill) before running")
+        n = int(round(duration / self.dt))
+        if self.step_count + n > MAX_STEPS:
+            raise ValueError(
+                f"duration = {duration!r} s is {n:.3g} steps of dt = {self.dt:.4g} s: more "
+                f"than the engine can count (at most {MAX_STEPS:.3g} steps)"
+            )
+        self.step(n)
+        return n
 
-        With only ``duration``: one C++ call; returns the number of steps taken. With
-        ``sample_interval``, ``observers`` or ``output`` (an HDF5 file): a recorded run with a
-        progress bar, see :func:`tumbler.runner.run` (also for ``options``); returns its
-        :class:`tumbler.runner.RunResult`.
-        """
-        if sample_interval is None and observers is None and output is None and not options:
-            if not (_is_real(duration) and math.isfinite(duration) and duration >= 0):
-                raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
-            if self.n_particles == 0:
-                raise ValueError("add particles (sim.fill) before running")
-            n = int(round(float(duration) / self.dt))
-            if self.step_count + n > MAX_STEPS:
-                raise ValueError(
-                    f"duration = {duration!r} s is {n:.3g} steps of dt = {self.dt:.4g} s: more "
-                    f"than the engine can count (at most {MAX_STEPS:.3g} steps)"
-                )
-            self.step(n)
-            return n
-        from tumbler.runner import run
+    def set_clock(self, time: float = 0.0, step: int = 0) -> None:
+        """Set the simulated time [s] and the step count (``tumbler.setup.settle`` starts the
+        clock of the run at 0 this way); the state is unchanged."""
+        time = check.real("time", time, unit="s")
+        step = check.integer("step", step, 0, MAX_STEPS)
+        self._engine.set_time(time, step)
 
-        return run(self, duration, sample_interval, observers, output, **options)
+    # ----------------------------------------------------------------- state in and out
+    def state(self) -> SimulationState:
+        """A copy of everything that changes as the simulation runs (see
+        :class:`SimulationState`), in the engine's row order. :meth:`from_state` builds a
+        Simulation that continues from it bitwise."""
+        e = self._engine
+        end0, end1 = e.end_wall_springs
+        return SimulationState(
+            positions=np.array(e.positions), velocities=np.array(e.velocities),
+            angular_velocities=np.array(e.angular_velocities),
+            images=np.array(e.images, dtype=np.int64), wall_springs=np.array(e.wall_springs),
+            end_wall_springs=np.stack([np.array(end0), np.array(end1)]),
+            forces=np.array(e.forces), torques=np.array(e.torques),
+            ids=np.array(e.ids, dtype=np.int64), species=np.array(e.species, dtype=np.int32),
+            radii=np.array(e.radii), masses=np.array(e.masses), time=float(e.time),
+            step=int(e.step_count), dt=float(e.dt),
+        )  # fmt: skip
 
-    # ----------------------------------------------------------------- experiments
     @classmethod
-    def from_config(cls, config, threads: int = 1, fill: bool = True) -> Simulation:
-        """A Simulation built from a :class:`tumbler.presets.Config` and, with ``fill``, filled
-        by it (ready to :meth:`settle`). See :func:`tumbler.setup.from_config`."""
-        from tumbler.setup import from_config
+    def from_state(cls, state: SimulationState, drum: Drum, contact: ContactParams | None = None,
+                   **options) -> Simulation:  # fmt: skip
+        """A Simulation in ``state`` (from :meth:`state`, or read from a checkpoint) that
+        continues bitwise as the one it was taken from: the same row order, images, wall
+        springs, masses (densities chosen so that the engine's masses come out bitwise equal),
+        clock and time step (fixed at ``state.dt``), and the forces and torques of the last
+        evaluation (not evaluated again: that would advance the wall springs a second time).
 
-        return from_config(config, threads=threads, fill=fill)
-
-    def fill(self, mixture, filling_fraction=None, arrangement="mixed", packing=0.60, counts=None):
-        """Add a mixture placed without overlap at the bottom of the drum; see
-        :func:`tumbler.setup.fill`. Returns a :class:`tumbler.setup.FillReport`."""
-        from tumbler.setup import fill
-
-        return fill(self, mixture, filling_fraction, arrangement, packing, counts)
-
-    def settle(self, **options):
-        """Let the beads come to rest with the drum at rest; see :func:`tumbler.setup.settle`.
-        Returns a :class:`tumbler.setup.SettleReport`."""
-        from tumbler.setup import settle
-
-        if getattr(self, "config", None) is not None:
-            s = self.config.settle
-            options = {"max_time": s.max_time, "tolerance": s.tolerance,
-                       "check_interval": s.check_interval, **options}  # fmt: skip
-        return settle(self, **options)
+        Args:
+            state: the state. drum, contact: as for the constructor.
+            options: the constructor's other arguments (gravity, seed, threads, skin,
+                sort_every...); pass the original ones for a bitwise continuation. ``dt`` is
+                the state's.
+        """
+        if not isinstance(state, SimulationState):
+            raise TypeError(f"state must be a tumbler.SimulationState, got {type(state).__name__}")
+        if "dt" in options:
+            raise TypeError("from_state takes dt from the state")
+        n = len(state.radii)
+        ids = np.asarray(state.ids, dtype=np.int64)
+        if ids.shape != (n,) or not np.array_equal(np.sort(ids), np.arange(n)):
+            raise ValueError(f"state.ids must be a permutation of 0..{n - 1}")
+        sim = cls(drum, contact, **options)
+        sim.add_particles(
+            state.positions, state.radii, species=state.species,
+            density=_density_for(state.masses, state.radii), velocities=state.velocities,
+            angular_velocities=state.angular_velocities,
+        )  # fmt: skip
+        if not np.array_equal(np.asarray(sim.masses), state.masses):
+            raise RuntimeError("could not restore the bead masses bitwise")
+        e = sim._engine
+        e.set_ids(ids)
+        e.set_images(np.asarray(state.images, dtype=np.int64))
+        e.set_wall_springs(np.ascontiguousarray(state.wall_springs),
+                           np.ascontiguousarray(state.end_wall_springs[0]),
+                           np.ascontiguousarray(state.end_wall_springs[1]))  # fmt: skip
+        e.set_dt(float(state.dt))
+        e.set_time(float(state.time), int(state.step))
+        e.restore_forces(state.forces, state.torques)  # last: nothing may invalidate them
+        return sim
 
     # ----------------------------------------------------------------- state
     @property
@@ -401,9 +392,25 @@ class Simulation:
         return self._engine.ids
 
     @property
+    def images(self) -> NDArray[np.int64]:
+        """(N,) periodic images crossed along z (0 with end walls). Read-only view."""
+        return self._engine.images
+
+    @property
     def wall_springs(self) -> NDArray[np.float64]:
         """(N, 3) stretch of each particle's static-friction spring at the cylinder wall [m]."""
         return self._engine.wall_springs
+
+    @property
+    def end_wall_springs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Two (N, 3) arrays: the springs at the end walls z = -L/2 and z = +L/2 [m] (zero on
+        a periodic axis). Read-only views."""
+        return self._engine.end_wall_springs
+
+    @property
+    def gravity(self) -> NDArray[np.float64]:
+        """Gravitational acceleration (3,) [m/s^2]."""
+        return np.array(self._engine.gravity)
 
     def contact_time(self) -> float:
         """Smallest contact time of the pairs present [s] (SPEC 2); dt defaults to 1/25 of it."""
@@ -451,3 +458,56 @@ class Simulation:
             f"Simulation(n_particles={self.n_particles}, time={self.time:.6g} s, "
             f"dt={self.dt:.3g} s, drum={self._drum})"
         )
+
+
+@dataclass
+class SimulationState:
+    """Everything that changes as a :class:`Simulation` runs, in the engine's row order: what
+    :meth:`Simulation.state` returns, what checkpoints store and what
+    :meth:`Simulation.from_state` restores. Arrays are copies. Row k holds particle ``ids[k]``
+    (its index in the order of addition); files store the rows in id order.
+
+    Attributes:
+        positions: (N, 3) centres [m] (z wrapped on a periodic axis).
+        velocities: (N, 3) [m/s]. angular_velocities: (N, 3) spins [rad/s].
+        images: (N,) int64 periodic images crossed along z.
+        wall_springs: (N, 3) static-friction springs at the cylinder [m].
+        end_wall_springs: (2, N, 3) the springs at the end walls z = -L/2 and +L/2 [m].
+        forces: (N, 3) [N] and torques: (N, 3) [N m] of the last evaluation.
+        ids: (N,) int64 particle id of each row. species: (N,) int32 labels.
+        radii: (N,) [m]. masses: (N,) [kg].
+        time: simulated time [s]. step: step count. dt: time step [s].
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    angular_velocities: np.ndarray
+    images: np.ndarray
+    wall_springs: np.ndarray
+    end_wall_springs: np.ndarray
+    forces: np.ndarray
+    torques: np.ndarray
+    ids: np.ndarray
+    species: np.ndarray
+    radii: np.ndarray
+    masses: np.ndarray
+    time: float
+    step: int
+    dt: float
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.radii)
+
+
+def _density_for(mass: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Densities that make the engine's mass = rho (4/3) pi r r r come out bitwise as ``mass``."""
+    factor = (4.0 / 3.0) * math.pi
+    rho = mass / (factor * radius**3)
+    for _ in range(8):
+        back = rho * (4.0 / 3.0) * math.pi * radius * radius * radius
+        wrong = back != mass
+        if not wrong.any():
+            return rho
+        rho = np.where(wrong, np.nextafter(rho, np.where(back < mass, np.inf, -np.inf)), rho)
+    return rho

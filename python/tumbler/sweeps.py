@@ -54,12 +54,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import h5py
 import pandas as pd
 
 from tumbler import presets
+from tumbler import validation as check
+from tumbler.experiment import from_config
+from tumbler.io import Trajectory, resume
 from tumbler.presets import Config, ConfigError
 from tumbler.presets.config import read_toml
 from tumbler.run_summary import RunSummary, summarize
+from tumbler.simulation import available_cores
 
 __all__ = [
     "ANALYSES",
@@ -277,8 +282,6 @@ def _file_status(h5: Path) -> str:
     if not h5.exists():
         return "missing"
     try:
-        from tumbler.io import Trajectory
-
         with Trajectory(h5) as tr:
             return tr.status
     except Exception:  # killed while the file was being created
@@ -287,8 +290,6 @@ def _file_status(h5: Path) -> str:
 
 def _has_checkpoint(h5: Path) -> bool:
     try:
-        import h5py
-
         with h5py.File(h5, "r", locking=False) as f:
             return int(f["tumbler/checkpoint/active"][0]) >= 0
     except Exception:
@@ -326,8 +327,6 @@ def config_mismatch(old: Config, new: Config) -> str | None:
 def _covers(h5: Path, duration: float) -> bool:
     """True when the file's samples reach ``duration`` [s]: its last sample lies within half a
     sample interval of it (samples fall on whole steps, so rarely on the duration itself)."""
-    from tumbler.io import Trajectory
-
     with Trajectory(h5) as tr:
         t, _ = tr.observable(tr.observable_names[0])
         par = tr.file["parameters"]
@@ -340,9 +339,6 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
     checkpoint, skips a complete one, and never raises: a failure is returned as
     ``{"status": "failed", "error": ...}``. Returns what the case's JSON record holds besides
     its parameters: status, error, wall time [s], particle-steps/s, and how it was started."""
-    import tumbler
-    from tumbler.io import resume
-
     h5 = Path(h5_path)
     out: dict[str, Any] = {"status": "failed", "error": "", "wall_time_s": math.nan,
                            "particle_steps_per_second": math.nan, "started_as": "new",
@@ -356,8 +352,6 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
             out.update(status="complete", started_as="skipped")
             return out
         if status in ("running", "interrupted", "failed", "complete") and _has_checkpoint(h5):
-            from tumbler.io import Trajectory
-
             with Trajectory(h5) as tr:
                 out["resumed_from_t"] = float(tr.summary()["checkpoint"]["time"])
             out["started_as"] = "resumed"
@@ -365,11 +359,9 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
         else:
             if h5.exists():
                 h5.unlink()  # unreadable, or created without a checkpoint: nothing to keep
-            sim = tumbler.Simulation.from_config(cfg, threads=threads)
-            sim.settle()
-            result = sim.run(cfg.run.duration, sample_interval=cfg.run.sample_interval,
-                             output=h5, frame_every=cfg.run.frame_every,
-                             progress=False)  # fmt: skip
+            experiment = from_config(cfg, threads=threads)
+            experiment.settle()
+            result = experiment.run(output=h5, progress=False)
         out["particle_steps_per_second"] = float(result.particle_steps_per_second)
         out["status"] = "complete"
     except Exception as err:  # recorded, never raised: one case must not stop the others
@@ -453,7 +445,7 @@ def collect(sweep_: Sweep | str | Path, out_dir: str | Path, write: bool = True)
         table.to_csv(tmp, index=False)
         os.replace(tmp, out / TABLE)
         try:
-            import pyarrow  # noqa: F401
+            import pyarrow  # noqa: F401  (optional: the parquet copy only where it is installed)
 
             table.to_parquet(out / "results.parquet", index=False)
         except ImportError:
@@ -496,38 +488,26 @@ class _DirectoryLock:
 def _check_existing_files(spec: Sweep, out: Path) -> None:
     """Refuse (SweepError, before anything runs) a directory whose case files were made with
     other settings than the sweep now gives those cases."""
-    from tumbler.io import Trajectory
-
     for case in spec.cases:
         h5 = out / f"{case.name}.h5"
         if _file_status(h5) in ("missing", "unreadable"):
             continue
-        with Trajectory(h5) as tr:
-            old = tr.config
+        old = Config.from_trajectory(h5)
         problem = config_mismatch(old, case.config) if old is not None else None
         if problem:
             raise SweepError(f"case {case.name}: {h5} was made with other settings ({problem}); "
                              "run this sweep in another directory")  # fmt: skip
 
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 def default_layout(threads_per_run: int = 1, workers: int | None = None) -> tuple[int, int]:
     """(workers, threads per run) that use this machine's cores without oversubscribing them:
     one thread per run and one worker per core by default (the most runs per hour)."""
-    if isinstance(threads_per_run, bool) or not isinstance(threads_per_run, int) or \
-            threads_per_run < 1:  # fmt: skip
-        raise SweepError(f"threads_per_run must be an integer >= 1, got {threads_per_run!r}")
-    cores = _cores()
+    threads_per_run = check.integer("threads_per_run", threads_per_run, 1, error=SweepError,
+                                    type_error=None)  # fmt: skip
     if workers is None:
-        workers = max(1, cores // threads_per_run)
-    elif isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise SweepError(f"workers must be an integer >= 1, got {workers!r}")
+        workers = max(1, available_cores() // threads_per_run)
+    else:
+        workers = check.integer("workers", workers, 1, error=SweepError, type_error=None)
     return workers, threads_per_run
 
 
@@ -560,6 +540,7 @@ def sweep(
     Returns:
         the table :func:`collect` builds (also written to ``out_dir/results.csv``).
     """
+    # Lazy: dask.distributed takes seconds to import, and only a sweep that runs needs it.
     from distributed import Client, LocalCluster, as_completed
     from tqdm.auto import tqdm
 
@@ -644,13 +625,11 @@ def plan(
     (settling cap + run), particle-steps and the projected wall time on this machine, from a
     short measured run of the largest case (``measure_seconds`` of wall time, 0: no measurement;
     the projection is then NaN). ``attrs`` of the returned table hold the totals."""
-    import tumbler
-
     spec = sweep_file if isinstance(sweep_file, Sweep) else load_sweep(sweep_file)
     n_workers, threads = default_layout(threads_per_run, workers)
     rows, largest = [], None
     for case in spec.cases:
-        sim = tumbler.Simulation.from_config(case.config, threads=threads)
+        sim = from_config(case.config, threads=threads).simulation
         cfg = case.config
         steps = math.ceil(cfg.settle.max_time / sim.dt) + math.ceil(cfg.run.duration / sim.dt)
         rows.append({"case": case.name, **case.parameters, "n_particles": sim.n_particles,

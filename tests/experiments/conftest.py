@@ -36,9 +36,9 @@ def small_config(
 @pytest.fixture(scope="session")
 def settled_state():
     """A settled small drum (positions, velocities) to start runs from without re-settling."""
-    sim = tumbler.Simulation.from_config(small_config(), threads=1)
-    sim.settle()
-    return sim
+    experiment = tumbler.from_config(small_config(), threads=1)
+    experiment.settle()
+    return experiment.simulation
 
 
 @pytest.fixture(scope="session")
@@ -46,8 +46,8 @@ def recorded_run(tmp_path_factory):
     """A short recorded run (0.06 s, 4 frames of ~490 beads) by an author with an email: its
     HDF5 path. Read it only."""
     out = tmp_path_factory.mktemp("recorded") / "run.h5"
-    sim = tumbler.Simulation.from_config(small_config(), threads=1)
-    sim.settle(max_time=0.2)
-    sim.run(0.06, sample_interval=0.02, output=out, progress=False,
-            author="Ada Lovelace <ada@example.org>")  # fmt: skip
+    experiment = tumbler.from_config(small_config(), threads=1)
+    experiment.settle(max_time=0.2)
+    experiment.run(0.06, sample_interval=0.02, output=out, progress=False,
+                   author="Ada Lovelace <ada@example.org>")  # fmt: skip
     return out

@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 import tumbler
+import tumbler.recording
 from subprocess_env import subprocess_env
-from tumbler.io import Trajectory, load_checkpoint, resume
+from tumbler.io import HDF5Output, Trajectory, load_checkpoint, resume
 from tumbler.io.locking import OutputBusyError, OutputLock, lock_path, partial_path
 
 from .conftest import small_config
@@ -42,17 +43,19 @@ def _config(duration=0.04, **kw):
 
 
 def _sim(**kw):
-    return tumbler.Simulation.from_config(_config(**kw), threads=1)
+    """The Experiment of :func:`_config`, filled."""
+    return tumbler.from_config(_config(**kw), threads=1)
 
 
 TIME = {"t": lambda s: s.time}
 
 
-def _tiny():
-    """One bead: enough for a run to reach the output."""
+def _tiny_run(out: Path) -> None:
+    """A recorded run of one bead: enough to reach the output."""
     sim = tumbler.Simulation(tumbler.Drum(0.04, 0.008), tumbler.ContactParams(k_n=200.0))
     sim.add_particles([[0.0, -0.01, 0.0]], [1e-3])
-    return sim
+    tumbler.recording.run(sim, 0.02, sample_interval=0.01, observers=TIME,
+                          output=HDF5Output(out), progress=False)  # fmt: skip
 
 
 def _digest(path: Path) -> str:
@@ -95,7 +98,7 @@ def _config(duration=0.04, **kw):
 WRITER = (
     PRELUDE
     + """
-sim = tumbler.Simulation.from_config(_config(), threads=1)
+sim = tumbler.from_config(_config(), threads=1)
 def tell(s):
     print("sample", flush=True)
     return s.time
@@ -138,7 +141,7 @@ def test_second_writer_is_refused_and_the_running_file_survives(tmp_path):
         assert "being written by another tumbler run" in r.stderr, r.stderr
         assert "beads" not in r.stdout  # refused before filling the drum
         with pytest.raises(OutputBusyError):  # the API too
-            _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
+            _tiny_run(out)
         with pytest.raises(OutputBusyError):
             resume(out, progress=False)
     finally:
@@ -180,11 +183,11 @@ def test_two_runs_started_together_on_a_new_file(tmp_path):
 
 def test_a_locked_output_is_refused_before_anything_touches_it(tmp_path):
     out = tmp_path / "o.h5"
-    _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
+    _tiny_run(out)
     before = _digest(out)
     with OutputLock(out):
         with pytest.raises(OutputBusyError, match="being written"):
-            _tiny().run(0.02, sample_interval=0.01, observers=TIME, output=out, progress=False)
+            _tiny_run(out)
         with pytest.raises(OutputBusyError):
             OutputLock(out)  # in the same process too
     assert _digest(out) == before
@@ -242,7 +245,8 @@ def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path):
 
 def test_a_failed_run_is_marked_failed_and_stays_resumable(tmp_path):
     out = tmp_path / "f.h5"
-    sim = _sim(dt=2e-5, sort_every=0)  # 1000 steps per sample, a checkpoint at each
+    experiment = _sim(dt=2e-5, sort_every=0)  # 1000 steps per sample, a checkpoint at each
+    sim = experiment.simulation
     real_step = sim.step
 
     def step(n):  # after the checkpoint of step 2000, a bead is flung through the wall
@@ -254,7 +258,7 @@ def test_a_failed_run_is_marked_failed_and_stays_resumable(tmp_path):
 
     sim.step = step
     with pytest.raises(tumbler.SimulationError):
-        sim.run(0.1, sample_interval=0.02, output=out, progress=False)
+        experiment.run(0.1, sample_interval=0.02, output=out, progress=False)
     status, error = _status(out)
     assert status == "failed"
     assert "SimulationError at step 20" in error and "blew up" in error
@@ -297,7 +301,7 @@ def dying(*args, **kw):  # killed in the middle of laying out the new file
         os.kill(os.getpid(), signal.SIGKILL)
     return real(*args, **kw)
 hdf5._time_series = dying
-tumbler.Simulation.from_config(_config(), threads=1).run(0.02, output={out!r}, progress=False)
+tumbler.from_config(_config(), threads=1).run(0.02, output={out!r}, progress=False)
 """
 )
 
@@ -331,7 +335,7 @@ def dying(ds, index, value):
             os.kill(os.getpid(), signal.SIGKILL)  # half written
     return real(ds, index, value)
 hdf5._write = dying
-sim = tumbler.Simulation.from_config(_config(dt=2e-5, sort_every=0), threads=1)
+sim = tumbler.from_config(_config(dt=2e-5, sort_every=0), threads=1)
 sim.run(0.08, sample_interval=0.02, output={out!r}, progress=False)
 """
 )
@@ -408,7 +412,7 @@ def fill_disk(s):  # once the run is under way, another program takes the rest o
             os.write(fd, b"x" * 4096)  # leaves less than a sample and its checkpoint
         os.close(fd)
     return s.time
-sim = tumbler.Simulation.from_config(_config(dt=2e-5, sort_every=0), threads=1)
+sim = tumbler.from_config(_config(dt=2e-5, sort_every=0), threads=1)
 try:
     sim.run(0.12, sample_interval=0.02, observers={{"t": fill_disk}}, output={out!r},
             progress=False)

@@ -10,9 +10,10 @@ from .conftest import small_config
 @pytest.mark.parametrize("arrangement", ["mixed", "split"])
 @pytest.mark.parametrize("fill", [0.3, 0.5, 0.8])
 def test_filling_reaches_target(fill, arrangement):
-    sim = tumbler.Simulation.from_config(small_config(fill, arrangement), threads=1)
+    experiment = tumbler.from_config(small_config(fill, arrangement), threads=1)
+    sim = experiment.simulation
     assert np.asarray(sim.positions).shape[0] == sim.n_particles
-    report = sim.settle()
+    report = experiment.settle()
     assert report.converged, str(report)
     assert abs(report.filling_fraction - fill) <= 0.03 * fill, str(report)
     assert 0.55 < report.packing_fraction < 0.68
@@ -21,9 +22,10 @@ def test_filling_reaches_target(fill, arrangement):
 
 
 def test_split_puts_large_left_at_t0():
-    sim = tumbler.Simulation.from_config(small_config(0.5, "split"), threads=1)
+    experiment = tumbler.from_config(small_config(0.5, "split"), threads=1)
+    sim = experiment.simulation
     x, s = np.asarray(sim.positions), np.asarray(sim.species)
-    assert sim.fill_report.split_x == pytest.approx(0.0, abs=1e-4)
+    assert experiment.fill_report.split_x == pytest.approx(0.0, abs=1e-4)
     assert np.all(x[s == 1, 0] < 0.0) and np.all(x[s == 0, 0] > 0.0)
 
 

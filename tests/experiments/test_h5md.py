@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import shutil
+
 import h5py
 import numpy as np
 import pytest
 
-from tumbler.io import h5md
+from tumbler.io import h5md, resume
 
 SERIES = ("velocity", "image", "box/edges")
 
@@ -104,10 +106,6 @@ def test_default_author_from_the_environment(monkeypatch):
 
 def test_files_of_the_earlier_layout_still_resume(recorded_run, tmp_path):
     """Files written before: step/time copied per series, a fixed box, no XDMF views."""
-    import shutil
-
-    from tumbler.io import resume
-
     old = tmp_path / "old.h5"
     shutil.copy(recorded_run, old)
     with h5py.File(old, "a") as f:

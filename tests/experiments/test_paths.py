@@ -1,4 +1,4 @@
-"""Paths of the command line, the runner, settling and filling that other tests do not take,
+"""Paths of the command line, recorded runs, settling and filling that other tests do not take,
 each against an exact expectation."""
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ import pytest
 
 import tumbler
 from subprocess_env import subprocess_env
-from tumbler.io import Trajectory, resume
+from tumbler.io import HDF5Output, Trajectory, resume
+from tumbler.recording import run
 
 from .conftest import small_config
 
@@ -72,11 +73,11 @@ def test_cli_force_replaces_and_info_json_describes_the_file(tmp_path):
 def test_frame_every_and_record_initial(settled_state, tmp_path, frame_every, record_initial):
     """Four sample intervals: 5 samples with the initial one (4 without); a frame every
     ``frame_every`` samples, counted from the first sample written."""
-    sim = tumbler.Simulation.from_config(small_config(), fill=False)
+    sim = tumbler.from_config(small_config(), fill=False).simulation
     sim.add_particles(settled_state.positions, settled_state.radii, settled_state.species)
     out = tmp_path / "f.h5"
-    res = sim.run(0.08, sample_interval=0.02, output=out, frame_every=frame_every,
-                  record_initial=record_initial, progress=False)  # fmt: skip
+    res = run(sim, 0.08, sample_interval=0.02, output=HDF5Output(out), frame_every=frame_every,
+              record_initial=record_initial, progress=False)  # fmt: skip
     n = 5 if record_initial else 4
     assert len(res.time) == n
     assert res.time[0] == (0.0 if record_initial else pytest.approx(sim.dt * round(0.02 / sim.dt)))
@@ -95,21 +96,22 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
     worker) or continued from another state."""
 
     def from_settled():
-        sim = tumbler.Simulation.from_config(small_config(sort_every=0), fill=False)
-        sim.add_particles(settled_state.positions, settled_state.radii, settled_state.species)
-        return sim
+        experiment = tumbler.from_config(small_config(sort_every=0), fill=False)
+        experiment.simulation.add_particles(settled_state.positions, settled_state.radii,
+                                            settled_state.species)  # fmt: skip
+        return experiment
 
     whole = from_settled()
     whole.run(0.06, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
     part = from_settled()
     part.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
     res = resume(tmp_path / "b.h5", threads=2, until=0.06, progress=False)
-    assert res.simulation.step_count == whole.step_count
+    assert res.simulation.step_count == whole.simulation.step_count
     assert len(res.simulation._engine.worker_busy()) == 2  # two workers
     with h5py.File(tmp_path / "a.h5") as fa, h5py.File(tmp_path / "b.h5") as fb:
         xa = fa["particles/beads/position/value"][()]
         xb = fb["particles/beads/position/value"][()]
-    assert xa.shape == xb.shape == (4, whole.n_particles, 3)
+    assert xa.shape == xb.shape == (4, whole.simulation.n_particles, 3)
     assert np.array_equal(xa[:3], xb[:3])
     np.testing.assert_allclose(xb[3], xa[3], rtol=0, atol=1e-12)
 
@@ -117,20 +119,22 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
 def test_different_seeds_give_different_fills():
     """The seed draws the placement: two seeds, the same counts and filling, different
     positions; the same seed, the same positions bitwise."""
-    a = tumbler.Simulation.from_config(small_config(seed=1), threads=1)
-    b = tumbler.Simulation.from_config(small_config(seed=2), threads=1)
-    c = tumbler.Simulation.from_config(small_config(seed=1), threads=1)
+    a = tumbler.from_config(small_config(seed=1), threads=1)
+    b = tumbler.from_config(small_config(seed=2), threads=1)
+    c = tumbler.from_config(small_config(seed=1), threads=1)
     assert a.fill_report.counts == b.fill_report.counts
-    assert np.array_equal(a.positions, c.positions)
-    same = np.all(np.isclose(a.positions, b.positions, atol=1e-4), axis=1)
+    xa, xb = a.simulation.positions, b.simulation.positions
+    assert np.array_equal(xa, c.simulation.positions)
+    same = np.all(np.isclose(xa, xb, atol=1e-4), axis=1)
     assert same.mean() < 0.05  # hardly any bead at the same place
 
 
 def test_settle_that_does_not_converge_says_so():
     """A cap of 0.01 s on a bed that has not even fallen: not converged, stopped at the cap
     (ceil(0.01 / dt) steps), and the report says NOT settled."""
-    sim = tumbler.Simulation.from_config(small_config(), threads=1)
-    report = sim.settle(max_time=0.01, check_interval=0.005)
+    experiment = tumbler.from_config(small_config(), threads=1)
+    sim = experiment.simulation
+    report = experiment.settle(max_time=0.01, check_interval=0.005)
     n = int(np.ceil(0.01 / sim.dt))
     assert not report.converged
     assert report.steps == n and report.time == pytest.approx(n * sim.dt)
@@ -141,7 +145,8 @@ def test_settle_that_does_not_converge_says_so():
 def test_settle_turns_the_drum_off_and_restores_its_rpm():
     """During settling the drum is at rest; afterwards its rpm (15) is back, also when the
     settling fails with a SimulationError."""
-    sim = tumbler.Simulation.from_config(small_config(), threads=1)
+    experiment = tumbler.from_config(small_config(), threads=1)
+    sim = experiment.simulation
     seen = []
     step = sim.step
 
@@ -150,13 +155,14 @@ def test_settle_turns_the_drum_off_and_restores_its_rpm():
         step(n)
 
     sim.step = watching
-    sim.settle(max_time=0.02, check_interval=0.01)
+    experiment.settle(max_time=0.02, check_interval=0.01)
     assert seen and all(w == 0.0 for w in seen)
     assert sim.drum.rpm == 15.0 and sim._engine.omega == pytest.approx(15 * 2 * np.pi / 60)
 
     soft = small_config()
     soft.contact.k_n = 0.01  # sinks into the wall: a blow-up while settling
-    sim = tumbler.Simulation.from_config(soft, threads=1)
+    experiment = tumbler.from_config(soft, threads=1)
+    sim = experiment.simulation
     with pytest.raises(tumbler.SimulationError):
-        sim.settle(max_time=1.0)
+        experiment.settle(max_time=1.0)
     assert sim.drum.rpm == 15.0 and sim._engine.omega == pytest.approx(15 * 2 * np.pi / 60)

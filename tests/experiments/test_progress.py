@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import tumbler
-import tumbler.runner
+import tumbler.recording
 from subprocess_env import subprocess_env
 from tumbler._progress import in_notebook, tqdm_class
 from tumbler._provenance import git_commit
@@ -23,10 +23,10 @@ ENV = subprocess_env()
 
 
 class _DriftingClock:
-    """Just enough of a Simulation for the runner: its clock runs a hair fast, as round-off in
+    """Just enough of a Simulation for the run loop: its clock runs a hair fast, as round-off in
     the engine's accumulated time can make it (t_end = n dt is computed beforehand)."""
 
-    n_particles, dt, config, sort_every = 10, 0.1, None, 0
+    n_particles, dt, sort_every = 10, 0.1, 0
 
     def __init__(self):
         self.step_count, self.time = 0, 0.0
@@ -39,20 +39,20 @@ class _DriftingClock:
 def test_progress_bar_does_not_overshoot(capsys):
     """The last sample lands past t_end by round-off: no "clamping frac" TqdmWarning (an error
     under pytest's filterwarnings), no negative ETA, the bar ends at 100 %."""
-    res = tumbler.runner.run(_DriftingClock(), 1.0, sample_interval=0.1, observers={},
-                             progress=True)  # fmt: skip
+    res = tumbler.recording.run(_DriftingClock(), 1.0, sample_interval=0.1, observers={},
+                                progress=True)  # fmt: skip
     assert len(res.time) == 11
     err = capsys.readouterr().err
     assert "100%" in err and "-00:00" not in err
 
 
 def test_settle_shows_progress(capsys):
-    sim = tumbler.Simulation.from_config(small_config(), threads=1)
-    sim.settle(max_time=0.03, progress=True)
+    experiment = tumbler.from_config(small_config(), threads=1)
+    experiment.settle(max_time=0.03, progress=True)
     err = capsys.readouterr().err
     assert re.search(r"settling: t = 0\.03 s \(at most 0\.03 s\)", err), err
     assert "E_kin/E_ref" in err
-    sim.settle(max_time=0.01)  # quiet by default
+    experiment.settle(max_time=0.01)  # quiet by default
     assert "settling" not in capsys.readouterr().err
 
 

@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 import tumbler
-import tumbler.runner
+import tumbler.recording
 from subprocess_env import lines_within, subprocess_env
 from tumbler.analysis import free_surface
-from tumbler.io import Trajectory, load_checkpoint, resume
+from tumbler.io import HDF5Output, Trajectory, load_checkpoint, resume
+from tumbler.presets import Config
+from tumbler.recording import run as record
 
 from .conftest import small_config
 
@@ -22,17 +24,20 @@ TIMEOUT = 300  # s, for each subprocess: a hang fails, a loaded machine does not
 
 
 def _fresh(threads=1, sort_every=0, dt=None, start=None):
-    """A small drum, filled and settled from scratch, or (``start``: a settled Simulation, the
-    session's ``settled_state``) started from that bed's state without settling again."""
+    """The Experiment of a small drum, filled and settled from scratch, or (``start``: a settled
+    Simulation, the session's ``settled_state``) started from that bed's state without settling
+    again."""
     cfg = small_config(sort_every=sort_every, dt=dt)
     if start is None:
-        sim = tumbler.Simulation.from_config(cfg, threads=threads)
-        sim.settle(max_time=0.3)
-        return sim
-    sim = tumbler.Simulation.from_config(cfg, threads=threads, fill=False)
-    sim.add_particles(start.positions, start.radii, start.species, velocities=start.velocities,
-                      angular_velocities=start.angular_velocities)  # fmt: skip
-    return sim
+        experiment = tumbler.from_config(cfg, threads=threads)
+        experiment.settle(max_time=0.3)
+        return experiment
+    experiment = tumbler.from_config(cfg, threads=threads, fill=False)
+    experiment.simulation.add_particles(
+        start.positions, start.radii, start.species, velocities=start.velocities,
+        angular_velocities=start.angular_velocities,
+    )  # fmt: skip
+    return experiment
 
 
 def _by_id(sim, values):
@@ -49,8 +54,8 @@ def _state(sim):
             sim.forces,
             sim.torques,
             sim.wall_springs,
-            *sim._engine.end_wall_springs,
-            sim._engine.images,
+            *sim.end_wall_springs,
+            sim.images,
         )
     ]
 
@@ -61,10 +66,12 @@ def _state(sim):
 # neighbour list and worker split exactly as the uninterrupted run does.
 @pytest.mark.parametrize("sort_every, threads", [(0, 1), (1000, 1), (1000, 2)])
 def test_restart_is_bitwise_exact(settled_state, tmp_path, sort_every, threads):
-    a = _fresh(threads, sort_every, start=settled_state)
-    ra = a.run(0.08, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
-    b = _fresh(threads, sort_every, start=settled_state)
-    b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
+    ea = _fresh(threads, sort_every, start=settled_state)
+    ra = ea.run(0.08, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
+    a = ea.simulation
+    _fresh(threads, sort_every, start=settled_state).run(
+        0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False
+    )
     if sort_every:
         assert load_checkpoint(tmp_path / "b.h5").step_count == 1000  # between samples
         assert not np.array_equal(a.ids, np.arange(a.n_particles))  # the rows were sorted
@@ -90,10 +97,11 @@ def test_restart_is_bitwise_exact(settled_state, tmp_path, sort_every, threads):
 
 @pytest.mark.parametrize("sort_every", [0, 1000])
 def test_checkpoint_restores_everything(settled_state, tmp_path, sort_every):
-    a = _fresh(
+    ea = _fresh(
         sort_every=sort_every, dt=2e-5, start=settled_state
     )  # 1000 steps per sample: a checkpoint at each
-    a.run(0.04, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
+    ea.run(0.04, sample_interval=0.02, output=tmp_path / "c.h5", progress=False)
+    a = ea.simulation
     b = load_checkpoint(tmp_path / "c.h5")
     assert (b.time, b.step_count, b.dt, b.sort_every) == (a.time, a.step_count, a.dt, sort_every)
     assert np.array_equal(a.ids, b.ids)  # the engine's row order, not only the particles
@@ -120,12 +128,11 @@ def test_restart_with_end_walls_is_bitwise_exact(tmp_path):
     it continues bitwise. A checkpoint that dropped them (or restored them to the wrong wall)
     would restart those contacts from zero and the runs would differ at once."""
     a = _end_wall_drum()
-    a.run(0.06, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
+    record(a, 0.06, sample_interval=0.02, output=HDF5Output(tmp_path / "a.h5"), progress=False)
     b = _end_wall_drum()
-    b.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
+    record(b, 0.04, sample_interval=0.02, output=HDF5Output(tmp_path / "b.h5"), progress=False)
     c = load_checkpoint(tmp_path / "b.h5")
-    for springs, restored in zip(b._engine.end_wall_springs, c._engine.end_wall_springs,
-                                 strict=True):  # fmt: skip
+    for springs, restored in zip(b.end_wall_springs, c.end_wall_springs, strict=True):
         assert np.count_nonzero(np.any(springs != 0.0, axis=1)) >= 3  # each wall holds some
         assert np.array_equal(springs, restored)
     rb = resume(tmp_path / "b.h5", until=0.06, progress=False)
@@ -136,16 +143,17 @@ def test_restart_with_end_walls_is_bitwise_exact(tmp_path):
 
 def test_file_rows_are_particle_ids(tmp_path):
     """A sorted run writes every per-particle array in id order (row k = the k-th added)."""
-    sim = _fresh(sort_every=100, dt=2e-5)  # 1000 steps per sample: ends at a checkpoint
-    placed = sim.fill_report.placement  # the inputs of add_particles, in id order
+    experiment = _fresh(sort_every=100, dt=2e-5)  # 1000 steps per sample: ends at a checkpoint
+    sim = experiment.simulation
+    placed = experiment.fill_report.placement  # the inputs of add_particles, in id order
     seen = {}
 
     def by_id(s):  # each sample's positions in id order, to compare with the frames
         seen[s.step_count] = (_by_id(s, s.positions), _by_id(s, s.velocities))
         return seen[s.step_count][0]
 
-    sim.run(0.04, sample_interval=0.02, observers={"x": by_id}, output=tmp_path / "s.h5",
-            progress=False)  # fmt: skip
+    experiment.run(0.04, sample_interval=0.02, observers={"x": by_id}, output=tmp_path / "s.h5",
+                   progress=False)  # fmt: skip
     assert not np.array_equal(sim.ids, np.arange(sim.n_particles))
     with h5py.File(tmp_path / "s.h5") as f:
         beads = f["particles/beads"]
@@ -158,7 +166,7 @@ def test_file_rows_are_particle_ids(tmp_path):
         for k, step in enumerate(beads["position/step"][()]):
             assert np.array_equal(x[k], seen[step][0]) and np.array_equal(v[k], seen[step][1])
         assert np.array_equal(x[-1], _by_id(sim, sim.positions))
-        assert np.array_equal(beads["image/value"][-1, :, 2], _by_id(sim, sim._engine.images))
+        assert np.array_equal(beads["image/value"][-1, :, 2], _by_id(sim, sim.images))
         slot = f["tumbler/checkpoint/active"][0]
         ck = f[f"tumbler/checkpoint/slot{slot}"]
         assert np.array_equal(ck["row_ids"][()], sim.ids)
@@ -171,8 +179,9 @@ def test_file_rows_are_particle_ids(tmp_path):
 
 def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
     """Files written before row_ids and sort_every were recorded still load (rows were ids)."""
-    a = _fresh(start=settled_state)
-    a.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
+    ea = _fresh(start=settled_state)
+    ea.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
+    a = ea.simulation
     with h5py.File(tmp_path / "o.h5", "a") as f:
         del f["parameters/simulation"].attrs["sort_every"]
         for slot in (0, 1):
@@ -188,17 +197,16 @@ def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
 def test_config_sort_every_reaches_the_engine():
     cfg = small_config()
     assert cfg.engine.sort_every == 1000  # the default of configs and presets
-    assert tumbler.Simulation.from_config(cfg, fill=False).sort_every == 1000
+    assert tumbler.from_config(cfg, fill=False).simulation.sort_every == 1000
     cfg.engine.sort_every = 0
-    assert tumbler.Simulation.from_config(cfg, fill=False).sort_every == 0
+    assert tumbler.from_config(cfg, fill=False).simulation.sort_every == 0
     assert tumbler.presets.quick().engine.sort_every == 1000
     assert "sort_every = 1000" in tumbler.presets.paper().to_toml()
 
 
 def test_same_seed_same_trajectory():
-    a, b = _fresh(), _fresh()
-    a.run(0.04)
-    b.run(0.04)
+    a, b = _fresh().simulation, _fresh().simulation
+    assert a.run(0.04) == b.run(0.04) == round(0.04 / a.dt)
     for x, y in zip(_state(a), _state(b), strict=True):
         assert np.array_equal(x, y)
 
@@ -207,14 +215,15 @@ def test_run_records_observables(settled_state, tmp_path):
     """Each observable's last sample is its value on the final state, exactly, and the file
     holds the same samples as the result (a sample taken before the step or written with
     another's name fails)."""
-    sim = _fresh(start=settled_state)  # the shared bed itself stays untouched
+    experiment = _fresh(start=settled_state)  # the shared bed itself stays untouched
+    sim = experiment.simulation
     seen = []
-    res = sim.run(
+    res = experiment.run(
         0.04,
         sample_interval=0.02,
         observers=[
-            *tumbler.runner.default_observers(sim),
-            tumbler.runner.FunctionObserver("n_contacts", lambda s: len(s.contact_pairs())),
+            *experiment.observers(),
+            tumbler.recording.FunctionObserver("n_contacts", lambda s: len(s.contact_pairs())),
         ],
         output=tmp_path / "r.h5",
         progress=False,
@@ -232,7 +241,7 @@ def test_run_records_observables(settled_state, tmp_path):
             assert np.array_equal(f[f"observables/{name}/value"][()], res[name]), name
     with Trajectory(tmp_path / "r.h5") as tr:
         info = tr.summary()
-        assert tr.config.fill.arrangement == "mixed"
+        assert Config.from_trajectory(tr).fill.arrangement == "mixed"
     assert info["n_frames"] == 3 and info["git_commit"] and info["tumbler_version"]
     assert (tmp_path / "r.xdmf").read_text().count("<Time ") == 2 * 3  # the drum and the beads
 
@@ -241,11 +250,12 @@ KILL_SCRIPT = """
 import sys, tumbler
 sys.path.insert(0, {tests!r})
 from conftest import small_config
-sim = tumbler.Simulation.from_config(small_config(), threads=1)
+experiment = tumbler.from_config(small_config(), threads=1)
 def tell(s):
     print("sample", flush=True)
     return s.time
-sim.run(100.0, sample_interval=0.01, observers={{"t": tell}}, output={out!r}, progress=False)
+experiment.run(100.0, sample_interval=0.01, observers={{"t": tell}}, output={out!r},
+               progress=False)
 """
 
 

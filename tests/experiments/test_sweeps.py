@@ -325,7 +325,7 @@ def test_plan_counts_particles_and_projects_the_time(tmp_path):
     table = sweeps.plan(spec, workers=2, measure_seconds=0.3)
     assert len(table) == 4
     for case, row in zip(spec.cases, table.itertuples(), strict=True):
-        sim = tumbler.Simulation.from_config(case.config)
+        sim = tumbler.from_config(case.config).simulation
         assert row.n_particles == sim.n_particles
         steps = math.ceil(0.4 / sim.dt) + math.ceil(0.5 / sim.dt)
         assert row.steps == steps and row.particle_steps == sim.n_particles * steps

@@ -1,4 +1,5 @@
-"""Input checks shared by the analysis functions.
+"""Input checks of the analysis functions: arrays of positions, radii and time series, on top
+of the package's scalar checks (:mod:`tumbler.validation`, engine-free like this package).
 
 Every public function of :mod:`tumbler.analysis` passes its arguments through these helpers, so
 bad input fails early with a ``TypeError`` (wrong kind of object) or a ``ValueError`` (right kind,
@@ -8,10 +9,11 @@ wrong value) whose message names the offending parameter.
 from __future__ import annotations
 
 import math
-from numbers import Real
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from tumbler.validation import is_integer, is_real
 
 
 def as_float_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
@@ -97,7 +99,7 @@ def strictly_increasing(name: str, arr: NDArray) -> None:
 
 def real_scalar(name: str, value: object) -> float:
     """A finite real number (not a bool)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (Real, np.floating)):
+    if not is_real(value):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
     out = float(value)
     if not math.isfinite(out):
@@ -133,7 +135,7 @@ def open_fraction(name: str, value: object) -> float:
 
 def int_at_least(name: str, value: object, minimum: int) -> int:
     """An integer (not a bool) >= ``minimum``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+    if not is_integer(value):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
     out = int(value)
     if out < minimum:

@@ -26,6 +26,10 @@ from scipy.optimize import brentq
 from tumbler.analysis import _validation as v
 from tumbler.analysis.free_surface import FreeSurface, free_surface
 
+#: Concentric shells of the order parameter: the paper's choice (a shell is about one large
+#: bead wide in its drum). The default of every q in the package.
+N_SHELLS = 11
+
 __all__ = ["OrderParameter", "ShellProfiles", "order_parameter", "shell_profiles"]
 
 
@@ -74,7 +78,7 @@ class OrderParameter:
             diameter for D = 7 cm).
     """
 
-    def __init__(self, n_shells: int = 11) -> None:
+    def __init__(self, n_shells: int = N_SHELLS) -> None:
         self._n = v.int_at_least("n_shells", n_shells, 1)
         self._done = False
 
@@ -242,7 +246,7 @@ def order_parameter(
     radii: ArrayLike,
     drum_radius: float,
     filling_fraction: float,
-    n_shells: int = 11,
+    n_shells: int = N_SHELLS,
     small: ArrayLike | None = None,
     *,
     surface: FreeSurface | None = None,
@@ -313,7 +317,7 @@ def shell_profiles(
     radii: ArrayLike,
     drum_radius: float,
     length: float,
-    n_shells: int = 11,
+    n_shells: int = N_SHELLS,
     small: ArrayLike | None = None,
     *,
     surface: FreeSurface | None = None,

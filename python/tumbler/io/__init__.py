@@ -1,23 +1,32 @@
-"""Files: HDF5 trajectories (H5MD layout), checkpoints and restarts, XDMF sidecars, snapshots,
+"""Files: HDF5 trajectories (H5MD layout; ``HDF5Output`` is the output of a recorded run),
+checkpoints and restarts, XDMF sidecars, snapshots,
 export to LAMMPS dumps and VTU (``export_frames``, :mod:`tumbler.io.export`)."""
 
 from tumbler.io.export import export as export_frames
 from tumbler.io.hdf5 import (
+    HDF5Output,
+    OutputWriteError,
     Trajectory,
     TrajectoryWriter,
     git_commit,
     load_checkpoint,
+    read_checkpoint,
+    recorded_observers,
     resume,
 )
 from tumbler.io.snapshot import save_snapshot, snapshot_figure
 from tumbler.io.xdmf import write_xdmf, xdmf_path
 
 __all__ = [
+    "HDF5Output",
+    "OutputWriteError",
     "Trajectory",
     "TrajectoryWriter",
     "export_frames",
     "git_commit",
     "load_checkpoint",
+    "read_checkpoint",
+    "recorded_observers",
     "resume",
     "save_snapshot",
     "snapshot_figure",

@@ -24,6 +24,9 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from tumbler import validation as check
+from tumbler.io.hdf5 import Trajectory
+
 FORMATS = ("lammps-dump", "vtu")
 #: id type x y z vx vy vz ix iy iz radius mass (%.17g: every float64 is read back exactly)
 _LAMMPS_FORMATS = ["%d", "%d", *["%.17g"] * 6, "%d", "%d", "%d", "%.17g", "%.17g"]
@@ -138,10 +141,7 @@ def export(
     Returns:
         the files written (for ``vtu``, the ``.pvd`` last).
     """
-    from tumbler.io.hdf5 import Trajectory
-
-    if format not in FORMATS:
-        raise ValueError(f"format must be one of {FORMATS}, got {format!r}")
+    check.choice("format", format, FORMATS)
     output = Path(output)
     with Trajectory(path) as tr:
         n_frames = tr.n_frames

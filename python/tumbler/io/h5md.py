@@ -26,7 +26,7 @@ import re
 import h5py
 import numpy as np
 
-import tumbler
+from tumbler._provenance import VERSION
 
 UNITS_MODULE_VERSION = (1, 0)
 
@@ -73,7 +73,7 @@ def write_header(f: h5py.File, author: str | None = None) -> None:
         a.attrs["email"] = fixed_string(email)
     creator = h5.create_group("creator")
     creator.attrs["name"] = fixed_string("tumbler")
-    creator.attrs["version"] = fixed_string(tumbler.__version__)
+    creator.attrs["version"] = fixed_string(VERSION)
     units = h5.create_group("modules/units")
     units.attrs["version"] = np.array(UNITS_MODULE_VERSION, dtype=np.int32)
     units.attrs["system"] = fixed_string("SI")

@@ -40,7 +40,6 @@ from __future__ import annotations
 import datetime
 import json
 import math
-import numbers
 import os
 import shutil
 from dataclasses import asdict
@@ -50,9 +49,30 @@ from typing import Any
 import h5py
 import numpy as np
 
-import tumbler
-from tumbler._provenance import git_commit
+from tumbler import validation as check
+from tumbler._provenance import VERSION, git_commit
+from tumbler.contact import ContactParams
+from tumbler.drum import Drum
 from tumbler.io import h5md
+from tumbler.io.locking import (
+    OutputLock,
+    check_free_space,
+    check_writable,
+    partial_path,
+    remove_stale_partial,
+)
+from tumbler.io.xdmf import write_xdmf
+from tumbler.recording import (
+    Observer,
+    OutputWriteError,
+    RunPlan,
+    RunResult,
+    as_observers,
+    rebuild_observer,
+    run,
+)
+from tumbler.setup.filling import SettleReport
+from tumbler.simulation import Simulation, SimulationState
 
 GROUP = "beads"
 _STATE_VECTORS = ("position", "velocity", "angular_velocity", "force", "torque", "wall_spring",
@@ -67,30 +87,31 @@ def _by_id(values, ids: np.ndarray, dtype=None) -> np.ndarray:
     return out
 
 
-def _row_ids(sim) -> np.ndarray:
+def _row_ids(sim: Simulation) -> np.ndarray:
     """The id of the particle in each engine row (a copy)."""
-    return np.array(sim._engine.ids, dtype=np.int64)
+    return np.array(sim.ids, dtype=np.int64)
 
 
-def _frame(sim, ids: np.ndarray) -> dict[str, np.ndarray]:
+def _frame(sim: Simulation, ids: np.ndarray) -> dict[str, np.ndarray]:
     """Positions, velocities and images in id order."""
-    e = sim._engine
     return {
-        "position": _by_id(e.positions, ids),
-        "velocity": _by_id(e.velocities, ids),
-        "image": _by_id(e.images, ids, np.int64),
+        "position": _by_id(sim.positions, ids),
+        "velocity": _by_id(sim.velocities, ids),
+        "image": _by_id(sim.images, ids, np.int64),
     }
 
 
-def _state(sim) -> dict[str, np.ndarray]:
-    """The full state in id order, and ``row_ids`` (the engine's row order)."""
-    e = sim._engine
-    ids = _row_ids(sim)
-    end0, end1 = e.end_wall_springs
-    state = _frame(sim, ids)
+def _state(sim: Simulation) -> dict[str, np.ndarray]:
+    """The checkpoint: the full state (:meth:`Simulation.state`) in id order, and ``row_ids``
+    (the engine's row order)."""
+    st = sim.state()
+    ids = st.ids
+    state = {"position": _by_id(st.positions, ids), "velocity": _by_id(st.velocities, ids),
+             "image": _by_id(st.images, ids)}  # fmt: skip
     for name, rows in (
-        ("angular_velocity", e.angular_velocities), ("force", e.forces), ("torque", e.torques),
-        ("wall_spring", e.wall_springs), ("end_spring0", end0), ("end_spring1", end1),
+        ("angular_velocity", st.angular_velocities), ("force", st.forces),
+        ("torque", st.torques), ("wall_spring", st.wall_springs),
+        ("end_spring0", st.end_wall_springs[0]), ("end_spring1", st.end_wall_springs[1]),
     ):  # fmt: skip
         state[name] = _by_id(rows, ids)
     state["row_ids"] = ids
@@ -149,10 +170,6 @@ def _truncate(group: h5py.Group, n: int) -> None:
         group[name].resize(n, axis=0)
 
 
-class OutputWriteError(OSError):
-    """A write to the trajectory file failed (e.g. a full disk): the run stops."""
-
-
 def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observers: int) -> float:
     """Bytes a run's file will take, roughly: frames (positions, velocities: float64; images:
     int32), scalar observables with their step and time, the two checkpoint slots, headers."""
@@ -166,21 +183,25 @@ def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observe
 class TrajectoryWriter:
     """Writes one run into an H5MD file; see the module docstring for the layout."""
 
-    def __init__(self, path: Path, handle: h5py.File, observers: list) -> None:
+    def __init__(self, path: Path, handle: h5py.File, observers: list,
+                 lock: OutputLock | None = None) -> None:  # fmt: skip
         self.path = path
         self.file = handle
         self.observers = observers
         self._frames_since_xdmf = 0
         self.write_failed = False
+        self.lock = lock  #: released by close (None: the caller holds the output's lock)
 
     # ----------------------------------------------------------------- creation
     @classmethod
     def create(cls, path, sim, observers, steps_per_sample: int, frame_every: int = 1,
-               end_step: int | None = None,
-               author: str | None = None) -> TrajectoryWriter:  # fmt: skip
+               end_step: int | None = None, author: str | None = None, config=None,
+               settle_report: SettleReport | None = None) -> TrajectoryWriter:  # fmt: skip
         """Create (replace) ``path`` for a run of ``sim`` recording ``observers``. ``author``:
         the H5MD author, "Name" or "Name <email>" (default ``$TUMBLER_AUTHOR``, else the login
-        name).
+        name). ``config``: the experiment's config (anything with ``to_toml()`` and
+        ``to_dict()``, a :class:`tumbler.presets.Config`), stored in ``parameters``;
+        ``settle_report``: how the bed was settled, stored in ``parameters/settle``.
 
         The observers are called once first (their values give the datasets' shapes), before
         any file is touched. The file is then written under a temporary name in the same
@@ -188,15 +209,24 @@ class TrajectoryWriter:
         complete and flushed: an existing ``path`` is never truncated, and a kill during
         creation leaves it as it was. The caller holds the output's lock
         (:class:`tumbler.io.locking.OutputLock`)."""
-        from tumbler.io.locking import partial_path
-
         path = Path(path)
         probe = {o.name: np.asarray(o(sim)) for o in observers}
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = partial_path(path)
         f = h5py.File(partial, "w")
         try:
-            cls._layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step, author)
+            cls._layout(
+                f,
+                sim,
+                observers,
+                probe,
+                steps_per_sample,
+                frame_every,
+                end_step,
+                author,
+                config,
+                settle_report,
+            )
             f.flush()
             os.replace(partial, path)
         except BaseException:
@@ -209,7 +239,7 @@ class TrajectoryWriter:
 
     @staticmethod
     def _layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step,
-                author=None) -> None:  # fmt: skip
+                author=None, config=None, settle_report=None) -> None:  # fmt: skip
         """The groups, datasets and parameters of a new file (see the module docstring)."""
         n = sim.n_particles
         h5md.write_header(f, author)
@@ -238,12 +268,15 @@ class TrajectoryWriter:
             )
             g = _time_series(obs_group, o.name, value.shape, dtype, getattr(o, "unit", ""))
             g.attrs["observer"] = type(o).__name__
+            params = o.parameters() if isinstance(o, Observer) else {}
+            if params:
+                g.attrs["parameters"] = json.dumps(params)
 
         par = f.create_group("parameters")
-        par.attrs["tumbler_version"] = tumbler.__version__
+        par.attrs["tumbler_version"] = VERSION
         par.attrs["git_commit"] = git_commit()
         par.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-        cfg = getattr(sim, "config", None)
+        cfg = config
         par.attrs["config_toml"] = cfg.to_toml() if cfg is not None else ""
         if cfg is not None:
             for section, values in cfg.to_dict().items():
@@ -262,7 +295,7 @@ class TrajectoryWriter:
         for k, v in asdict(sim.contact).items():
             c.attrs[k] = np.nan if v is None else v
         s = par.create_group("simulation")
-        s.attrs["gravity"] = np.array(sim._engine.gravity)
+        s.attrs["gravity"] = sim.gravity
         s.attrs["seed"] = sim.seed
         s.attrs["dt"] = sim.dt
         s.attrs["skin"] = sim.skin
@@ -275,10 +308,9 @@ class TrajectoryWriter:
         r.attrs["start_step"] = sim.step_count
         r.attrs["end_step"] = int(end_step) if end_step is not None else -1
         r.attrs["observers"] = json.dumps([o.name for o in observers])
-        rep = getattr(sim, "settle_report", None)
-        if rep is not None:
+        if settle_report is not None:
             st = par.create_group("settle")
-            for k, v in asdict(rep).items():
+            for k, v in asdict(settle_report).items():
                 st.attrs[k] = v
 
         tb = f.create_group("tumbler")
@@ -464,8 +496,6 @@ class TrajectoryWriter:
                     pass
 
     def write_xdmf(self) -> None:
-        from tumbler.io.xdmf import write_xdmf
-
         write_xdmf(self.path, handle=self.file)
         self._frames_since_xdmf = 0
 
@@ -490,6 +520,61 @@ class TrajectoryWriter:
                     raise
         finally:
             self.file.close()
+            if self.lock is not None:
+                self.lock.release()
+                self.lock = None
+
+
+class HDF5Output:
+    """The H5MD file of a recorded run, as an output of :func:`tumbler.recording.run`.
+
+    >>> tumbler.recording.run(sim, 2.0, output=HDF5Output("run.h5"))
+
+    When the run opens it, the output is locked (a second writer of the same path is refused
+    with :class:`tumbler.io.locking.OutputBusyError`), checked (writable, enough free space),
+    and created under a temporary name, then renamed: an existing file is replaced, but only by
+    a complete new file (:meth:`TrajectoryWriter.create`). It gets every sample, its frames
+    and checkpoints, flushed each time (a killed run leaves a readable file), plus an XDMF
+    sidecar. Per-particle data are written in particle-id order (row k = particle k), whatever
+    the engine's row order.
+
+    Args:
+        path: the file.
+        author: the file's H5MD author, "Name" or "Name <email>"; default
+            ``$TUMBLER_AUTHOR``, else the login name.
+        config: the experiment's config, stored in the file (see
+            :meth:`TrajectoryWriter.create`). settle_report: stored too.
+        lock: an :class:`tumbler.io.locking.OutputLock` of ``path`` the caller already holds
+            (and releases); None: the output takes and releases its own.
+        force: replace an existing file (the API's default; the command line asks first).
+    """
+
+    def __init__(self, path: str | Path, author: str | None = None, config=None,
+                 settle_report: SettleReport | None = None, lock: OutputLock | None = None,
+                 force: bool = True) -> None:  # fmt: skip
+        self.path = Path(path)
+        self.author, self.config, self.settle_report = author, config, settle_report
+        self.lock, self.force = lock, bool(force)
+
+    def open(self, sim: Simulation, observers: list, plan: RunPlan) -> TrajectoryWriter:
+        lock = self.lock if self.lock is not None else OutputLock(self.path)  # before the path
+        try:
+            check_writable(self.path, force=self.force)
+            size = estimated_size(sim.n_particles, plan.n_samples + 1, plan.frame_every,
+                                  len(observers))  # fmt: skip
+            check_free_space(self.path, size)
+            remove_stale_partial(self.path)
+            writer = TrajectoryWriter.create(
+                self.path, sim, observers, steps_per_sample=plan.steps_per_sample,
+                frame_every=plan.frame_every, end_step=plan.end_step, author=self.author,
+                config=self.config, settle_report=self.settle_report,
+            )  # fmt: skip
+        except BaseException:
+            if self.lock is None:
+                lock.release()
+            raise
+        writer.lock = lock if self.lock is None else None
+        return writer
 
 
 # --------------------------------------------------------------------------- reading
@@ -572,12 +657,11 @@ class Trajectory:
         return str(self.file["parameters"].attrs["config_toml"])
 
     @property
-    def config(self):
-        """The :class:`tumbler.presets.Config` of the run, or None."""
-        from tumbler.presets import Config
-
-        text = self.config_toml
-        return Config.from_toml_string(text) if text else None
+    def settle_report(self) -> SettleReport | None:
+        """How the bed was settled before the run (:class:`tumbler.setup.SettleReport`), or
+        None. (The run's config: ``Config.from_trajectory(tr)``, :mod:`tumbler.presets`.)"""
+        par = self.file["parameters"]
+        return _settle_report(par["settle"].attrs) if "settle" in par else None
 
     @property
     def observable_names(self) -> list[str]:
@@ -651,34 +735,15 @@ class Trajectory:
 
 
 # --------------------------------------------------------------------------- restart
-def _density_for(mass: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """Densities that make the engine's mass = rho (4/3) pi r r r come out bitwise as ``mass``."""
-    factor = (4.0 / 3.0) * math.pi
-    rho = mass / (factor * radius**3)
-    for _ in range(8):
-        back = rho * (4.0 / 3.0) * math.pi * radius * radius * radius
-        wrong = back != mass
-        if not wrong.any():
-            return rho
-        rho = np.where(wrong, np.nextafter(rho, np.where(back < mass, np.inf, -np.inf)), rho)
-    return rho
+def _settle_report(attrs) -> SettleReport:
+    return SettleReport(**{k: (v.item() if hasattr(v, "item") else v) for k, v in attrs.items()})
 
 
-def load_checkpoint(path: str | Path, threads: int = 1):
-    """A :class:`tumbler.Simulation` in the state of the file's last checkpoint.
-
-    Everything the next step needs is restored: positions, velocities, angular velocities,
-    periodic images, the wall springs (cylinder and end walls), time, step count, dt, the forces
-    and torques of the last evaluation (the engine does not re-evaluate them, which would
-    advance the wall springs a second time), ``sort_every`` and the engine's row order at the
-    checkpoint (``sim.ids``; the file itself is in id order). With one thread a resumed run then
-    continues bitwise as if it had never stopped; with several threads too when ``sort_every >
-    0`` (the checkpoint is at a sort step, see the module docstring).
-    """
-    from tumbler.contact import ContactParams
-    from tumbler.drum import Drum
-    from tumbler.simulation import Simulation
-
+def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
+    """The state of the file's last checkpoint (a :class:`tumbler.SimulationState` in the
+    engine's row order of that step) and the arguments that rebuild its Simulation
+    (``drum``, ``contact``, ``gravity``, ``seed``, ``skin``, ``sort_every``), for
+    :meth:`tumbler.Simulation.from_state`."""
     path = Path(path)
     with h5py.File(path, "r") as f:
         slot = int(f["tumbler/checkpoint/active"][0])
@@ -694,46 +759,79 @@ def load_checkpoint(path: str | Path, threads: int = 1):
         c = {k: (None if isinstance(v, float) and math.isnan(v) else float(v))
              for k, v in f["parameters/contact"].attrs.items()}  # fmt: skip
         s = f["parameters/simulation"].attrs
-        gravity = tuple(float(x) for x in s["gravity"])
-        seed, skin = int(s["seed"]), float(s["skin"])
-        sort_every = int(s.get("sort_every", 0))  # files from before sort_every: never sorted
+        options = {
+            "gravity": tuple(float(x) for x in s["gravity"]),
+            "seed": int(s["seed"]),
+            "skin": float(s["skin"]),
+            "sort_every": int(s.get("sort_every", 0)),
+        }  # files from before: never sorted
         beads = f[f"particles/{GROUP}"]
         radius, mass = beads["radius"][()], beads["mass"][()]
         species = beads["species"][()]
-        config_text = str(f["parameters"].attrs["config_toml"])
-        settle = dict(f["parameters/settle"].attrs) if "parameters/settle" in f else None
     if row_ids.shape != (n,) or not np.array_equal(np.sort(row_ids), np.arange(n)):
         raise ValueError(f"{path}: the checkpoint's row_ids are not a permutation of 0..{n - 1}")
     # Back to the engine's row order of the checkpoint: rows[k] = by_id[row_ids[k]].
-    rows = {k: (v[row_ids] if isinstance(v, np.ndarray) and v.ndim else v)
-            for k, v in state.items()}  # fmt: skip
-    radius, mass, species = radius[row_ids], mass[row_ids], species[row_ids]
-    sim = Simulation(drum, ContactParams(**c), gravity=gravity, seed=seed, threads=threads,
-                     skin=skin, sort_every=sort_every)  # fmt: skip
-    sim.add_particles(
-        rows["position"], radius, species=species, density=_density_for(mass, radius),
-        velocities=rows["velocity"], angular_velocities=rows["angular_velocity"],
+    rows = {k: v[row_ids] for k, v in state.items() if isinstance(v, np.ndarray) and v.ndim}
+    sim_state = SimulationState(
+        positions=rows["position"], velocities=rows["velocity"],
+        angular_velocities=rows["angular_velocity"], images=rows["image"],
+        wall_springs=rows["wall_spring"],
+        end_wall_springs=np.stack([rows["end_spring0"], rows["end_spring1"]]),
+        forces=rows["force"], torques=rows["torque"], ids=row_ids.astype(np.int64),
+        species=species[row_ids].astype(np.int32), radii=radius[row_ids], masses=mass[row_ids],
+        time=float(state["time"]), step=int(state["step"]), dt=float(state["dt"]),
     )  # fmt: skip
-    if not np.array_equal(np.asarray(sim.masses), mass):
-        raise RuntimeError("could not restore the bead masses bitwise")
-    e = sim._engine
-    e.set_ids(row_ids)
-    e.set_images(rows["image"])
-    e.set_wall_springs(rows["wall_spring"], rows["end_spring0"], rows["end_spring1"])
-    e.set_dt(float(state["dt"]))
-    sim._fixed_dt = float(state["dt"])
-    e.set_time(float(state["time"]), int(state["step"]))
-    e.restore_forces(rows["force"], rows["torque"])  # last: nothing may invalidate them
-    if config_text:
-        from tumbler.presets import Config
+    return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
-        sim.config = Config.from_toml_string(config_text)
-    if settle is not None:
-        from tumbler.setup import SettleReport
 
-        sim.settle_report = SettleReport(**{k: (v.item() if hasattr(v, "item") else v)
-                                            for k, v in settle.items()})  # fmt: skip
-    return sim
+def load_checkpoint(path: str | Path, threads: int = 1) -> Simulation:
+    """A :class:`tumbler.Simulation` in the state of the file's last checkpoint.
+
+    Everything the next step needs is restored (:meth:`tumbler.Simulation.from_state`):
+    positions, velocities, angular velocities, periodic images, the wall springs (cylinder and
+    end walls), time, step count, dt, the forces and torques of the last evaluation,
+    ``sort_every`` and the engine's row order at the checkpoint (``sim.ids``; the file itself
+    is in id order). With one thread a resumed run then continues bitwise as if it had never
+    stopped; with several threads too when ``sort_every > 0`` (the checkpoint is at a sort
+    step, see the module docstring). The run's config and settle report stay in the file
+    (:meth:`Trajectory.settle_report`, ``tumbler.presets.Config.from_trajectory``).
+    """
+    state, options = read_checkpoint(path)
+    return Simulation.from_state(state, threads=threads, **options)
+
+
+def recorded_observers(path: str | Path) -> list[Observer]:
+    """The built-in observers of the run in ``path``, rebuilt with the parameters the file
+    recorded (files without them: the defaults, and q with the settled bed's filling fraction).
+    ValueError if the run recorded an observer of its own (pass it to :func:`resume`)."""
+    with h5py.File(path, "r") as f:
+        names = json.loads(f["parameters/run"].attrs["observers"])
+        settled = f["parameters/settle"].attrs.get("filling_fraction") \
+            if "parameters/settle" in f else None  # fmt: skip
+        out = []
+        for name in names:
+            attrs = f[f"observables/{name}"].attrs
+            params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
+            if name == "q" and not params and settled is not None:
+                params = {"filling_fraction": float(min(max(settled, 1e-3), 0.999))}
+            kind = attrs.get("observer", "")
+            out.append(rebuild_observer(kind.decode() if isinstance(kind, bytes) else str(kind),
+                                        name, params))  # fmt: skip
+    return out
+
+
+class _Continuation:
+    """The output of a resumed run: the existing file, reopened to append (by
+    :func:`tumbler.recording.run`, once it has checked its arguments)."""
+
+    def __init__(self, path: Path, end_step: int | None) -> None:
+        self.path, self.end_step = path, end_step
+
+    def open(self, sim: Simulation, observers: list, plan: RunPlan) -> TrajectoryWriter:
+        writer = TrajectoryWriter.reopen(self.path, observers)
+        if self.end_step is not None:
+            writer.file["parameters/run"].attrs["end_step"] = self.end_step
+        return writer
 
 
 def resume(
@@ -742,39 +840,38 @@ def resume(
     until: float | None = None,
     observers=None,
     progress: bool = True,
-    _lock=None,
-):
+    lock: OutputLock | None = None,
+) -> RunResult:
     """Continue the run stored in ``path`` from its last checkpoint, appending to the file.
 
     Args:
-        path: a file written by ``Simulation.run(..., output=path)``.
+        path: a file written by a recorded run (:class:`HDF5Output`).
         threads: engine threads (use the original count for a bitwise continuation; with
             several threads and ``sort_every = 0`` it agrees to round-off only, see
             docs/experiments.md).
         until: end time [s]; default the run's planned end. An end before the last recorded
             sample is refused (a resume never shortens a file); a complete file that already
             reaches ``until`` is left untouched (0 steps).
-        observers: as in the original run (default observers by default).
+        observers: as in the original run; default the file's own (:func:`recorded_observers`).
         progress: show the progress bar.
+        lock: the file's :class:`tumbler.io.locking.OutputLock` if the caller holds it already.
 
-    The file is locked for the resume (:class:`tumbler.io.locking.OutputLock`): a resume of a
-    file that another run is writing is refused. Samples and frames after the checkpoint are
-    dropped and computed again (they may be incomplete, e.g. after a failed write). The file
-    is closed with status "complete", "interrupted" or "failed" (with the error), as by
-    :func:`tumbler.runner.run`.
+    The file is locked for the resume: a resume of a file that another run is writing is
+    refused. Samples and frames after the checkpoint are dropped and computed again (they may
+    be incomplete, e.g. after a failed write). The file is closed with status "complete",
+    "interrupted" or "failed" (with the error), as by :func:`tumbler.recording.run`.
 
     Returns:
-        the :class:`tumbler.runner.RunResult` of the continuation.
+        the :class:`tumbler.recording.RunResult` of the continuation (its ``simulation``: the
+        Simulation rebuilt from the checkpoint).
     """
-    from tumbler.io.locking import OutputLock
-
     path = Path(path)
-    lock = _lock if _lock is not None else OutputLock(path)
+    held = lock if lock is not None else OutputLock(path)
     try:
         return _resume(path, threads, until, observers, progress)
     finally:
-        if _lock is None:
-            lock.release()
+        if lock is None:
+            held.release()
 
 
 def _recorded_end(path: Path) -> tuple[int, float, str]:
@@ -791,9 +888,7 @@ def _recorded_end(path: Path) -> tuple[int, float, str]:
         return int(steps[n - 1]), float(times[n - 1]), status
 
 
-def _resume(path: Path, threads, until, observers, progress):
-    from tumbler.runner import RunResult, as_observers, close_writer, failure_text, run
-
+def _resume(path: Path, threads, until, observers, progress) -> RunResult:
     if not path.exists():
         raise FileNotFoundError(f"{path} does not exist: nothing to resume")
     sim = load_checkpoint(path, threads=threads)
@@ -803,9 +898,9 @@ def _resume(path: Path, threads, until, observers, progress):
     frame_every = int(run_attrs["frame_every"])
     end_step = int(run_attrs["end_step"])
     if until is not None:
-        if not (isinstance(until, numbers.Real) and math.isfinite(until) and until >= 0):
-            raise ValueError(f"until must be a finite time >= 0 [s], got {until!r}")
-        end_step = int(round(float(until) / sim.dt))
+        until = check.real("until", until, 0.0, low_open=False, unit="s", kind="a finite time",
+                           type_error=ValueError)  # fmt: skip
+        end_step = int(round(until / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
     # Samples lie on the grid start_step + k steps_per_sample. The checkpoint is at a sample,
@@ -822,32 +917,14 @@ def _resume(path: Path, threads, until, observers, progress):
             f"{last_time:.6g} s)"
         )
     if target == recorded and status == "complete":  # nothing to add: leave the file as it is
-        result = RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
-                           output=path, steps=0)  # fmt: skip
-        result.simulation = sim
-        return result
+        return RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
+                         output=path, steps=0, simulation=sim)  # fmt: skip
     done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
     first = start_step + (done + 1) * steps_per_sample - sim.step_count
     remaining = max(0, target - done)
-    obs = as_observers(observers, sim)
-    writer = TrajectoryWriter.reopen(path, obs)
-    status, error = "interrupted", None
-    try:
-        if until is not None:
-            writer.file["parameters/run"].attrs["end_step"] = end_step
-        result = run(
-            sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
-            observers=obs, frame_every=frame_every, progress=progress, record_initial=False,
-            _writer=writer, _first_interval=first,
-        )  # fmt: skip
-        status = "complete"
-    except KeyboardInterrupt:
-        raise
-    except BaseException as err:
-        status, error = "failed", failure_text(err, sim)
-        raise
-    finally:
-        close_writer(writer, status, error)
-    result.output = Path(path)
-    result.simulation = sim
-    return result
+    obs = recorded_observers(path) if observers is None else as_observers(observers, sim)
+    return run(
+        sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
+        observers=obs, output=_Continuation(path, end_step if until is not None else None),
+        frame_every=frame_every, progress=progress, record_initial=False, first_interval=first,
+    )  # fmt: skip

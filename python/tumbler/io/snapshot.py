@@ -5,7 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from tumbler.analysis.plots import plot_cross_section
+from tumbler.io.hdf5 import Trajectory
 
 
 def snapshot_figure(
@@ -24,8 +28,6 @@ def snapshot_figure(
         species: (N,) labels; label 0 is drawn as the small (light) species. Default: by radius.
         rpm: the drum's rotation rate (> 0 counter-clockwise seen from +z); None: no arrow.
     """
-    from tumbler.analysis.plots import plot_cross_section
-
     small = None
     labels = ("small", "large")
     if species is not None:
@@ -53,11 +55,7 @@ def save_snapshot(
     Returns:
         (path written, time of the frame drawn [s]).
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
     if isinstance(source, (str, Path)):
-        from tumbler.io.hdf5 import Trajectory
-
         with Trajectory(source) as tr:
             k = tr.n_frames - 1 if time is None else tr.frame_index(time)
             if k < 0:

@@ -1,7 +1,7 @@
 """Ready-made experiments: the paper's cases (Dury & Ristow 1998) and quick variants of them.
 
 >>> cfg = tumbler.presets.paper(fill=0.5, r_small=1.0e-3, small_fraction=0.5)
->>> sim = tumbler.Simulation.from_config(cfg, threads=2)   # filled, ready to settle
+>>> experiment = tumbler.from_config(cfg, threads=2)   # filled, ready to settle
 
 Each preset is also a TOML file in ``examples/`` (``tumbler run examples/paper_mixed.toml``).
 """
@@ -52,9 +52,9 @@ def paper(
         ),
         drum=DrumConfig(diameter=0.07, length=0.025, rpm=15.0),
         mixture=MixtureConfig(r_small=r_small, r_large=1.5e-3, small_fraction=small_fraction),
-        fill=FillConfig(filling_fraction=fill, arrangement=arrangement, packing=0.60),
-        settle=SettleConfig(max_time=2.0, tolerance=1e-5),
-        run=RunConfig(duration=40.0, sample_interval=0.1),
+        fill=FillConfig(filling_fraction=fill, arrangement=arrangement),
+        settle=SettleConfig(),
+        run=RunConfig(duration=40.0),
     ).validate()
     return make_quick(cfg) if quick else cfg
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,20 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from tumbler import validation as check
+from tumbler.analysis.order_parameter import N_SHELLS
 from tumbler.contact import ContactParams
+from tumbler.io.hdf5 import Trajectory
+from tumbler.recording import SAMPLE_INTERVAL
+from tumbler.setup.filling import (
+    ARRANGEMENTS,
+    MAX_PACKING,
+    PACKING,
+    SETTLE_CHECK_INTERVAL,
+    SETTLE_MAX_TIME,
+    SETTLE_TOLERANCE,
+)
+from tumbler.simulation import MAX_STEPS
 
 
 class ConfigError(ValueError):
@@ -29,37 +41,19 @@ class ConfigError(ValueError):
 #: The most samples a run may record: ~1e8 rows of each observable (and their step and time)
 #: are already gigabytes, and more would not fit the engine's step count at sensible dt.
 MAX_SAMPLES = 1e8
-#: The most steps the engine counts (int64, with room): = tumbler.simulation.MAX_STEPS.
-MAX_STEPS = 2**62
 
 
 def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
             low_open: bool = True, integer: bool = False) -> float | int:  # fmt: skip
-    kind = "an integer" if integer else "a number"
-    ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-    if isinstance(value, bool) or not ok_type or not math.isfinite(value):
-        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
-    if low is not None and (value <= low if low_open else value < low):
-        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
-    if high is not None and value > high:
-        raise ConfigError(f"{key} must be {kind}{_range(low, high, low_open)}, got {value!r}")
-    return int(value) if integer else float(value)
-
-
-def _range(low: float | None, high: float | None, low_open: bool) -> str:
-    if low is None and high is None:
-        return ""
-    if high is None:
-        return f" {'>' if low_open else '>='} {low}"
-    if low is None:
-        return f" <= {high}"
-    return f" in {'(' if low_open else '['}{low}, {high}]"
+    """A number of the config (an integer with ``integer``) in the range, else ConfigError."""
+    if integer:
+        return check.integer(key, value, low, high, error=ConfigError, type_error=None)
+    return check.real(key, value, low, high, low_open=low_open, error=ConfigError,
+                      type_error=None, kind="a number")  # fmt: skip
 
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ConfigError(f"{key} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
-    return value
+    return check.choice(key, value, allowed, error=ConfigError)
 
 
 def read_toml(path: str | Path, kind: str = "config") -> dict[str, Any]:
@@ -126,7 +120,7 @@ class FillConfig:
     n_small: int | None = None
     n_large: int | None = None
     arrangement: str = "mixed"
-    packing: float = 0.60
+    packing: float = PACKING
 
     def validate(self, p: str = "fill") -> None:
         counts = (self.n_small, self.n_large)
@@ -143,8 +137,8 @@ class FillConfig:
             raise ConfigError(f"give {p}.filling_fraction or {p}.n_small and {p}.n_large")
         else:
             self.filling_fraction = _number(f"{p}.filling_fraction", self.filling_fraction, 0, 1)
-        self.arrangement = _choice(f"{p}.arrangement", self.arrangement, ("mixed", "split"))
-        self.packing = _number(f"{p}.packing", self.packing, 0.0, 0.74)
+        self.arrangement = _choice(f"{p}.arrangement", self.arrangement, ARRANGEMENTS)
+        self.packing = _number(f"{p}.packing", self.packing, 0.0, MAX_PACKING)
 
 
 @dataclass
@@ -152,9 +146,9 @@ class SettleConfig:
     """Settling before the run (drum at rest): time cap [s], kinetic-energy tolerance
     (E_kin / sum m g 2R), check interval [s]."""
 
-    max_time: float = 2.0
-    tolerance: float = 1e-5
-    check_interval: float = 0.01
+    max_time: float = SETTLE_MAX_TIME
+    tolerance: float = SETTLE_TOLERANCE
+    check_interval: float = SETTLE_CHECK_INTERVAL
 
     def validate(self, p: str = "settle") -> None:
         self.max_time = _number(f"{p}.max_time", self.max_time, 0.0)
@@ -168,9 +162,9 @@ class RunConfig:
     every ``frame_every`` samples, shells of the order parameter."""
 
     duration: float = 30.0
-    sample_interval: float = 0.1
+    sample_interval: float = SAMPLE_INTERVAL
     frame_every: int = 1
-    n_shells: int = 11
+    n_shells: int = N_SHELLS
 
     def validate(self, p: str = "run") -> None:
         self.duration = _number(f"{p}.duration", self.duration, 0.0)
@@ -321,6 +315,17 @@ class Config:
             return cls.from_dict(data)
         except ConfigError as err:
             raise ConfigError(f"{path}: {err}") from None
+
+    @classmethod
+    def from_trajectory(cls, trajectory: Trajectory | str | Path) -> Config | None:
+        """The config stored in a run's file (a :class:`tumbler.io.Trajectory` or its path),
+        or None if the run had none."""
+        if isinstance(trajectory, Trajectory):
+            text = trajectory.config_toml
+        else:
+            with Trajectory(trajectory) as tr:
+                text = tr.config_toml
+        return cls.from_toml_string(text) if text else None
 
     @classmethod
     def from_toml_string(cls, text: str) -> Config:

@@ -2,12 +2,15 @@
 
 from tumbler.setup.filling import (
     ARRANGEMENTS,
+    PACKING,
+    SETTLE_CHECK_INTERVAL,
+    SETTLE_MAX_TIME,
+    SETTLE_TOLERANCE,
     BedMeasurement,
     FillReport,
     Placement,
     SettleReport,
     fill,
-    from_config,
     max_overlap,
     measure_bed,
     particle_counts,
@@ -18,6 +21,10 @@ from tumbler.setup.mixtures import LARGE, SMALL, Mixture, Species
 
 __all__ = [
     "ARRANGEMENTS",
+    "PACKING",
+    "SETTLE_CHECK_INTERVAL",
+    "SETTLE_MAX_TIME",
+    "SETTLE_TOLERANCE",
     "LARGE",
     "SMALL",
     "BedMeasurement",
@@ -27,7 +34,6 @@ __all__ = [
     "SettleReport",
     "Species",
     "fill",
-    "from_config",
     "max_overlap",
     "measure_bed",
     "particle_counts",

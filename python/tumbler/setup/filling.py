@@ -15,15 +15,26 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
+from tumbler import validation as check
+from tumbler._progress import progress_bar, set_progress
 from tumbler.setup.mixtures import Mixture
 
 ARRANGEMENTS = ("mixed", "split")
+#: Expected bead volume fraction eta of a settled bed (SPEC 1): the default of every fill
+#: (``fill``, ``place``, ``particle_counts``, the config's ``fill.packing``, the presets).
+PACKING = 0.60
+MAX_PACKING = 0.74  #: the densest sphere packing: no fill may assume more
+#: Defaults of :func:`settle`, also the config's ``[settle]`` defaults: the time cap [s], the
+#: criterion on E_kin / E_ref, and the simulated time between checks [s].
+SETTLE_MAX_TIME = 2.0
+SETTLE_TOLERANCE = 1e-5
+SETTLE_CHECK_INTERVAL = 0.01
 INITIAL_PACKING = 0.50  #: bead volume fraction of the placement region when the drum has room
 MAX_INITIAL_PACKING = 0.62  #: above this a random relaxation stops converging quickly
 GAP = 2e-3  #: relative gap left between placed beads (radii inflated by 1 + GAP)
@@ -93,7 +104,7 @@ def particle_counts(
     drum_radius: float,
     drum_length: float,
     filling_fraction: float,
-    packing: float = 0.60,
+    packing: float = PACKING,
 ) -> tuple[int, ...]:
     """Beads per species so that the settled bed fills ``filling_fraction`` of the drum.
 
@@ -103,22 +114,13 @@ def particle_counts(
     return tuple(int(n) for n in mixture.counts_for_volume(volume))
 
 
-def _check_fraction(name: str, value: object, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not (math.isfinite(value) and low < value <= high):
-        raise ValueError(f"{name} must be in ({low}, {high}], got {value!r}")
-    return value
-
-
 def place(
     mixture: Mixture,
     drum_radius: float,
     drum_length: float,
     filling_fraction: float | None = None,
     arrangement: str = "mixed",
-    packing: float = 0.60,
+    packing: float = PACKING,
     counts: Sequence[int] | None = None,
     rng: np.random.Generator | None = None,
     max_iterations: int = 20000,
@@ -141,14 +143,15 @@ def place(
     Raises:
         ValueError: bad arguments, or beads that cannot fit into the drum.
     """
-    if arrangement not in ARRANGEMENTS:
-        raise ValueError(f"arrangement must be one of {ARRANGEMENTS}, got {arrangement!r}")
-    packing = _check_fraction("packing", packing, 0.0, 0.74)
+    check.choice("arrangement", arrangement, ARRANGEMENTS)
+    packing = check.real("packing", packing, 0.0, MAX_PACKING, kind="a number")
     rng = np.random.default_rng(0) if rng is None else rng
     if counts is None:
         if filling_fraction is None:
             raise ValueError("give either filling_fraction or counts")
-        filling_fraction = _check_fraction("filling_fraction", filling_fraction, 0.0, 1.0)
+        filling_fraction = check.real(
+            "filling_fraction", filling_fraction, 0.0, 1.0, kind="a number"
+        )
         counts = particle_counts(mixture, drum_radius, drum_length, filling_fraction, packing)
     else:
         if filling_fraction is not None:
@@ -426,9 +429,9 @@ def max_overlap(sim) -> float:
 
 def settle(
     sim,
-    max_time: float = 2.0,
-    tolerance: float = 1e-6,
-    check_interval: float = 0.01,
+    max_time: float = SETTLE_MAX_TIME,
+    tolerance: float = SETTLE_TOLERANCE,
+    check_interval: float = SETTLE_CHECK_INTERVAL,
     min_time: float | None = None,
     reset_clock: bool = True,
     progress: bool = False,
@@ -452,16 +455,14 @@ def settle(
             against ``tolerance``); the run usually stops well before ``max_time``.
 
     Returns:
-        a :class:`SettleReport` (also kept as ``sim.settle_report``).
+        a :class:`SettleReport`.
     """
     for name, value in (("max_time", max_time), ("check_interval", check_interval)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite time > 0 [s], got {value!r}")
-    if not (isinstance(tolerance, (int, float)) and tolerance > 0):
-        raise ValueError(f"tolerance must be > 0, got {tolerance!r}")
+        check.real(name, value, 0.0, unit="s", kind="a finite time", type_error=ValueError)
+    check.real("tolerance", tolerance, 0.0, kind="a finite number", type_error=ValueError)
     if sim.n_particles == 0:
-        raise ValueError("nothing to settle: fill the drum first (sim.fill)")
-    g = float(np.linalg.norm(sim._engine.gravity)) or 9.81
+        raise ValueError("nothing to settle: fill the drum first (tumbler.setup.fill)")
+    g = float(np.linalg.norm(sim.gravity)) or 9.81
     x = np.asarray(sim.positions)
     if min_time is None:
         min_time = math.sqrt(2.0 * (x[:, 1].max() + sim.drum.radius) / g) + 2 * check_interval
@@ -477,8 +478,6 @@ def settle(
     calm = 0
     converged = False
     ratio = float("inf")
-    from tumbler._progress import progress_bar, set_progress
-
     bar = progress_bar(
         total=round(n_max * sim.dt, 9), disable=not progress, desc="settling", unit="s",
         bar_format="{desc}: t = {n:.2f} s (at most {total:.2f} s) [{elapsed}{postfix}]",
@@ -502,7 +501,7 @@ def settle(
             sim.drum = drum
     settle_time = steps * sim.dt
     if reset_clock:
-        sim._engine.set_time(0.0, 0)
+        sim.set_clock(0.0, 0)
     bed = measure_bed(sim.positions, sim.radii, sim.drum.radius, sim.drum.length)
     report = SettleReport(
         converged=converged,
@@ -516,7 +515,6 @@ def settle(
         packing_fraction=bed.packing_fraction,
         max_overlap=max_overlap(sim),
     )
-    sim.settle_report = report
     return report
 
 
@@ -539,7 +537,7 @@ def fill(
     mixture: Mixture,
     filling_fraction: float | None = None,
     arrangement: str = "mixed",
-    packing: float = 0.60,
+    packing: float = PACKING,
     counts: Sequence[int] | None = None,
 ) -> FillReport:
     """Add a mixture to ``sim``, placed without overlap at the bottom of the drum, at rest.
@@ -561,41 +559,6 @@ def fill(
         rng=sim.rng,
     )
     sim.add_particles(p.positions, p.radii, species=p.species, density=p.density)
-    report = FillReport(
+    return FillReport(
         p.counts, len(p.radii), arrangement, filling_fraction, float(packing), p.split_x, p
     )
-    sim.fill_report = report
-    return report
-
-
-def from_config(config, threads: int = 1, fill: bool = True):
-    """A :class:`tumbler.Simulation` built from a :class:`tumbler.presets.Config`.
-
-    Args:
-        config: the experiment (validated again here); its ``engine.sort_every`` (default
-            1000 steps) is passed to the Simulation, so its rows are reordered by cell: index
-            particles through ``sim.ids`` (files are written in id order).
-        threads: engine threads.
-        fill: fill the drum as the config says (``fill`` section); False: empty.
-    """
-    from tumbler.drum import Drum
-    from tumbler.presets import Config
-    from tumbler.setup.mixtures import Mixture
-    from tumbler.simulation import Simulation
-
-    if not isinstance(config, Config):
-        raise TypeError(f"config must be a tumbler.presets.Config, got {type(config).__name__}")
-    cfg = config.copy().validate()
-    d = cfg.drum
-    contact = type(cfg.contact)(**asdict(cfg.contact))
-    drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
-    sim = Simulation(drum, contact, seed=cfg.seed, threads=threads, dt=cfg.dt,
-                     sort_every=cfg.engine.sort_every)  # fmt: skip
-    sim.config = cfg
-    if fill:
-        m = cfg.mixture
-        mixture = Mixture.binary(m.r_small, m.r_large, m.small_fraction, m.density)
-        fc = cfg.fill
-        counts = None if fc.n_small is None else (fc.n_small, fc.n_large)
-        globals()["fill"](sim, mixture, fc.filling_fraction, fc.arrangement, fc.packing, counts)
-    return sim

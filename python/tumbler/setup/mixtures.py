@@ -8,17 +8,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tumbler import validation as check
+
 SMALL = 0  #: species label of the small beads of a binary mixture
 LARGE = 1  #: species label of the large beads of a binary mixture
 
 
 def _positive(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
+    return check.real(name, value, 0.0)
 
 
 @dataclass(frozen=True)
@@ -40,8 +37,7 @@ class Species:
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", _positive("radius", self.radius))
         object.__setattr__(self, "density", _positive("density", self.density))
-        if isinstance(self.label, bool) or not isinstance(self.label, (int, np.integer)):
-            raise TypeError(f"label must be an integer, got {self.label!r}")
+        check.integer("label", self.label)
 
     @property
     def volume(self) -> float:

@@ -1,22 +1,35 @@
-"""Runs with observers, an HDF5 trajectory, checkpoints and a progress bar.
+"""Recorded runs: observers at each sample, the sampled run loop, when checkpoints are taken,
+a progress bar, and :class:`RunResult`.
 
 Between two samples the engine advances with one ``Simulation.step(n)`` call (C++, GIL
-released): Python only runs at the samples. Units: SI (s, J, deg for angles).
+released): Python only runs at the samples. Files are not written here: :func:`run` takes an
+``output`` (any object with the :class:`Output` methods, such as
+:class:`tumbler.io.HDF5Output`) and tells the writer it opens what to write and when, as
+HOOMD-blue's ``Simulation.run`` drives the writers attached to it without importing any. Units:
+SI (s, J, deg for angles).
 """
 
 from __future__ import annotations
 
 import math
-import numbers
+import sys
 import time as _time
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
+from tumbler import validation as check
 from tumbler._progress import progress_bar, set_progress
+from tumbler.analysis.free_surface import free_surface
+from tumbler.analysis.order_parameter import N_SHELLS, order_parameter
+from tumbler.setup.filling import measure_bed
+from tumbler.simulation import MAX_STEPS, Simulation
+
+#: Time between samples of a recorded run [s], unless the caller (or the config) says otherwise.
+SAMPLE_INTERVAL = 0.1
 
 
 # --------------------------------------------------------------------------- observers
@@ -34,6 +47,11 @@ class Observer:
 
     def __call__(self, sim) -> float | np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def parameters(self) -> dict[str, Any]:
+        """What the observer computes with (numbers; a file records them beside its values,
+        so that a resumed run rebuilds the same observer)."""
+        return {}
 
 
 class FunctionObserver(Observer):
@@ -57,40 +75,48 @@ class KineticEnergy(Observer):
         return sim.kinetic_energy()
 
 
-def _filling_fraction(sim) -> float:
-    report = getattr(sim, "settle_report", None)
-    if report is not None and math.isfinite(report.filling_fraction):
-        return float(min(max(report.filling_fraction, 1e-3), 0.999))
-    cfg = getattr(sim, "config", None)
-    if cfg is not None and cfg.fill.filling_fraction is not None:
-        return float(cfg.fill.filling_fraction)
-    from tumbler.setup import measure_bed
+def bed_filling_fraction(sim) -> float:
+    """The filling fraction of the bed of ``sim`` as measured now
+    (:func:`tumbler.setup.measure_bed`; meaningful for a bed at rest), kept within (0, 1) as q
+    needs it."""
+    f = measure_bed(sim.positions, sim.radii, sim.drum.radius, sim.drum.length).filling_fraction
+    return usable_filling_fraction(f)
 
-    return float(measure_bed(sim.positions, sim.radii, sim.drum.radius, sim.drum.length)
-                 .filling_fraction)  # fmt: skip
+
+def usable_filling_fraction(f: float) -> float:
+    """``f`` kept within [1e-3, 0.999]: a measured filling fraction may come out at or above 1
+    (a dense full drum), where q's free surface is undefined."""
+    return float(min(max(f, 1e-3), 0.999))
 
 
 class OrderParameter(Observer):
     """The order parameter q (SPEC 3, ``tumbler.analysis.order_parameter``), small beads =
-    species label 0. ``filling_fraction``: default the one measured by ``settle``, else the
-    config's target."""
+    species label 0. ``filling_fraction``: the bed's f; None: measured
+    (:func:`bed_filling_fraction`) at the first sample and kept (a bed measured in motion would
+    change with the flow)."""
 
     name = "q"
 
-    def __init__(self, n_shells: int = 11, filling_fraction: float | None = None) -> None:
-        self.n_shells = int(n_shells)
-        self.filling_fraction = filling_fraction
+    def __init__(self, n_shells: int = N_SHELLS, filling_fraction: float | None = None) -> None:
+        self.n_shells = check.integer("n_shells", n_shells, 1)
+        self.filling_fraction = (
+            None if filling_fraction is None
+            else check.real("filling_fraction", filling_fraction, 0.0, 1.0, high_open=True)
+        )  # fmt: skip
 
     def __call__(self, sim) -> float:
-        from tumbler.analysis import order_parameter
-
-        f = self.filling_fraction if self.filling_fraction is not None else _filling_fraction(sim)
+        if self.filling_fraction is None:
+            self.filling_fraction = bed_filling_fraction(sim)
         species = np.asarray(sim.species)
         small = species == 0 if (species == 0).any() and (species != 0).any() else None
         return order_parameter(
-            sim.positions, sim.radii, drum_radius=sim.drum.radius, filling_fraction=f,
-            n_shells=self.n_shells, small=small,
+            sim.positions, sim.radii, drum_radius=sim.drum.radius,
+            filling_fraction=self.filling_fraction, n_shells=self.n_shells, small=small,
         )  # fmt: skip
+
+    def parameters(self) -> dict[str, Any]:
+        f = self.filling_fraction
+        return {"n_shells": self.n_shells, "filling_fraction": math.nan if f is None else f}
 
 
 class AngleOfRepose(Observer):
@@ -100,21 +126,37 @@ class AngleOfRepose(Observer):
     name, unit = "angle_of_repose", "deg"
 
     def __call__(self, sim) -> float:
-        from tumbler.analysis import free_surface
-
         return free_surface(sim.positions, sim.radii, drum_radius=sim.drum.radius).angle_deg
 
 
-def default_observers(sim=None, n_shells: int | None = None) -> list[Observer]:
-    """Kinetic energy, q (for mixtures) and the free-surface angle."""
-    cfg = getattr(sim, "config", None)
-    if n_shells is None:
-        n_shells = cfg.run.n_shells if cfg is not None else 11
+#: The built-in observers by class name (a file names each observer's class).
+BUILT_IN = {c.__name__: c for c in (KineticEnergy, OrderParameter, AngleOfRepose)}
+
+
+def default_observers(sim=None, n_shells: int = N_SHELLS,
+                      filling_fraction: float | None = None) -> list[Observer]:  # fmt: skip
+    """Kinetic energy, q (for mixtures; see :class:`OrderParameter` for its arguments) and the
+    free-surface angle."""
     obs: list[Observer] = [KineticEnergy()]
     if sim is None or len(np.unique(np.asarray(sim.species))) > 1:
-        obs.append(OrderParameter(n_shells))
+        obs.append(OrderParameter(n_shells, filling_fraction))
     obs.append(AngleOfRepose())
     return obs
+
+
+def rebuild_observer(class_name: str, name: str, parameters: Mapping[str, Any]) -> Observer:
+    """The built-in observer ``class_name`` with the ``parameters`` a file recorded (see
+    :meth:`Observer.parameters`); ValueError for any other observer (a function: pass it
+    again)."""
+    cls = BUILT_IN.get(class_name)
+    if cls is None or cls.name != name:
+        raise ValueError(f"observer {name!r} ({class_name}) is not a built-in one: pass the "
+                         "observers of the original run again")  # fmt: skip
+    if cls is OrderParameter:
+        f = float(parameters.get("filling_fraction", math.nan))
+        return OrderParameter(int(parameters.get("n_shells", N_SHELLS)),
+                              None if math.isnan(f) else f)  # fmt: skip
+    return cls()
 
 
 def as_observers(observers: Iterable | Mapping | None, sim=None) -> list[Observer]:
@@ -154,6 +196,8 @@ class RunResult:
         output: the HDF5 file, if any. steps: time steps taken by this call.
         wall_time: [s]. particle_steps_per_second: engine speed of this call.
         interrupted: Ctrl-C stopped the run (the file was closed cleanly).
+        frames: frames written by this call. simulation: the Simulation that ran (for a
+            resumed run, the one rebuilt from the file).
     """
 
     time: np.ndarray
@@ -164,7 +208,8 @@ class RunResult:
     wall_time: float = 0.0
     particle_steps_per_second: float = 0.0
     interrupted: bool = False
-    frames: int = field(default=0)
+    frames: int = 0
+    simulation: Simulation | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in ("time", "t"):
@@ -186,29 +231,55 @@ def _progress_bar(total: float, start: float, disable: bool):
     )
 
 
-#: The most steps a run may reach: the engine counts steps in int64, the file records them so.
-MAX_STEPS = 2**62  # = tumbler.simulation.MAX_STEPS
+class OutputWriteError(OSError):
+    """A write of a run's output failed (e.g. a full disk): the run stops. The message says at
+    which step."""
 
 
-def _is_real(value) -> bool:
-    """A real number (Python or NumPy), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+@dataclass(frozen=True)
+class RunPlan:
+    """What :func:`run` tells an :class:`Output` it opens: a sample every ``steps_per_sample``
+    steps, a frame every ``frame_every`` samples, ``n_samples`` samples, the last at step
+    ``end_step``."""
+
+    steps_per_sample: int
+    frame_every: int
+    n_samples: int
+    end_step: int
+
+
+class Writer(Protocol):
+    """An open output of a run (what :meth:`Output.open` returns)."""
+
+    path: Path
+
+    @property
+    def n_samples(self) -> int: ...  # samples the output holds
+
+    def append(self, sim, row: dict[str, Any], frame: bool, checkpoint: bool) -> None: ...
+
+    def write_checkpoint(self, sim) -> None: ...
+
+    def close(self, status: str, error: str | None) -> None: ...
+
+
+class Output(Protocol):
+    """Where a run writes: :func:`run` calls ``open`` once, after the observers are known and
+    before the first step, and closes the writer it returns with the run's status."""
+
+    def open(self, sim, observers: list[Observer], plan: RunPlan) -> Writer: ...
 
 
 def failure_text(err: BaseException, sim) -> str:
-    """What a file marked "failed" records: the error and when it happened."""
-    from tumbler.io.hdf5 import OutputWriteError
-
+    """What an output marked "failed" records: the error and when it happened."""
     if isinstance(err, OutputWriteError):  # says when itself
         return f"{type(err).__name__}: {err}"
     return f"{type(err).__name__} at step {sim.step_count} (t = {sim.time:.6g} s): {err}"
 
 
-def close_writer(writer, status: str, error: str | None) -> None:
+def close_writer(writer: Writer, status: str, error: str | None) -> None:
     """Close ``writer`` with ``status``. If that fails while another error is propagating (a
     full disk), keep that error and add this one to its message on stderr."""
-    import sys
-
     try:
         writer.close(status=status, error=error)
     except Exception as close_err:
@@ -218,67 +289,51 @@ def close_writer(writer, status: str, error: str | None) -> None:
 
 
 def run(
-    sim,
+    sim: Simulation,
     duration: float,
-    sample_interval: float | None = None,
+    sample_interval: float = SAMPLE_INTERVAL,
     observers: Iterable | Mapping | None = None,
-    output: str | Path | None = None,
+    output: Output | None = None,
     frame_every: int = 1,
     progress: bool = True,
     record_initial: bool = True,
-    author: str | None = None,
-    _writer=None,
-    _first_interval: int | None = None,
-    _lock=None,
+    first_interval: int | None = None,
 ) -> RunResult:
     """Advance ``sim`` by ``duration`` [s], sampling every ``sample_interval`` [s].
 
     Args:
         sim: a :class:`tumbler.Simulation` with particles.
         duration: simulated time to add [s] (rounded to whole samples).
-        sample_interval: time between samples [s], rounded to whole steps; default: the
-            config's ``run.sample_interval``, else 0.1 s.
+        sample_interval: time between samples [s], rounded to whole steps.
         observers: see :func:`as_observers`; default: kinetic energy, q, angle of repose.
-        output: HDF5 file (H5MD layout, see :mod:`tumbler.io`) to create (an existing file is
-            replaced, but only by a complete new file: see
-            :meth:`tumbler.io.TrajectoryWriter.create`; the output is locked for the run, and a
-            second writer of the same path is refused with
-            :class:`tumbler.io.locking.OutputBusyError`); it gets every sample, a frame every
-            ``frame_every`` samples, and a checkpoint at every sample, flushed each time (a
-            killed run leaves a readable file), plus an XDMF sidecar. Per-particle data are
-            written in particle-id order (row k = particle k), whatever the engine's row order.
-            With ``sim.sort_every > 0`` the checkpoint is instead taken at the last multiple of
-            ``sort_every`` steps at or before each sample, if one lies in the sample interval (a
-            restart from such a step is bitwise exact, see :mod:`tumbler.io.hdf5`). None: keep
-            the samples in memory.
+        output: where to write (an :class:`Output`, e.g. ``tumbler.io.HDF5Output("run.h5")``,
+            the H5MD file of :mod:`tumbler.io`); None: keep the samples in memory only. The
+            writer gets every sample, a frame every ``frame_every`` samples, and a checkpoint
+            at every sample. With ``sim.sort_every > 0`` the checkpoint is instead taken at the
+            last multiple of ``sort_every`` steps at or before each sample, if one lies in the
+            sample interval (a restart from such a step is bitwise exact, see
+            :mod:`tumbler.io.hdf5`).
         frame_every: write positions and velocities every this many samples.
         progress: show a tqdm bar (simulated time, ETA, particle-steps/s).
-        record_initial: also sample the state before the first step.
-        author: the file's H5MD author, "Name" or "Name <email>"; default ``$TUMBLER_AUTHOR``,
-            else the login name.
+        record_initial: also sample the state before the first step (unless the output holds
+            samples already: a resumed file).
+        first_interval: steps to the first sample (default one sample interval): a resume
+            continues the file's grid of samples from a checkpoint between two of them.
 
     Returns:
-        a :class:`RunResult`. Ctrl-C closes the file (status "interrupted", last checkpoint
+        a :class:`RunResult`. Ctrl-C closes the output (status "interrupted", last checkpoint
         intact) and re-raises KeyboardInterrupt; any other exception (a
         :class:`tumbler.SimulationError`, an observer that raises, a failed write) closes it
-        with status "failed" and the error in ``tumbler/error``, and is re-raised. Either way
-        the last checkpoint stays resumable.
+        with status "failed" and the error, and is re-raised. Either way the last checkpoint
+        stays resumable.
     """
-    if not (_is_real(duration) and math.isfinite(duration) and duration >= 0):
-        raise ValueError(f"duration must be a finite time >= 0 [s], got {duration!r}")
-    duration = float(duration)
+    duration = check.real("duration", duration, 0.0, low_open=False, unit="s",
+                          kind="a finite time", type_error=ValueError)  # fmt: skip
     if sim.n_particles == 0:
-        raise ValueError("add particles (sim.fill) before running")
-    cfg = getattr(sim, "config", None)
-    if sample_interval is None:
-        sample_interval = cfg.run.sample_interval if cfg is not None else 0.1
-    if not (_is_real(sample_interval) and math.isfinite(sample_interval) and sample_interval > 0):
-        raise ValueError(f"sample_interval must be a finite time > 0 [s], got {sample_interval!r}")
-    sample_interval = float(sample_interval)
-    if (isinstance(frame_every, (bool, np.bool_)) or not isinstance(frame_every, (int, np.integer))
-            or frame_every < 1):  # fmt: skip
-        raise ValueError(f"frame_every must be an integer >= 1, got {frame_every!r}")
-    frame_every = int(frame_every)
+        raise ValueError("add particles (tumbler.setup.fill) before running")
+    sample_interval = check.real("sample_interval", sample_interval, 0.0, unit="s",
+                                 kind="a finite time", type_error=ValueError)  # fmt: skip
+    frame_every = check.integer("frame_every", frame_every, 1, type_error=ValueError)
     obs = as_observers(observers, sim)
     dt = sim.dt
     if sample_interval < 0.5 * dt:
@@ -288,43 +343,19 @@ def run(
         )
     steps_per_sample = max(1, int(round(sample_interval / dt)))
     n_samples = int(round(duration / (steps_per_sample * dt)))
-    # resume: steps from the checkpoint to the next sample of the file's grid
-    first_interval = steps_per_sample if _first_interval is None else int(_first_interval)
+    first_interval = steps_per_sample if first_interval is None else int(first_interval)
     total_steps = first_interval + (n_samples - 1) * steps_per_sample if n_samples else 0
     if sim.step_count + total_steps > MAX_STEPS:
         raise ValueError(
             f"duration = {duration!r} s is {total_steps:.3g} steps of dt = {dt:.4g} s: more "
             f"than the engine and the file can count (at most {MAX_STEPS:.3g} steps)"
         )
-
-    writer = _writer
-    lock = None
-    if writer is None and output is not None:
-        from tumbler.io.hdf5 import TrajectoryWriter, estimated_size
-        from tumbler.io.locking import (
-            OutputLock,
-            check_free_space,
-            check_writable,
-            remove_stale_partial,
-        )  # fmt: skip
-
-        lock = _lock if _lock is not None else OutputLock(output)  # before touching output
-        try:
-            check_writable(output, force=True)  # the API replaces an existing file
-            size = estimated_size(sim.n_particles, n_samples + 1, frame_every, len(obs))
-            check_free_space(output, size)
-            remove_stale_partial(output)
-            writer = TrajectoryWriter.create(
-                output, sim, obs, steps_per_sample=steps_per_sample, frame_every=frame_every,
-                end_step=sim.step_count + total_steps, author=author,
-            )  # fmt: skip
-        except BaseException:
-            if _lock is None:
-                lock.release()
-            raise
+    plan = RunPlan(steps_per_sample, frame_every, n_samples, sim.step_count + total_steps)
+    writer = output.open(sim, obs, plan) if output is not None else None
     times: list[float] = []
     steps: list[int] = []
     values: dict[str, list] = {o.name: [] for o in obs}
+    frames = 0
 
     # With sorting, checkpoints only at sort steps (step % sort_every == 0): see the docstring.
     sort_every = int(sim.sort_every) if writer is not None else 0
@@ -341,6 +372,7 @@ def run(
             sim.step(n)
 
     def sample() -> None:
+        nonlocal frames
         index = writer.n_samples if writer is not None else len(times)
         row = {o.name: o(sim) for o in obs}
         times.append(sim.time)
@@ -349,7 +381,9 @@ def run(
             values[k].append(v)
         if writer is not None:
             checkpoint = sort_every == 0 or sim.step_count % sort_every == 0
-            writer.append(sim, row, frame=index % frame_every == 0, checkpoint=checkpoint)
+            frame = index % frame_every == 0
+            writer.append(sim, row, frame=frame, checkpoint=checkpoint)
+            frames += frame
 
     t_end = sim.time + total_steps * dt
     bar = _progress_bar(t_end, sim.time, disable=not progress)
@@ -381,12 +415,8 @@ def run(
         raise
     finally:
         bar.close()
-        if writer is not None and _writer is None:
-            try:
-                close_writer(writer, status, error)
-            finally:
-                if _lock is None:
-                    lock.release()
+        if writer is not None:
+            close_writer(writer, status, error)
     wall = _time.perf_counter() - start_wall
     return RunResult(
         time=np.array(times),
@@ -397,4 +427,6 @@ def run(
         wall_time=wall,
         particle_steps_per_second=sim.n_particles * taken / wall if wall > 0 else 0.0,
         interrupted=interrupted,
+        frames=frames,
+        simulation=sim,
     )
