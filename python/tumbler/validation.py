@@ -28,16 +28,24 @@ def is_integer(value: object) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
+def _bound(value: float) -> str:
+    """A bound as a message writes it: 0 rather than 0.0, 2.5 as 2.5."""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return str(value)
+
+
 def range_text(low: float | None = None, high: float | None = None, low_open: bool = True,
                high_open: bool = False) -> str:  # fmt: skip
     """The allowed range as a message says it: " > 0", " >= 1", " <= 5", " in (0, 1]"..."""
     if low is None and high is None:
         return ""
     if high is None:
-        return f" {'>' if low_open else '>='} {low}"
+        return f" {'>' if low_open else '>='} {_bound(low)}"
     if low is None:
-        return f" {'<' if high_open else '<='} {high}"
-    return f" in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        return f" {'<' if high_open else '<='} {_bound(high)}"
+    return (f" in {'(' if low_open else '['}{_bound(low)}, {_bound(high)}"
+            f"{')' if high_open else ']'}")  # fmt: skip
 
 
 def in_range(value: float, low: float | None = None, high: float | None = None,

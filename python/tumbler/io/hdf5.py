@@ -739,6 +739,14 @@ def _settle_report(attrs) -> SettleReport:
     return SettleReport(**{k: (v.item() if hasattr(v, "item") else v) for k, v in attrs.items()})
 
 
+def _contact_value(value):
+    """A contact parameter as the file stores it: a number (NaN for None) or a string."""
+    if isinstance(value, bytes | str):
+        return value.decode() if isinstance(value, bytes) else value
+    value = float(value)
+    return None if math.isnan(value) else value
+
+
 def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
     """The state of the file's last checkpoint (a :class:`tumbler.SimulationState` in the
     engine's row order of that step) and the arguments that rebuild its Simulation
@@ -756,8 +764,7 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
-        c = {k: (None if isinstance(v, float) and math.isnan(v) else float(v))
-             for k, v in f["parameters/contact"].attrs.items()}  # fmt: skip
+        c = {k: _contact_value(v) for k, v in f["parameters/contact"].attrs.items()}
         s = f["parameters/simulation"].attrs
         options = {
             "gravity": tuple(float(x) for x in s["gravity"]),
