@@ -138,9 +138,9 @@ class Simulation:
         if r.ndim != 1:
             raise ValueError(f"radii must be 1-d with shape (N,), got shape {r.shape}")
         n = len(r)
-        x = check.as_array("positions", positions)
-        if x.shape != (n, 3):
-            raise ValueError(f"positions must have shape ({n}, 3) to match radii, got {x.shape}")
+        x = check.shape(
+            "positions", check.as_array("positions", positions), (n, 3), "to match radii"
+        )
         arrays = {"positions": x, "radii": r}
         s = np.asarray(species)
         if s.dtype.kind not in "iub":
@@ -163,10 +163,7 @@ class Simulation:
         arrays["density"] = d
         for name, value in (("velocities", velocities), ("angular_velocities", angular_velocities)):
             if value is not None:
-                a = check.as_array(name, value)
-                if a.shape != (n, 3):
-                    raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
-                arrays[name] = a
+                arrays[name] = check.shape(name, check.as_array(name, value), (n, 3))
         for name, a in arrays.items():
             check.finite_rows(name, a)
         self._engine.add_particles(

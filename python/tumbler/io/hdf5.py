@@ -70,6 +70,7 @@ from tumbler.recording import (
     as_observers,
     rebuild_observer,
     run,
+    usable_filling_fraction,
 )
 from tumbler.setup.filling import SettleReport
 from tumbler.simulation import Simulation, SimulationState
@@ -809,22 +810,38 @@ def load_checkpoint(path: str | Path, threads: int = 1) -> Simulation:
 
 def recorded_observers(path: str | Path) -> list[Observer]:
     """The built-in observers of the run in ``path``, rebuilt with the parameters the file
-    recorded (files without them: the defaults, and q with the settled bed's filling fraction).
-    ValueError if the run recorded an observer of its own (pass it to :func:`resume`)."""
+    recorded (a file written before it recorded them: q as those runs took it, see
+    :func:`_earlier_q`). ValueError if the run recorded an observer of its own (pass it to
+    :func:`resume`)."""
     with h5py.File(path, "r") as f:
-        names = json.loads(f["parameters/run"].attrs["observers"])
-        settled = f["parameters/settle"].attrs.get("filling_fraction") \
-            if "parameters/settle" in f else None  # fmt: skip
         out = []
-        for name in names:
+        for name in json.loads(f["parameters/run"].attrs["observers"]):
             attrs = f[f"observables/{name}"].attrs
             params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
-            if name == "q" and not params and settled is not None:
-                params = {"filling_fraction": float(min(max(settled, 1e-3), 0.999))}
+            if name == "q" and not params:
+                params = _earlier_q(f["parameters"])
             kind = attrs.get("observer", "")
-            out.append(rebuild_observer(kind.decode() if isinstance(kind, bytes) else str(kind),
-                                        name, params))  # fmt: skip
+            kind = kind.decode() if isinstance(kind, bytes) else str(kind)
+            out.append(rebuild_observer(kind, name, params))
     return out
+
+
+def _earlier_q(par: h5py.Group) -> dict[str, Any]:
+    """The parameters of q in a file from before they were recorded: the config's
+    ``run.n_shells``, and the filling fraction measured by settling (else the config's)."""
+
+    def attr(group: str, key: str):
+        return par[group].attrs.get(key) if group in par else None
+
+    params: dict[str, Any] = {}
+    settled, target = attr("settle", "filling_fraction"), attr("config/fill", "filling_fraction")
+    if settled is not None and math.isfinite(settled):
+        params["filling_fraction"] = usable_filling_fraction(float(settled))
+    elif target is not None:
+        params["filling_fraction"] = float(target)
+    if attr("config/run", "n_shells") is not None:
+        params["n_shells"] = int(attr("config/run", "n_shells"))
+    return params
 
 
 class _Continuation:

@@ -1,6 +1,6 @@
 """One writer per output file: an exclusive lock taken before anything touches the path.
 
-A run (``tumbler run``, ``Simulation.run(output=...)``, ``resume``) holds ``RUN.h5.lock`` (an
+A run (``tumbler run``, a recorded run into ``HDF5Output``, ``resume``) holds ``RUN.h5.lock`` (an
 ``flock`` on a small file next to the output) from before it looks at ``RUN.h5`` until it has
 closed it. A second writer of the same path, in another process or in the same one, is refused
 with :class:`OutputBusyError` before it opens, truncates or replaces anything. The kernel drops
