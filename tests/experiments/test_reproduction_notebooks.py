@@ -178,9 +178,9 @@ def test_snapshot_frames_are_the_nearest_reached_times():
 
 def test_split_start_exports_its_snapshots(tmp_path):
     h5 = tmp_path / "split.h5"
-    sim = tumbler.Simulation.from_config(small_config(arrangement="split"), threads=1)
-    sim.settle(max_time=0.2)
-    sim.run(0.2, sample_interval=0.02, output=h5, progress=False)
+    experiment = tumbler.from_config(small_config(arrangement="split"), threads=1)
+    experiment.settle(max_time=0.2)
+    experiment.run(0.2, sample_interval=0.02, output=h5, progress=False)
     written = run_figure.export_case(h5, tmp_path / "out", "split",
                                      snapshot_times=(0.0, 0.1, 0.16, 5.0))  # fmt: skip
     assert {p.name for p in written} >= {"split.centroids.csv", "split.snapshots.csv"}
