@@ -30,8 +30,12 @@ add_library(tumbler_core STATIC
   cpp/contact/restitution.cc
   cpp/neighbor/cell_list.cc
   cpp/neighbor/verlet_list.cc
+  cpp/engine/blow_up.cc
   cpp/engine/engine.cc
+  cpp/engine/pair_forces.cc
+  cpp/engine/spatial_sort.cc
   cpp/engine/step_loop.cc
+  cpp/engine/workers.cc
 )
 target_include_directories(tumbler_core PUBLIC cpp)
 target_link_libraries(tumbler_core PUBLIC Eigen3::Eigen)

@@ -188,9 +188,9 @@ void export_engine(py::module_& m) {
         .def("set_wall_springs",
              [](Engine& e, const py::object& cylinder, const py::object& end0,
                 const py::object& end1) {
-                 set_rows(e, cylinder, e.cylinder_springs(), "cylinder wall springs");
-                 set_rows(e, end0, e.end_wall_springs(0), "end wall springs (z = -L/2)");
-                 set_rows(e, end1, e.end_wall_springs(1), "end wall springs (z = +L/2)");
+                 set_rows(e, cylinder, e.wall_springs(WallId::kCylinder), "cylinder wall springs");
+                 set_rows(e, end0, e.wall_springs(WallId::kEndLow), "end wall springs (z = -L/2)");
+                 set_rows(e, end1, e.wall_springs(WallId::kEndHigh), "end wall springs (z = +L/2)");
              })
         .def("set_images",
              [](Engine& e, const py::object& images) {
@@ -291,11 +291,12 @@ void export_engine(py::module_& m) {
             "images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
         .def_property_readonly("ids",
                                [](const Engine& e) { return view(e.state().id, e.state().n, 1); })
-        .def_property_readonly("wall_springs",
-                               [](Engine& e) { return view(e.cylinder_springs(), e.state().n, 3); })
+        .def_property_readonly(
+            "wall_springs",
+            [](Engine& e) { return view(e.wall_springs(WallId::kCylinder), e.state().n, 3); })
         .def_property_readonly("end_wall_springs", [](Engine& e) {
-            return py::make_tuple(view(e.end_wall_springs(0), e.state().n, 3),
-                                  view(e.end_wall_springs(1), e.state().n, 3));
+            return py::make_tuple(view(e.wall_springs(WallId::kEndLow), e.state().n, 3),
+                                  view(e.wall_springs(WallId::kEndHigh), e.state().n, 3));
         });
 }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "contact/restitution.h"
+#include "core/rows4.h"
 #include "integrate/velocity_verlet.h"
 
 namespace tumbler {
@@ -50,10 +51,7 @@ Engine::Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec
     validate(contact);
     axis_.length = drum.length;
     axis_.periodic = !drum.end_walls;
-    cylinder_.radius = drum.radius;
-    cylinder_.omega = drum.omega;
-    end_walls_.half_length = 0.5 * drum.length;
-    end_walls_.omega = drum.omega;
+    walls_ = DrumWalls(drum.radius, drum.length, drum.omega, drum.end_walls);
     damping_ratio_pp_ = damping_ratio_for_restitution(contact.e_pp);
     damping_ratio_pw_ = damping_ratio_for_restitution(contact.e_pw);
 }
@@ -84,13 +82,11 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
     }
     // Tentatively grow; restore the old arrays if the enlarged system is not acceptable.
     const ParticleState old_state = state_;
-    const SharedArray<double> old_springs[3] = {cylinder_spring_, end_spring_[0], end_spring_[1]};
+    const DrumWalls old_walls = walls_;
     const double old_dt = dt_;
     const std::size_t first = state_.n;
     state_.grow(count);
-    cylinder_spring_ = cylinder_spring_.resized(3 * state_.n);
-    end_spring_[0] = end_spring_[0].resized(3 * state_.n);
-    end_spring_[1] = end_spring_[1].resized(3 * state_.n);
+    walls_.resize(state_.n);
     for (std::size_t k = 0; k < count; ++k) {
         const std::size_t i = first + k;
         const double r = radius[k];
@@ -145,9 +141,7 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         }
     } catch (...) {
         state_ = old_state;
-        cylinder_spring_ = old_springs[0];
-        end_spring_[0] = old_springs[1];
-        end_spring_[1] = old_springs[2];
+        walls_ = old_walls;
         dt_ = old_dt;
         invalidate();
         throw;
@@ -265,8 +259,7 @@ void Engine::set_contact_params(const ContactParams& contact) {
 void Engine::set_omega(double omega) {
     require(std::isfinite(omega), "omega must be finite [rad/s]");
     drum_.omega = omega;
-    cylinder_.omega = omega;
-    end_walls_.omega = omega;
+    walls_.set_omega(omega);
     forces_valid_ = false;
 }
 
@@ -292,6 +285,18 @@ void Engine::rebuild_list() {
                   skin());
     update_pair_coefficients();
     list_valid_ = true;
+}
+
+void Engine::sort_particles() {
+    const std::vector<std::int32_t>& order =
+        verlet_.cell_order(state_.position.data(), state_.radius.data(), state_.n, drum_.radius,
+                           axis_, verlet_.skin());
+    sort_.apply(order, state_, walls_);
+    pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
+}
+
+void Engine::raise_blow_up() const {
+    fail(blow_up_.describe(state_.position.data(), options_.max_overlap_fraction));
 }
 
 void Engine::fail(const std::string& what) const {
@@ -339,16 +344,11 @@ double Engine::elastic_energy() const {
     for (std::size_t i = 0; i < state_.n; ++i) {
         const double* xi = x + 3 * i;
         const double ri = state_.radius[i];
-        const double overlap = cylinder_.overlap(xi[0], xi[1], ri);
-        if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
-        e += 0.5 * k_s * vec3_at(cylinder_spring_.data(), i).squaredNorm();
-        if (drum_.end_walls) {
-            for (int side = 0; side < 2; ++side) {
-                const double o = end_walls_.overlap(side, xi[2], ri);
-                if (o > 0.0) e += 0.5 * k_n * o * o;
-                e += 0.5 * k_s * vec3_at(end_spring_[side].data(), i).squaredNorm();
-            }
-        }
+        walls_.for_each([&](const auto& wall, const WallHistory& history) {
+            const double overlap = wall.overlap(xi, ri);
+            if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
+            e += 0.5 * k_s * vec3_at(history.spring.data(), i).squaredNorm();
+        });
     }
     return e;
 }

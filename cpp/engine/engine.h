@@ -10,22 +10,19 @@
 #include <utility>
 #include <vector>
 
-#include "boundary/cylinder_wall.h"
+#include "boundary/drum_walls.h"
 #include "boundary/periodic_axis.h"
 #include "contact/contact_batch.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
+#include "engine/blow_up.h"
+#include "engine/spatial_sort.h"
 #include "engine/team_chooser.h"
+#include "engine/workers.h"
 #include "neighbor/touching_pairs.h"
 #include "neighbor/verlet_list.h"
 
 namespace tumbler {
-
-//! A run that blew up: NaN, a particle outside the drum, or an overlap above the limit.
-class SimulationError : public std::runtime_error {
-  public:
-    using std::runtime_error::runtime_error;
-};
 
 struct DrumGeometry {
     double radius = 0.035;   //!< R_d [m]
@@ -110,16 +107,9 @@ class Engine {
     std::vector<Pair> neighbor_pairs();  //!< Verlet list pairs (fresh build)
     std::vector<Pair> list_pairs();      //!< Verlet list pairs in use (as of the last build)
     std::vector<Pair> contact_pairs();   //!< pairs overlapping now
-    //! Wall static-friction springs: (N, 3) for the cylinder; (N, 3) per end wall.
+    //! A wall's static-friction springs, (N, 3) [m] (zero for a wall the drum does not have).
     //! (Writable: the bookkeeping of which springs are set is redone before the next step.)
-    SharedArray<double>& cylinder_springs() {
-        spring_flags_valid_ = false;
-        return cylinder_spring_;
-    }
-    SharedArray<double>& end_wall_springs(int side) {
-        spring_flags_valid_ = false;
-        return end_spring_[side];
-    }
+    SharedArray<double>& wall_springs(WallId wall) { return walls_.springs_for_writing(wall); }
     std::int64_t neighbor_builds() const { return verlet_.builds(); }
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
     //! by worker 0 (waits included in the phase that waits).
@@ -140,18 +130,13 @@ class Engine {
     //! Busy seconds of worker t (no waits) in: a run's first kick, pair forces (the sweep, the
     //! law, the scatter), wall forces, integration (kicks, drifts, the displacement check, the
     //! halos). The last three share one pass: its time is split by their cycle counts.
-    static constexpr int kBusyPhases = 4;
+    static constexpr int kBusyPhases = tumbler::kBusyPhases;
     const double* worker_busy(std::size_t t) const { return workers_.at(t).busy; }
     std::size_t n_workers() const { return workers_.size(); }
     //! Worker t's particles [first, last) and its Verlet list pairs (set at list rebuilds).
     std::size_t worker_first(std::size_t t) const { return workers_.at(t).begin; }
     std::size_t worker_last(std::size_t t) const { return workers_.at(t).end; }
-    std::size_t worker_list_pairs(std::size_t t) const {
-        const Worker& w = workers_.at(t);
-        const auto& offsets = verlet_.offsets();
-        return offsets.size() > w.end ? static_cast<std::size_t>(offsets[w.end] - offsets[w.begin])
-                                      : 0;
-    }
+    std::size_t worker_list_pairs(std::size_t t) const { return workers_.list_pairs(t, verlet_); }
     //! Steps run on one OS thread and on the whole team (TeamChooser) since the last reset.
     std::int64_t steps_single_thread() const { return steps_single_thread_; }
     std::int64_t steps_full_team() const { return steps_full_team_; }
@@ -165,19 +150,16 @@ class Engine {
     void invalidate() {
         forces_valid_ = false;
         list_valid_ = false;
-        spring_flags_valid_ = false;
+        walls_.invalidate_flags();
     }
-    void refresh_spring_flags();
     void prepare();
     void rebuild_list();
+    //! At each list rebuild: the per-pair coefficients, then the workers' split.
     void update_pair_coefficients();
-    //! Split the particles into the workers' ranges by a fixed cost model (at list rebuilds).
-    void balance_workers(bool with_shared);
     void sort_particles();
-    // The hot loop (step_loop.cc); t is the worker's index in [0, threads).
-    void resize_scratch();
-    //! n steps on `threads` OS threads; false unless a blow-up was detected (then *bad).
-    bool run_steps(std::int64_t n, int threads, long* bad);
+    // The step loop (step_loop.cc); t is the worker's index in [0, threads).
+    //! n steps on `threads` OS threads; false unless a blow-up was detected (then in blow_up_).
+    bool run_steps(std::int64_t n, int threads);
     //! The first half of a step for worker t's particles: kick, drift, displacement check
     //! (a run's first step; later steps do it in force_pass).
     void kick_drift(int t, std::int64_t step);
@@ -192,14 +174,7 @@ class Engine {
     //! while its data is still in cache. The particles that other workers' rows read (shared
     //! granules) wait until those workers' sweeps are done (epoch) and their halos are in.
     void force_pass(int t, FinishMode mode, std::int64_t epoch, std::int64_t step);
-    //! At rebuilds: which granules other workers read, and each worker's pre-swept tail.
-    void plan_passes();
-    void wait_for_pairs(int u, std::int64_t epoch) const;
-    //! True if a worker reported a blow-up in the last step of this parity.
-    bool failed_in(int parity) const;
-    //! The workers' reports of that step into the engine's blow-up bookkeeping.
-    bool merge_thread_reports(int parity, long* bad_particle);
-    struct Worker;
+    // Pair forces (pair_forces.cc).
     //! Sweep rows [first_row, last_row) in segments that fit the contact batch; after each
     //! segment, after_segment(end of its rows).
     template <class AfterSegment>
@@ -215,18 +190,8 @@ class Engine {
     //! (raising the rebuild flag of that step). Returns the first non-finite position or -1.
     template <bool kEndPreviousStep>
     long start_step(Worker& w, std::size_t first, std::size_t last, std::int64_t starts);
-    //! False when no particle of worker w can have moved skin / 2 since the list was built,
-    //! from the fastest particle of each drift since then (fastest2: of the particles up to
-    //! `last` in the drift of step `starts`). The exact check reads every particle's position
-    //! at the build; with this bound it runs only in the last steps before a rebuild.
-    bool may_have_moved_far(Worker& w, std::size_t last, std::int64_t starts, double fastest2);
-    //! Add the halos of the workers before t to worker t's particles, in worker order.
-    void add_halos(int t);
-    //! Contacts of particles [first, last) with one wall (-1: cylinder, 0/1: end walls).
-    //! Returns the first particle past that wall (a blow-up), or last.
-    std::int64_t wall_contacts(Worker& w, std::size_t first, std::size_t last, int wall,
-                               double* spring, std::uint8_t* spring_set);
-    void raise_blow_up(long bad_particle) const;
+    //! The blow-up found by the last force evaluation, as a SimulationError.
+    [[noreturn]] void raise_blow_up() const;
     void update_dt();
     //! Throws the message of the first check particle k of add_particles fails.
     [[noreturn]] void reject_particle(std::size_t k, const double* position, const double* radius,
@@ -240,89 +205,21 @@ class Engine {
     Vec3 gravity_;
     EngineOptions options_;
     Axis axis_;
-    CylinderWall cylinder_;
-    EndWalls end_walls_;
+    DrumWalls walls_;  // the walls, their springs (one history slot per particle and wall)
     ParticleState state_;
-    SharedArray<double> cylinder_spring_;
-    SharedArray<double> end_spring_[2];
-    //! Per wall (cylinder, end walls) and particle: 1 if its spring may be non-zero. A spring
-    //! is forgotten when its contact ends; the flags spare touching every particle's spring
-    //! at every step to find the few that just lost their contact.
-    AlignedVector<std::uint8_t> spring_set_[3];
-    bool spring_flags_valid_ = false;
     VerletList verlet_;
     // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
     // coefficients are paid once per rebuild instead of once per contact and step.
     AlignedVector<double> pair_gamma_n_, pair_inertia_eff_;
     AlignedVector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
     AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
-    std::vector<double> cost_before_;       // balance model: cost of the particles [0, i)
-    std::vector<double> shared_cost_;       // and of each worker's shared particles
-    //! Per granule of kRangeGranule particles: 1 if another worker's rows read one of them
-    //! (its forces get halo contributions, and it may move only after that worker's sweep).
-    std::vector<std::uint8_t> shared_granule_;
-    //! Worker ranges start at multiples of this many particles: 8 x 3 doubles = 3 cache lines.
-    static constexpr std::size_t kRangeGranule = 8;
-    //! What each worker accumulates; merged in a fixed order, so results are deterministic.
-    //! A worker owns the particles [begin, end): their Verlet rows, kicks, drifts and walls.
-    //! The ranges are balanced by list pairs and change only at rebuilds. A pair force on a
-    //! particle past `end` (j > i always) goes to the worker's halo, merged by j's owner.
-    //! What a worker found wrong in one step (a blow-up), merged in worker order.
-    struct Report {
-        double worst_overlap = 0.0;  // above the limit, / smaller radius
-        std::int32_t worst_i = -1, worst_j = -1, outside = -1;
-        long bad = -1;  // a particle with a non-finite position
-        bool failed() const { return bad >= 0 || outside >= 0 || worst_i >= 0; }
-    };
-    //! A bound on how far a worker's particles moved since the list build `build`: the sum
-    //! of the fastest speed x dt over the completed drifts, and the fastest |v|^2 so far of
-    //! the drift of step `step` [m, m^2/s^2].
-    struct DriftBound {
-        std::int64_t build = -1, step = 0;
-        double past = 0.0, fastest2 = 0.0;
-    };
-    // Cache-line aligned, like Epoch below and the batches' buffers: what one core writes
-    // every batch never shares a line with what another core reads or writes.
-    struct alignas(64) Worker {
-        std::size_t begin = 0, end = 0;
-        // The halo is dense, so that its owner merges it by streaming through memory: entry s
-        // is particle halo[s], whose force and torque sums are halo_values[6 s .. 6 s + 6).
-        std::vector<std::int32_t> halo;         // particles in the halo this step
-        std::vector<double> halo_values;        // (capacity N) x 6
-        std::vector<std::int32_t> halo_slot;    // (N,) entry of particle j, valid if stamped
-        std::vector<std::uint32_t> halo_stamp;  // (N,) step stamp of j's entry
-        std::uint32_t stamp = 0;
-        Report report[2];            // by the parity of the step whose pass wrote it
-        std::int64_t pass_step = 0;  // the step the current pass ends
-        Report& now() { return report[pass_step & 1]; }  // the current pass's
-        bool moved_far[2] = {false, false};  // by the parity of the step whose drift set it
-        long first_drift_bad = -1;           // a non-finite position from a run's first drift
-        DriftBound drift;                    // since the last list build
-        double busy[kBusyPhases] = {};       // seconds (worker_busy)
-        std::uint64_t ticks[3] = {};         // cycles of one pass in pairs, walls, integration
-        // The pass plan (plan_passes): rows [tail_first, end) read other workers' particles
-        // and are swept first; once rows [begin, publish_row) are swept too, the halos are
-        // complete and the epoch is published.
-        std::size_t tail_first = 0, publish_row = 0;
-        std::size_t finished = 0;  // the pass has finished the particles [begin, finished)
-        RowBlock rows;             // its share of a Verlet list build
-        ContactBatch contacts;     // this worker's touching pairs of the current step
-        WallContactBatch walls;    // and wall contacts, one block of particles at a time
-    };
-    std::vector<Worker> workers_;
+    Workers workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
-    //! Per worker: the epoch (a step number that never repeats) of its last finished pair
-    //! sweep, published for the later workers (force_pass).
-    struct alignas(64) Epoch {
-        std::atomic<std::int64_t> value{-1};
-    };
-    std::unique_ptr<Epoch[]> pairs_done_;
-    std::size_t pairs_done_count_ = 0;
-    std::int64_t next_epoch_ = 0;
+    std::int64_t next_epoch_ = 0;              // of the workers' pair sweeps (Workers::publish)
     PhaseTimes phase_times_;
     TeamChooser team_;
     std::int64_t steps_single_thread_ = 0, steps_full_team_ = 0;
-    std::vector<double> sort_scratch_;
+    SpatialSort sort_;
     double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;
     bool dt_automatic_ = true;
@@ -330,10 +227,7 @@ class Engine {
     std::int64_t step_ = 0;
     bool forces_valid_ = false;
     bool list_valid_ = false;
-    // Blow-up bookkeeping of the last force evaluation.
-    double worst_overlap_ = 0.0;
-    std::int32_t worst_i_ = -1, worst_j_ = -1;  // j = -1: cylinder wall, -2/-3: end walls
-    std::int32_t outside_ = -1;
+    BlowUpReport blow_up_;  // of the last force evaluation, merged in worker order
 };
 
 }  // namespace tumbler
