@@ -33,6 +33,7 @@ add_library(tumbler_core STATIC
   cpp/engine/blow_up.cc
   cpp/engine/engine.cc
   cpp/engine/pair_forces.cc
+  cpp/engine/rebuild.cc
   cpp/engine/spatial_sort.cc
   cpp/engine/step_loop.cc
   cpp/engine/workers.cc

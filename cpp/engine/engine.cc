@@ -6,7 +6,6 @@
 #include <sstream>
 
 #include "contact/restitution.h"
-#include "core/rows4.h"
 #include "integrate/velocity_verlet.h"
 
 namespace tumbler {
@@ -278,21 +277,6 @@ void Engine::restore_forces(const double* force, const double* torque) {
     std::copy(torque, torque + 3 * state_.n, state_.torque.data());
     if (!list_valid_) rebuild_list();
     forces_valid_ = true;
-}
-
-void Engine::rebuild_list() {
-    verlet_.build(state_.position.data(), state_.radius.data(), state_.n, drum_.radius, axis_,
-                  skin());
-    update_pair_coefficients();
-    list_valid_ = true;
-}
-
-void Engine::sort_particles() {
-    const std::vector<std::int32_t>& order =
-        verlet_.cell_order(state_.position.data(), state_.radius.data(), state_.n, drum_.radius,
-                           axis_, verlet_.skin());
-    sort_.apply(order, state_, walls_);
-    pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
 }
 
 void Engine::raise_blow_up() const {

@@ -156,6 +156,9 @@ class Engine {
     void rebuild_list();
     //! At each list rebuild: the per-pair coefficients, then the workers' split.
     void update_pair_coefficients();
+    //! Inside the step loop's parallel region, every thread: the list rebuilt by the team
+    //! (with sort, the particles sorted first), then the pair coefficients and the split.
+    void rebuild_list_in_team(const Team& team, bool sort, double skin);
     void sort_particles();
     // The step loop (step_loop.cc); t is the worker's index in [0, threads).
     //! n steps on `threads` OS threads; false unless a blow-up was detected (then in blow_up_).

@@ -18,34 +18,6 @@
 
 namespace tumbler {
 
-void Engine::prepare() {
-    walls_.prepare_flags(state_.n);
-    if (!list_valid_) rebuild_list();
-    if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
-    packed_.resize(4 * state_.n);  // the pair sweep's copy of the positions, refreshed each drift
-    pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
-    if (!forces_valid_) {
-        const int workers = static_cast<int>(workers_.size());
-        const std::int64_t epoch = next_epoch_++;
-        const int team_size = os_threads(workers);
-        TUMBLER_TSAN_FORK();
-#pragma omp parallel num_threads(team_size) if (team_size > 1)
-        {
-            TUMBLER_TSAN_REGION_BEGIN();
-            const Team team;
-            // With fewer threads than workers, a thread runs its workers in increasing order,
-            // so the earlier workers a pass waits for are done or on other threads.
-            for (int t = team.me; t < workers; t += team.size)
-                force_pass(t, kForcesOnly, epoch, step_);
-            TUMBLER_TSAN_REGION_END();
-        }
-        TUMBLER_TSAN_JOIN();
-        // The set-up checks have already vetted this state.
-        blow_up_ = workers_.merged_reports(static_cast<int>(step_ & 1));
-        forces_valid_ = true;
-    }
-}
-
 void Engine::step(std::int64_t n) {
     if (n < 0) throw std::invalid_argument("number of steps must be >= 0");
     if (state_.n == 0 || n == 0) {
@@ -108,34 +80,7 @@ bool Engine::run_steps(std::int64_t n, int threads) {
             bool rebuild = sort;
             for (const Worker& w : workers_) rebuild = rebuild || w.moved_far[step & 1];
             if (rebuild) {
-                TUMBLER_TSAN_BARRIER_BEFORE();
-#pragma omp single
-                {
-                    if (sort) sort_particles();
-                    verlet_.begin_build(state_.position.data(), state_.radius.data(), state_.n,
-                                        drum_.radius, axis_, skin);
-                    TUMBLER_TSAN_BARRIER_BEFORE();
-                }
-                TUMBLER_TSAN_BARRIER_AFTER();
-                // The rows in equal shares of particles (the list does not depend on the split).
-                for (int t = team.me; t < workers; t += team.size) {
-                    RowBlock& rows = workers_[t].rows;
-                    rows.first = state_.n * static_cast<std::size_t>(t) / workers;
-                    rows.last = state_.n * static_cast<std::size_t>(t + 1) / workers;
-                    verlet_.build_rows(rows);
-                }
-                TUMBLER_TSAN_BARRIER_BEFORE();
-#pragma omp barrier
-                TUMBLER_TSAN_BARRIER_AFTER();
-                TUMBLER_TSAN_BARRIER_BEFORE();
-#pragma omp single
-                {
-                    for (int t = 0; t < workers; ++t) row_blocks_[t] = &workers_[t].rows;
-                    verlet_.finish_build(row_blocks_.data(), row_blocks_.size());
-                    update_pair_coefficients();
-                    TUMBLER_TSAN_BARRIER_BEFORE();
-                }
-                TUMBLER_TSAN_BARRIER_AFTER();
+                rebuild_list_in_team(team, sort, skin);
                 if (timer) clock.neighbor += seconds_since(mark);
             }
             const bool last = s + 1 == n;
