@@ -51,23 +51,31 @@ def test_non_finite_position_along_the_periodic_axis_in_one_step_calls(make_sim)
     assert sim.step_count == 1
 
 
-@pytest.mark.parametrize("end_walls", [False, True])
-def test_wall_overlap_is_reported_with_its_size(make_sim, end_walls):
-    """A sphere driven into the cylinder (or an end wall) by 0.5 R (0.4 R) in one step, its
-    centre still inside: reported as an overlap with that wall, by exactly that fraction
+@pytest.mark.parametrize(
+    ("wall", "sign", "name"),
+    [
+        ("cylinder", 1.0, "the cylinder wall"),
+        ("end", -1.0, r"an end wall \(z = -L/2\)"),
+        ("end", 1.0, r"an end wall \(z = \+L/2\)"),
+    ],
+)
+def test_wall_overlap_is_reported_with_its_size(make_sim, wall, sign, name):
+    """A sphere driven into the cylinder (or either end wall) by 0.5 R (0.4 R) in one step, its
+    centre still inside: reported as an overlap with that wall, named, by exactly that fraction
     (printed to 1e-6 %); not as having left the drum."""
+    end_walls = wall == "end"
     sim = make_sim() if not end_walls else tumbler.Simulation(
         tumbler.Drum(0.07, 0.025, end_walls=True), gravity=(0, 0, 0))  # fmt: skip
-    axis, wall, depth = (2, "an end wall", 0.4) if end_walls else (0, "the cylinder wall", 0.5)
+    axis, depth = (2, 0.4) if end_walls else (0, 0.5)
     edge = 0.0125 if end_walls else R_D
     x = np.zeros(3)
-    x[axis] = edge - R - 1e-9
+    x[axis] = sign * (edge - R - 1e-9)
     sim.add_particles([x], [R])
     v = np.zeros((1, 3))
-    v[0, axis] = (depth * R + 1e-9) / sim.dt
+    v[0, axis] = sign * (depth * R + 1e-9) / sim.dt
     sim.set_velocities(v)
     with pytest.raises(
-        tumbler.SimulationError, match=f"step 1 .*particle 0 overlaps {wall}"
+        tumbler.SimulationError, match=f"step 1 .*particle 0 overlaps {name} by"
     ) as err:
         sim.step(2)
     assert reported_percent(str(err.value)) == pytest.approx(100 * depth, abs=2e-6)

@@ -1,10 +1,15 @@
 #pragma once
 //! The DEM engine: particle state, drum boundaries, neighbour list and the time-step loop.
 //! Units: SI (m, s, kg, rad). Nothing here knows about Python.
+//!
+//! The Engine composes the parts, each with its own unit: the walls and their springs
+//! (DrumWalls, boundary/), the Verlet list (neighbor/), the worker decomposition (Workers,
+//! workers.h), the spatial sort (SpatialSort), the blow-up reports (BlowUpReport) and the
+//! choice of team size (TeamChooser). Its member functions are set-up, validation and queries
+//! (engine.cc), the state a run starts from and the list rebuilds (rebuild.cc), the pair forces
+//! (pair_forces.cc) and the orchestration of a step (step_loop.cc).
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
-#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
