@@ -28,6 +28,8 @@ find_package(OpenMP COMPONENTS CXX)
 add_library(tumbler_core STATIC
   cpp/core/contact_params.cc
   cpp/contact/restitution.cc
+  cpp/contact/hertz_mindlin.cc
+  cpp/contact/contact_model.cc
   cpp/neighbor/cell_list.cc
   cpp/neighbor/verlet_list.cc
   cpp/engine/engine.cc

@@ -23,6 +23,14 @@ void validate(const ContactParams& p) {
     require(std::isfinite(p.k_s), "k_s must be finite (or negative for 2/7 k_n)");
     require(std::isfinite(p.rolling_r0) && p.rolling_r0 >= 0.0,
             "rolling_r0 must be finite and >= 0 [m]");
+    require(p.law == ContactLaw::kLinear || p.law == ContactLaw::kHertzMindlin,
+            "law must be linear or hertz_mindlin");
+    require(std::isfinite(p.youngs_modulus) && p.youngs_modulus > 0.0,
+            "youngs_modulus must be finite and > 0 [Pa]");
+    // nu = 0.5 (incompressible) is excluded too: Y / (1 - nu^2) stays finite, but no granular
+    // solid is incompressible and the limit is where rounding would matter.
+    require(std::isfinite(p.poisson_ratio) && p.poisson_ratio > -1.0 && p.poisson_ratio < 0.5,
+            "poisson_ratio must be in (-1, 0.5)");
 }
 
 }  // namespace tumbler

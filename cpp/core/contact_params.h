@@ -1,21 +1,35 @@
 #pragma once
-//! Material and contact parameters (SI) and the per-pair coefficients derived from them.
+//! Material and contact parameters (SI). The defaults are in core/defaults.h.
 #include <cmath>
+
+#include "core/defaults.h"
 
 namespace tumbler {
 
+//! Which contact law the engine runs (contact/contact_model.h: one case per law).
+enum class ContactLaw : int {
+    kLinear = 0,        //!< the paper's linear spring-dashpot (contact/linear_law.h)
+    kHertzMindlin = 1,  //!< Hertz normal, Mindlin tangential at walls (contact/hertz_mindlin.h)
+};
+
 //! What the user sets. The paper's values live in one place: tumbler.ContactParams.paper().
 struct ContactParams {
-    double k_n = 6.0e4;     //!< normal spring constant [N/m]
-    double e_pp = 0.831;    //!< particle-particle normal restitution, in (0, 1]
-    double e_pw = 0.97;     //!< particle-wall normal restitution, in (0, 1]
-    double mu = 0.19;       //!< particle-particle Coulomb coefficient, >= 0
-    double mu_wall = 0.6;   //!< particle-wall Coulomb coefficient, >= 0
-    double gamma_s = -1.0;  //!< pp tangential damping [kg/s]; < 0: -gamma_s x the pair's gamma_n
-    double k_s = -1.0;      //!< wall tangential spring [N/m]; < 0 means 2/7 k_n
-    double rolling_r0 = 2.5e-5;  //!< rolling-resistance length r0 [m], >= 0
+    ContactLaw law = ContactLaw::kLinear;
+    double k_n = defaults::kNormalStiffness;  //!< linear law: normal spring constant [N/m]
+    double e_pp = defaults::kRestitutionPair;  //!< particle-particle normal restitution, (0, 1]
+    double e_pw = defaults::kRestitutionWall;  //!< particle-wall normal restitution, (0, 1]
+    double mu = defaults::kFrictionPair;       //!< particle-particle Coulomb coefficient, >= 0
+    double mu_wall = defaults::kFrictionWall;  //!< particle-wall Coulomb coefficient, >= 0
+    //! pp tangential damping [kg/s]; < 0: -gamma_s x the contact's normal damping
+    double gamma_s = -defaults::kTangentialDampingRatio;
+    double k_s = -1.0;  //!< linear law: wall tangential spring [N/m]; < 0 means 2/7 k_n
+    double rolling_r0 = defaults::kRollingLength;  //!< rolling-resistance length r0 [m], >= 0
+    double youngs_modulus = defaults::kYoungsModulus;  //!< Hertz-Mindlin: Y [Pa], > 0
+    double poisson_ratio = defaults::kPoissonRatio;    //!< Hertz-Mindlin: nu in (-1, 0.5)
 
-    double wall_tangential_stiffness() const { return k_s < 0.0 ? (2.0 / 7.0) * k_n : k_s; }
+    double wall_tangential_stiffness() const {
+        return k_s < 0.0 ? defaults::kWallSpringRatio * k_n : k_s;
+    }
 };
 
 //! Throws std::invalid_argument naming the first parameter out of range.

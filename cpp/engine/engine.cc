@@ -54,8 +54,7 @@ Engine::Engine(const DrumGeometry& drum, const ContactParams& contact, const Vec
     cylinder_.omega = drum.omega;
     end_walls_.half_length = 0.5 * drum.length;
     end_walls_.omega = drum.omega;
-    damping_ratio_pp_ = damping_ratio_for_restitution(contact.e_pp);
-    damping_ratio_pw_ = damping_ratio_for_restitution(contact.e_pw);
+    model_ = ContactModel(contact);
 }
 
 double Engine::skin() const {
@@ -199,13 +198,26 @@ double Engine::contact_time() const {
         }
     }
     if (!std::isfinite(m2)) m2 = m1;
-    const double pp = tumbler::contact_time(contact_.k_n, m1 * m2 / (m1 + m2), damping_ratio_pp_);
-    const double pw = tumbler::contact_time(contact_.k_n, m1, damping_ratio_pw_);
-    // The wall's tangential spring acts on the contact point, of effective mass 2/7 m.
-    const double ks = contact_.wall_tangential_stiffness();
-    const double tangential =
-        ks > 0.0 ? kPi * std::sqrt((2.0 / 7.0) * m1 / ks) : std::numeric_limits<double>::infinity();
-    return std::min({pp, pw, tangential});
+    // The largest effective radius (the two largest particles) and the impact speed bound a
+    // law whose contact time depends on them (Hertz) from below: the fastest a drum makes
+    // particles hit is about its wall speed, a fall across its diameter, or (twice, head-on)
+    // the fastest particle when dt is chosen; never below defaults::kMinImpactSpeed.
+    double r1 = 0.0, r2 = 0.0, v2 = 0.0;
+    for (std::size_t i = 0; i < state_.n; ++i) {
+        const double r = state_.radius[i];
+        if (r > r1) {
+            r2 = r1;
+            r1 = r;
+        } else if (r > r2) {
+            r2 = r;
+        }
+        v2 = std::max(v2, vec3_at(state_.velocity.data(), i).squaredNorm());
+    }
+    if (r2 == 0.0) r2 = r1;
+    const double speed = std::max({std::fabs(drum_.omega) * drum_.radius,
+                                   std::sqrt(4.0 * gravity_.norm() * drum_.radius),
+                                   2.0 * std::sqrt(v2), defaults::kMinImpactSpeed});
+    return model_.contact_time({m1 * m2 / (m1 + m2), m1, r1 * r2 / (r1 + r2), r1, speed});
 }
 
 void Engine::update_dt() {
@@ -242,10 +254,9 @@ void Engine::use_automatic_dt() {
 void Engine::set_contact_params(const ContactParams& contact) {
     validate(contact);
     const ContactParams old = contact_;
+    ContactModel old_model = model_;
     contact_ = contact;
-    const double x_pp = damping_ratio_pp_, x_pw = damping_ratio_pw_;
-    damping_ratio_pp_ = damping_ratio_for_restitution(contact.e_pp);
-    damping_ratio_pw_ = damping_ratio_for_restitution(contact.e_pw);
+    model_ = ContactModel(contact);
     try {
         if (dt_automatic_) {
             if (state_.n) update_dt();
@@ -254,8 +265,7 @@ void Engine::set_contact_params(const ContactParams& contact) {
         }
     } catch (...) {
         contact_ = old;
-        damping_ratio_pp_ = x_pp;
-        damping_ratio_pw_ = x_pw;
+        model_ = std::move(old_model);
         throw;
     }
     forces_valid_ = false;
@@ -267,12 +277,14 @@ void Engine::set_omega(double omega) {
     drum_.omega = omega;
     cylinder_.omega = omega;
     end_walls_.omega = omega;
+    if (dt_automatic_ && state_.n) update_dt();  // a law's contact time may depend on speed
     forces_valid_ = false;
 }
 
 void Engine::set_gravity(const Vec3& gravity) {
     require(finite3(gravity.data()), "gravity must be finite [m/s^2]");
     gravity_ = gravity;
+    if (dt_automatic_ && state_.n) update_dt();  // a law's contact time may depend on speed
     forces_valid_ = false;
 }
 
@@ -320,8 +332,6 @@ double Engine::potential_energy() const {
 double Engine::elastic_energy() const {
     // Re-derives the overlaps from the positions; used by diagnostics, not by the step loop.
     double e = 0.0;
-    const double k_n = contact_.k_n;
-    const double k_s = contact_.wall_tangential_stiffness();
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();
     const double* x = state_.position.data();
@@ -332,7 +342,7 @@ double Engine::elastic_energy() const {
                 Vec3 d = vec3_at(x, i) - vec3_at(x, j);
                 d[2] = axis_.minimum_image(d[2]);
                 const double overlap = state_.radius[i] + state_.radius[j] - d.norm();
-                if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
+                if (overlap > 0.0) e += model_.pair_energy(state_.radius[i], state_.radius[j], overlap);
             }
         }
     }
@@ -340,13 +350,15 @@ double Engine::elastic_energy() const {
         const double* xi = x + 3 * i;
         const double ri = state_.radius[i];
         const double overlap = cylinder_.overlap(xi[0], xi[1], ri);
-        if (overlap > 0.0) e += 0.5 * k_n * overlap * overlap;
-        e += 0.5 * k_s * vec3_at(cylinder_spring_.data(), i).squaredNorm();
+        if (overlap > 0.0) e += model_.wall_normal_energy(ri, overlap);
+        e += model_.wall_spring_energy(ri, overlap,
+                                       vec3_at(cylinder_spring_.data(), i).squaredNorm());
         if (drum_.end_walls) {
             for (int side = 0; side < 2; ++side) {
                 const double o = end_walls_.overlap(side, xi[2], ri);
-                if (o > 0.0) e += 0.5 * k_n * o * o;
-                e += 0.5 * k_s * vec3_at(end_spring_[side].data(), i).squaredNorm();
+                if (o > 0.0) e += model_.wall_normal_energy(ri, o);
+                e += model_.wall_spring_energy(ri, o,
+                                               vec3_at(end_spring_[side].data(), i).squaredNorm());
             }
         }
     }

@@ -13,6 +13,7 @@
 #include "boundary/cylinder_wall.h"
 #include "boundary/periodic_axis.h"
 #include "contact/contact_batch.h"
+#include "contact/contact_model.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
 #include "engine/team_chooser.h"
@@ -36,8 +37,9 @@ struct DrumGeometry {
 
 struct EngineOptions {
     double skin = -1.0;                  //!< Verlet skin [m]; < 0: 0.2 x the smallest radius
-    double dt_fraction = 1.0 / 25.0;     //!< automatic dt = dt_fraction x contact time
-    double max_overlap_fraction = 0.25;  //!< overlap / smaller radius that counts as a blow-up
+    double dt_fraction = defaults::kDtFraction;  //!< automatic dt = dt_fraction x contact time
+    //! overlap / smaller radius that counts as a blow-up
+    double max_overlap_fraction = defaults::kMaxOverlapFraction;
     int threads = 1;
     //! Reorder particles in memory by cell every this many steps (0: never). Keeps neighbours
     //! close in memory for large beds; rows of every array move together, `id` tells which is
@@ -251,9 +253,10 @@ class Engine {
     AlignedVector<std::uint8_t> spring_set_[3];
     bool spring_flags_valid_ = false;
     VerletList verlet_;
-    // Per Verlet pair, set at each rebuild: the square roots and divisions of the contact
-    // coefficients are paid once per rebuild instead of once per contact and step.
-    AlignedVector<double> pair_gamma_n_, pair_inertia_eff_;
+    // The contact law and its per-pair coefficients, set at each rebuild: the square roots and
+    // divisions of the contact coefficients are paid once per rebuild instead of once per
+    // contact and step.
+    ContactModel model_;
     AlignedVector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
     AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
     std::vector<double> cost_before_;       // balance model: cost of the particles [0, i)
@@ -323,7 +326,6 @@ class Engine {
     TeamChooser team_;
     std::int64_t steps_single_thread_ = 0, steps_full_team_ = 0;
     std::vector<double> sort_scratch_;
-    double damping_ratio_pp_ = 0.0, damping_ratio_pw_ = 0.0;
     double dt_ = 0.0;
     bool dt_automatic_ = true;
     double time_ = 0.0;

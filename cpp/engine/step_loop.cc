@@ -107,20 +107,12 @@ void Engine::update_pair_coefficients() {
     const auto& offsets = verlet_.offsets();
     const auto& partners = verlet_.partners();
     const std::size_t pairs = partners.size();
-    pair_gamma_n_.resize(pairs);
-    pair_inertia_eff_.resize(pairs);
     pair_row_.resize(pairs);
-    const double* mass = state_.mass.data();
-    const double* inv_inertia = state_.inv_inertia.data();
-    for (std::size_t i = 0; i < state_.n; ++i) {
-        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p) {
-            const std::int32_t j = partners[p];
+    for (std::size_t i = 0; i < state_.n; ++i)
+        for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p)
             pair_row_[p] = static_cast<std::int32_t>(i);
-            const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
-            pair_gamma_n_[p] = 2.0 * damping_ratio_pp_ * std::sqrt(contact_.k_n * m_eff);
-            pair_inertia_eff_[p] = 1.0 / (inv_inertia[i] + inv_inertia[j]);
-        }
-    }
+    model_.update_pairs(pair_row_.data(), partners.data(), pairs, state_.mass.data(),
+                        state_.radius.data(), state_.inv_inertia.data());
     resize_scratch();
     std::size_t longest_row = 0;
     for (std::size_t i = 0; i < state_.n; ++i)
@@ -582,11 +574,10 @@ void Engine::flush_contacts(Worker& w) {
     const std::size_t count = b.count;
     b.count = 0;
     // 2. The contact law over the batch (vectorised).
-    const PairTables tables{pair_gamma_n_.data(), pair_inertia_eff_.data(), contact_.gamma_s};
     const double limit = options_.max_overlap_fraction;
-    const double worst_excess = evaluate_particle_contacts(
-        b, count, state_.velocity.data(), state_.angular_velocity.data(), state_.radius.data(),
-        tables, contact_.k_n, contact_.mu, contact_.rolling_r0, dt_, limit);
+    const double worst_excess =
+        model_.evaluate_pairs(b, count, state_.velocity.data(), state_.angular_velocity.data(),
+                              state_.radius.data(), dt_, limit);
     // 3. Scatter in contact order (fixed by the sorted list): deterministic sums. Everything
     // the loop reads is held in locals, so that its stores cannot be taken to alias them.
     const std::int32_t* bi = b.i.data();
@@ -662,17 +653,6 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
     const double* omega = state_.angular_velocity.data();
     const double* radius = state_.radius.data();
     const double limit = options_.max_overlap_fraction;
-#ifdef TUMBLER_MUTANT_NO_END_WALL_SPRING  // mutation check only: no end-wall friction
-    const double k_s = wall < 0 ? contact_.wall_tangential_stiffness() : 0.0;
-#else
-    const double k_s = contact_.wall_tangential_stiffness();
-#endif
-    const WallLaw law{contact_.k_n,
-                      2.0 * damping_ratio_pw_ * std::sqrt(contact_.k_n),
-                      k_s,
-                      contact_.mu_wall,
-                      contact_.rolling_r0,
-                      dt_};
     const double* mass = state_.mass.data();
     const double* inv_inertia = state_.inv_inertia.data();
     const double inv_dt = 1.0 / dt_;
@@ -739,12 +719,10 @@ std::int64_t Engine::wall_contacts(Worker& w, std::size_t first_particle, std::s
             b.sx[k] = s[0];
             b.sy[k] = s[1];
             b.sz[k] = s[2];
-            // The wall's mass and inertia are infinite: the particle's own set the damping and
-            // the rolling-resistance cap.
-            b.gamma_n[k] = law.gamma_scale * std::sqrt(mass[i]);
+            // The wall's inertia is infinite: the particle's own caps the rolling resistance.
             b.stop_rate[k] = inv_dt / inv_inertia[i];
         }
-        evaluate_wall_contacts(b, count, radius, law);
+        model_.evaluate_walls(b, count, mass, radius, dt_, wall >= 0);
         // 3. Back into the particles' forces, torques and springs.
         for (std::size_t k = 0; k < count; ++k) {
             const std::int32_t i = b.index[k];

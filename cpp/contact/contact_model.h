@@ -1,0 +1,73 @@
+#pragma once
+//! The engine's contact law: the selected law type (contact_law.h), its per-pair tables and the
+//! one place that dispatches on ContactLaw. The engine calls it at list rebuilds (pair tables),
+//! in the step loop (pair and wall batches) and when it chooses dt (contact time).
+#include <cstddef>
+#include <cstdint>
+
+#include "contact/contact_batch.h"
+#include "contact/contact_law.h"
+#include "contact/hertz_mindlin.h"
+#include "contact/linear_law.h"
+#include "contact/wall_contact_batch.h"
+#include "core/contact_params.h"
+#include "core/shared_array.h"
+
+namespace tumbler {
+
+class ContactModel {
+  public:
+    ContactModel() = default;
+    //! Validates p (std::invalid_argument) and sets up the selected law.
+    explicit ContactModel(const ContactParams& p);
+
+    const ContactParams& params() const { return params_; }
+
+    //! f(law) with the selected law type: the one dispatch. A new law adds one case here.
+    template <class F>
+    decltype(auto) with_law(F&& f) const {
+        switch (params_.law) {
+            case ContactLaw::kHertzMindlin:
+                return f(hertz_);
+            case ContactLaw::kLinear:
+            default:
+                return f(linear_);
+        }
+    }
+
+    //! The law's tables for Verlet pairs [0, pairs) (row[p], partner[p]) and each pair's
+    //! effective rolling inertia; at list rebuilds.
+    void update_pairs(const std::int32_t* row, const std::int32_t* partner, std::size_t pairs,
+                      const double* mass, const double* radius, const double* inv_inertia);
+    //! The law over pair contacts [0, count). v, w: (N, 3) [m/s], [rad/s]; radius (N,) [m].
+    //! Returns the largest overlap - overlap_limit x smaller radius [m] if positive, else 0.
+    double evaluate_pairs(ContactBatch& b, std::size_t count, const double* v, const double* w,
+                          const double* radius, double dt, double overlap_limit) const;
+    //! The law over wall contacts [0, count) (kinematics, springs and stop rates set).
+    void evaluate_walls(WallContactBatch& b, std::size_t count, const double* mass,
+                        const double* radius, double dt, bool end_wall) const;
+    //! The shortest contact time of the law for these scales [s].
+    double contact_time(const ContactTimeScales& s) const {
+        return with_law([&](const auto& law) { return law.contact_time(s); });
+    }
+    // Elastic energies [J] (diagnostics).
+    double pair_energy(double ri, double rj, double overlap) const {
+        return with_law([&](const auto& law) { return law.pair_energy(ri, rj, overlap); });
+    }
+    double wall_normal_energy(double r, double overlap) const {
+        return with_law([&](const auto& law) { return law.wall_normal_energy(r, overlap); });
+    }
+    double wall_spring_energy(double r, double overlap, double s2) const {
+        return with_law([&](const auto& law) { return law.wall_spring_energy(r, overlap, s2); });
+    }
+
+  private:
+    ContactParams params_;
+    // Only the selected law is set up (Hertz-Mindlin's costs an integration).
+    LinearSpringDashpot linear_;
+    HertzMindlin hertz_;
+    //! Per Verlet pair: the law's tables (kPairTables of them) and the effective inertia.
+    AlignedVector<double> tables_[2], inertia_eff_;
+};
+
+}  // namespace tumbler
