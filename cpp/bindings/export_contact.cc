@@ -1,16 +1,36 @@
-//! Contact parameters and the analytic collision relations.
+//! Contact parameters, the defaults (core/defaults.h) and the analytic collision relations.
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
+#include <stdexcept>
+#include <string>
+
+#include "contact/hertz_mindlin.h"
 #include "contact/restitution.h"
 #include "core/contact_params.h"
+#include "core/defaults.h"
 
 namespace py = pybind11;
 
 namespace tumbler::bindings {
 
+namespace {
+std::string law_name(ContactLaw law) {
+    return law == ContactLaw::kHertzMindlin ? "hertz_mindlin" : "linear";
+}
+ContactLaw law_from_name(const std::string& name) {
+    if (name == "linear") return ContactLaw::kLinear;
+    if (name == "hertz_mindlin") return ContactLaw::kHertzMindlin;
+    throw std::invalid_argument("law must be 'linear' or 'hertz_mindlin', got '" + name + "'");
+}
+}  // namespace
+
 void export_contact(py::module_& m) {
     py::class_<ContactParams>(m, "ContactParams")
         .def(py::init<>())
+        .def_property(
+            "law", [](const ContactParams& p) { return law_name(p.law); },
+            [](ContactParams& p, const std::string& name) { p.law = law_from_name(name); })
         .def_readwrite("k_n", &ContactParams::k_n)
         .def_readwrite("e_pp", &ContactParams::e_pp)
         .def_readwrite("e_pw", &ContactParams::e_pw)
@@ -18,12 +38,43 @@ void export_contact(py::module_& m) {
         .def_readwrite("mu_wall", &ContactParams::mu_wall)
         .def_readwrite("gamma_s", &ContactParams::gamma_s)
         .def_readwrite("k_s", &ContactParams::k_s)
-        .def_readwrite("rolling_r0", &ContactParams::rolling_r0);
+        .def_readwrite("rolling_r0", &ContactParams::rolling_r0)
+        .def_readwrite("youngs_modulus", &ContactParams::youngs_modulus)
+        .def_readwrite("poisson_ratio", &ContactParams::poisson_ratio);
+    // The defaults, defined once in C++ and read by python/tumbler.
+    py::dict d;
+    d["dt_fraction"] = defaults::kDtFraction;
+    d["max_overlap_fraction"] = defaults::kMaxOverlapFraction;
+    d["k_n"] = defaults::kNormalStiffness;
+    d["e_pp"] = defaults::kRestitutionPair;
+    d["e_pw"] = defaults::kRestitutionWall;
+    d["mu"] = defaults::kFrictionPair;
+    d["mu_wall"] = defaults::kFrictionWall;
+    d["rolling_r0"] = defaults::kRollingLength;
+    d["gamma_s_ratio"] = defaults::kTangentialDampingRatio;
+    d["wall_spring_ratio"] = defaults::kWallSpringRatio;
+    d["youngs_modulus"] = defaults::kYoungsModulus;
+    d["poisson_ratio"] = defaults::kPoissonRatio;
+    d["min_impact_speed"] = defaults::kMinImpactSpeed;
+    m.attr("defaults") = d;
     m.def("damping_ratio_for_restitution", &damping_ratio_for_restitution, py::arg("e"),
           "Damping ratio x = gamma / (2 sqrt(k m_eff)) giving restitution e with the clamped law.");
     m.def("restitution_for_damping_ratio", &restitution_for_damping_ratio, py::arg("x"));
     m.def("contact_duration_for_damping_ratio", &contact_duration_for_damping_ratio, py::arg("x"),
           "Force-carrying contact duration in units of sqrt(m_eff / k).");
+    m.def(
+        "hertz_collision",
+        [](double alpha) {
+            const HertzCollision c = hertz_collision(alpha);
+            return py::make_tuple(c.restitution, c.duration);
+        },
+        py::arg("alpha"),
+        "(restitution, duration) of the clamped dimensionless Hertz-Tsuji collision with damping "
+        "coefficient alpha; duration in units of (m*^2 / (k_hz^2 v))^(1/5).");
+    m.def("hertz_damping_for_restitution", &hertz_damping_for_restitution, py::arg("e"),
+          "Tsuji damping coefficient alpha giving restitution e with the clamped Hertz law.");
+    m.def("hertz_elastic_duration", &hertz_elastic_duration,
+          "Duration of the elastic Hertz collision in units of (m*^2 / (k_hz^2 v))^(1/5).");
 }
 
 }  // namespace tumbler::bindings

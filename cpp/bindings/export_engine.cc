@@ -142,7 +142,8 @@ void export_engine(py::module_& m) {
              }),
              py::arg("radius"), py::arg("length"), py::arg("omega"), py::arg("end_walls"),
              py::arg("contact"), py::arg("gravity"), py::arg("skin") = -1.0,
-             py::arg("dt_fraction") = 1.0 / 25.0, py::arg("max_overlap_fraction") = 0.25,
+             py::arg("dt_fraction") = defaults::kDtFraction,
+             py::arg("max_overlap_fraction") = defaults::kMaxOverlapFraction,
              py::arg("threads") = 1, py::arg("sort_every") = 0, py::arg("adaptive_threads") = true)
         .def(
             "add_particles",

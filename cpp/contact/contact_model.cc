@@ -8,9 +8,9 @@ double run_pairs(const Law& law, ContactBatch& b, std::size_t count, const doubl
                  const double* w, const double* radius, const double* inertia_eff,
                  const double* const* tables, const ContactParams& p, double dt,
                  double overlap_limit) {
-    const PairContacts contacts(b, v, w, radius, inertia_eff, dt, overlap_limit);
     const ViscousCoulomb<kRatio> tangential{p.gamma_s, p.mu};
-    return run_contact_law(law, tangential, contacts, tables, count, p.rolling_r0);
+    return run_contact_law(law, tangential, b, count, ParticleArrays{v, w, radius}, tables,
+                           inertia_eff, p.rolling_r0, dt, overlap_limit);
 }
 }  // namespace
 
@@ -63,10 +63,10 @@ void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count, const 
     const double mu = params_.mu_wall;
 #endif
     const StaticSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt, mu};
-    const WallContacts contacts(b, radius);
     with_law([&](const auto& law) {
         law.wall_coefficients(b, count, mass, radius);
-        run_contact_law(law, tangential, contacts, nullptr, count, params_.rolling_r0);
+        run_contact_law(law, tangential, b, count, ParticleArrays{nullptr, nullptr, radius},
+                        nullptr, nullptr, params_.rolling_r0, dt, 0.0);
     });
 }
 

@@ -47,12 +47,10 @@ double hertz_elastic_duration();
 
 class HertzMindlin {
   public:
-    struct Coefficients {
-        double k_hz;     //!< (4/3) E* sqrt(R*) [N/m^{3/2}]
-        double damping;  //!< alpha sqrt(m* k_hz) [kg s^-1 m^-1/4]
-        double k_t;      //!< 8 G* sqrt(R*) [N/m^{3/2}] (walls; 0 between particles)
-    };
-    static constexpr int kPairTables = 2;  //!< k_hz and the damping per Verlet pair
+    // Per-contact coefficients: c0 = k_hz = (4/3) E* sqrt(R*) [N/m^{3/2}], c1 = the damping
+    // alpha sqrt(m* k_hz) [kg s^-1 m^-1/4], c2 = 8 G* sqrt(R*) [N/m^{3/2}] (walls only).
+    static constexpr int kPairTables = 2;        //!< k_hz and the damping per Verlet pair
+    static constexpr int kWallCoefficients = 3;  //!< and the Mindlin stiffness at walls
 
     HertzMindlin() = default;
     explicit HertzMindlin(const ContactParams& p) {
@@ -73,9 +71,6 @@ class HertzMindlin {
         tables[0][p] = k_hz;
         tables[1][p] = alpha_pp_ * std::sqrt(m_eff * k_hz);
     }
-    Coefficients pair(const double* const* tables, std::int32_t p) const {
-        return {tables[0][p], tables[1][p], 0.0};
-    }
     void wall_coefficients(WallContactBatch& b, std::size_t count, const double* mass,
                            const double* radius) const {
         for (std::size_t k = 0; k < count; ++k) {
@@ -86,20 +81,17 @@ class HertzMindlin {
             b.c2[k] = 8.0 * g_star_ * root_r;
         }
     }
-    Coefficients wall(const WallContactBatch& b, std::size_t k) const {
-        return {b.c0[k], b.c1[k], b.c2[k]};
-    }
 
-    double normal_force(const Coefficients& c, double overlap, double v_n) const {
+    double normal_force(double k_hz, double damping, double, double overlap, double v_n) const {
         const double root = std::sqrt(std::max(overlap, 0.0));  // touching: overlap > 0
-        return std::max(0.0, c.k_hz * overlap * root - c.damping * std::sqrt(root) * v_n);
+        return std::max(0.0, k_hz * overlap * root - damping * std::sqrt(root) * v_n);
     }
-    double normal_damping(const Coefficients& c, double overlap) const {
-        return c.damping * std::sqrt(std::sqrt(std::max(overlap, 0.0)));
+    double normal_damping(double, double damping, double, double overlap) const {
+        return damping * std::sqrt(std::sqrt(std::max(overlap, 0.0)));
     }
     //! Mindlin: k_t = 8 G* a, a = sqrt(R* delta) the contact radius.
-    double wall_spring(const Coefficients& c, double overlap) const {
-        return c.k_t * std::sqrt(std::max(overlap, 0.0));
+    double wall_spring(double, double, double k_t, double overlap) const {
+        return k_t * std::sqrt(std::max(overlap, 0.0));
     }
 
     //! Hertz's contact time at the impact speed s.speed, of the lightest pair (with the largest

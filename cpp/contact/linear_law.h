@@ -29,10 +29,9 @@ struct ContactTimeScales {
 
 class LinearSpringDashpot {
   public:
-    struct Coefficients {
-        double gamma_n;  //!< [kg/s]
-    };
-    static constexpr int kPairTables = 1;  //!< gamma_n per Verlet pair
+    // The one per-contact coefficient, c0: gamma_n [kg/s].
+    static constexpr int kPairTables = 1;        //!< gamma_n per Verlet pair
+    static constexpr int kWallCoefficients = 1;  //!< gamma_n per wall contact
 
     LinearSpringDashpot() = default;
     explicit LinearSpringDashpot(const ContactParams& p)
@@ -48,19 +47,17 @@ class LinearSpringDashpot {
         const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
         tables[0][p] = 2.0 * x_pp_ * std::sqrt(k_n_ * m_eff);
     }
-    Coefficients pair(const double* const* tables, std::int32_t p) const { return {tables[0][p]}; }
     //! The wall's mass is infinite: the particle's own sets the damping.
     void wall_coefficients(WallContactBatch& b, std::size_t count, const double* mass,
                            const double*) const {
         for (std::size_t k = 0; k < count; ++k) b.c0[k] = gamma_scale_ * std::sqrt(mass[b.index[k]]);
     }
-    Coefficients wall(const WallContactBatch& b, std::size_t k) const { return {b.c0[k]}; }
 
-    double normal_force(const Coefficients& c, double overlap, double v_n) const {
-        return tumbler::normal_force(k_n_, c.gamma_n, overlap, v_n);
+    double normal_force(double gamma_n, double, double, double overlap, double v_n) const {
+        return tumbler::normal_force(k_n_, gamma_n, overlap, v_n);
     }
-    double normal_damping(const Coefficients& c, double) const { return c.gamma_n; }
-    double wall_spring(const Coefficients&, double) const { return k_s_; }
+    double normal_damping(double gamma_n, double, double, double) const { return gamma_n; }
+    double wall_spring(double, double, double, double) const { return k_s_; }
 
     //! SPEC 2: the damped contact time of the lightest pair and of the lightest particle at a
     //! wall, and the period of the wall's tangential spring on the contact point (effective

@@ -6,6 +6,7 @@ from numpy.typing import ArrayLike, NDArray
 class SimulationError(RuntimeError): ...
 
 class ContactParams:
+    law: str  # "linear" or "hertz_mindlin"
     k_n: float
     e_pp: float
     e_pw: float
@@ -14,11 +15,19 @@ class ContactParams:
     gamma_s: float
     k_s: float
     rolling_r0: float
+    youngs_modulus: float
+    poisson_ratio: float
     def __init__(self) -> None: ...
+
+#: The engine's and the contact laws' defaults (cpp/core/defaults.h).
+defaults: dict[str, float]
 
 def damping_ratio_for_restitution(e: float) -> float: ...
 def restitution_for_damping_ratio(x: float) -> float: ...
 def contact_duration_for_damping_ratio(x: float) -> float: ...
+def hertz_collision(alpha: float) -> tuple[float, float]: ...
+def hertz_damping_for_restitution(e: float) -> float: ...
+def hertz_elastic_duration() -> float: ...
 
 class Engine:
     def __init__(

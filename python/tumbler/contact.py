@@ -1,4 +1,8 @@
-"""Contact parameters of the paper's model (SPEC section 2). Units: SI (N/m, kg/s, m)."""
+"""Contact parameters: the paper's linear law (SPEC section 2) or Hertz-Mindlin. Units: SI.
+
+The defaults are defined once, in the engine (cpp/core/defaults.h), and read here from
+``_core.defaults``.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,11 @@ import numbers
 from dataclasses import dataclass, fields
 
 from tumbler import _core
+
+#: The contact laws the engine runs (docs/model.md, "Contact laws").
+LAWS = ("linear", "hertz_mindlin")
+
+_DEFAULTS = _core.defaults
 
 
 def _real(value: object) -> bool:
@@ -18,7 +27,11 @@ def _real(value: object) -> bool:
     )
 
 
-def _check(name: str, value: float | None) -> None:
+def _check(name: str, value: object) -> None:
+    if name == "law":
+        if value not in LAWS:
+            raise ValueError(f"law must be one of {', '.join(map(repr, LAWS))}, got {value!r}")
+        return
     if name in ("gamma_s", "k_s"):
         if value is None:
             return
@@ -41,16 +54,26 @@ def _check(name: str, value: float | None) -> None:
         raise ValueError(f"{name} must be in (0, 1], got {value!r}")
     if name in ("mu", "mu_wall", "rolling_r0") and value < 0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
+    if name == "youngs_modulus" and not value > 0:
+        raise ValueError(f"youngs_modulus must be > 0 [Pa], got {value!r}")
+    if name == "poisson_ratio" and not -1 < value < 0.5:
+        raise ValueError(f"poisson_ratio must be in (-1, 0.5), got {value!r}")
 
 
 @dataclass
 class ContactParams:
-    """Parameters of the linear spring-dashpot contact with friction and rolling resistance.
+    """Parameters of the contact law, with friction and rolling resistance.
 
     Every assignment is validated, so a bad value raises at once and never reaches a run.
+    ``law`` selects the normal and tangential model (docs/model.md, "Contact laws"):
+    ``"linear"`` (the paper's spring-dashpot; uses k_n and k_s) or ``"hertz_mindlin"`` (Hertz
+    normal force with Tsuji damping from the restitution, Mindlin's spring at the walls; uses
+    youngs_modulus and poisson_ratio instead of k_n and k_s).
 
     Attributes:
-        k_n: normal spring constant [N/m] (the paper's "Y~ = 6e4 Pa m", read as a spring).
+        law: "linear" or "hertz_mindlin".
+        k_n: normal spring constant [N/m] (the paper's "Y~ = 6e4 Pa m", read as a spring);
+            linear law.
         e_pp: particle-particle restitution in (0, 1]; sets gamma_n per pair.
         e_pw: particle-wall restitution in (0, 1].
         mu: particle-particle Coulomb coefficient of the viscous friction (paper eq. 2).
@@ -60,30 +83,43 @@ class ContactParams:
         gamma_s_ratio: gamma_s / gamma_n of each pair when ``gamma_s`` is None (default 1).
             Large values (1e4) make the friction between beads pure Coulomb at any slip speed
             that matters, whatever the stiffness.
-        k_s: particle-wall tangential spring [N/m]; None: 2/7 k_n.
+        k_s: particle-wall tangential spring [N/m]; None: 2/7 k_n; linear law.
         rolling_r0: rolling-resistance length r0 [m] (paper appendix).
+        youngs_modulus: Young's modulus Y of beads and walls [Pa]; Hertz-Mindlin.
+        poisson_ratio: Poisson's ratio nu in (-1, 0.5) of beads and walls; Hertz-Mindlin.
     """
 
-    k_n: float = 6.0e4
-    e_pp: float = 0.831
-    e_pw: float = 0.97
-    mu: float = 0.19
-    mu_wall: float = 0.6
+    law: str = "linear"
+    k_n: float = _DEFAULTS["k_n"]
+    e_pp: float = _DEFAULTS["e_pp"]
+    e_pw: float = _DEFAULTS["e_pw"]
+    mu: float = _DEFAULTS["mu"]
+    mu_wall: float = _DEFAULTS["mu_wall"]
     gamma_s: float | None = None
-    gamma_s_ratio: float = 1.0
+    gamma_s_ratio: float = _DEFAULTS["gamma_s_ratio"]
     k_s: float | None = None
-    rolling_r0: float = 2.5e-5
+    rolling_r0: float = _DEFAULTS["rolling_r0"]
+    youngs_modulus: float = _DEFAULTS["youngs_modulus"]
+    poisson_ratio: float = _DEFAULTS["poisson_ratio"]
 
     def __setattr__(self, name: str, value: object) -> None:
         if name not in {f.name for f in fields(self)}:
             raise AttributeError(f"ContactParams has no parameter {name!r}")
-        _check(name, value)  # type: ignore[arg-type]
-        object.__setattr__(self, name, float(value) if value is not None else None)  # type: ignore[arg-type]
+        _check(name, value)
+        if name != "law" and value is not None:
+            value = float(value)  # type: ignore[arg-type]
+        object.__setattr__(self, name, value)
 
     @classmethod
     def paper(cls) -> ContactParams:
         """The values of Dury & Ristow (1998), with SPEC's choices where the paper is silent."""
         return cls()
+
+    @classmethod
+    def hertz_mindlin(cls, **values: object) -> ContactParams:
+        """Hertz-Mindlin with the paper's restitution, friction and rolling resistance;
+        ``values`` override any parameter (youngs_modulus=..., poisson_ratio=...)."""
+        return cls(law="hertz_mindlin", **values)  # type: ignore[arg-type]
 
     def to_core(self) -> _core.ContactParams:
         core = _core.ContactParams()
@@ -98,12 +134,15 @@ class ContactParams:
 
     @classmethod
     def from_core(cls, core: _core.ContactParams) -> ContactParams:
-        values = {f.name: getattr(core, f.name) for f in fields(cls) if f.name != "gamma_s_ratio"}
-        values["gamma_s_ratio"] = -values["gamma_s"] if values["gamma_s"] < 0 else 1.0
+        values: dict[str, object] = {
+            f.name: getattr(core, f.name) for f in fields(cls) if f.name != "gamma_s_ratio"
+        }
+        gamma_s = float(core.gamma_s)
+        values["gamma_s_ratio"] = -gamma_s if gamma_s < 0 else _DEFAULTS["gamma_s_ratio"]
         for name in ("gamma_s", "k_s"):
-            if values[name] < 0:
+            if getattr(core, name) < 0:
                 values[name] = None
-        return cls(**values)
+        return cls(**values)  # type: ignore[arg-type]
 
 
 def damping_ratio(e: float) -> float:

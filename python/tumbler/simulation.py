@@ -92,9 +92,9 @@ class Simulation:
         seed: int = 0,
         threads: int = 1,
         dt: float | None = None,
-        dt_fraction: float = 1.0 / 25.0,
+        dt_fraction: float = _core.defaults["dt_fraction"],
         skin: float | None = None,
-        max_overlap_fraction: float = 0.25,
+        max_overlap_fraction: float = _core.defaults["max_overlap_fraction"],
         sort_every: int = 0,
         adaptive_threads: bool = True,
     ) -> None:

@@ -273,6 +273,8 @@ class Config:
             value = getattr(self, f.name)
             if f.name in _SECTIONS:
                 value = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
+                if f.name == "contact":
+                    value = _contact_section(value)
             elif isinstance(value, list):
                 value = list(value)
             if value is not None:
@@ -346,6 +348,21 @@ class Config:
 
     def write_toml(self, path: str | Path) -> None:
         Path(path).write_text(self.to_toml())
+
+
+def _contact_section(values: dict[str, Any]) -> dict[str, Any]:
+    """The [contact] table: a linear-law config leaves out the law and the Hertz-Mindlin
+    material while they are the defaults, so that configs written before the law could be
+    chosen read and write the same (their sweeps' records stay those of the same cases)."""
+    if values.get("law") != "linear":
+        return values
+    defaults = ContactParams()
+    return {
+        k: v
+        for k, v in values.items()
+        if k != "law"
+        and not (k in ("youngs_modulus", "poisson_ratio") and v == getattr(defaults, k))
+    }
 
 
 def _toml_value(value: Any) -> str:
