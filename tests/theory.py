@@ -87,3 +87,71 @@ def frictionless(**overrides: float) -> tumbler.ContactParams:
     for name, value in overrides.items():
         setattr(params, name, value)
     return params
+
+
+# --- Hertz-Mindlin ---------------------------------------------------------------------------
+# Hertz: F = k_hz delta^{3/2}, k_hz = (4/3) E* sqrt(R*), with E* = Y / (2 (1 - nu^2)) for two
+# bodies of one material. Tsuji's dashpot -alpha sqrt(m* k_hz) delta^{1/4} v_n makes the
+# collision self-similar: in units X = (m* v^2 / k_hz)^{2/5} of overlap and
+# T = (m*^2 / (k_hz^2 v))^{1/5} of time it is x'' = -max(0, x^{3/2} + alpha x^{1/4} x'), x(0) = 0,
+# x'(0) = 1, so the restitution depends on alpha alone, not on the impact speed.
+
+
+def hertz_effective_modulus(youngs_modulus: float, poisson_ratio: float) -> float:
+    """E* of two bodies of the same material [Pa]."""
+    return youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
+
+
+def hertz_effective_shear_modulus(youngs_modulus: float, poisson_ratio: float) -> float:
+    """G* of two bodies of the same material [Pa]: G / (2 (2 - nu)), G = Y / (2 (1 + nu))."""
+    return youngs_modulus / (2.0 * (1.0 + poisson_ratio)) / (2.0 * (2.0 - poisson_ratio))
+
+
+def hertz_time_coefficient() -> float:
+    """c in t_c = c (m*^2 / (R* E*^2 v))^{1/5} for the elastic head-on collision at relative
+    speed v: 2 (5/4)^{2/5} (2/5) B(2/5, 1/2) (9/16)^{1/5} = 2.868 (the textbook value)."""
+    beta = math.gamma(0.4) * math.gamma(0.5) / math.gamma(0.9)
+    return 2.0 * 1.25**0.4 * 0.4 * beta * (9.0 / 16.0) ** 0.2
+
+
+def hertz_contact_time(m_eff: float, r_eff: float, e_star: float, speed: float) -> float:
+    """Duration of the elastic Hertz collision at relative impact speed ``speed`` [s]."""
+    return hertz_time_coefficient() * (m_eff**2 / (r_eff * e_star**2 * speed)) ** 0.2
+
+
+def hertz_peak_overlap(m_eff: float, r_eff: float, e_star: float, speed: float) -> float:
+    """Largest overlap of the elastic collision [m]: (15 m* v^2 / (16 E* sqrt(R*)))^{2/5}
+    (the kinetic energy m* v^2 / 2 stored as (2/5) k_hz delta^{5/2})."""
+    return (15.0 * m_eff * speed**2 / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
+
+
+def tsuji_collision(alpha: float, clamped: bool = True) -> tuple[float, float]:
+    """(restitution, force-carrying duration in units of T) of the dimensionless collision,
+    integrated adaptively (scipy): independent of the engine's fixed-step integration.
+    clamped=False: the dashpot may pull (the contact ends with the overlap), Tsuji's own model."""
+
+    def force(_t, y):
+        x = max(y[0], 0.0)
+        return x**1.5 + alpha * x**0.25 * y[1]
+
+    def rhs(t, y):
+        f = force(t, y)
+        return [y[1], -(max(f, 0.0) if clamped else f)]
+
+    def end(t, y):  # the force vanishes on the way out (clamped) or the overlap does
+        return force(t, y) if clamped else y[0]
+
+    end.terminal = True
+    end.direction = -1
+    x0 = 1e-12  # the dashpot's x^{1/4} is singular at x = 0: start just inside
+    sol = solve_ivp(rhs, (x0, 200.0), [x0, 1.0], events=end, rtol=1e-11, atol=1e-14,
+                    method="DOP853", first_step=1e-9)  # fmt: skip
+    return -float(sol.y_events[0][0][1]), float(sol.t_events[0][0])
+
+
+def tsuji_damping(e: float, clamped: bool = True) -> float:
+    """alpha with tsuji_collision(alpha, clamped)[0] == e."""
+    hi = 1.0
+    while tsuji_collision(hi, clamped)[0] > e:
+        hi *= 2.0
+    return brentq(lambda a: tsuji_collision(a, clamped)[0] - e, 0.0, hi, xtol=1e-12, rtol=1e-12)
