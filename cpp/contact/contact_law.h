@@ -45,9 +45,9 @@ struct ViscousCoulomb {
     double gamma_s;  //!< [kg/s], or minus the ratio
     double mu;
     template <class Law>
-    void operator()(const Law& law, double c0, double c1, double c2, std::size_t, double,
-                    double, double, double overlap, double tx, double ty, double tz, double f_n,
-                    double& fx, double& fy, double& fz) const {
+    void operator()(const Law& law, double c0, double c1, double c2, std::size_t, double, double,
+                    double, double overlap, double tx, double ty, double tz, double f_n, double& fx,
+                    double& fy, double& fz) const {
         const double g = kRatio ? -gamma_s * law.normal_damping(c0, c1, c2, overlap) : gamma_s;
         const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, g, mu * f_n);
         fx = ft * tx;

@@ -65,10 +65,10 @@ double hertz_damping_for_restitution(double e) {
     double lo = 0.0, hi = 1.0;
     while (hertz_collision(hi).restitution > e) {
         if (hi >= kMaxAlpha) {
-            throw std::invalid_argument(
-                "restitution " + std::to_string(e) +
-                " is below what the Hertz-Mindlin law's damping reaches (" +
-                std::to_string(hertz_collision(kMaxAlpha).restitution) + ")");
+            throw std::invalid_argument("restitution " + std::to_string(e) +
+                                        " is below what the Hertz-Mindlin law's damping reaches (" +
+                                        std::to_string(hertz_collision(kMaxAlpha).restitution) +
+                                        ")");
         }
         lo = hi;
         hi *= 2.0;

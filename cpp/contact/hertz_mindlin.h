@@ -63,8 +63,8 @@ class HertzMindlin {
         duration_pw_ = std::min(hertz_elastic_duration(), hertz_collision(alpha_pw_).duration);
     }
 
-    void pair_coefficients(const double* mass, const double* radius, std::int32_t i,
-                           std::int32_t j, std::size_t p, double* const* tables) const {
+    void pair_coefficients(const double* mass, const double* radius, std::int32_t i, std::int32_t j,
+                           std::size_t p, double* const* tables) const {
         const double m_eff = mass[i] * mass[j] / (mass[i] + mass[j]);
         const double r_eff = radius[i] * radius[j] / (radius[i] + radius[j]);
         const double k_hz = (4.0 / 3.0) * e_star_ * std::sqrt(r_eff);

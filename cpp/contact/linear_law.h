@@ -50,7 +50,8 @@ class LinearSpringDashpot {
     //! The wall's mass is infinite: the particle's own sets the damping.
     void wall_coefficients(WallContactBatch& b, std::size_t count, const double* mass,
                            const double*) const {
-        for (std::size_t k = 0; k < count; ++k) b.c0[k] = gamma_scale_ * std::sqrt(mass[b.index[k]]);
+        for (std::size_t k = 0; k < count; ++k)
+            b.c0[k] = gamma_scale_ * std::sqrt(mass[b.index[k]]);
     }
 
     double normal_force(double gamma_n, double, double, double overlap, double v_n) const {

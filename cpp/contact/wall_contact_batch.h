@@ -28,8 +28,8 @@ struct WallContactBatch {
     WallContactBatch() {
         index.resize(kCapacity);
         touching.resize(kCapacity);
-        for (auto* a : {&nx, &ny, &nz, &overlap, &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
-                        &c0, &c1, &c2, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz})
+        for (auto* a : {&nx, &ny, &nz, &overlap, &vx,        &vy, &vz, &wx, &wy, &wz, &sx, &sy,
+                        &sz, &c0, &c1, &c2,      &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz})
             a->resize(kCapacity);
     }
 };

@@ -15,7 +15,7 @@ enum class ContactLaw : int {
 //! What the user sets. The paper's values live in one place: tumbler.ContactParams.paper().
 struct ContactParams {
     ContactLaw law = ContactLaw::kLinear;
-    double k_n = defaults::kNormalStiffness;  //!< linear law: normal spring constant [N/m]
+    double k_n = defaults::kNormalStiffness;   //!< linear law: normal spring constant [N/m]
     double e_pp = defaults::kRestitutionPair;  //!< particle-particle normal restitution, (0, 1]
     double e_pw = defaults::kRestitutionWall;  //!< particle-wall normal restitution, (0, 1]
     double mu = defaults::kFrictionPair;       //!< particle-particle Coulomb coefficient, >= 0
@@ -23,7 +23,7 @@ struct ContactParams {
     //! pp tangential damping [kg/s]; < 0: -gamma_s x the contact's normal damping
     double gamma_s = -defaults::kTangentialDampingRatio;
     double k_s = -1.0;  //!< linear law: wall tangential spring [N/m]; < 0 means 2/7 k_n
-    double rolling_r0 = defaults::kRollingLength;  //!< rolling-resistance length r0 [m], >= 0
+    double rolling_r0 = defaults::kRollingLength;      //!< rolling-resistance length r0 [m], >= 0
     double youngs_modulus = defaults::kYoungsModulus;  //!< Hertz-Mindlin: Y [Pa], > 0
     double poisson_ratio = defaults::kPoissonRatio;    //!< Hertz-Mindlin: nu in (-1, 0.5)
 

@@ -12,13 +12,13 @@ inline constexpr double kDtFraction = 1.0 / 25.0;
 inline constexpr double kMaxOverlapFraction = 0.25;
 
 // --- contact parameters (the paper's values, Dury & Ristow 1998, and SPEC's choices) ---------
-inline constexpr double kNormalStiffness = 6.0e4;      //!< k_n [N/m]
-inline constexpr double kRestitutionPair = 0.831;      //!< e_pp
-inline constexpr double kRestitutionWall = 0.97;       //!< e_pw
-inline constexpr double kFrictionPair = 0.19;          //!< mu
-inline constexpr double kFrictionWall = 0.6;           //!< mu_wall
-inline constexpr double kRollingLength = 2.5e-5;       //!< rolling_r0 [m]
-inline constexpr double kTangentialDampingRatio = 1.0; //!< gamma_s / gamma_n between particles
+inline constexpr double kNormalStiffness = 6.0e4;       //!< k_n [N/m]
+inline constexpr double kRestitutionPair = 0.831;       //!< e_pp
+inline constexpr double kRestitutionWall = 0.97;        //!< e_pw
+inline constexpr double kFrictionPair = 0.19;           //!< mu
+inline constexpr double kFrictionWall = 0.6;            //!< mu_wall
+inline constexpr double kRollingLength = 2.5e-5;        //!< rolling_r0 [m]
+inline constexpr double kTangentialDampingRatio = 1.0;  //!< gamma_s / gamma_n between particles
 //! Wall static-friction spring k_s / k_n of the linear law: 2/7, the ratio that makes the
 //! tangential and normal oscillations of a sphere at a wall equally fast.
 inline constexpr double kWallSpringRatio = 2.0 / 7.0;

@@ -342,7 +342,8 @@ double Engine::elastic_energy() const {
                 Vec3 d = vec3_at(x, i) - vec3_at(x, j);
                 d[2] = axis_.minimum_image(d[2]);
                 const double overlap = state_.radius[i] + state_.radius[j] - d.norm();
-                if (overlap > 0.0) e += model_.pair_energy(state_.radius[i], state_.radius[j], overlap);
+                if (overlap > 0.0)
+                    e += model_.pair_energy(state_.radius[i], state_.radius[j], overlap);
             }
         }
     }

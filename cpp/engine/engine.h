@@ -36,7 +36,7 @@ struct DrumGeometry {
 };
 
 struct EngineOptions {
-    double skin = -1.0;                  //!< Verlet skin [m]; < 0: 0.2 x the smallest radius
+    double skin = -1.0;  //!< Verlet skin [m]; < 0: 0.2 x the smallest radius
     double dt_fraction = defaults::kDtFraction;  //!< automatic dt = dt_fraction x contact time
     //! overlap / smaller radius that counts as a blow-up
     double max_overlap_fraction = defaults::kMaxOverlapFraction;
