@@ -200,9 +200,10 @@ double Engine::contact_time() const {
     if (!std::isfinite(m2)) m2 = m1;
     // The largest effective radius (the two largest particles) and the impact speed bound a
     // law whose contact time depends on them (Hertz) from below: the fastest a drum makes
-    // particles hit is about its wall speed, a fall across its diameter, or (twice, head-on)
-    // the fastest particle when dt is chosen; never below defaults::kMinImpactSpeed.
-    double r1 = 0.0, r2 = 0.0, v2 = 0.0;
+    // particles hit is about its wall speed or a fall across its diameter (never below
+    // defaults::kMinImpactSpeed). Not the particles' speeds: dt would then depend on the
+    // state, and a resumed run could choose another one.
+    double r1 = 0.0, r2 = 0.0;
     for (std::size_t i = 0; i < state_.n; ++i) {
         const double r = state_.radius[i];
         if (r > r1) {
@@ -211,12 +212,11 @@ double Engine::contact_time() const {
         } else if (r > r2) {
             r2 = r;
         }
-        v2 = std::max(v2, vec3_at(state_.velocity.data(), i).squaredNorm());
     }
     if (r2 == 0.0) r2 = r1;
-    const double speed = std::max({std::fabs(drum_.omega) * drum_.radius,
-                                   std::sqrt(4.0 * gravity_.norm() * drum_.radius),
-                                   2.0 * std::sqrt(v2), defaults::kMinImpactSpeed});
+    const double speed =
+        std::max({std::fabs(drum_.omega) * drum_.radius,
+                  std::sqrt(4.0 * gravity_.norm() * drum_.radius), defaults::kMinImpactSpeed});
     return model_.contact_time({m1 * m2 / (m1 + m2), m1, r1 * r2 / (r1 + r2), r1, speed});
 }
 

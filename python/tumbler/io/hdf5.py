@@ -691,7 +691,8 @@ def load_checkpoint(path: str | Path, threads: int = 1):
         row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
-        c = {k: (None if isinstance(v, float) and math.isnan(v) else float(v))
+        c = {k: (None if isinstance(v, float) and math.isnan(v) else
+                 v if isinstance(v, str) else float(v))  # the law's name is a string
              for k, v in f["parameters/contact"].attrs.items()}  # fmt: skip
         s = f["parameters/simulation"].attrs
         gravity = tuple(float(x) for x in s["gravity"])
