@@ -10,20 +10,19 @@
 #include <cstring>
 
 #include "boundary/wall.h"
+#include "contact/contact_model.h"
 #include "contact/wall_contact_batch.h"
 #include "core/accumulate3.h"
-#include "core/contact_params.h"
 #include "core/particle_state.h"
 
 namespace tumbler {
 
-//! What the wall law of a step needs besides the wall: the particles, the user's parameters,
-//! the damping ratio from e_pw and the time step.
+//! What the wall law of a step needs besides the wall: the particles, the contact law and the
+//! time step.
 struct WallForceInputs {
     ParticleState& state;
-    const ContactParams& contact;
-    double damping_ratio;  //!< from e_pw (restitution.h)
-    double dt;             //!< [s]
+    const ContactModel& model;  //!< the contact law and its wall coefficients
+    double dt;                  //!< [s]
 };
 
 //! Contacts of particles [first_particle, last_particle) with `wall`, b the worker's batch.
@@ -34,7 +33,6 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
                            WallContactBatch& b, std::size_t first_particle,
                            std::size_t last_particle, NoteOverlap&& note_overlap) {
     ParticleState& state = in.state;
-    const ContactParams& contact = in.contact;
     double* force = state.force.data();
     double* torque = state.torque.data();
     const double* x = state.position.data();
@@ -43,17 +41,6 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
     const double* radius = state.radius.data();
     double* spring = history.spring.data();
     std::uint8_t* spring_set = history.set.data();
-#ifdef TUMBLER_MUTANT_NO_END_WALL_SPRING  // mutation check only: no end-wall friction
-    const double k_s = Wall::kId == WallId::kCylinder ? contact.wall_tangential_stiffness() : 0.0;
-#else
-    const double k_s = contact.wall_tangential_stiffness();
-#endif
-    const WallLaw law{contact.k_n,
-                      2.0 * in.damping_ratio * std::sqrt(contact.k_n),
-                      k_s,
-                      contact.mu_wall,
-                      contact.rolling_r0,
-                      in.dt};
     const double* mass = state.mass.data();
     const double* inv_inertia = state.inv_inertia.data();
     const double inv_dt = 1.0 / in.dt;
@@ -96,12 +83,10 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
             b.sx[k] = s[0];
             b.sy[k] = s[1];
             b.sz[k] = s[2];
-            // The wall's mass and inertia are infinite: the particle's own set the damping and
-            // the rolling-resistance cap.
-            b.gamma_n[k] = law.gamma_scale * std::sqrt(mass[i]);
+            // The wall's inertia is infinite: the particle's own caps the rolling resistance.
             b.stop_rate[k] = inv_dt / inv_inertia[i];
         }
-        evaluate_wall_contacts(b, count, radius, law);
+        in.model.evaluate_walls(b, count, mass, radius, in.dt, Wall::kId != WallId::kCylinder);
         // 3. Back into the particles' forces, torques and springs.
         for (std::size_t k = 0; k < count; ++k) {
             const std::int32_t i = b.index[k];

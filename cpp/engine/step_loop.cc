@@ -238,7 +238,7 @@ void Engine::finish_ready(Worker& w, std::size_t limit, FinishMode mode, bool sh
 void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, FinishMode mode) {
     auto lap = ticks_now();
     BlowUpReport& report = w.now();
-    const WallForceInputs inputs{state_, contact_, damping_ratio_pw_, dt_};
+    const WallForceInputs inputs{state_, model_, dt_};
     const double limit = options_.max_overlap_fraction;
     std::int64_t outside = static_cast<std::int64_t>(last);
     // Each configured wall in turn (a compile-time list: DrumWalls::for_each).
