@@ -103,7 +103,9 @@ class ContactParams:
 
     @classmethod
     def paper(cls) -> ContactParams:
-        """The values of Dury & Ristow (1998), with SPEC's choices where the paper is silent."""
+        """The values of Dury & Ristow (1998), with SPEC's choices where the paper is silent
+        (gamma_s = gamma_n). The paper preset (:func:`tumbler.presets.paper`) replaces that
+        gamma_s by the calibrated pure Coulomb friction."""
         return cls()
 
     @classmethod

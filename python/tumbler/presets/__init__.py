@@ -8,6 +8,7 @@ Each preset is also a TOML file in ``examples/`` (``tumbler run examples/paper_m
 
 from __future__ import annotations
 
+from tumbler.contact import ContactParams
 from tumbler.presets.config import (
     Config,
     ConfigError,
@@ -25,6 +26,12 @@ QUICK_K_N = 200.0  #: normal spring [N/m]: dt 2e-5 s instead of 1.2e-6 s
 QUICK_PACKING = 0.63  #: settled packing with the soft springs (measured)
 QUICK_DURATION = 8.0  #: simulated seconds of rotation
 
+#: The calibrated tangential damping between beads, as a multiple of each pair's gamma_n: pure
+#: Coulomb friction. The paper gives no gamma_s; with gamma_s = gamma_n the headline mixture
+#: segregates 2-3x slower than the paper's and its surface is 2-6 deg too flat (docs/model.md,
+#: "The paper preset's calibration"; reproduction/calibration).
+PAPER_GAMMA_S_RATIO = 1.0e4
+
 
 def paper(
     fill: float = 0.5,
@@ -34,7 +41,8 @@ def paper(
     quick: bool = False,
 ) -> Config:
     """A segregation run of the paper (section 4): D = 7 cm, L = 2.5 cm periodic, 15 rpm, glass
-    beads (2500 kg/m^3), large radius 1.5 mm, the contact law of SPEC 2.
+    beads (2500 kg/m^3), large radius 1.5 mm, the contact law of SPEC 2 with the calibrated pure
+    Coulomb friction between beads (``PAPER_GAMMA_S_RATIO``; docs/model.md).
 
     Args:
         fill: filling fraction f (paper: 0.1 .. 0.95).
@@ -51,6 +59,7 @@ def paper(
             f"R = 1.5 mm, {100 * small_fraction:g} % small by volume, {arrangement} start"
         ),
         drum=DrumConfig(diameter=0.07, length=0.025, rpm=15.0),
+        contact=ContactParams(gamma_s_ratio=PAPER_GAMMA_S_RATIO),
         mixture=MixtureConfig(r_small=r_small, r_large=1.5e-3, small_fraction=small_fraction),
         fill=FillConfig(filling_fraction=fill, arrangement=arrangement),
         settle=SettleConfig(),
