@@ -456,3 +456,38 @@ def test_a_run_too_big_for_the_disk_is_refused_before_it_starts(tmp_path, small_
     r = _cli("run", tmp_path / "c.toml", "-o", out)
     assert r.returncode == 1 and "would write about" in r.stderr, r.stderr
     assert "beads" not in r.stdout and list(small_disk.iterdir()) == []
+
+
+def test_rows_beyond_the_committed_count_are_not_read(tmp_path):
+    """A run killed inside a sample can leave a dataset one row longer than its data on disk
+    (HDF5 writes its metadata in no fixed order; seen under load as "addr overflow" on the last
+    frame after SIGKILL). Readers use the writer's committed counts, so such a torn row is never
+    returned as data; a resume cuts it off."""
+    out = tmp_path / "torn.h5"
+    _tiny_run(out)
+    with Trajectory(out) as tr:
+        n_frames, frame_times = tr.n_frames, tr.frame_times
+        names = tr.observable_names
+        samples = {name: tr.observable(name) for name in names}
+        last = tr.position(n_frames - 1)
+    assert n_frames >= 2 and names
+    with h5py.File(out, "a") as f:  # the torn write: one more row announced, none written
+        assert list(f["tumbler"].attrs["committed"]) == [len(samples[names[0]][0]), n_frames]
+        beads = f["particles/beads"]
+        for group in ["particles/beads/position", "particles/beads/velocity",
+                      *(f"observables/{name}" for name in names)]:  # fmt: skip
+            for part in ("value", "step", "time"):
+                ds = f[group][part]
+                if ds.shape[0] == (n_frames if group.startswith("particles") else
+                                   len(samples[names[0]][0])):  # fmt: skip
+                    ds.resize(ds.shape[0] + 1, axis=0)
+        assert beads["position/value"].shape[0] == n_frames + 1
+    with Trajectory(out) as tr:
+        assert tr.n_frames == n_frames
+        np.testing.assert_array_equal(tr.frame_times, frame_times)
+        np.testing.assert_array_equal(tr.position(-1), last)
+        with pytest.raises(IndexError, match=f"holds {n_frames} frames"):
+            tr.position(n_frames)
+        for name in names:
+            for got, want in zip(tr.observable(name), samples[name], strict=True):
+                np.testing.assert_array_equal(got, want)

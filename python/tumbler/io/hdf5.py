@@ -166,6 +166,15 @@ def _set_error(tb: h5py.Group, text: str) -> None:
     _write(tb["error"], (), data)
 
 
+def _commit(f: h5py.File, n_samples: int, n_frames: int) -> None:
+    """Record how many samples and frames the file holds complete, after a flush that put them
+    on disk. Readers trust these counts, not the datasets' extents: HDF5 writes its metadata in
+    no fixed order, so a run killed half-way through a sample can leave a dataset one row
+    longer than the data on disk (its last chunk past the file's end). The attribute reaches
+    the disk with a later flush, so after a kill it can lag the data but never lead it."""
+    f["tumbler"].attrs["committed"] = np.array([n_samples, n_frames], dtype=np.int64)
+
+
 def _truncate(group: h5py.Group, n: int) -> None:
     for name in ("value", "step", "time"):
         group[name].resize(n, axis=0)
@@ -315,6 +324,7 @@ class TrajectoryWriter:
                 st.attrs[k] = v
 
         tb = f.create_group("tumbler")
+        _commit(f, 0, 0)
         tb.create_dataset("status", data="running", dtype=h5py.string_dtype())
         # Fixed size and written now, so that recording an error later needs no new space in
         # the file (the disk may be full by then).
@@ -353,6 +363,7 @@ class TrajectoryWriter:
             _set_error(f["tumbler"], "")  # of an earlier, failed attempt
             _write(f["tumbler/status"], (), "running")
             f.flush()
+            _commit(f, n_samples, n_frames)
         except BaseException:
             f.close()
             raise
@@ -436,6 +447,7 @@ class TrajectoryWriter:
                 d = sim.drum
                 _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
         f.flush()
+        _commit(f, self.n_samples, self.n_frames)
         if checkpoint:
             self._write_checkpoint(sim, state)
         if frame:
@@ -495,6 +507,10 @@ class TrajectoryWriter:
                     f[group][name].resize(n, axis=0)
                 except (OSError, RuntimeError, ValueError):
                     pass
+        try:
+            _commit(f, n_samples, n_frames)
+        except (OSError, RuntimeError):
+            pass  # the counts are cut above; readers fall back to them
 
     def write_xdmf(self) -> None:
         write_xdmf(self.path, handle=self.file)
@@ -616,14 +632,27 @@ class Trajectory:
     def n_particles(self) -> int:
         return int(self.beads["radius"].shape[0])
 
+    def _committed(self, index: int, extent: int) -> int:
+        """How many rows of a time series are complete: the writer's count after its last
+        flush (``tumbler.attrs["committed"]``: samples, frames), at most the dataset's extent.
+        Files from before that count: the extent."""
+        committed = self.file["tumbler"].attrs.get("committed")
+        return extent if committed is None else min(extent, int(committed[index]))
+
     @property
     def frame_times(self) -> np.ndarray:
         """(T,) times of the frames [s]."""
-        return self.beads["position/time"][()]
+        return self.beads["position/time"][: self.n_frames]
 
     @property
     def n_frames(self) -> int:
-        return int(self.beads["position/step"].shape[0])
+        return self._committed(1, int(self.beads["position/step"].shape[0]))
+
+    def _frame(self, quantity: str, index: int) -> np.ndarray:
+        n = self.n_frames
+        if not -n <= index < n:
+            raise IndexError(f"frame {index} of {self.path}: the file holds {n} frames")
+        return self.beads[f"{quantity}/value"][index % n]
 
     @property
     def radii(self) -> np.ndarray:
@@ -673,7 +702,8 @@ class Trajectory:
         if name not in self.file["observables"]:
             raise KeyError(f"no observable {name!r}; the file has {self.observable_names}")
         g = self.file[f"observables/{name}"]
-        return g["time"][()], g["value"][()]
+        n = self._committed(0, int(g["time"].shape[0]))
+        return g["time"][:n], g["value"][:n]
 
     def frame_index(self, time: float) -> int:
         """Index of the frame nearest to ``time`` [s]."""
@@ -686,10 +716,10 @@ class Trajectory:
 
     def position(self, index: int) -> np.ndarray:
         """(N, 3) centres [m] of frame ``index``."""
-        return self.beads["position/value"][index]
+        return self._frame("position", index)
 
     def velocity(self, index: int) -> np.ndarray:
-        return self.beads["velocity/value"][index]
+        return self._frame("velocity", index)
 
     def summary(self) -> dict[str, Any]:
         """The facts ``tumbler info`` prints."""
