@@ -186,7 +186,7 @@ def test_quick_drum_runs_with_hertz_mindlin():
     radius, no blow-up."""
     cfg = tumbler.presets.quick()
     cfg.contact = tumbler.ContactParams.hertz_mindlin(youngs_modulus=1e7)
-    sim = tumbler.Simulation.from_config(cfg)
+    sim = tumbler.from_config(cfg).simulation
     n = len(sim.radii)
     assert n > 1000
     e_before = sim.total_energy()
