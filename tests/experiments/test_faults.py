@@ -491,3 +491,48 @@ def test_rows_beyond_the_committed_count_are_not_read(tmp_path):
         for name in names:
             for got, want in zip(tr.observable(name), samples[name], strict=True):
                 np.testing.assert_array_equal(got, want)
+
+
+def test_a_killed_file_is_rebuilt_exactly_before_a_resume(tmp_path):
+    """A resume of a killed run (status still "running") first copies the file's complete part
+    into a fresh file: a kill inside a sample can leave HDF5's end of allocation behind a chunk
+    already indexed, and appending to that file fails ("addr overflow"). The copy keeps every
+    dataset (series cut to the checkpoint's counts), the attributes' exact types and the H5MD
+    hard links."""
+    from tumbler.io.rebuild import rebuild
+
+    out = tmp_path / "run.h5"
+    _tiny_run(out)
+
+    def tree(path):
+        items = {}
+        with h5py.File(path, "r") as f:
+
+            def visit(name, obj):
+                if isinstance(obj, h5py.Dataset) and obj.is_virtual:
+                    return
+                attrs = {k: (obj.attrs.get_id(k).dtype.str, np.asarray(obj.attrs[k]).tobytes())
+                         for k in obj.attrs}  # fmt: skip
+                data = obj[()] if isinstance(obj, h5py.Dataset) else None
+                raw = None if data is None else np.asarray(data).tobytes()
+                links = h5py.h5o.get_info(obj.id).rc
+                items[name] = (attrs, raw, getattr(obj, "dtype", None), links)
+
+            f.visititems(visit)
+            links = f["particles/beads/position/step"] == f["particles/beads/velocity/step"]
+        return items, links
+
+    with Trajectory(out) as tr:
+        first_time, first_position = tr.frame_times[0], tr.position(0)
+    before, linked = tree(out)
+    assert linked  # H5MD: velocity's step is a hard link to position's
+    rebuild(out, lambda group: None)
+    after, still_linked = tree(out)
+    assert still_linked and after == before
+    with h5py.File(out, "r") as f:
+        n = f["particles/beads/position/value"].shape[0]
+    rebuild(out, lambda group: 1 if group.startswith("/particles/beads") else None)
+    with Trajectory(out) as tr:
+        assert tr.n_frames == 1 and n > 1
+        assert tr.frame_times[0] == first_time
+        np.testing.assert_array_equal(tr.position(0), first_position)

@@ -61,6 +61,7 @@ from tumbler.io.locking import (
     partial_path,
     remove_stale_partial,
 )
+from tumbler.io.rebuild import rebuild
 from tumbler.io.xdmf import write_xdmf
 from tumbler.recording import (
     Observer,
@@ -164,6 +165,11 @@ def _set_error(tb: h5py.Group, text: str) -> None:
         tb.create_dataset("error", data=data, dtype=f"S{ERROR_BYTES}")
         return
     _write(tb["error"], (), data)
+
+
+def _text(value: Any) -> str:
+    """A string dataset's value as str (h5py gives bytes for some string types)."""
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def _commit(f: h5py.File, n_samples: int, n_frames: int) -> None:
@@ -346,6 +352,12 @@ class TrajectoryWriter:
     def reopen(cls, path, observers) -> TrajectoryWriter:
         """Open an existing file to append, dropping samples newer than its checkpoint."""
         path = Path(path)
+        with h5py.File(path, "r", locking=False) as f:
+            killed = _text(f["tumbler/status"][()]) == "running"
+            _, _, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
+        if killed:  # its writer never closed it: copy what it holds complete first
+            rebuild(path, lambda group: n_samples if group.startswith("/observables/")
+                    else n_frames if group.startswith(f"/particles/{GROUP}") else None)  # fmt: skip
         f = h5py.File(path, "a")
         try:
             names = json.loads(f["parameters/run"].attrs["observers"])
