@@ -30,6 +30,7 @@ add_library(tumbler_core STATIC
   cpp/contact/restitution.cc
   cpp/contact/hertz_mindlin.cc
   cpp/contact/contact_model.cc
+  cpp/contact/pair_history.cc
   cpp/neighbor/cell_list.cc
   cpp/neighbor/verlet_list.cc
   cpp/engine/blow_up.cc

@@ -193,6 +193,28 @@ void export_engine(py::module_& m) {
                  set_rows(e, end0, e.wall_springs(WallId::kEndLow), "end wall springs (z = -L/2)");
                  set_rows(e, end1, e.wall_springs(WallId::kEndHigh), "end wall springs (z = +L/2)");
              })
+        .def(
+            "set_pair_springs",
+            [](Engine& e, const py::object& pairs, const py::object& springs) {
+                auto ij =
+                    py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>::ensure(
+                        pairs);
+                DoubleArray s = DoubleArray::ensure(springs);
+                if (!ij || ij.ndim() != 2 || ij.shape(1) != 2)
+                    throw py::value_error("pair spring pairs must have shape (m, 2)");
+                const std::size_t m = static_cast<std::size_t>(ij.shape(0));
+                if (!s || s.ndim() != 2 || static_cast<std::size_t>(s.shape(0)) != m ||
+                    s.shape(1) != 3)
+                    throw py::value_error("pair springs must have shape (" + std::to_string(m) +
+                                          ", 3)");
+                std::vector<std::int32_t> i(m), j(m);
+                for (std::size_t k = 0; k < m; ++k) {
+                    i[k] = ij.data()[2 * k];
+                    j[k] = ij.data()[2 * k + 1];
+                }
+                e.set_pair_springs(m, i.data(), j.data(), s.data());
+            },
+            py::arg("pairs"), py::arg("springs"))
         .def("set_images",
              [](Engine& e, const py::object& images) {
                  set_int64(e, images, e.mutable_state().image, "images");
@@ -295,6 +317,23 @@ void export_engine(py::module_& m) {
         .def_property_readonly(
             "wall_springs",
             [](Engine& e) { return view(e.wall_springs(WallId::kCylinder), e.state().n, 3); })
+        .def_property_readonly("pair_springs",
+                               [](const Engine& e) {
+                                   // Copies: (m, 2) pairs i < j and (m, 3) springs [m].
+                                   std::vector<std::int32_t> i, j;
+                                   std::vector<double> s;
+                                   e.pair_springs(i, j, s);
+                                   const auto m = static_cast<py::ssize_t>(i.size());
+                                   py::array_t<std::int32_t> ij({m, py::ssize_t{2}});
+                                   py::array_t<double> out({m, py::ssize_t{3}});
+                                   for (py::ssize_t k = 0; k < m; ++k) {
+                                       ij.mutable_at(k, 0) = i[k];
+                                       ij.mutable_at(k, 1) = j[k];
+                                       for (int d = 0; d < 3; ++d)
+                                           out.mutable_at(k, d) = s[3 * k + d];
+                                   }
+                                   return py::make_tuple(ij, out);
+                               })
         .def_property_readonly("end_wall_springs", [](Engine& e) {
             return py::make_tuple(view(e.wall_springs(WallId::kEndLow), e.state().n, 3),
                                   view(e.wall_springs(WallId::kEndHigh), e.state().n, 3));

@@ -16,6 +16,9 @@ struct ContactBatch {
     // Inputs, one entry per touching pair (i < j), filled by the list sweep.
     AlignedVector<std::int32_t> i, j, pair;  // particle indices and Verlet pair index
     AlignedVector<double> dx, dy, dz;        // r_i - r_j, minimum image [m]
+    //! A law with per-pair history: the contacts' tangential springs [m], gathered from and
+    //! written back to the pair history around the law (untouched by a law without one).
+    AlignedVector<double> sx, sy, sz;
     // Outputs: force on i (j gets minus it) [N], torques on i and on j [N m].
     AlignedVector<double> fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz;
     std::size_t count = 0;
@@ -34,7 +37,7 @@ struct ContactBatch {
         n = (n < kCapacity ? kCapacity : n) + kSlack;
         if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
-        for (auto* a : {&dx, &dy, &dz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz})
+        for (auto* a : {&dx, &dy, &dz, &sx, &sy, &sz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz})
             a->resize(n);
     }
 };

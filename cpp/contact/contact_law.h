@@ -14,6 +14,10 @@
 //!   - `normal_damping(c0, c1, c2, overlap)`: the normal dashpot coefficient [kg/s] (a
 //!     tangential damping given as a multiple of it reads it);
 //!   - `wall_spring(c0, c1, c2, overlap)`: stiffness of the wall's static-friction spring [N/m];
+//!   - `kPairHistory`: whether particles carry a tangential spring between them (per Verlet pair,
+//!     contact/pair_history.h); if so, `pair_spring(c0, c1, c2, overlap)` is its stiffness
+//!     [N/m] from the pair tables, otherwise the pairs' friction is viscous (ViscousCoulomb)
+//!     and nothing of the history is compiled into the law's loop;
 //!   - `contact_time(scales)`: the shortest contact duration, for the automatic dt;
 //!   - `pair_energy`, `wall_energy`: elastic energies (diagnostics, not the step loop).
 //! The rolling resistance (rolling_resistance.h) is the same for every law: r0 |F_n|.
@@ -57,8 +61,11 @@ struct ViscousCoulomb {
 };
 
 //! Static-friction spring with history, truncated at Coulomb (paper eq. 3; Mindlin's when the
-//! law's spring stiffens with the overlap), at the walls: one history slot per contact of the
-//! batch, read and written in place.
+//! law's spring stiffens with the overlap): one history slot per contact of the batch, read and
+//! written in place. At walls (kPairs false) the stiffness is the law's `wall_spring`, between
+//! particles (a law with kPairHistory, the springs gathered from PairHistory) its
+//! `pair_spring`.
+template <bool kPairs>
 struct StaticSpring {
     double *sx, *sy, *sz;  //!< the batch's springs [m]
     double dt;             //!< [s]
@@ -67,10 +74,17 @@ struct StaticSpring {
     void operator()(const Law& law, double c0, double c1, double c2, std::size_t k, double nx,
                     double ny, double nz, double overlap, double tx, double ty, double tz,
                     double f_n, double& fx, double& fy, double& fz) const {
-        static_friction_spring(sx[k], sy[k], sz[k], nx, ny, nz, tx, ty, tz, dt,
-                               law.wall_spring(c0, c1, c2, overlap), mu * f_n, fx, fy, fz);
+        double k_s;
+        if constexpr (kPairs)
+            k_s = law.pair_spring(c0, c1, c2, overlap);
+        else
+            k_s = law.wall_spring(c0, c1, c2, overlap);
+        static_friction_spring(sx[k], sy[k], sz[k], nx, ny, nz, tx, ty, tz, dt, k_s, mu * f_n, fx,
+                               fy, fz);
     }
 };
+using WallSpring = StaticSpring<false>;
+using PairSpring = StaticSpring<true>;
 
 // --- the one batch loop -----------------------------------------------------------------------
 

@@ -1,5 +1,7 @@
 #include "contact/contact_model.h"
 
+#include <algorithm>
+
 namespace tumbler {
 
 namespace {
@@ -11,6 +13,37 @@ double run_pairs(const Law& law, ContactBatch& b, std::size_t count, const doubl
     const ViscousCoulomb<kRatio> tangential{p.gamma_s, p.mu};
     return run_contact_law(law, tangential, b, count, ParticleArrays{v, w, radius}, tables,
                            inertia_eff, p.rolling_r0, dt, overlap_limit);
+}
+
+//! A law with per-pair history: the batch's springs gathered from the list's, the law run with
+//! the static-friction spring, the springs written back. Every pair of the range not in the
+//! batch is not touching: its contact has ended, and its spring is reset.
+template <class Law>
+double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count, const double* v,
+                              const double* w, const double* radius, const double* inertia_eff,
+                              const double* const* tables, const ContactParams& p, double dt,
+                              double overlap_limit, double* springs, std::int32_t first_pair,
+                              std::int32_t last_pair) {
+    const std::int32_t* bp = b.pair.data();
+    double *sx = b.sx.data(), *sy = b.sy.data(), *sz = b.sz.data();
+    for (std::size_t k = 0; k < count; ++k) {
+        const double* s = springs + 3 * static_cast<std::size_t>(bp[k]);
+        sx[k] = s[0];
+        sy[k] = s[1];
+        sz[k] = s[2];
+    }
+    std::fill(springs + 3 * static_cast<std::size_t>(first_pair),
+              springs + 3 * static_cast<std::size_t>(last_pair), 0.0);
+    const PairSpring tangential{sx, sy, sz, dt, p.mu};
+    const double worst = run_contact_law(law, tangential, b, count, ParticleArrays{v, w, radius},
+                                         tables, inertia_eff, p.rolling_r0, dt, overlap_limit);
+    for (std::size_t k = 0; k < count; ++k) {
+        double* s = springs + 3 * static_cast<std::size_t>(bp[k]);
+        s[0] = sx[k];
+        s[1] = sy[k];
+        s[2] = sz[k];
+    }
+    return worst;
 }
 }  // namespace
 
@@ -40,17 +73,27 @@ void ContactModel::update_pairs(const std::int32_t* row, const std::int32_t* par
 
 double ContactModel::evaluate_pairs(ContactBatch& b, std::size_t count, const double* v,
                                     const double* w, const double* radius, double dt,
-                                    double overlap_limit) const {
+                                    double overlap_limit, double* springs,
+                                    std::int32_t first_pair, std::int32_t last_pair) const {
     const double* tables[2] = {tables_[0].data(), tables_[1].data()};
-    // gamma_s is one value or a multiple of each contact's normal damping: compiled for both.
     return with_law([&](const auto& law) {
-        return params_.gamma_s < 0.0
-                   ? run_pairs<std::decay_t<decltype(law)>, true>(law, b, count, v, w, radius,
-                                                                  inertia_eff_.data(), tables,
-                                                                  params_, dt, overlap_limit)
-                   : run_pairs<std::decay_t<decltype(law)>, false>(law, b, count, v, w, radius,
-                                                                   inertia_eff_.data(), tables,
-                                                                   params_, dt, overlap_limit);
+        using Law = std::decay_t<decltype(law)>;
+        if constexpr (Law::kPairHistory) {
+            return run_pairs_with_history(law, b, count, v, w, radius, inertia_eff_.data(),
+                                          tables, params_, dt, overlap_limit, springs, first_pair,
+                                          last_pair);
+        } else {
+            (void)springs;
+            (void)first_pair;
+            (void)last_pair;
+            // gamma_s is one value or a multiple of each contact's normal damping: compiled for
+            // both.
+            return params_.gamma_s < 0.0
+                       ? run_pairs<Law, true>(law, b, count, v, w, radius, inertia_eff_.data(),
+                                              tables, params_, dt, overlap_limit)
+                       : run_pairs<Law, false>(law, b, count, v, w, radius, inertia_eff_.data(),
+                                               tables, params_, dt, overlap_limit);
+        }
     });
 }
 
@@ -62,7 +105,7 @@ void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count, const 
     (void)end_wall;
     const double mu = params_.mu_wall;
 #endif
-    const StaticSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt, mu};
+    const WallSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt, mu};
     with_law([&](const auto& law) {
         law.wall_coefficients(b, count, mass, radius);
         run_contact_law(law, tangential, b, count, ParticleArrays{nullptr, nullptr, radius},

@@ -4,6 +4,7 @@
 //! in the step loop (pair and wall batches) and when it chooses dt (contact time).
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "contact/contact_batch.h"
 #include "contact/contact_law.h"
@@ -39,10 +40,19 @@ class ContactModel {
     //! effective rolling inertia; at list rebuilds.
     void update_pairs(const std::int32_t* row, const std::int32_t* partner, std::size_t pairs,
                       const double* mass, const double* radius, const double* inv_inertia);
-    //! The law over pair contacts [0, count). v, w: (N, 3) [m/s], [rad/s]; radius (N,) [m].
+    //! Whether the selected law keeps a tangential spring per pair (then the engine keeps a
+    //! PairHistory aligned with its Verlet list).
+    bool has_pair_history() const {
+        return with_law([](const auto& law) { return std::decay_t<decltype(law)>::kPairHistory; });
+    }
+    //! The law over pair contacts [0, count), found among Verlet pairs [first_pair, last_pair).
+    //! v, w: (N, 3) [m/s], [rad/s]; radius (N,) [m]. springs: with has_pair_history(), the
+    //! (pairs, 3) springs of the list: those of the batch's contacts are advanced, those of the
+    //! other pairs of the range (not touching: the contact ended) set to zero; otherwise unused.
     //! Returns the largest overlap - overlap_limit x smaller radius [m] if positive, else 0.
     double evaluate_pairs(ContactBatch& b, std::size_t count, const double* v, const double* w,
-                          const double* radius, double dt, double overlap_limit) const;
+                          const double* radius, double dt, double overlap_limit, double* springs,
+                          std::int32_t first_pair, std::int32_t last_pair) const;
     //! The law over wall contacts [0, count) (kinematics, springs and stop rates set).
     void evaluate_walls(WallContactBatch& b, std::size_t count, const double* mass,
                         const double* radius, double dt, bool end_wall) const;

@@ -10,10 +10,9 @@
 //! not the overlap, returns to zero; alpha(e) is found by integrating that clamped collision
 //! in dimensionless form (hertz_restitution), not from a fit.
 //! Tangential: Mindlin's no-slip spring k_t = 8 G* sqrt(R* delta) on the accumulated
-//! tangential displacement, capped by Coulomb mu |F_n|, at the walls (one history slot per
-//! particle and wall, as for the linear law). Between particles the law keeps the paper's
-//! viscous friction capped by Coulomb (gamma_s, default the contact's normal damping
-//! coefficient): the Verlet list carries no per-pair history (ARCHITECTURE.md, contact laws).
+//! tangential displacement, capped by Coulomb (mu |F_n| between particles, mu_wall |F_n| at
+//! walls), at the walls (one history slot per particle and wall, as for the linear law) and
+//! between particles (one per Verlet pair, contact/pair_history.h); gamma_s is not used.
 //! Rolling: the same as the linear law's.
 //! Material: Young's modulus Y and Poisson's ratio nu, the walls of the same material:
 //! E* = Y / (2 (1 - nu^2)), G = Y / (2 (1 + nu)), G* = G / (2 (2 - nu)); m*, R* the pair's
@@ -51,12 +50,14 @@ class HertzMindlin {
     // alpha sqrt(m* k_hz) [kg s^-1 m^-1/4], c2 = 8 G* sqrt(R*) [N/m^{3/2}] (walls only).
     static constexpr int kPairTables = 2;        //!< k_hz and the damping per Verlet pair
     static constexpr int kWallCoefficients = 3;  //!< and the Mindlin stiffness at walls
+    static constexpr bool kPairHistory = true;   //!< Mindlin's spring between particles too
 
     HertzMindlin() = default;
     explicit HertzMindlin(const ContactParams& p) {
         const double nu = p.poisson_ratio;
         e_star_ = p.youngs_modulus / (2.0 * (1.0 - nu * nu));
         g_star_ = p.youngs_modulus / (2.0 * (1.0 + nu)) / (2.0 * (2.0 - nu));
+        mindlin_per_hertz_ = 6.0 * g_star_ / e_star_;
         alpha_pp_ = hertz_damping_for_restitution(p.e_pp);
         alpha_pw_ = hertz_damping_for_restitution(p.e_pw);
         duration_pp_ = std::min(hertz_elastic_duration(), hertz_collision(alpha_pp_).duration);
@@ -92,6 +93,11 @@ class HertzMindlin {
     //! Mindlin: k_t = 8 G* a, a = sqrt(R* delta) the contact radius.
     double wall_spring(double, double, double k_t, double overlap) const {
         return k_t * std::sqrt(std::max(overlap, 0.0));
+    }
+    //! The same between particles, from the pair's k_hz: 8 G* sqrt(R*) = (6 G* / E*) k_hz, so
+    //! the pairs need no third table.
+    double pair_spring(double k_hz, double, double, double overlap) const {
+        return mindlin_per_hertz_ * k_hz * std::sqrt(std::max(overlap, 0.0));
     }
 
     //! Hertz's contact time at the impact speed s.speed, of the lightest pair (with the largest
@@ -130,6 +136,7 @@ class HertzMindlin {
     }
     double e_star_ = 0.0;  //!< [Pa]
     double g_star_ = 0.0;  //!< [Pa]
+    double mindlin_per_hertz_ = 0.0;  //!< 6 G* / E*
     double alpha_pp_ = 0.0, alpha_pw_ = 0.0;
     double duration_pp_ = 0.0, duration_pw_ = 0.0;  //!< in units of time_unit
 };

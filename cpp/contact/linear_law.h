@@ -32,6 +32,7 @@ class LinearSpringDashpot {
     // The one per-contact coefficient, c0: gamma_n [kg/s].
     static constexpr int kPairTables = 1;        //!< gamma_n per Verlet pair
     static constexpr int kWallCoefficients = 1;  //!< gamma_n per wall contact
+    static constexpr bool kPairHistory = false;  //!< viscous friction between particles
 
     LinearSpringDashpot() = default;
     explicit LinearSpringDashpot(const ContactParams& p)

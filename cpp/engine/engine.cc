@@ -366,6 +366,33 @@ Vec3 Engine::angular_momentum() const {
     return l;
 }
 
+void Engine::set_pair_springs(std::size_t m, const std::int32_t* i, const std::int32_t* j,
+                              const double* spring) {
+    if (m > 0 && !model_.has_pair_history())
+        throw std::invalid_argument("pair springs given, but the contact law keeps none");
+    std::vector<Pair> seen(m);
+    for (std::size_t k = 0; k < m; ++k) {
+        const auto n = static_cast<std::int64_t>(state_.n);
+        if (i[k] < 0 || j[k] < 0 || i[k] >= n || j[k] >= n || i[k] == j[k])
+            throw std::invalid_argument("pair spring " + std::to_string(k) +
+                                        ": particles must be distinct and in [0, N)");
+        for (int d = 0; d < 3; ++d)
+            if (!std::isfinite(spring[3 * k + d]))
+                throw std::invalid_argument("pair spring " + std::to_string(k) +
+                                            " is not finite");
+        seen[k] = {std::min(i[k], j[k]), std::max(i[k], j[k])};
+    }
+    std::sort(seen.begin(), seen.end(),
+              [](const Pair& a, const Pair& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+    for (std::size_t k = 1; k < m; ++k)
+        if (seen[k].i == seen[k - 1].i && seen[k].j == seen[k - 1].j)
+            throw std::invalid_argument("pair springs: a pair is given twice");
+    pair_history_.assign(state_.n, m, i, j, spring);
+    // Onto the list in use; otherwise at its next build.
+    if (list_valid_)
+        pair_history_.carry_over(verlet_.offsets().data(), verlet_.partners().data(), state_.n);
+}
+
 std::vector<Pair> Engine::neighbor_pairs() {
     rebuild_list();
     return list_pairs();

@@ -19,6 +19,7 @@
 #include "boundary/periodic_axis.h"
 #include "contact/contact_batch.h"
 #include "contact/contact_model.h"
+#include "contact/pair_history.h"
 #include "core/contact_params.h"
 #include "core/particle_state.h"
 #include "engine/blow_up.h"
@@ -117,6 +118,18 @@ class Engine {
     //! A wall's static-friction springs, (N, 3) [m] (zero for a wall the drum does not have).
     //! (Writable: the bookkeeping of which springs are set is redone before the next step.)
     SharedArray<double>& wall_springs(WallId wall) { return walls_.springs_for_writing(wall); }
+    //! The tangential springs between particles of a law with per-pair history (Hertz-Mindlin),
+    //! those not +0: pairs i < j and their springs (m, 3) [m], the displacement of i relative
+    //! to j. Empty for a law without history.
+    void pair_springs(std::vector<std::int32_t>& i, std::vector<std::int32_t>& j,
+                      std::vector<double>& spring) const {
+        pair_history_.nonzero(i, j, spring);
+    }
+    //! Replace them (a checkpoint's): m pairs of distinct particles in [0, N), each at most
+    //! once; a pair not listed has none. Throws std::invalid_argument (nothing changed) if the
+    //! pairs are out of range, repeated, or the law keeps no history and m > 0.
+    void set_pair_springs(std::size_t m, const std::int32_t* i, const std::int32_t* j,
+                          const double* spring);
     std::int64_t neighbor_builds() const { return verlet_.builds(); }
     //! Wall-clock seconds spent in each phase of the step loop since the last reset, as seen
     //! by worker 0 (waits included in the phase that waits).
@@ -190,7 +203,9 @@ class Engine {
     template <class AfterSegment>
     void sweep_rows(Worker& w, std::size_t first_row, std::size_t last_row,
                     AfterSegment&& after_segment);
-    void flush_contacts(Worker& w);
+    //! The law over the worker's batch, found among Verlet pairs [first_pair, last_pair), and
+    //! the scatter of its forces.
+    void flush_contacts(Worker& w, std::int32_t first_pair, std::int32_t last_pair);
     //! Walls and `mode` for the worker's complete particles [w.finished, limit) outside the
     //! shared granules (with shared: those inside them).
     void finish_ready(Worker& w, std::size_t limit, FinishMode mode, bool shared);
@@ -223,6 +238,9 @@ class Engine {
     // contact and step.
     ContactModel model_;
     AlignedVector<std::int32_t> pair_row_;  // the row (particle i) of each Verlet pair
+    //! A law with per-pair history: the springs, aligned with the Verlet list after every
+    //! rebuild (update_pair_coefficients) and renumbered at sorts (sort_particles).
+    PairHistory pair_history_;
     AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
     Workers workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them

@@ -17,12 +17,17 @@ void Engine::update_pair_coefficients() {
     for (std::size_t i = 0; i < state_.n; ++i)
         for (std::int32_t p = offsets[i]; p < offsets[i + 1]; ++p)
             pair_row_[p] = static_cast<std::int32_t>(i);
+    // The springs follow the pairs to the new list (a law without history keeps none).
+    if (model_.has_pair_history())
+        pair_history_.carry_over(offsets.data(), partners.data(), state_.n);
+    else
+        pair_history_.clear();
     model_.update_pairs(pair_row_.data(), partners.data(), pairs, state_.mass.data(),
                         state_.radius.data(), state_.inv_inertia.data());
     workers_.plan(verlet_, state_, drum_.radius, options_.threads);
 }
 
-void Engine::flush_contacts(Worker& w) {
+void Engine::flush_contacts(Worker& w, std::int32_t first_pair, std::int32_t last_pair) {
     double* force = state_.force.data();
     double* torque = state_.torque.data();
     const double* radius = state_.radius.data();
@@ -34,7 +39,8 @@ void Engine::flush_contacts(Worker& w) {
     const double limit = options_.max_overlap_fraction;
     const double worst_excess =
         model_.evaluate_pairs(b, count, state_.velocity.data(), state_.angular_velocity.data(),
-                              state_.radius.data(), dt_, limit);
+                              state_.radius.data(), dt_, limit, pair_history_.springs(),
+                              first_pair, last_pair);
     // 3. Scatter in contact order (fixed by the sorted list): deterministic sums. Everything
     // the loop reads is held in locals, so that its stores cannot be taken to alias them.
     const std::int32_t* bi = b.i.data();

@@ -81,6 +81,7 @@ void Engine::sort_particles() {
         verlet_.cell_order(state_.position.data(), state_.radius.data(), state_.n, drum_.radius,
                            axis_, verlet_.skin());
     sort_.apply(order, state_, walls_);
+    if (model_.has_pair_history()) pair_history_.permute(order);  // the list follows the sort
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
 }
 

@@ -214,7 +214,7 @@ void Engine::sweep_rows(Worker& w, std::size_t first_row, std::size_t last_row,
             find_touching_pairs(packed_.data(), pair_row_.data(), verlet_.partners().data(),
                                 offsets[first], offsets[last], axis_, b, coincident);
         b.count = count;
-        flush_contacts(w);
+        flush_contacts(w, offsets[first], offsets[last]);
         w.ticks[0] += ticks_now() - lap;
         after_segment(last);
         first = last;

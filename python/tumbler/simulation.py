@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -263,6 +263,7 @@ class Simulation:
         Simulation that continues from it bitwise."""
         e = self._engine
         end0, end1 = e.end_wall_springs
+        pairs, pair_springs = e.pair_springs
         return SimulationState(
             positions=np.array(e.positions), velocities=np.array(e.velocities),
             angular_velocities=np.array(e.angular_velocities),
@@ -272,6 +273,7 @@ class Simulation:
             ids=np.array(e.ids, dtype=np.int64), species=np.array(e.species, dtype=np.int32),
             radii=np.array(e.radii), masses=np.array(e.masses), time=float(e.time),
             step=int(e.step_count), dt=float(e.dt),
+            pair_spring_pairs=np.array(pairs, dtype=np.int64), pair_springs=np.array(pair_springs),
         )  # fmt: skip
 
     @classmethod
@@ -280,7 +282,8 @@ class Simulation:
         """A Simulation in ``state`` (from :meth:`state`, or read from a checkpoint) that
         continues bitwise as the one it was taken from: the same row order, images, wall
         springs, masses (densities chosen so that the engine's masses come out bitwise equal),
-        clock and time step (fixed at ``state.dt``), and the forces and torques of the last
+        clock and time step (fixed at ``state.dt``), the tangential springs between beads (a
+        law with pair history, Hertz-Mindlin), and the forces and torques of the last
         evaluation (not evaluated again: that would advance the wall springs a second time).
 
         Args:
@@ -311,6 +314,12 @@ class Simulation:
         e.set_wall_springs(np.ascontiguousarray(state.wall_springs),
                            np.ascontiguousarray(state.end_wall_springs[0]),
                            np.ascontiguousarray(state.end_wall_springs[1]))  # fmt: skip
+        pairs = np.asarray(state.pair_spring_pairs, dtype=np.int64).reshape(-1, 2)
+        if len(pairs):  # a law without pair history has none (and takes none)
+            if pairs.min() < 0 or pairs.max() >= n:
+                raise ValueError(f"state.pair_spring_pairs must be rows in 0..{n - 1}")
+            e.set_pair_springs(pairs.astype(np.int32),
+                               np.ascontiguousarray(state.pair_springs, dtype=np.float64))  # fmt: skip
         e.set_dt(float(state.dt))
         e.set_time(float(state.time), int(state.step))
         e.restore_forces(state.forces, state.torques)  # last: nothing may invalidate them
@@ -474,6 +483,11 @@ class SimulationState:
         ids: (N,) int64 particle id of each row. species: (N,) int32 labels.
         radii: (N,) [m]. masses: (N,) [kg].
         time: simulated time [s]. step: step count. dt: time step [s].
+        pair_spring_pairs: (m, 2) int64 rows (i, j) of the bead pairs with a tangential spring
+            (Hertz-Mindlin's Mindlin spring; none for the linear law, whose friction between
+            beads has no history). pair_springs: (m, 3) their springs, the tangential
+            displacement of i relative to j [m]. A pair not listed has none (m = 0: none at
+            all, as in checkpoints written before pair springs existed).
     """
 
     positions: np.ndarray
@@ -491,6 +505,8 @@ class SimulationState:
     time: float
     step: int
     dt: float
+    pair_spring_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    pair_springs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def n_particles(self) -> int:

@@ -17,7 +17,10 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
     /parameters/{drum, contact, simulation, run, settle}                attrs (SI)
     /tumbler/checkpoint/slot0|slot1/...  the full state at the last samples (two slots, so
                                that a kill while writing one leaves the other valid), in id
-                               order, plus row_ids (N,): the engine's row order at that step
+                               order, plus row_ids (N,): the engine's row order at that step,
+                               and pair_spring_ids (m, 2), pair_spring (m, 3) [m]: the
+                               tangential springs between beads (Hertz-Mindlin; m = 0 for the
+                               linear law; absent in older files: none)
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
     /tumbler/status             "running" | "complete" | "interrupted" | "failed"
     /tumbler/error              why a "failed" run stopped (only then)
@@ -116,6 +119,9 @@ def _state(sim: Simulation) -> dict[str, np.ndarray]:
     ):  # fmt: skip
         state[name] = _by_id(rows, ids)
     state["row_ids"] = ids
+    # The springs between beads (Hertz-Mindlin), their pairs as particle ids.
+    state["pair_spring_ids"] = ids[st.pair_spring_pairs].reshape(-1, 2)
+    state["pair_spring"] = st.pair_springs.reshape(-1, 3)
     return state
 
 
@@ -465,6 +471,11 @@ class TrajectoryWriter:
         g = ck[f"slot{slot}"]
         if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
             g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
+        for name, width, dtype in (("pair_spring_ids", 2, np.int64), ("pair_spring", 3, np.float64)):
+            if name not in g:  # their number changes from checkpoint to checkpoint
+                g.create_dataset(name, shape=(0, width), maxshape=(None, width), dtype=dtype,
+                                 chunks=(256, width))  # fmt: skip
+            g[name].resize(len(state[name]), axis=0)
         for name, value in state.items():
             _write(g[name], ..., value)
         step = sim.step_count
@@ -761,6 +772,9 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         g = f[f"tumbler/checkpoint/slot{slot}"]
         state = {k: g[k][()] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
         n = len(state["image"])
+        # files written before pair springs existed: none
+        pair_ids = g["pair_spring_ids"][()] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
+        pair_springs = g["pair_spring"][()] if "pair_spring" in g else np.zeros((0, 3))
         # files written before row_ids existed never sorted: rows were ids
         row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
         d = f["parameters/drum"].attrs
@@ -780,6 +794,8 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         raise ValueError(f"{path}: the checkpoint's row_ids are not a permutation of 0..{n - 1}")
     # Back to the engine's row order of the checkpoint: rows[k] = by_id[row_ids[k]].
     rows = {k: v[row_ids] for k, v in state.items() if isinstance(v, np.ndarray) and v.ndim}
+    row_of_id = np.empty(n, dtype=np.int64)
+    row_of_id[row_ids] = np.arange(n, dtype=np.int64)
     sim_state = SimulationState(
         positions=rows["position"], velocities=rows["velocity"],
         angular_velocities=rows["angular_velocity"], images=rows["image"],
@@ -788,6 +804,8 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         forces=rows["force"], torques=rows["torque"], ids=row_ids.astype(np.int64),
         species=species[row_ids].astype(np.int32), radii=radius[row_ids], masses=mass[row_ids],
         time=float(state["time"]), step=int(state["step"]), dt=float(state["dt"]),
+        pair_spring_pairs=row_of_id[pair_ids.astype(np.int64)].reshape(-1, 2),
+        pair_springs=pair_springs.reshape(-1, 3),
     )  # fmt: skip
     return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
@@ -797,7 +815,7 @@ def load_checkpoint(path: str | Path, threads: int = 1) -> Simulation:
 
     Everything the next step needs is restored (:meth:`tumbler.Simulation.from_state`):
     positions, velocities, angular velocities, periodic images, the wall springs (cylinder and
-    end walls), time, step count, dt, the forces and torques of the last evaluation,
+    end walls), the springs between beads (Hertz-Mindlin), time, step count, dt, the forces and torques of the last evaluation,
     ``sort_every`` and the engine's row order at the checkpoint (``sim.ids``; the file itself
     is in id order). With one thread a resumed run then continues bitwise as if it had never
     stopped; with several threads too when ``sort_every > 0`` (the checkpoint is at a sort
