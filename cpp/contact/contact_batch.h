@@ -37,7 +37,8 @@ struct ContactBatch {
         n = (n < kCapacity ? kCapacity : n) + kSlack;
         if (n <= i.size()) return;
         for (auto* a : {&i, &j, &pair}) a->resize(n);
-        for (auto* a : {&dx, &dy, &dz, &sx, &sy, &sz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz})
+        for (auto* a :
+             {&dx, &dy, &dz, &sx, &sy, &sz, &fx, &fy, &fz, &tix, &tiy, &tiz, &tjx, &tjy, &tjz})
             a->resize(n);
     }
 };

@@ -73,14 +73,14 @@ void ContactModel::update_pairs(const std::int32_t* row, const std::int32_t* par
 
 double ContactModel::evaluate_pairs(ContactBatch& b, std::size_t count, const double* v,
                                     const double* w, const double* radius, double dt,
-                                    double overlap_limit, double* springs,
-                                    std::int32_t first_pair, std::int32_t last_pair) const {
+                                    double overlap_limit, double* springs, std::int32_t first_pair,
+                                    std::int32_t last_pair) const {
     const double* tables[2] = {tables_[0].data(), tables_[1].data()};
     return with_law([&](const auto& law) {
         using Law = std::decay_t<decltype(law)>;
         if constexpr (Law::kPairHistory) {
-            return run_pairs_with_history(law, b, count, v, w, radius, inertia_eff_.data(),
-                                          tables, params_, dt, overlap_limit, springs, first_pair,
+            return run_pairs_with_history(law, b, count, v, w, radius, inertia_eff_.data(), tables,
+                                          params_, dt, overlap_limit, springs, first_pair,
                                           last_pair);
         } else {
             (void)springs;

@@ -70,6 +70,15 @@ class ContactModel {
     double wall_spring_energy(double r, double overlap, double s2) const {
         return with_law([&](const auto& law) { return law.wall_spring_energy(r, overlap, s2); });
     }
+    //! The tangential spring between particles of a law with pair history, |s|^2 = s2 [m^2].
+    double pair_spring_energy(double ri, double rj, double overlap, double s2) const {
+        return with_law([&](const auto& law) -> double {
+            if constexpr (std::decay_t<decltype(law)>::kPairHistory)
+                return law.pair_spring_energy(ri, rj, overlap, s2);
+            else
+                return 0.0;  // no spring between particles
+        });
+    }
 
   private:
     ContactParams params_;

@@ -102,19 +102,24 @@ class HertzMindlin {
 
     //! Hertz's contact time at the impact speed s.speed, of the lightest pair (with the largest
     //! effective radius, so a lower bound) and of the lightest particle at a wall; the
-    //! damped duration if shorter; and the period of the Mindlin spring at the wall, at the
-    //! peak overlap of that impact, on the contact point (effective mass 2/7 m).
+    //! damped duration if shorter; and the periods of the Mindlin spring at the wall and
+    //! between those particles, at the peak overlap of that impact, on the contact point.
     double contact_time(const ContactTimeScales& s) const {
         constexpr double kPi = 3.14159265358979323846;
         const double k_pp = (4.0 / 3.0) * e_star_ * std::sqrt(s.r_pair);
         const double k_pw = (4.0 / 3.0) * e_star_ * std::sqrt(s.r_wall);
         const double pp = duration_pp_ * time_unit(s.m_pair, k_pp, s.speed);
         const double pw = duration_pw_ * time_unit(s.m_wall, k_pw, s.speed);
-        // Peak overlap of an elastic wall impact: (5 m v^2 / (4 k_hz))^{2/5}.
-        const double peak = std::pow(1.25 * s.m_wall * s.speed * s.speed / k_pw, 0.4);
-        const double k_t = 8.0 * g_star_ * std::sqrt(s.r_wall * peak);
-        const double tangential = kPi * std::sqrt((2.0 / 7.0) * s.m_wall / k_t);
-        return std::min({pp, pw, tangential});
+        // The Mindlin spring's period at the peak overlap of an elastic impact,
+        // (5 m v^2 / (4 k_hz))^{2/5}, on the contact point: effective mass 2/7 m (a pair:
+        // 2/7 m*, each sphere's contact point moving 7/2 F / m).
+        const auto tangential = [&](double m, double r, double k_hz) {
+            const double peak = std::pow(1.25 * m * s.speed * s.speed / k_hz, 0.4);
+            const double k_t = 8.0 * g_star_ * std::sqrt(r * peak);
+            return kPi * std::sqrt((2.0 / 7.0) * m / k_t);
+        };
+        return std::min(
+            {pp, pw, tangential(s.m_wall, s.r_wall, k_pw), tangential(s.m_pair, s.r_pair, k_pp)});
     }
 
     double pair_energy(double ri, double rj, double overlap) const {
@@ -123,6 +128,9 @@ class HertzMindlin {
     }
     double wall_normal_energy(double r, double overlap) const {
         return 0.4 * (4.0 / 3.0) * e_star_ * std::sqrt(r) * overlap * overlap * std::sqrt(overlap);
+    }
+    double pair_spring_energy(double ri, double rj, double overlap, double s2) const {
+        return 0.5 * 8.0 * g_star_ * std::sqrt(ri * rj / (ri + rj) * overlap) * s2;
     }
     //! The Mindlin spring at the current overlap (a spring whose contact has ended holds 0).
     double wall_spring_energy(double r, double overlap, double s2) const {
@@ -134,8 +142,8 @@ class HertzMindlin {
     static double time_unit(double m, double k_hz, double v) {
         return std::pow(m * m / (k_hz * k_hz * v), 0.2);
     }
-    double e_star_ = 0.0;  //!< [Pa]
-    double g_star_ = 0.0;  //!< [Pa]
+    double e_star_ = 0.0;             //!< [Pa]
+    double g_star_ = 0.0;             //!< [Pa]
     double mindlin_per_hertz_ = 0.0;  //!< 6 G* / E*
     double alpha_pp_ = 0.0, alpha_pw_ = 0.0;
     double duration_pp_ = 0.0, duration_pw_ = 0.0;  //!< in units of time_unit

@@ -125,7 +125,8 @@ void PairHistory::assign(std::size_t n, std::size_t m, const std::int32_t* i, co
         const bool flip = j[k] < i[k];
         rows_[k] = flip ? j[k] : i[k];
         other_[k] = flip ? i[k] : j[k];
-        for (int d = 0; d < 3; ++d) scratch_[3 * k + d] = flip ? -spring[3 * k + d] : spring[3 * k + d];
+        for (int d = 0; d < 3; ++d)
+            scratch_[3 * k + d] = flip ? -spring[3 * k + d] : spring[3 * k + d];
     }
     sort_pairs(n);
 }

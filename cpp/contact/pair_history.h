@@ -21,6 +21,7 @@ class PairHistory {
     //! (pairs, 3) accumulated tangential displacements [m] of the list last carried over to,
     //! of particle i relative to its partner j > i.
     double* springs() { return spring_.data(); }
+    const double* springs() const { return spring_.data(); }
     std::size_t pairs() const { return partners_.size(); }
     //! No history (the selected law keeps none).
     void clear();

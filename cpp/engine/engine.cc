@@ -333,6 +333,10 @@ double Engine::elastic_energy() const {
                 const double overlap = state_.radius[i] + state_.radius[j] - d.norm();
                 if (overlap > 0.0)
                     e += model_.pair_energy(state_.radius[i], state_.radius[j], overlap);
+                if (overlap > 0.0 && pair_history_.pairs() == partners.size())  // Mindlin's
+                    e += model_.pair_spring_energy(
+                        state_.radius[i], state_.radius[j], overlap,
+                        vec3_at(pair_history_.springs(), p).squaredNorm());
             }
         }
     }
@@ -378,8 +382,7 @@ void Engine::set_pair_springs(std::size_t m, const std::int32_t* i, const std::i
                                         ": particles must be distinct and in [0, N)");
         for (int d = 0; d < 3; ++d)
             if (!std::isfinite(spring[3 * k + d]))
-                throw std::invalid_argument("pair spring " + std::to_string(k) +
-                                            " is not finite");
+                throw std::invalid_argument("pair spring " + std::to_string(k) + " is not finite");
         seen[k] = {std::min(i[k], j[k]), std::max(i[k], j[k])};
     }
     std::sort(seen.begin(), seen.end(),

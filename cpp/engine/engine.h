@@ -241,7 +241,7 @@ class Engine {
     //! A law with per-pair history: the springs, aligned with the Verlet list after every
     //! rebuild (update_pair_coefficients) and renumbered at sorts (sort_particles).
     PairHistory pair_history_;
-    AlignedVector<double> packed_;          // (x, y, z, R) rows (rows4.h), for the pair sweep
+    AlignedVector<double> packed_;  // (x, y, z, R) rows (rows4.h), for the pair sweep
     Workers workers_;
     std::vector<const RowBlock*> row_blocks_;  // the workers' RowBlocks, for joining them
     std::int64_t next_epoch_ = 0;              // of the workers' pair sweeps (Workers::publish)

@@ -58,8 +58,9 @@ class ContactParams:
     Every assignment is validated, so a bad value raises at once and never reaches a run.
     ``law`` selects the normal and tangential model (docs/model.md, "Contact laws"):
     ``"linear"`` (the paper's spring-dashpot; uses k_n and k_s) or ``"hertz_mindlin"`` (Hertz
-    normal force with Tsuji damping from the restitution, Mindlin's spring at the walls; uses
-    youngs_modulus and poisson_ratio instead of k_n and k_s).
+    normal force with Tsuji damping from the restitution, Mindlin's spring with history at the
+    walls and between beads; uses youngs_modulus and poisson_ratio instead of k_n and k_s, and
+    no gamma_s).
 
     Attributes:
         law: "linear" or "hertz_mindlin".
@@ -67,10 +68,11 @@ class ContactParams:
             linear law.
         e_pp: particle-particle restitution in (0, 1]; sets gamma_n per pair.
         e_pw: particle-wall restitution in (0, 1].
-        mu: particle-particle Coulomb coefficient of the viscous friction (paper eq. 2).
+        mu: particle-particle Coulomb coefficient (of the viscous friction, paper eq. 2; of
+            Mindlin's spring for Hertz-Mindlin).
         mu_wall: particle-wall Coulomb coefficient of the static friction (paper eq. 3).
         gamma_s: particle-particle tangential damping [kg/s]; None: ``gamma_s_ratio`` times
-            the pair's gamma_n.
+            the pair's gamma_n; linear law.
         gamma_s_ratio: gamma_s / gamma_n of each pair when ``gamma_s`` is None (default 1).
             Large values (1e4) make the friction between beads pure Coulomb at any slip speed
             that matters, whatever the stiffness.

@@ -318,8 +318,8 @@ class Simulation:
         if len(pairs):  # a law without pair history has none (and takes none)
             if pairs.min() < 0 or pairs.max() >= n:
                 raise ValueError(f"state.pair_spring_pairs must be rows in 0..{n - 1}")
-            e.set_pair_springs(pairs.astype(np.int32),
-                               np.ascontiguousarray(state.pair_springs, dtype=np.float64))  # fmt: skip
+            springs = np.ascontiguousarray(state.pair_springs, dtype=np.float64)
+            e.set_pair_springs(pairs.astype(np.int32), springs)
         e.set_dt(float(state.dt))
         e.set_time(float(state.time), int(state.step))
         e.restore_forces(state.forces, state.torques)  # last: nothing may invalidate them

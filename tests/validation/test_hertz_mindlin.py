@@ -180,17 +180,17 @@ def test_sliding_sphere_decelerates_at_mu_wall_g():
 
 
 def test_quick_drum_runs_with_hertz_mindlin():
-    """The quick preset with the law switched (a softer solid, Y = 1e7 Pa, so that 6000 steps
-    of the automatic dt let the loose fill fall into contact): finite energies, no energy
+    """The quick preset with the law switched (a softer solid, Y = 1e7 Pa, so that 7500 steps
+    of the automatic dt, 0.025 s, let the loose fill fall into contact): finite energies, no energy
     gained beyond the rotating wall's work, every bead inside the drum, overlaps below 5 % of a
     radius, no blow-up."""
     cfg = tumbler.presets.quick()
     cfg.contact = tumbler.ContactParams.hertz_mindlin(youngs_modulus=1e7)
-    sim = tumbler.Simulation.from_config(cfg)
+    sim = tumbler.from_config(cfg).simulation
     n = len(sim.radii)
     assert n > 1000
     e_before = sim.total_energy()
-    sim.step(6000)
+    sim.step(int(0.025 / sim.dt))  # some 7500 steps
     energies = [sim.kinetic_energy(), sim.potential_energy(), sim.elastic_energy()]
     assert all(math.isfinite(x) for x in energies)
     assert sim.elastic_energy() > 0
@@ -228,15 +228,206 @@ def test_bad_material_parameters_raise_clear_errors():
         core.law = "hooke"
 
 
+def mindlin_period(m: float, r: float, speed: float) -> float:
+    """pi sqrt((2/7) m / k_t) of Mindlin's spring at the peak overlap of an elastic Hertz impact
+    at ``speed`` (effective mass m, radius r)."""
+    k_hz = 4 / 3 * hertz_effective_modulus(Y, NU) * math.sqrt(r)
+    peak = (5 * m * speed**2 / (4 * k_hz)) ** 0.4
+    g_star = Y / (2 * (1 + NU)) / (2 * (2 - NU))
+    return math.pi * math.sqrt(2 / 7 * m / (8 * g_star * math.sqrt(r * peak)))
+
+
 def test_automatic_dt_resolves_the_hertz_contact_at_the_drum_speed_scale(make_sim):
-    """dt = t_c / 25 at the impact speed sqrt(4 g R_d) (a fall across the drum), for a wall
-    contact of the particle present (the shorter of pair and wall times here)."""
+    """dt = t_c / 25 at the impact speed sqrt(4 g R_d) (a fall across the drum), t_c the
+    shortest of the normal contact times (pair, wall) and the periods of Mindlin's spring (wall,
+    pair): here that of a pair of the particles present, 0.45 of the pair's Hertz time."""
     sim = make_sim(contact=hertz(), gravity=(0, -G, 0))
     sim.add_particles([[0, 0, 0]], [R])
     speed = math.sqrt(4 * G * 0.035)
     t_wall = hertz_contact_time(sphere_mass(R), R, hertz_effective_modulus(Y, NU), speed)
     t_pair = hertz_contact_time(sphere_mass(R) / 2, R / 2, hertz_effective_modulus(Y, NU), speed)
-    # the wall's tangential (Mindlin) period may be shorter still; never longer than these
-    assert sim.contact_time() <= min(t_wall, t_pair) * (1 + 1e-9)
-    assert sim.contact_time() > 0.5 * min(t_wall, t_pair)
+    tangential = mindlin_period(sphere_mass(R) / 2, R / 2, speed)
+    assert tangential < mindlin_period(sphere_mass(R), R, speed) < min(t_wall, t_pair)
+    assert sim.contact_time() == pytest.approx(tangential, rel=1e-9)
     assert sim.dt == pytest.approx(sim.contact_time() / 25, rel=1e-12)
+
+
+# --- Mindlin's spring between beads (per-pair tangential history) ---------------------------
+
+HEAVY = 1.0e15  # kg/m^3: beads this heavy keep their imposed velocities within 1e-9
+
+
+def pressed_pair(overlap: float, speed: float, mu: float = 0.5):
+    """Two heavy beads overlapping by ``overlap`` along x, bead 0 moving at ``speed`` along z
+    (tangentially), bead 1 at rest, no gravity, elastic normal law (e = 1: no dashpot)."""
+    sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025, 0.0), contact=hertz(mu=mu, e_pp=1.0),
+                             gravity=(0.0, 0.0, 0.0), dt=1.0e-6)  # fmt: skip
+    half = R - overlap / 2
+    sim.add_particles([[-half, 0, 0], [half, 0, 0]], [R, R], density=HEAVY,
+                      velocities=[[0, 0, speed], [0, 0, 0]])  # fmt: skip
+    return sim
+
+
+def mindlin_stiffness(overlap: float) -> float:
+    """k_t = 8 G* sqrt(R* delta), G* = G / (2 (2 - nu)) of two equal beads of radius R."""
+    g_star = Y / (2 * (1 + NU)) / (2 * (2 - NU))
+    return 8 * g_star * math.sqrt(R / 2 * overlap)
+
+
+def pair_contact(sim):
+    """(overlap, normal force, tangential force) on bead 0, from positions and forces: the
+    tangential force as its magnitude signed along z (the direction of the shear)."""
+    x, f = sim.positions, sim.forces
+    d = x[0] - x[1]
+    dist = np.linalg.norm(d)
+    n = d / dist
+    f_n = float(f[0] @ n)
+    t = f[0] - f_n * n
+    return 2 * R - dist, f_n, float(np.copysign(np.linalg.norm(t), t[2]))
+
+
+def test_pair_spring_follows_mindlin_then_coulomb_and_remembers():
+    """Displacement-controlled shear of a Hertz contact (delta = 1 um): the tangential force is
+    -k_t(delta) times the accumulated displacement (one v dt per evaluation), to 1e-4, at two
+    displacements and two overlaps (k_t ~ sqrt(delta): a constant stiffness fails); above mu F_n
+    it slides at |F_t| = mu F_n (to 1e-9); when the motion reverses the force unloads along the
+    spring from mu F_n, still opposing the original displacement. Viscous friction (the law
+    between beads before) gives a force set by the speed, the same at every displacement and
+    reversed at once with the motion; a spring without the Coulomb cap never slides."""
+    mu, speed, dt = 0.5, 1.0e-3, 1.0e-6
+    for overlap in (1.0e-6, 4.0e-6):
+        sim = pressed_pair(overlap, speed, mu)
+        for steps in (20, 100):
+            sim.step(steps - sim.step_count)
+            delta, f_n, f_t = pair_contact(sim)
+            # evaluations: the first forces (step 0), then one per step
+            displacement = (steps + 1) * speed * dt
+            assert f_t == pytest.approx(-mindlin_stiffness(delta) * displacement, rel=1e-4)
+            assert f_n == pytest.approx(
+                4 / 3 * hertz_effective_modulus(Y, NU) * math.sqrt(R / 2) * delta**1.5, rel=1e-9
+            )
+            assert abs(f_t) < mu * f_n  # still sticking
+    # delta = 4 um slides once k_t s > mu F_n: s = mu F_n / k_t = 1.56 um, after ~1560 steps
+    sim.step(2000 - sim.step_count)
+    delta, f_n, f_t = pair_contact(sim)
+    assert f_t == pytest.approx(-mu * f_n, rel=1e-9)
+    k_t = mindlin_stiffness(delta)
+    sim.set_velocities([[0, 0, -speed], [0, 0, 0]])  # reverse: the spring unloads
+    sim.step(300)
+    delta, f_n, f_t = pair_contact(sim)
+    # 301 evaluations back (the first one re-evaluates the forces at the new velocities)
+    assert f_t == pytest.approx(-(mu * f_n - k_t * 301 * speed * dt), rel=2e-3)
+    assert f_t < -0.5 * mu * f_n  # still pointing the way it did, unlike viscous friction
+
+
+def test_pair_spring_resets_when_the_contact_ends():
+    """A loaded spring is gone once the beads separate (while still on the Verlet list), so a
+    new contact of the same pair starts from zero."""
+    sim = pressed_pair(2.0e-6, 1.0e-3)
+    sim.step(50)
+    pairs, springs = sim.state().pair_spring_pairs, sim.state().pair_springs
+    assert pairs.tolist() == [[0, 1]]
+    assert springs[0, 2] == pytest.approx(51 * 1.0e-3 * 1.0e-6, rel=1e-6)
+    sim.set_velocities([[-1.0e-3, 0, 0], [0, 0, 0]])  # apart by 2 um in 2000 steps
+    sim.step(4000)
+    assert pair_contact(sim)[0] < 0 and np.array_equal(sim.contact_pairs(), np.zeros((0, 2)))
+    assert [[0, 1]] == sim.neighbor_pairs().tolist()  # still listed
+    assert len(sim.state().pair_spring_pairs) == 0
+
+
+def hertz_bed(threads: int = 1, sort_every: int = 0, seed: int = 3) -> tumbler.Simulation:
+    """135 beads (R = 1 mm) of a soft Hertz-Mindlin solid falling into a turning periodic drum
+    (D = 30 mm, L = 6 mm): enough contacts that stick and slide, in a second of steps."""
+    contact = tumbler.ContactParams.hertz_mindlin(youngs_modulus=1.0e7)
+    sim = tumbler.Simulation(tumbler.Drum(0.03, 0.006, rpm=20.0), contact=contact,
+                             gravity=(0.0, -9.81, 0.0), threads=threads,
+                             sort_every=sort_every)  # fmt: skip
+    g = np.mgrid[-0.008:0.008:9j, -0.011:-0.003:5j, -0.002:0.002:3j].reshape(3, -1).T
+    v = np.random.default_rng(seed).normal(0.0, 0.05, g.shape)
+    sim.add_particles(g, np.full(len(g), 1.0e-3), velocities=v)
+    return sim
+
+
+def springs_by_id(sim) -> dict[tuple[int, int], np.ndarray]:
+    """The pair springs keyed by particle ids (i < j), as seen from the smaller id."""
+    st = sim.state()
+    out = {}
+    for (i, j), s in zip(st.ids[st.pair_spring_pairs], st.pair_springs, strict=True):
+        out[(min(i, j), max(i, j))] = s if i < j else -s
+    return out
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_pair_springs_are_deterministic(threads):
+    """The same bed run twice on the same thread count, with spatial sorts and list rebuilds
+    along the way, gives bitwise the same positions, spins and pair springs (the springs of a
+    row belong to its worker; rebuilds and sorts carry them over in a fixed order)."""
+    runs = []
+    for _ in range(2):
+        sim = hertz_bed(threads=threads, sort_every=2000)
+        sim.step(12000)
+        runs.append(sim.state())
+    a, b = runs
+    assert len(a.pair_springs) > 150  # the bed holds loaded contacts
+    for name in ("positions", "angular_velocities", "pair_spring_pairs", "pair_springs", "ids"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_pair_springs_follow_the_spatial_sort():
+    """A sort renumbers the beads: the springs must move with their pairs (and change sign when
+    a pair's order flips). Two runs identical up to step 10000, where one sorts: 4 steps later
+    every spring by particle ids agrees to 1e-9 of the largest (they differ only by the order
+    of the force sums). Springs left at their old slots, or not negated, differ by their own
+    size."""
+    a, b = hertz_bed(sort_every=0), hertz_bed(sort_every=10000)
+    for sim in (a, b):
+        sim.set_clock(0.0, 1)  # no sort at step 0: the runs are the same until step 10000
+        sim.step(10004)
+    assert np.count_nonzero(b.ids != np.arange(len(b.ids))) > 50  # b is sorted
+    sa, sb = springs_by_id(a), springs_by_id(b)
+    scale = max(np.abs(s).max() for s in sa.values())
+    assert len(sa) > 100
+    for pair in set(sa) | set(sb):
+        diff = sa.get(pair, np.zeros(3)) - sb.get(pair, np.zeros(3))
+        assert np.abs(diff).max() < 1e-9 * scale, pair
+
+
+@pytest.mark.parametrize("sort_every", [0, 2000])
+def test_resumed_hertz_run_continues_bitwise(sort_every):
+    """N steps straight vs N/2, state() -> from_state(), N/2: identical arrays. A state without
+    the pair springs restarts every contact's spring from zero and differs at once."""
+    a = hertz_bed(sort_every=sort_every)
+    a.step(20000)
+    b = hertz_bed(sort_every=sort_every)
+    b.step(10000)
+    half = b.state()
+    assert len(half.pair_springs) > 100
+    c = tumbler.Simulation.from_state(half, b.drum, b.contact, gravity=(0.0, -9.81, 0.0),
+                                      sort_every=sort_every)  # fmt: skip
+    c.step(10000)
+    sa, sc = a.state(), c.state()
+    for name in ("positions", "velocities", "angular_velocities", "pair_spring_pairs",
+                 "pair_springs", "wall_springs", "ids"):  # fmt: skip
+        assert np.array_equal(getattr(sa, name), getattr(sc, name)), name
+
+
+def test_hertz_checkpoint_resumes_bitwise(tmp_path):
+    """The HDF5 checkpoint stores the pair springs (as particle ids): a run resumed from the
+    file ends bitwise where the uninterrupted one does."""
+    from tumbler.io import HDF5Output, load_checkpoint, resume
+    from tumbler.recording import run as record
+
+    a = hertz_bed()
+    record(a, 0.09, sample_interval=0.03, output=HDF5Output(tmp_path / "a.h5"), progress=False)
+    b = hertz_bed()
+    record(b, 0.06, sample_interval=0.03, output=HDF5Output(tmp_path / "b.h5"), progress=False)
+    c = load_checkpoint(tmp_path / "b.h5")
+    assert len(b.state().pair_springs) > 50
+    assert springs_by_id(b).keys() == springs_by_id(c).keys()
+    for key, s in springs_by_id(b).items():
+        assert np.array_equal(s, springs_by_id(c)[key])
+    rb = resume(tmp_path / "b.h5", until=0.09, progress=False)
+    sa, sr = a.state(), rb.simulation.state()
+    assert rb.simulation.step_count == a.step_count
+    for name in ("positions", "velocities", "angular_velocities", "pair_springs"):
+        assert np.array_equal(getattr(sa, name), getattr(sr, name)), name

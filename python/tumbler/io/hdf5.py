@@ -471,7 +471,10 @@ class TrajectoryWriter:
         g = ck[f"slot{slot}"]
         if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
             g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
-        for name, width, dtype in (("pair_spring_ids", 2, np.int64), ("pair_spring", 3, np.float64)):
+        for name, width, dtype in (
+            ("pair_spring_ids", 2, np.int64),
+            ("pair_spring", 3, np.float64),
+        ):
             if name not in g:  # their number changes from checkpoint to checkpoint
                 g.create_dataset(name, shape=(0, width), maxshape=(None, width), dtype=dtype,
                                  chunks=(256, width))  # fmt: skip
@@ -773,7 +776,9 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         state = {k: g[k][()] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
         n = len(state["image"])
         # files written before pair springs existed: none
-        pair_ids = g["pair_spring_ids"][()] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
+        pair_ids = (
+            g["pair_spring_ids"][()] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
+        )
         pair_springs = g["pair_spring"][()] if "pair_spring" in g else np.zeros((0, 3))
         # files written before row_ids existed never sorted: rows were ids
         row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
@@ -815,12 +820,13 @@ def load_checkpoint(path: str | Path, threads: int = 1) -> Simulation:
 
     Everything the next step needs is restored (:meth:`tumbler.Simulation.from_state`):
     positions, velocities, angular velocities, periodic images, the wall springs (cylinder and
-    end walls), the springs between beads (Hertz-Mindlin), time, step count, dt, the forces and torques of the last evaluation,
-    ``sort_every`` and the engine's row order at the checkpoint (``sim.ids``; the file itself
-    is in id order). With one thread a resumed run then continues bitwise as if it had never
-    stopped; with several threads too when ``sort_every > 0`` (the checkpoint is at a sort
-    step, see the module docstring). The run's config and settle report stay in the file
-    (:meth:`Trajectory.settle_report`, ``tumbler.presets.Config.from_trajectory``).
+    end walls), the springs between beads (Hertz-Mindlin), time, step count, dt, the forces and
+    torques of the last evaluation, ``sort_every`` and the engine's row order at the checkpoint
+    (``sim.ids``; the file itself is in id order). With one thread a resumed run then
+    continues bitwise as if it had never stopped; with several threads too when
+    ``sort_every > 0`` (the checkpoint is at a sort step, see the module docstring). The run's
+    config and settle report stay in the file (:meth:`Trajectory.settle_report`,
+    ``tumbler.presets.Config.from_trajectory``).
     """
     state, options = read_checkpoint(path)
     return Simulation.from_state(state, threads=threads, **options)
