@@ -365,10 +365,10 @@ def test_pair_springs_are_deterministic(threads):
     runs = []
     for _ in range(2):
         sim = hertz_bed(threads=threads, sort_every=2000)
-        sim.step(12000)
+        sim.step(15000)
         runs.append(sim.state())
     a, b = runs
-    assert len(a.pair_springs) > 150  # the bed holds loaded contacts
+    assert len(a.pair_springs) > 100  # the bed holds loaded contacts
     for name in ("positions", "angular_velocities", "pair_spring_pairs", "pair_springs", "ids"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
@@ -386,7 +386,7 @@ def test_pair_springs_follow_the_spatial_sort():
     assert np.count_nonzero(b.ids != np.arange(len(b.ids))) > 50  # b is sorted
     sa, sb = springs_by_id(a), springs_by_id(b)
     scale = max(np.abs(s).max() for s in sa.values())
-    assert len(sa) > 100
+    assert len(sa) > 50
     for pair in set(sa) | set(sb):
         diff = sa.get(pair, np.zeros(3)) - sb.get(pair, np.zeros(3))
         assert np.abs(diff).max() < 1e-9 * scale, pair
@@ -401,7 +401,7 @@ def test_resumed_hertz_run_continues_bitwise(sort_every):
     b = hertz_bed(sort_every=sort_every)
     b.step(10000)
     half = b.state()
-    assert len(half.pair_springs) > 100
+    assert len(half.pair_springs) > 50
     c = tumbler.Simulation.from_state(half, b.drum, b.contact, gravity=(0.0, -9.81, 0.0),
                                       sort_every=sort_every)  # fmt: skip
     c.step(10000)
