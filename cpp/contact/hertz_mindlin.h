@@ -10,10 +10,9 @@
 //! not the overlap, returns to zero; alpha(e) is found by integrating that clamped collision
 //! in dimensionless form (hertz_restitution), not from a fit.
 //! Tangential: Mindlin's no-slip spring k_t = 8 G* sqrt(R* delta) on the accumulated
-//! tangential displacement, capped by Coulomb mu |F_n|, at the walls (one history slot per
-//! particle and wall, as for the linear law). Between particles the law keeps the paper's
-//! viscous friction capped by Coulomb (gamma_s, default the contact's normal damping
-//! coefficient): the Verlet list carries no per-pair history (ARCHITECTURE.md, contact laws).
+//! tangential displacement, capped by Coulomb (mu |F_n| between particles, mu_wall |F_n| at
+//! walls), at the walls (one history slot per particle and wall, as for the linear law) and
+//! between particles (one per Verlet pair, contact/pair_history.h); gamma_s is not used.
 //! Rolling: the same as the linear law's.
 //! Material: Young's modulus Y and Poisson's ratio nu, the walls of the same material:
 //! E* = Y / (2 (1 - nu^2)), G = Y / (2 (1 + nu)), G* = G / (2 (2 - nu)); m*, R* the pair's
@@ -51,12 +50,14 @@ class HertzMindlin {
     // alpha sqrt(m* k_hz) [kg s^-1 m^-1/4], c2 = 8 G* sqrt(R*) [N/m^{3/2}] (walls only).
     static constexpr int kPairTables = 2;        //!< k_hz and the damping per Verlet pair
     static constexpr int kWallCoefficients = 3;  //!< and the Mindlin stiffness at walls
+    static constexpr bool kPairHistory = true;   //!< Mindlin's spring between particles too
 
     HertzMindlin() = default;
     explicit HertzMindlin(const ContactParams& p) {
         const double nu = p.poisson_ratio;
         e_star_ = p.youngs_modulus / (2.0 * (1.0 - nu * nu));
         g_star_ = p.youngs_modulus / (2.0 * (1.0 + nu)) / (2.0 * (2.0 - nu));
+        mindlin_per_hertz_ = 6.0 * g_star_ / e_star_;
         alpha_pp_ = hertz_damping_for_restitution(p.e_pp);
         alpha_pw_ = hertz_damping_for_restitution(p.e_pw);
         duration_pp_ = std::min(hertz_elastic_duration(), hertz_collision(alpha_pp_).duration);
@@ -93,22 +94,32 @@ class HertzMindlin {
     double wall_spring(double, double, double k_t, double overlap) const {
         return k_t * std::sqrt(std::max(overlap, 0.0));
     }
+    //! The same between particles, from the pair's k_hz: 8 G* sqrt(R*) = (6 G* / E*) k_hz, so
+    //! the pairs need no third table.
+    double pair_spring(double k_hz, double, double, double overlap) const {
+        return mindlin_per_hertz_ * k_hz * std::sqrt(std::max(overlap, 0.0));
+    }
 
     //! Hertz's contact time at the impact speed s.speed, of the lightest pair (with the largest
     //! effective radius, so a lower bound) and of the lightest particle at a wall; the
-    //! damped duration if shorter; and the period of the Mindlin spring at the wall, at the
-    //! peak overlap of that impact, on the contact point (effective mass 2/7 m).
+    //! damped duration if shorter; and the periods of the Mindlin spring at the wall and
+    //! between those particles, at the peak overlap of that impact, on the contact point.
     double contact_time(const ContactTimeScales& s) const {
         constexpr double kPi = 3.14159265358979323846;
         const double k_pp = (4.0 / 3.0) * e_star_ * std::sqrt(s.r_pair);
         const double k_pw = (4.0 / 3.0) * e_star_ * std::sqrt(s.r_wall);
         const double pp = duration_pp_ * time_unit(s.m_pair, k_pp, s.speed);
         const double pw = duration_pw_ * time_unit(s.m_wall, k_pw, s.speed);
-        // Peak overlap of an elastic wall impact: (5 m v^2 / (4 k_hz))^{2/5}.
-        const double peak = std::pow(1.25 * s.m_wall * s.speed * s.speed / k_pw, 0.4);
-        const double k_t = 8.0 * g_star_ * std::sqrt(s.r_wall * peak);
-        const double tangential = kPi * std::sqrt((2.0 / 7.0) * s.m_wall / k_t);
-        return std::min({pp, pw, tangential});
+        // The Mindlin spring's period at the peak overlap of an elastic impact,
+        // (5 m v^2 / (4 k_hz))^{2/5}, on the contact point: effective mass 2/7 m (a pair:
+        // 2/7 m*, each sphere's contact point moving 7/2 F / m).
+        const auto tangential = [&](double m, double r, double k_hz) {
+            const double peak = std::pow(1.25 * m * s.speed * s.speed / k_hz, 0.4);
+            const double k_t = 8.0 * g_star_ * std::sqrt(r * peak);
+            return kPi * std::sqrt((2.0 / 7.0) * m / k_t);
+        };
+        return std::min(
+            {pp, pw, tangential(s.m_wall, s.r_wall, k_pw), tangential(s.m_pair, s.r_pair, k_pp)});
     }
 
     double pair_energy(double ri, double rj, double overlap) const {
@@ -117,6 +128,9 @@ class HertzMindlin {
     }
     double wall_normal_energy(double r, double overlap) const {
         return 0.4 * (4.0 / 3.0) * e_star_ * std::sqrt(r) * overlap * overlap * std::sqrt(overlap);
+    }
+    double pair_spring_energy(double ri, double rj, double overlap, double s2) const {
+        return 0.5 * 8.0 * g_star_ * std::sqrt(ri * rj / (ri + rj) * overlap) * s2;
     }
     //! The Mindlin spring at the current overlap (a spring whose contact has ended holds 0).
     double wall_spring_energy(double r, double overlap, double s2) const {
@@ -128,8 +142,9 @@ class HertzMindlin {
     static double time_unit(double m, double k_hz, double v) {
         return std::pow(m * m / (k_hz * k_hz * v), 0.2);
     }
-    double e_star_ = 0.0;  //!< [Pa]
-    double g_star_ = 0.0;  //!< [Pa]
+    double e_star_ = 0.0;             //!< [Pa]
+    double g_star_ = 0.0;             //!< [Pa]
+    double mindlin_per_hertz_ = 0.0;  //!< 6 G* / E*
     double alpha_pp_ = 0.0, alpha_pw_ = 0.0;
     double duration_pp_ = 0.0, duration_pw_ = 0.0;  //!< in units of time_unit
 };
