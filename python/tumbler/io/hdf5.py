@@ -698,8 +698,7 @@ class Trajectory:
 
     @property
     def status(self) -> str:
-        s = self.file["tumbler/status"][()]
-        return s.decode() if isinstance(s, bytes) else str(s)
+        return _text(self.file["tumbler/status"][()])
 
     @property
     def error(self) -> str:
@@ -886,8 +885,7 @@ def recorded_observers(path: str | Path) -> list[Observer]:
             params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
             if name == "q" and not params:
                 params = _earlier_q(f["parameters"])
-            kind = attrs.get("observer", "")
-            kind = kind.decode() if isinstance(kind, bytes) else str(kind)
+            kind = _text(attrs.get("observer", ""))
             out.append(rebuild_observer(kind, name, params))
     return out
 
@@ -971,8 +969,7 @@ def _recorded_end(path: Path) -> tuple[int, float, str]:
         g = f[f"observables/{names[0]}"] if names else f[f"particles/{GROUP}/position"]
         steps, times = g["step"], g["time"]
         n = steps.shape[0]
-        status = f["tumbler/status"][()]
-        status = status.decode() if isinstance(status, bytes) else str(status)
+        status = _text(f["tumbler/status"][()])
         if n == 0:
             return -1, math.nan, status
         return int(steps[n - 1]), float(times[n - 1]), status
