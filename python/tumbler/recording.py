@@ -12,7 +12,9 @@ SI (s, J, deg for angles).
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time as _time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -30,6 +32,62 @@ from tumbler.simulation import MAX_STEPS, Simulation
 
 #: Time between samples of a recorded run [s], unless the caller (or the config) says otherwise.
 SAMPLE_INTERVAL = 0.1
+
+
+# --------------------------------------------------------------------------- interrupts
+class _DeferredInterrupt:
+    """Ctrl-C (SIGINT) and SIGTERM during a recorded run, delivered where they are safe.
+
+    Python's own SIGINT handler raises KeyboardInterrupt in whatever Python code runs at that
+    moment. Between two engine calls that is the observers, h5py and the garbage collector, and
+    an exception raised in a ``__del__`` or a weakref callback is printed as "ignored" and
+    dropped: the run then carried on and its file stayed "running". Here a signal raises
+    KeyboardInterrupt at once only while the engine steps (the binding checks for signals
+    between its chunks of steps and unwinds cleanly); at any other moment it is remembered and
+    raised by :meth:`check` after the current sample is written. SIGTERM (a batch scheduler
+    ending a job) is handled like Ctrl-C, so the file is closed "interrupted" instead of
+    being left "running". The handlers are installed only in the main thread (Python allows no
+    other) and only over the default handlers; the previous ones are put back at the end.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.pending: int | None = None
+        self.stepping = False
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _DeferredInterrupt:
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                current = signal.getsignal(signum)
+                if current in (signal.default_int_handler, signal.SIG_DFL):
+                    self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        self.pending = signum
+        if self.stepping:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    def step(self, sim: Simulation, n: int) -> None:
+        """``sim.step(n)``, interruptible between the engine's chunks of steps."""
+        self.check()
+        self.stepping = True
+        try:
+            sim.step(n)
+        finally:
+            self.stepping = False
+
+    def check(self) -> None:
+        """Raise the KeyboardInterrupt of a signal that came while Python code ran."""
+        if self.pending is not None:
+            raise KeyboardInterrupt(signal.Signals(self.pending).name)
 
 
 # --------------------------------------------------------------------------- observers
@@ -321,8 +379,9 @@ def run(
             continues the file's grid of samples from a checkpoint between two of them.
 
     Returns:
-        a :class:`RunResult`. Ctrl-C closes the output (status "interrupted", last checkpoint
-        intact) and re-raises KeyboardInterrupt; any other exception (a
+        a :class:`RunResult`. Ctrl-C or SIGTERM closes the output (status "interrupted", last
+        checkpoint intact) and raises KeyboardInterrupt (see :class:`_DeferredInterrupt` for
+        when the signal is acted on); any other exception (a
         :class:`tumbler.SimulationError`, an observer that raises, a failed write) closes it
         with status "failed" and the error, and is re-raised. Either way the last checkpoint
         stays resumable.
@@ -365,11 +424,11 @@ def run(
         start = sim.step_count
         last_sort = (start + n) // sort_every * sort_every if sort_every else start
         if start < last_sort < start + n:
-            sim.step(last_sort - start)
+            interrupts.step(sim, last_sort - start)
             writer.write_checkpoint(sim)
-            sim.step(start + n - last_sort)
+            interrupts.step(sim, start + n - last_sort)
         else:
-            sim.step(n)
+            interrupts.step(sim, n)
 
     def sample() -> None:
         nonlocal frames
@@ -391,23 +450,28 @@ def run(
     taken = 0
     interrupted = False
     status, error = "complete", None
+    interrupts = _DeferredInterrupt()
     try:
-        if record_initial and (writer is None or writer.n_samples == 0):
-            sample()
-        for k in range(n_samples):
-            n = first_interval if k == 0 else steps_per_sample
-            advance(n)
-            taken += n
-            sample()
-            wall = _time.perf_counter() - start_wall
-            bar.set_postfix_str(f"{sim.n_particles * taken / max(wall, 1e-9):.3g} particle-steps/s")
-            set_progress(bar, round(sim.time, 9))
-    except KeyboardInterrupt:
+        with interrupts:
+            if record_initial and (writer is None or writer.n_samples == 0):
+                sample()
+            for k in range(n_samples):
+                n = first_interval if k == 0 else steps_per_sample
+                advance(n)
+                taken += n
+                sample()
+                wall = _time.perf_counter() - start_wall
+                rate = sim.n_particles * taken / max(wall, 1e-9)
+                bar.set_postfix_str(f"{rate:.3g} particle-steps/s")
+                set_progress(bar, round(sim.time, 9))
+    except KeyboardInterrupt as err:
         interrupted = True
         status = "interrupted"
+        how = f" by {err}" if str(err).startswith("SIG") else ""
         bar.write(
-            f"tumbler: interrupted at t = {sim.time:.4g} s; "
-            + (f"{writer.path} is intact (resume with --resume)" if writer is not None else "")
+            f"tumbler: interrupted{how} at t = {sim.time:.4g} s; "
+            + (f"{writer.path} is intact (resume with --resume)" if writer is not None else ""),
+            file=sys.stderr,
         )
         raise
     except BaseException as err:
@@ -417,6 +481,9 @@ def run(
         bar.close()
         if writer is not None:
             close_writer(writer, status, error)
+    # A signal during the last sample: the run is complete (and its file says so), but whoever
+    # pressed Ctrl-C wants the program to stop, not to go on to what follows the run.
+    interrupts.check()
     wall = _time.perf_counter() - start_wall
     return RunResult(
         time=np.array(times),

@@ -159,6 +159,71 @@ def test_second_writer_is_refused_and_the_running_file_survives(tmp_path):
     assert res.steps > 0
 
 
+# A run whose observer, at its third sample, drops an object whose __del__ says so on stdout
+# and then sleeps: a signal sent then arrives while Python code that ignores exceptions runs.
+IN_DEL = (
+    PRELUDE
+    + """
+import time
+class Slow:
+    def __init__(self, t):
+        self.t = t
+    def __del__(self):
+        print("in del", repr(self.t), flush=True)
+        time.sleep(1.0)
+calls = []
+def obs(s):
+    calls.append(1)
+    if len(calls) == 3:
+        x = Slow(s.time)
+        del x
+    return s.time
+sim = tumbler.from_config(_config(), threads=1)
+sim.run(100.0, sample_interval=0.01, observers={{"t": obs}}, output={out!r}, progress=False)
+"""
+)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_python_code_that_ignores_exceptions_still_stops_the_run(tmp_path, signum):
+    """Python raises KeyboardInterrupt wherever it is; in a __del__ it is printed as "ignored"
+    and lost, and the run went on with its file "running" (seen in CI: the signal hit h5py's
+    weakref callbacks). The run must stop at the end of that sample, its file "interrupted"."""
+    out = tmp_path / "o.h5"
+    p = subprocess.Popen([sys.executable, "-c", IN_DEL.format(out=str(out))], env=ENV,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    _watchdog(p)
+    try:
+        for line in p.stdout:
+            if line.startswith("in del"):
+                p.send_signal(signum)
+                t_signal = float(line.split()[-1])
+                break
+        else:
+            pytest.fail(f"the run died before its third sample: {p.stderr.read()}")
+        _, stderr = p.communicate(timeout=TIMEOUT)
+    finally:
+        p.kill()
+    assert p.returncode != 0, stderr
+    assert "Exception ignored" not in stderr, stderr
+    assert f"interrupted by {signum.name}" in stderr, stderr
+    with Trajectory(out) as tr:
+        assert tr.status == "interrupted"
+        times, _ = tr.observable("t")
+        assert times[-1] == t_signal  # stopped after the sample in which the signal came
+        end = float(times[-1])
+    assert not lock_path(out).exists()
+    res = resume(out, until=end + 0.02, observers={"t": lambda s: s.time}, progress=False)
+    assert res.steps > 0
+    assert _status(out)[0] == "complete"
+
+
+def test_signal_handlers_are_put_back_after_a_run(tmp_path):
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    _tiny_run(tmp_path / "o.h5")
+    assert {s: signal.getsignal(s) for s in before} == before
+
+
 def test_two_runs_started_together_on_a_new_file(tmp_path):
     """Both pass no existence check while the other settles: exactly one writes the file."""
     out = tmp_path / "new.h5"
