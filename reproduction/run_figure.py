@@ -23,6 +23,14 @@ FIGURE is the name of a sweep file in ``reproduction/figures/`` (``filling``, ``
 ``DIR/FIGURE`` and rebuilds ``results.csv`` (``all``: every figure that has a work directory),
 e.g. after the export itself changed.
 
+``--reuse DIR`` first adopts the finished runs in DIR (e.g. the calibration's work directory)
+whose config is the config of one of the figure's cases (``tumbler.sweeps.config_mismatch``:
+everything but the name and notes, the seed included) and whose samples reach its duration:
+each is copied to ``DIR/FIGURE/<case>.h5`` unless that case has a finished file already, and
+the sweep then skips it. A run is deterministic for a given config and thread count, so this
+is the run the sweep would make (checked on the headline case: the calibration's and the
+figure sweep's files agree bitwise over the samples both hold).
+
 ``--commit`` commits them as each case finishes, so an interrupted session loses only the cases
 still running; rerunning the same command skips finished cases and resumes unfinished ones.
 """
@@ -44,6 +52,7 @@ import tumbler
 from tumbler import sweeps
 from tumbler.analysis import centroid_distance, projected_separation, shell_profiles
 from tumbler.io import Trajectory
+from tumbler.io.locking import OutputBusyError, OutputLock
 from tumbler.presets import Config
 
 HERE = Path(__file__).resolve().parent
@@ -156,6 +165,51 @@ def export_figure(spec: sweeps.Sweep, work: Path, out: Path,
     return [*paths, write_table(table, out)]
 
 
+def adopt_runs(spec: sweeps.Sweep, work: Path, source: Path) -> list[str]:
+    """Copy into ``work`` every complete run file in ``source`` whose config is that of a case
+    of ``spec`` (see the module docstring); returns the cases adopted."""
+    cases = {c.name: c for c in spec.cases}
+    adopted = []
+    for h5 in sorted(source.glob("*.h5")):
+        try:
+            with Trajectory(h5) as tr:
+                if tr.status != "complete":
+                    continue
+                config = Config.from_trajectory(tr)
+        except (OSError, KeyError, ValueError):
+            continue  # not a run file, or one being written
+        if config is None:
+            continue  # a run made without a config: nothing to compare
+        for name, case in cases.items():
+            target = work / f"{name}.h5"
+            if name in adopted or sweeps.config_mismatch(config, case.config) is not None:
+                continue
+            if config.run.duration + 1e-9 < case.config.run.duration:
+                continue
+            try:
+                with OutputLock(target):  # never under a sweep that is writing the case
+                    if _complete(target):
+                        continue
+                    partial = target.with_name(f".{target.name}.adopting")
+                    shutil.copyfile(h5, partial)
+                    partial.replace(target)  # atomic: the whole file or the old one
+            except OutputBusyError:
+                print(f"{name}: not adopted, its file is being written", file=sys.stderr)
+                continue
+            print(f"{name}: adopted {h5}")
+            adopted.append(name)
+            break
+    return adopted
+
+
+def _complete(h5: Path) -> bool:
+    try:
+        with Trajectory(h5) as tr:
+            return tr.status == "complete"
+    except (OSError, KeyError, ValueError):
+        return False
+
+
 def _commit(paths: list[Path], message: str) -> None:
     rel = [str(p.relative_to(REPO)) for p in paths]
     for _ in range(10):
@@ -176,6 +230,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads-per-run", type=int, default=1)
     p.add_argument("--plan", action="store_true", help="print the cost; run nothing")
     p.add_argument("--commit", action="store_true", help="git-commit each case's tables")
+    p.add_argument(
+        "--reuse",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="first adopt the finished runs in DIR made with a case's config",
+    )
     p.add_argument(
         "--export-only",
         action="store_true",
@@ -215,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     work = args.workdir / args.figure
     out = RESULTS / args.figure
+    for source in args.reuse:
+        adopt_runs(spec, work, source)
 
     def done(case, record) -> None:
         paths = []

@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import shutil
 import sys
 from pathlib import Path
 
+import h5py
 import nbformat
 import numpy as np
 import pandas as pd
@@ -21,6 +23,7 @@ import tumbler
 from subprocess_env import python_path
 from tumbler import sweeps
 from tumbler.io import Trajectory
+from tumbler.io.locking import OutputLock
 
 from .conftest import small_config
 
@@ -153,6 +156,37 @@ def test_export_only_rebuilds_the_same_tables(tiny_sweep, tmp_path, monkeypatch)
         assert again.read_text() == path.read_text(), path.name
     assert sorted(p.name for p in (tmp_path / "time_series").iterdir()) == \
         sorted(p.name for p in written)  # fmt: skip
+
+
+def test_reuse_adopts_only_finished_runs_of_the_same_config(tiny_sweep, tmp_path):
+    spec, work, _, _ = tiny_sweep
+    source = tmp_path / "calibration"
+    source.mkdir()
+    seed0, seed1 = (work / f"{c.name}.h5" for c in spec.cases)
+    shutil.copyfile(seed0, source / "run_a.h5")  # the case's config: adopted
+    # Another seed's file under a name that is not a case of this sweep, and one whose config
+    # differs from every case (its k_n edited): the first is adopted as seed 1, the second not.
+    shutil.copyfile(seed1, source / "other.h5")
+    shutil.copyfile(seed1, source / "stiffer.h5")
+    with h5py.File(source / "stiffer.h5", "r+") as f:
+        text = str(f["parameters"].attrs["config_toml"])
+        edited, n = re.subn(r"(?m)^k_n = .*$", "k_n = 1234.5", text)
+        assert n == 1
+        f["parameters"].attrs["config_toml"] = edited
+    target = tmp_path / "figure"
+    adopted = run_figure.adopt_runs(spec, target, source)
+    assert sorted(adopted) == sorted(c.name for c in spec.cases)
+    for case, original in zip(spec.cases, (seed0, seed1), strict=True):
+        assert (target / f"{case.name}.h5").read_bytes() == original.read_bytes()
+    assert run_figure.adopt_runs(spec, target, source) == []  # complete already: left alone
+    # A sweep over the adopted files runs nothing: both cases are skipped.
+    table = tumbler.sweep(spec, target, workers=1, progress=False)
+    assert list(table["status"]) == ["complete", "complete"]
+    assert list(table["started_as"]) == ["skipped", "skipped"]
+    # A case being written is never replaced.
+    (target / f"{spec.cases[0].name}.h5").unlink()
+    with OutputLock(target / f"{spec.cases[0].name}.h5"):
+        assert run_figure.adopt_runs(spec, target, source) == []
 
 
 def test_q_time_series_notebook_draws_a_fresh_sweep(tiny_sweep, tmp_path, monkeypatch):
