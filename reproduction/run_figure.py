@@ -25,11 +25,12 @@ e.g. after the export itself changed.
 
 ``--reuse DIR`` first adopts the finished runs in DIR (e.g. the calibration's work directory)
 whose config is the config of one of the figure's cases (``tumbler.sweeps.config_mismatch``:
-everything but the name and notes, the seed included) and whose samples reach its duration:
-each is copied to ``DIR/FIGURE/<case>.h5`` unless that case has a finished file already, and
-the sweep then skips it. A run is deterministic for a given config and thread count, so this
-is the run the sweep would make (checked on the headline case: the calibration's and the
-figure sweep's files agree bitwise over the samples both hold).
+everything but the name and notes, the seed included; the duration may be shorter, never
+longer): each is copied to ``DIR/FIGURE/<case>.h5`` unless that case has a finished file
+already, and the sweep then skips it or, for a shorter run, resumes it to the case's end. A
+run is deterministic for a given config and thread count, so this is the run the sweep would
+make (checked on the headline case: the calibration's and the figure sweep's files agree
+bitwise over the samples both hold).
 
 ``--commit`` commits them as each case finishes, so an interrupted session loses only the cases
 still running; rerunning the same command skips finished cases and resumes unfinished ones.
@@ -183,8 +184,6 @@ def adopt_runs(spec: sweeps.Sweep, work: Path, source: Path) -> list[str]:
         for name, case in cases.items():
             target = work / f"{name}.h5"
             if name in adopted or sweeps.config_mismatch(config, case.config) is not None:
-                continue
-            if config.run.duration + 1e-9 < case.config.run.duration:
                 continue
             try:
                 with OutputLock(target):  # never under a sweep that is writing the case

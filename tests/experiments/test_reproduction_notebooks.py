@@ -6,6 +6,7 @@ the tables of finished cases, ``--export-only``, and the snapshots of split star
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import re
 import shutil
@@ -187,6 +188,32 @@ def test_reuse_adopts_only_finished_runs_of_the_same_config(tiny_sweep, tmp_path
     (target / f"{spec.cases[0].name}.h5").unlink()
     with OutputLock(target / f"{spec.cases[0].name}.h5"):
         assert run_figure.adopt_runs(spec, target, source) == []
+
+
+def test_reuse_adopts_a_shorter_run_which_the_sweep_extends_to_the_same_result(
+    tiny_sweep, tmp_path
+):
+    spec, work, _, _ = tiny_sweep
+    case = spec.cases[0]
+    short = copy.deepcopy(case.config)
+    short.run.duration = 0.2  # half the case's run
+    source = tmp_path / "short"
+    experiment = tumbler.from_config(short, threads=1)
+    experiment.settle()
+    experiment.run(output=source / "half.h5", progress=False)
+    target = tmp_path / "figure"
+    assert run_figure.adopt_runs(spec, target, source) == [case.name]
+    table = tumbler.sweep(spec, target, workers=1, progress=False)
+    assert table.loc[table["case"] == case.name, "started_as"].item() == "resumed"
+    with (
+        Trajectory(target / f"{case.name}.h5") as ours,
+        Trajectory(work / f"{case.name}.h5") as ref,
+    ):
+        assert ours.status == "complete"
+        t, q = ours.observable("q")
+        t_ref, q_ref = ref.observable("q")
+        np.testing.assert_array_equal(t, t_ref)
+        np.testing.assert_array_equal(q, q_ref)  # the sweep's own run, bitwise
 
 
 def test_q_time_series_notebook_draws_a_fresh_sweep(tiny_sweep, tmp_path, monkeypatch):
