@@ -9,7 +9,8 @@ FIGURE is the name of a sweep file in ``reproduction/figures/`` (``filling``, ``
 ``/work/runs/reproduction``, never committed); after each case its small tables are written to
 ``reproduction/results/FIGURE/``:
 
-- ``<case>.series.csv``: t [s], q, angle of repose [deg] at every sample;
+- ``<case>.series.csv``: t [s], q (rho_0 over the bed), q_by_f (rho_0 from f; see
+  ``tumbler.run_summary``), angle of repose [deg] at every sample;
 - ``<case>.shells.csv``: shell profiles (mid-radius [m], small / large / total volume fraction)
   averaged over the frames of the last quarter of the run;
 - ``<case>.centroids.csv`` (split starts): t [s], xi_c and the centroid distance [m] per frame;
@@ -55,6 +56,7 @@ from tumbler.analysis import centroid_distance, projected_separation, shell_prof
 from tumbler.io import Trajectory
 from tumbler.io.locking import OutputBusyError, OutputLock
 from tumbler.presets import Config
+from tumbler.run_summary import q_columns
 
 HERE = Path(__file__).resolve().parent
 FIGURES = HERE / "figures"
@@ -107,8 +109,7 @@ def export_case(h5: Path, out_dir: Path, case: str,
         names = tr.observable_names
         series = {}
         if "q" in names:
-            t, q = tr.observable("q")
-            series = {"t_s": t, "q": q}
+            series = q_columns(h5)  # t_s, q over the bed, q_by_f
         if "angle_of_repose" in names:
             t, angle = tr.observable("angle_of_repose")
             series.setdefault("t_s", t)

@@ -27,6 +27,7 @@ from tumbler import validation as check
 from tumbler._progress import progress_bar, set_progress
 from tumbler.analysis.free_surface import free_surface
 from tumbler.analysis.order_parameter import N_SHELLS, order_parameter
+from tumbler.analysis.order_parameter import REFERENCES as Q_REFERENCES
 from tumbler.setup.filling import measure_bed
 from tumbler.simulation import MAX_STEPS, Simulation
 
@@ -149,18 +150,25 @@ def usable_filling_fraction(f: float) -> float:
 
 class OrderParameter(Observer):
     """The order parameter q (SPEC 3, ``tumbler.analysis.order_parameter``), small beads =
-    species label 0. ``filling_fraction``: the bed's f; None: measured
-    (:func:`bed_filling_fraction`) at the first sample and kept (a bed measured in motion would
-    change with the flow)."""
+    species label 0. ``reference``: what q's mean density rho_0 is taken over, "bed" (the
+    default: the area below the fitted free surface) or "filling_fraction" (f pi R^2, the
+    paper's formula read literally; files written before ``reference`` existed were computed
+    so, and a resume continues them so). ``filling_fraction``: the bed's f, used by the second;
+    None: measured (:func:`bed_filling_fraction`) at the first sample and kept (a bed measured
+    in motion would change with the flow)."""
 
     name = "q"
 
-    def __init__(self, n_shells: int = N_SHELLS, filling_fraction: float | None = None) -> None:
+    def __init__(self, n_shells: int = N_SHELLS, filling_fraction: float | None = None,
+                 reference: str = "bed") -> None:  # fmt: skip
         self.n_shells = check.integer("n_shells", n_shells, 1)
         self.filling_fraction = (
             None if filling_fraction is None
             else check.real("filling_fraction", filling_fraction, 0.0, 1.0, high_open=True)
         )  # fmt: skip
+        if reference not in Q_REFERENCES:
+            raise ValueError(f"reference must be one of {Q_REFERENCES}, got {reference!r}")
+        self.reference = reference
 
     def __call__(self, sim) -> float:
         if self.filling_fraction is None:
@@ -170,11 +178,13 @@ class OrderParameter(Observer):
         return order_parameter(
             sim.positions, sim.radii, drum_radius=sim.drum.radius,
             filling_fraction=self.filling_fraction, n_shells=self.n_shells, small=small,
+            reference=self.reference,
         )  # fmt: skip
 
     def parameters(self) -> dict[str, Any]:
         f = self.filling_fraction
-        return {"n_shells": self.n_shells, "filling_fraction": math.nan if f is None else f}
+        return {"n_shells": self.n_shells, "filling_fraction": math.nan if f is None else f,
+                "reference": self.reference}  # fmt: skip
 
 
 class AngleOfRepose(Observer):
@@ -212,8 +222,10 @@ def rebuild_observer(class_name: str, name: str, parameters: Mapping[str, Any]) 
                          "observers of the original run again")  # fmt: skip
     if cls is OrderParameter:
         f = float(parameters.get("filling_fraction", math.nan))
+        # A file from before q recorded its reference was computed with the filling fraction.
         return OrderParameter(int(parameters.get("n_shells", N_SHELLS)),
-                              None if math.isnan(f) else f)  # fmt: skip
+                              None if math.isnan(f) else f,
+                              str(parameters.get("reference", "filling_fraction")))  # fmt: skip
     return cls()
 
 

@@ -4,6 +4,13 @@
 row of numbers: the saturation fit of q(t) with its standard errors, n_c, the main period of the
 residual's Fourier spectrum, the dynamic angle of repose, the flowing-layer depth and <v>, the
 recirculation period from <v>, the settled packing, and for split starts the centroid fits.
+
+q is reported with its mean density rho_0 over the bed below the free surface (``reference =
+"bed"``, ``tumbler.analysis.order_parameter``). A file whose q was recorded the other way
+(``"filling_fraction"``: every file written before q recorded its reference) has its q(t)
+recomputed from its frames when it holds a frame at every sample; the ``*_by_f`` columns give
+the fit of q with rho_0 = N_s / (f pi R^2 L), recorded or recomputed the same way, so that
+both readings of the paper's formula can be compared on every run.
 Everything is recomputed from the file, so a table built from these rows is never the only copy
 of a result. Units: SI (s, m, m/s), angles in degrees.
 """
@@ -26,10 +33,12 @@ from tumbler.analysis import (
     projected_separation,
     saturation_fit_problems,
 )
-from tumbler.io import Trajectory
+from tumbler.analysis.order_parameter import order_parameter
+from tumbler.io import Trajectory, recorded_observers
 from tumbler.presets import Config
+from tumbler.recording import OrderParameter
 
-__all__ = ["RunSummary", "summarize", "q_series"]
+__all__ = ["RunSummary", "summarize", "q_series", "q_columns"]
 
 #: Flow is taken as steady after this many drum revolutions, or after half the run if that is
 #: shorter (the angle, layer and <v> averages).
@@ -62,6 +71,12 @@ class RunSummary:
     n_c_err: float = _NAN
     fit_residual_rms: float = _NAN
     fit_reliable: bool = False
+    q_reference: str = ""
+    q_final_by_f: float = _NAN
+    q_inf_by_f: float = _NAN
+    q_inf_by_f_err: float = _NAN
+    t_c_by_f: float = _NAN
+    t_c_by_f_err: float = _NAN
     residual_period: float = _NAN
     residual_period_err: float = _NAN
     angle_of_repose: float = _NAN
@@ -83,10 +98,62 @@ class RunSummary:
         return asdict(self)
 
 
-def q_series(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """(t [s], q) of a run file."""
+def q_series(path: str | Path, reference: str = "bed") -> tuple[np.ndarray, np.ndarray]:
+    """(t [s], q) of a run file, q with the given ``reference`` (see the module docstring): the
+    recorded series, or recomputed from the frames if q was recorded with the other one.
+    ValueError if it was and the file has no frame at every sample."""
     with Trajectory(path) as tr:
-        return tr.observable("q")
+        return _q_series(tr, _recorded_q(path), reference)
+
+
+def q_columns(path: str | Path) -> dict[str, np.ndarray]:
+    """The q(t) of a run file with both references, as table columns: ``t_s``, ``q`` (over the
+    bed, see the module docstring) and ``q_by_f`` (rho_0 = N_s / (f pi R^2 L)); NaN where a
+    reading cannot be had (no frame at every sample to recompute it)."""
+    recorded = _recorded_q(path)
+    with Trajectory(path) as tr:
+        t, recorded_q = tr.observable("q")
+        columns = {"t_s": t}
+        for column, reference in (("q", "bed"), ("q_by_f", "filling_fraction")):
+            try:
+                columns[column] = _q_series(tr, recorded, reference)[1]
+            except ValueError:
+                columns[column] = np.full(len(t), np.nan)
+    return columns
+
+
+def _recorded_q(path: str | Path) -> OrderParameter | None:
+    """The q observer of a run file as recorded (None: the run recorded observers of its own,
+    so the built-in ones cannot be rebuilt)."""
+    try:
+        observers = recorded_observers(path)
+    except (ValueError, KeyError):
+        return None
+    return next((o for o in observers if isinstance(o, OrderParameter)), None)
+
+
+def _q_series(
+    tr: Trajectory, recorded: OrderParameter | None, reference: str
+) -> tuple[np.ndarray, np.ndarray]:
+    t, q = tr.observable("q")
+    if recorded is None or recorded.reference == reference:
+        if recorded is None and reference != "bed":
+            raise ValueError("the file's q observer is unknown: q cannot be recomputed")
+        return t, q
+    frames = tr.frame_times
+    if len(frames) != len(t) or not np.allclose(frames, t, rtol=0.0, atol=1e-9):
+        raise ValueError(
+            f"q was recorded with reference {recorded.reference!r} and the file has no frame at "
+            f"every sample ({len(frames)} frames, {len(t)} samples): it cannot be recomputed"
+        )
+    species = tr.species
+    small = species == 0 if (species == 0).any() and (species != 0).any() else None
+    values = np.array([
+        order_parameter(tr.position(k), tr.radii, tr.drum_radius, recorded.filling_fraction,
+                        recorded.n_shells, small, reference=reference)
+        for k in range(len(frames))
+    ])  # fmt: skip
+    return t, values
 
 
 def _fit_is_reliable(fit, duration: float) -> bool:
@@ -117,10 +184,32 @@ def summarize(path: str | Path) -> RunSummary:
         if len(frame_t):
             t_steady = min(t_steady, 0.5 * float(frame_t[-1]))
         if "q" in names:
+            recorded = _recorded_q(path)
+            out.q_reference = recorded.reference if recorded is not None else "unknown"
             t, q = tr.observable("q")
+            if out.q_reference != "bed":
+                try:
+                    t, q = _q_series(tr, recorded, "bed")
+                    out.q_reference = "bed"
+                except ValueError:
+                    pass  # as recorded: q_reference says how
             out.duration = float(t[-1]) if len(t) else _NAN
             if len(q):
                 out.q_final = float(np.mean(q[t >= t[-1] - 0.1 * t[-1]]))
+            if recorded is not None:
+                try:
+                    t_f, q_f = _q_series(tr, recorded, "filling_fraction")
+                except ValueError:
+                    t_f, q_f = t[:0], q[:0]
+                if len(q_f):
+                    out.q_final_by_f = float(np.mean(q_f[t_f >= t_f[-1] - 0.1 * t_f[-1]]))
+                if len(t_f) >= 8:
+                    try:
+                        fit_f = fit_saturation(t_f, q_f, warn=False)
+                        out.q_inf_by_f, out.q_inf_by_f_err = fit_f.q_inf, fit_f.q_inf_err
+                        out.t_c_by_f, out.t_c_by_f_err = fit_f.t_c, fit_f.t_c_err
+                    except (RuntimeError, ValueError):
+                        pass
             if len(t) >= 8:
                 try:
                     fit = fit_saturation(t, q, warn=False)

@@ -7,7 +7,7 @@ gamma_n; 1e4 is pure Coulomb friction at every slip speed that matters) and the 
 resistance length r0. Each case is one ``tumbler run`` of a generated config (its TOML is kept
 beside the trajectory); the trajectories stay in the work directory (default
 ``/work/runs/calibration``; never committed), and each finished case leaves two small tables in
-``reproduction/calibration/results/``: ``<case>.q.csv`` (t, q, angle of repose) and
+``reproduction/calibration/results/``: ``<case>.q.csv`` (t, q, q_by_f, angle of repose) and
 ``<case>.json`` (its parameters and :func:`tumbler.run_summary.summarize`). ``summary.csv`` is
 rebuilt from those files.
 
@@ -190,18 +190,20 @@ def run_case(case: Case, workdir: Path, threads: int) -> Path:
 def write_tables(case: Case, h5: Path) -> list[Path]:
     """The case's q-series CSV and summary JSON in RESULTS; returns the paths written."""
     from tumbler.io import Trajectory
-    from tumbler.run_summary import summarize
+    from tumbler.run_summary import q_columns, summarize
 
     RESULTS.mkdir(parents=True, exist_ok=True)
     with Trajectory(h5) as tr:
         t, angle = tr.observable("angle_of_repose")
-        q = tr.observable("q")[1] if "q" in tr.observable_names else np.full(len(t), np.nan)
+        has_q = "q" in tr.observable_names
+    nan = np.full(len(t), np.nan)
+    q = q_columns(h5) if has_q else {"q": nan, "q_by_f": nan}
     series = RESULTS / f"{case.name}.q.csv"
     with series.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t_s", "q", "angle_of_repose_deg"])
-        for row in zip(t, q, angle, strict=True):
-            w.writerow([f"{row[0]:.6g}", f"{row[1]:.6g}", f"{row[2]:.6g}"])
+        w.writerow(["t_s", "q", "q_by_f", "angle_of_repose_deg"])
+        for row in zip(t, q["q"], q["q_by_f"], angle, strict=True):
+            w.writerow([f"{x:.6g}" for x in row])
     row = {"case": case.name, "k_n": case.k_n, "gamma_s_ratio": case.gamma_s_ratio,
            "rolling_r0": case.rolling_r0, "seed": case.seed, "length": case.length,
            "repose_radius": case.repose_radius, "k_s_ratio": case.k_s_ratio,

@@ -3,7 +3,9 @@
     python reproduction/calibration/report.py            # both tables, from summary.csv
 
 Each row of the segregation table is one choice (k_n, gamma_s / gamma_n, r0, drum length, wall
-spring): the mean over its seeds of q_inf, t_c, the residual's main period, the angle of repose,
+spring): the mean over its seeds of q_inf and t_c (q with rho_0 over the bed, the package's
+default, then with rho_0 from the filling fraction: "by f", see ``tumbler.run_summary``), the
+residual's main period, the angle of repose,
 the flowing-layer depth and <v>, with the sample standard deviation over the seeds after "+-"
 where there are two or more (with one seed: the fit's own standard error, in brackets). The
 angle-of-repose table has one column per r0. docs/reproduction.md quotes these tables.
@@ -36,8 +38,9 @@ def _spread(values: pd.Series, fit_error: pd.Series | None, digits: int) -> str:
 def load(path: Path = HERE / "summary.csv") -> pd.DataFrame:
     table = pd.read_csv(path)
     table = table[table["status"] == "complete"].copy()
-    if "k_s_ratio" not in table:
-        table["k_s_ratio"] = np.nan
+    for column in ("k_s_ratio", "q_inf_by_f", "q_inf_by_f_err", "t_c_by_f", "t_c_by_f_err"):
+        if column not in table:  # a summary from before the column existed
+            table[column] = np.nan
     return table
 
 
@@ -46,8 +49,9 @@ def segregation_table(table: pd.DataFrame) -> str:
     mixed["k_s_ratio"] = mixed["k_s_ratio"].fillna(2.0 / 7.0)
     lines = [
         "| k_n [N/m] | gamma_s / gamma_n | r0 [mm] | L [mm] | k_s / k_n | seeds | q_inf | t_c [s] "
-        "| residual T [s] | angle [deg] | layer [mm] | <v> [cm/s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| q_inf (by f) | t_c (by f) [s] | residual T [s] | angle [deg] | layer [mm] "
+        "| <v> [cm/s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for choice, group in mixed.groupby(CHOICE, sort=True):
         k_n, ratio, r0, length, k_s = choice
@@ -60,6 +64,8 @@ def segregation_table(table: pd.DataFrame) -> str:
             str(len(group)),
             _spread(group["q_inf"], group["q_inf_err"], 3),
             _spread(group["t_c"], group["t_c_err"], 2),
+            _spread(group["q_inf_by_f"], group["q_inf_by_f_err"], 3),
+            _spread(group["t_c_by_f"], group["t_c_by_f_err"], 2),
             _spread(group["residual_period"], group["residual_period_err"], 2),
             _spread(group["angle_of_repose"], None, 1),
             _spread(1e3 * group["layer_depth"], None, 1),

@@ -111,3 +111,52 @@ def test_shell_profiles_volume_fractions():
     assert prof.n_small.sum() == small.sum()
     assert prof.n_large.sum() == (~small).sum()
     assert prof.areas.sum() == pytest.approx(surf.bed_area)
+
+
+# ------------------------------------------------------------------ what rho_0 is the mean over
+@pytest.mark.parametrize("wrong", [0.9, 1.1])
+def test_bed_reference_does_not_depend_on_the_filling_fraction(wrong):
+    """With rho_0 over the bed below the surface (the default), q of an ideally segregated bed is
+    1 whatever f is passed; read literally (rho_0 = N_s / (f pi R^2)), q moves with an f that
+    does not match the area below the fitted surface, here 10 % off."""
+    rng = np.random.default_rng(41)
+    pos, rad, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=-30.0, skin=True)
+    q_bed = ta.order_parameter(pos, rad, R_DRUM)
+    assert q_bed == pytest.approx(1.0, abs=0.02)
+    assert ta.order_parameter(pos, rad, R_DRUM, 0.5 * wrong) == q_bed  # f is not used
+    op = ta.OrderParameter(11, reference="filling_fraction").compute(pos, rad, R_DRUM, 0.5)
+    matched = op.shell_areas.sum() / (0.5 * math.pi * R_DRUM**2)
+    assert matched == pytest.approx(1.0, abs=0.03)  # this bed's surface matches its f
+    q_f = ta.order_parameter(pos, rad, R_DRUM, 0.5 * wrong, reference="filling_fraction")
+    print(f"f x {wrong}: q(bed) = {q_bed:.4f}, q(f) = {q_f:.4f}")
+    assert abs(q_f - q_bed) > 0.04
+
+
+def test_bed_reference_keeps_a_random_bed_near_zero_when_the_bed_is_larger_than_f():
+    """A random mixture whose area below the fitted surface exceeds f pi R^2 by 8 % (a bed that
+    dilated in flow): read literally, every shell's expected count is 8 % too high and q of a
+    random bed is pushed to about 0, hiding the counting noise every other bed has; over the bed's
+    own area q is that noise, small and positive."""
+    rng = np.random.default_rng(11)
+    pos, rad, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=20.0, kind="random", length=0.028)
+    surf = ta.free_surface(pos, rad, R_DRUM, reference="centres")
+    op = ta.OrderParameter(11).compute(pos, rad, R_DRUM, surface=surf)
+    f_small = op.shell_areas.sum() / (math.pi * R_DRUM**2) / 1.08
+    q_bed, q_f = (ta.order_parameter(pos, rad, R_DRUM, f_small, surface=surf, reference=r)
+                  for r in ("bed", "filling_fraction"))  # fmt: skip
+    print(f"random bed: q(bed) = {q_bed:.4f}, q(f 8 % small) = {q_f:.4f}")
+    assert 0.0 < q_bed < 0.08
+    assert q_f < 0.25 * q_bed  # pushed to about 0
+    expected = op.mean_density * op.shell_areas
+    assert expected.sum() == pytest.approx(op.n_small, rel=1e-12)  # the counts add up
+
+
+def test_reference_is_checked():
+    rng = np.random.default_rng(5)
+    pos, rad, _, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=10.0)
+    with pytest.raises(ValueError, match="reference must be one of"):
+        ta.OrderParameter(11, reference="drum")
+    with pytest.raises(ValueError, match="needs the filling_fraction"):
+        ta.order_parameter(pos, rad, R_DRUM, reference="filling_fraction")
+    with pytest.raises(ValueError, match="filling_fraction"):
+        ta.order_parameter(pos, rad, R_DRUM, 1.5)  # checked even where it is not used

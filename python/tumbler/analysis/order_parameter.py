@@ -4,14 +4,27 @@ The drum cross-section is cut into ``n`` concentric shells of thickness Delta = 
 the axis. With N_s,i the small-particle centres in shell i and A_i the area of shell i below the
 fitted free surface,
 
-    rho_i = N_s,i / (A_i L),        rho_0 = N_s / (f pi R^2 L),
-    q = sum_i A_i max(rho_i - rho_0, 0) / q_ideal,
+    rho_i = N_s,i / (A_i L),        q = sum_i A_i max(rho_i - rho_0, 0) / q_ideal,
 
-where q_ideal is the same sum for the ideally segregated bed at the same shell resolution: the
-small species fills the innermost bed area A_s = phi_s f pi R^2 (the bed inside a radius r_s) at
-density rho_0 / phi_s. The drum length L cancels, so it is not an argument; every sum is computed
-as a particle count, ``sum_i max(N_s,i - rho_0 A_i L, 0)``, so that shells with A_i = 0 need no
-division.
+where rho_0 is the mean number density of the small beads and q_ideal the same sum for the
+ideally segregated bed at the same shell resolution: the small species fills the innermost
+fraction phi_s of the bed area at density rho_0 / phi_s. The drum length L cancels, so it is
+not an argument; every sum is computed as a particle count, ``sum_i max(N_s,i - rho_0 A_i L,
+0)``, so that shells with A_i = 0 need no division.
+
+Which area rho_0 is the mean over (``reference``):
+
+- ``"bed"`` (default): the bed area the shells are clipped to, A_bed = sum_i A_i, so
+  rho_0 = N_s / (A_bed L). The expected counts rho_0 A_i then add up to N_s, and a random
+  bed gives q near 0 (the positive part of the counting noise only) however the bed dilates.
+- ``"filling_fraction"``: the paper's formula read literally, rho_0 = N_s / (f pi R^2 L) with
+  the filling fraction f, and A_s = phi_s f pi R^2. It agrees with ``"bed"`` only when the area
+  below the fitted surface is f pi R^2. In DEM runs it is not: the fitted line lies on the
+  top beads, about a bead radius above the bed's mean level, and a flowing bed dilates, so
+  A_bed / (f pi R^2) is 1.04 at rest and 1.06-1.11 in flow at the headline case, softer and
+  longer drums more. Every expected count is then too high by that factor, which lowers q by
+  about 0.1 at q ~ 0.5 and makes it depend on the stiffness and on the drum length through
+  the dilation (docs/analysis.md, docs/reproduction.md).
 """
 
 from __future__ import annotations
@@ -30,7 +43,10 @@ from tumbler.analysis.free_surface import FreeSurface, free_surface
 #: bead wide in its drum). The default of every q in the package.
 N_SHELLS = 11
 
-__all__ = ["OrderParameter", "ShellProfiles", "order_parameter", "shell_profiles"]
+#: What the mean density rho_0 of q is taken over (see the module docstring).
+REFERENCES = ("bed", "filling_fraction")
+
+__all__ = ["REFERENCES", "OrderParameter", "ShellProfiles", "order_parameter", "shell_profiles"]
 
 
 def _shell_index(
@@ -70,17 +86,28 @@ class OrderParameter:
 
     Example::
 
-        op = OrderParameter(n_shells=11).compute(positions, radii, 0.035, 0.5)
+        op = OrderParameter(n_shells=11).compute(positions, radii, 0.035)
         op.q, op.shell_areas, op.ideal_counts
 
     Args:
         n_shells: number of concentric shells n (the paper's choice: 11, Delta ~ one large bead
             diameter for D = 7 cm).
+        reference: the area rho_0 is the mean density over: ``"bed"`` (default, the area
+            below the free surface) or ``"filling_fraction"`` (f pi R^2, the paper's formula
+            read literally); see the module docstring.
     """
 
-    def __init__(self, n_shells: int = N_SHELLS) -> None:
+    def __init__(self, n_shells: int = N_SHELLS, reference: str = "bed") -> None:
         self._n = v.int_at_least("n_shells", n_shells, 1)
+        if reference not in REFERENCES:
+            raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+        self._reference = reference
         self._done = False
+
+    @property
+    def reference(self) -> str:
+        """What rho_0 is the mean density over: "bed" or "filling_fraction"."""
+        return self._reference
 
     @property
     def n_shells(self) -> int:
@@ -92,7 +119,7 @@ class OrderParameter:
         positions: ArrayLike,
         radii: ArrayLike,
         drum_radius: float,
-        filling_fraction: float,
+        filling_fraction: float | None = None,
         small: ArrayLike | None = None,
         *,
         surface: FreeSurface | None = None,
@@ -104,7 +131,9 @@ class OrderParameter:
             positions: particle centres, shape (N, 3) [m], drum axis along z through x = y = 0.
             radii: particle radii, shape (N,) [m].
             drum_radius: drum radius R = D / 2 [m].
-            filling_fraction: f in (0, 1), as defined in the SPEC (occupied volume / drum volume).
+            filling_fraction: f in (0, 1), as defined in the SPEC (occupied volume / drum
+                volume); needed with ``reference="filling_fraction"`` only (with ``"bed"`` the
+                bed's own area takes the place of f pi R^2, and f is not used).
             small: boolean mask (N,) of the small species; default: the beads with the smaller
                 radius (below the midpoint of the smallest and the largest radius).
             surface: the free surface to use; default: fitted to this frame with
@@ -118,7 +147,13 @@ class OrderParameter:
         pos = v.positions_array("positions", positions)
         rad = v.vector_array("radii", radii, pos.shape[0], positive=True)
         radius = v.positive_scalar("drum_radius", drum_radius, "m")
-        f = v.open_fraction("filling_fraction", filling_fraction)
+        f = None
+        if self._reference == "filling_fraction":
+            if filling_fraction is None:
+                raise ValueError('reference="filling_fraction" needs the filling_fraction')
+            f = v.open_fraction("filling_fraction", filling_fraction)
+        elif filling_fraction is not None:
+            v.open_fraction("filling_fraction", filling_fraction)  # checked, not used
         mask = v.species_mask(small, rad)
         if small_fraction is None:
             vol = rad**3
@@ -132,13 +167,15 @@ class OrderParameter:
         edges = np.linspace(0.0, radius, n + 1)
         n_small = float(mask.sum())
         area_fn = surf.area_below
-        bed = f * math.pi * radius**2
         below = area_fn(edges)
         areas = np.diff(below)
+        bed = f * math.pi * radius**2 if self._reference == "filling_fraction" else below[-1]
+        if not bed > 0:
+            raise ValueError("order parameter undefined: no bed area below the free surface")
         rho0_area = n_small / bed  # rho_0 L: small centres per m^2 of cross-section
         excess = float(np.maximum(counts - rho0_area * areas, 0.0).sum())
 
-        # Ideally segregated bed: small beads fill the bed inside r_s, area A_s = phi_s f pi R^2.
+        # Ideally segregated bed: small beads fill the bed inside r_s, area A_s = phi_s A_bed.
         a_s = phi_s * bed
         if below[-1] < a_s * (1.0 - 1e-12):
             raise ValueError(
@@ -217,7 +254,7 @@ class OrderParameter:
 
     @property
     def mean_density(self) -> float:
-        """rho_0 L = N_s / (f pi R^2) [1/m^2]."""
+        """rho_0 L [1/m^2]: N_s / A_bed (reference "bed") or N_s / (f pi R^2)."""
         return self._get("rho0")
 
     @property
@@ -245,12 +282,13 @@ def order_parameter(
     positions: ArrayLike,
     radii: ArrayLike,
     drum_radius: float,
-    filling_fraction: float,
+    filling_fraction: float | None = None,
     n_shells: int = N_SHELLS,
     small: ArrayLike | None = None,
     *,
     surface: FreeSurface | None = None,
     small_fraction: float | None = None,
+    reference: str = "bed",
 ) -> float:
     """The order parameter q of one frame; see :class:`OrderParameter` for the details.
 
@@ -258,17 +296,19 @@ def order_parameter(
         positions: particle centres, shape (N, 3) [m].
         radii: particle radii, shape (N,) [m].
         drum_radius: drum radius R [m].
-        filling_fraction: f in (0, 1).
+        filling_fraction: f in (0, 1); used with ``reference="filling_fraction"`` only.
         n_shells: number of shells n (default 11).
         small: boolean mask (N,) of the small species; default: the smaller beads.
         surface: free surface to use; default: fitted to this frame.
         small_fraction: phi_s in (0, 1); default: measured from the radii.
+        reference: ``"bed"`` (default) or ``"filling_fraction"``: what rho_0 is the mean
+            density over (module docstring).
 
     Returns:
         q (dimensionless).
     """
     return (
-        OrderParameter(n_shells)
+        OrderParameter(n_shells, reference)
         .compute(
             positions,
             radii,

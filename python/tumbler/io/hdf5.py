@@ -878,7 +878,7 @@ def recorded_observers(path: str | Path) -> list[Observer]:
     recorded (a file written before it recorded them: q as those runs took it, see
     :func:`_earlier_q`). ValueError if the run recorded an observer of its own (pass it to
     :func:`resume`)."""
-    with h5py.File(path, "r") as f:
+    with h5py.File(path, "r", locking=False) as f:
         out = []
         for name in json.loads(f["parameters/run"].attrs["observers"]):
             attrs = f[f"observables/{name}"].attrs

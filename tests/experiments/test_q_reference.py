@@ -1,0 +1,119 @@
+"""q's reference (what its mean density rho_0 is taken over) through runs, files, resumes and
+summaries: new runs record "bed"; a file from before the reference existed is read, resumed
+and summarised as computed then ("filling_fraction"), and its q over the bed is recomputed from
+its frames."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+import tumbler
+from tumbler.analysis import order_parameter
+from tumbler.io import Trajectory, recorded_observers, resume
+from tumbler.recording import OrderParameter
+from tumbler.run_summary import q_series, summarize
+
+from .conftest import small_config
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    """A recorded mixed drum: 0.2 s, a frame at each of its 11 samples."""
+    path = tmp_path_factory.mktemp("q_reference") / "run.h5"
+    cfg = small_config()
+    cfg.run.duration = 0.2
+    experiment = tumbler.from_config(cfg, threads=1)
+    experiment.settle()
+    experiment.run(output=path, progress=False)
+    return path
+
+
+def _as_before_references(src, dst):
+    """A copy of ``src`` as a file written before q recorded its reference, whose q was taken
+    with rho_0 = N_s / (f pi R^2): the recorded q replaced by those values."""
+    shutil.copyfile(src, dst)
+    t, q_f = q_series(src, "filling_fraction")
+    with h5py.File(dst, "r+") as f:
+        g = f["observables/q"]
+        params = json.loads(g.attrs["parameters"])
+        del params["reference"]
+        g.attrs["parameters"] = json.dumps(params)
+        g["value"][: len(q_f)] = q_f
+    return t, q_f
+
+
+def test_a_new_run_records_q_over_the_bed(run_file):
+    (q_obs,) = [o for o in recorded_observers(run_file) if isinstance(o, OrderParameter)]
+    assert q_obs.reference == "bed"
+    with Trajectory(run_file) as tr:
+        t, q = tr.observable("q")
+        assert tr.n_frames == len(t) == 11
+        small = tr.species == 0
+        for k in (0, 5, 10):  # the recorded values are the analysis function's
+            expect = order_parameter(tr.position(k), tr.radii, tr.drum_radius, small=small)
+            assert q[k] == pytest.approx(expect, rel=1e-9, abs=1e-12)
+    t2, q2 = q_series(run_file)  # the recorded series itself
+    np.testing.assert_array_equal(q2, q)
+
+
+def test_the_other_reference_is_recomputed_from_the_frames(run_file):
+    (q_obs,) = [o for o in recorded_observers(run_file) if isinstance(o, OrderParameter)]
+    t, q_f = q_series(run_file, "filling_fraction")
+    with Trajectory(run_file) as tr:
+        small = tr.species == 0
+        f = q_obs.filling_fraction
+        expect = [
+            order_parameter(tr.position(k), tr.radii, tr.drum_radius, f, small=small,
+                            reference="filling_fraction")
+            for k in range(tr.n_frames)
+        ]  # fmt: skip
+    np.testing.assert_array_equal(q_f, expect)
+    _, q_bed = q_series(run_file)
+    assert not np.array_equal(q_f, q_bed)  # the two readings differ on a real bed
+
+
+def test_a_file_from_before_the_reference_is_read_resumed_and_summarised_as_it_was(
+    run_file, tmp_path
+):
+    old = tmp_path / "old.h5"
+    t, q_f = _as_before_references(run_file, old)
+    (q_obs,) = [o for o in recorded_observers(old) if isinstance(o, OrderParameter)]
+    assert q_obs.reference == "filling_fraction"  # as those runs computed it
+    # Its q over the bed is recomputed from the frames: the new run's recorded values.
+    _, q_bed = q_series(old, "bed")
+    _, q_new = q_series(run_file, "bed")
+    np.testing.assert_allclose(q_bed, q_new, rtol=1e-9, atol=1e-12)
+    summary = summarize(old)
+    assert summary.q_reference == "bed"
+    assert summary.q_final == pytest.approx(summarize(run_file).q_final, rel=1e-9)
+    assert summary.q_final_by_f == pytest.approx(np.mean(q_f[t >= t[-1] - 0.1 * t[-1]]))
+    # A resume continues the file's own definition.
+    resume(old, until=0.28, progress=False)
+    with Trajectory(old) as tr:
+        t2, q2 = tr.observable("q")
+        k = len(t2) - 1
+        small = tr.species == 0
+        expect = order_parameter(tr.position(k), tr.radii, tr.drum_radius,
+                                 q_obs.filling_fraction, small=small,
+                                 reference="filling_fraction")  # fmt: skip
+    assert len(t2) > len(t)
+    assert q2[-1] == pytest.approx(expect, rel=1e-9, abs=1e-12)
+
+
+def test_a_file_without_frames_at_every_sample_keeps_its_recorded_q(tmp_path):
+    cfg = small_config()
+    cfg.run.duration = 0.2
+    cfg.run.frame_every = 5
+    experiment = tumbler.from_config(cfg, threads=1)
+    experiment.settle()
+    path = tmp_path / "sparse.h5"
+    experiment.run(output=path, progress=False, frame_every=5)
+    with pytest.raises(ValueError, match="no frame at every sample"):
+        q_series(path, "filling_fraction")
+    summary = summarize(path)
+    assert summary.q_reference == "bed" and np.isnan(summary.q_inf_by_f)
