@@ -82,7 +82,8 @@ __all__ = [
 #: The analyses a sweep can gather, and the table columns each brings (from RunSummary).
 ANALYSES: dict[str, tuple[str, ...]] = {
     "saturation": ("q_final", "q_inf", "q_inf_err", "t_c", "t_c_err", "n_c", "n_c_err",
-                   "fit_residual_rms", "fit_reliable"),
+                   "fit_residual_rms", "fit_reliable", "q_reference", "q_final_by_f",
+                   "q_inf_by_f", "q_inf_by_f_err", "t_c_by_f", "t_c_by_f_err"),
     "spectrum": ("residual_period", "residual_period_err"),
     "angle_of_repose": ("angle_of_repose", "angle_of_repose_std"),
     "flowing_layer": ("layer_depth", "layer_depth_std", "mean_velocity", "recirculation_period"),
@@ -410,6 +411,8 @@ def _row(out_dir: Path, case: Case, analyses: Sequence[str]) -> dict[str, Any]:
     if file_status == "complete":
         status = "complete"
     elif status == "complete":  # the record says complete but the file does not: trust the file
+        status = f"file {file_status}"
+    elif status == "not run" and file_status != "missing":  # started, no record yet
         status = f"file {file_status}"
     row["status"] = status
     row["error"] = record.get("error", "")

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,6 +15,7 @@ import threading
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pandas as pd
 import pytest
@@ -146,6 +148,26 @@ def four_case_sweep(tmp_path_factory):
     start = time.perf_counter()
     table = tumbler.sweep(path, tmp / "out", workers=2, progress=False)
     return path, tmp / "out", table, time.perf_counter() - start
+
+
+def test_a_case_with_a_file_but_no_record_says_what_its_file_is(four_case_sweep, tmp_path):
+    """A case under way (or killed) has a file and no record yet: the table must not call it
+    "not run" while it shows the observables of the part written so far."""
+    path, out, table, _ = four_case_sweep
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    spec = sweeps.load_sweep(path)
+    first, second = spec.cases[0].name, spec.cases[1].name
+    (copy / f"{first}.json").unlink()
+    with h5py.File(copy / f"{first}.h5", "r+") as f:
+        f["tumbler/status"][()] = "running"  # as a run being written
+    (copy / f"{second}.json").unlink()
+    (copy / f"{second}.h5").unlink()
+    again = sweeps.collect(spec, copy, write=False).set_index("case")
+    assert again.loc[first, "status"] == "file running"
+    assert np.isfinite(again.loc[first, "q_inf"])
+    assert again.loc[second, "status"] == "not run"
+    assert np.isnan(again.loc[second, "q_inf"])
 
 
 def test_four_cases_give_four_rows_with_finite_fits(four_case_sweep):
