@@ -17,6 +17,7 @@ of a result. Units: SI (s, m, m/s), angles in degrees.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,7 +35,7 @@ from tumbler.analysis import (
     saturation_fit_problems,
 )
 from tumbler.analysis.order_parameter import order_parameter
-from tumbler.io import Trajectory, recorded_observers
+from tumbler.io import Trajectory, recorded_observer
 from tumbler.presets import Config
 from tumbler.recording import OrderParameter
 
@@ -101,59 +102,72 @@ class RunSummary:
 def q_series(path: str | Path, reference: str = "bed") -> tuple[np.ndarray, np.ndarray]:
     """(t [s], q) of a run file, q with the given ``reference`` (see the module docstring): the
     recorded series, or recomputed from the frames if q was recorded with the other one.
-    ValueError if it was and the file has no frame at every sample."""
-    with Trajectory(path) as tr:
-        return _q_series(tr, _recorded_q(path), reference)
+    ValueError if it was and the file has no frame at every sample. The arrays are read-only:
+    a series recomputed from the frames is kept for the next call on the unchanged file (a
+    sweep summarises every finished case again each time one finishes)."""
+    path = Path(path).resolve()
+    stat = path.stat()
+    return _q_series(str(path), stat.st_mtime_ns, stat.st_size, reference)
 
 
 def q_columns(path: str | Path) -> dict[str, np.ndarray]:
     """The q(t) of a run file with both references, as table columns: ``t_s``, ``q`` (over the
     bed, see the module docstring) and ``q_by_f`` (rho_0 = N_s / (f pi R^2 L)); NaN where a
     reading cannot be had (no frame at every sample to recompute it)."""
-    recorded = _recorded_q(path)
     with Trajectory(path) as tr:
-        t, recorded_q = tr.observable("q")
-        columns = {"t_s": t}
-        for column, reference in (("q", "bed"), ("q_by_f", "filling_fraction")):
-            try:
-                columns[column] = _q_series(tr, recorded, reference)[1]
-            except ValueError:
-                columns[column] = np.full(len(t), np.nan)
+        t, _ = tr.observable("q")
+    columns = {"t_s": t}
+    for column, reference in (("q", "bed"), ("q_by_f", "filling_fraction")):
+        try:
+            columns[column] = q_series(path, reference)[1]
+        except ValueError:
+            columns[column] = np.full(len(t), np.nan)
     return columns
 
 
 def _recorded_q(path: str | Path) -> OrderParameter | None:
-    """The q observer of a run file as recorded (None: the run recorded observers of its own,
-    so the built-in ones cannot be rebuilt)."""
+    """The q observer of a run file as recorded (None: the run recorded no built-in q)."""
     try:
-        observers = recorded_observers(path)
+        observer = recorded_observer(path, "q")
     except (ValueError, KeyError):
         return None
-    return next((o for o in observers if isinstance(o, OrderParameter)), None)
+    return observer if isinstance(observer, OrderParameter) else None
 
 
-def _q_series(
-    tr: Trajectory, recorded: OrderParameter | None, reference: str
-) -> tuple[np.ndarray, np.ndarray]:
-    t, q = tr.observable("q")
-    if recorded is None or recorded.reference == reference:
-        if recorded is None and reference != "bed":
-            raise ValueError("the file's q observer is unknown: q cannot be recomputed")
-        return t, q
-    frames = tr.frame_times
-    if len(frames) != len(t) or not np.allclose(frames, t, rtol=0.0, atol=1e-9):
-        raise ValueError(
-            f"q was recorded with reference {recorded.reference!r} and the file has no frame at "
-            f"every sample ({len(frames)} frames, {len(t)} samples): it cannot be recomputed"
-        )
-    species = tr.species
-    small = species == 0 if (species == 0).any() and (species != 0).any() else None
-    values = np.array([
-        order_parameter(tr.position(k), tr.radii, tr.drum_radius, recorded.filling_fraction,
-                        recorded.n_shells, small, reference=reference)
-        for k in range(len(frames))
-    ])  # fmt: skip
-    return t, values
+@functools.lru_cache(maxsize=64)
+def _q_series(path: str, mtime_ns: int, size: int, reference: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`q_series` of the file as it is at (``mtime_ns``, ``size``): the cache key."""
+    recorded = _recorded_q(path)
+    with Trajectory(path) as tr:
+        t, q = tr.observable("q")
+        if recorded is None:
+            raise ValueError("the file's q is not the built-in one: its reference is unknown")
+        if recorded.reference != reference:
+            frames = tr.frame_times
+            if len(frames) != len(t) or not np.allclose(frames, t, rtol=0.0, atol=1e-9):
+                raise ValueError(
+                    f"q was recorded with reference {recorded.reference!r} and the file has no "
+                    f"frame at every sample ({len(frames)} frames, {len(t)} samples): it cannot "
+                    "be recomputed"
+                )
+            species = tr.species
+            small = species == 0 if (species == 0).any() and (species != 0).any() else None
+            q = np.array([
+                order_parameter(tr.position(k), tr.radii, tr.drum_radius,
+                                recorded.filling_fraction, recorded.n_shells, small,
+                                reference=reference)
+                for k in range(len(frames))
+            ])  # fmt: skip
+    t.flags.writeable = False
+    q.flags.writeable = False
+    return t, q
+
+
+def recorded_q_reference(path: str | Path) -> str:
+    """How the file's q was recorded: "bed", "filling_fraction", or "unknown" (a q of the
+    run's own)."""
+    recorded = _recorded_q(path)
+    return recorded.reference if recorded is not None else "unknown"
 
 
 def _fit_is_reliable(fit, duration: float) -> bool:
@@ -184,32 +198,28 @@ def summarize(path: str | Path) -> RunSummary:
         if len(frame_t):
             t_steady = min(t_steady, 0.5 * float(frame_t[-1]))
         if "q" in names:
-            recorded = _recorded_q(path)
-            out.q_reference = recorded.reference if recorded is not None else "unknown"
-            t, q = tr.observable("q")
-            if out.q_reference != "bed":
-                try:
-                    t, q = _q_series(tr, recorded, "bed")
-                    out.q_reference = "bed"
-                except ValueError:
-                    pass  # as recorded: q_reference says how
+            try:
+                t, q = q_series(path, "bed")
+                out.q_reference = "bed"
+            except ValueError:  # as recorded: q_reference says how
+                t, q = tr.observable("q")
+                out.q_reference = recorded_q_reference(path)
             out.duration = float(t[-1]) if len(t) else _NAN
             if len(q):
                 out.q_final = float(np.mean(q[t >= t[-1] - 0.1 * t[-1]]))
-            if recorded is not None:
+            try:
+                t_f, q_f = q_series(path, "filling_fraction")
+            except ValueError:
+                t_f, q_f = t[:0], q[:0]
+            if len(q_f):
+                out.q_final_by_f = float(np.mean(q_f[t_f >= t_f[-1] - 0.1 * t_f[-1]]))
+            if len(t_f) >= 8:
                 try:
-                    t_f, q_f = _q_series(tr, recorded, "filling_fraction")
-                except ValueError:
-                    t_f, q_f = t[:0], q[:0]
-                if len(q_f):
-                    out.q_final_by_f = float(np.mean(q_f[t_f >= t_f[-1] - 0.1 * t_f[-1]]))
-                if len(t_f) >= 8:
-                    try:
-                        fit_f = fit_saturation(t_f, q_f, warn=False)
-                        out.q_inf_by_f, out.q_inf_by_f_err = fit_f.q_inf, fit_f.q_inf_err
-                        out.t_c_by_f, out.t_c_by_f_err = fit_f.t_c, fit_f.t_c_err
-                    except (RuntimeError, ValueError):
-                        pass
+                    fit_f = fit_saturation(t_f, q_f, warn=False)
+                    out.q_inf_by_f, out.q_inf_by_f_err = fit_f.q_inf, fit_f.q_inf_err
+                    out.t_c_by_f, out.t_c_by_f_err = fit_f.t_c, fit_f.t_c_err
+                except (RuntimeError, ValueError):
+                    pass
             if len(t) >= 8:
                 try:
                     fit = fit_saturation(t, q, warn=False)

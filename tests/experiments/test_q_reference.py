@@ -6,6 +6,7 @@ its frames."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 
 import h5py
@@ -14,8 +15,8 @@ import pytest
 
 import tumbler
 from tumbler.analysis import order_parameter
-from tumbler.io import Trajectory, recorded_observers, resume
-from tumbler.recording import OrderParameter
+from tumbler.io import Trajectory, recorded_observer, recorded_observers, resume
+from tumbler.recording import FunctionObserver, OrderParameter
 from tumbler.run_summary import q_series, summarize
 
 from .conftest import small_config
@@ -117,3 +118,34 @@ def test_a_file_without_frames_at_every_sample_keeps_its_recorded_q(tmp_path):
         q_series(path, "filling_fraction")
     summary = summarize(path)
     assert summary.q_reference == "bed" and np.isnan(summary.q_inf_by_f)
+
+
+def test_a_recomputed_series_is_kept_until_the_file_changes(run_file, tmp_path):
+    copy = tmp_path / "copy.h5"
+    shutil.copyfile(run_file, copy)
+    first = q_series(copy, "filling_fraction")
+    assert q_series(copy, "filling_fraction")[1] is first[1]  # not recomputed
+    assert not first[1].flags.writeable  # so that no caller can change what is kept
+    stat = copy.stat()
+    os.utime(copy, ns=(stat.st_atime_ns, stat.st_mtime_ns + 1000))  # "changed"
+    again = q_series(copy, "filling_fraction")
+    assert again[1] is not first[1]
+    np.testing.assert_array_equal(again[1], first[1])
+
+
+def test_q_of_a_run_with_observers_of_its_own_is_still_read(tmp_path):
+    """A run that recorded q beside an observer of its own: the built-in q is rebuilt (its
+    reference known) though the run's observers as a whole cannot be."""
+    cfg = small_config()
+    cfg.run.duration = 0.1
+    experiment = tumbler.from_config(cfg, threads=1)
+    experiment.settle()
+    path = tmp_path / "own.h5"
+    observers = [OrderParameter(), FunctionObserver("t", lambda s: s.time)]
+    experiment.run(output=path, progress=False, observers=observers)
+    with pytest.raises(ValueError, match="not a built-in one"):
+        recorded_observers(path)
+    assert recorded_observer(path, "q").reference == "bed"
+    assert summarize(path).q_reference == "bed"
+    with pytest.raises(KeyError):
+        recorded_observer(path, "angle_of_repose")

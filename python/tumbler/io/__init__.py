@@ -11,6 +11,7 @@ from tumbler.io.hdf5 import (
     git_commit,
     load_checkpoint,
     read_checkpoint,
+    recorded_observer,
     recorded_observers,
     resume,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "git_commit",
     "load_checkpoint",
     "read_checkpoint",
+    "recorded_observer",
     "recorded_observers",
     "resume",
     "save_snapshot",

@@ -879,15 +879,26 @@ def recorded_observers(path: str | Path) -> list[Observer]:
     :func:`_earlier_q`). ValueError if the run recorded an observer of its own (pass it to
     :func:`resume`)."""
     with h5py.File(path, "r", locking=False) as f:
-        out = []
-        for name in json.loads(f["parameters/run"].attrs["observers"]):
-            attrs = f[f"observables/{name}"].attrs
-            params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
-            if name == "q" and not params:
-                params = _earlier_q(f["parameters"])
-            kind = _text(attrs.get("observer", ""))
-            out.append(rebuild_observer(kind, name, params))
-    return out
+        names = json.loads(f["parameters/run"].attrs["observers"])
+        return [_rebuild(f, name) for name in names]
+
+
+def recorded_observer(path: str | Path, name: str) -> Observer:
+    """The built-in observer ``name`` of the run in ``path`` (see :func:`recorded_observers`),
+    whatever else the run recorded; KeyError if it recorded no observable of that name,
+    ValueError if ``name`` is not a built-in one."""
+    with h5py.File(path, "r", locking=False) as f:
+        if f"observables/{name}" not in f:
+            raise KeyError(f"{path} recorded no observable {name!r}")
+        return _rebuild(f, name)
+
+
+def _rebuild(f: h5py.File, name: str) -> Observer:
+    attrs = f[f"observables/{name}"].attrs
+    params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
+    if name == "q" and not params:
+        params = _earlier_q(f["parameters"])
+    return rebuild_observer(_text(attrs.get("observer", "")), name, params)
 
 
 def _earlier_q(par: h5py.Group) -> dict[str, Any]:
