@@ -33,7 +33,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import h5py
 import numpy as np
+
+# Imported at start, not when first needed: a driver that runs for hours must not mix the
+# modules it loaded with those of a package reinstalled under it.
+from tumbler.io import Trajectory
+from tumbler.run_summary import q_columns, summarize
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -134,8 +140,6 @@ def _status(h5: Path) -> str:
     without HDF5's file lock, so a file that a run is writing reads as 'running'."""
     if not h5.exists():
         return "missing"
-    from tumbler.io import Trajectory
-
     try:
         with Trajectory(h5) as tr:
             return tr.status
@@ -145,8 +149,6 @@ def _status(h5: Path) -> str:
 
 def _held_by_a_writer(h5: Path) -> bool:
     """True while another process has the file open for writing (HDF5's own file lock)."""
-    import h5py
-
     try:
         with h5py.File(h5, "r", locking=True):
             return False
@@ -189,9 +191,6 @@ def run_case(case: Case, workdir: Path, threads: int) -> Path:
 
 def write_tables(case: Case, h5: Path) -> list[Path]:
     """The case's q-series CSV and summary JSON in RESULTS; returns the paths written."""
-    from tumbler.io import Trajectory
-    from tumbler.run_summary import q_columns, summarize
-
     RESULTS.mkdir(parents=True, exist_ok=True)
     with Trajectory(h5) as tr:
         t, angle = tr.observable("angle_of_repose")
