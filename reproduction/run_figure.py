@@ -292,6 +292,8 @@ def main(argv: list[str] | None = None) -> int:
                           threads_per_run=args.threads_per_run, on_case_done=done)  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     shutil.copy(spec_path, out / "sweep.toml")
+    if args.commit:
+        _commit([out / "sweep.toml"], f"reproduction {args.figure}: its sweep file, as run")
     print(table[["case", "status", "q_inf", "t_c"]].to_string(index=False))
     return 0
 
