@@ -148,6 +148,13 @@ def usable_filling_fraction(f: float) -> float:
     return float(min(max(f, 1e-3), 0.999))
 
 
+def small_species(species) -> np.ndarray | None:
+    """The mask of q's small beads (species label 0), or None (q then takes the smaller radius)
+    when the beads are not of two labels."""
+    species = np.asarray(species)
+    return species == 0 if (species == 0).any() and (species != 0).any() else None
+
+
 class OrderParameter(Observer):
     """The order parameter q (SPEC 3, ``tumbler.analysis.order_parameter``), small beads =
     species label 0. ``reference``: what q's mean density rho_0 is taken over, "bed" (the
@@ -173,8 +180,7 @@ class OrderParameter(Observer):
     def __call__(self, sim) -> float:
         if self.filling_fraction is None:
             self.filling_fraction = bed_filling_fraction(sim)
-        species = np.asarray(sim.species)
-        small = species == 0 if (species == 0).any() and (species != 0).any() else None
+        small = small_species(sim.species)
         return order_parameter(
             sim.positions, sim.radii, drum_radius=sim.drum.radius,
             filling_fraction=self.filling_fraction, n_shells=self.n_shells, small=small,

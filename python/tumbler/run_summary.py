@@ -37,7 +37,7 @@ from tumbler.analysis import (
 from tumbler.analysis.order_parameter import order_parameter
 from tumbler.io import Trajectory, recorded_observer
 from tumbler.presets import Config
-from tumbler.recording import OrderParameter
+from tumbler.recording import OrderParameter, small_species
 
 __all__ = ["RunSummary", "summarize", "q_series", "q_columns"]
 
@@ -150,8 +150,7 @@ def _q_series(path: str, mtime_ns: int, size: int, reference: str) -> tuple[np.n
                     f"frame at every sample ({len(frames)} frames, {len(t)} samples): it cannot "
                     "be recomputed"
                 )
-            species = tr.species
-            small = species == 0 if (species == 0).any() and (species != 0).any() else None
+            small = small_species(tr.species)
             q = np.array([
                 order_parameter(tr.position(k), tr.radii, tr.drum_radius,
                                 recorded.filling_fraction, recorded.n_shells, small,
