@@ -43,6 +43,7 @@ def _script(name: str):
 
 run_figure = _script("run_figure")
 figure_data = _script("figure_data")
+cost = _script("cost")
 
 
 def execute(path: Path, tmp_path: Path, monkeypatch, results: Path | None = None):
@@ -286,3 +287,35 @@ def test_over_seeds_and_uniform_times():
     np.testing.assert_allclose(grid, exact, rtol=0, atol=2e-5)  # within the printed digits
     with pytest.raises(ValueError, match="not uniformly spaced"):
         fd.uniform_times(np.r_[0.0, 0.1, 0.3, 0.4])
+
+
+# --------------------------------------------------------------------------- cost
+def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
+    def case(figure, k_n, steps, status="", started="", wall=np.nan, rate=np.nan):
+        return {"figure": figure, "case": f"{figure}{steps}", "k_n": k_n, "length": 0.008,
+                "n_particles": 1000, "rotation_particle_steps": steps, "status": status,
+                "started_as": started, "wall_time_s": wall,
+                "particle_steps_per_second": rate}  # fmt: skip
+
+    rows = [
+        case("a", 6000.0, 1e10, "complete", "new", 1200.0, 1e7),  # measured: its wall time
+        case("a", 6000.0, 2e10, "complete", "resumed", 300.0, 3e7),  # partial wall time
+        case("a", 6000.0, 4e10),  # unfinished
+        case("b", 600.0, 2e10, "complete", "skipped"),  # adopted: no rate of its own
+        case("b", 600.0, 2e10),
+    ]
+    table = pd.DataFrame(rows)
+    table["finished"] = table["status"].eq("complete")
+    table["measured"] = table["finished"] & table["started_as"].eq("new")
+    out = cost.cost([table[table.figure == "a"], table[table.figure == "b"]]).set_index("figure")
+    rate_a = 2e7  # the median of the finished cases' rates (1e7, 3e7)
+    assert out.loc["a", "rate [particle-steps/s]"] == pytest.approx(rate_a)
+    assert out.loc["a", "CPU h measured"] == pytest.approx(1200.0 / 3600)
+    here_a = 1200.0 + 2e10 / rate_a + 4e10 / rate_a
+    assert out.loc["a", "CPU h here (projected)"] == pytest.approx(here_a / 3600)
+    assert out.loc["a", "CPU h still to run"] == pytest.approx(4e10 / rate_a / 3600)
+    # figure b has no rate at its k_n: the median over all finished cases with one
+    assert out.loc["b", "rate [particle-steps/s]"] == pytest.approx(2e7)
+    paper_b = 2 * 2e10 / 2e7 * (0.025 / 0.008) * np.sqrt(6e4 / 600.0)
+    assert out.loc["b", "CPU h at paper scale"] == pytest.approx(paper_b / 3600)
+    assert (out["finished"] == [2, 1]).all()

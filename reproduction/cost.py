@@ -1,0 +1,115 @@
+"""What the reproduction's figure set costs: measured where a case has run, projected where not.
+
+    python reproduction/cost.py [FIGURE ...]
+
+For every figure sweep (``reproduction/figures/``) it prints the cases, how many have finished
+(``reproduction/results/FIGURE/results.csv``), the CPU hours they took here and a projection of
+the whole figure, here and at paper scale:
+
+- a case run by the sweep counts its measured wall time (``wall_time_s``: fill, settling,
+  rotation and analysis on one thread, so wall time is CPU time);
+- every other case (unfinished, resumed, whose wall time covers its last part only, or adopted
+  from the calibration, which the sweep did not time) counts its rotation steps
+  (``tumbler.sweeps.plan``: particles x duration / dt) at the median rate of the figure's
+  finished cases (particle-steps per second of rotation, as each run measured it; without any,
+  the median of the finished cases at the same k_n in all figures, else of all of them).
+  Settling adds 1-3 % to a 35 s case, about 4 % to a 10 s one;
+- paper scale is the 25 mm drum at k_n = 6e4 N/m: 25 / 8 times the beads and
+  sqrt(6e4 / k_n) times the steps (dt scales as 1 / sqrt(k_n) at fixed restitution).
+
+The rate measured on this 2-core machine with two runs side by side is what a sweep with two
+workers gets; it differs from session to session (the machines do), so the projection of
+unfinished cases is good to a few tens of per cent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from tumbler import sweeps
+
+HERE = Path(__file__).resolve().parent
+FIGURES = HERE / "figures"
+RESULTS = HERE / "results"
+
+PAPER_LENGTH = 0.025  #: the paper's periodic drum length [m]
+PAPER_K_N = 6.0e4  #: the paper's normal stiffness as it states it [N/m]
+
+
+def figure_cases(name: str) -> pd.DataFrame:
+    """One row per case of figure ``name``: its config's k_n, length, particles, rotation steps
+    and, where the sweep ran it, status, wall time and rate (from results.csv)."""
+    spec = sweeps.load_sweep(FIGURES / f"{name}.toml")
+    planned = sweeps.plan(spec, measure_seconds=0).set_index("case")
+    rows = []
+    for case in spec.cases:
+        cfg = case.config
+        p = planned.loc[case.name]
+        steps = p["n_particles"] * cfg.run.duration / p["dt"]
+        rows.append({"figure": name, "case": case.name, "k_n": cfg.contact.k_n,
+                     "length": cfg.drum.length, "n_particles": int(p["n_particles"]),
+                     "rotation_particle_steps": steps})  # fmt: skip
+    table = pd.DataFrame(rows)
+    done = RESULTS / name / "results.csv"
+    if done.is_file():
+        measured = pd.read_csv(done)[["case", "status", "started_as", "wall_time_s",
+                                      "particle_steps_per_second"]]  # fmt: skip
+        table = table.merge(measured, on="case", how="left")
+    else:
+        table[["status", "started_as"]] = ""
+        table[["wall_time_s", "particle_steps_per_second"]] = math.nan
+    table["finished"] = table["status"].eq("complete")
+    table["measured"] = table["finished"] & table["started_as"].eq("new")
+    return table
+
+
+def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
+    """The per-figure summary: cases, finished, CPU hours measured, projected total here and
+    at paper scale."""
+    cases = pd.concat(tables, ignore_index=True)
+    rated = cases[cases["finished"] & cases["particle_steps_per_second"].notna()]
+    everywhere = rated["particle_steps_per_second"].median()
+    by_k = rated.groupby("k_n")["particle_steps_per_second"].median()
+    rows = []
+    for name, fig in cases.groupby("figure", sort=False):
+        own = fig.loc[fig["finished"], "particle_steps_per_second"].dropna()
+        k_n = float(fig["k_n"].iloc[0])
+        rate = own.median() if len(own) else by_k.get(k_n, everywhere)
+        cpu_s = np.where(fig["measured"], fig["wall_time_s"],
+                         fig["rotation_particle_steps"] / rate)  # fmt: skip
+        scale = (PAPER_LENGTH / fig["length"]) * np.sqrt(PAPER_K_N / fig["k_n"])
+        rows.append({"figure": name, "cases": len(fig), "finished": int(fig["finished"].sum()),
+                     "k_n [N/m]": k_n, "L [mm]": 1e3 * float(fig["length"].iloc[0]),
+                     "rate [particle-steps/s]": rate,
+                     "CPU h measured": fig.loc[fig["measured"], "wall_time_s"].sum() / 3600,
+                     "CPU h here (projected)": cpu_s.sum() / 3600,
+                     "CPU h still to run": cpu_s[~fig["finished"].to_numpy()].sum() / 3600,
+                     "CPU h at paper scale": (cpu_s * scale).sum() / 3600})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("figures", nargs="*", help="figure names (default: all)")
+    args = p.parse_args(argv)
+    names = args.figures or [f.stem for f in sorted(FIGURES.glob("*.toml"))]
+    unknown = [n for n in names if not (FIGURES / f"{n}.toml").is_file()]
+    if unknown:
+        print(f"no such figure: {', '.join(unknown)} (see {FIGURES})", file=sys.stderr)
+        return 2
+    table = cost([figure_cases(n) for n in names])
+    print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    total = table[["CPU h measured", "CPU h here (projected)", "CPU h still to run",
+                   "CPU h at paper scale"]].sum()  # fmt: skip
+    print("total: " + ", ".join(f"{k} {v:.1f}" for k, v in total.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
