@@ -126,6 +126,10 @@ def cases() -> list[Case]:
     out += [Case(60000.0, *best, 0), Case(600.0, *best, 0, length=0.025)]
     # The wall spring, the third open choice: k_s = k_n instead of 2/7 k_n, once.
     out += [Case(600.0, *best, 0, k_s_ratio=1.0)]
+    # r0 = 0.05 mm: read with its caption (diameters 1.0 and 1.5 mm), the appendix figure's
+    # equal angle for both sizes lies at r0 / R = 0.05 for the small beads, which for the
+    # headline's small beads (radius 1.0 mm) is r0 = 0.05 mm.
+    out += [Case(6000.0, 1e4, 5e-5, 0)]
     out += [Case(60000.0, *best, seed) for seed in (1, 2)]
     out += repose[18:]
     out += [Case(60000.0, g, r0, 0) for g, r0 in friction if (g, r0) != best]
