@@ -1,6 +1,6 @@
 """What the reproduction's figure set costs: measured where a case has run, projected where not.
 
-    python reproduction/cost.py [FIGURE ...]
+    python reproduction/cost.py [FIGURE ...] [--markdown]
 
 For every figure sweep (``reproduction/figures/``) it prints the cases, how many have finished
 (``reproduction/results/FIGURE/results.csv``), the CPU hours they took here and a projection of
@@ -94,9 +94,23 @@ def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def markdown(table: pd.DataFrame) -> str:
+    """The table as a Markdown pipe table, numbers to three significant digits."""
+
+    def cell(x) -> str:
+        return f"{x:.3g}" if isinstance(x, float) else str(x)
+
+    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
+    lines += [
+        "| " + " | ".join(cell(x) for x in row) + " |" for row in table.itertuples(index=False)
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("figures", nargs="*", help="figure names (default: all)")
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
     args = p.parse_args(argv)
     names = args.figures or [f.stem for f in sorted(FIGURES.glob("*.toml"))]
     unknown = [n for n in names if not (FIGURES / f"{n}.toml").is_file()]
@@ -104,7 +118,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no such figure: {', '.join(unknown)} (see {FIGURES})", file=sys.stderr)
         return 2
     table = cost([figure_cases(n) for n in names])
-    print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
+    if args.markdown:
+        print(markdown(table))
+    else:
+        print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
     total = table[["CPU h measured", "CPU h here (projected)", "CPU h still to run",
                    "CPU h at paper scale"]].sum()  # fmt: skip
     print("total: " + ", ".join(f"{k} {v:.1f}" for k, v in total.items()))

@@ -319,3 +319,6 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
     paper_b = 2 * 2e10 / 2e7 * (0.025 / 0.008) * np.sqrt(6e4 / 600.0)
     assert out.loc["b", "CPU h at paper scale"] == pytest.approx(paper_b / 3600)
     assert (out["finished"] == [2, 1]).all()
+    lines = cost.markdown(out.reset_index()).splitlines()
+    assert lines[0].startswith("| figure | cases | finished |") and len(lines) == 4
+    assert lines[2].startswith("| a | 3 | 2 | 6e+03 | 8 | 2e+07 |")
