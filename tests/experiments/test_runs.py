@@ -386,6 +386,9 @@ def test_cli_round_trip(tmp_path):
         ("[engine]\nsort_every = -1\n", ["engine.sort_every", ">= 0"]),
         ("[engine]\nsort_every = 2.5\n", ["engine.sort_every", "integer"]),
         ("[engine]\nsort = 10\n", ["engine.sort", "sort_every"]),
+        # beads that could only be placed overlapping (the fill's own check, before any run)
+        ("[fill]\nfilling_fraction = 0.95\npacking = 0.66\n", ["[fill]", "cannot be placed"]),
+        ("[drum]\nlength = 0.002\n", ["[fill]", "shorter than a bead diameter"]),
     ],
 )
 def test_bad_config_names_key_and_nothing_runs(tmp_path, text, words):

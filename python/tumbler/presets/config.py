@@ -30,7 +30,10 @@ from tumbler.setup.filling import (
     SETTLE_CHECK_INTERVAL,
     SETTLE_MAX_TIME,
     SETTLE_TOLERANCE,
+    particle_counts,
+    placement_region,
 )
+from tumbler.setup.mixtures import Mixture
 from tumbler.simulation import MAX_STEPS
 
 
@@ -248,12 +251,30 @@ class Config:
             if not isinstance(part, _SECTIONS[section]):
                 raise ConfigError(f"[{section}] must be a table, got {part!r}")
             part.validate(section)
+        self._check_placeable()
         if self.dt is not None and self.run.sample_interval < 0.5 * self.dt:
             raise ConfigError(
                 f"run.sample_interval = {self.run.sample_interval!r} s is shorter than the time "
                 f"step dt = {self.dt!r} s (sample at most once per step)"
             )
         return self
+
+    def _check_placeable(self) -> None:
+        """The fill's beads fit into the drum before they settle (tumbler.setup.place's own
+        check, arithmetic only): a config that cannot be filled is refused here, not when a
+        run (or one case of a sweep) starts."""
+        m, f = self.mixture, self.fill
+        mixture = Mixture.binary(m.r_small, m.r_large, m.small_fraction, m.density)
+        radius, length = 0.5 * self.drum.diameter, self.drum.length
+        counts = (
+            (f.n_small, f.n_large)
+            if f.n_small is not None
+            else particle_counts(mixture, radius, length, f.filling_fraction, f.packing)
+        )
+        try:
+            placement_region(mixture, radius, length, counts)
+        except ValueError as err:
+            raise ConfigError(f"[fill]: {err}") from None
 
     def copy(self) -> Config:
         """A deep copy."""

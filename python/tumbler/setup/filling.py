@@ -114,6 +114,38 @@ def particle_counts(
     return tuple(int(n) for n in mixture.counts_for_volume(volume))
 
 
+def placement_region(
+    mixture: Mixture, drum_radius: float, drum_length: float, counts: Sequence[int]
+) -> tuple[float, float, float]:
+    """Where :func:`place` puts ``counts`` beads before they settle: (the radius [m] their
+    centres may reach, the cross-section area [m^2] of the region at the bottom of the drum,
+    the bead volume fraction there). Raises ValueError when they cannot be placed: no bead, a
+    drum shorter than a bead, or more than ``MAX_INITIAL_PACKING`` of the drum's inner volume.
+    Cheap, so that a config can be checked before anything runs."""
+    counts = tuple(int(c) for c in counts)
+    if sum(counts) == 0:
+        raise ValueError("the filling holds no bead: raise filling_fraction or counts")
+    r_max = max(s.radius for s, c in zip(mixture.species, counts, strict=True) if c > 0)
+    if 2.0 * r_max * (1 + GAP) > drum_length:
+        raise ValueError(
+            f"drum length {drum_length} m is shorter than a bead diameter {2 * r_max} m "
+            "(the periodic axis needs at least one diameter)"
+        )
+    inner = drum_radius - r_max * (1 + GAP)
+    bead_volume = mixture.volume_of(counts)
+    area = bead_volume / (INITIAL_PACKING * drum_length)
+    area = min(area, math.pi * inner**2)
+    initial_packing = bead_volume / (area * drum_length)
+    if initial_packing > MAX_INITIAL_PACKING:
+        raise ValueError(
+            f"{sum(counts)} beads ({bead_volume:.4g} m^3) cannot be placed without overlap: they "
+            f"would fill {100 * initial_packing:.0f} % of the drum's inner volume (at most "
+            f"{100 * MAX_INITIAL_PACKING:.0f} % is possible); lower filling_fraction or packing, "
+            "or enlarge the drum"
+        )
+    return inner, area, initial_packing
+
+
 def place(
     mixture: Mixture,
     drum_radius: float,
@@ -166,24 +198,7 @@ def place(
     n = sum(counts)
     if n == 0:
         raise ValueError("the filling holds no bead: raise filling_fraction or counts")
-    r_max = max(s.radius for s, c in zip(mixture.species, counts, strict=True) if c > 0)
-    if 2.0 * r_max * (1 + GAP) > drum_length:
-        raise ValueError(
-            f"drum length {drum_length} m is shorter than a bead diameter {2 * r_max} m "
-            "(the periodic axis needs at least one diameter)"
-        )
-    inner = drum_radius - r_max * (1 + GAP)
-    bead_volume = mixture.volume_of(counts)
-    area = bead_volume / (INITIAL_PACKING * drum_length)
-    area = min(area, math.pi * inner**2)
-    initial_packing = bead_volume / (area * drum_length)
-    if initial_packing > MAX_INITIAL_PACKING:
-        raise ValueError(
-            f"{n} beads ({bead_volume:.4g} m^3) cannot be placed without overlap: they would fill "
-            f"{100 * initial_packing:.0f} % of the drum's inner volume (at most "
-            f"{100 * MAX_INITIAL_PACKING:.0f} % is possible); lower filling_fraction or packing, "
-            "or enlarge the drum"
-        )
+    inner, area, initial_packing = placement_region(mixture, drum_radius, drum_length, counts)
     height = segment_height(inner, area)
 
     radii = np.concatenate(
