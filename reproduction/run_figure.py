@@ -294,7 +294,8 @@ def main(argv: list[str] | None = None) -> int:
     shutil.copy(spec_path, out / "sweep.toml")
     if args.commit:
         _commit([out / "sweep.toml"], f"reproduction {args.figure}: its sweep file, as run")
-    print(table[["case", "status", "q_inf", "t_c"]].to_string(index=False))
+    shown = [c for c in ("case", "status", "q_inf", "t_c", "angle_of_repose") if c in table]
+    print(table[shown].to_string(index=False))  # a figure without a saturation fit has no q_inf
     return 0
 
 
