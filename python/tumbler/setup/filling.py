@@ -196,8 +196,6 @@ def place(
             )
     counts = tuple(int(c) for c in counts)
     n = sum(counts)
-    if n == 0:
-        raise ValueError("the filling holds no bead: raise filling_fraction or counts")
     inner, area, initial_packing = placement_region(mixture, drum_radius, drum_length, counts)
     height = segment_height(inner, area)
 
