@@ -84,8 +84,9 @@ def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
         cpu_s = np.where(fig["measured"], fig["wall_time_s"],
                          fig["rotation_particle_steps"] / rate)  # fmt: skip
         scale = (PAPER_LENGTH / fig["length"]) * np.sqrt(PAPER_K_N / fig["k_n"])
+        lengths = ", ".join(f"{1e3 * x:g}" for x in sorted(fig["length"].unique()))
         rows.append({"figure": name, "cases": len(fig), "finished": int(fig["finished"].sum()),
-                     "k_n [N/m]": k_n, "L [mm]": 1e3 * float(fig["length"].iloc[0]),
+                     "k_n [N/m]": k_n, "L [mm]": lengths,
                      "rate [particle-steps/s]": rate,
                      "CPU h measured": fig.loc[fig["measured"], "wall_time_s"].sum() / 3600,
                      "CPU h here (projected)": cpu_s.sum() / 3600,

@@ -321,4 +321,4 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
     assert (out["finished"] == [2, 1]).all()
     lines = cost.markdown(out.reset_index()).splitlines()
     assert lines[0].startswith("| figure | cases | finished |") and len(lines) == 4
-    assert lines[2].startswith("| a | 3 | 2 | 6e+03 | 8 | 2e+07 |")
+    assert lines[2].startswith("| a | 3 | 2 | 6e+03 | 8 | 2e+07 |")  # L [mm]: its drums' lengths
