@@ -64,15 +64,15 @@ def figure_cases(name: str) -> pd.DataFrame:
     else:
         table[["status", "started_as"]] = ""
         table[["wall_time_s", "particle_steps_per_second"]] = math.nan
-    table["finished"] = table["status"].eq("complete")
-    table["measured"] = table["finished"] & table["started_as"].eq("new")
     return table
 
 
 def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
-    """The per-figure summary: cases, finished, CPU hours measured, projected total here and
-    at paper scale."""
+    """The per-figure summary of figure_cases tables: cases, finished, CPU hours measured,
+    projected total here and at paper scale."""
     cases = pd.concat(tables, ignore_index=True)
+    cases["finished"] = cases["status"].eq("complete")
+    cases["measured"] = cases["finished"] & cases["started_as"].eq("new")  # timed whole
     rated = cases[cases["finished"] & cases["particle_steps_per_second"].notna()]
     everywhere = rated["particle_steps_per_second"].median()
     by_k = rated.groupby("k_n")["particle_steps_per_second"].median()

@@ -31,7 +31,6 @@ from tumbler.recording import (
 )
 from tumbler.setup.filling import FillReport, SettleReport, settle
 from tumbler.setup.filling import fill as fill_drum  # from_config's argument fill is a flag
-from tumbler.setup.mixtures import Mixture
 from tumbler.simulation import Simulation
 
 
@@ -131,8 +130,7 @@ def from_config(config: Config, threads: int = 1, fill: bool = True) -> Experime
     cfg = config.copy().validate()
     experiment = Experiment(build(cfg, threads), cfg)
     if fill:
-        m = cfg.mixture
-        mixture = Mixture.binary(m.r_small, m.r_large, m.small_fraction, m.density)
+        mixture = cfg.mixture.to_mixture()
         fc = cfg.fill
         counts = None if fc.n_small is None else (fc.n_small, fc.n_large)
         experiment.fill_report = fill_drum(experiment.simulation, mixture, fc.filling_fraction,

@@ -305,8 +305,6 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
         case("b", 600.0, 2e10),
     ]
     table = pd.DataFrame(rows)
-    table["finished"] = table["status"].eq("complete")
-    table["measured"] = table["finished"] & table["started_as"].eq("new")
     out = cost.cost([table[table.figure == "a"], table[table.figure == "b"]]).set_index("figure")
     rate_a = 2e7  # the median of the finished cases' rates (1e7, 3e7)
     assert out.loc["a", "rate [particle-steps/s]"] == pytest.approx(rate_a)

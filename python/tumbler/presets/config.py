@@ -113,6 +113,10 @@ class MixtureConfig:
         self.density = _number(f"{p}.density", self.density, 0.0)
         self.small_fraction = _number(f"{p}.small_fraction", self.small_fraction, 0.0, 1.0, False)
 
+    def to_mixture(self) -> Mixture:
+        """The :class:`tumbler.setup.Mixture` these values describe (labels: small 0, large 1)."""
+        return Mixture.binary(self.r_small, self.r_large, self.small_fraction, self.density)
+
 
 @dataclass
 class FillConfig:
@@ -263,8 +267,8 @@ class Config:
         """The fill's beads fit into the drum before they settle (tumbler.setup.place's own
         check, arithmetic only): a config that cannot be filled is refused here, not when a
         run (or one case of a sweep) starts."""
-        m, f = self.mixture, self.fill
-        mixture = Mixture.binary(m.r_small, m.r_large, m.small_fraction, m.density)
+        f = self.fill
+        mixture = self.mixture.to_mixture()
         radius, length = 0.5 * self.drum.diameter, self.drum.length
         counts = (
             (f.n_small, f.n_large)
