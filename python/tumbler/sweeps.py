@@ -594,9 +594,10 @@ def sweep(
                     _write_record(out, case, outcome)
                     done += 1
                     failed += outcome.get("status") != "complete"
-                    bar.set_postfix_str(f"done {done - failed}, failed {failed}, running "
-                                        f"{_running(client)}, queued "
-                                        f"{len(todo) - done - _running(client)}")  # fmt: skip
+                    running = _running(client)
+                    queued = len(todo) - done - running
+                    bar.set_postfix_str(f"done {done - failed}, failed {failed}, "
+                                        f"running {running}, queued {queued}")  # fmt: skip
                     bar.update(1)
                     if on_case_done is not None:
                         on_case_done(case, outcome)
@@ -608,10 +609,17 @@ def sweep(
         return collect(spec, out)
 
 
+def _executing(dask_worker) -> int:
+    """Tasks this worker is executing (run on each worker by :func:`_running`)."""
+    return len(dask_worker.state.executing)
+
+
 def _running(client) -> int:
-    """Tasks the workers are running now (0 if the scheduler cannot say)."""
+    """Cases the workers are running now (0 if they cannot say). Not ``client.processing()``:
+    that also counts the tasks the scheduler has handed a worker ahead of its thread (with one
+    thread per worker it said "running 2" while one case ran)."""
     try:
-        return sum(len(keys) for keys in client.processing().values())
+        return sum(client.run(_executing).values())
     except Exception:
         return 0
 

@@ -369,6 +369,27 @@ def test_layout_uses_the_cores_without_oversubscribing():
             sweeps.default_layout(threads_per_run=bad)
 
 
+def _wait(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_progress_counts_the_cases_running_not_those_handed_out():
+    """One single-threaded worker with three tasks queued runs one of them: the scheduler hands
+    the worker more than its thread (so ``client.processing()`` says 2), the bar must say 1."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:  # fmt: skip
+        futures = [client.submit(_wait, 1.5, pure=False) for _ in range(3)]
+        deadline = time.monotonic() + 10
+        while sweeps._running(client) == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert sweeps._running(client) == 1
+        client.gather(futures)
+        assert sweeps._running(client) == 0
+
+
 def test_changed_settings_are_refused_and_a_longer_run_continues_the_file(tmp_path):
     """A rerun whose [set] changed a setting would pass the old file off as the new case: it is
     refused, naming the key. A longer run.duration continues the file from its checkpoint; a
