@@ -4,6 +4,9 @@
 row of numbers: the saturation fit of q(t) with its standard errors, n_c, the main period of the
 residual's Fourier spectrum, the dynamic angle of repose, the flowing-layer depth and <v>, the
 recirculation period from <v>, the settled packing, and for split starts the centroid fits.
+``q_random_start`` is the q a random mixture of the run's beads would give in its first frame
+(the settled start; ``tumbler.analysis.random_mixture_q``): the floor that q of a mixed start
+begins at and cannot be told from.
 
 q is reported with its mean density rho_0 over the bed below the free surface (``reference =
 "bed"``, ``tumbler.analysis.order_parameter``). A file whose q was recorded the other way
@@ -34,7 +37,7 @@ from tumbler.analysis import (
     projected_separation,
     saturation_fit_problems,
 )
-from tumbler.analysis.order_parameter import order_parameter
+from tumbler.analysis.order_parameter import order_parameter, random_mixture_q
 from tumbler.io import Trajectory, recorded_observer
 from tumbler.presets import Config
 from tumbler.recording import OrderParameter, small_species
@@ -73,6 +76,7 @@ class RunSummary:
     fit_residual_rms: float = _NAN
     fit_reliable: bool = False
     q_reference: str = ""
+    q_random_start: float = _NAN
     q_final_by_f: float = _NAN
     q_inf_by_f: float = _NAN
     q_inf_by_f_err: float = _NAN
@@ -267,6 +271,13 @@ def summarize(path: str | Path) -> RunSummary:
                 out.mean_velocity = float(np.mean(speeds))
             if periods:
                 out.recirculation_period = float(np.mean(periods))
+        if "q" in names and len(frame_t):
+            try:
+                out.q_random_start = random_mixture_q(
+                    tr.position(0), radii, drum_radius, small=small_species(species)
+                )
+            except ValueError:  # no bed below a surface (an empty or odd first frame)
+                pass
         config = Config.from_trajectory(tr)
         if config is not None and config.fill.arrangement == "split" and len(frame_t) >= 8:
             _centroid_fits(tr, species, out)

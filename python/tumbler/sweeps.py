@@ -82,7 +82,8 @@ __all__ = [
 #: The analyses a sweep can gather, and the table columns each brings (from RunSummary).
 ANALYSES: dict[str, tuple[str, ...]] = {
     "saturation": ("q_final", "q_inf", "q_inf_err", "t_c", "t_c_err", "n_c", "n_c_err",
-                   "fit_residual_rms", "fit_reliable", "q_reference", "q_final_by_f",
+                   "fit_residual_rms", "fit_reliable", "q_reference", "q_random_start",
+                   "q_final_by_f",
                    "q_inf_by_f", "q_inf_by_f_err", "t_c_by_f", "t_c_by_f_err"),
     "spectrum": ("residual_period", "residual_period_err"),
     "angle_of_repose": ("angle_of_repose", "angle_of_repose_std"),

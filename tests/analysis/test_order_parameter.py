@@ -64,6 +64,45 @@ def test_random_mixture_gives_small_q():
     assert q < 0.08
 
 
+def test_random_mixture_q_is_the_mean_q_of_shuffled_species():
+    """On a random mixture the exact floor agrees with the mean q of many random relabellings
+    of the same bed (an independent estimate) and with the spread of q itself, does not depend
+    on which beads are small, and falls as 1 / sqrt(N)."""
+    rng = np.random.default_rng(17)
+    pos, rad, small, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=25.0, kind="random", skin=True)
+    surf = ta.free_surface(pos, rad, R_DRUM)
+    floor = ta.random_mixture_q(pos, rad, R_DRUM, small=small, surface=surf)
+    shuffled = np.array([
+        ta.order_parameter(pos, rad, R_DRUM, small=rng.permutation(small), surface=surf,
+                           small_fraction=0.5)
+        for _ in range(2000)
+    ])  # fmt: skip
+    error = shuffled.std() / math.sqrt(len(shuffled))
+    print(f"N = {len(pos)}: floor {floor:.4f}, shuffles {shuffled.mean():.4f} +- {error:.4f}")
+    assert 0.0 < floor < 0.3
+    assert floor == pytest.approx(shuffled.mean(), abs=4 * error)
+    # the bed's own q is one draw of that distribution
+    q = ta.order_parameter(pos, rad, R_DRUM, small=small, surface=surf, small_fraction=0.5)
+    assert abs(q - floor) < 4 * shuffled.std()
+    # only how many beads are small matters, not which
+    op = ta.OrderParameter().compute(pos, rad, R_DRUM, small=rng.permutation(small),
+                                     surface=surf, small_fraction=0.5)  # fmt: skip
+    assert op.random_q == pytest.approx(floor, rel=1e-12)
+    # the same bed repeated along the axis keeps its geometry and loses counting noise: the
+    # floor falls towards the noise-free excess sum_i max(x n_i - rho_0 A_i, 0) / ideal
+    x = small.mean()
+    geometric = np.maximum(x * op.bead_counts - op.mean_density * op.shell_areas, 0).sum()
+    geometric /= op.ideal_excess_count
+    floors = []
+    for copies in (1, 4, 64):
+        tiled = np.concatenate([pos + [0.0, 0.0, c * LENGTH] for c in range(copies)])
+        floors.append(ta.random_mixture_q(tiled, np.tile(rad, copies), R_DRUM,
+                                          small=np.tile(small, copies), surface=surf))  # fmt: skip
+    print(f"floor with 1, 4, 64 copies: {np.round(floors, 4)}; noise-free {geometric:.4f}")
+    assert floors[0] > floors[1] > floors[2] > geometric
+    assert floors[2] == pytest.approx(geometric, abs=0.25 * (floors[0] - geometric))
+
+
 def test_q_increases_with_segregation():
     """A partly segregated bed lies between the random and the ideal one."""
     rng = np.random.default_rng(3)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import tumbler
-from tumbler.analysis import order_parameter
+from tumbler.analysis import order_parameter, random_mixture_q
 from tumbler.io import Trajectory, recorded_observer, recorded_observers, resume
 from tumbler.recording import FunctionObserver, OrderParameter
 from tumbler.run_summary import q_series, summarize
@@ -60,6 +60,19 @@ def test_a_new_run_records_q_over_the_bed(run_file):
             assert q[k] == pytest.approx(expect, rel=1e-9, abs=1e-12)
     t2, q2 = q_series(run_file)  # the recorded series itself
     np.testing.assert_array_equal(q2, q)
+
+
+def test_the_summary_gives_the_random_mixture_floor_of_the_start(run_file):
+    """q_random_start is the exact random-mixture q of the first frame, and the mixed start's
+    own q is one draw of it: within a few times its size, not a multiple of it."""
+    summary = summarize(run_file)
+    t, q = q_series(run_file)
+    with Trajectory(run_file) as tr:
+        floor = random_mixture_q(tr.position(0), tr.radii, tr.drum_radius,
+                                 small=tr.species == 0)  # fmt: skip
+    assert summary.q_random_start == pytest.approx(floor, rel=1e-12)
+    assert 0.0 < floor < 0.5
+    assert abs(q[0] - floor) < 2 * floor
 
 
 def test_the_other_reference_is_recomputed_from_the_frames(run_file):

@@ -43,6 +43,7 @@ from tumbler.analysis.order_parameter import (
     OrderParameter,
     ShellProfiles,
     order_parameter,
+    random_mixture_q,
     shell_profiles,
 )
 from tumbler.analysis.spectrum import FluctuationSpectrum, fluctuation_spectrum
@@ -72,6 +73,7 @@ __all__ = [
     "free_surface",
     "froude_number",
     "order_parameter",
+    "random_mixture_q",
     "projected_separation",
     "recirculation_period",
     "rotational_froude_number",

@@ -25,6 +25,19 @@ Which area rho_0 is the mean over (``reference``):
   longer drums more. Every expected count is then too high by that factor, which lowers q by
   about 0.1 at q ~ 0.5 and makes it depend on the stiffness and on the drum length through
   the dilation (docs/analysis.md, docs/reproduction.md).
+
+A random mixture does not give q = 0: q sums the positive part of every shell's excess, so the
+counting noise of the N_s,i adds up. :func:`random_mixture_q` (``OrderParameter.random_q``) is
+the expected q of the same bed with its species assigned to its beads at random, computed
+exactly: given the n_i bead centres of shell i, N_s,i is hypergeometric (N_s of the N beads are
+small), and the expectation of a sum is the sum of the shells' expectations. It is the floor q
+cannot be told from. It has two parts: the counting noise, which falls as 1 / sqrt(N_s), and
+the bed's geometry, which does not: bead centres are not spread over the bed area as rho_0 A_i
+assumes (none within a radius of the wall, a dense layer at one radius from it), so shells
+denser in centres than the mean hold an excess of small beads even in a random mixture. For it
+to describe a random mixture, compute it on a frame whose bead positions do not depend on the
+species (a mixed start): in a segregated bed of unequal beads the small ones pack more centres
+per area in the core, and the floor of that frame overstates a random mixture's.
 """
 
 from __future__ import annotations
@@ -35,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
+from scipy.stats import hypergeom
 
 from tumbler.analysis import _validation as v
 from tumbler.analysis.free_surface import FreeSurface, free_surface
@@ -46,7 +60,14 @@ N_SHELLS = 11
 #: What the mean density rho_0 of q is taken over (see the module docstring).
 REFERENCES = ("bed", "filling_fraction")
 
-__all__ = ["REFERENCES", "OrderParameter", "ShellProfiles", "order_parameter", "shell_profiles"]
+__all__ = [
+    "REFERENCES",
+    "OrderParameter",
+    "ShellProfiles",
+    "order_parameter",
+    "random_mixture_q",
+    "shell_profiles",
+]
 
 
 def _shell_index(
@@ -201,6 +222,7 @@ class OrderParameter:
         self._edges, self._areas, self._counts = edges, areas, counts
         self._ideal_counts, self._rho0, self._r_s = ideal_counts, rho0_area, r_s
         self._phi_s, self._surface, self._n_small = phi_s, surf, int(n_small)
+        self._all_counts = np.bincount(idx, minlength=n)
         self._done = True
         return self
 
@@ -213,6 +235,21 @@ class OrderParameter:
     def q(self) -> float:
         """The order parameter q (0 for a random bed, 1 for the ideally segregated one)."""
         return self._get("q")
+
+    @property
+    def random_q(self) -> float:
+        """The expected q of this bed with its N_s small labels given to N_s of its N beads at
+        random (module docstring): the counting-noise floor of q, exact, no sampling."""
+        all_counts = self.bead_counts
+        n_total, n_small = int(all_counts.sum()), self.n_small
+        expected = self.mean_density * self.shell_areas  # rho_0 A_i L
+        excess = 0.0
+        for n_i, mu_i in zip(all_counts, expected, strict=True):
+            k = np.arange(int(n_i) + 1)
+            excess += float(
+                np.sum(np.maximum(k - mu_i, 0.0) * hypergeom.pmf(k, n_total, n_small, n_i))
+            )
+        return excess / self.ideal_excess_count
 
     @property
     def excess_count(self) -> float:
@@ -238,6 +275,11 @@ class OrderParameter:
     def small_counts(self) -> NDArray[np.float64]:
         """N_s,i, small-particle centres in each shell, shape (n,)."""
         return self._get("counts")
+
+    @property
+    def bead_counts(self) -> NDArray[np.int64]:
+        """n_i, bead centres of either species in each shell, shape (n,)."""
+        return self._get("all_counts")
 
     @property
     def ideal_counts(self) -> NDArray[np.float64]:
@@ -319,6 +361,40 @@ def order_parameter(
             small_fraction=small_fraction,
         )
         .q
+    )
+
+
+def random_mixture_q(
+    positions: ArrayLike,
+    radii: ArrayLike,
+    drum_radius: float,
+    n_shells: int = N_SHELLS,
+    small: ArrayLike | None = None,
+    *,
+    surface: FreeSurface | None = None,
+    small_fraction: float | None = None,
+) -> float:
+    """The expected q of this bed with its species assigned at random (``reference="bed"``):
+    the floor below which q cannot be told from a random mixture (module docstring; compute it
+    on a mixed frame). Only the number of small beads matters, not which they are. Arguments
+    as :func:`order_parameter`.
+
+    Example::
+
+        floor = random_mixture_q(positions, radii, 0.035)  # 0.04-0.13 in the 8 mm drum
+    """
+    return (
+        OrderParameter(n_shells, "bed")
+        .compute(
+            positions,
+            radii,
+            drum_radius,
+            None,
+            small,
+            surface=surface,
+            small_fraction=small_fraction,
+        )  # fmt: skip
+        .random_q
     )
 
 
