@@ -6,12 +6,15 @@ For every figure sweep (``reproduction/figures/``) it prints the cases, how many
 (``reproduction/results/FIGURE/results.csv``), the CPU hours they took here and a projection of
 the whole figure, here and at paper scale:
 
-- a case run by the sweep counts its measured wall time (``wall_time_s``: fill, settling,
-  rotation and analysis on one thread, so wall time is CPU time);
+- a case run by the sweep counts its measured CPU time (``cpu_time_s``: fill, settling,
+  rotation and analysis on one thread), or its wall time where the table has no CPU time
+  (cases recorded before sweeps measured it; wall time is CPU time only while no more runs
+  than cores share the machine);
 - every other case (unfinished, resumed, whose wall time covers its last part only, or adopted
   from the calibration, which the sweep did not time) counts its rotation steps
   (``tumbler.sweeps.plan``: particles x duration / dt) at the median rate of the figure's
-  finished cases (particle-steps per second of rotation, as each run measured it; without any,
+  finished cases (particle-steps per CPU second of rotation: each run's measured rate per wall
+  second times its wall / CPU time; without any,
   the median of the finished cases at the same k_n in all figures, else of all of them).
   Settling adds 1-3 % to a 35 s case, about 4 % to a 10 s one;
 - paper scale is the 25 mm drum at k_n = 6e4 N/m: 25 / 8 times the beads and
@@ -35,6 +38,8 @@ import pandas as pd
 from tumbler import sweeps
 
 HERE = Path(__file__).resolve().parent
+#: The timing columns of a results table (tumbler.sweeps.run_case's record).
+TIMING = ["wall_time_s", "cpu_time_s", "particle_steps_per_second"]
 FIGURES = HERE / "figures"
 RESULTS = HERE / "results"
 
@@ -58,12 +63,14 @@ def figure_cases(name: str) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     done = RESULTS / name / "results.csv"
     if done.is_file():
-        measured = pd.read_csv(done)[["case", "status", "started_as", "wall_time_s",
-                                      "particle_steps_per_second"]]  # fmt: skip
+        measured = pd.read_csv(done)
+        if "cpu_time_s" not in measured:  # tables from before sweeps measured CPU time
+            measured["cpu_time_s"] = math.nan
+        measured = measured[["case", "status", "started_as", *TIMING]]
         table = table.merge(measured, on="case", how="left")
     else:
         table[["status", "started_as"]] = ""
-        table[["wall_time_s", "particle_steps_per_second"]] = math.nan
+        table[TIMING] = math.nan
     return table
 
 
@@ -71,24 +78,30 @@ def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
     """The per-figure summary of figure_cases tables: cases, finished, CPU hours measured,
     projected total here and at paper scale."""
     cases = pd.concat(tables, ignore_index=True)
+    if "cpu_time_s" not in cases:
+        cases["cpu_time_s"] = math.nan
+    # CPU seconds where measured, else wall seconds; the rate per CPU second likewise
+    cases["cpu_s"] = cases["cpu_time_s"].fillna(cases["wall_time_s"])
+    cases["rate"] = cases["particle_steps_per_second"] * (cases["wall_time_s"] / cases["cpu_s"])
+    cases["rate"] = cases["rate"].fillna(cases["particle_steps_per_second"])
     cases["finished"] = cases["status"].eq("complete")
     cases["measured"] = cases["finished"] & cases["started_as"].eq("new")  # timed whole
-    rated = cases[cases["finished"] & cases["particle_steps_per_second"].notna()]
-    everywhere = rated["particle_steps_per_second"].median()
-    by_k = rated.groupby("k_n")["particle_steps_per_second"].median()
+    rated = cases[cases["finished"] & cases["rate"].notna()]
+    everywhere = rated["rate"].median()
+    by_k = rated.groupby("k_n")["rate"].median()
     rows = []
     for name, fig in cases.groupby("figure", sort=False):
-        own = fig.loc[fig["finished"], "particle_steps_per_second"].dropna()
+        own = fig.loc[fig["finished"], "rate"].dropna()
         k_n = float(fig["k_n"].iloc[0])
         rate = own.median() if len(own) else by_k.get(k_n, everywhere)
-        cpu_s = np.where(fig["measured"], fig["wall_time_s"],
+        cpu_s = np.where(fig["measured"], fig["cpu_s"],
                          fig["rotation_particle_steps"] / rate)  # fmt: skip
         scale = (PAPER_LENGTH / fig["length"]) * np.sqrt(PAPER_K_N / fig["k_n"])
         lengths = ", ".join(f"{1e3 * x:g}" for x in sorted(fig["length"].unique()))
         rows.append({"figure": name, "cases": len(fig), "finished": int(fig["finished"].sum()),
                      "k_n [N/m]": k_n, "L [mm]": lengths,
                      "rate [particle-steps/s]": rate,
-                     "CPU h measured": fig.loc[fig["measured"], "wall_time_s"].sum() / 3600,
+                     "CPU h measured": fig.loc[fig["measured"], "cpu_s"].sum() / 3600,
                      "CPU h here (projected)": cpu_s.sum() / 3600,
                      "CPU h still to run": cpu_s[~fig["finished"].to_numpy()].sum() / 3600,
                      "CPU h at paper scale": (cpu_s * scale).sum() / 3600})  # fmt: skip

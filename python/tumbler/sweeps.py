@@ -340,13 +340,14 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
     """Run one case to completion (the task a sweep submits). Resumes a file that holds a
     checkpoint, skips a complete one, and never raises: a failure is returned as
     ``{"status": "failed", "error": ...}``. Returns what the case's JSON record holds besides
-    its parameters: status, error, wall time [s], particle-steps/s, and how it was started."""
+    its parameters: status, error, wall time and CPU time of this process [s] (they differ when
+    more runs than cores share the machine), particle-steps/s, and how it was started."""
     h5 = Path(h5_path)
     out: dict[str, Any] = {"status": "failed", "error": "", "wall_time_s": math.nan,
-                           "particle_steps_per_second": math.nan, "started_as": "new",
-                           "resumed_from_t": math.nan, "host": os.uname().nodename,
-                           "pid": os.getpid()}  # fmt: skip
-    start = time.perf_counter()
+                           "cpu_time_s": math.nan, "particle_steps_per_second": math.nan,
+                           "started_as": "new", "resumed_from_t": math.nan,
+                           "host": os.uname().nodename, "pid": os.getpid()}  # fmt: skip
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         cfg = Config.from_toml_string(config_toml)
         status = _file_status(h5)
@@ -370,6 +371,7 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
         out["error"] = f"{type(err).__name__}: {err}"
         out["traceback"] = traceback.format_exc(limit=8)
     out["wall_time_s"] = time.perf_counter() - start
+    out["cpu_time_s"] = time.process_time() - cpu_start
     return out
 
 
@@ -420,6 +422,7 @@ def _row(out_dir: Path, case: Case, analyses: Sequence[str]) -> dict[str, Any]:
     row["started_as"] = record.get("started_as", "")
     row["resumed_from_t"] = record.get("resumed_from_t", math.nan)
     row["wall_time_s"] = record.get("wall_time_s", math.nan)
+    row["cpu_time_s"] = record.get("cpu_time_s", math.nan)
     row["particle_steps_per_second"] = record.get("particle_steps_per_second", math.nan)
     summary = RunSummary()
     if file_status not in ("missing", "unreadable"):

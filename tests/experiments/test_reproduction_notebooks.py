@@ -291,10 +291,10 @@ def test_over_seeds_and_uniform_times():
 
 # --------------------------------------------------------------------------- cost
 def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
-    def case(figure, k_n, steps, status="", started="", wall=np.nan, rate=np.nan):
+    def case(figure, k_n, steps, status="", started="", wall=np.nan, rate=np.nan, cpu=np.nan):
         return {"figure": figure, "case": f"{figure}{steps}", "k_n": k_n, "length": 0.008,
                 "n_particles": 1000, "rotation_particle_steps": steps, "status": status,
-                "started_as": started, "wall_time_s": wall,
+                "started_as": started, "wall_time_s": wall, "cpu_time_s": cpu,
                 "particle_steps_per_second": rate}  # fmt: skip
 
     rows = [
@@ -317,6 +317,14 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
     paper_b = 2 * 2e10 / 2e7 * (0.025 / 0.008) * np.sqrt(6e4 / 600.0)
     assert out.loc["b", "CPU h at paper scale"] == pytest.approx(paper_b / 3600)
     assert (out["finished"] == [2, 1]).all()
+    # a case that shared its core (wall 1.5x its CPU time) counts its CPU time, and its rate
+    # per CPU second
+    shared = pd.DataFrame([case("c", 6000.0, 1e10, "complete", "new", 1500.0, 1e7, 1000.0),
+                           case("c", 6000.0, 3e10)])  # fmt: skip
+    out_c = cost.cost([shared]).set_index("figure")
+    assert out_c.loc["c", "CPU h measured"] == pytest.approx(1000.0 / 3600)
+    assert out_c.loc["c", "rate [particle-steps/s]"] == pytest.approx(1.5e7)
+    assert out_c.loc["c", "CPU h still to run"] == pytest.approx(3e10 / 1.5e7 / 3600)
     lines = cost.markdown(out.reset_index()).splitlines()
     assert lines[0].startswith("| figure | cases | finished |") and len(lines) == 4
     assert lines[2].startswith("| a | 3 | 2 | 6e+03 | 8 | 2e+07 |")  # L [mm]: its drums' lengths

@@ -56,7 +56,7 @@ FOUR = """
 "fill.filling_fraction" = [0.4, 0.5]
 seed = [1, 2]
 """
-TIMING = ["wall_time_s", "particle_steps_per_second"]
+TIMING = ["wall_time_s", "cpu_time_s", "particle_steps_per_second"]
 
 
 def cli(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
@@ -174,8 +174,10 @@ def test_four_cases_give_four_rows_with_finite_fits(four_case_sweep):
     _, out, table, _ = four_case_sweep
     assert len(table) == 4
     assert (table["status"] == "complete").all(), table[["case", "status", "error"]]
-    for key in ("q_inf", "t_c", "q_final", "angle_of_repose", "particle_steps_per_second"):
+    for key in ("q_inf", "t_c", "q_final", "angle_of_repose", *TIMING):
         assert np.isfinite(table[key].to_numpy(dtype=float)).all(), key
+    # one thread per case: its CPU time is at most its wall time (less when it waited)
+    assert ((table["cpu_time_s"] > 0) & (table["cpu_time_s"] <= table["wall_time_s"] * 1.05)).all()
     assert set(table["fill.filling_fraction"]) == {0.4, 0.5} and set(table["seed"]) == {1, 2}
     # more beads at the higher fill, the same count for both seeds of a fill
     n = table.groupby("fill.filling_fraction")["n_particles"].agg(["min", "max"])
