@@ -239,7 +239,8 @@ class OrderParameter:
     @property
     def random_q(self) -> float:
         """The expected q of this bed with its N_s small labels given to N_s of its N beads at
-        random (module docstring): the counting-noise floor of q, exact, no sampling."""
+        random (module docstring): the floor of q (counting noise and the bed's geometry),
+        exact, no sampling."""
         all_counts = self.bead_counts
         n_total, n_small = int(all_counts.sum()), self.n_small
         expected = self.mean_density * self.shell_areas  # rho_0 A_i L
@@ -393,7 +394,7 @@ def random_mixture_q(
             small,
             surface=surface,
             small_fraction=small_fraction,
-        )  # fmt: skip
+        )
         .random_q
     )
 
