@@ -18,7 +18,14 @@ FIGURE is the name of a sweep file in ``reproduction/figures/`` (``filling``, ``
   species) in the frames nearest to the snapshot times of the paper's split-drum figure, the
   times its captions print (``PAPER_SNAPSHOT_TIMES``: 0, 1.6, 2.8, 5.3, 7.8 and 56.2 s; the
   EPS file names cent_0.25 ... of its end matter are not times);
+- ``<case>.config.toml``: the config the case's run was made with (read from its file);
 - ``results.csv``: the sweep's table (one row per case, ``tumbler.sweeps.collect``).
+
+The committed tables are the record; the work directory is scratch and may be lost (a new
+machine). A case whose run file is missing from the work directory but whose committed row in
+``results.csv`` is complete and still stands for the case (``standing_rows``) is not run again,
+and its committed row is kept in the rebuilt ``results.csv``: losing the work directory loses
+no result and costs no rerun. To rerun such a case, delete its tables.
 
 ``--export-only`` runs nothing: it rewrites those tables for every finished case it finds in
 ``DIR/FIGURE`` and rebuilds ``results.csv`` (``all``: every figure that has a work directory),
@@ -40,6 +47,7 @@ still running; rerunning the same command skips finished cases and resumes unfin
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shutil
 import subprocess
 import sys
@@ -57,6 +65,7 @@ from tumbler.io import Trajectory
 from tumbler.io.locking import OutputBusyError, OutputLock
 from tumbler.presets import Config
 from tumbler.run_summary import q_columns
+from tumbler.setup.filling import particle_counts
 
 HERE = Path(__file__).resolve().parent
 FIGURES = HERE / "figures"
@@ -114,13 +123,17 @@ def export_case(h5: Path, out_dir: Path, case: str,
             t, angle = tr.observable("angle_of_repose")
             series.setdefault("t_s", t)
             series["angle_of_repose_deg"] = angle
+        config = Config.from_trajectory(tr)
+        if config is not None:
+            path = out_dir / f"{case}.config.toml"
+            path.write_text(config.to_toml())
+            written.append(path)
         if series:
             path = out_dir / f"{case}.series.csv"
             pd.DataFrame(series).to_csv(path, index=False, float_format="%.6g")
             written.append(path)
         small = np.asarray(tr.species) == 0
         t_frames = tr.frame_times
-        config = Config.from_trajectory(tr)
         if small.any() and (~small).any() and len(t_frames):
             if config is not None and config.fill.arrangement == "split":
                 frames = np.stack([tr.position(k) for k in range(len(t_frames))])
@@ -147,7 +160,7 @@ def export_case(h5: Path, out_dir: Path, case: str,
 
 
 def write_table(table: pd.DataFrame, out: Path) -> Path:
-    """results.csv of a figure: ``table`` is ``sweeps.collect``'s (its error text is dropped:
+    """results.csv of a figure: ``table`` is ``figure_table``'s (its error text is dropped:
     the case's JSON record in the work directory keeps it)."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.csv"
@@ -155,15 +168,79 @@ def write_table(table: pd.DataFrame, out: Path) -> Path:
     return path
 
 
+def _bead_count(config: Config) -> int:
+    f = config.fill
+    if f.n_small is not None:
+        return int(f.n_small) + int(f.n_large)
+    counts = particle_counts(config.mixture.to_mixture(), 0.5 * config.drum.diameter,
+                             config.drum.length, f.filling_fraction, f.packing)  # fmt: skip
+    return sum(counts)
+
+
+def _still_stands(case: sweeps.Case, row: pd.Series, out: Path) -> str | None:
+    """Why the committed ``row`` of ``case`` no longer stands for it (None: it stands)."""
+    if row.get("status") != "complete":
+        return f"its status is {row.get('status')!r}"
+    if not (out / f"{case.name}.series.csv").is_file():
+        return "its series table is missing"
+    config_file = out / f"{case.name}.config.toml"
+    if config_file.is_file():  # the config the run was made with: compare everything
+        return sweeps.config_mismatch(Config.from_toml(config_file), case.config)
+    # Tables exported before the config was kept with them: the bead count and the duration.
+    config = case.config
+    if int(row["n_particles"]) != _bead_count(config):
+        return f"{int(row['n_particles'])} beads in the table, {_bead_count(config)} in the case"
+    if abs(float(row["duration"]) - config.run.duration) > config.run.sample_interval:
+        return f"{row['duration']} s run in the table, {config.run.duration} s in the case"
+    return None
+
+
+def standing_rows(spec: sweeps.Sweep, out: Path) -> dict[str, dict]:
+    """The rows of the committed ``out/results.csv`` that still stand for a case of ``spec``,
+    by case name: the case finished, its tables are there and its config is the sweep's (its
+    ``<case>.config.toml``; for older tables without one, its bead count and duration)."""
+    path = out / "results.csv"
+    if not path.is_file():
+        return {}
+    committed = pd.read_csv(path).set_index("case", drop=False)
+    rows = {}
+    for case in spec.cases:
+        if case.name not in committed.index:
+            continue
+        row = committed.loc[case.name]
+        why = _still_stands(case, row, out)
+        if why is None:
+            rows[case.name] = row.to_dict()
+        elif row.get("status") == "complete":
+            print(f"{case.name}: committed tables do not stand ({why}); it runs again",
+                  file=sys.stderr)  # fmt: skip
+    return rows
+
+
+def figure_table(spec: sweeps.Sweep, work: Path, standing: dict[str, dict]) -> pd.DataFrame:
+    """The figure's table: ``sweeps.collect``'s rows from the work directory, except that a
+    case with no run file there keeps its ``standing`` committed row."""
+    table = sweeps.collect(spec, work, write=False)
+    rows = []
+    for row in table.to_dict("records"):
+        kept = standing.get(row["case"])
+        if kept is not None and not (work / f"{row['case']}.h5").exists():
+            row = {key: kept.get(key, "" if key == "error" else np.nan) for key in table.columns}
+        rows.append(row)
+    return pd.DataFrame(rows, columns=table.columns)
+
+
 def export_figure(spec: sweeps.Sweep, work: Path, out: Path,
                   snapshot_times=PAPER_SNAPSHOT_TIMES) -> list[Path]:  # fmt: skip
     """The tables of every finished case of ``spec`` in ``work`` (running, failed and missing
-    cases are left out) and results.csv rebuilt from the case files, written to ``out``;
-    returns the paths written."""
-    table = sweeps.collect(spec, work, write=False)
+    cases are left out; a missing case's standing committed tables are left as they are) and
+    results.csv rebuilt (``figure_table``), written to ``out``; returns the paths written."""
+    standing = standing_rows(spec, out)
+    table = figure_table(spec, work, standing)
     paths = []
     for case in table.loc[table["status"] == "complete", "case"]:
-        paths += export_case(work / f"{case}.h5", out, case, snapshot_times)
+        if (work / f"{case}.h5").exists():
+            paths += export_case(work / f"{case}.h5", out, case, snapshot_times)
     return [*paths, write_table(table, out)]
 
 
@@ -279,21 +356,30 @@ def main(argv: list[str] | None = None) -> int:
     out = RESULTS / args.figure
     for source in args.reuse:
         adopt_runs(spec, work, source)
+    standing = standing_rows(spec, out)
+    kept = {name for name in standing if not (work / f"{name}.h5").exists()}
+    if kept:
+        print(f"{len(kept)} of {len(spec)} cases kept from the committed tables, not run again")
+    to_run = dataclasses.replace(spec, cases=[c for c in spec.cases if c.name not in kept])
 
     def done(case, record) -> None:
         paths = []
         if record.get("status") == "complete":
             paths = export_case(work / f"{case.name}.h5", out, case.name)
-        paths.append(write_table(sweeps.collect(spec, work), out))
+        paths.append(write_table(figure_table(spec, work, standing), out))
         if args.commit:
             _commit(paths, f"reproduction {args.figure}: {case.name} {record.get('status')}")
 
-    table = tumbler.sweep(spec, work, workers=args.workers,
-                          threads_per_run=args.threads_per_run, on_case_done=done)  # fmt: skip
-    out.mkdir(parents=True, exist_ok=True)
+    if to_run.cases:
+        tumbler.sweep(to_run, work, workers=args.workers,
+                      threads_per_run=args.threads_per_run, on_case_done=done)  # fmt: skip
+    table = figure_table(spec, work, standing)
     shutil.copy(spec_path, out / "sweep.toml")
     if args.commit:
-        _commit([out / "sweep.toml"], f"reproduction {args.figure}: its sweep file, as run")
+        _commit([out / "sweep.toml", write_table(table, out)],
+                f"reproduction {args.figure}: its sweep file, as run")  # fmt: skip
+    else:
+        write_table(table, out)
     shown = [c for c in ("case", "status", "q_inf", "t_c", "angle_of_repose") if c in table]
     print(table[shown].to_string(index=False))  # a figure without a saturation fit has no q_inf
     return 0

@@ -160,6 +160,63 @@ def test_export_only_rebuilds_the_same_tables(tiny_sweep, tmp_path, monkeypatch)
         sorted(p.name for p in written)  # fmt: skip
 
 
+def test_committed_tables_stand_in_for_a_lost_work_directory(
+    tiny_sweep, tmp_path, monkeypatch, capsys
+):
+    """A new machine: the committed tables are there, the work directory holds only seed 0's
+    file and record. Nothing runs, seed 1 keeps its committed row and every table is
+    unchanged."""
+    spec, work, results, _ = tiny_sweep
+    out = tmp_path / "time_series"
+    shutil.copytree(results / "time_series", out)
+    before = {p.name: p.read_text() for p in out.iterdir()}
+    assert {f"{c.name}.config.toml" for c in spec.cases} <= set(before)
+    new_work = tmp_path / "new_machine" / "time_series"
+    new_work.mkdir(parents=True)
+    seed0, seed1 = spec.cases
+    for suffix in (".h5", ".json"):
+        shutil.copyfile(work / f"{seed0.name}{suffix}", new_work / f"{seed0.name}{suffix}")
+    monkeypatch.setattr(run_figure, "FIGURES", work.parents[1] / "figures")
+    monkeypatch.setattr(run_figure, "RESULTS", tmp_path)
+    assert run_figure.main(["time_series", "--workdir", str(new_work.parent)]) == 0
+    assert "1 of 2 cases kept from the committed tables" in capsys.readouterr().out
+    assert not (new_work / f"{seed1.name}.h5").exists()  # not run again
+    after = {p.name: p.read_text() for p in out.iterdir()}
+    assert set(after) == set(before) | {"sweep.toml"}
+    for name, text in before.items():
+        assert after[name] == text, name
+    table = pd.read_csv(out / "results.csv")
+    assert list(table["status"]) == ["complete", "complete"]
+    assert table["q_inf"].notna().all()
+
+
+def test_committed_tables_of_another_config_do_not_stand(tiny_sweep, tmp_path, capsys):
+    spec, _, results, _ = tiny_sweep
+    out = tmp_path / "time_series"
+    shutil.copytree(results / "time_series", out)
+    seed0, seed1 = spec.cases
+    assert sorted(run_figure.standing_rows(spec, out)) == [seed0.name, seed1.name]
+    # Seed 0's run was made with another stiffness: its config file says so.
+    config = out / f"{seed0.name}.config.toml"
+    edited, n = re.subn(r"(?m)^k_n = .*$", "k_n = 1234.5", config.read_text())
+    assert n == 1
+    config.write_text(edited)
+    # Seed 1's tables are older than the config files: its bead count and duration decide.
+    (out / f"{seed1.name}.config.toml").unlink()
+    assert sorted(run_figure.standing_rows(spec, out)) == [seed1.name]
+    assert "k_n: 1234.5 in the file" in capsys.readouterr().err
+    table = pd.read_csv(out / "results.csv")
+    table.loc[table["case"] == seed1.name, "n_particles"] += 1
+    table.to_csv(out / "results.csv", index=False)
+    assert run_figure.standing_rows(spec, out) == {}
+    assert "beads in the table" in capsys.readouterr().err
+    table.loc[table["case"] == seed1.name, "n_particles"] -= 1
+    table.loc[table["case"] == seed1.name, "duration"] += 1.0
+    table.to_csv(out / "results.csv", index=False)
+    assert run_figure.standing_rows(spec, out) == {}
+    assert "s run in the table" in capsys.readouterr().err
+
+
 def test_reuse_adopts_only_finished_runs_of_the_same_config(tiny_sweep, tmp_path):
     spec, work, _, _ = tiny_sweep
     source = tmp_path / "calibration"
