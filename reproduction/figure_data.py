@@ -20,7 +20,7 @@ import pandas as pd
 from tumbler import sweeps
 from tumbler.run_summary import RunSummary
 
-__all__ = ["FigureResults", "load_figure", "over_seeds", "paths", "uniform_times"]
+__all__ = ["FigureResults", "error_bar", "load_figure", "over_seeds", "paths", "uniform_times"]
 
 
 def paths() -> tuple[Path, Path, Path]:
@@ -142,6 +142,15 @@ def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.Data
         out.append(row)
     return pd.DataFrame(out, columns=[*by, *(c for col in columns for c in (col, f"{col}_spread")),
                                       "n"])  # fmt: skip
+
+
+def error_bar(points: pd.DataFrame, column: str) -> np.ndarray:
+    """The error bar of ``column`` at each point of :func:`over_seeds`: the seed-to-seed spread
+    where two or more seeds have a value, else the mean of the fits' own standard errors
+    (``<column>_err``, which ``over_seeds`` must have averaged too), which understate it."""
+    spread = points[f"{column}_spread"].to_numpy(dtype=float)
+    fit = points[f"{column}_err"].to_numpy(dtype=float)
+    return np.where(np.isfinite(spread), spread, fit)
 
 
 def uniform_times(t) -> np.ndarray:

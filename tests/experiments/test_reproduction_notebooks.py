@@ -336,6 +336,10 @@ def test_over_seeds_and_uniform_times():
     assert m.loc[0.5, "n"] == 2  # the NaN seed is not counted
     assert m.loc[0.5, "t_c_spread"] == pytest.approx(1.0)
     assert m.loc[0.8, "t_c"] == 9.0 and np.isnan(m.loc[0.8, "t_c_spread"])
+    rows["q_inf_err"] = [0.01, 0.03, 0.02, 0.005]
+    m = fd.over_seeds(rows, ["fill"], ["q_inf", "q_inf_err"])
+    # two seeds at 0.5: their spread; one seed at 0.8: its fit's error
+    np.testing.assert_allclose(fd.error_bar(m, "q_inf"), [np.std([0.6, 0.7], ddof=1), 0.005])
     exact = 0.0999801 * np.arange(351)  # samples on whole steps, as a run writes them
     printed = np.array([float(f"{t:.6g}") for t in exact])
     assert np.ptp(np.diff(printed)) > 1e-6 * 0.1  # what fluctuation_spectrum would refuse
