@@ -374,6 +374,7 @@ def main(argv: list[str] | None = None) -> int:
         tumbler.sweep(to_run, work, workers=args.workers,
                       threads_per_run=args.threads_per_run, on_case_done=done)  # fmt: skip
     table = figure_table(spec, work, standing)
+    out.mkdir(parents=True, exist_ok=True)
     shutil.copy(spec_path, out / "sweep.toml")
     if args.commit:
         _commit([out / "sweep.toml", write_table(table, out)],
