@@ -65,7 +65,6 @@ from tumbler.io import Trajectory
 from tumbler.io.locking import OutputBusyError, OutputLock
 from tumbler.presets import Config
 from tumbler.run_summary import q_columns
-from tumbler.setup.filling import particle_counts
 
 HERE = Path(__file__).resolve().parent
 FIGURES = HERE / "figures"
@@ -168,13 +167,10 @@ def write_table(table: pd.DataFrame, out: Path) -> Path:
     return path
 
 
-def _bead_count(config: Config) -> int:
-    f = config.fill
-    if f.n_small is not None:
-        return int(f.n_small) + int(f.n_large)
-    counts = particle_counts(config.mixture.to_mixture(), 0.5 * config.drum.diameter,
-                             config.drum.length, f.filling_fraction, f.packing)  # fmt: skip
-    return sum(counts)
+def _has_run(work: Path, name: str) -> bool:
+    """The work directory holds a run file of the case (finished or not): it, not the
+    committed tables, then tells the case's state."""
+    return (work / f"{name}.h5").exists()
 
 
 def _still_stands(case: sweeps.Case, row: pd.Series, out: Path) -> str | None:
@@ -188,8 +184,9 @@ def _still_stands(case: sweeps.Case, row: pd.Series, out: Path) -> str | None:
         return sweeps.config_mismatch(Config.from_toml(config_file), case.config)
     # Tables exported before the config was kept with them: the bead count and the duration.
     config = case.config
-    if int(row["n_particles"]) != _bead_count(config):
-        return f"{int(row['n_particles'])} beads in the table, {_bead_count(config)} in the case"
+    beads = sum(config.bead_counts())
+    if int(row["n_particles"]) != beads:
+        return f"{int(row['n_particles'])} beads in the table, {beads} in the case"
     if abs(float(row["duration"]) - config.run.duration) > config.run.sample_interval:
         return f"{row['duration']} s run in the table, {config.run.duration} s in the case"
     return None
@@ -224,7 +221,7 @@ def figure_table(spec: sweeps.Sweep, work: Path, standing: dict[str, dict]) -> p
     rows = []
     for row in table.to_dict("records"):
         kept = standing.get(row["case"])
-        if kept is not None and not (work / f"{row['case']}.h5").exists():
+        if kept is not None and not _has_run(work, row["case"]):
             row = {key: kept.get(key, "" if key == "error" else np.nan) for key in table.columns}
         rows.append(row)
     return pd.DataFrame(rows, columns=table.columns)
@@ -239,7 +236,7 @@ def export_figure(spec: sweeps.Sweep, work: Path, out: Path,
     table = figure_table(spec, work, standing)
     paths = []
     for case in table.loc[table["status"] == "complete", "case"]:
-        if (work / f"{case}.h5").exists():
+        if _has_run(work, case):
             paths += export_case(work / f"{case}.h5", out, case, snapshot_times)
     return [*paths, write_table(table, out)]
 
@@ -357,7 +354,7 @@ def main(argv: list[str] | None = None) -> int:
     for source in args.reuse:
         adopt_runs(spec, work, source)
     standing = standing_rows(spec, out)
-    kept = {name for name in standing if not (work / f"{name}.h5").exists()}
+    kept = {name for name in standing if not _has_run(work, name)}
     if kept:
         print(f"{len(kept)} of {len(spec)} cases kept from the committed tables, not run again")
     to_run = dataclasses.replace(spec, cases=[c for c in spec.cases if c.name not in kept])

@@ -263,20 +263,23 @@ class Config:
             )
         return self
 
+    def bead_counts(self) -> tuple[int, ...]:
+        """Beads per species the fill asks for: its explicit counts, or the counts of its
+        filling fraction and packing (tumbler.setup.filling.particle_counts)."""
+        f = self.fill
+        if f.n_small is not None:
+            return (int(f.n_small), int(f.n_large))
+        radius, length = 0.5 * self.drum.diameter, self.drum.length
+        mixture = self.mixture.to_mixture()
+        return particle_counts(mixture, radius, length, f.filling_fraction, f.packing)
+
     def _check_placeable(self) -> None:
         """The fill's beads fit into the drum before they settle (tumbler.setup.place's own
         check, arithmetic only): a config that cannot be filled is refused here, not when a
         run (or one case of a sweep) starts."""
-        f = self.fill
-        mixture = self.mixture.to_mixture()
         radius, length = 0.5 * self.drum.diameter, self.drum.length
-        counts = (
-            (f.n_small, f.n_large)
-            if f.n_small is not None
-            else particle_counts(mixture, radius, length, f.filling_fraction, f.packing)
-        )
         try:
-            placement_region(mixture, radius, length, counts)
+            placement_region(self.mixture.to_mixture(), radius, length, self.bead_counts())
         except ValueError as err:
             raise ConfigError(f"[fill]: {err}") from None
 
