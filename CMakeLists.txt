@@ -27,6 +27,7 @@ find_package(OpenMP COMPONENTS CXX)
 # The physics core is a static library that never includes pybind11; the module links it.
 add_library(tumbler_core STATIC
   cpp/core/contact_params.cc
+  cpp/core/materials.cc
   cpp/contact/restitution.cc
   cpp/contact/hertz_mindlin.cc
   cpp/contact/contact_model.cc
@@ -62,13 +63,6 @@ target_compile_options(tumbler_core PUBLIC $<$<CONFIG:Release>:-O3> -ffp-contrac
 if(TUMBLER_NATIVE)
   target_compile_options(tumbler_core PUBLIC -march=native)
 endif()
-# A deliberate error for the mutation check (tests/mutation_check.py), e.g. UNCLAMPED_NORMAL
-# defines TUMBLER_MUTANT_UNCLAMPED_NORMAL. Empty (every normal build): no mutant.
-set(TUMBLER_MUTANT "" CACHE STRING "mutation-check build: the deliberate error to compile in")
-if(TUMBLER_MUTANT)
-  target_compile_definitions(tumbler_core PUBLIC TUMBLER_MUTANT_${TUMBLER_MUTANT}=1)
-endif()
-
 python_add_library(_core MODULE
   cpp/bindings/module.cc
   cpp/bindings/export_contact.cc

@@ -28,7 +28,7 @@ LAYERS = [
     ("foundations", ["tumbler._core", "tumbler.validation", "tumbler._provenance",
                      "tumbler._progress", "tumbler._build_info"]),
     ("analysis", ["tumbler.analysis"]),
-    ("model", ["tumbler.drum", "tumbler.contact", "tumbler.simulation"]),
+    ("model", ["tumbler.drum", "tumbler.contact", "tumbler.materials", "tumbler.simulation"]),
     ("setup", ["tumbler.setup"]),
     ("recording", ["tumbler.recording"]),
     ("io", ["tumbler.io"]),
@@ -122,11 +122,15 @@ def upward_imports(graph: dict[str, set[str]]) -> list[str]:
         for target in sorted(targets):
             there = layer_of(target)
             if there > here:
-                problems.append(f"{module} ({LAYERS[here][0]}) imports {target} "
-                                f"({LAYERS[there][0]}), a higher layer")  # fmt: skip
+                problems.append(
+                    f"{module} ({LAYERS[here][0]}) imports {target} "
+                    f"({LAYERS[there][0]}), a higher layer"
+                )
             if LAYERS[here][0] == "analysis" and not target.startswith(ANALYSIS_MAY_IMPORT):
-                problems.append(f"{module} (analysis) imports {target}: analysis is numpy/scipy "
-                                "code on arrays and imports no engine module")  # fmt: skip
+                problems.append(
+                    f"{module} (analysis) imports {target}: analysis is numpy/scipy "
+                    "code on arrays and imports no engine module"
+                )
     return problems
 
 
@@ -163,8 +167,9 @@ def test_no_module_imports_a_higher_layer():
 def test_the_import_graph_has_no_cycle():
     # The package's __init__ imports its submodules, and every submodule's import runs the
     # package first: that edge is Python's, not a dependency, so the package is left out.
-    graph = {m: {t for t in ts if t != "tumbler"} for m, ts in import_graph().items()
-             if m != "tumbler"}  # fmt: skip
+    graph = {
+        m: {t for t in ts if t != "tumbler"} for m, ts in import_graph().items() if m != "tumbler"
+    }
     assert cycles(graph) == []
 
 
@@ -173,8 +178,10 @@ def test_the_checks_catch_an_upward_import_and_a_cycle():
     and a cycle are found."""
     graph = import_graph()
     graph["tumbler.simulation"] = graph["tumbler.simulation"] | {"tumbler.recording"}
-    assert any(p.startswith("tumbler.simulation (model) imports tumbler.recording")
-               for p in upward_imports(graph))  # fmt: skip
+    assert any(
+        p.startswith("tumbler.simulation (model) imports tumbler.recording")
+        for p in upward_imports(graph)
+    )
     assert cycles(graph)
     source = "def f():\n    from tumbler.io import hdf5\n"  # inside a function counts too
     assert imported_modules(source, "tumbler.drum", False) == {"tumbler.io.hdf5"}
@@ -217,9 +224,11 @@ def test_every_module_imports_alone():
 def test_a_module_imports_alone_in_its_own_interpreter():
     """The bottom layer with nothing else: the engine's module loads no upper layer (no
     scipy, h5py or matplotlib either)."""
-    code = ("import sys, tumbler.simulation; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('tumbler', 'scipy', 'h5py', 'matplotlib')))")  # fmt: skip
+    code = (
+        "import sys, tumbler.simulation; "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+        "('tumbler', 'scipy', 'h5py', 'matplotlib')))"
+    )
     r = subprocess.run([sys.executable, "-c", code], env=subprocess_env(), capture_output=True,
                        text=True, timeout=120)  # fmt: skip
     assert r.returncode == 0, r.stderr

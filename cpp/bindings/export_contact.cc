@@ -9,6 +9,7 @@
 #include "contact/restitution.h"
 #include "core/contact_params.h"
 #include "core/defaults.h"
+#include "core/materials.h"
 
 namespace py = pybind11;
 
@@ -53,7 +54,64 @@ void export_contact(py::module_& m) {
                 p.rolling_law = rolling_from_name(name);
             })
         .def_readwrite("youngs_modulus", &ContactParams::youngs_modulus)
-        .def_readwrite("poisson_ratio", &ContactParams::poisson_ratio);
+        .def_readwrite("poisson_ratio", &ContactParams::poisson_ratio)
+        .def_property(
+            "hertz_damping",
+            [](const ContactParams& p) {
+                return std::string(p.hertz_damping == HertzDamping::kPeers ? "peers" : "exact");
+            },
+            [](ContactParams& p, const std::string& name) {
+                if (name == "exact")
+                    p.hertz_damping = HertzDamping::kExact;
+                else if (name == "peers")
+                    p.hertz_damping = HertzDamping::kPeers;
+                else
+                    throw std::invalid_argument("hertz_damping must be 'exact' or 'peers', got '" +
+                                                name + "'");
+            });
+    py::class_<PairCoefficients>(m, "PairCoefficients")
+        .def(py::init<>())
+        .def_readwrite("k_n", &PairCoefficients::k_n)
+        .def_readwrite("k_s", &PairCoefficients::k_s)
+        .def_readwrite("restitution", &PairCoefficients::restitution)
+        .def_readwrite("mu", &PairCoefficients::mu)
+        .def_readwrite("rolling_r0", &PairCoefficients::rolling_r0)
+        .def_readwrite("e_star", &PairCoefficients::e_star)
+        .def_readwrite("g_star", &PairCoefficients::g_star)
+        .def("__eq__", [](const PairCoefficients& a, const PairCoefficients& b) { return a == b; })
+        .def("__repr__", [](const PairCoefficients& c) {
+            return "PairCoefficients(k_n=" + std::to_string(c.k_n) +
+                   ", k_s=" + std::to_string(c.k_s) +
+                   ", restitution=" + std::to_string(c.restitution) +
+                   ", mu=" + std::to_string(c.mu) + ", rolling_r0=" + std::to_string(c.rolling_r0) +
+                   ", e_star=" + std::to_string(c.e_star) + ", g_star=" + std::to_string(c.g_star) +
+                   ")";
+        });
+    py::class_<MaterialTable>(m, "MaterialTable")
+        .def(py::init<int, int>(), py::arg("n_materials"), py::arg("n_wall_materials"))
+        .def_static("single", &MaterialTable::single, py::arg("contact"))
+        .def_property_readonly("n_materials", &MaterialTable::n_materials)
+        .def_property_readonly("n_wall_materials", &MaterialTable::n_wall_materials)
+        .def("pair", &MaterialTable::pair, py::arg("a"), py::arg("b"))
+        .def("wall", &MaterialTable::wall, py::arg("a"), py::arg("w"))
+        .def("set_pair", &MaterialTable::set_pair, py::arg("a"), py::arg("b"), py::arg("c"))
+        .def("set_wall", &MaterialTable::set_wall, py::arg("a"), py::arg("w"), py::arg("c"))
+        .def_property(
+            "wall_materials",
+            [](const MaterialTable& t) {
+                const auto& w = t.wall_materials();
+                return py::make_tuple(w[0], w[1], w[2]);
+            },
+            [](MaterialTable& t, std::array<int, 3> w) { t.set_wall_materials(w); })
+        .def("uniform", &MaterialTable::uniform)
+        .def("validate", [](const MaterialTable& t) { validate(t); });
+    m.def("hertz_peers_damping", &hertz_peers_damping, py::arg("e"),
+          "The peers' Hertz damping alpha = sqrt(5) |ln e| / sqrt(ln^2 e + pi^2).");
+    m.def("hertz_effective_modulus", &hertz_effective_modulus, py::arg("youngs_modulus"),
+          py::arg("poisson_ratio"), "E* = Y / (2 (1 - nu^2)) of two spheres of one material [Pa].");
+    m.def("hertz_effective_shear_modulus", &hertz_effective_shear_modulus,
+          py::arg("youngs_modulus"), py::arg("poisson_ratio"),
+          "G* = G / (2 (2 - nu)), G = Y / (2 (1 + nu)), of two spheres of one material [Pa].");
     // The defaults, defined once in C++ and read by python/tumbler.
     py::dict d;
     d["dt_fraction"] = defaults::kDtFraction;

@@ -149,7 +149,7 @@ void export_engine(py::module_& m) {
             "add_particles",
             [](Engine& e, const py::object& positions, const py::object& radii,
                const py::object& species, const py::object& density, const py::object& velocities,
-               const py::object& angular_velocities) {
+               const py::object& angular_velocities, const py::object& material) {
                 DoubleArray r_holder, x_holder, d_holder, v_holder, w_holder;
                 r_holder = DoubleArray::ensure(radii);
                 if (!r_holder || r_holder.ndim() != 1)
@@ -166,12 +166,26 @@ void export_engine(py::module_& m) {
                         species);
                 if (!s || s.ndim() != 1 || static_cast<std::size_t>(s.shape(0)) != n)
                     throw py::value_error("species must have shape (" + std::to_string(n) + ",)");
-                e.add_particles(n, x, r_holder.data(), s.data(), d, v, w);
+                py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> mat;
+                if (!material.is_none()) {
+                    mat = py::array_t<std::int32_t,
+                                      py::array::c_style | py::array::forcecast>::ensure(material);
+                    if (!mat || mat.ndim() != 1 || static_cast<std::size_t>(mat.shape(0)) != n)
+                        throw py::value_error("material must have shape (" + std::to_string(n) +
+                                              ",)");
+                }
+                e.add_particles(n, x, r_holder.data(), s.data(), d, v, w,
+                                material.is_none() ? nullptr : mat.data());
             },
             py::arg("positions"), py::arg("radii"), py::arg("species"), py::arg("density"),
-            py::arg("velocities") = py::none(), py::arg("angular_velocities") = py::none())
+            py::arg("velocities") = py::none(), py::arg("angular_velocities") = py::none(),
+            py::arg("material") = py::none())
         .def("step", &step_interruptible, py::arg("n_steps"))
         .def("set_contact_params", &Engine::set_contact_params)
+        .def("set_materials", &Engine::set_materials, py::arg("materials"))
+        .def("clear_materials", &Engine::clear_materials)
+        .def_property_readonly("materials", [](const Engine& e) { return e.materials(); })
+        .def_property_readonly("has_materials", &Engine::has_materials)
         .def("set_dt", &Engine::set_dt)
         .def("use_automatic_dt", &Engine::use_automatic_dt)
         .def("set_omega", &Engine::set_omega)
@@ -310,6 +324,8 @@ void export_engine(py::module_& m) {
                                [](const Engine& e) { return view(e.state().mass, e.state().n, 1); })
         .def_property_readonly(
             "species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
+        .def_property_readonly(
+            "material", [](const Engine& e) { return view(e.state().material, e.state().n, 1); })
         .def_property_readonly(
             "images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
         .def_property_readonly("ids",

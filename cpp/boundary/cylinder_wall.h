@@ -55,13 +55,8 @@ struct CylinderWall {
             out.ny[k] = -py / rho;
             out.nz[k] = 0.0;
             // The wall point touched, at radius R_d, moves with Omega z^ x r_c.
-#ifdef TUMBLER_MUTANT_HALF_WALL_SPEED  // mutation check only (tests/mutation_check.py)
-            out.write(k, v + 3 * i, w + 3 * i, r[i], 0.5 * omega * radius * out.ny[k],
-                      -0.5 * omega * radius * out.nx[k], omega);
-#else
             out.write(k, v + 3 * i, w + 3 * i, r[i], omega * radius * out.ny[k],
                       -omega * radius * out.nx[k], omega);
-#endif
         }
     }
 };

@@ -42,6 +42,7 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
     double* spring = history.spring.data();
     std::uint8_t* spring_set = history.set.data();
     const double* mass = state.mass.data();
+    const std::int32_t* material = state.material.data();
     const double* inv_inertia = state.inv_inertia.data();
     const double inv_dt = 1.0 / in.dt;
     std::uint8_t* touching = b.touching.data();
@@ -69,9 +70,7 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
                 }
             for (std::uint64_t ended = before & ~now; ended != 0; ended &= ended - 1) {
                 const std::size_t i = first + group + __builtin_ctzll(ended) / 8;
-#ifndef TUMBLER_MUTANT_SPRING_NEVER_RESET  // mutation check only (tests/mutation_check.py)
                 std::fill(spring + 3 * i, spring + 3 * i + 3, 0.0);
-#endif
             }
             std::memcpy(spring_set + first + group, touching + group, size);
         }
@@ -86,8 +85,9 @@ std::int64_t wall_contacts(const Wall& wall, WallHistory& history, const WallFor
             // The wall's inertia is infinite: the particle's own caps the rolling resistance.
             b.stop_rate[k] = inv_dt / inv_inertia[i];
         }
-        in.model.evaluate_walls(b, count, mass, ParticleArrays{nullptr, omega, radius, nullptr},
-                                in.dt, Wall::kId != WallId::kCylinder);
+        in.model.evaluate_walls(b, count, ParticleMaterials{mass, radius, material},
+                                ParticleArrays{nullptr, omega, radius, nullptr},
+                                wall_index(Wall::kId), in.dt);
         // 3. Back into the particles' forces, torques and springs.
         for (std::size_t k = 0; k < count; ++k) {
             const std::int32_t i = b.index[k];

@@ -7,9 +7,15 @@
 //! scalars, so that the loop vectorises and no call is virtual:
 //!   - per-contact coefficients c0, c1, c2 (what one contact needs beyond its kinematics; a law
 //!     uses as many as it needs): `kPairTables` per-pair tables filled by
-//!     `pair_coefficients(mass, radius, i, j, p, tables)` at each Verlet list rebuild (square
+//!     `pair_coefficients(particles, i, j, p, tables)` at each Verlet list rebuild (square
 //!     roots and divisions paid once per rebuild), and `kWallCoefficients` per wall contact
-//!     filled by `wall_coefficients(batch, count, mass, radius)` into batch.c0, c1, c2;
+//!     filled by `wall_coefficients(batch, count, particles, wall_material)` into batch.c0, c1,
+//!     c2 (particles: ParticleMaterials, the masses, radii and material ids);
+//!   - `kTabled`: the law type for a pair table whose pairs of materials differ
+//!     (core/materials.h). One material, its elastic constants are members of the law, as they
+//!     always were; tabled, they travel in the per-contact coefficients, looked up by the
+//!     materials once per rebuild (pairs) or per wall contact, and the loop reads mu and r0 per
+//!     contact (FrictionCoefficients). Each law is written once, as a template on kTabled;
 //!   - `normal_force(c0, c1, c2, overlap, v_n)`: magnitude of the repulsive normal force [N];
 //!   - `normal_damping(c0, c1, c2, overlap)`: the normal dashpot coefficient [kg/s] (a
 //!     tangential damping given as a multiple of it reads it);
@@ -26,9 +32,9 @@
 //! privatises a struct that is local to an `omp simd` loop body into memory, which kept the
 //! loop scalar (2x slower) when the kinematics travelled as a struct.
 //!
-//! Adding a law = writing one such type (contact/linear_law.h is the template to copy), one
-//! value of ContactLaw (core/contact_params.h) and one case in ContactModel::with_law
-//! (contact/contact_model.h).
+//! Adding a law = writing one such type, a template on kTabled (contact/linear_law.h is the one
+//! to copy), one value of ContactLaw (core/contact_params.h) and one case in
+//! ContactModel::with_law (contact/contact_model.h).
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -45,16 +51,16 @@ namespace tumbler {
 
 //! Viscous friction capped by Coulomb (paper eq. 2), between particles: no history. gamma_s >= 0
 //! is one value; kRatio: -gamma_s x the contact's normal damping.
+//! The sub-models receive the contact's Coulomb limit mu |F_n| [N] (mu: the pair of materials').
 template <bool kRatio>
 struct ViscousCoulomb {
     double gamma_s;  //!< [kg/s], or minus the ratio
-    double mu;
     template <class Law>
     void operator()(const Law& law, double c0, double c1, double c2, std::size_t, double, double,
-                    double, double overlap, double tx, double ty, double tz, double f_n, double& fx,
-                    double& fy, double& fz) const {
+                    double, double overlap, double tx, double ty, double tz, double coulomb,
+                    double& fx, double& fy, double& fz) const {
         const double g = kRatio ? -gamma_s * law.normal_damping(c0, c1, c2, overlap) : gamma_s;
-        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, g, mu * f_n);
+        const double ft = viscous_coulomb_factor(tx * tx + ty * ty + tz * tz, g, coulomb);
         fx = ft * tx;
         fy = ft * ty;
         fz = ft * tz;
@@ -70,17 +76,16 @@ template <bool kPairs>
 struct StaticSpring {
     double *sx, *sy, *sz;  //!< the batch's springs [m]
     double dt;             //!< [s]
-    double mu;
     template <class Law>
     void operator()(const Law& law, double c0, double c1, double c2, std::size_t k, double nx,
                     double ny, double nz, double overlap, double tx, double ty, double tz,
-                    double f_n, double& fx, double& fy, double& fz) const {
+                    double coulomb, double& fx, double& fy, double& fz) const {
         double k_s;
         if constexpr (kPairs)
             k_s = law.pair_spring(c0, c1, c2, overlap);
         else
             k_s = law.wall_spring(c0, c1, c2, overlap);
-        static_friction_spring(sx[k], sy[k], sz[k], nx, ny, nz, tx, ty, tz, dt, k_s, mu * f_n, fx,
+        static_friction_spring(sx[k], sy[k], sz[k], nx, ny, nz, tx, ty, tz, dt, k_s, coulomb, fx,
                                fy, fz);
     }
 };
@@ -96,6 +101,14 @@ struct ParticleArrays {
     const double *v, *w, *radius, *inv_inertia;
 };
 
+//! The Coulomb coefficient and the rolling-resistance length [m] of a batch's contacts: one
+//! value each (one pair of materials), or (kTabled) one per contact, read at the contact's
+//! Verlet pair (pairs) or at its place in the batch (walls).
+struct FrictionCoefficients {
+    double mu, r0;
+    const double *mu_table = nullptr, *r0_table = nullptr;
+};
+
 //! Normal force of `law`, the tangential sub-model, rolling resistance, over contacts
 //! [0, count) of a batch in one `omp simd` loop. Batch: ContactBatch (particle pairs i < j:
 //! kinematics from the separations, force on i, j gets minus it, torques on both; tables: the
@@ -104,12 +117,13 @@ struct ParticleArrays {
 //! of infinite mass and radius). Returns the largest overlap - overlap_limit x smaller radius
 //! [m] if positive, else 0 (pairs; walls report their overlaps in their scatter).
 //! kOwnSpin: rolling resistance on each body's own spin (RollingLaw::kOwnSpin), else on the
-//! relative rolling velocity.
-template <bool kOwnSpin, class Law, class Tangential, class Batch>
+//! relative rolling velocity. kTabled: mu and r0 per contact (friction's tables).
+template <bool kOwnSpin, bool kTabled, class Law, class Tangential, class Batch>
 inline double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
                               std::size_t count, const ParticleArrays& particles,
-                              const double* const* tables, const double* inertia_eff, double r0,
-                              double dt, double overlap_limit) {
+                              const double* const* tables, const double* inertia_eff,
+                              const FrictionCoefficients& friction, double dt,
+                              double overlap_limit) {
     constexpr bool kPairs = std::is_same_v<Batch, ContactBatch>;
     constexpr int kCoefficients = kPairs ? Law::kPairTables : Law::kWallCoefficients;
     const double* v = particles.v;
@@ -136,6 +150,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
         dz = b.dz.data();
         t0 = tables[0];
         t1 = kCoefficients > 1 ? tables[1] : nullptr;
+        t2 = kCoefficients > 2 ? tables[2] : nullptr;
         tix = b.tix.data();
         tiy = b.tiy.data();
         tiz = b.tiz.data();
@@ -162,6 +177,8 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
         tiy = b.ty.data();
         tiz = b.tz.data();
     }
+    const double mu_one = friction.mu, r0_one = friction.r0;
+    const double *mu_table = friction.mu_table, *r0_table = friction.r0_table;
     const double inv_dt = 1.0 / dt;
     double worst_excess = 0.0;
 #pragma omp simd reduction(max : worst_excess)
@@ -171,9 +188,11 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
         double nx, ny, nz, overlap, vx, vy, vz, wx, wy, wz, c0, c1 = 0.0, c2 = 0.0, stop_rate;
         double rj = 0.0;
         std::int32_t j = 0;
+        std::size_t slot = k;  // where the contact's tables are: its Verlet pair, or k
         if constexpr (kPairs) {
             j = bj[k];
             const std::int32_t p = bp[k];
+            slot = static_cast<std::size_t>(p);
             rj = radius[j];
             const double dist = centre_distance(dx[k], dy[k], dz[k]);
             const double inv = 1.0 / dist;
@@ -195,6 +214,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             wz = w[3 * i + 2] - w[3 * j + 2];
             c0 = t0[p];
             if constexpr (kCoefficients > 1) c1 = t1[p];
+            if constexpr (kCoefficients > 2) c2 = t2[p];
             stop_rate = inertia_eff[p] * inv_dt;  // I_eff / dt stops the rolling in one step
         } else {
             nx = bnx[k];
@@ -214,18 +234,21 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
         }
         const double vn = vx * nx + vy * ny + vz * nz;
         const double f_n = law.normal_force(c0, c1, c2, overlap, vn);
+        double mu = mu_one, r0 = r0_one;
+        if constexpr (kTabled) {
+            mu = mu_table[slot];
+            r0 = r0_table[slot];
+        } else {
+            (void)slot;
+        }
         double ftx, fty, ftz;
         tangential(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny,
-                   vz - vn * nz, f_n, ftx, fty, ftz);
+                   vz - vn * nz, mu * f_n, ftx, fty, ftz);
         fx[k] = f_n * nx + ftx;
         fy[k] = f_n * ny + fty;
         fz[k] = f_n * nz + ftz;
         // The tangential force acts at -R_i n on i and, reversed (pairs), at +R_j n on j.
-#ifdef TUMBLER_MUTANT_TANGENTIAL_AT_CENTRE  // mutation check only: no lever arm
-        const double cx = 0.0 * ftx, cy = 0.0 * fty, cz = 0.0 * ftz;
-#else
         const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
-#endif
         if constexpr (kOwnSpin) {
             // The paper's form: on each body its own spin perpendicular to n, capped by its own
             // I w / dt (the wall, of infinite inertia, feels none).
@@ -252,14 +275,8 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             // Rolling resistance on the relative angular velocity perpendicular to n.
             const double wn = wx * nx + wy * ny + wz * nz;
             const double ux = wx - wn * nx, uy = wy - wn * ny, uz = wz - wn * nz;
-#ifdef TUMBLER_MUTANT_NO_PAIR_ROLLING  // mutation check only (tests/mutation_check.py)
-            const double fr =
-                (kPairs ? 0.0 : 1.0) *
-                rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n, stop_rate);
-#else
             const double fr =
                 rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n, stop_rate);
-#endif
             tix[k] = -ri * cx + fr * ux;
             tiy[k] = -ri * cy + fr * uy;
             tiz[k] = -ri * cz + fr * uz;

@@ -5,25 +5,25 @@
 namespace tumbler {
 
 namespace {
-template <bool kOwnSpin, bool kRatio, class Law>
+template <bool kOwnSpin, bool kTabled, bool kRatio, class Law>
 double run_pairs(const Law& law, ContactBatch& b, std::size_t count,
                  const ParticleArrays& particles, const double* inertia_eff,
-                 const double* const* tables, const ContactParams& p, double dt,
-                 double overlap_limit) {
-    const ViscousCoulomb<kRatio> tangential{p.gamma_s, p.mu};
-    return run_contact_law<kOwnSpin>(law, tangential, b, count, particles, tables, inertia_eff,
-                                     p.rolling_r0, dt, overlap_limit);
+                 const double* const* tables, const FrictionCoefficients& friction, double gamma_s,
+                 double dt, double overlap_limit) {
+    const ViscousCoulomb<kRatio> tangential{gamma_s};
+    return run_contact_law<kOwnSpin, kTabled>(law, tangential, b, count, particles, tables,
+                                              inertia_eff, friction, dt, overlap_limit);
 }
 
 //! A law with per-pair history: the batch's springs gathered from the list's, the law run with
 //! the static-friction spring, the springs written back. Every pair of the range not in the
 //! batch is not touching: its contact has ended, and its spring is reset.
-template <bool kOwnSpin, class Law>
+template <bool kOwnSpin, bool kTabled, class Law>
 double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count,
                               const ParticleArrays& particles, const double* inertia_eff,
-                              const double* const* tables, const ContactParams& p, double dt,
-                              double overlap_limit, double* springs, std::int32_t first_pair,
-                              std::int32_t last_pair) {
+                              const double* const* tables, const FrictionCoefficients& friction,
+                              double dt, double overlap_limit, double* springs,
+                              std::int32_t first_pair, std::int32_t last_pair) {
     const std::int32_t* bp = b.pair.data();
     double *sx = b.sx.data(), *sy = b.sy.data(), *sz = b.sz.data();
     for (std::size_t k = 0; k < count; ++k) {
@@ -34,9 +34,9 @@ double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count
     }
     std::fill(springs + 3 * static_cast<std::size_t>(first_pair),
               springs + 3 * static_cast<std::size_t>(last_pair), 0.0);
-    const PairSpring tangential{sx, sy, sz, dt, p.mu};
-    const double worst = run_contact_law<kOwnSpin>(law, tangential, b, count, particles, tables,
-                                                   inertia_eff, p.rolling_r0, dt, overlap_limit);
+    const PairSpring tangential{sx, sy, sz, dt};
+    const double worst = run_contact_law<kOwnSpin, kTabled>(
+        law, tangential, b, count, particles, tables, inertia_eff, friction, dt, overlap_limit);
     for (std::size_t k = 0; k < count; ++k) {
         double* s = springs + 3 * static_cast<std::size_t>(bp[k]);
         s[0] = sx[k];
@@ -47,42 +47,66 @@ double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count
 }
 }  // namespace
 
-ContactModel::ContactModel(const ContactParams& p) : params_(p) {
+ContactModel::ContactModel(const ContactParams& p) : ContactModel(p, MaterialTable::single(p)) {}
+
+ContactModel::ContactModel(const ContactParams& p, const MaterialTable& materials)
+    : params_(p), materials_(materials), tabled_(!materials.uniform()) {
     validate(p);
-    if (p.law == ContactLaw::kHertzMindlin)
-        hertz_ = HertzMindlin(p);
-    else
-        linear_ = LinearSpringDashpot(p);
+    validate(materials);
+    if (p.law == ContactLaw::kHertzMindlin) {
+        if (tabled_)
+            hertz_tabled_ = HertzMindlinLaw<true>(materials, p.hertz_damping);
+        else
+            hertz_ = HertzMindlin(materials, p.hertz_damping);
+    } else if (tabled_) {
+        linear_tabled_ = LinearSpringDashpotLaw<true>(materials);
+    } else {
+        linear_ = LinearSpringDashpot(materials);
+    }
 }
 
 void ContactModel::update_pairs(const std::int32_t* row, const std::int32_t* partner,
-                                std::size_t pairs, const double* mass, const double* radius,
+                                std::size_t pairs, const ParticleMaterials& particles,
                                 const double* inv_inertia) {
     inertia_eff_.resize(pairs);
+    if (tabled_) {
+        mu_.resize(pairs);
+        r0_.resize(pairs);
+    }
     with_law([&](const auto& law) {
         constexpr int kTables = std::decay_t<decltype(law)>::kPairTables;
         for (int t = 0; t < kTables; ++t) tables_[t].resize(pairs);
-        double* tables[2] = {tables_[0].data(), tables_[1].data()};
+        double* tables[3] = {tables_[0].data(), tables_[1].data(), tables_[2].data()};
         for (std::size_t p = 0; p < pairs; ++p) {
             const std::int32_t i = row[p], j = partner[p];
-            law.pair_coefficients(mass, radius, i, j, p, tables);
+            law.pair_coefficients(particles, i, j, p, tables);
             inertia_eff_[p] = 1.0 / (inv_inertia[i] + inv_inertia[j]);
         }
     });
+    if (tabled_)
+        for (std::size_t p = 0; p < pairs; ++p) {
+            const PairCoefficients& c =
+                materials_.pair(particles.material[row[p]], particles.material[partner[p]]);
+            mu_[p] = c.mu;
+            r0_[p] = c.rolling_r0;
+        }
 }
 
 double ContactModel::evaluate_pairs(ContactBatch& b, std::size_t count,
                                     const ParticleArrays& particles, double dt,
                                     double overlap_limit, double* springs, std::int32_t first_pair,
                                     std::int32_t last_pair) const {
-    const double* tables[2] = {tables_[0].data(), tables_[1].data()};
+    const double* tables[3] = {tables_[0].data(), tables_[1].data(), tables_[2].data()};
+    const PairCoefficients& one = materials_.pair(0, 0);
+    const FrictionCoefficients friction{one.mu, one.rolling_r0, mu_.data(), r0_.data()};
     return with_rolling([&](auto own_spin) {
         constexpr bool kOwnSpin = decltype(own_spin)::value;
         return with_law([&](const auto& law) {
             using Law = std::decay_t<decltype(law)>;
+            constexpr bool kTabled = Law::kTabled;
             if constexpr (Law::kPairHistory) {
-                return run_pairs_with_history<kOwnSpin>(
-                    law, b, count, particles, inertia_eff_.data(), tables, params_, dt,
+                return run_pairs_with_history<kOwnSpin, kTabled>(
+                    law, b, count, particles, inertia_eff_.data(), tables, friction, dt,
                     overlap_limit, springs, first_pair, last_pair);
             } else {
                 (void)springs;
@@ -90,33 +114,42 @@ double ContactModel::evaluate_pairs(ContactBatch& b, std::size_t count,
                 (void)last_pair;
                 // gamma_s is one value or a multiple of each contact's normal damping: compiled
                 // for both.
-                return params_.gamma_s < 0.0
-                           ? run_pairs<kOwnSpin, true>(law, b, count, particles,
-                                                       inertia_eff_.data(), tables, params_, dt,
-                                                       overlap_limit)
-                           : run_pairs<kOwnSpin, false>(law, b, count, particles,
-                                                        inertia_eff_.data(), tables, params_, dt,
-                                                        overlap_limit);
+                const double gamma_s = params_.gamma_s;
+                return gamma_s < 0.0 ? run_pairs<kOwnSpin, kTabled, true>(
+                                           law, b, count, particles, inertia_eff_.data(), tables,
+                                           friction, gamma_s, dt, overlap_limit)
+                                     : run_pairs<kOwnSpin, kTabled, false>(
+                                           law, b, count, particles, inertia_eff_.data(), tables,
+                                           friction, gamma_s, dt, overlap_limit);
             }
         });
     });
 }
 
-void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count, const double* mass,
-                                  const ParticleArrays& particles, double dt, bool end_wall) const {
-#ifdef TUMBLER_MUTANT_NO_END_WALL_SPRING  // mutation check only: no end-wall friction
-    const double mu = end_wall ? 0.0 : params_.mu_wall;
-#else
-    (void)end_wall;
-    const double mu = params_.mu_wall;
-#endif
-    const WallSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt, mu};
+void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count,
+                                  const ParticleMaterials& materials,
+                                  const ParticleArrays& particles, std::size_t wall,
+                                  double dt) const {
+    const WallSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt};
+    const int w = materials_.wall_materials()[wall];
+    const PairCoefficients& one = materials_.wall(0, w);
+    FrictionCoefficients friction{one.mu, one.rolling_r0};
+    if (tabled_) {
+        for (std::size_t k = 0; k < count; ++k) {
+            const PairCoefficients& c = materials_.wall(materials.material[b.index[k]], w);
+            b.mu[k] = c.mu;
+            b.r0[k] = c.rolling_r0;
+        }
+        friction.mu_table = b.mu.data();
+        friction.r0_table = b.r0.data();
+    }
     with_rolling([&](auto own_spin) {
         constexpr bool kOwnSpin = decltype(own_spin)::value;
         with_law([&](const auto& law) {
-            law.wall_coefficients(b, count, mass, particles.radius);
-            run_contact_law<kOwnSpin>(law, tangential, b, count, particles, nullptr, nullptr,
-                                      params_.rolling_r0, dt, 0.0);
+            using Law = std::decay_t<decltype(law)>;
+            law.wall_coefficients(b, count, materials, w);
+            run_contact_law<kOwnSpin, Law::kTabled>(law, tangential, b, count, particles, nullptr,
+                                                    nullptr, friction, dt, 0.0);
         });
     });
 }

@@ -12,6 +12,7 @@
 #include "contact/linear_law.h"
 #include "contact/wall_contact_batch.h"
 #include "core/contact_params.h"
+#include "core/materials.h"
 #include "core/shared_array.h"
 
 namespace tumbler {
@@ -19,27 +20,34 @@ namespace tumbler {
 class ContactModel {
   public:
     ContactModel() = default;
-    //! Validates p (std::invalid_argument) and sets up the selected law.
+    //! Validates p and the materials (std::invalid_argument) and sets up the selected law for
+    //! the pair table; without a table, the one material of p (MaterialTable::single).
     explicit ContactModel(const ContactParams& p);
+    ContactModel(const ContactParams& p, const MaterialTable& materials);
 
     const ContactParams& params() const { return params_; }
+    const MaterialTable& materials() const { return materials_; }
+    //! Whether the pairs of materials differ (the law runs with per-contact tables).
+    bool tabled() const { return tabled_; }
 
-    //! f(law) with the selected law type: the one dispatch. A new law adds one case here.
+    //! f(law) with the selected law type: the one dispatch. A new law adds one case here (and
+    //! its tabled variant).
     template <class F>
     decltype(auto) with_law(F&& f) const {
         switch (params_.law) {
             case ContactLaw::kHertzMindlin:
-                return f(hertz_);
+                return tabled_ ? f(hertz_tabled_) : f(hertz_);
             case ContactLaw::kLinear:
             default:
-                return f(linear_);
+                return tabled_ ? f(linear_tabled_) : f(linear_);
         }
     }
 
     //! The law's tables for Verlet pairs [0, pairs) (row[p], partner[p]) and each pair's
-    //! effective rolling inertia; at list rebuilds.
+    //! effective rolling inertia (and, tabled, its mu and r0); at list rebuilds. particles:
+    //! masses, radii and materials; inv_inertia (N,) [1/(kg m^2)].
     void update_pairs(const std::int32_t* row, const std::int32_t* partner, std::size_t pairs,
-                      const double* mass, const double* radius, const double* inv_inertia);
+                      const ParticleMaterials& particles, const double* inv_inertia);
     //! Whether the selected law keeps a tangential spring per pair (then the engine keeps a
     //! PairHistory aligned with its Verlet list).
     bool has_pair_history() const {
@@ -54,35 +62,41 @@ class ContactModel {
     double evaluate_pairs(ContactBatch& b, std::size_t count, const ParticleArrays& particles,
                           double dt, double overlap_limit, double* springs, std::int32_t first_pair,
                           std::int32_t last_pair) const;
-    //! The law over wall contacts [0, count) (kinematics, springs and stop rates set);
-    //! particles: w (N, 3) [rad/s] and radius (N,) [m] are read.
-    void evaluate_walls(WallContactBatch& b, std::size_t count, const double* mass,
-                        const ParticleArrays& particles, double dt, bool end_wall) const;
+    //! The law over contacts [0, count) with wall `wall` (a WallId's index: its material is
+    //! materials().wall_materials()[wall]) (kinematics, springs and stop rates set);
+    //! particles: w (N, 3) [rad/s] and radius (N,) [m] are read; materials: masses, radii and
+    //! material ids.
+    void evaluate_walls(WallContactBatch& b, std::size_t count, const ParticleMaterials& materials,
+                        const ParticleArrays& particles, std::size_t wall, double dt) const;
     //! f(std::bool_constant<own spin>) for the selected rolling law (RollingLaw).
     template <class F>
     decltype(auto) with_rolling(F&& f) const {
         if (params_.rolling_law == RollingLaw::kOwnSpin) return f(std::true_type{});
         return f(std::false_type{});
     }
-    //! The shortest contact time of the law for these scales [s].
+    //! The shortest contact time of the law for these scales [s], over all pairs of materials.
     double contact_time(const ContactTimeScales& s) const {
         return with_law([&](const auto& law) { return law.contact_time(s); });
     }
-    // Elastic energies [J] (diagnostics).
-    double pair_energy(double ri, double rj, double overlap) const {
-        return with_law([&](const auto& law) { return law.pair_energy(ri, rj, overlap); });
+    // Elastic energies [J] (diagnostics) of materials a and b (a wall: material a at `wall`, a
+    // WallId's index).
+    double pair_energy(int a, int b, double ri, double rj, double overlap) const {
+        return with_law([&](const auto& law) { return law.pair_energy(a, b, ri, rj, overlap); });
     }
-    double wall_normal_energy(double r, double overlap) const {
-        return with_law([&](const auto& law) { return law.wall_normal_energy(r, overlap); });
+    double wall_normal_energy(int a, std::size_t wall, double r, double overlap) const {
+        const int w = materials_.wall_materials()[wall];
+        return with_law([&](const auto& law) { return law.wall_normal_energy(a, w, r, overlap); });
     }
-    double wall_spring_energy(double r, double overlap, double s2) const {
-        return with_law([&](const auto& law) { return law.wall_spring_energy(r, overlap, s2); });
+    double wall_spring_energy(int a, std::size_t wall, double r, double overlap, double s2) const {
+        const int w = materials_.wall_materials()[wall];
+        return with_law(
+            [&](const auto& law) { return law.wall_spring_energy(a, w, r, overlap, s2); });
     }
     //! The tangential spring between particles of a law with pair history, |s|^2 = s2 [m^2].
-    double pair_spring_energy(double ri, double rj, double overlap, double s2) const {
+    double pair_spring_energy(int a, int b, double ri, double rj, double overlap, double s2) const {
         return with_law([&](const auto& law) -> double {
             if constexpr (std::decay_t<decltype(law)>::kPairHistory)
-                return law.pair_spring_energy(ri, rj, overlap, s2);
+                return law.pair_spring_energy(a, b, ri, rj, overlap, s2);
             else
                 return 0.0;  // no spring between particles
         });
@@ -90,11 +104,17 @@ class ContactModel {
 
   private:
     ContactParams params_;
-    // Only the selected law is set up (Hertz-Mindlin's costs an integration).
+    MaterialTable materials_;
+    bool tabled_ = false;
+    // Only the selected law is set up (Hertz-Mindlin's costs an integration per pair of
+    // materials).
     LinearSpringDashpot linear_;
+    LinearSpringDashpotLaw<true> linear_tabled_;
     HertzMindlin hertz_;
-    //! Per Verlet pair: the law's tables (kPairTables of them) and the effective inertia.
-    AlignedVector<double> tables_[2], inertia_eff_;
+    HertzMindlinLaw<true> hertz_tabled_;
+    //! Per Verlet pair: the law's tables (kPairTables of them), the effective inertia and,
+    //! tabled, the pair's mu and r0.
+    AlignedVector<double> tables_[3], inertia_eff_, mu_, r0_;
 };
 
 }  // namespace tumbler

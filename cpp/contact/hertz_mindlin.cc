@@ -58,6 +58,13 @@ double hertz_elastic_duration() {
     return 2.0 * std::pow(1.25, 0.4) * 0.4 * beta;
 }
 
+double hertz_peers_damping(double e) {
+    if (!(e > 0.0 && e <= 1.0)) throw std::invalid_argument("restitution must be in (0, 1]");
+    constexpr double kPi = 3.14159265358979323846;
+    const double log_e = std::log(e);
+    return std::sqrt(5.0) * std::fabs(log_e) / std::sqrt(log_e * log_e + kPi * kPi);
+}
+
 double hertz_damping_for_restitution(double e) {
     if (!(e > 0.0 && e <= 1.0)) throw std::invalid_argument("restitution must be in (0, 1]");
     if (e == 1.0) return 0.0;

@@ -47,9 +47,6 @@ double contact_duration_for_damping_ratio(double x) {
 double damping_ratio_for_restitution(double e) {
     if (!(e > 0.0 && e <= 1.0)) throw std::invalid_argument("restitution must be in (0, 1]");
     if (e == 1.0) return 0.0;
-#ifdef TUMBLER_MUTANT_TEXTBOOK_DAMPING  // mutation check only (tests/mutation_check.py)
-    return -std::log(e) / std::sqrt(kPi * kPi + std::log(e) * std::log(e));
-#endif
     // e(x) decreases monotonically from 1 at x = 0 towards 0; bisect in log space.
     double lo = 0.0, hi = 1.0;
     while (restitution_for_damping_ratio(hi) > e) hi *= 4.0;

@@ -18,7 +18,8 @@ double contact_duration_for_damping_ratio(double x);
 //! Inverse of restitution_for_damping_ratio, for e in (0, 1]; 0 for e == 1.
 double damping_ratio_for_restitution(double e);
 
-//! Time-step-defining contact time (SPEC 2): pi / sqrt(k/m_eff - (gamma/2m_eff)^2) [s];
+//! Time-step-defining contact time (docs/model.md, "Time step and blow-ups"):
+//! pi / sqrt(k/m_eff - (gamma/2m_eff)^2) [s];
 //! in the overdamped range, where that is undefined, the clamped contact duration.
 double contact_time(double k_n, double m_eff, double damping_ratio);
 

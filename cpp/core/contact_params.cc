@@ -25,6 +25,8 @@ void validate(const ContactParams& p) {
             "rolling_r0 must be finite and >= 0 [m]");
     require(p.rolling_law == RollingLaw::kRelative || p.rolling_law == RollingLaw::kOwnSpin,
             "rolling_law must be relative or own_spin");
+    require(p.hertz_damping == HertzDamping::kExact || p.hertz_damping == HertzDamping::kPeers,
+            "hertz_damping must be exact or peers");
     require(p.law == ContactLaw::kLinear || p.law == ContactLaw::kHertzMindlin,
             "law must be linear or hertz_mindlin");
     require(std::isfinite(p.youngs_modulus) && p.youngs_modulus > 0.0,

@@ -22,6 +22,17 @@ enum class RollingLaw : int {
     kOwnSpin = 1,
 };
 
+//! How Hertz-Mindlin's damping coefficient alpha follows from the restitution e
+//! (contact/hertz_mindlin.h; docs/model.md, "Hertz-Mindlin").
+enum class HertzDamping : int {
+    //! alpha such that the clamped Tsuji collision restitutes exactly e (found by integration).
+    kExact = 0,
+    //! The peers' closed form (LIGGGHTS' hertz model, MercuryDPM, Yade): the damping
+    //! 2 sqrt(5/6) beta sqrt(S_n m*) with beta = ln e / sqrt(ln^2 e + pi^2), S_n = 2 E* sqrt(R*
+    //! delta), i.e. alpha = sqrt(5) |beta|; its collisions restitute more than e.
+    kPeers = 1,
+};
+
 //! What the user sets. The paper's values live in one place: tumbler.ContactParams.paper().
 struct ContactParams {
     ContactLaw law = ContactLaw::kLinear;
@@ -37,6 +48,7 @@ struct ContactParams {
     RollingLaw rolling_law = RollingLaw::kRelative;    //!< what the rolling torque acts on
     double youngs_modulus = defaults::kYoungsModulus;  //!< Hertz-Mindlin: Y [Pa], > 0
     double poisson_ratio = defaults::kPoissonRatio;    //!< Hertz-Mindlin: nu in (-1, 0.5)
+    HertzDamping hertz_damping = HertzDamping::kExact;  //!< Hertz-Mindlin: alpha from e
 
     double wall_tangential_stiffness() const {
         return k_s < 0.0 ? defaults::kWallSpringRatio * k_n : k_s;

@@ -6,12 +6,12 @@
 namespace tumbler::defaults {
 
 // --- time step and blow-up detection -------------------------------------------------------
-//! Automatic dt = dt_fraction x the contact time (SPEC 2).
+//! Automatic dt = dt_fraction x the contact time (docs/model.md, "Time step and blow-ups").
 inline constexpr double kDtFraction = 1.0 / 25.0;
 //! An overlap above this fraction of the smaller radius counts as a blow-up.
 inline constexpr double kMaxOverlapFraction = 0.25;
 
-// --- contact parameters (the paper's values, Dury & Ristow 1998, and SPEC's choices) ---------
+// --- contact parameters (the paper's values, Dury & Ristow 1998, and docs/model.md's choices)
 inline constexpr double kNormalStiffness = 6.0e4;       //!< k_n [N/m]
 inline constexpr double kRestitutionPair = 0.831;       //!< e_pp
 inline constexpr double kRestitutionWall = 0.97;        //!< e_pw

@@ -20,6 +20,7 @@ struct ParticleState {
     SharedArray<double> inv_mass;          //!< (N,) [1/kg]
     SharedArray<double> inv_inertia;       //!< (N,) [1/(kg m^2)], solid sphere I = 2/5 m R^2
     SharedArray<std::int32_t> species;     //!< (N,) user label, not used by the physics
+    SharedArray<std::int32_t> material;    //!< (N,) material id: index into the MaterialTable
     SharedArray<std::int64_t> image;       //!< (N,) periodic images crossed along z
     SharedArray<std::int64_t> id;          //!< (N,) particle id: the order of addition
 
@@ -36,6 +37,7 @@ struct ParticleState {
         inv_mass = inv_mass.resized(m);
         inv_inertia = inv_inertia.resized(m);
         species = species.resized(m);
+        material = material.resized(m);
         image = image.resized(m);
         id = id.resized(m);
         n = m;

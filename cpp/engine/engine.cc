@@ -63,7 +63,8 @@ double Engine::skin() const {
 
 void Engine::add_particles(std::size_t count, const double* position, const double* radius,
                            const std::int32_t* species, const double* density,
-                           const double* velocity, const double* angular_velocity) {
+                           const double* velocity, const double* angular_velocity,
+                           const std::int32_t* material) {
     const double allowed = options_.max_overlap_fraction;
     // The checks run on every particle; the messages are built only for the one that fails.
     for (std::size_t k = 0; k < count; ++k) {
@@ -77,6 +78,11 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
             rho + r - drum_.radius <= allowed * r &&
             (!drum_.end_walls || std::fabs(x[2]) - 0.5 * drum_.length + r <= allowed * r);
         if (!ok) reject_particle(k, position, radius, density, velocity, angular_velocity);
+        if (material != nullptr)
+            require(material[k] >= 0 && material[k] < model_.materials().n_materials(),
+                    "particle " + std::to_string(k) + ": material " + std::to_string(material[k]) +
+                        " is not in the pair table (materials 0 to " +
+                        std::to_string(model_.materials().n_materials() - 1) + ")");
     }
     // Tentatively grow; restore the old arrays if the enlarged system is not acceptable.
     const ParticleState old_state = state_;
@@ -94,6 +100,7 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         state_.inv_mass[i] = 1.0 / m;
         state_.inv_inertia[i] = 1.0 / (0.4 * m * r * r);
         state_.species[i] = species[k];
+        state_.material[i] = material ? material[k] : 0;
         state_.image[i] = 0;
         state_.id[i] = static_cast<std::int64_t>(i);
         for (int d = 0; d < 3; ++d) {
@@ -249,7 +256,7 @@ void Engine::set_contact_params(const ContactParams& contact) {
     const ContactParams old = contact_;
     ContactModel old_model = model_;
     contact_ = contact;
-    model_ = ContactModel(contact);
+    model_ = has_materials_ ? ContactModel(contact, old_model.materials()) : ContactModel(contact);
     try {
         if (dt_automatic_) {
             if (state_.n) update_dt();
@@ -263,6 +270,36 @@ void Engine::set_contact_params(const ContactParams& contact) {
     }
     forces_valid_ = false;
     if (list_valid_) update_pair_coefficients();
+}
+
+void Engine::set_materials(const MaterialTable& materials) {
+    for (std::size_t i = 0; i < state_.n; ++i)
+        require(state_.material[i] < materials.n_materials(),
+                "particle " + std::to_string(i) + " has material " +
+                    std::to_string(state_.material[i]) + ", not in a table of " +
+                    std::to_string(materials.n_materials()) + " materials");
+    ContactModel old_model = model_;
+    const bool old_has = has_materials_;
+    model_ = ContactModel(contact_, materials);  // validates
+    has_materials_ = true;
+    try {
+        if (dt_automatic_) {
+            if (state_.n) update_dt();
+        } else {
+            check_dt(dt_);
+        }
+    } catch (...) {
+        model_ = std::move(old_model);
+        has_materials_ = old_has;
+        throw;
+    }
+    forces_valid_ = false;
+    if (list_valid_) update_pair_coefficients();
+}
+
+void Engine::clear_materials() {
+    has_materials_ = false;
+    set_contact_params(contact_);
 }
 
 void Engine::set_omega(double omega) {
@@ -331,11 +368,12 @@ double Engine::elastic_energy() const {
                 Vec3 d = vec3_at(x, i) - vec3_at(x, j);
                 d[2] = axis_.minimum_image(d[2]);
                 const double overlap = state_.radius[i] + state_.radius[j] - d.norm();
+                const int a = state_.material[i], b = state_.material[j];
                 if (overlap > 0.0)
-                    e += model_.pair_energy(state_.radius[i], state_.radius[j], overlap);
+                    e += model_.pair_energy(a, b, state_.radius[i], state_.radius[j], overlap);
                 if (overlap > 0.0 && pair_history_.pairs() == partners.size())  // Mindlin's
                     e += model_.pair_spring_energy(
-                        state_.radius[i], state_.radius[j], overlap,
+                        a, b, state_.radius[i], state_.radius[j], overlap,
                         vec3_at(pair_history_.springs(), p).squaredNorm());
             }
         }
@@ -343,10 +381,12 @@ double Engine::elastic_energy() const {
     for (std::size_t i = 0; i < state_.n; ++i) {
         const double* xi = x + 3 * i;
         const double ri = state_.radius[i];
+        const int a = state_.material[i];
         walls_.for_each([&](const auto& wall, const WallHistory& history) {
+            const std::size_t id = wall_index(std::decay_t<decltype(wall)>::kId);
             const double overlap = wall.overlap(xi, ri);
-            if (overlap > 0.0) e += model_.wall_normal_energy(ri, overlap);
-            e += model_.wall_spring_energy(ri, overlap,
+            if (overlap > 0.0) e += model_.wall_normal_energy(a, id, ri, overlap);
+            e += model_.wall_spring_energy(a, id, ri, overlap,
                                            vec3_at(history.spring.data(), i).squaredNorm());
         });
     }

@@ -65,15 +65,23 @@ class Engine {
     //! Append particles. Arrays are (count, 3) or (count,), row-major; velocity and
     //! angular_velocity may be null (zero). Throws std::invalid_argument and changes nothing
     //! if any value is out of range.
+    //! material: (count,) ids into the MaterialTable, or null (material 0).
     void add_particles(std::size_t count, const double* position, const double* radius,
                        const std::int32_t* species, const double* density, const double* velocity,
-                       const double* angular_velocity);
+                       const double* angular_velocity, const std::int32_t* material = nullptr);
 
     //! Advance n steps. Throws SimulationError after the step in which a blow-up is detected;
     //! the state is left as it was at the end of that step.
     void step(std::int64_t n);
 
+    //! The law and its parameters; with a pair table set (set_materials), its pairs' values
+    //! are the table's and only the law, gamma_s and rolling_law of `contact` apply.
     void set_contact_params(const ContactParams& contact);
+    //! The pair table of the particles' materials (every material id present must be in it).
+    //! Throws std::invalid_argument and changes nothing if it is not valid.
+    void set_materials(const MaterialTable& materials);
+    //! Back to the one material of the contact parameters (MaterialTable::single).
+    void clear_materials();
     void set_dt(double dt);  //!< explicit time step [s]; throws if above contact_time() / 5
     void use_automatic_dt();
     void set_omega(double omega);
@@ -97,6 +105,9 @@ class Engine {
     }
     const DrumGeometry& drum() const { return drum_; }
     const ContactParams& contact() const { return contact_; }
+    //! The pair table in use (the one material of contact() unless set_materials was called).
+    const MaterialTable& materials() const { return model_.materials(); }
+    bool has_materials() const { return has_materials_; }
     const EngineOptions& options() const { return options_; }
     const Vec3& gravity() const { return gravity_; }
     double time() const { return time_; }
@@ -104,7 +115,8 @@ class Engine {
     double dt() const { return dt_; }
     bool dt_is_automatic() const { return dt_automatic_; }
     double skin() const;
-    //! Smallest contact time over the pairs present (SPEC 2) [s]; NaN without particles.
+    //! Smallest contact time over the pairs present (docs/model.md, "Time step and blow-ups") [s];
+    //! NaN without particles.
     double contact_time() const;
     double max_safe_dt() const { return contact_time() / 5.0; }
     double kinetic_energy() const;       //!< translational + rotational [J]
@@ -227,6 +239,7 @@ class Engine {
 
     DrumGeometry drum_;
     ContactParams contact_;
+    bool has_materials_ = false;  //!< set_materials was called: the model uses its table
     Vec3 gravity_;
     EngineOptions options_;
     Axis axis_;

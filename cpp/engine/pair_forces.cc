@@ -22,8 +22,9 @@ void Engine::update_pair_coefficients() {
         pair_history_.carry_over(offsets.data(), partners.data(), state_.n);
     else
         pair_history_.clear();
-    model_.update_pairs(pair_row_.data(), partners.data(), pairs, state_.mass.data(),
-                        state_.radius.data(), state_.inv_inertia.data());
+    model_.update_pairs(pair_row_.data(), partners.data(), pairs,
+                        {state_.mass.data(), state_.radius.data(), state_.material.data()},
+                        state_.inv_inertia.data());
     workers_.plan(verlet_, state_, drum_.radius, options_.threads);
 }
 

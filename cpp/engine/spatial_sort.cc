@@ -32,6 +32,7 @@ void SpatialSort::apply(const std::vector<std::int32_t>& order, ParticleState& s
          {state.radius.data(), state.mass.data(), state.inv_mass.data(), state.inv_inertia.data()})
         permute1(a);
     permute1(state.species.data());
+    permute1(state.material.data());
     permute1(state.image.data());
     permute1(state.id.data());
 }

@@ -1,4 +1,4 @@
-"""Contact parameters: the paper's linear law (SPEC section 2) or Hertz-Mindlin. Units: SI.
+"""Contact parameters: the paper's linear law or Hertz-Mindlin (docs/model.md). Units: SI.
 
 The defaults are defined once, in the engine (cpp/core/defaults.h), and read here from
 ``_core.defaults``.
@@ -18,6 +18,10 @@ LAWS = ("linear", "hertz_mindlin")
 #: relative rolling velocity of the two bodies; "own_spin", the paper's appendix, each body's
 #: own spin.
 ROLLING_LAWS = ("relative", "own_spin")
+#: How Hertz-Mindlin's damping follows from the restitution (docs/model.md, "Hertz-Mindlin"):
+#: "exact", the damping whose clamped collision restitutes e; "peers", the closed form of
+#: LIGGGHTS, MercuryDPM and Yade (its collisions restitute more than e).
+HERTZ_DAMPINGS = ("exact", "peers")
 
 _DEFAULTS = _core.defaults
 
@@ -26,6 +30,13 @@ def _check(name: str, value: object) -> None:
     if name == "law":
         if value not in LAWS:
             raise ValueError(f"law must be one of {', '.join(map(repr, LAWS))}, got {value!r}")
+        return
+    if name == "hertz_damping":
+        if value not in HERTZ_DAMPINGS:
+            raise ValueError(
+                f"hertz_damping must be one of {', '.join(map(repr, HERTZ_DAMPINGS))}, "
+                f"got {value!r}"
+            )
         return
     if name == "rolling_law":
         if value not in ROLLING_LAWS:
@@ -95,6 +106,10 @@ class ContactParams:
             I w / dt.
         youngs_modulus: Young's modulus Y of beads and walls [Pa]; Hertz-Mindlin.
         poisson_ratio: Poisson's ratio nu in (-1, 0.5) of beads and walls; Hertz-Mindlin.
+        hertz_damping: how Hertz-Mindlin's damping follows from e_pp and e_pw: ``"exact"``
+            (default), the damping whose (clamped) collision restitutes exactly e; ``"peers"``,
+            the closed form of LIGGGHTS, MercuryDPM and Yade, alpha = sqrt(5) |ln e| /
+            sqrt(ln^2 e + pi^2), whose clamped collisions restitute more than e.
     """
 
     law: str = "linear"
@@ -110,20 +125,21 @@ class ContactParams:
     rolling_law: str = "relative"
     youngs_modulus: float = _DEFAULTS["youngs_modulus"]
     poisson_ratio: float = _DEFAULTS["poisson_ratio"]
+    hertz_damping: str = "exact"
 
     def __setattr__(self, name: str, value: object) -> None:
         if name not in {f.name for f in fields(self)}:
             raise AttributeError(f"ContactParams has no parameter {name!r}")
         _check(name, value)
-        if name not in ("law", "rolling_law") and value is not None:
+        if name not in ("law", "rolling_law", "hertz_damping") and value is not None:
             value = float(value)  # type: ignore[arg-type]
         object.__setattr__(self, name, value)
 
     @classmethod
     def paper(cls) -> ContactParams:
-        """The values of Dury & Ristow (1998), with SPEC's choices where the paper is silent
-        (gamma_s = gamma_n). The paper preset (:func:`tumbler.presets.paper`) replaces that
-        gamma_s by the calibrated pure Coulomb friction."""
+        """The values of Dury & Ristow (1998), with the choices of docs/model.md where the
+        paper is silent (gamma_s = gamma_n). The paper preset (:func:`tumbler.presets.paper`)
+        replaces that gamma_s by the calibrated pure Coulomb friction."""
         return cls()
 
     @classmethod

@@ -189,13 +189,14 @@ class Experiment:
 
 def build(config: Config, threads: int = 1) -> Simulation:
     """The empty :class:`tumbler.Simulation` of a validated ``config``: its drum, contact law,
-    seed, time step and ``engine.sort_every`` (rows reordered by cell: index particles through
-    ``sim.ids``; files are written in id order)."""
+    pair table (with materials), seed, time step and ``engine.sort_every`` (rows reordered by
+    cell: index particles through ``sim.ids``; files are written in id order)."""
     d = config.drum
     contact = type(config.contact)(**asdict(config.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
+    materials = config.pair_table() if config.uses_materials() else None
     return Simulation(drum, contact, seed=config.seed, threads=threads, dt=config.dt,
-                      sort_every=config.engine.sort_every)  # fmt: skip
+                      sort_every=config.engine.sort_every, materials=materials)  # fmt: skip
 
 
 def from_config(config: Config, threads: int = 1, fill: bool = True, *,
@@ -239,7 +240,7 @@ def from_config(config: Config, threads: int = 1, fill: bool = True, *,
         raise ValueError("start_velocities takes the velocities of start_from, which is not given")
     experiment = Experiment(build(cfg, threads), cfg)
     if fill:
-        mixture = cfg.mixture.to_mixture()
+        mixture = cfg.to_mixture()
         fc = cfg.fill
         counts = None if fc.n_small is None else (fc.n_small, fc.n_large)
         experiment.fill_report = fill_drum(experiment.simulation, mixture, fc.filling_fraction,

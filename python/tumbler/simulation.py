@@ -10,6 +10,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -65,6 +66,9 @@ class Simulation:
             (``tumbler.from_config``) sort every 1000 steps by default (``engine.sort_every``).
         adaptive_threads: let the engine fall back to one OS thread while that is faster
             (checked every few thousand steps); False always runs the full team.
+        materials: the pair table of several materials (:class:`tumbler.materials.PairTable`,
+            docs/model.md "Materials and the pair table"), or None: one material, the contact
+            parameters'. Beads take their material with :meth:`add_particles`.
     """
 
     def __init__(
@@ -80,6 +84,7 @@ class Simulation:
         max_overlap_fraction: float = _core.defaults["max_overlap_fraction"],
         sort_every: int = 0,
         adaptive_threads: bool = True,
+        materials: Any = None,
     ) -> None:
         if not isinstance(drum, Drum):
             raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
@@ -117,6 +122,9 @@ class Simulation:
             adaptive_threads=bool(adaptive_threads),
         )
         self._sort_every = int(sort_every)
+        self._materials = None
+        if materials is not None:
+            self.materials = materials
         if dt is not None:
             self._engine.set_dt(float(dt))
 
@@ -129,6 +137,7 @@ class Simulation:
         density: ArrayLike | float = 2500.0,
         velocities: ArrayLike | None = None,
         angular_velocities: ArrayLike | None = None,
+        material: ArrayLike | int = 0,
     ) -> None:
         """Add N spheres. Nothing changes if any value is rejected.
 
@@ -139,6 +148,8 @@ class Simulation:
             density: (N,) or scalar material density [kg/m^3], > 0.
             velocities: (N, 3) [m/s], default zero.
             angular_velocities: (N, 3) [rad/s], default zero.
+            material: (N,) material ids, or one for all: indices into the pair table's
+                particle materials (:attr:`materials`; 0 without one).
         """
         r = np.atleast_1d(check.as_array("radii", radii))
         if r.ndim != 1:
@@ -172,9 +183,10 @@ class Simulation:
                 arrays[name] = check.shape(name, check.as_array(name, value), (n, 3))
         for name, a in arrays.items():
             check.finite_rows(name, a)
+        m = _material_ids(material, n, self._engine.materials.n_materials)
         self._engine.add_particles(
             x, r, np.ascontiguousarray(s, dtype=np.int32), d,
-            arrays.get("velocities"), arrays.get("angular_velocities"),
+            arrays.get("velocities"), arrays.get("angular_velocities"), m,
         )  # fmt: skip
 
     def set_velocities(self, velocities: ArrayLike) -> None:
@@ -196,6 +208,37 @@ class Simulation:
         if not isinstance(params, ContactParams):
             raise TypeError("contact must be a tumbler.ContactParams")
         self._engine.set_contact_params(params.to_core())
+
+    @property
+    def materials(self) -> Any:
+        """The pair table of the beads' and walls' materials (a :class:`tumbler.materials.
+        PairTable`, or the engine's ``_core.MaterialTable`` it was given), or None: one material,
+        the contact parameters' (docs/model.md, "Materials and the pair table"). With a table,
+        its pairs' coefficients replace those of :attr:`contact` (of which the law, gamma_s and
+        the rolling law still apply)."""
+        return self._materials
+
+    @materials.setter
+    def materials(self, table: Any) -> None:
+        if table is None:
+            self._engine.clear_materials()
+        else:
+            core = (
+                table if isinstance(table, _core.MaterialTable) else getattr(table, "to_core", None)
+            )
+            if core is None:
+                raise TypeError(
+                    "materials must be a tumbler.materials.PairTable, a _core.MaterialTable or "
+                    f"None, got {type(table).__name__}"
+                )
+            self._engine.set_materials(core if isinstance(core, _core.MaterialTable) else core())
+        self._materials = table
+
+    @property
+    def material(self) -> NDArray[np.int32]:
+        """(N,) material id of each bead: its index among the pair table's particle
+        materials. Read-only view."""
+        return self._engine.material
 
     @property
     def drum(self) -> Drum:
@@ -310,6 +353,7 @@ class Simulation:
             radii=np.array(e.radii), masses=np.array(e.masses), time=float(e.time),
             step=int(e.step_count), dt=float(e.dt),
             pair_spring_pairs=np.array(pairs, dtype=np.int64), pair_springs=np.array(pair_springs),
+            material=np.array(e.material, dtype=np.int32),
         )  # fmt: skip
 
     @classmethod
@@ -341,6 +385,7 @@ class Simulation:
             state.positions, state.radii, species=state.species,
             density=_density_for(state.masses, state.radii), velocities=state.velocities,
             angular_velocities=state.angular_velocities,
+            material=0 if state.material is None else state.material,
         )  # fmt: skip
         if not np.array_equal(np.asarray(sim.masses), state.masses):
             raise RuntimeError("could not restore the bead masses bitwise")
@@ -455,7 +500,8 @@ class Simulation:
         return np.array(self._engine.gravity)
 
     def contact_time(self) -> float:
-        """Smallest contact time of the pairs present [s] (SPEC 2); dt defaults to 1/25 of it."""
+        """Smallest contact time of the pairs present [s] (docs/model.md, "Time step and
+        blow-ups"); dt defaults to 1/25 of it."""
         return self._engine.contact_time()
 
     def max_safe_dt(self) -> float:
@@ -502,6 +548,26 @@ class Simulation:
         )
 
 
+def _material_ids(material: ArrayLike | int, n: int, n_materials: int) -> np.ndarray | None:
+    """(n,) int32 material ids checked against the table's n_materials, or None for all 0."""
+    m = np.asarray(material)
+    if m.dtype.kind not in "iu" or (m.ndim == 0 and isinstance(material, bool)):
+        raise TypeError(f"material must be integer ids, got {material!r}")
+    if m.ndim == 0:
+        if int(m) == 0:
+            return None  # the engine's default: every bead of material 0
+        m = np.full(n, int(m))
+    if m.shape != (n,):
+        raise ValueError(f"material must be one id or have shape ({n},), got {m.shape}")
+    bad = np.flatnonzero((m < 0) | (m >= n_materials))
+    if bad.size:
+        raise ValueError(
+            f"material[{bad[0]}] = {m[bad[0]]} is not a material of the pair table "
+            f"(ids 0 to {n_materials - 1})"
+        )
+    return np.ascontiguousarray(m, dtype=np.int32)
+
+
 @dataclass
 class SimulationState:
     """Everything that changes as a :class:`Simulation` runs, in the engine's row order: what
@@ -524,6 +590,9 @@ class SimulationState:
             beads has no history). pair_springs: (m, 3) their springs, the tangential
             displacement of i relative to j [m]. A pair not listed has none (m = 0: none at
             all, as in checkpoints written before pair springs existed).
+        material: (N,) int32 material ids (indices into the pair table's particle materials),
+            or None: every bead of material 0 (one material; states written before materials
+            existed).
     """
 
     positions: np.ndarray
@@ -543,6 +612,7 @@ class SimulationState:
     dt: float
     pair_spring_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     pair_springs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    material: np.ndarray | None = None
 
     @property
     def n_particles(self) -> int:

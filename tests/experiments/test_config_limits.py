@@ -119,7 +119,7 @@ ISSUE_CASES = {
             "MAX_RUN_STEPS = 1e+09",
             "allow_large",
         ],
-    ),  # fmt: skip
+    ),
     "dt=1e-12": (
         {"dt": 1e-12},
         ["dt = 1e-12 s", "32 s is 3.2e+13 steps", "MAX_RUN_STEPS = 1e+09", "allow_large"],
@@ -141,7 +141,7 @@ ISSUE_CASES = {
             "MAX_FILE_BYTES = 1e+12",
             "allow_large",
         ],
-    ),  # fmt: skip
+    ),
 }
 #: The cases the engine could not count even on purpose.
 ENGINE_LIMITS = {"r_small=1e-5", "3e8-bead drum", "3e8 counted beads"}
@@ -260,7 +260,7 @@ def test_estimated_dt_is_the_engines():
             "mixture": {"r_small": 0.5e-3, "density": 7800.0},
             "drum": {"rpm": 600.0},
             "contact": {"law": "hertz_mindlin"},
-        },  # fmt: skip
+        },
         {"mixture": {"small_fraction": 0.0}},
         {"mixture": {"small_fraction": 1.0}, "contact": {"law": "hertz_mindlin"}},
         {"fill": {"n_small": 1, "n_large": 3}},
@@ -474,7 +474,7 @@ def test_every_example_preset_and_reproduction_case_still_validates():
     """The shipped configs sit inside every limit: examples/*.toml, every preset, the
     reproduction's base and each case of its figure sweeps."""
     configs = {p.name: Config.from_toml(p) for p in sorted((ROOT / "examples").glob("*.toml"))}
-    assert len(configs) == 4
+    assert len(configs) == len(presets.EXAMPLES)
     configs |= {f"preset {name}": make() for name, make in presets.EXAMPLES.items()}
     configs["base.toml"] = Config.from_toml(ROOT / "reproduction" / "base.toml")
     n_cases = 0

@@ -36,8 +36,9 @@ STEPS_PER_CONTACT = 1000
 
 def hertz(**values: float) -> tumbler.ContactParams:
     """Hertz-Mindlin without friction or rolling resistance unless asked for."""
-    params = tumbler.ContactParams.hertz_mindlin(youngs_modulus=Y, poisson_ratio=NU, mu=0.0,
-                                                  mu_wall=0.0, rolling_r0=0.0)  # fmt: skip
+    params = tumbler.ContactParams.hertz_mindlin(
+        youngs_modulus=Y, poisson_ratio=NU, mu=0.0, mu_wall=0.0, rolling_r0=0.0
+    )
     for name, value in values.items():
         setattr(params, name, value)
     return params
@@ -51,8 +52,11 @@ def collide(make_sim, speed: float, e: float = 1.0):
     dt = t_c / STEPS_PER_CONTACT
     sim = make_sim(contact=hertz(e_pp=e), dt=dt)
     gap = 20.5 * speed * dt  # the contact starts mid-step, after some 20 steps
-    sim.add_particles([[-R - gap / 2, 0, 0], [R + gap / 2, 0, 0]], [R, R],
-                      velocities=[[speed / 2, 0, 0], [-speed / 2, 0, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-R - gap / 2, 0, 0], [R + gap / 2, 0, 0]],
+        [R, R],
+        velocities=[[speed / 2, 0, 0], [-speed / 2, 0, 0]],
+    )
     touching, peak = 0, 0.0
     for _ in range(3 * STEPS_PER_CONTACT):
         sim.step(1)
@@ -114,6 +118,39 @@ def test_restitution_is_e_at_every_impact_speed(make_sim, e):
     assert tsuji_collision(alpha)[1] < tsuji_collision(0.0)[1]
 
 
+def collide_with(make_sim, contact: tumbler.ContactParams, speed: float) -> float:
+    """The restitution of two equal spheres meeting head-on at ``speed`` under ``contact``."""
+    m_eff, r_eff = sphere_mass(R) / 2, R / 2
+    t_c = hertz_contact_time(m_eff, r_eff, hertz_effective_modulus(Y, NU), speed)
+    sim = make_sim(contact=contact, dt=t_c / STEPS_PER_CONTACT)
+    gap = 20.5 * speed * sim.dt
+    sim.add_particles([[-R - gap / 2, 0, 0], [R + gap / 2, 0, 0]], [R, R],
+                      velocities=[[speed / 2, 0, 0], [-speed / 2, 0, 0]])  # fmt: skip
+    sim.step(3 * STEPS_PER_CONTACT)
+    v = sim.velocities
+    return (v[1, 0] - v[0, 0]) / speed
+
+
+@pytest.mark.parametrize("e", [0.831, 0.5])
+def test_the_peers_damping_is_their_closed_form_and_restitutes_what_it_predicts(make_sim, e):
+    """hertz_damping = "peers": alpha = 2 sqrt(5/6) |beta| sqrt(S_n m*) / sqrt(k_hz m*) with
+    beta = ln e / sqrt(ln^2 e + pi^2), S_n = 2 E* sqrt(R* delta), k_hz = (4/3) E* sqrt(R*),
+    i.e. sqrt(5) |beta| (to 1e-14); its collisions restitute what an independent integration
+    of the clamped collision with that alpha gives (0.3 %, at two speeds), more than e (0.550
+    for e = 0.5): the exact inversion's e is not the peers'."""
+    beta = math.log(e) / math.sqrt(math.log(e) ** 2 + math.pi**2)
+    alpha = 2 * math.sqrt(5 / 6) * abs(beta) * math.sqrt(2 / (4 / 3))
+    assert tumbler._core.hertz_peers_damping(e) == pytest.approx(alpha, rel=1e-14)
+    predicted = tsuji_collision(alpha)[0]
+    assert predicted > e * 1.006  # 0.837 for 0.831, 0.550 for 0.5: beyond the 0.3 % below
+    contact = hertz(e_pp=e, hertz_damping="peers")
+    for speed in (0.1, 1.0):
+        assert collide_with(make_sim, contact, speed) == pytest.approx(predicted, rel=3e-3)
+    assert collide_with(make_sim, hertz(e_pp=e), 0.5) == pytest.approx(e, rel=3e-3)
+    with pytest.raises(ValueError, match="hertz_damping must be one of 'exact', 'peers'"):
+        contact.hertz_damping = "liggghts"
+
+
 def test_wall_restitution_at_two_speeds(make_sim):
     """A sphere hitting the resting cylinder (a wall: R* = R, m* = m) rebounds with e_pw, to
     0.3 %, at 0.1 and 1 m/s."""
@@ -131,8 +168,9 @@ def sphere_on_tilted_wall(theta: float, mu_wall: float, v0: float = 0.0):
     starting at its static Hertz overlap so that it does not bounce."""
     params = hertz(mu_wall=mu_wall)
     g_n, g_t = G * math.cos(theta), G * math.sin(theta)
-    sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025, 0.0), contact=params,
-                             gravity=(0, -g_n, -g_t))  # fmt: skip
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.07, 0.025, 0.0), contact=params, gravity=(0, -g_n, -g_t)
+    )
     k_hz = 4 / 3 * hertz_effective_modulus(Y, NU) * math.sqrt(R)
     sag = (sphere_mass(R) * g_n / k_hz) ** (2 / 3)
     sim.add_particles([[0.0, -(0.035 - R + sag), 0.0]], [R], velocities=[[0, 0, v0]])
@@ -263,8 +301,9 @@ def pressed_pair(overlap: float, speed: float, mu: float = 0.5):
     sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025, 0.0), contact=hertz(mu=mu, e_pp=1.0),
                              gravity=(0.0, 0.0, 0.0), dt=1.0e-6)  # fmt: skip
     half = R - overlap / 2
-    sim.add_particles([[-half, 0, 0], [half, 0, 0]], [R, R], density=HEAVY,
-                      velocities=[[0, 0, speed], [0, 0, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-half, 0, 0], [half, 0, 0]], [R, R], density=HEAVY, velocities=[[0, 0, speed], [0, 0, 0]]
+    )
     return sim
 
 
@@ -402,8 +441,9 @@ def test_resumed_hertz_run_continues_bitwise(sort_every):
     b.step(10000)
     half = b.state()
     assert len(half.pair_springs) > 50
-    c = tumbler.Simulation.from_state(half, b.drum, b.contact, gravity=(0.0, -9.81, 0.0),
-                                      sort_every=sort_every)  # fmt: skip
+    c = tumbler.Simulation.from_state(
+        half, b.drum, b.contact, gravity=(0.0, -9.81, 0.0), sort_every=sort_every
+    )
     c.step(10000)
     sa, sc = a.state(), c.state()
     for name in ("positions", "velocities", "angular_velocities", "pair_spring_pairs",

@@ -46,7 +46,7 @@ def paper(
     quick: bool = False,
 ) -> Config:
     """A segregation run of the paper (section 4): D = 7 cm, L = 2.5 cm periodic, 15 rpm, glass
-    beads (2500 kg/m^3), large radius 1.5 mm, the contact law of SPEC 2 with the calibrated pure
+    beads (2500 kg/m^3), large radius 1.5 mm, the linear contact law with the calibrated pure
     Coulomb friction between beads (``PAPER_GAMMA_S_RATIO``; docs/model.md).
 
     Args:
@@ -103,7 +103,7 @@ def _arguments(preset: str, fill: object, r_small: object, small_fraction: objec
 def paper_split(quick: bool = False) -> Config:
     """The paper's pre-set half-filled drum (Figs. 8-10): 4420 beads, r = 1.0 mm, R = 1.5 mm,
     equal volumes, large beads left (x < 0), small right. 1010 large and 3410 small beads carry
-    equal volumes and, at f = 0.5, imply eta = 0.594 (SPEC 1)."""
+    equal volumes and, at f = 0.5, imply eta = 0.594 (docs/experiments.md, "Filling")."""
     quick = check.boolean("paper_split(): quick", quick, ConfigError)
     cfg = paper(fill=0.5, r_small=1.0e-3, small_fraction=0.5, arrangement="split")
     cfg.name = "paper-split"
@@ -178,12 +178,46 @@ def quick_split() -> Config:
     return paper_split(quick=True)
 
 
+def glass_in_steel() -> Config:
+    """Two materials (docs/model.md, "Materials and the pair table"): the quick mixture of
+    glass beads in a steel drum (the quick preset: 7 cm across, 8 mm long; 2 s), the glass-steel friction 0.35
+    and restitution 0.9 from a ``[[pairs]]`` override instead of [contact]'s mu_wall and
+    e_pw."""
+    from tumbler.materials import Material, PairOverride  # the model layer's, as config's
+
+    cfg = quick()
+    cfg.name = "glass-in-steel"
+    cfg.description = (
+        "Two materials: glass beads (1 mm and 1.5 mm) in a steel drum, their friction at the "
+        "wall from the pair table"
+    )
+    cfg.notes = [
+        "materials: the beads are glass, the drum steel ([materials.glass], [materials.steel]);"
+        " the species' density is glass's",
+        "glass on steel: friction 0.35 and restitution 0.9 from [[pairs]] (not [contact].mu_wall"
+        " = 0.6 and e_pw = 0.97)",
+        "quick: [contact].k_n for both materials (neither sets k_n), ~1000 beads, at most "
+        "1.5 s of settling and 2 s of rotation",
+    ]
+    cfg.run.duration = 2.0
+    cfg.mixture.density = None
+    cfg.mixture.small_material = cfg.mixture.large_material = "glass"
+    cfg.drum.material = "steel"
+    cfg.materials = {
+        "glass": Material("glass", 2500.0, restitution=0.831, friction=0.19),
+        "steel": Material("steel", 7850.0, friction=0.6),
+    }
+    cfg.pairs = [PairOverride(("glass", "steel"), restitution=0.9, friction=0.35)]
+    return cfg.validate()
+
+
 #: The presets written to ``examples/<name>.toml``.
 EXAMPLES = {
     "paper_mixed": paper,
     "paper_split": paper_split,
     "quick_mixed": quick,
     "quick_split": quick_split,
+    "glass_in_steel": glass_in_steel,
 }
 
 __all__ = [
@@ -197,6 +231,7 @@ __all__ = [
     "RunConfig",
     "SettleConfig",
     "SizeEstimate",
+    "glass_in_steel",
     "make_quick",
     "paper",
     "paper_split",

@@ -37,6 +37,15 @@ from tumbler import validation as check
 from tumbler.analysis.order_parameter import N_SHELLS
 from tumbler.contact import ContactParams
 from tumbler.io.hdf5 import Trajectory, estimated_size
+from tumbler.materials import (
+    FRICTION_MIXING,
+    IMPLICIT,
+    WALL,
+    Material,
+    MaterialError,
+    PairOverride,
+    PairTable,
+)
 from tumbler.recording import SAMPLE_INTERVAL
 from tumbler.setup.filling import (
     ARRANGEMENTS,
@@ -144,7 +153,8 @@ class SizeEstimate:
             ``CELL_BYTES`` + n_shells x ``SHELL_BYTES``.
         available_memory: what this process may use [bytes] (:func:`available_memory`).
         file_size: the run's H5MD file [bytes] (``tumbler.io.hdf5.estimated_size``).
-        contact_time: the engine's contact time of the lightest beads [s] (SPEC 2).
+        contact_time: the engine's contact time of the lightest beads [s] (docs/model.md,
+            "Time step and blow-ups").
         dt: the time step [s]: the config's, or contact_time x dt_fraction (1/25).
         steps: steps of the settling (its ``max_time``) and the run together.
         cells: cells of the engine's neighbour grid.
@@ -176,6 +186,17 @@ def _number(key: str, value: Any, low: float | None = None, high: float | None =
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
     return check.choice(key, value, allowed, error=ConfigError)
+
+
+def _material_name(key: str, value: Any) -> str | None:
+    """None, or the name of a material (letters, digits, '_', '-'), else ConfigError."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        raise ConfigError(
+            f"{key} must be the name of a [materials.NAME] table (a string), got {value!r}"
+        )
+    return value
 
 
 def read_toml(path: str | Path, kind: str = "config") -> dict[str, Any]:
@@ -221,7 +242,9 @@ class _Strict:
 @dataclass
 class DrumConfig(_Strict):
     """diameter D [m], length L [m], rotation [rpm] (> 0 counter-clockwise seen from +z),
-    end_walls (False: periodic axis, the paper's setup)."""
+    end_walls (False: periodic axis, the paper's setup); ``material``: the name of the walls'
+    ``[materials.NAME]`` (None: the material of [contact]), ``end_wall_material``: the end
+    walls' if they differ (None: ``material``; only with end_walls)."""
 
     _where: ClassVar[str] = "[drum] (DrumConfig)"
 
@@ -229,6 +252,8 @@ class DrumConfig(_Strict):
     length: float = 0.025
     rpm: float = 15.0
     end_walls: bool = False
+    material: str | None = None
+    end_wall_material: str | None = None
 
     def validate(self, p: str = "drum") -> None:
         self.diameter = _number(f"{p}.diameter", self.diameter, 0.0)
@@ -236,12 +261,23 @@ class DrumConfig(_Strict):
         self.rpm = _number(f"{p}.rpm", self.rpm)
         if not isinstance(self.end_walls, bool):
             raise ConfigError(f"{p}.end_walls must be true or false, got {self.end_walls!r}")
+        _material_name(f"{p}.material", self.material)
+        _material_name(f"{p}.end_wall_material", self.end_wall_material)
+        if self.end_wall_material is not None and not self.end_walls:
+            raise ConfigError(
+                f"{p}.end_wall_material = {self.end_wall_material!r} is set but the drum has no "
+                f"end walls ({p}.end_walls = false): leave it out, or set {p}.end_walls = true"
+            )
 
 
 @dataclass
 class MixtureConfig(_Strict):
     """A binary mixture: radii [m] or size distributions, material density [kg/m^3],
     small-bead volume concentration.
+
+    ``small_material`` / ``large_material``: the names of the species' ``[materials.NAME]``
+    (both or neither); their densities are then the materials', and ``density`` must be left
+    out (None). Neither: both species are of the material of [contact], of ``density``.
 
     ``small_distribution`` / ``large_distribution``: the radii of a species as a table (a
     :class:`tumbler.setup.SizeDistribution`: ``{kind = "uniform", r_min = ..., r_max = ...}``,
@@ -255,10 +291,12 @@ class MixtureConfig(_Strict):
 
     r_small: float | None = 1.0e-3
     r_large: float | None = 1.5e-3
-    density: float = 2500.0
+    density: float | None = 2500.0
     small_fraction: float = 0.5
     small_distribution: dict[str, Any] | None = None
     large_distribution: dict[str, Any] | None = None
+    small_material: str | None = None
+    large_material: str | None = None
 
     def validate(self, p: str = "mixture") -> None:
         for size in ("small", "large"):
@@ -289,7 +327,22 @@ class MixtureConfig(_Strict):
                 f"{p}: the small species' mean radius ({small.mean_radius:.6g} m) must be <= "
                 f"the large species' ({large.mean_radius:.6g} m)"
             )
-        self.density = _number(f"{p}.density", self.density, 0.0)
+        small = _material_name(f"{p}.small_material", self.small_material)
+        large = _material_name(f"{p}.large_material", self.large_material)
+        if (small is None) != (large is None):
+            given, missing = ("small", "large") if large is None else ("large", "small")
+            raise ConfigError(
+                f"{p}.{given}_material is set but {p}.{missing}_material is not: "
+                "name the material of both species, or of neither"
+            )
+        if small is None:
+            self.density = _number(f"{p}.density", self.density, 0.0)
+        elif self.density is not None:
+            raise ConfigError(
+                f"give either {p}.density or the species' materials ({p}.small_material = "
+                f"{small!r}, {p}.large_material = {large!r}: their densities), not both (in "
+                "Python: density=None)"
+            )
         self.small_fraction = _number(f"{p}.small_fraction", self.small_fraction, 0.0, 1.0, False)
 
     def distributions(self) -> tuple[SizeDistribution, SizeDistribution]:
@@ -300,12 +353,29 @@ class MixtureConfig(_Strict):
                                   (self.r_large, self.large_distribution))
         )  # type: ignore[return-value]  # fmt: skip
 
-    def to_mixture(self) -> Mixture:
-        """The :class:`tumbler.setup.Mixture` these values describe (labels: small 0, large 1)."""
+    def to_mixture(self, densities: tuple[float, float] | None = None) -> Mixture:
+        """The :class:`tumbler.setup.Mixture` these values describe (labels: small 0, large 1),
+        of ``density``, or of ``densities`` (small, large) [kg/m^3]: the species' materials'
+        (:meth:`Config.to_mixture` passes them)."""
+        if densities is None:
+            if self.density is None:
+                raise ConfigError(
+                    "the species name materials: their densities are the "
+                    "materials' (use Config.to_mixture())"
+                )
+            densities = (self.density, self.density)
         if self.small_distribution is None and self.large_distribution is None:
-            return Mixture.binary(self.r_small, self.r_large, self.small_fraction, self.density)
-        small, large = self.distributions()
-        return Mixture.binary(small, large, self.small_fraction, self.density)
+            small, large = self.r_small, self.r_large
+        else:
+            small, large = self.distributions()
+        mixture = Mixture.binary(small, large, self.small_fraction, densities[0])
+        if densities[1] == densities[0]:
+            return mixture
+        species = (
+            mixture.species[0],
+            dataclasses.replace(mixture.species[1], density=densities[1]),
+        )
+        return Mixture(species, mixture.volume_fractions)
 
 
 @dataclass
@@ -420,12 +490,21 @@ _SECTIONS = {
 @dataclass
 class Config(_Strict):
     """A complete experiment: drum, contact law, mixture, filling, settling, run and engine
-    options.
+    options, and the materials (docs/model.md, "Materials and the pair table").
 
     Attributes:
         name: short identifier. description: one line. notes: what a preset changes and why.
         seed: seed of the filling's random numbers.
-        dt: time step [s]; None: contact time / 25 (SPEC 2).
+        dt: time step [s]; None: contact time / 25 (docs/model.md, "Time step and blow-ups").
+        materials: the ``[materials.NAME]`` tables, by name (:class:`tumbler.materials.Material`;
+            a plain dict of properties is converted when validated). Named by
+            ``mixture.small_material`` / ``large_material`` and ``drum.material`` /
+            ``end_wall_material``; empty: one material, [contact]'s, as before materials.
+        pairs: the ``[[pairs]]`` overrides (:class:`tumbler.materials.PairOverride`, or tables).
+        friction_mixing: ``[contact] friction_mixing``: "geometric" (default) or "min", the
+            friction of a pair whose two materials both set one (held here, not in
+            :class:`tumbler.ContactParams`, which the engine receives; written to TOML in
+            [contact] when "min").
     """
 
     _where: ClassVar[str] = "Config"
@@ -442,6 +521,9 @@ class Config(_Strict):
     settle: SettleConfig = field(default_factory=SettleConfig)
     run: RunConfig = field(default_factory=RunConfig)
     engine: EngineConfig = field(default_factory=EngineConfig)
+    materials: dict[str, Material] = field(default_factory=dict)
+    pairs: list[PairOverride] = field(default_factory=list)
+    friction_mixing: str = field(default="geometric", metadata={"section": "contact"})
 
     def validate(self) -> Config:
         """Check every value, then the sizes (:meth:`estimate`: the bead count, memory, file,
@@ -488,6 +570,112 @@ class Config(_Strict):
             if not isinstance(part, _SECTIONS[section]):
                 raise ConfigError(f"[{section}] must be a table, got {part!r}")
             part.validate(section)
+        self._validate_materials()
+
+    def _validate_materials(self) -> None:
+        """The materials, the overrides and the names that refer to them; then the pair table
+        is built once, so that a pair's error is reported before anything runs."""
+        self.friction_mixing = _choice(
+            "contact.friction_mixing", self.friction_mixing, FRICTION_MIXING
+        )
+        if not isinstance(self.materials, dict):
+            raise ConfigError(
+                f"materials must be a table of [materials.NAME] tables, got {self.materials!r}"
+            )
+        try:
+            for name, m in list(self.materials.items()):
+                if isinstance(m, dict):  # a Python user's table, as TOML gives it
+                    self.materials[name] = m = Material.from_dict(name, m)
+                if not isinstance(m, Material):
+                    raise ConfigError(
+                        f"materials.{name} must be a table of properties (or a "
+                        f"tumbler.materials.Material), got {m!r}"
+                    )
+                if m.name != name:
+                    raise ConfigError(
+                        f"materials.{name} is a Material named {m.name!r}: the names must agree"
+                    )
+                for key, value in m.to_dict().items():  # replaced values are checked again
+                    setattr(m, key, value)
+            if IMPLICIT in self.materials:
+                raise ConfigError(
+                    f"materials.{IMPLICIT}: the name {IMPLICIT!r} is reserved for the material "
+                    "of [contact] and mixture.density (what a species or wall that names no "
+                    "material is made of); choose another name"
+                )
+            if not isinstance(self.pairs, list):
+                raise ConfigError(f"pairs must be a list of [[pairs]] tables, got {self.pairs!r}")
+            for k, pair in enumerate(self.pairs):
+                if isinstance(pair, dict):
+                    self.pairs[k] = PairOverride.from_dict(pair, f"pairs[{k}]")
+            m, d = self.mixture, self.drum
+            named = [
+                ("mixture.small_material", m.small_material),
+                ("mixture.large_material", m.large_material),
+                ("drum.material", d.material),
+                ("drum.end_wall_material", d.end_wall_material),
+            ]
+            for key, name in named:
+                if name is not None and name not in self.materials:
+                    raise ConfigError(
+                        f"{key} = {name!r}: no such [materials.{name}] table"
+                        f"{_materials_hint(name, self.materials)}"
+                    )
+            if m.small_material is not None and d.material is None:
+                raise ConfigError(
+                    "drum.material is missing: the species name their materials "
+                    f"(mixture.small_material = {m.small_material!r}), so the drum must name "
+                    "its own (one of [materials]: " + ", ".join(sorted(self.materials)) + ")"
+                )
+            self.pair_table()
+        except MaterialError as err:
+            raise ConfigError(str(err)) from None
+
+    def uses_materials(self) -> bool:
+        """Whether a species or a wall names a material (else the run is the one-material run
+        of [contact], as before materials)."""
+        m, d = self.mixture, self.drum
+        return any(
+            n is not None
+            for n in (m.small_material, m.large_material, d.material, d.end_wall_material)
+        )
+
+    def pair_table(self) -> PairTable:
+        """The resolved pair table of this config's materials (:class:`tumbler.materials.
+        PairTable`): particle material ids in the order small, large (each once), wall materials
+        in the order cylinder, end walls. Without materials, the one-material table of
+        [contact] (its material named ``"contact"``), bitwise the engine's own. MaterialError
+        (a ValueError) naming the pair for a bad override."""
+        m, d = self.mixture, self.drum
+        materials = dict(self.materials)
+        species = [m.small_material or IMPLICIT, m.large_material or IMPLICIT]
+        cylinder = d.material or IMPLICIT
+        walls = [cylinder, d.end_wall_material or cylinder, d.end_wall_material or cylinder]
+        if IMPLICIT in species or IMPLICIT in walls:
+            density = m.density if m.density is not None else 2500.0  # unused: a wall's
+            materials[IMPLICIT] = Material(IMPLICIT, density)
+        return PairTable.build(
+            self.contact, materials, species, walls, self.pairs, self.friction_mixing
+        )
+
+    def species_densities(self) -> tuple[float, float]:
+        """The density of the small and the large species [kg/m^3]: their materials', or
+        mixture.density."""
+        m = self.mixture
+        if m.small_material is None:
+            return (m.density, m.density)  # type: ignore[return-value]
+        return (self.materials[m.small_material].density, self.materials[m.large_material].density)
+
+    def to_mixture(self) -> Mixture:
+        """The mixture of this config, each species of its material's density (use this rather
+        than ``mixture.to_mixture()``, which knows no materials), and with materials each
+        species' material id in the pair table (:attr:`tumbler.setup.Species.material`)."""
+        mixture = self.mixture.to_mixture(self.species_densities())
+        if not self.uses_materials():
+            return mixture
+        ids = self.pair_table().species_materials
+        species = tuple(dataclasses.replace(s, material=ids[s.label]) for s in mixture.species)
+        return Mixture(species, mixture.volume_fractions)
 
     def bead_counts(self) -> tuple[int, ...]:
         """Beads per species the fill asks for: its explicit counts, or the counts of its
@@ -496,7 +684,7 @@ class Config(_Strict):
         if f.n_small is not None:
             return (int(f.n_small), int(f.n_large))
         radius, length = 0.5 * self.drum.diameter, self.drum.length
-        mixture = self.mixture.to_mixture()
+        mixture = self.to_mixture()
         return particle_counts(mixture, radius, length, f.filling_fraction, f.packing)
 
     def _expected_counts(self, mixture: Mixture) -> list[float]:
@@ -506,13 +694,13 @@ class Config(_Strict):
         if f.n_small is not None:
             return [float(f.n_small), float(f.n_large)]
         volume = f.filling_fraction * f.packing * math.pi * (0.5 * self.drum.diameter) ** 2
-        volume *= self.drum.length  # SPEC 1: f eta pi R^2 L, as particle_counts
+        volume *= self.drum.length  # f eta pi R^2 L (docs/experiments.md), as particle_counts
         shares = zip(mixture.species, mixture.volume_fractions, strict=True)
         return [v * volume / s.volume for s, v in shares]
 
     def _estimate(self) -> SizeEstimate:
         """:class:`SizeEstimate` of validated values (see :meth:`estimate`)."""
-        mixture = self.mixture.to_mixture()
+        mixture = self.to_mixture()
         counts = self._expected_counts(mixture)
         present = [(s, c) for s, c in zip(mixture.species, counts, strict=True) if c >= 0.5]
         if not present:  # no bead: _check_placeable says so
@@ -531,7 +719,9 @@ class Config(_Strict):
         memory = (FIXED_BYTES + beads * per_bead + cells * CELL_BYTES
                   + self.run.n_shells * SHELL_BYTES)  # fmt: skip
         try:
-            t_c = _contact_time(self.contact, present, 0.5 * self.drum.diameter, self.drum.rpm)
+            t_c = _contact_time(
+                self.contact, present, 0.5 * self.drum.diameter, self.drum.rpm, self.pair_table()
+            )
         except ValueError as err:  # a restitution Hertz-Mindlin's damping cannot reach
             raise ConfigError(f"[contact]: {err}") from None
         dt = self.dt if self.dt is not None else _DT_FRACTION * t_c
@@ -575,7 +765,7 @@ class Config(_Strict):
         fill rather than after it: the axis needs room for two beads and the Verlet skin."""
         if self.drum.end_walls:
             return
-        mixture = self.mixture.to_mixture()
+        mixture = self.to_mixture()
         present = [s for s, c in zip(mixture.species, self.bead_counts(), strict=True) if c > 0]
         need = 2.0 * (2.0 * max(s.max_radius for s in present)
                       + 0.2 * min(s.min_radius for s in present))  # fmt: skip
@@ -648,7 +838,7 @@ class Config(_Strict):
         run (or one case of a sweep) starts."""
         radius, length = 0.5 * self.drum.diameter, self.drum.length
         try:
-            placement_region(self.mixture.to_mixture(), radius, length, self.bead_counts())
+            placement_region(self.to_mixture(), radius, length, self.bead_counts())
         except ValueError as err:
             raise ConfigError(f"[fill]: {err}") from None
 
@@ -658,11 +848,25 @@ class Config(_Strict):
 
     # -------------------------------------------------------------- dict / TOML
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain dict; keys whose value is None are left out (TOML has no null)."""
+        """Nested plain dict; keys whose value is None are left out (TOML has no null), and so
+        are empty ``materials`` and ``pairs`` and the default ``contact.friction_mixing``, so
+        that a config without materials reads and writes as before them."""
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in _SECTIONS:
+            if f.name == "friction_mixing":
+                if value != "geometric":
+                    out["contact"]["friction_mixing"] = value
+                continue
+            if f.name == "materials":
+                value = {
+                    n: m.to_dict() if isinstance(m, Material) else dict(m) for n, m in value.items()
+                } or None
+            elif f.name == "pairs":
+                value = [
+                    p.to_dict() if isinstance(p, PairOverride) else dict(p) for p in value
+                ] or None
+            elif f.name in _SECTIONS:
                 value = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
                 if f.name == "contact":
                     value = _contact_section(value)
@@ -685,7 +889,7 @@ class Config(_Strict):
             raise ConfigError(f"a config must be a table of keys, got {type(data).__name__}")
         if not isinstance(allow_large, bool):
             raise ConfigError(f"allow_large must be True or False, got {allow_large!r}")
-        top = {f.name for f in fields(cls)}
+        top = {f.name for f in fields(cls)} - {"friction_mixing"}  # a key of [contact]
         unknown = sorted(set(data) - top)
         if unknown:
             close = difflib.get_close_matches(unknown[0], sorted(top), n=1)
@@ -694,11 +898,20 @@ class Config(_Strict):
                               f"{', '.join(sorted(top))}")  # fmt: skip
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
-            if key in _SECTIONS:
+            if key == "materials":
+                kwargs[key] = _materials_from(value)
+            elif key == "pairs":
+                kwargs[key] = _pairs_from(value)
+            elif key in _SECTIONS:
                 kind = _SECTIONS[key]
                 if not isinstance(value, dict):
                     raise ConfigError(f"[{key}] must be a table")
                 allowed = {f.name for f in fields(kind)}
+                if key == "contact":  # held by the Config, not by ContactParams
+                    allowed.add("friction_mixing")
+                    if "friction_mixing" in value:
+                        value = dict(value)
+                        kwargs["friction_mixing"] = value.pop("friction_mixing")
                 bad = sorted(set(value) - allowed)
                 if bad:
                     close = difflib.get_close_matches(bad[0], sorted(allowed), n=1)
@@ -713,6 +926,10 @@ class Config(_Strict):
                     for size in ("small", "large"):
                         if f"{size}_distribution" in value and f"r_{size}" not in value:
                             value = {f"r_{size}": None, **value}
+                    # and the species' materials for the density
+                    named = "small_material" in value or "large_material" in value
+                    if named and "density" not in value:
+                        value = {**value, "density": None}
                 try:
                     kwargs[key] = kind(**value)
                 except (TypeError, ValueError, AttributeError) as err:
@@ -756,17 +973,24 @@ class Config(_Strict):
         return cls.from_dict(data, allow_large=allow_large)
 
     def to_toml(self) -> str:
-        """The config as TOML text (scalars, strings and lists of strings only)."""
+        """The config as TOML text (scalars, strings and lists of strings; the materials as
+        ``[materials.NAME]`` tables and the overrides as ``[[pairs]]``, last)."""
         data = self.to_dict()
+        materials, pairs = data.pop("materials", {}), data.pop("pairs", [])
         lines = []
         for key, value in data.items():
             if not isinstance(value, dict):
                 lines.append(f"{key} = {_toml_value(value)}")
-        for key, value in data.items():
-            if isinstance(value, dict):
-                lines.append("")
-                lines.append(f"[{key}]")
-                lines.extend(f"{k} = {_toml_value(v)}" for k, v in value.items())
+        tables = [(key, value) for key, value in data.items() if isinstance(value, dict)]
+        tables += [(f"materials.{name}", value) for name, value in materials.items()]
+        for key, value in tables:
+            lines.append("")
+            lines.append(f"[{key}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in value.items())
+        for pair in pairs:
+            lines.append("")
+            lines.append("[[pairs]]")
+            lines.extend(f"{k} = {_toml_value(v, inline=True)}" for k, v in pair.items())
         return "\n".join(lines) + "\n"
 
     def write_toml(self, path: str | Path) -> None:
@@ -782,9 +1006,16 @@ def _hertz_duration(e: float) -> float:
     return min(_core.hertz_elastic_duration(), _core.hertz_collision(alpha)[1])
 
 
-def _contact_time(contact: ContactParams, present: list, drum_radius: float, rpm: float) -> float:
-    """The engine's contact time [s] (``Engine::contact_time``, SPEC 2) of the beads of the
-    species ``present`` ((Species, count) pairs), in microseconds and without an engine.
+def _contact_time(
+    contact: ContactParams,
+    present: list,
+    drum_radius: float,
+    rpm: float,
+    table: PairTable | None = None,
+) -> float:
+    """The engine's contact time [s] (``Engine::contact_time``; docs/model.md, "Time step and
+    blow-ups") of the beads of the species ``present`` ((Species, count) pairs), in
+    microseconds and without an engine.
 
     As the engine: the two lightest beads make the shortest pair contact (m* = m1 m2 /
     (m1 + m2)), the lightest one the shortest wall contact, the two largest the largest
@@ -798,7 +1029,14 @@ def _contact_time(contact: ContactParams, present: list, drum_radius: float, rpm
     the clamped Tsuji collision's duration in units (m*^2 / (k_hz^2 v))^{1/5}, k_hz = 4/3 E*
     sqrt(R*) (Tsuji, Tanaka & Ishida 1992, Powder Technol. 71, 239), and Mindlin's spring's
     period at the impact's peak overlap. tests/experiments/test_config_limits.py checks it
-    against the engine's."""
+    against the engine's.
+
+    With materials (``table``: the config's pair table), the shortest over the table's pairs
+    of beads (with the lightest pair's mass and radius) and of its particle-wall pairs of the
+    walls in use (with the lightest bead): a lower bound, since the lightest beads need not be
+    of the stiffest pair's materials. One material: the numbers of [contact], bitwise."""
+    if table is None:
+        table = PairTable.single(contact)
     masses, radii = [], []
     for s, count in present:
         n = 2 if count >= 1.5 else 1
@@ -813,44 +1051,78 @@ def _contact_time(contact: ContactParams, present: list, drum_radius: float, rpm
     omega = abs(rpm) * 2.0 * math.pi / 60.0
     speed = max(omega * drum_radius, math.sqrt(4.0 * 9.81 * drum_radius),
                 _core.defaults["min_impact_speed"])  # fmt: skip
+    # The pairs the engine can make: every pair of particle materials, every particle material
+    # at the walls in use.
+    n = len(table.particle_materials)
+    entries = [(table.pair(a, b), m_pair, r_pair) for a in range(n) for b in range(a, n)]
+    entries += [
+        (table.wall(a, w), m_wall, r_wall)
+        for a in range(n)
+        for w in sorted(set(table.wall_assignment))
+    ]
     if contact.law == "hertz_mindlin":
-        nu = contact.poisson_ratio
-        e_star = contact.youngs_modulus / (2.0 * (1.0 - nu * nu))
-        g_star = contact.youngs_modulus / (2.0 * (1.0 + nu)) / (2.0 * (2.0 - nu))
 
-        def tangential(m: float, r: float, k_hz: float) -> float:
+        def hertz(c: Any, m: float, r: float) -> float:
+            k_hz = (4.0 / 3.0) * c.e_star * math.sqrt(r)
+            duration = _hertz_duration(c.restitution) * (m**2 / (k_hz**2 * speed)) ** 0.2
             peak = (1.25 * m * speed * speed / k_hz) ** 0.4
-            return math.pi * math.sqrt((2.0 / 7.0) * m / (8.0 * g_star * math.sqrt(r * peak)))
+            k_t = 8.0 * c.g_star * math.sqrt(r * peak)
+            return min(duration, math.pi * math.sqrt((2.0 / 7.0) * m / k_t))
 
-        k_pp = (4.0 / 3.0) * e_star * math.sqrt(r_pair)
-        k_pw = (4.0 / 3.0) * e_star * math.sqrt(r_wall)
-        pp = _hertz_duration(contact.e_pp) * (m_pair**2 / (k_pp**2 * speed)) ** 0.2
-        pw = _hertz_duration(contact.e_pw) * (m_wall**2 / (k_pw**2 * speed)) ** 0.2
-        return min(pp, pw, tangential(m_wall, r_wall, k_pw), tangential(m_pair, r_pair, k_pp))
+        return min(hertz(c, m, r) for c, m, r in entries)
 
-    def linear(m: float, e: float) -> float:
-        x = _core.damping_ratio_for_restitution(e)
-        omega_0 = math.sqrt(contact.k_n / m)
+    def linear(c: Any, m: float) -> float:
+        x = _core.damping_ratio_for_restitution(c.restitution)
+        omega_0 = math.sqrt(c.k_n / m)
         if x < 1.0:
-            return math.pi / (omega_0 * math.sqrt(1.0 - x * x))
-        return _core.contact_duration_for_damping_ratio(x) / omega_0
+            t = math.pi / (omega_0 * math.sqrt(1.0 - x * x))
+        else:
+            t = _core.contact_duration_for_damping_ratio(x) / omega_0
+        if c.kind != WALL:
+            return t
+        k_s = c.k_s if c.k_s >= 0 else _core.defaults["wall_spring_ratio"] * c.k_n
+        return min(t, math.pi * math.sqrt((2.0 / 7.0) * m / k_s) if k_s > 0 else math.inf)
 
-    k_s = (
-        contact.k_s
-        if contact.k_s is not None
-        else _core.defaults["wall_spring_ratio"] * contact.k_n
-    )
-    wall_spring = math.pi * math.sqrt((2.0 / 7.0) * m_wall / k_s) if k_s > 0 else math.inf
-    return min(linear(m_pair, contact.e_pp), linear(m_wall, contact.e_pw), wall_spring)
+    return min(linear(c, m) for c, m, _ in entries)
+
+
+def _materials_from(value: Any) -> dict[str, Material]:
+    """The materials of a config's ``[materials]`` table of ``[materials.NAME]`` tables."""
+    if not isinstance(value, dict):
+        raise ConfigError(f"materials must be a table of [materials.NAME] tables, got {value!r}")
+    try:
+        return {name: Material.from_dict(name, table) for name, table in value.items()}
+    except MaterialError as err:
+        raise ConfigError(str(err)) from None
+
+
+def _pairs_from(value: Any) -> list[PairOverride]:
+    """The overrides of a config's ``[[pairs]]`` list."""
+    if not isinstance(value, list):
+        raise ConfigError(f"pairs must be a list of [[pairs]] tables, got {value!r}")
+    try:
+        return [PairOverride.from_dict(table, f"pairs[{k}]") for k, table in enumerate(value)]
+    except MaterialError as err:
+        raise ConfigError(str(err)) from None
+
+
+def _materials_hint(name: str, materials: dict[str, Any]) -> str:
+    close = difflib.get_close_matches(name, sorted(materials), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    known = ", ".join(sorted(materials)) if materials else "none"
+    return f"{hint}; materials: {known}"
 
 
 def _contact_section(values: dict[str, Any]) -> dict[str, Any]:
     """The [contact] table: a config leaves out the relative rolling law, and a linear-law
     config the law and the Hertz-Mindlin material while they are the defaults, so that configs
     written before these could be chosen read and write the same (their sweeps' records stay
-    those of the same cases). A missing ``rolling_law`` therefore always means "relative"."""
+    those of the same cases). A missing ``rolling_law`` therefore always means "relative", a
+    missing ``hertz_damping`` "exact"."""
     if values.get("rolling_law") == "relative":
         values = {k: v for k, v in values.items() if k != "rolling_law"}
+    if values.get("hertz_damping") == "exact":
+        values = {k: v for k, v in values.items() if k != "hertz_damping"}
     if values.get("law") != "linear":
         return values
     defaults = ContactParams()

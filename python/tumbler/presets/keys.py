@@ -9,7 +9,12 @@ tests/experiments/test_cli_usability.py checks the table against the config both
 key of the config is here and nothing else, and a value just outside each stated range is
 refused by the config's own validation.
 
-Units: SI (m, s, kg/m^3, N/m, Pa, kg/s), the drum's rotation in rpm; "" for a pure number.
+The properties of a ``[materials.NAME]`` table and of a ``[[pairs]]`` entry are listed too
+(:data:`MATERIAL_KEYS`, :data:`PAIR_KEYS`, from the ranges :mod:`tumbler.materials` validates
+with); they are no keys of ``--set`` (a material's name is the user's).
+
+Units: SI (m, s, kg/m^3, N/m, Pa, kg/s, J/m^2), the drum's rotation in rpm; "" for a pure
+number.
 """
 
 from __future__ import annotations
@@ -19,7 +24,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from tumbler import validation as check
-from tumbler.contact import LAWS, ROLLING_LAWS
+from tumbler.contact import HERTZ_DAMPINGS, LAWS, ROLLING_LAWS
+from tumbler.materials import FRICTION_MIXING, MATERIAL_PROPERTIES, PAIR_PROPERTIES, UNSET
 from tumbler.setup.filling import ARRANGEMENTS, MAX_PACKING
 from tumbler.simulation import MAX_STEPS
 
@@ -29,8 +35,8 @@ class Key:
     """One config key.
 
     Attributes:
-        kind: "number", "integer", "bool", "text", "texts" (a list of strings), "choice" or
-            "table" (an inline table, such as a size distribution).
+        kind: "number", "integer", "bool", "text", "texts" (a list of strings), "choice",
+            "table" (a table, such as a size distribution) or "tables" (a list of tables).
         unit: the unit ("" for a pure number or a text).
         low, high, low_open, high_open: the range of a number or integer (None: unbounded;
             integers are always closed at their bounds).
@@ -64,6 +70,8 @@ class Key:
             return "a list of strings"
         if self.kind == "table":
             return "a table"
+        if self.kind == "tables":
+            return "a list of tables"
         if self.kind == "?":
             return "?"
         if self.kind == "integer":  # the largest bound, the engine's 2**62 steps, as a power
@@ -87,12 +95,17 @@ KEYS: dict[str, Key] = {
     "description": Key("text", help="one line"),
     "notes": Key("texts", help="what a preset changes and why"),
     "seed": _i(0, help="seed of the fill's random numbers"),
-    "dt": _n("s", 0.0, none="contact time / 25 (SPEC 2)",
+    "dt": _n("s", 0.0, none="contact time / 25 (docs/model.md)",
              also="run.sample_interval >= dt / 2", help="time step"),
     "drum.diameter": _n("m", 0.0, help="drum diameter D"),
     "drum.length": _n("m", 0.0, help="drum length L (the periodic axis)"),
     "drum.rpm": _n("rpm", help="rotation, > 0 counter-clockwise seen from +z"),
     "drum.end_walls": Key("bool", help="flat end walls (false: periodic axis, the paper's)"),
+    "drum.material": Key("text", none="the material of [contact]",
+                         also="required when the species name materials",
+                         help="the walls' material: a [materials.NAME] table's NAME"),
+    "drum.end_wall_material": Key("text", none="drum.material", also="with drum.end_walls",
+                                  help="the end walls' material, if not drum.material"),
     "contact.law": Key("choice", choices=LAWS, help="contact law"),
     "contact.k_n": _n("N/m", 0.0, help="normal spring constant (linear law)"),
     "contact.e_pp": _n("", 0.0, 1.0, help="particle-particle restitution"),
@@ -110,10 +123,17 @@ KEYS: dict[str, Key] = {
     "contact.youngs_modulus": _n("Pa", 0.0, help="Young's modulus (Hertz-Mindlin)"),
     "contact.poisson_ratio": _n("", -1.0, 0.5, high_open=True,
                                 help="Poisson's ratio (Hertz-Mindlin)"),
+    "contact.hertz_damping": Key("choice", choices=HERTZ_DAMPINGS,
+                                 help="how Hertz-Mindlin's damping follows from e"),
+    "contact.friction_mixing": Key("choice", choices=FRICTION_MIXING,
+                                   help="friction of a pair whose two materials both set one: "
+                                        "their geometric mean or the smaller"),
     "mixture.r_small": _n("m", 0.0, none="small_distribution", also="<= mixture.r_large",
                           help="small-bead radius"),
     "mixture.r_large": _n("m", 0.0, none="large_distribution", help="large-bead radius"),
-    "mixture.density": _n("kg/m^3", 0.0, help="material density of the beads"),
+    "mixture.density": _n("kg/m^3", 0.0, none="the species' materials' densities",
+                          also="not with mixture.small_material",
+                          help="material density of the beads"),
     "mixture.small_fraction": _n("", 0.0, 1.0, low_open=False,
                                  help="small beads' share of the bead volume"),
     "mixture.small_distribution": Key("table", none="one radius, r_small",
@@ -123,6 +143,12 @@ KEYS: dict[str, Key] = {
     "mixture.large_distribution": Key("table", none="one radius, r_large",
                                       also="instead of r_large",
                                       help="the large species' radii, as small_distribution"),
+    "mixture.small_material": Key("text", none="the material of [contact], mixture.density",
+                                  also="with mixture.large_material and drum.material",
+                                  help="the small species' material: a [materials.NAME]'s NAME"),
+    "mixture.large_material": Key("text", none="the material of [contact], mixture.density",
+                                  also="with mixture.small_material",
+                                  help="the large species' material"),
     "fill.filling_fraction": _n("", 0.0, 1.0, none="explicit counts (n_small, n_large)",
                                 also="or n_small and n_large, not both",
                                 help="share of the drum the bed fills"),
@@ -143,18 +169,49 @@ KEYS: dict[str, Key] = {
     "run.n_shells": _i(1, help="shells of the order parameter q"),
     "engine.sort_every": _i(0, MAX_STEPS, help="steps between spatial sorts (0: never)"),
     "engine.allow_large": Key("bool", help="let a run past the size limits through on purpose"),
+    "materials": Key("table", none="one material, [contact]'s",
+                     help="[materials.NAME] tables, one per material (materials.NAME.* below)"),
+    "pairs": Key("tables", none="the mixing rules alone",
+                 help="[[pairs]] overrides of pairs of materials (pairs[].* below)"),
 }
 # fmt: on
 
 
+def _property_key(r: Any, none: str = "") -> Key:
+    return _n(r.unit, r.low, r.high, r.low_open, r.high_open, none=none, help=r.help)
+
+
+#: The properties of a ``[materials.NAME]`` table (density required, the others optional).
+MATERIAL_KEYS: dict[str, Key] = {
+    f"materials.NAME.{name}": _property_key(r, UNSET.get(name, ""))
+    for name, r in MATERIAL_PROPERTIES.items()
+}
+#: The keys of a ``[[pairs]]`` entry: its two materials and what it overrides.
+PAIR_KEYS: dict[str, Key] = {
+    "pairs[].materials": Key("texts", help='the two materials of the pair, ["glass", "steel"]'),
+    **{
+        f"pairs[].{name}": _property_key(
+            r, "[contact].k_s, else 2/7 k_n" if name == "k_s" else "the mixing rule"
+        )
+        for name, r in PAIR_PROPERTIES.items()
+    },
+}
+
+
 def config_keys(config: Any) -> list[str]:
     """The keys of a config object (``section.key``, top-level keys bare), read from its
-    dataclasses: a field whose value is a dataclass is a section."""
+    dataclasses: a field whose value is a dataclass is a section; a field of the config with
+    ``metadata["section"]`` (``friction_mixing``) is a key of that section, listed after its
+    other keys."""
     out = []
+    extra = [f for f in dataclasses.fields(config) if "section" in f.metadata]
     for f in dataclasses.fields(config):
         value = getattr(config, f.name)
+        if "section" in f.metadata:
+            continue
         if dataclasses.is_dataclass(value):
             out.extend(f"{f.name}.{g.name}" for g in dataclasses.fields(value))
+            out.extend(f"{f.name}.{g.name}" for g in extra if g.metadata["section"] == f.name)
         else:
             out.append(f.name)
     return out
@@ -162,6 +219,9 @@ def config_keys(config: Any) -> list[str]:
 
 def _default(config: Any, key: str) -> Any:
     section, _, name = key.rpartition(".")
+    held = {f.name for f in dataclasses.fields(config) if f.metadata.get("section") == section}
+    if name in held:  # a key of the section held by the config itself
+        return getattr(config, name)
     return getattr(getattr(config, section) if section else config, name)
 
 
@@ -190,4 +250,16 @@ def listing(default_config: Any) -> list[dict[str, str]]:
         text = k.help + "".join(f"; {n}" for n in notes if n)
         rows.append({"key": key, "unit": k.unit or "-", "default": _text(value),
                      "range": k.range_text(), "help": text})  # fmt: skip
+    for key, k in {**MATERIAL_KEYS, **PAIR_KEYS}.items():
+        text = k.help + (f"; none: {k.none}" if k.none else "")
+        default = "none" if k.none else "-"
+        rows.append(
+            {
+                "key": key,
+                "unit": k.unit or "-",
+                "default": default,
+                "range": k.range_text(),
+                "help": text,
+            }
+        )
     return rows

@@ -28,8 +28,9 @@ from tumbler._progress import progress_bar, set_progress
 from tumbler.setup.mixtures import Mixture
 
 ARRANGEMENTS = ("mixed", "split")
-#: Expected bead volume fraction eta of a settled bed (SPEC 1): the default of every fill
-#: (``fill``, ``place``, ``particle_counts``, the config's ``fill.packing``, the presets).
+#: Expected bead volume fraction eta of a settled bed (docs/experiments.md, "Filling"): the
+#: default of every fill (``fill``, ``place``, ``particle_counts``, the config's
+#: ``fill.packing``, the presets).
 PACKING = 0.60
 MAX_PACKING = 0.74  #: the densest sphere packing: no fill may assume more
 #: Defaults of :func:`settle`, also the config's ``[settle]`` defaults: the time cap [s], the
@@ -93,6 +94,7 @@ class Placement:
         split_x: x [m] of the plane between the species for "split" (None for "mixed").
         iterations: relaxation sweeps needed to remove the overlaps.
         initial_packing: bead volume fraction of the placement region.
+        material: (N,) int32 material ids (the species' :attr:`Species.material`).
     """
 
     positions: np.ndarray
@@ -103,6 +105,7 @@ class Placement:
     split_x: float | None
     iterations: int
     initial_packing: float
+    material: np.ndarray | None = None
 
 
 def particle_counts(
@@ -114,7 +117,8 @@ def particle_counts(
 ) -> tuple[int, ...]:
     """Beads per species so that the settled bed fills ``filling_fraction`` of the drum.
 
-    The bead volume is f eta pi R_d^2 L (SPEC 1), split in the mixture's volume proportions.
+    The bead volume is f eta pi R_d^2 L (docs/experiments.md, "Filling"), split in the
+    mixture's volume proportions.
     """
     volume = filling_fraction * packing * math.pi * drum_radius**2 * drum_length
     return tuple(int(n) for n in mixture.counts_for_volume(volume))
@@ -177,7 +181,7 @@ def place(
             the order of ``mixture.species``: for a binary mixture the large beads, label 1, at
             x < x_s and the small ones at x > x_s, x_s chosen so that the settled bed is level;
             x_s = 0 for equal volumes, the paper's pre-set drum).
-        packing: eta, expected bead volume fraction of the settled bed (SPEC 1).
+        packing: eta, expected bead volume fraction of the settled bed.
         counts: explicit beads per species (in the mixture's order) instead of f.
         rng: random generator (default: a fresh ``np.random.default_rng(0)``): the radii of
             species with a size distribution (drawn first, species by species), then the
@@ -219,6 +223,12 @@ def place(
     )
     density = np.concatenate(
         [np.full(c, s.density) for s, c in zip(mixture.species, counts, strict=True)]
+    )
+    material = np.concatenate(
+        [
+            np.full(c, s.material, dtype=np.int32)
+            for s, c in zip(mixture.species, counts, strict=True)
+        ]
     )
     kind = np.concatenate([np.full(c, k) for k, c in enumerate(counts)])
 
@@ -264,7 +274,9 @@ def place(
 
     pos, iterations = _relax(pos, radii, drum_radius, drum_length, x_lo, x_hi, max_iterations)
     _pos_check(pos, radii, drum_radius, drum_length)
-    return Placement(pos, radii, labels, density, counts, split_x, iterations, initial_packing)
+    return Placement(
+        pos, radii, labels, density, counts, split_x, iterations, initial_packing, material
+    )
 
 
 def _pairs(pos: np.ndarray, reach: float, drum_radius: float, length: float) -> np.ndarray:
@@ -344,8 +356,8 @@ class BedMeasurement:
     The bead volume fraction phi(y) of horizontal slabs (exact sphere slices) is averaged over
     the bulk of the bed (two largest diameters away from its bottom and its top) to give the
     packing fraction eta; the filling fraction is then f = V_beads / (eta pi R_d^2 L), the
-    definition of SPEC 1 with the measured eta, and the surface height is the level of the
-    horizontal line below which the disc has the area f pi R_d^2.
+    definition of docs/experiments.md with the measured eta, and the surface height is the
+    level of the horizontal line below which the disc has the area f pi R_d^2.
 
     Attributes:
         filling_fraction: f, measured.
@@ -588,7 +600,13 @@ def fill(
         counts=counts,
         rng=sim.rng,
     )
-    sim.add_particles(p.positions, p.radii, species=p.species, density=p.density)
+    sim.add_particles(
+        p.positions,
+        p.radii,
+        species=p.species,
+        density=p.density,
+        material=0 if p.material is None else p.material,
+    )
     return FillReport(
         p.counts, len(p.radii), arrangement, filling_fraction, float(packing), p.split_x, p
     )

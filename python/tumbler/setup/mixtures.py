@@ -341,6 +341,9 @@ class Species:
         name: a human-readable name ("small", "large").
         distribution: the radii of the beads (:class:`SizeDistribution`); None: every bead has
             ``radius`` (``SizeDistribution.fixed(radius)``, which it then is).
+        material: the beads' material id, an index into the pair table's particle materials
+            (``Simulation.materials``; docs/model.md, "Materials and the pair table"); 0, the
+            one material, without a table.
     """
 
     radius: float | None = None
@@ -348,6 +351,7 @@ class Species:
     label: int = 0
     name: str = ""
     distribution: SizeDistribution | None = None
+    material: int = 0
 
     def __post_init__(self) -> None:
         dist = self.distribution
@@ -369,6 +373,7 @@ class Species:
         object.__setattr__(self, "distribution", dist)
         object.__setattr__(self, "density", _positive("density", self.density))
         check.integer("label", self.label)
+        check.integer("material", self.material, 0)
 
     @property
     def volume(self) -> float:
