@@ -382,7 +382,7 @@ def test_the_glass_in_steel_example_takes_mu_wall_from_the_pair_table():
     wall = table.at_wall("glass")
     assert wall.mu != cfg.contact.mu_wall and wall.sources["mu"] != "[contact].mu_wall"
     assert table.wall_materials == ("steel",) and table.particle_materials == ("glass",)
-    assert cfg.estimate().beads < 1500
+    assert cfg.estimate().beads < 2000  # the quick preset's bed
 
 
 # --------------------------------------------------------------------------- keys, engine

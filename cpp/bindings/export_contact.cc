@@ -55,6 +55,46 @@ void export_contact(py::module_& m) {
             })
         .def_readwrite("youngs_modulus", &ContactParams::youngs_modulus)
         .def_readwrite("poisson_ratio", &ContactParams::poisson_ratio)
+        .def_readwrite("surface_energy", &ContactParams::surface_energy)
+        .def_property(
+            "tangential_law",
+            [](const ContactParams& p) {
+                switch (p.tangential_law) {
+                    case TangentialLaw::kViscousCoulomb:
+                        return std::string("viscous_coulomb");
+                    case TangentialLaw::kStaticSpring:
+                        return std::string("static_spring");
+                    default:
+                        return std::string("law_default");
+                }
+            },
+            [](ContactParams& p, const std::string& name) {
+                if (name == "law_default")
+                    p.tangential_law = TangentialLaw::kLawDefault;
+                else if (name == "viscous_coulomb")
+                    p.tangential_law = TangentialLaw::kViscousCoulomb;
+                else if (name == "static_spring")
+                    p.tangential_law = TangentialLaw::kStaticSpring;
+                else
+                    throw std::invalid_argument(
+                        "tangential_law must be 'law_default', 'viscous_coulomb' or "
+                        "'static_spring', got '" +
+                        name + "'");
+            })
+        .def_property(
+            "cohesion",
+            [](const ContactParams& p) {
+                return std::string(p.cohesion == Cohesion::kDmt ? "dmt" : "none");
+            },
+            [](ContactParams& p, const std::string& name) {
+                if (name == "none")
+                    p.cohesion = Cohesion::kNone;
+                else if (name == "dmt")
+                    p.cohesion = Cohesion::kDmt;
+                else
+                    throw std::invalid_argument("cohesion must be 'none' or 'dmt', got '" + name +
+                                                "'");
+            })
         .def_property(
             "hertz_damping",
             [](const ContactParams& p) {
@@ -78,6 +118,7 @@ void export_contact(py::module_& m) {
         .def_readwrite("rolling_r0", &PairCoefficients::rolling_r0)
         .def_readwrite("e_star", &PairCoefficients::e_star)
         .def_readwrite("g_star", &PairCoefficients::g_star)
+        .def_readwrite("work_of_adhesion", &PairCoefficients::work_of_adhesion)
         .def("__eq__", [](const PairCoefficients& a, const PairCoefficients& b) { return a == b; })
         .def("__repr__", [](const PairCoefficients& c) {
             return "PairCoefficients(k_n=" + std::to_string(c.k_n) +
@@ -85,7 +126,7 @@ void export_contact(py::module_& m) {
                    ", restitution=" + std::to_string(c.restitution) +
                    ", mu=" + std::to_string(c.mu) + ", rolling_r0=" + std::to_string(c.rolling_r0) +
                    ", e_star=" + std::to_string(c.e_star) + ", g_star=" + std::to_string(c.g_star) +
-                   ")";
+                   ", work_of_adhesion=" + std::to_string(c.work_of_adhesion) + ")";
         });
     py::class_<MaterialTable>(m, "MaterialTable")
         .def(py::init<int, int>(), py::arg("n_materials"), py::arg("n_wall_materials"))

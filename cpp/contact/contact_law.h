@@ -103,10 +103,11 @@ struct ParticleArrays {
 
 //! The Coulomb coefficient and the rolling-resistance length [m] of a batch's contacts: one
 //! value each (one pair of materials), or (kTabled) one per contact, read at the contact's
-//! Verlet pair (pairs) or at its place in the batch (walls).
-struct FrictionCoefficients {
+//! Verlet pair (pairs) or at its place in the batch (walls); and with cohesion each
+//! contact's pull-off force [N] (Cohesion::kDmt: 2 pi w R*), read at the same place.
+struct FrictionAndAdhesion {
     double mu, r0;
-    const double *mu_table = nullptr, *r0_table = nullptr;
+    const double *mu_table = nullptr, *r0_table = nullptr, *pull_off_table = nullptr;
 };
 
 //! Normal force of `law`, the tangential sub-model, rolling resistance, over contacts
@@ -117,12 +118,15 @@ struct FrictionCoefficients {
 //! of infinite mass and radius). Returns the largest overlap - overlap_limit x smaller radius
 //! [m] if positive, else 0 (pairs; walls report their overlaps in their scatter).
 //! kOwnSpin: rolling resistance on each body's own spin (RollingLaw::kOwnSpin), else on the
-//! relative rolling velocity. kTabled: mu and r0 per contact (friction's tables).
-template <bool kOwnSpin, bool kTabled, class Law, class Tangential, class Batch>
+//! relative rolling velocity. kTabled: mu and r0 per contact (friction's tables). kCohesive:
+//! the normal force is the law's repulsive force (the load that Coulomb friction and rolling
+//! resistance see) minus the contact's pull-off force, and may pull (Cohesion::kDmt).
+template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class Tangential,
+          class Batch>
 inline double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
                               std::size_t count, const ParticleArrays& particles,
                               const double* const* tables, const double* inertia_eff,
-                              const FrictionCoefficients& friction, double dt,
+                              const FrictionAndAdhesion& friction, double dt,
                               double overlap_limit) {
     constexpr bool kPairs = std::is_same_v<Batch, ContactBatch>;
     constexpr int kCoefficients = kPairs ? Law::kPairTables : Law::kWallCoefficients;
@@ -179,6 +183,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
     }
     const double mu_one = friction.mu, r0_one = friction.r0;
     const double *mu_table = friction.mu_table, *r0_table = friction.r0_table;
+    const double* pull_off = friction.pull_off_table;
     const double inv_dt = 1.0 / dt;
     double worst_excess = 0.0;
 #pragma omp simd reduction(max : worst_excess)
@@ -233,7 +238,11 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             stop_rate = stop[k];  // the wall's inertia is infinite: the particle's own
         }
         const double vn = vx * nx + vy * ny + vz * nz;
-        const double f_n = law.normal_force(c0, c1, c2, overlap, vn);
+        // The repulsive force: the load of friction and rolling resistance. f_n: with the pull
+        // of cohesion.
+        const double load = law.normal_force(c0, c1, c2, overlap, vn);
+        double f_n = load;
+        if constexpr (kCohesive) f_n = load - pull_off[slot];
         double mu = mu_one, r0 = r0_one;
         if constexpr (kTabled) {
             mu = mu_table[slot];
@@ -243,7 +252,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
         }
         double ftx, fty, ftz;
         tangential(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny,
-                   vz - vn * nz, mu * f_n, ftx, fty, ftz);
+                   vz - vn * nz, mu * load, ftx, fty, ftz);
         fx[k] = f_n * nx + ftx;
         fy[k] = f_n * ny + fty;
         fz[k] = f_n * nz + ftz;
@@ -257,7 +266,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             const double uix = wi[0] - wni * nx, uiy = wi[1] - wni * ny, uiz = wi[2] - wni * nz;
             const double stop_i = kPairs ? inv_dt / inv_inertia[i] : stop_rate;
             const double fri =
-                rolling_resistance_factor(uix * uix + uiy * uiy + uiz * uiz, r0 * f_n, stop_i);
+                rolling_resistance_factor(uix * uix + uiy * uiy + uiz * uiz, r0 * load, stop_i);
             tix[k] = -ri * cx + fri * uix;
             tiy[k] = -ri * cy + fri * uiy;
             tiz[k] = -ri * cz + fri * uiz;
@@ -266,7 +275,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
                 const double wnj = wj[0] * nx + wj[1] * ny + wj[2] * nz;
                 const double ujx = wj[0] - wnj * nx, ujy = wj[1] - wnj * ny, ujz = wj[2] - wnj * nz;
                 const double frj = rolling_resistance_factor(ujx * ujx + ujy * ujy + ujz * ujz,
-                                                             r0 * f_n, inv_dt / inv_inertia[j]);
+                                                             r0 * load, inv_dt / inv_inertia[j]);
                 tjx[k] = -rj * cx + frj * ujx;
                 tjy[k] = -rj * cy + frj * ujy;
                 tjz[k] = -rj * cz + frj * ujz;
@@ -276,7 +285,7 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             const double wn = wx * nx + wy * ny + wz * nz;
             const double ux = wx - wn * nx, uy = wy - wn * ny, uz = wz - wn * nz;
             const double fr =
-                rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * f_n, stop_rate);
+                rolling_resistance_factor(ux * ux + uy * uy + uz * uz, r0 * load, stop_rate);
             tix[k] = -ri * cx + fr * ux;
             tiy[k] = -ri * cy + fr * uy;
             tiz[k] = -ri * cz + fr * uz;

@@ -50,9 +50,7 @@ class ContactModel {
                       const ParticleMaterials& particles, const double* inv_inertia);
     //! Whether the selected law keeps a tangential spring per pair (then the engine keeps a
     //! PairHistory aligned with its Verlet list).
-    bool has_pair_history() const {
-        return with_law([](const auto& law) { return std::decay_t<decltype(law)>::kPairHistory; });
-    }
+    bool has_pair_history() const { return pair_spring_; }
     //! The law over pair contacts [0, count), found among Verlet pairs [first_pair, last_pair).
     //! particles: v, w (N, 3) [m/s], [rad/s], radius and inv_inertia (N,) [m],
     //! [1/(kg m^2)]. springs: with has_pair_history(), the
@@ -76,7 +74,7 @@ class ContactModel {
     }
     //! The shortest contact time of the law for these scales [s], over all pairs of materials.
     double contact_time(const ContactTimeScales& s) const {
-        return with_law([&](const auto& law) { return law.contact_time(s); });
+        return with_law([&](const auto& law) { return law.contact_time(s, pair_spring_); });
     }
     // Elastic energies [J] (diagnostics) of materials a and b (a wall: material a at `wall`, a
     // WallId's index).
@@ -94,18 +92,17 @@ class ContactModel {
     }
     //! The tangential spring between particles of a law with pair history, |s|^2 = s2 [m^2].
     double pair_spring_energy(int a, int b, double ri, double rj, double overlap, double s2) const {
-        return with_law([&](const auto& law) -> double {
-            if constexpr (std::decay_t<decltype(law)>::kPairHistory)
-                return law.pair_spring_energy(a, b, ri, rj, overlap, s2);
-            else
-                return 0.0;  // no spring between particles
-        });
+        if (!pair_spring_) return 0.0;  // no spring between particles
+        return with_law(
+            [&](const auto& law) { return law.pair_spring_energy(a, b, ri, rj, overlap, s2); });
     }
 
   private:
     ContactParams params_;
     MaterialTable materials_;
     bool tabled_ = false;
+    bool cohesive_ = false;     //!< Cohesion::kDmt: a pull-off force per contact
+    bool pair_spring_ = false;  //!< the static spring between particles (with history)
     // Only the selected law is set up (Hertz-Mindlin's costs an integration per pair of
     // materials).
     LinearSpringDashpot linear_;
@@ -113,8 +110,8 @@ class ContactModel {
     HertzMindlin hertz_;
     HertzMindlinLaw<true> hertz_tabled_;
     //! Per Verlet pair: the law's tables (kPairTables of them), the effective inertia and,
-    //! tabled, the pair's mu and r0.
-    AlignedVector<double> tables_[3], inertia_eff_, mu_, r0_;
+    //! tabled, the pair's mu and r0 (and with cohesion its pull-off force 2 pi w R* [N]).
+    AlignedVector<double> tables_[3], inertia_eff_, mu_, r0_, pull_off_;
 };
 
 }  // namespace tumbler

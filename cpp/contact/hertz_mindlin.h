@@ -146,7 +146,8 @@ class HertzMindlinLaw {
     //! damped duration if shorter; and the periods of the Mindlin spring at the wall and
     //! between those particles, at the peak overlap of that impact, on the contact point; the
     //! shortest over the pairs of materials.
-    double contact_time(const ContactTimeScales& s) const {
+    //! (The pair's Mindlin period counts whatever the tangential part between particles.)
+    double contact_time(const ContactTimeScales& s, bool = true) const {
         double shortest = std::numeric_limits<double>::infinity();
         for (const Class& c : pair_)
             shortest = std::min(shortest, class_contact_time(c, s.m_pair, s.r_pair, s.speed));

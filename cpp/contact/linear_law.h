@@ -43,18 +43,20 @@ template <bool kTabled_>
 class LinearSpringDashpotLaw {
   public:
     static constexpr bool kTabled = kTabled_;  //!< per-contact tables of the pair table
-    // Per-contact coefficients: c0 = gamma_n [kg/s]; tabled also c1 = k_n [N/m] and, at
-    // walls, c2 = the static-friction spring k_s [N/m].
-    static constexpr int kPairTables = kTabled ? 2 : 1;
+    // Per-contact coefficients: c0 = gamma_n [kg/s]; tabled also c1 = k_n [N/m] and c2 = the
+    // static-friction spring k_s [N/m] (at walls; between particles with the static spring).
+    static constexpr int kPairTables = kTabled ? 3 : 1;
     static constexpr int kWallCoefficients = kTabled ? 3 : 1;
-    static constexpr bool kPairHistory = false;  //!< viscous friction between particles
+    //! The law's own tangential part between particles: viscous friction, no history.
+    static constexpr bool kPairHistory = false;
 
     LinearSpringDashpotLaw() = default;
     explicit LinearSpringDashpotLaw(const MaterialTable& t) : table_(t) {
         for (int a = 0; a < t.n_materials(); ++a) {
             for (int b = 0; b < t.n_materials(); ++b) {
                 const PairCoefficients& c = t.pair(a, b);
-                pair_.push_back({c.k_n, damping_ratio_for_restitution(c.restitution), 0.0});
+                pair_.push_back(
+                    {c.k_n, damping_ratio_for_restitution(c.restitution), c.wall_spring()});
             }
             for (int w = 0; w < t.n_wall_materials(); ++w) {
                 const PairCoefficients& c = t.wall(a, w);
@@ -70,6 +72,7 @@ class LinearSpringDashpotLaw {
         x_pp_ = pp.x;
         x_pw_ = pw.x;
         k_s_ = pw.k_s;
+        k_s_pair_ = pp.k_s;
         gamma_scale_ = 2.0 * x_pw_ * std::sqrt(pw.k_n);
     }
 
@@ -81,6 +84,7 @@ class LinearSpringDashpotLaw {
             const Class& c = pair_[table_.index(in.material[i], in.material[j])];
             tables[0][p] = 2.0 * c.x * std::sqrt(c.k_n * m_eff);
             tables[1][p] = c.k_n;
+            tables[2][p] = c.k_s;
         } else {
             tables[0][p] = 2.0 * x_pp_ * std::sqrt(k_n_ * m_eff);
         }
@@ -109,16 +113,26 @@ class LinearSpringDashpotLaw {
     }
     double normal_damping(double gamma_n, double, double, double) const { return gamma_n; }
     double wall_spring(double, double, double k_s, double) const { return kTabled ? k_s : k_s_; }
+    //! With the static spring between particles (TangentialLaw::kStaticSpring): k_s of the
+    //! pair's entry, 2/7 k_n unless set.
+    double pair_spring(double, double, double k_s, double) const {
+        return kTabled ? k_s : k_s_pair_;
+    }
 
     //! Docs/model.md, "Time step": the damped contact time of the lightest pair and of the
     //! lightest particle at a wall, and the period of the wall's tangential spring on the
     //! contact point (effective mass 2/7 m of a sphere rolling without slip), the shortest
     //! over the pairs of materials. Independent of the impact speed.
-    double contact_time(const ContactTimeScales& s) const {
+    //! pair_spring: particles carry the static spring too (its period on the pair's contact
+    //! point, effective mass 2/7 m*, counts then).
+    double contact_time(const ContactTimeScales& s, bool pair_spring = false) const {
         constexpr double kPi = 3.14159265358979323846;
         double shortest = std::numeric_limits<double>::infinity();
-        for (const Class& c : pair_)
+        for (const Class& c : pair_) {
             shortest = std::min(shortest, tumbler::contact_time(c.k_n, s.m_pair, c.x));
+            if (pair_spring && c.k_s > 0.0)
+                shortest = std::min(shortest, kPi * std::sqrt((2.0 / 7.0) * s.m_pair / c.k_s));
+        }
         for (const Class& c : wall_) {
             const double tangential = c.k_s > 0.0 ? kPi * std::sqrt((2.0 / 7.0) * s.m_wall / c.k_s)
                                                   : std::numeric_limits<double>::infinity();
@@ -140,6 +154,9 @@ class LinearSpringDashpotLaw {
     double wall_spring_energy(int a, int w, double, double, double s2) const {
         return 0.5 * wall_[table_.wall_index(a, w)].k_s * s2;
     }
+    double pair_spring_energy(int a, int b, double, double, double, double s2) const {
+        return 0.5 * pair_[table_.index(a, b)].k_s * s2;
+    }
 
   private:
     //! One pair of materials: k_n [N/m], the damping ratio x and (walls) k_s [N/m].
@@ -152,6 +169,7 @@ class LinearSpringDashpotLaw {
     double x_pp_ = 0.0;               //!< damping ratio between particles
     double x_pw_ = 0.0;               //!< at the walls
     double k_s_ = 0.0;                //!< wall static-friction spring [N/m]
+    double k_s_pair_ = 0.0;           //!< the static spring between particles, if used [N/m]
     double gamma_scale_ = 0.0;        //!< wall gamma_n = gamma_scale sqrt(m) [kg/s]
 };
 

@@ -21,9 +21,9 @@ struct WallContactBatch {
     // contact (c0, c1, c2: as many as the law uses; contact_law.h) and the particle's stopping
     // rate I / dt [N m s] (in), the force [N] and torque [N m] (out).
     AlignedVector<double> sx, sy, sz, c0, c1, c2, stop_rate, fx, fy, fz, tx, ty, tz;
-    //! With a pair table (not uniform): the contact's Coulomb coefficient and rolling length
-    //! [m], set with the coefficients (contact/contact_model.cc).
-    AlignedVector<double> mu, r0;
+    //! With a pair table (not uniform): the contact's Coulomb coefficient, rolling length [m]
+    //! and (cohesion) pull-off force [N], set with the coefficients (contact/contact_model.cc).
+    AlignedVector<double> mu, r0, pull_off;
     AlignedVector<std::uint8_t> touching;  //!< per particle of the block being checked
     //! Particles per batch: a block of particles is checked against the wall at once.
     static constexpr std::size_t kCapacity = 1024;
@@ -31,8 +31,9 @@ struct WallContactBatch {
     WallContactBatch() {
         index.resize(kCapacity);
         touching.resize(kCapacity);
-        for (auto* a : {&nx, &ny, &nz, &overlap,   &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
-                        &c0, &c1, &c2, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz, &mu, &r0})
+        for (auto* a :
+             {&nx, &ny, &nz, &overlap,   &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
+              &c0, &c1, &c2, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz, &mu, &r0, &pull_off})
             a->resize(kCapacity);
     }
 };

@@ -27,6 +27,14 @@ void validate(const ContactParams& p) {
             "rolling_law must be relative or own_spin");
     require(p.hertz_damping == HertzDamping::kExact || p.hertz_damping == HertzDamping::kPeers,
             "hertz_damping must be exact or peers");
+    require(p.tangential_law == TangentialLaw::kLawDefault ||
+                p.tangential_law == TangentialLaw::kViscousCoulomb ||
+                p.tangential_law == TangentialLaw::kStaticSpring,
+            "tangential_law must be law_default, viscous_coulomb or static_spring");
+    require(p.cohesion == Cohesion::kNone || p.cohesion == Cohesion::kDmt,
+            "cohesion must be none or dmt");
+    require(std::isfinite(p.surface_energy) && p.surface_energy >= 0.0,
+            "surface_energy must be finite and >= 0 [J/m^2]");
     require(p.law == ContactLaw::kLinear || p.law == ContactLaw::kHertzMindlin,
             "law must be linear or hertz_mindlin");
     require(std::isfinite(p.youngs_modulus) && p.youngs_modulus > 0.0,

@@ -33,6 +33,23 @@ enum class HertzDamping : int {
     kPeers = 1,
 };
 
+//! The tangential sub-model between particles (docs/model.md, "Contact laws"); at the walls it
+//! is always the static spring.
+enum class TangentialLaw : int {
+    //! The law's own: viscous Coulomb for the linear law, Mindlin's spring for Hertz-Mindlin.
+    kLawDefault = 0,
+    kViscousCoulomb = 1,  //!< paper eq. 2: viscous, capped by Coulomb; no history
+    kStaticSpring = 2,    //!< a spring with history per pair, capped by Coulomb (paper eq. 3)
+};
+
+//! The adhesive sub-model (docs/model.md, "Cohesion").
+enum class Cohesion : int {
+    kNone = 0,
+    //! Derjaguin-Muller-Toporov: a constant pull 2 pi w R* while the bodies touch (w the pair's
+    //! work of adhesion, R* the effective radius; a wall: the bead's).
+    kDmt = 1,
+};
+
 //! What the user sets. The paper's values live in one place: tumbler.ContactParams.paper().
 struct ContactParams {
     ContactLaw law = ContactLaw::kLinear;
@@ -44,11 +61,15 @@ struct ContactParams {
     //! pp tangential damping [kg/s]; < 0: -gamma_s x the contact's normal damping
     double gamma_s = -defaults::kTangentialDampingRatio;
     double k_s = -1.0;  //!< linear law: wall tangential spring [N/m]; < 0 means 2/7 k_n
-    double rolling_r0 = defaults::kRollingLength;      //!< rolling-resistance length r0 [m], >= 0
-    RollingLaw rolling_law = RollingLaw::kRelative;    //!< what the rolling torque acts on
-    double youngs_modulus = defaults::kYoungsModulus;  //!< Hertz-Mindlin: Y [Pa], > 0
-    double poisson_ratio = defaults::kPoissonRatio;    //!< Hertz-Mindlin: nu in (-1, 0.5)
+    double rolling_r0 = defaults::kRollingLength;       //!< rolling-resistance length r0 [m], >= 0
+    RollingLaw rolling_law = RollingLaw::kRelative;     //!< what the rolling torque acts on
+    double youngs_modulus = defaults::kYoungsModulus;   //!< Hertz-Mindlin: Y [Pa], > 0
+    double poisson_ratio = defaults::kPoissonRatio;     //!< Hertz-Mindlin: nu in (-1, 0.5)
     HertzDamping hertz_damping = HertzDamping::kExact;  //!< Hertz-Mindlin: alpha from e
+    TangentialLaw tangential_law = TangentialLaw::kLawDefault;  //!< between particles
+    Cohesion cohesion = Cohesion::kNone;                        //!< the adhesive part
+    //! One material's surface energy gamma [J/m^2], >= 0: its work of adhesion w = 2 gamma.
+    double surface_energy = 0.0;
 
     double wall_tangential_stiffness() const {
         return k_s < 0.0 ? defaults::kWallSpringRatio * k_n : k_s;

@@ -37,6 +37,7 @@ MaterialTable MaterialTable::single(const ContactParams& p) {
     c.rolling_r0 = p.rolling_r0;
     c.e_star = hertz_effective_modulus(p.youngs_modulus, p.poisson_ratio);
     c.g_star = hertz_effective_shear_modulus(p.youngs_modulus, p.poisson_ratio);
+    c.work_of_adhesion = 2.0 * p.surface_energy;
     t.set_pair(0, 0, c);
     c.k_s = p.k_s;
     c.restitution = p.e_pw;
@@ -101,6 +102,8 @@ void check_entry(const PairCoefficients& c, const std::string& which, bool at_wa
         fail("rolling_r0 must be finite and >= 0 [m]");
     if (!(std::isfinite(c.e_star) && c.e_star > 0.0)) fail("e_star must be finite and > 0 [Pa]");
     if (!(std::isfinite(c.g_star) && c.g_star > 0.0)) fail("g_star must be finite and > 0 [Pa]");
+    if (!(std::isfinite(c.work_of_adhesion) && c.work_of_adhesion >= 0.0))
+        fail("work_of_adhesion must be finite and >= 0 [J/m^2]");
 }
 }  // namespace
 

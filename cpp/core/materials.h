@@ -25,12 +25,15 @@ struct PairCoefficients {
     double rolling_r0 = defaults::kRollingLength;     //!< rolling-resistance length [m], >= 0
     double e_star = 0.0;  //!< Hertz-Mindlin: effective modulus E* [Pa], > 0
     double g_star = 0.0;  //!< Hertz-Mindlin: effective shear modulus G* [Pa], > 0
+    //! Work of adhesion w [J/m^2], >= 0 (cohesion; the DMT pull-off force is 2 pi w R*).
+    double work_of_adhesion = 0.0;
 
     //! The linear law's static-friction spring at a wall [N/m].
     double wall_spring() const { return k_s < 0.0 ? defaults::kWallSpringRatio * k_n : k_s; }
     bool operator==(const PairCoefficients& o) const {
         return k_n == o.k_n && k_s == o.k_s && restitution == o.restitution && mu == o.mu &&
-               rolling_r0 == o.rolling_r0 && e_star == o.e_star && g_star == o.g_star;
+               rolling_r0 == o.rolling_r0 && e_star == o.e_star && g_star == o.g_star &&
+               work_of_adhesion == o.work_of_adhesion;
     }
     bool operator!=(const PairCoefficients& o) const { return !(*this == o); }
 };
@@ -48,7 +51,7 @@ class MaterialTable {
     MaterialTable(int n_materials, int n_wall_materials);
     //! Every particle and wall of one material, with the coefficients of p: particle pairs
     //! (k_n, e_pp, mu, rolling_r0), walls (k_n, k_s, e_pw, mu_wall, rolling_r0), Hertz's
-    //! E* and G* from youngs_modulus and poisson_ratio.
+    //! E* and G* from youngs_modulus and poisson_ratio, the work of adhesion 2 surface_energy.
     static MaterialTable single(const ContactParams& p);
 
     int n_materials() const { return n_; }

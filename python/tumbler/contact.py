@@ -22,14 +22,35 @@ ROLLING_LAWS = ("relative", "own_spin")
 #: "exact", the damping whose clamped collision restitutes e; "peers", the closed form of
 #: LIGGGHTS, MercuryDPM and Yade (its collisions restitute more than e).
 HERTZ_DAMPINGS = ("exact", "peers")
+#: The tangential part between beads (docs/model.md, "Contact laws"): None, the law's own
+#: (viscous Coulomb for the linear law, Mindlin's spring for Hertz-Mindlin); "viscous_coulomb";
+#: "static_spring", a spring with history per pair, capped by Coulomb.
+TANGENTIAL_LAWS = ("viscous_coulomb", "static_spring")
+#: The adhesive part (docs/model.md, "Cohesion"): "none" or "dmt" (Derjaguin-Muller-Toporov).
+COHESIONS = ("none", "dmt")
 
 _DEFAULTS = _core.defaults
+#: The parameters whose values are names, not numbers.
+_NAMED = ("law", "rolling_law", "hertz_damping", "tangential_law", "cohesion")
 
 
 def _check(name: str, value: object) -> None:
     if name == "law":
         if value not in LAWS:
             raise ValueError(f"law must be one of {', '.join(map(repr, LAWS))}, got {value!r}")
+        return
+    if name == "tangential_law":
+        if value is not None and value not in TANGENTIAL_LAWS:
+            raise ValueError(
+                f"tangential_law must be None (the law's own) or one of "
+                f"{', '.join(map(repr, TANGENTIAL_LAWS))}, got {value!r}"
+            )
+        return
+    if name == "cohesion":
+        if value not in COHESIONS:
+            raise ValueError(
+                f"cohesion must be one of {', '.join(map(repr, COHESIONS))}, got {value!r}"
+            )
         return
     if name == "hertz_damping":
         if value not in HERTZ_DAMPINGS:
@@ -64,7 +85,7 @@ def _check(name: str, value: object) -> None:
         raise ValueError(f"k_n must be > 0 [N/m], got {value!r}")
     if name in ("e_pp", "e_pw") and not 0 < value <= 1:
         raise ValueError(f"{name} must be in (0, 1], got {value!r}")
-    if name in ("mu", "mu_wall", "rolling_r0") and value < 0:
+    if name in ("mu", "mu_wall", "rolling_r0", "surface_energy") and value < 0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
     if name == "youngs_modulus" and not value > 0:
         raise ValueError(f"youngs_modulus must be > 0 [Pa], got {value!r}")
@@ -110,6 +131,15 @@ class ContactParams:
             (default), the damping whose (clamped) collision restitutes exactly e; ``"peers"``,
             the closed form of LIGGGHTS, MercuryDPM and Yade, alpha = sqrt(5) |ln e| /
             sqrt(ln^2 e + pi^2), whose clamped collisions restitute more than e.
+        tangential_law: the tangential part between beads: None (default), the law's own
+            (viscous Coulomb for the linear law, Mindlin's spring for Hertz-Mindlin);
+            ``"viscous_coulomb"``; ``"static_spring"`` (a spring with history per pair, capped
+            by Coulomb: k_s for the linear law, Mindlin's for Hertz-Mindlin). At the walls it is
+            always the static spring.
+        cohesion: ``"none"`` (default) or ``"dmt"``: a pull 2 pi w R* while two bodies touch
+            (Derjaguin-Muller-Toporov), w the pair's work of adhesion (2 surface_energy for one
+            material; the pair table's with materials).
+        surface_energy: the beads' and walls' surface energy gamma [J/m^2], >= 0 (cohesion).
     """
 
     law: str = "linear"
@@ -126,12 +156,15 @@ class ContactParams:
     youngs_modulus: float = _DEFAULTS["youngs_modulus"]
     poisson_ratio: float = _DEFAULTS["poisson_ratio"]
     hertz_damping: str = "exact"
+    tangential_law: str | None = None
+    cohesion: str = "none"
+    surface_energy: float = 0.0
 
     def __setattr__(self, name: str, value: object) -> None:
         if name not in {f.name for f in fields(self)}:
             raise AttributeError(f"ContactParams has no parameter {name!r}")
         _check(name, value)
-        if name not in ("law", "rolling_law", "hertz_damping") and value is not None:
+        if name not in _NAMED and value is not None:
             value = float(value)  # type: ignore[arg-type]
         object.__setattr__(self, name, value)
 
@@ -154,6 +187,8 @@ class ContactParams:
             if f.name == "gamma_s_ratio":
                 continue
             value = getattr(self, f.name)
+            if f.name == "tangential_law":
+                value = "law_default" if value is None else value
             setattr(core, f.name, -1.0 if value is None else value)
         if self.gamma_s is None:  # the engine reads a negative gamma_s as -ratio x gamma_n
             core.gamma_s = -self.gamma_s_ratio
@@ -169,6 +204,8 @@ class ContactParams:
         for name in ("gamma_s", "k_s"):
             if getattr(core, name) < 0:
                 values[name] = None
+        if values["tangential_law"] == "law_default":
+            values["tangential_law"] = None
         return cls(**values)  # type: ignore[arg-type]
 
 

@@ -97,7 +97,7 @@ UNSET: dict[str, str] = {
     "restitution": "the other material's, else [contact].e_pp / e_pw",
     "friction": "the other material's, else [contact].mu / mu_wall",
     "rolling_r0": "the other material's, else [contact].rolling_r0",
-    "surface_energy": "no surface energy",
+    "surface_energy": "[contact].surface_energy",
 }
 #: What a ``[[pairs]]`` entry may set besides its ``materials``.
 PAIR_PROPERTIES: dict[str, Range] = {
@@ -154,7 +154,8 @@ class Material:
         restitution: in (0, 1]; None: the other material's, else e_pp / e_pw.
         friction: Coulomb coefficient >= 0; None: the other material's, else mu / mu_wall.
         rolling_r0: rolling-resistance length [m] >= 0; None: the other's, else rolling_r0.
-        surface_energy: [J/m^2] >= 0; stored and validated, no contact law uses it yet.
+        surface_energy: [J/m^2] >= 0; the work of adhesion of a pair (cohesion, docs/model.md
+            "Cohesion"); unset: [contact].surface_energy.
     """
 
     name: str
@@ -297,6 +298,9 @@ class PairEntry:
             always -1 (the linear law has no spring there).
         restitution, mu, rolling_r0 [m]: as mixed or overridden.
         e_star, g_star: Hertz's effective moduli E*, G* [Pa].
+        work_of_adhesion: w [J/m^2] (cohesion, ``[contact] cohesion = "dmt"``): 2 gamma for two
+            surfaces of one surface energy gamma, 2 sqrt(gamma_a gamma_b) for two (Berthelot's
+            rule); a material without one has [contact].surface_energy.
         sources: where restitution, mu, rolling_r0, k_n and k_s came from, for
             :meth:`PairTable.format` (``"pairs[0]"``, ``"geometric mean"``, ``"min"``, a
             material's name, ``"[contact].mu_wall"``).
@@ -311,12 +315,22 @@ class PairEntry:
     rolling_r0: float
     e_star: float
     g_star: float
+    work_of_adhesion: float = 0.0
     sources: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def to_core(self) -> Any:
         """This entry as a ``_core.PairCoefficients``."""
         c = _core.PairCoefficients()
-        for key in ("k_n", "k_s", "restitution", "mu", "rolling_r0", "e_star", "g_star"):
+        for key in (
+            "k_n",
+            "k_s",
+            "restitution",
+            "mu",
+            "rolling_r0",
+            "e_star",
+            "g_star",
+            "work_of_adhesion",
+        ):
             setattr(c, key, getattr(self, key))
         return c
 
@@ -720,4 +734,9 @@ def _resolve(
         b.youngs_modulus if b.youngs_modulus is not None else contact.youngs_modulus,
         b.poisson_ratio if b.poisson_ratio is not None else contact.poisson_ratio,
     )
-    return PairEntry(names, kind, k_n, k_s, restitution, mu, rolling_r0, e_star, g_star, sources)
+    gamma_a = a.surface_energy if a.surface_energy is not None else contact.surface_energy
+    gamma_b = b.surface_energy if b.surface_energy is not None else contact.surface_energy
+    # Equal surfaces: 2 gamma exactly (sqrt(gamma gamma) need not round back to gamma).
+    w = 2.0 * gamma_a if gamma_a == gamma_b else 2.0 * math.sqrt(gamma_a * gamma_b)
+    return PairEntry(names, kind, k_n, k_s, restitution, mu, rolling_r0, e_star, g_star, w,
+                     sources)  # fmt: skip

@@ -180,9 +180,9 @@ def quick_split() -> Config:
 
 def glass_in_steel() -> Config:
     """Two materials (docs/model.md, "Materials and the pair table"): the quick mixture of
-    glass beads in a steel drum (the quick preset: 7 cm across, 8 mm long; 2 s), the glass-steel friction 0.35
-    and restitution 0.9 from a ``[[pairs]]`` override instead of [contact]'s mu_wall and
-    e_pw."""
+    glass beads in a steel drum (the quick preset's: 7 cm across, 8 mm long; 2 s), the
+    glass-steel friction 0.35 and restitution 0.9 from a ``[[pairs]]`` override instead of
+    [contact]'s mu_wall and e_pw."""
     from tumbler.materials import Material, PairOverride  # the model layer's, as config's
 
     cfg = quick()
@@ -211,6 +211,22 @@ def glass_in_steel() -> Config:
     return cfg.validate()
 
 
+def cohesive_quick() -> Config:
+    """The quick mixed drum with DMT cohesion (docs/model.md, "The parts of a law"): a surface
+    energy of 0.03 J/m^2, so that two 1 mm beads pull each other with 2 pi (2 gamma) R* =
+    1.9e-4 N, about twice a small bead's weight (Bond number 2)."""
+    cfg = quick()
+    cfg.name = "cohesive-quick"
+    cfg.description = "The quick mixed drum with DMT cohesion between beads and at the wall"
+    cfg.notes = [
+        "cohesion: DMT, pull-off 2 pi w R* with w = 2 x 0.03 J/m^2 (about twice a 1 mm bead's "
+        "weight between two such beads)",
+    ]
+    cfg.contact.cohesion = "dmt"
+    cfg.contact.surface_energy = 0.03
+    return cfg.validate()
+
+
 #: The presets written to ``examples/<name>.toml``.
 EXAMPLES = {
     "paper_mixed": paper,
@@ -218,6 +234,7 @@ EXAMPLES = {
     "quick_mixed": quick,
     "quick_split": quick_split,
     "glass_in_steel": glass_in_steel,
+    "cohesive_quick": cohesive_quick,
 }
 
 __all__ = [
@@ -231,6 +248,7 @@ __all__ = [
     "RunConfig",
     "SettleConfig",
     "SizeEstimate",
+    "cohesive_quick",
     "glass_in_steel",
     "make_quick",
     "paper",

@@ -1113,16 +1113,21 @@ def _materials_hint(name: str, materials: dict[str, Any]) -> str:
     return f"{hint}; materials: {known}"
 
 
+#: [contact] keys written only when they differ from these (see _contact_section).
+_CONTACT_DEFAULTS = {"rolling_law": "relative", "hertz_damping": "exact", "tangential_law": None,
+                     "cohesion": "none", "surface_energy": 0.0}  # fmt: skip
+
+
 def _contact_section(values: dict[str, Any]) -> dict[str, Any]:
     """The [contact] table: a config leaves out the relative rolling law, and a linear-law
     config the law and the Hertz-Mindlin material while they are the defaults, so that configs
     written before these could be chosen read and write the same (their sweeps' records stay
-    those of the same cases). A missing ``rolling_law`` therefore always means "relative", a
-    missing ``hertz_damping`` "exact"."""
-    if values.get("rolling_law") == "relative":
-        values = {k: v for k, v in values.items() if k != "rolling_law"}
-    if values.get("hertz_damping") == "exact":
-        values = {k: v for k, v in values.items() if k != "hertz_damping"}
+    those of the same cases). The sub-models added later are left out while they are their
+    defaults: a missing ``rolling_law`` always means "relative", ``hertz_damping`` "exact",
+    ``tangential_law`` the law's own, ``cohesion`` "none" and ``surface_energy`` 0."""
+    values = {
+        k: v for k, v in values.items() if k not in _CONTACT_DEFAULTS or v != _CONTACT_DEFAULTS[k]
+    }
     if values.get("law") != "linear":
         return values
     defaults = ContactParams()

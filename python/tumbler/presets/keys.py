@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tumbler import validation as check
-from tumbler.contact import HERTZ_DAMPINGS, LAWS, ROLLING_LAWS
+from tumbler.contact import COHESIONS, HERTZ_DAMPINGS, LAWS, ROLLING_LAWS, TANGENTIAL_LAWS
 from tumbler.materials import FRICTION_MIXING, MATERIAL_PROPERTIES, PAIR_PROPERTIES, UNSET
 from tumbler.setup.filling import ARRANGEMENTS, MAX_PACKING
 from tumbler.simulation import MAX_STEPS
@@ -125,6 +125,12 @@ KEYS: dict[str, Key] = {
                                 help="Poisson's ratio (Hertz-Mindlin)"),
     "contact.hertz_damping": Key("choice", choices=HERTZ_DAMPINGS,
                                  help="how Hertz-Mindlin's damping follows from e"),
+    "contact.tangential_law": Key("choice", choices=TANGENTIAL_LAWS, none="the law's own",
+                                  help="tangential part between beads"),
+    "contact.cohesion": Key("choice", choices=COHESIONS,
+                            help="adhesive part (dmt: pull-off 2 pi w R*)"),
+    "contact.surface_energy": _n("J/m^2", 0.0, low_open=False,
+                                 help="surface energy of beads and walls (cohesion)"),
     "contact.friction_mixing": Key("choice", choices=FRICTION_MIXING,
                                    help="friction of a pair whose two materials both set one: "
                                         "their geometric mean or the smaller"),
