@@ -46,7 +46,7 @@ import drum_beds  # noqa: E402
 #: phase (their names depend on the engine's version).
 EXTENT_KEYS = ("first", "last", "list_pairs")
 
-#: The paper's q(t) run (SPEC / issue 5): 4420 beads, 35 s of drum time at dt ~ 1.2e-6 s.
+#: The paper's q(t) run (issue 5): 4420 beads, 35 s of drum time at dt ~ 1.2e-6 s.
 PAPER_RUN_N = 4420
 PAPER_RUN_TIME = 35.0
 PAPER_RUN_DT = 1.2e-6

@@ -23,8 +23,9 @@ def collide(e: float, fraction: int, gap: float) -> tuple[float, float]:
     params.e_pp = e
     sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025), contact=params, gravity=(0, 0, 0))
     r, v = 1.0e-3, 0.5
-    sim.add_particles([[-r - gap / 2, 0, 0], [r + gap / 2, 0, 0]], [r, r],
-                      velocities=[[v, 0, 0], [-v, 0, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-r - gap / 2, 0, 0], [r + gap / 2, 0, 0]], [r, r], velocities=[[v, 0, 0], [-v, 0, 0]]
+    )
     sim.dt = sim.contact_time() / fraction
     sim.run(2 * gap / v + 1e-4)
     ke0 = sim.masses.sum() * 0.5 * v * v
@@ -41,8 +42,10 @@ def main() -> None:
     for k in (int(f) for f in args.fractions.split(",")):
         energy = np.array([collide(1.0, k, g)[0] for g in gaps])
         rest = np.array([collide(0.831, k, g)[1] for g in gaps])
-        print(f"{'t_c/' + str(k):>10} {np.abs(energy).max():12.2e} {energy.mean():12.2e} "
-              f"{rest.min():8.4f} {rest.max():8.4f}")  # fmt: skip
+        print(
+            f"{'t_c/' + str(k):>10} {np.abs(energy).max():12.2e} {energy.mean():12.2e} "
+            f"{rest.min():8.4f} {rest.max():8.4f}"
+        )
 
 
 if __name__ == "__main__":

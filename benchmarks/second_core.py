@@ -72,8 +72,10 @@ int main() {
 """
 
 RATE = re.compile(r"N = (\d+),.* median ([0-9.e+]+) p-steps/s")
-BUSY = re.compile(r"worker (\d) busy \[us/step\]: first_kick ([0-9.]+), pairs ([0-9.]+), "
-                  r"walls ([0-9.]+), integration ([0-9.]+)")  # fmt: skip
+BUSY = re.compile(
+    r"worker (\d) busy \[us/step\]: first_kick ([0-9.]+), pairs ([0-9.]+), "
+    r"walls ([0-9.]+), integration ([0-9.]+)"
+)
 
 
 def handoff_ns() -> list[float] | None:
@@ -122,14 +124,24 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"{n} particles, median p-steps/s and busy time per worker [us/step]:")
     print(f"  1 worker on 1 core:            {ref_rate:.3e}   busy {ref_busy[0]:.1f}")
-    print(f"  2 workers on 1 core:           {split_rate:.3e}   busy "
-          + " + ".join(f"{b:.1f}" for b in split_busy) + f" = {sum(split_busy):.1f}")  # fmt: skip
-    print(f"  2 workers on 2 cores:          {team_rate:.3e}   busy "
-          + " + ".join(f"{b:.1f}" for b in team_busy) + f" = {sum(team_busy):.1f}")  # fmt: skip
-    print(f"  2 one-worker processes at once: {pair_rates[0]:.3e} + {pair_rates[1]:.3e} = "
-          f"{sum(pair_rates):.3e}")  # fmt: skip
-    print(f"  step: {n / ref_rate * 1e6:.1f} us on 1 core, {n / team_rate * 1e6:.1f} us on 2; "
-          f"2 cores / 1 core {team_rate / ref_rate:.3f}")  # fmt: skip
+    print(
+        f"  2 workers on 1 core:           {split_rate:.3e}   busy "
+        + " + ".join(f"{b:.1f}" for b in split_busy)
+        + f" = {sum(split_busy):.1f}"
+    )
+    print(
+        f"  2 workers on 2 cores:          {team_rate:.3e}   busy "
+        + " + ".join(f"{b:.1f}" for b in team_busy)
+        + f" = {sum(team_busy):.1f}"
+    )
+    print(
+        f"  2 one-worker processes at once: {pair_rates[0]:.3e} + {pair_rates[1]:.3e} = "
+        f"{sum(pair_rates):.3e}"
+    )
+    print(
+        f"  step: {n / ref_rate * 1e6:.1f} us on 1 core, {n / team_rate * 1e6:.1f} us on 2; "
+        f"2 cores / 1 core {team_rate / ref_rate:.3f}"
+    )
     if split_busy and team_busy:
         extra = [t - s for t, s in zip(team_busy, split_busy, strict=True)]
         print("  busy time the second core adds per worker (2 cores - 1 core, same split): "
@@ -143,8 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     if ns is None:
         print("cache line handoff between cores: not measured (needs g++ and 2 CPUs)")
     else:
-        print(f"cache line handoff core 0 <-> core 1, one way: median {statistics.median(ns):.0f} "
-              f"ns (runs {', '.join(f'{x:.0f}' for x in ns)})")  # fmt: skip
+        print(
+            f"cache line handoff core 0 <-> core 1, one way: median {statistics.median(ns):.0f} "
+            f"ns (runs {', '.join(f'{x:.0f}' for x in ns)})"
+        )
     return 0
 
 

@@ -55,8 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     duration = args.duration if args.duration or args.preset == "quick" else 0.2
     cores = len(os.sched_getaffinity(0))
     cfgs = configs(args.preset, args.cases, duration)
-    print(f"{args.cases} cases of the {args.preset} preset, {cfgs[0].run.duration:g} s of "
-          f"rotation, settling capped at {cfgs[0].settle.max_time:g} s; {cores} cores")  # fmt: skip
+    print(
+        f"{args.cases} cases of the {args.preset} preset, {cfgs[0].run.duration:g} s of "
+        f"rotation, settling capped at {cfgs[0].settle.max_time:g} s; {cores} cores"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cases = [sweeps.Case(c.name, {"seed": c.seed}, c) for c in cfgs]
@@ -66,8 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         t_sweep = time.perf_counter() - start
         assert (table["status"] == "complete").all(), table[["case", "error"]]
         workers, threads = sweeps.default_layout()
-        print(f"sweep ({workers} workers x {threads} thread): {t_sweep:.1f} s, "
-              f"{3600 * len(cases) / t_sweep:.1f} cases/h")  # fmt: skip
+        print(
+            f"sweep ({workers} workers x {threads} thread): {t_sweep:.1f} s, "
+            f"{3600 * len(cases) / t_sweep:.1f} cases/h"
+        )
         start = time.perf_counter()
         for cfg in cfgs:
             toml = tmp / f"{cfg.name}.toml"
@@ -77,8 +81,10 @@ def main(argv: list[str] | None = None) -> int:
                             "--no-progress"], check=True, capture_output=True,
                            timeout=36000)  # fmt: skip
         t_seq = time.perf_counter() - start
-        print(f"sequential (tumbler run --threads {cores}): {t_seq:.1f} s, "
-              f"{3600 * len(cases) / t_seq:.1f} cases/h")  # fmt: skip
+        print(
+            f"sequential (tumbler run --threads {cores}): {t_seq:.1f} s, "
+            f"{3600 * len(cases) / t_seq:.1f} cases/h"
+        )
     print(f"sweep / sequential cases per hour: {t_seq / t_sweep:.2f}x")
     return 0
 

@@ -94,8 +94,7 @@ def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
         own = fig.loc[fig["finished"], "rate"].dropna()
         k_n = float(fig["k_n"].iloc[0])
         rate = own.median() if len(own) else by_k.get(k_n, everywhere)
-        cpu_s = np.where(fig["measured"], fig["cpu_s"],
-                         fig["rotation_particle_steps"] / rate)  # fmt: skip
+        cpu_s = np.where(fig["measured"], fig["cpu_s"], fig["rotation_particle_steps"] / rate)
         scale = (PAPER_LENGTH / fig["length"]) * np.sqrt(PAPER_K_N / fig["k_n"])
         lengths = ", ".join(f"{1e3 * x:g}" for x in sorted(fig["length"].unique()))
         rows.append({"figure": name, "cases": len(fig), "finished": int(fig["finished"].sum()),
@@ -136,8 +135,9 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown(table))
     else:
         print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
-    total = table[["CPU h measured", "CPU h here (projected)", "CPU h still to run",
-                   "CPU h at paper scale"]].sum()  # fmt: skip
+    total = table[
+        ["CPU h measured", "CPU h here (projected)", "CPU h still to run", "CPU h at paper scale"]
+    ].sum()
     print("total: " + ", ".join(f"{k} {v:.1f}" for k, v in total.items()))
     return 0
 

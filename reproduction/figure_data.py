@@ -73,8 +73,9 @@ class FigureResults:
             return rows[key].to_numpy()
         by_name = {c.name: c.config for c in self.sweep.cases}
         fallback = _config_value(self.sweep.cases[0].config, key)
-        return np.array([_config_value(by_name[c], key) if c in by_name else fallback
-                         for c in rows["case"]])  # fmt: skip
+        return np.array(
+            [_config_value(by_name[c], key) if c in by_name else fallback for c in rows["case"]]
+        )
 
     def table_of(self, case: str, kind: str) -> pd.DataFrame | None:
         """``<case>.<kind>.csv`` (kind: series, shells, centroids, snapshots), None if absent."""
@@ -89,11 +90,13 @@ class FigureResults:
             found = sorted({float(_config_value(c.config, key)) for c in self.sweep.cases})
             return ", ".join(f"{factor * v:g}" for v in found) + (f" {unit}" if unit else "")
 
-        text = (f"{len(self.sweep)} cases; drum D = {values('drum.diameter', 'mm', 1e3)}, "
-                f"periodic length L = {values('drum.length', 'mm', 1e3)} (paper: 25 mm); "
-                f"{values('drum.rpm', 'rpm')}; {values('run.duration', 's')} of rotation per case; "
-                f"k_n = {values('contact.k_n', 'N/m')}, "
-                f"gamma_s/gamma_n = {values('contact.gamma_s_ratio', '')}")  # fmt: skip
+        text = (
+            f"{len(self.sweep)} cases; drum D = {values('drum.diameter', 'mm', 1e3)}, "
+            f"periodic length L = {values('drum.length', 'mm', 1e3)} (paper: 25 mm); "
+            f"{values('drum.rpm', 'rpm')}; {values('run.duration', 's')} of rotation per case; "
+            f"k_n = {values('contact.k_n', 'N/m')}, "
+            f"gamma_s/gamma_n = {values('contact.gamma_s_ratio', '')}"
+        )
 
         def span(x, unit: str) -> str:
             lo, hi = f"{x.min():.3g}", f"{x.max():.3g}"
@@ -140,8 +143,9 @@ def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.Data
             if col == columns[0]:
                 row["n"] = int(x.size)
         out.append(row)
-    return pd.DataFrame(out, columns=[*by, *(c for col in columns for c in (col, f"{col}_spread")),
-                                      "n"])  # fmt: skip
+    return pd.DataFrame(
+        out, columns=[*by, *(c for col in columns for c in (col, f"{col}_spread")), "n"]
+    )
 
 
 def error_bar(points: pd.DataFrame, column: str) -> np.ndarray:

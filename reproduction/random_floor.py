@@ -35,8 +35,9 @@ def floors(path: Path, copies: int) -> dict[str, float]:
         length = float(tr.summary()["drum"]["length"])  # [m]
         start = OrderParameter().compute(positions, radii, tr.drum_radius, small=small)
         tiled = np.concatenate([positions + [0.0, 0.0, k * length] for k in range(copies)])
-        longer = OrderParameter().compute(tiled, np.tile(radii, copies), tr.drum_radius,
-                                          small=np.tile(small, copies))  # fmt: skip
+        longer = OrderParameter().compute(
+            tiled, np.tile(radii, copies), tr.drum_radius, small=np.tile(small, copies)
+        )
         return {"beads": len(radii), "small beads": int(small.sum()), "q(0)": start.q,
                 "floor": start.random_q, f"floor x{copies}": longer.random_q}  # fmt: skip
 
@@ -62,13 +63,17 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     table = pd.DataFrame(rows)
     length = spec.cases[0].config.drum.length
-    print(f"{args.figure}: the start frame's q and its random-mixture floor; x{args.copies}: "
-          f"the frame repeated to L = {1e3 * args.copies * length:.0f} mm")  # fmt: skip
+    print(
+        f"{args.figure}: the start frame's q and its random-mixture floor; x{args.copies}: "
+        f"the frame repeated to L = {1e3 * args.copies * length:.0f} mm"
+    )
     with pd.option_context("display.width", 200):
         print(table.round(4).to_string(index=False))
     ratio = table["floor"] / table[f"floor x{args.copies}"]
-    print(f"floor / floor x{args.copies}: {ratio.min():.2f}-{ratio.max():.2f} "
-          f"(counting noise alone: {math.sqrt(args.copies):.2f})")  # fmt: skip
+    print(
+        f"floor / floor x{args.copies}: {ratio.min():.2f}-{ratio.max():.2f} "
+        f"(counting noise alone: {math.sqrt(args.copies):.2f})"
+    )
     return 0
 
 

@@ -108,8 +108,9 @@ def export_snapshots(tr: Trajectory, path: Path, times=PAPER_SNAPSHOT_TIMES) -> 
     return path
 
 
-def export_case(h5: Path, out_dir: Path, case: str,
-                snapshot_times=PAPER_SNAPSHOT_TIMES) -> list[Path]:  # fmt: skip
+def export_case(
+    h5: Path, out_dir: Path, case: str, snapshot_times=PAPER_SNAPSHOT_TIMES
+) -> list[Path]:
     """The small tables of one finished case (see the module docstring)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -150,10 +151,13 @@ def export_case(h5: Path, out_dir: Path, case: str,
             path = out_dir / f"{case}.shells.csv"
             with warnings.catch_warnings():  # a shell the bed never reaches is NaN, not an error
                 warnings.simplefilter("ignore", RuntimeWarning)
-                means = {k: np.nanmean([getattr(p, k) for p in profiles], axis=0)
-                         for k in ("small", "large", "total")}  # fmt: skip
+                means = {
+                    k: np.nanmean([getattr(p, k) for p in profiles], axis=0)
+                    for k in ("small", "large", "total")
+                }
             pd.DataFrame({"r_m": profiles[0].centers, **means}).to_csv(
-                path, index=False, float_format="%.6g")  # fmt: skip
+                path, index=False, float_format="%.6g"
+            )
             written.append(path)
     return written
 
@@ -209,8 +213,10 @@ def standing_rows(spec: sweeps.Sweep, out: Path) -> dict[str, dict]:
         if why is None:
             rows[case.name] = row.to_dict()
         elif row.get("status") == "complete":
-            print(f"{case.name}: committed tables do not stand ({why}); it runs again",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"{case.name}: committed tables do not stand ({why}); it runs again",
+                file=sys.stderr,
+            )
     return rows
 
 
@@ -227,8 +233,9 @@ def figure_table(spec: sweeps.Sweep, work: Path, standing: dict[str, dict]) -> p
     return pd.DataFrame(rows, columns=table.columns)
 
 
-def export_figure(spec: sweeps.Sweep, work: Path, out: Path,
-                  snapshot_times=PAPER_SNAPSHOT_TIMES) -> list[Path]:  # fmt: skip
+def export_figure(
+    spec: sweeps.Sweep, work: Path, out: Path, snapshot_times=PAPER_SNAPSHOT_TIMES
+) -> list[Path]:
     """The tables of every finished case of ``spec`` in ``work`` (running, failed and missing
     cases are left out; a missing case's standing committed tables are left as they are) and
     results.csv rebuilt (``figure_table``), written to ``out``; returns the paths written."""
@@ -346,8 +353,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.plan:
         table = sweeps.plan(spec, workers=args.workers, threads_per_run=args.threads_per_run)
         print(table.to_string(index=False))
-        print(f"about {table.attrs['projected_wall_s'] / 3600:.2f} h with "
-              f"{table.attrs['workers']} workers")  # fmt: skip
+        print(
+            f"about {table.attrs['projected_wall_s'] / 3600:.2f} h with "
+            f"{table.attrs['workers']} workers"
+        )
         return 0
     work = args.workdir / args.figure
     out = RESULTS / args.figure
@@ -374,8 +383,10 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     shutil.copy(spec_path, out / "sweep.toml")
     if args.commit:
-        _commit([out / "sweep.toml", write_table(table, out)],
-                f"reproduction {args.figure}: its sweep file, as run")  # fmt: skip
+        _commit(
+            [out / "sweep.toml", write_table(table, out)],
+            f"reproduction {args.figure}: its sweep file, as run",
+        )
     else:
         write_table(table, out)
     shown = [c for c in ("case", "status", "q_inf", "t_c", "angle_of_repose") if c in table]

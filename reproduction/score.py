@@ -240,8 +240,11 @@ def _common_rows(results: Path) -> list[dict]:
     ))  # fmt: skip
 
     # Figs. 5 and 6: filling
-    fl = _finished("filling", results, {"r": "mixture.r_small", "fill": "fill.filling_fraction",
-                                        "rpm": "drum.rpm"})  # fmt: skip
+    fl = _finished(
+        "filling",
+        results,
+        {"r": "mixture.r_small", "fill": "fill.filling_fraction", "rpm": "drum.rpm"},
+    )
     fl["n_c_by_f"] = fl["t_c_by_f"] * fl["rpm"].abs() / 60.0  # n_c = |Omega| t_c / 2 pi
     fl["n_c_by_f_err"] = fl["t_c_by_f_err"] * fl["rpm"].abs() / 60.0
     id_ = 8
@@ -255,9 +258,12 @@ def _common_rows(results: Path) -> list[dict]:
         q_at = {f: seed_mean(p, "q_inf") for f, p in points.items()}
         peak = max(q_at, key=lambda f: _rank(q_at[f]), default=None)
         peak = peak if peak is not None and q_at[peak].n else None
-        best = {"q_inf": q_at[peak] if peak is not None else NOT_RUN,
-                "q_inf_by_f": max((seed_mean(p, "q_inf_by_f") for p in points.values()),
-                                  key=_rank, default=NOT_RUN)}  # fmt: skip
+        best = {
+            "q_inf": q_at[peak] if peak is not None else NOT_RUN,
+            "q_inf_by_f": max(
+                (seed_mean(p, "q_inf_by_f") for p in points.values()), key=_rank, default=NOT_RUN
+            ),
+        }
         lowest = points[fills[0]] if fills else ours.iloc[0:0]
         rows.append(scored_row(id_, "Fig. 5", f"best q_inf over fills, r = {r_mm} mm",
                                float(top["q_inf"]), float(top["q_inf_err"]), "q", best["q_inf"],
@@ -309,12 +315,17 @@ def _common_rows(results: Path) -> list[dict]:
         if len(ok) >= 3:
             fit = fit_size_ratio([p for p, _ in ok], [v.value for _, v in ok])
             parts = [v for _, v in ok]
-            fits[column] = (_merged(fit.c, fit.c_err, parts, "fit"),
-                            _merged(fit.phi0, fit.phi0_err, parts, "fit"), len(ok))  # fmt: skip
+            fits[column] = (
+                _merged(fit.c, fit.c_err, parts, "fit"),
+                _merged(fit.phi0, fit.phi0_err, parts, "fit"),
+                len(ok),
+            )
         else:
             fits[column] = (NOT_RUN, NOT_RUN, len(ok))
-    note = (f"unweighted fit q_inf = c (Phi_0 - Phi) of our seed means at {fits['q_inf'][2]} "
-            "ratios; [ ] its standard error")  # fmt: skip
+    note = (
+        f"unweighted fit q_inf = c (Phi_0 - Phi) of our seed means at {fits['q_inf'][2]} "
+        "ratios; [ ] its standard error"
+    )
     for k, (name, paper, paper_err) in enumerate((("c", 1.6, 0.1), ("Phi_0", 1.00, 0.02))):
         rows.append(scored_row(25 + k, "Fig. 7", f"fit: {name}", paper, paper_err, "other",
                                fits["q_inf"][k], fits["q_inf_by_f"][k], goal=True,
@@ -357,8 +368,9 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
             _, a5, _ = _paper_point(paper, series, "r0_mm", 0.05, "theta_deg")
             ours0 = seed_mean(_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
             ours5 = seed_mean(_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
-            rise = _merged(ours5.value - ours0.value, math.hypot(ours5.err, ours0.err),
-                           [ours0, ours5])  # fmt: skip
+            rise = _merged(
+                ours5.value - ours0.value, math.hypot(ours5.err, ours0.err), [ours0, ours5]
+            )
             where = f"R = {r_mm} mm, mu = {mu}"
             rows.append(scored_row(id_, "Fig. 12", f"angle at r0 = 0 [deg], {where}", a0, a0_err,
                                    "other", ours0, goal=r_mm == 1.0, law=law, fmt=".2f",
@@ -396,18 +408,21 @@ def _shown(table: pd.DataFrame) -> pd.DataFrame:
     shown = table.copy()
     for column in ("inside", "goal"):
         shown[column] = np.where(table[column], "yes", "no")
-    shown["inside_by_f"] = np.where(table["q_row"], np.where(table["inside_by_f"], "yes", "no"),
-                                    "-")  # fmt: skip
+    shown["inside_by_f"] = np.where(
+        table["q_row"], np.where(table["inside_by_f"], "yes", "no"), "-"
+    )
     return shown[list(COLUMNS)].rename(columns=COLUMNS).astype(str)
 
 
 def counts(table: pd.DataFrame) -> str:
     """'inside: X of 33 goal rows (default q), Y of 33 (by f); all rows: ...' of one law."""
     goal = table[table["goal"]]
-    return (f"inside: {int(goal['inside'].sum())} of {len(goal)} goal rows (default q), "
-            f"{int(goal['inside_by_f'].sum())} of {len(goal)} (by f); all rows: "
-            f"{int(table['inside'].sum())} of {len(table)} (default q), "
-            f"{int(table['inside_by_f'].sum())} of {len(table)} (by f)")  # fmt: skip
+    return (
+        f"inside: {int(goal['inside'].sum())} of {len(goal)} goal rows (default q), "
+        f"{int(goal['inside_by_f'].sum())} of {len(goal)} (by f); all rows: "
+        f"{int(table['inside'].sum())} of {len(table)} (default q), "
+        f"{int(table['inside_by_f'].sum())} of {len(table)} (by f)"
+    )
 
 
 def render(tables: dict[str, pd.DataFrame], markdown: bool = False) -> str:
@@ -420,8 +435,10 @@ def render(tables: dict[str, pd.DataFrame], markdown: bool = False) -> str:
     else:
         width = {c: max(len(c), *(len(v) for v in body[c])) for c in body}
         lines = ["  ".join(c.ljust(width[c]) for c in body).rstrip()]
-        lines += ["  ".join(v.ljust(width[c]) for c, v in zip(body, r, strict=True)).rstrip()
-                  for r in body.itertuples(index=False)]  # fmt: skip
+        lines += [
+            "  ".join(v.ljust(width[c]) for c, v in zip(body, r, strict=True)).rstrip()
+            for r in body.itertuples(index=False)
+        ]
     lines.append("")
     bullet = "- " if markdown else "  "
     lines.append("Notes (row id: note):" if not markdown else "Notes:")
@@ -430,9 +447,11 @@ def render(tables: dict[str, pd.DataFrame], markdown: bool = False) -> str:
         if r.note and (r.id, r.note) not in seen:
             seen.add((r.id, r.note))
             lines.append(f"{bullet}{r.id}{f' ({r.law})' if r.law else ''}: {r.note}")
-    lines.append(f"{bullet}ours: mean +- seed standard deviation; [x]: one seed, the fit's "
-                 "standard error; 'by f': q with rho_0 = N_s / (f pi R^2 L); '-': not a q row "
-                 "(its verdict counts in both scores)")  # fmt: skip
+    lines.append(
+        f"{bullet}ours: mean +- seed standard deviation; [x]: one seed, the fit's "
+        "standard error; 'by f': q with rho_0 = N_s / (f pi R^2 L); '-': not a q row "
+        "(its verdict counts in both scores)"
+    )
     lines.append("")
     for law, label in (("relative", "relative"), ("own_spin", "own-spin")):
         lines.append(f"{bullet}Fig. 12 with the {label} rolling law: {counts(tables[law])}")

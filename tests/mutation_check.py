@@ -1,11 +1,14 @@
 """Mutation check: does the test suite tell the right laws from plausible wrong ones?
 
-Rebuilds the engine once per deliberate error (a compile-time macro in the C++,
-``TUMBLER_MUTANT_<NAME>``, set through the CMake cache variable ``TUMBLER_MUTANT``; normal
-builds define none, so the mutants cost nothing), unpacks each build into a directory of its
-own, runs the physics tests against it (PYTHONPATH puts the mutant first) and prints a table:
-a mutant is killed when at least one test fails. Not part of the default test run (pytest
-collects only test_*.py); run it on demand:
+Each mutant is a patch in tests/mutants/ (``NAME.patch``: its first line ``NAME: what is
+wrong``, then a unified diff against the sources). For each mutant the check copies the
+working tree (the files git tracks or would track, as they are on disk) into a scratch
+directory, applies the patch there with ``git apply``, builds that copy into a wheel, unpacks
+the wheel into a directory of its own, runs the physics tests against it (PYTHONPATH puts the
+mutant first) and prints a table: a mutant is killed when at least one test fails. The sources
+in the repository are never touched, and normal builds carry no trace of the mutants. Not part
+of the default test run (pytest collects only test_*.py; ``tests/test_mutants_apply.py`` checks
+that every patch still applies); run it on demand:
 
     python tests/mutation_check.py                 # every mutant, the tests in TESTS
     python tests/mutation_check.py HALF_WALL_SPEED --keep
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -27,33 +31,63 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-MUTANTS = {
-    "UNCLAMPED_NORMAL": "normal force k xi - gamma v_n without the max(0, .) clamp",
-    "TEXTBOOK_DAMPING": "damping ratio from the textbook -ln e / sqrt(pi^2 + ln^2 e)",
-    "NO_PAIR_ROLLING": "no rolling resistance between particles",
-    "HALF_WALL_SPEED": "the cylinder's surface speed Omega R_d / 2",
-    "SPRING_NEVER_RESET": "a wall's static-friction spring kept when its contact ends",
-    "NO_END_WALL_SPRING": "no static-friction spring (no tangential force) at the end walls",
-    "TANGENTIAL_AT_CENTRE": "tangential forces applied at the centre (no torque)",
-}
+MUTANTS_DIR = ROOT / "tests" / "mutants"
 
 # The tests run against each mutant (paths relative to the repository).
 TESTS = ["tests/validation", "tests/test_blow_up.py"]
 
 BUILD_TIMEOUT = 3600  # s per build (a loaded 2-core machine)
 TEST_TIMEOUT = 1800  # s per test run
+GIT_TIMEOUT = 600  # s per git call
 
 
-def build(mutant: str, work: Path) -> Path:
-    """Build the wheel with TUMBLER_MUTANT=mutant and unpack it; returns the directory to put
-    on PYTHONPATH."""
+def mutants() -> dict[str, str]:
+    """{name: description} of the patches in tests/mutants/, from each patch's first line."""
+    found = {}
+    for patch in sorted(MUTANTS_DIR.glob("*.patch")):
+        first = patch.read_text().split("\n", 1)[0]
+        name, sep, description = first.partition(": ")
+        if name != patch.stem or not sep or not description.strip():
+            raise ValueError(f"{patch}: the first line must be '{patch.stem}: <what is wrong>'")
+        found[name] = description.strip()
+    return found
+
+
+def patch_path(name: str) -> Path:
+    return MUTANTS_DIR / f"{name}.patch"
+
+
+def scratch_copy(dest: Path) -> Path:
+    """Copy the working tree's files (tracked or untracked but not ignored, as on disk) into
+    ``dest``; returns ``dest``. Nothing in the repository or its .git changes."""
+    cmd = ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"]
+    listed = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, timeout=GIT_TIMEOUT)
+    for rel in filter(None, listed.stdout.decode().split("\0")):
+        src = ROOT / rel
+        if not src.is_file():  # deleted in the working tree, or a submodule
+            continue
+        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dest / rel)
+    return dest
+
+
+def apply_patch(name: str, tree: Path) -> None:
+    """Apply the mutant's patch to the copy in ``tree`` (an error if it does not apply)."""
+    cmd = ["git", "apply", "--verbose", str(patch_path(name))]
+    r = subprocess.run(cmd, cwd=tree, capture_output=True, text=True, timeout=GIT_TIMEOUT)
+    if r.returncode != 0:
+        raise RuntimeError(f"{name}.patch does not apply:\n{r.stderr}")
+
+
+def build(name: str, work: Path) -> Path:
+    """Copy the tree, apply the mutant, build the wheel and unpack it; returns the directory to
+    put on PYTHONPATH."""
+    tree = scratch_copy(work / "src")
+    apply_patch(name, tree)
     wheels = work / "wheel"
     cmd = [
-        sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", str(ROOT),
-        "-w", str(wheels),
-        f"--config-settings=cmake.define.TUMBLER_MUTANT={mutant}",
-        f"--config-settings=build-dir={work / 'build'}",
+        sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--quiet",
+        str(tree), "-w", str(wheels), f"--config-settings=build-dir={work / 'build'}",
     ]  # fmt: skip
     subprocess.run(cmd, check=True, timeout=BUILD_TIMEOUT)
     (wheel,) = wheels.glob("tumbler-*.whl")
@@ -70,8 +104,7 @@ def run_tests(site: Path | None, tests: list[str]) -> tuple[int, int, list[str]]
     if site is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(site), *filter(None, [env.get("PYTHONPATH")])])
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf", *tests]
-    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
-                       timeout=TEST_TIMEOUT)  # fmt: skip
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=TEST_TIMEOUT)
     if site is not None:  # make sure the mutant, not the installed package, was tested
         probe = subprocess.run([sys.executable, "-c", "import tumbler; print(tumbler.__file__)"],
                                env=env, capture_output=True, text=True, timeout=60)  # fmt: skip
@@ -85,15 +118,16 @@ def run_tests(site: Path | None, tests: list[str]) -> tuple[int, int, list[str]]
 
 
 def main(argv: list[str] | None = None) -> int:
+    known = mutants()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("mutants", nargs="*", default=list(MUTANTS), help="default: all")
+    p.add_argument("mutants", nargs="*", default=list(known), help="default: all")
     p.add_argument("--tests", nargs="+", default=TESTS)
     p.add_argument("--workdir", type=Path, default=None, help="default: a temporary directory")
     p.add_argument("--keep", action="store_true", help="keep the builds")
     args = p.parse_args(argv)
-    unknown = set(args.mutants) - set(MUTANTS)
+    unknown = set(args.mutants) - set(known)
     if unknown:
-        p.error(f"unknown mutants {sorted(unknown)}; known: {list(MUTANTS)}")
+        p.error(f"unknown mutants {sorted(unknown)}; known: {list(known)}")
     base = args.workdir or Path(tempfile.mkdtemp(prefix="tumbler-mutants-"))
     failed, total, _ = run_tests(None, args.tests)
     print(f"unmutated build: {failed} of {total} tests fail", flush=True)
@@ -111,12 +145,12 @@ def main(argv: list[str] | None = None) -> int:
         for name in names:
             print(f"    {name}", flush=True)
         if not args.keep:
-            subprocess.run(["rm", "-rf", str(base / mutant)], check=True, timeout=600)
+            shutil.rmtree(base / mutant)
     print("\n| mutant | deliberate error | tests failing | verdict |")
     print("|---|---|---|---|")
     for mutant, failed, total, _ in rows:
         verdict = "killed" if failed else "**survived**"
-        print(f"| {mutant} | {MUTANTS[mutant]} | {failed} of {total} | {verdict} |")
+        print(f"| {mutant} | {known[mutant]} | {failed} of {total} | {verdict} |")
     return 0 if all(f for _, f, _, _ in rows) else 1
 
 

@@ -203,8 +203,9 @@ def test_two_workers_run_many_short_steps_without_deadlock(tmp_path):
         "    assert sim._engine.neighbor_builds > 10  # the rebuild decision was taken often\n"
         "    print('trial', trial, flush=True)\n"
     )
-    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
-                            env=subprocess_env())  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, env=subprocess_env()
+    )
     try:
         trials = [line for line in lines_within(proc, 120.0) if line.startswith("trial")]
         assert proc.wait(timeout=900) == 0

@@ -156,8 +156,9 @@ def test_step_arguments(sim):
 def test_blow_up_is_reported_with_step_and_particle(make_sim):
     params = tumbler.ContactParams.paper()
     sim = make_sim(contact=params)
-    sim.add_particles([[-0.0011, 0, 0], [0.0011, 0, 0]], [1e-3, 1e-3],
-                      velocities=[[30.0, 0, 0], [-30.0, 0, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-0.0011, 0, 0], [0.0011, 0, 0]], [1e-3, 1e-3], velocities=[[30.0, 0, 0], [-30.0, 0, 0]]
+    )
     with pytest.raises(tumbler.SimulationError, match=r"step \d+ .*particle 0 overlaps particle 1"):
         sim.run(1e-4)
     assert np.all(np.isfinite(sim.positions))  # state is kept and readable

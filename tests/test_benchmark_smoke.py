@@ -75,8 +75,10 @@ def test_drum_throughput_runs_on_a_tiny_drum(tmp_path):
         assert r["contacts"] > 0  # the bed is settled, not a gas
         assert sum(r["engine_bytes_per_particle"].values()) > 0
         # the table has one row per case
-        assert any(line.split()[:2] == [str(r["n_particles"]), str(r["threads"])]
-                   for line in proc.stdout.splitlines())  # fmt: skip
+        assert any(
+            line.split()[:2] == [str(r["n_particles"]), str(r["threads"])]
+            for line in proc.stdout.splitlines()
+        )
     assert "machine" in doc and "summary" in doc
 
 

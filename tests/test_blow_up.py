@@ -64,8 +64,11 @@ def test_wall_overlap_is_reported_with_its_size(make_sim, wall, sign, name):
     centre still inside: reported as an overlap with that wall, named, by exactly that fraction
     (printed to 1e-6 %); not as having left the drum."""
     end_walls = wall == "end"
-    sim = make_sim() if not end_walls else tumbler.Simulation(
-        tumbler.Drum(0.07, 0.025, end_walls=True), gravity=(0, 0, 0))  # fmt: skip
+    sim = (
+        make_sim()
+        if not end_walls
+        else tumbler.Simulation(tumbler.Drum(0.07, 0.025, end_walls=True), gravity=(0, 0, 0))
+    )
     axis, depth = (2, 0.4) if end_walls else (0, 0.5)
     edge = 0.0125 if end_walls else R_D
     x = np.zeros(3)
@@ -87,10 +90,12 @@ def test_coincident_centres_are_an_infinite_overlap(make_sim):
     position)."""
     dt, a = 2.0**-20, 2.0**-10  # exact: -a + (a / dt) dt == 0
     sim = make_sim(dt=dt)
-    sim.add_particles([[-a, 0, 0], [a, 0, 0]], [0.9e-3, 0.9e-3],
-                      velocities=[[a / dt, 0, 0], [-a / dt, 0, 0]])  # fmt: skip
-    with pytest.raises(tumbler.SimulationError,
-                       match=r"step 1 .*particle 0 overlaps particle 1 by inf %"):  # fmt: skip
+    sim.add_particles(
+        [[-a, 0, 0], [a, 0, 0]], [0.9e-3, 0.9e-3], velocities=[[a / dt, 0, 0], [-a / dt, 0, 0]]
+    )
+    with pytest.raises(
+        tumbler.SimulationError, match=r"step 1 .*particle 0 overlaps particle 1 by inf %"
+    ):
         sim.step(1)
     assert np.array_equal(sim.positions[0], sim.positions[1])
 
@@ -99,8 +104,9 @@ def two_crashes(threads: int, first: float, second: float):
     """32 spheres; pair (0, 1) at x = -20 mm and pair (30, 31) at x = +20 mm collide within
     one step to overlaps of ``first`` and ``second`` x R. With 2 workers the two pairs belong
     to different workers (ranges of 16 particles), whose reports the engine merges."""
-    sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025), gravity=(0, 0, 0), threads=threads,
-                             adaptive_threads=False)  # fmt: skip
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.07, 0.025), gravity=(0, 0, 0), threads=threads, adaptive_threads=False
+    )
     probe = tumbler.Simulation(tumbler.Drum(0.07, 0.025), gravity=(0, 0, 0))
     probe.add_particles([[0, 0, 0]], [R])
     dt = probe.dt

@@ -180,8 +180,9 @@ def test_add_particles_builds_messages_only_for_a_failure():
     r = np.full(len(pos), 1e-3)
     ratios = []
     for _ in range(3):
-        sim = tumbler.Simulation(tumbler.Drum(0.3, 0.2), tumbler.ContactParams(k_n=200.0),
-                                 gravity=(0, 0, 0))  # fmt: skip
+        sim = tumbler.Simulation(
+            tumbler.Drum(0.3, 0.2), tumbler.ContactParams(k_n=200.0), gravity=(0, 0, 0)
+        )
         start = time.perf_counter()
         sim.add_particles(pos, r)
         added = time.perf_counter() - start

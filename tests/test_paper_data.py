@@ -253,7 +253,7 @@ def test_angle_of_repose():
         small, large = d[f"R=1.0mm, mu={mu}"], d[f"R=1.5mm, mu={mu}"]
         # "the higher friction of smaller particles results in a steeper slope"
         assert np.all(np.diff(small["theta_deg"]) > np.diff(large["theta_deg"]))
-    # r0 = 0.025 mm gives both sizes the same angle, ~29 degrees at mu = 0.2 (SPEC preset)
+    # r0 = 0.025 mm gives both sizes the same angle, ~29 degrees at mu = 0.2 (the paper preset)
     a, b = d["R=1.0mm, mu=0.2"]["theta_deg"][1], d["R=1.5mm, mu=0.2"]["theta_deg"][1]
     assert abs(a - b) < 0.3 and abs(a - 29.0) < 0.3
     for r in ("1.0", "1.5"):  # mu = 0.1, 0.2, 0.3 from bottom to top at every r0

@@ -112,8 +112,9 @@ def test_the_seed_spread_does_not_widen_the_tolerance():
     row = score.scored_row(1, "Fig. 3", "q_inf", 0.644, 0.040, "q", ours, ours, goal=True)
     assert not row["inside"] and not row["inside_by_f"]
     assert row["ours_text"] == "0.700 +- 0.100" and row["paper_text"] == "0.644 +- 0.040"
-    one = score.scored_row(2, "Fig. 3", "q_inf", 0.644, 0.040, "q",
-                           score.Value(0.66, 0.003, 1, "fit"), goal=True)  # fmt: skip
+    one = score.scored_row(
+        2, "Fig. 3", "q_inf", 0.644, 0.040, "q", score.Value(0.66, 0.003, 1, "fit"), goal=True
+    )
     assert one["inside"] and one["ours_text"] == "0.660 [0.003]"
 
 

@@ -21,8 +21,11 @@ def _live_commit() -> str:
             return "unknown"
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
-            cwd=_PACKAGE.parent, capture_output=True, text=True, timeout=5,
-        )  # fmt: skip
+            cwd=_PACKAGE.parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -325,8 +325,9 @@ def summarize(path: str | Path) -> RunSummary:
     return out
 
 
-def _saturation_columns(t: np.ndarray, q: np.ndarray, omega: float, revolution: float,
-                        out: RunSummary) -> SaturationFit | None:  # fmt: skip
+def _saturation_columns(
+    t: np.ndarray, q: np.ndarray, omega: float, revolution: float, out: RunSummary
+) -> SaturationFit | None:
     """q_final (the mean over the last 10 % of the time), the saturation fit q(t) = q_inf
     (1 - exp(-t / t_c)) with its errors (8 samples at least), n_c and the residual's main
     period into ``out``; returns the fit (None: not fitted)."""
@@ -536,8 +537,9 @@ def frame_observables(frames: Frames, cell_size: float | None = None) -> pd.Data
             continue
         angle[k] = surface.angle_deg
         if small is not None:
-            q[k] = order_parameter(frames.position(k), radii, frames.drum_radius, small=small,
-                                   surface=surface)  # fmt: skip
+            q[k] = order_parameter(
+                frames.position(k), radii, frames.drum_radius, small=small, surface=surface
+            )
     if small is not None:
         table["q"] = q
     else:
@@ -583,9 +585,12 @@ def summarize_frames(
         out.q_reference = "bed"
         fit = _saturation_columns(t[ok], q[ok], omega, revolution, out)
         try:
-            out.q_random_start = random_mixture_q(frames.position(0), frames.radii,
-                                                  frames.drum_radius,
-                                                  small=small_species(frames.species))  # fmt: skip
+            out.q_random_start = random_mixture_q(
+                frames.position(0),
+                frames.radii,
+                frames.drum_radius,
+                small=small_species(frames.species),
+            )
         except ValueError:
             pass
     _angle_columns(t, table["angle_deg"].to_numpy(), t_steady, out)
@@ -595,7 +600,8 @@ def summarize_frames(
             np.unique(np.linspace(0, steady_frames.size - 1, LAYER_FRAMES).astype(int))
         ]
         layer_columns(frames, pick, frames.radii, frames.drum_radius, omega, out)
-        pass_time_columns(frames, steady_frames, revolution, frames.radii, frames.drum_radius,
-                           omega, out)  # fmt: skip
+        pass_time_columns(
+            frames, steady_frames, revolution, frames.radii, frames.drum_radius, omega, out
+        )
     _paper_velocity_column(omega, out)
     return out, fit

@@ -44,8 +44,7 @@ def range_text(low: float | None = None, high: float | None = None, low_open: bo
         return f" {'>' if low_open else '>='} {_bound(low)}"
     if low is None:
         return f" {'<' if high_open else '<='} {_bound(high)}"
-    return (f" in {'(' if low_open else '['}{_bound(low)}, {_bound(high)}"
-            f"{')' if high_open else ']'}")  # fmt: skip
+    return f" in {'(' if low_open else '['}{_bound(low)}, {_bound(high)}{')' if high_open else ']'}"
 
 
 def in_range(value: float, low: float | None = None, high: float | None = None,
@@ -65,8 +64,10 @@ def real(name: str, value: object, low: float | None = None, high: float | None 
     Not a real number: ``type_error`` (``None``: ``error``); not finite or out of range:
     ``error``. The message reads "<name> must be <kind><range> [<unit>], got <value>"."""
     unit_text = f" [{unit}]" if unit else ""
-    message = f"{name} must be {kind}{range_text(low, high, low_open, high_open)}{unit_text}, " \
-              f"got {value!r}"  # fmt: skip
+    message = (
+        f"{name} must be {kind}{range_text(low, high, low_open, high_open)}{unit_text}, "
+        f"got {value!r}"
+    )
     if not is_real(value):
         raise (type_error or error)(message)
     out = float(value)  # type: ignore[arg-type]
@@ -96,8 +97,9 @@ def boolean(name: str, value: object, error: type[Exception] = TypeError) -> boo
     return bool(value)
 
 
-def choice(name: str, value: object, allowed: Sequence[str],
-           error: type[Exception] = ValueError) -> str:  # fmt: skip
+def choice(
+    name: str, value: object, allowed: Sequence[str], error: type[Exception] = ValueError
+) -> str:
     """One of the strings ``allowed``."""
     if not isinstance(value, str) or value not in allowed:
         raise error(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")

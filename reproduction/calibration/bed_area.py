@@ -54,8 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("pattern", nargs="?", default="kn*_L*mm_s*")
     p.add_argument("--workdir", type=Path, default=Path("/work/runs/calibration"))
     args = p.parse_args(argv)
-    print("| case | A_bed / f pi R^2 at rest | in flow (t > 25 s) | q at rest | by f "
-          "| q in flow | by f |")  # fmt: skip
+    print(
+        "| case | A_bed / f pi R^2 at rest | in flow (t > 25 s) | q at rest | by f "
+        "| q in flow | by f |"
+    )
     print("|---|---|---|---|---|---|---|")
     for h5 in sorted(args.workdir.glob("*.h5")):
         if not fnmatch.fnmatch(h5.stem, args.pattern) or h5.stem.startswith("repose"):

@@ -240,8 +240,10 @@ def _commit(paths: list[Path], message: str) -> None:
     for _ in range(10):
         add = subprocess.run(["git", "-C", str(REPO), "add", "--", *rel], capture_output=True)
         if add.returncode == 0:
-            done = subprocess.run(["git", "-C", str(REPO), "commit", "-q", "-m", message, "--",
-                                   *rel], capture_output=True)  # fmt: skip
+            done = subprocess.run(
+                ["git", "-C", str(REPO), "commit", "-q", "-m", message, "--", *rel],
+                capture_output=True,
+            )
             if done.returncode == 0:
                 return
         time.sleep(3)  # another git process holds the index lock

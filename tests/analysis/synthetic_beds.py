@@ -1,8 +1,9 @@
 """Synthetic drum cross-sections with known answers, for the analysis tests.
 
 Each species is placed at its physical number density: eta / (particle volume) in the region it
-fills (SPEC section 3), with the centres uniformly random in that region (optionally kept one
-radius away from the free surface and the wall, like the centres of a real packing).
+fills (docs/analysis.md, "Order parameter"), with the centres uniformly random in that region
+(optionally kept one radius away from the free surface and the wall, like the centres of a real
+packing).
 """
 
 from __future__ import annotations

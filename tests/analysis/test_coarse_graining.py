@@ -24,8 +24,9 @@ OMEGA = 1.5708  # rad/s (15 rpm)
 
 def _bed(seed, filling=0.5, angle=0.0, kind="random", length=LENGTH, small_fraction=0.5):
     rng = np.random.default_rng(seed)
-    pos, rad, small, surf, r_s = make_bed(rng, filling, small_fraction, angle_deg=angle,
-                                          kind=kind, length=length)  # fmt: skip
+    pos, rad, small, surf, r_s = make_bed(
+        rng, filling, small_fraction, angle_deg=angle, kind=kind, length=length
+    )
     pos[:, 2] -= 0.5 * length  # the package's axis runs over [-L/2, L/2)
     return pos, rad, np.where(small, 0, 1), surf, r_s
 
@@ -71,8 +72,9 @@ def test_uniform_bed_gives_its_solid_fraction_in_the_bulk(bed, kernel):
         # node-to-node scatter of a Poisson bed: Var phi = sum_s n_s V_s^2 int W^2 / L^2 with
         # int W^2 = 1 / (4 pi w^2) and n_s the species' number per bed area; a wrong width fails
         bed_area = surf.bed_area
-        n_vs2 = sum(np.count_nonzero(species == s) / bed_area * vol[species == s][0] ** 2
-                    for s in (0, 1))  # fmt: skip
+        n_vs2 = sum(
+            np.count_nonzero(species == s) / bed_area * vol[species == s][0] ** 2 for s in (0, 1)
+        )
         expected = math.sqrt(n_vs2 / (4 * math.pi * WIDTH**2)) / LENGTH
         assert phi.std() == pytest.approx(expected, rel=0.25)
 
@@ -106,8 +108,9 @@ def test_integral_of_phi_is_the_particle_volume_even_at_the_wall(kernel, slabs):
     for s in (0, 1):
         got = float(ds["volume_fraction"].sel(species=s).sum()) * h * h * slab
         assert got == pytest.approx(vol[species == s].sum(), rel=1e-12)
-    np.testing.assert_allclose(ds["volume_fraction"].sum("species"), ds["solid_fraction"],
-                               rtol=1e-12, atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        ds["volume_fraction"].sum("species"), ds["solid_fraction"], rtol=1e-12, atol=1e-15
+    )
     # nodes outside the drum hold nothing
     xx, yy = _nodes(ds)
     outside = np.hypot(xx, yy) > R_DRUM
@@ -240,8 +243,7 @@ def test_time_average_of_two_frames_is_the_mean_of_the_two_fields():
     f1, f2 = _grain(p1, v1, rad, species, **kw), _grain(p2, v2, rad, species, **kw)
     both = _grain(np.stack([p1, p2]), np.stack([v1, v2]), rad, species, time=[1.0, 1.5], **kw)
     for name in ("solid_fraction", "volume_fraction", "mass_density"):
-        np.testing.assert_allclose(both[name], 0.5 * (f1[name] + f2[name]), rtol=1e-12,
-                                   atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(both[name], 0.5 * (f1[name] + f2[name]), rtol=1e-12, atol=1e-15)
     r1, r2 = f1["mass_density"], f2["mass_density"]
     # where both frames have material (a node below the threshold in one frame has no V there)
     has = np.isfinite(f1["velocity_x"].values) & np.isfinite(f2["velocity_x"].values)
@@ -255,18 +257,21 @@ def test_time_average_of_two_frames_is_the_mean_of_the_two_fields():
     rho_mean = 0.5 * (r1 + r2).values
     vel_mean = 0.5 * mom / np.where(has, rho_mean, 1.0)
     for k, c in enumerate("xyz"):
-        np.testing.assert_allclose(both[f"velocity_{c}"].values[has], vel_mean[k][has],
-                                   rtol=1e-9, atol=1e-14)  # fmt: skip
+        np.testing.assert_allclose(
+            both[f"velocity_{c}"].values[has], vel_mean[k][has], rtol=1e-9, atol=1e-14
+        )
     t_want = (0.5 * energy / np.where(has, rho_mean, 1.0) - (vel_mean**2).sum(axis=0)) / 3.0
-    np.testing.assert_allclose(both["granular_temperature"].values[has], t_want[has],
-                               rtol=1e-7, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        both["granular_temperature"].values[has], t_want[has], rtol=1e-7, atol=1e-12
+    )
     assert (both.attrs["time_start"], both.attrs["time_end"], both.attrs["n_frames"]) == (
         1.0,
         1.5,
         2,
     )
-    apart = _grain(np.stack([p1, p2]), np.stack([v1, v2]), rad, species, time=[1.0, 1.5],
-                   average=False, **kw)  # fmt: skip
+    apart = _grain(
+        np.stack([p1, p2]), np.stack([v1, v2]), rad, species, time=[1.0, 1.5], average=False, **kw
+    )
     assert apart["solid_fraction"].dims == ("time", "y", "x")
     np.testing.assert_array_equal(apart["time"], [1.0, 1.5])
     for name in ("solid_fraction", "velocity_x", "granular_temperature", "concentration_small"):
@@ -287,8 +292,9 @@ def test_axial_slabs_resolve_the_axis_and_average_to_the_whole():
     first, second = c.isel(z_slab=0).values, c.isel(z_slab=1).values
     assert np.all(first[np.isfinite(first)] == 1.0) and np.isfinite(first).sum() > 300
     assert np.all(second[np.isfinite(second)] == 0.0) and np.isfinite(second).sum() > 300
-    np.testing.assert_allclose(ds["solid_fraction"].mean("z_slab"), whole["solid_fraction"],
-                               rtol=1e-12, atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        ds["solid_fraction"].mean("z_slab"), whole["solid_fraction"], rtol=1e-12, atol=1e-15
+    )
 
 
 def test_netcdf_round_trip(tmp_path, bed):
@@ -340,8 +346,9 @@ def test_plot_fields_draws_the_field_the_arrows_the_surface_and_the_wall(bed, tm
     assert isinstance(fig, Figure)
     ax = fig.axes[0]
     (mesh,) = [c for c in ax.collections if isinstance(c, QuadMesh)]
-    np.testing.assert_array_equal(np.ma.filled(mesh.get_array(), np.nan).ravel(),
-                                  ds["solid_fraction"].values.ravel())  # fmt: skip
+    np.testing.assert_array_equal(
+        np.ma.filled(mesh.get_array(), np.nan).ravel(), ds["solid_fraction"].values.ravel()
+    )
     (quiver,) = [c for c in ax.collections if isinstance(c, Quiver)]
     xy = quiver.get_offsets() / 1000.0
     assert 30 < len(xy) < 400

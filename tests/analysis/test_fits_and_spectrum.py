@@ -107,8 +107,9 @@ def test_main_peak_ignores_the_fit_misfit_in_the_lowest_bins():
     max_period (default: a third of the span), not the run length."""
     t = np.arange(0.0, 20.0, 0.1)
     q = 0.5 * t / 20.0 + 0.05 * np.sin(2 * np.pi * t / 20.0) + 0.01 * np.sin(2 * np.pi * t / 2.5)
-    fit = ta.SaturationFit(q_inf=0.3, t_c=8.0, q_inf_err=0.01, t_c_err=0.1,
-                           covariance=np.eye(2), residual_rms=0.0)  # fmt: skip
+    fit = ta.SaturationFit(
+        q_inf=0.3, t_c=8.0, q_inf_err=0.01, t_c_err=0.1, covariance=np.eye(2), residual_rms=0.0
+    )
     spec = ta.fluctuation_spectrum(t, q, fit, max_period=np.inf)
     assert spec.dominant_period > 6.0  # what the unbounded search reports
     assert ta.fluctuation_spectrum(t, q, fit).dominant_period == pytest.approx(2.5, abs=0.2)
@@ -212,8 +213,9 @@ def test_saturation_fit_of_a_long_run_is_reliable_and_quiet():
 def test_saturation_fit_of_a_run_that_has_not_saturated_warns():
     """The issue's case: an 8 s run of a slow segregation (t_c = 30 s) returned t_c of order
     1e6 s +- 1e9 without a word. It must say that it cannot be trusted."""
-    t, q = _q_series(np.random.default_rng(6), q_inf=0.5, t_c=30.0, amp=0.0, noise=0.01,
-                     t_end=8.0, dt=0.2)  # fmt: skip
+    t, q = _q_series(
+        np.random.default_rng(6), q_inf=0.5, t_c=30.0, amp=0.0, noise=0.01, t_end=8.0, dt=0.2
+    )
     with pytest.warns(ta.FitWarning, match="not saturated") as caught:
         fit = ta.fit_saturation(t, q)
     assert len(caught) == 1

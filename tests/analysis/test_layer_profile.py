@@ -87,8 +87,9 @@ def test_zero_depth_agrees_with_flowing_layer(filling, angle, omega, depth):
     """A layer V (1 - d / depth) over rigid rotation, surface fitted: the profile's zero is
     the true depth within 1 mm and flowing_layer's (paper criterion, its wider strip) within
     one bin."""
-    pos, vel, rad, _ = _layer_over_rigid_rotation(int(depth * 1e4), filling, angle, omega,
-                                                  depth, 0.25)  # fmt: skip
+    pos, vel, rad, _ = _layer_over_rigid_rotation(
+        int(depth * 1e4), filling, angle, omega, depth, 0.25
+    )
     prof = layer_profile(pos, vel, rad, R_DRUM, omega)
     layer = ta.flowing_layer(pos, vel, rad, R_DRUM, omega, method="zero")
     assert abs(prof.zero_depth - depth) < 1e-3
@@ -108,18 +109,22 @@ def test_frames_are_pooled_each_with_its_own_surface():
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     pos2, vel2 = pos @ rot.T, vel @ rot.T
     surf1 = surf.as_free_surface()
-    surf2 = ta.FreeSurface(angle=surf1.angle + math.radians(20.0),
-                           offset=surf1.distance / math.cos(surf1.angle + math.radians(20.0)),
-                           drum_radius=R_DRUM)  # fmt: skip
+    surf2 = ta.FreeSurface(
+        angle=surf1.angle + math.radians(20.0),
+        offset=surf1.distance / math.cos(surf1.angle + math.radians(20.0)),
+        drum_radius=R_DRUM,
+    )
     one = layer_profile(pos, vel, rad, R_DRUM, OMEGA, surfaces=surf1)
-    both = layer_profile(np.stack([pos, pos2]), np.stack([vel, vel2]), rad, R_DRUM, OMEGA,
-                         surfaces=[surf1, surf2])  # fmt: skip
+    both = layer_profile(
+        np.stack([pos, pos2]), np.stack([vel, vel2]), rad, R_DRUM, OMEGA, surfaces=[surf1, surf2]
+    )
     assert both.n_frames == 2
     np.testing.assert_array_equal(both.count, 2 * one.count)
     np.testing.assert_allclose(both.velocity, one.velocity, rtol=1e-9, atol=1e-12)
     assert both.zero_depth == pytest.approx(one.zero_depth, rel=1e-9)
-    same = layer_profile(np.stack([pos, pos2]), np.stack([vel, vel2]), rad, R_DRUM, OMEGA,
-                         surfaces=surf1)  # fmt: skip
+    same = layer_profile(
+        np.stack([pos, pos2]), np.stack([vel, vel2]), rad, R_DRUM, OMEGA, surfaces=surf1
+    )
     assert not np.array_equal(same.count, both.count)
 
 
@@ -153,8 +158,7 @@ def test_layer_profile_refuses_bad_input():
     with pytest.raises(ValueError, match="half_width"):
         layer_profile(pos, vel, rad, R_DRUM, OMEGA, surfaces=s, half_width=-1e-3)
     with pytest.raises(ValueError, match="surfaces"):
-        layer_profile(np.stack([pos, pos]), np.stack([vel, vel]), rad, R_DRUM, OMEGA,
-                      surfaces=[s])  # fmt: skip
+        layer_profile(np.stack([pos, pos]), np.stack([vel, vel]), rad, R_DRUM, OMEGA, surfaces=[s])
     with pytest.raises(TypeError, match="surface"):
         layer_profile(pos, vel, rad, R_DRUM, OMEGA, surfaces=3.0)
     with pytest.raises(ValueError, match="half_width"):  # a band no bead lies in

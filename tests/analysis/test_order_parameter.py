@@ -72,11 +72,14 @@ def test_random_mixture_q_is_the_mean_q_of_shuffled_species():
     pos, rad, small, _, _ = make_bed(rng, 0.5, 0.5, angle_deg=25.0, kind="random", skin=True)
     surf = ta.free_surface(pos, rad, R_DRUM)
     floor = ta.random_mixture_q(pos, rad, R_DRUM, small=small, surface=surf)
-    shuffled = np.array([
-        ta.order_parameter(pos, rad, R_DRUM, small=rng.permutation(small), surface=surf,
-                           small_fraction=0.5)
-        for _ in range(2000)
-    ])  # fmt: skip
+    shuffled = np.array(
+        [
+            ta.order_parameter(
+                pos, rad, R_DRUM, small=rng.permutation(small), surface=surf, small_fraction=0.5
+            )
+            for _ in range(2000)
+        ]
+    )
     error = shuffled.std() / math.sqrt(len(shuffled))
     print(f"N = {len(pos)}: floor {floor:.4f}, shuffles {shuffled.mean():.4f} +- {error:.4f}")
     assert 0.0 < floor < 0.3
@@ -85,8 +88,9 @@ def test_random_mixture_q_is_the_mean_q_of_shuffled_species():
     q = ta.order_parameter(pos, rad, R_DRUM, small=small, surface=surf, small_fraction=0.5)
     assert abs(q - floor) < 4 * shuffled.std()
     # only how many beads are small matters, not which
-    op = ta.OrderParameter().compute(pos, rad, R_DRUM, small=rng.permutation(small),
-                                     surface=surf, small_fraction=0.5)  # fmt: skip
+    op = ta.OrderParameter().compute(
+        pos, rad, R_DRUM, small=rng.permutation(small), surface=surf, small_fraction=0.5
+    )
     assert op.random_q == pytest.approx(floor, rel=1e-12)
     # the same bed repeated along the axis keeps its geometry and loses counting noise: the
     # floor falls towards the noise-free excess sum_i max(x n_i - rho_0 A_i, 0) / ideal
@@ -96,8 +100,11 @@ def test_random_mixture_q_is_the_mean_q_of_shuffled_species():
     floors = []
     for copies in (1, 4, 64):
         tiled = np.concatenate([pos + [0.0, 0.0, c * LENGTH] for c in range(copies)])
-        floors.append(ta.random_mixture_q(tiled, np.tile(rad, copies), R_DRUM,
-                                          small=np.tile(small, copies), surface=surf))  # fmt: skip
+        floors.append(
+            ta.random_mixture_q(
+                tiled, np.tile(rad, copies), R_DRUM, small=np.tile(small, copies), surface=surf
+            )
+        )
     print(f"floor with 1, 4, 64 copies: {np.round(floors, 4)}; noise-free {geometric:.4f}")
     assert floors[0] > floors[1] > floors[2] > geometric
     assert floors[2] == pytest.approx(geometric, abs=0.25 * (floors[0] - geometric))
@@ -181,8 +188,10 @@ def test_bed_reference_keeps_a_random_bed_near_zero_when_the_bed_is_larger_than_
     surf = ta.free_surface(pos, rad, R_DRUM, reference="centres")
     op = ta.OrderParameter(11).compute(pos, rad, R_DRUM, surface=surf)
     f_small = op.shell_areas.sum() / (math.pi * R_DRUM**2) / 1.08
-    q_bed, q_f = (ta.order_parameter(pos, rad, R_DRUM, f_small, surface=surf, reference=r)
-                  for r in ("bed", "filling_fraction"))  # fmt: skip
+    q_bed, q_f = (
+        ta.order_parameter(pos, rad, R_DRUM, f_small, surface=surf, reference=r)
+        for r in ("bed", "filling_fraction")
+    )
     print(f"random bed: q(bed) = {q_bed:.4f}, q(f 8 % small) = {q_f:.4f}")
     assert 0.0 < q_bed < 0.08
     assert q_f < 0.25 * q_bed  # pushed to about 0

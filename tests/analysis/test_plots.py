@@ -154,8 +154,9 @@ def test_cross_section_has_a_species_key_and_a_rotation_arrow(bed, rotation, sen
 
     pos, rad, *_ = bed
     small = rad < rad.mean()
-    fig = plots.plot_cross_section(pos, rad, R_DRUM, small, rotation=rotation,
-                                   labels=("small", "large"))  # fmt: skip
+    fig = plots.plot_cross_section(
+        pos, rad, R_DRUM, small, rotation=rotation, labels=("small", "large")
+    )
     ax = fig.axes[0]
     keys = [t.get_text() for t in ax.get_legend().get_texts()]
     assert keys == [f"small ({small.sum()})", f"large ({(~small).sum()})"]

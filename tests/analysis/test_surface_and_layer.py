@@ -185,8 +185,9 @@ def test_surface_speed_mid_chord_is_the_speed_of_the_top_beads_at_mid_chord(angl
     # then a little shallower, still inside the fast beads.
     fitted = ta.surface_speed_mid_chord(pos, vel, rad, R_DRUM, omega)
     assert fitted == pytest.approx(0.15, abs=0.01)
-    whole_chord = ta.surface_speed_mid_chord(pos, vel, rad, R_DRUM, omega, surfaces=true,
-                                             chord_fraction=1.0)  # fmt: skip
+    whole_chord = ta.surface_speed_mid_chord(
+        pos, vel, rad, R_DRUM, omega, surfaces=true, chord_fraction=1.0
+    )
     assert whole_chord < 0.1
     # one frame, (N, 3), gives that frame's value
     single = ta.surface_speed_mid_chord(pos[0], vel[0], rad, R_DRUM, omega, surfaces=true[0])
@@ -204,8 +205,9 @@ def test_mid_chord_surface_speed_exceeds_the_chord_average_of_the_same_layer():
     d = surf.depth(pos[:, :2])
     window = (d <= 2 * rad.max()) & (np.abs(pos[:, :2] @ surf.tangent) <= 0.2 * R_DRUM)
     expect = v_surface * (1.0 - d[window].mean() / depth)
-    speed = ta.surface_speed_mid_chord(pos, vel, rad, R_DRUM, 1.5708,
-                                       surfaces=surf.as_free_surface())  # fmt: skip
+    speed = ta.surface_speed_mid_chord(
+        pos, vel, rad, R_DRUM, 1.5708, surfaces=surf.as_free_surface()
+    )
     assert speed == pytest.approx(expect, abs=2e-3)  # thermal noise 3 mm/s over ~80 beads
     chord_average = ta.flowing_layer(pos, vel, rad, R_DRUM, 1.5708).mean_velocity
     assert speed > 1.4 * chord_average
@@ -232,11 +234,13 @@ def test_layer_pass_times_counts_complete_passes_in_whole_frames():
     pos, vel, rad, surf = _rigid_frames(rng, 0.5, 30.0, 1.5708, 12)
     downhill = -surf.tangent  # omega > 0
     beads = rng.choice(pos.shape[1], 4, replace=False)
-    for bead, frames in zip(beads, ([2, 3, 4, 5, 8], range(3, 10), range(4), range(9, 12)),
-                            strict=True):  # fmt: skip
+    for bead, frames in zip(
+        beads, ([2, 3, 4, 5, 8], range(3, 10), range(4), range(9, 12)), strict=True
+    ):
         vel[list(frames), bead, :2] = 0.1 * downhill
-    passes = ta.layer_pass_times(pos, vel, rad, R_DRUM, 1.5708, 0.1,
-                                 surfaces=surf.as_free_surface())  # fmt: skip
+    passes = ta.layer_pass_times(
+        pos, vel, rad, R_DRUM, 1.5708, 0.1, surfaces=surf.as_free_surface()
+    )
     order = np.lexsort((passes.first_frames, passes.beads))
     got = sorted(zip(passes.beads[order].tolist(), passes.first_frames[order].tolist(),
                      np.round(passes.durations[order], 12).tolist(), strict=True))  # fmt: skip

@@ -220,8 +220,9 @@ def test_a_bad_set_runs_nothing(config_file, tmp_path, capsys):
     assert code == 1 and "--from" in err and not out.exists()
 
 
-def test_a_run_past_the_size_limits_is_refused_and_allow_large_lifts_it(config_file, tmp_path,
-                                                                         capsys):  # fmt: skip
+def test_a_run_past_the_size_limits_is_refused_and_allow_large_lifts_it(
+    config_file, tmp_path, capsys
+):
     """n_shells = 2e4 is past MAX_SHELLS: refused in one line naming the key and the way to
     run it anyway; --allow-large sets engine.allow_large, and the same config is then read
     (read_config is what tumbler run validates with)."""
@@ -257,8 +258,9 @@ def test_a_snapshot_time_outside_the_run_is_refused(cli_run, tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------- -o into a folder
-def test_outputs_into_a_missing_folder_are_refused_unless_mkdir(cli_run, config_file, tmp_path,
-                                                                 capsys):  # fmt: skip
+def test_outputs_into_a_missing_folder_are_refused_unless_mkdir(
+    cli_run, config_file, tmp_path, capsys
+):
     """run, export, snapshot and analyze refuse an output whose folder is missing, with one
     line naming it and nothing created; with --mkdir they create it. The Python API creates
     it (Experiment.run(output=...))."""

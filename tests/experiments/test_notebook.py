@@ -28,8 +28,9 @@ def test_notebook_runs(tmp_path, duration, monkeypatch):
     NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     ).execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
-              if o.output_type == "error"]  # fmt: skip
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
     assert not errors
     with Trajectory(tmp_path / "quickstart.h5") as tr:  # the run it made is complete
         info = tr.summary()

@@ -81,8 +81,9 @@ def test_a_run_file_opens_with_its_drum_frames_and_observables(run_file):
     assert frames.status == "complete" and frames.dt > 0
     # the engine keeps z in [-L/2, L/2); the file counts the periods crossed
     assert np.all(np.abs(frames.positions[..., 2]) <= L / 2)
-    assert np.array_equal(frames.unwrapped_positions()[..., 2],
-                          frames.positions[..., 2] + L * frames.images[..., 2])  # fmt: skip
+    assert np.array_equal(
+        frames.unwrapped_positions()[..., 2], frames.positions[..., 2] + L * frames.images[..., 2]
+    )
     table = frames.observables()
     assert list(table.index) == list(t_q) and np.array_equal(table["q"].to_numpy(), q)
     assert {"angle_of_repose", "kinetic_energy"} <= set(table.columns)
@@ -149,8 +150,9 @@ def test_permuted_columns_rows_extra_columns_and_gzip_read_the_same(run_file, du
         columns = [*columns, "fx", "type"]
         rows = np.column_stack([rows, np.full(len(rows), "1.5e-3"), rows[:, 1]])
         order = rng.permutation(len(columns))
-        shuffled.append((head, [columns[c] for c in order],
-                         rows[rng.permutation(len(rows))][:, order]))  # fmt: skip
+        shuffled.append(
+            (head, [columns[c] for c in order], rows[rng.permutation(len(rows))][:, order])
+        )
     target = tmp_path / "shuffled.dump.gz"
     _write_frames(target, shuffled, gzip.open)
     got = tumbler.open(target, drum_radius=R, rpm=RPM, dt=_dt(run_file))
@@ -160,8 +162,7 @@ def test_permuted_columns_rows_extra_columns_and_gzip_read_the_same(run_file, du
 
 
 # --------------------------------------------------------------------------- other layouts
-def _dump_text(step, bounds, flags, columns: dict[str, np.ndarray], fmt="%.10g",
-               head=()) -> str:  # fmt: skip
+def _dump_text(step, bounds, flags, columns: dict[str, np.ndarray], fmt="%.10g", head=()) -> str:
     """One frame of a dump as LAMMPS writes it; ``columns`` name -> (N,) values."""
     lines = [*head, "ITEM: TIMESTEP", str(step), "ITEM: NUMBER OF ATOMS",
              str(len(next(iter(columns.values())))), f"ITEM: BOX BOUNDS {flags}"]  # fmt: skip
@@ -213,8 +214,9 @@ def test_a_liggghts_dump_with_the_drum_along_x_and_gravity_along_minus_z(tmp_pat
         text += block.replace(" type2 ", " type ")
     path = tmp_path / "drum.liggghts"
     path.write_text(text)
-    got = read_lammps_dump(path, drum_radius=0.035, axis="x", gravity="-z", rpm=10.0, dt=1e-5,
-                           type_map={1: 1, 2: 0})  # fmt: skip
+    got = read_lammps_dump(
+        path, drum_radius=0.035, axis="x", gravity="-z", rpm=10.0, dt=1e-5, type_map={1: 1, 2: 0}
+    )
     wrapped = second.copy()
     wrapped[:, 2] -= expect_images * length
     # 10 digits of a coordinate up to L = 2.5 cm along the dump's x: 5e-12 m
@@ -264,14 +266,15 @@ def test_scaled_unwrapped_coordinates_diameters_time_and_several_files(tmp_path)
     box = [(-0.035, 0.035), (-0.04, 0.036), (0.0, length)]  # z from 0 to L: centre at L/2
     lo, hi = np.array(box).T
     dump_pos = pos + [0.0, 0.0, length / 2]
-    scaled = {"id": np.arange(1, n + 1), "type": types,
-              **{a: (dump_pos[:, k] - lo[k]) / (hi[k] - lo[k]) for k, a in
-                 enumerate(("xs", "ys", "zs"))}}  # fmt: skip
+    scaled = {
+        "id": np.arange(1, n + 1),
+        "type": types,
+        **{a: (dump_pos[:, k] - lo[k]) / (hi[k] - lo[k]) for k, a in enumerate(("xs", "ys", "zs"))},
+    }
     path = tmp_path / "atom.dump"
     text = _dump_text(0, box, "ff ff pp", scaled, fmt="%.15g")
     path.write_text(text + text)  # the same step twice: read once
-    got = read_lammps_dump(path, drum_radius=0.035, dt=1e-5,
-                           bead_radius={1: 1.0e-3, 2: 1.5e-3})  # fmt: skip
+    got = read_lammps_dump(path, drum_radius=0.035, dt=1e-5, bead_radius={1: 1.0e-3, 2: 1.5e-3})
     assert got.n_frames == 1 and got.images is None
     assert np.allclose(got.positions[0], pos, rtol=0, atol=1e-14)
     assert np.array_equal(got.radii, radii) and np.array_equal(got.species == 0, small)
@@ -436,8 +439,9 @@ def test_analyze_gives_the_same_for_a_run_file_and_its_dump(run_file, dumps, tmp
     assert 0.0 < summary[a]["angle_of_repose"] < 40.0
     with Trajectory(run_file) as tr:
         assert np.allclose(table[a]["q"], tr.observable("q")[1], rtol=1e-12, atol=1e-15)
-        assert np.allclose(table[a]["angle_deg"], tr.observable("angle_of_repose")[1],
-                           rtol=1e-12, atol=1e-12)  # fmt: skip
+        assert np.allclose(
+            table[a]["angle_deg"], tr.observable("angle_of_repose")[1], rtol=1e-12, atol=1e-12
+        )
     assert (a / "q.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -473,8 +477,10 @@ LAMMPS = next((shutil.which(n) for n in ("lmp", "lmp_serial", "lammps") if shuti
 LAMMPS_STEPS, LAMMPS_EVERY = 3000, 1000
 
 
-@pytest.mark.skipif(LAMMPS is None, reason="no LAMMPS (lmp, lmp_serial, lammps) on PATH; "
-                    "Debian: apt-get install lammps")  # fmt: skip
+@pytest.mark.skipif(
+    LAMMPS is None,
+    reason="no LAMMPS (lmp, lmp_serial, lammps) on PATH; Debian: apt-get install lammps",
+)
 def test_lammps_turns_the_same_drum_and_its_dump_reads_like_tumbler(run_file, tmp_path):
     """LAMMPS (benchmarks/peers/decks.py's deck: the parameter matching of its README, no
     rolling resistance) and tumbler continue the run file's last checkpoint for 3000 steps

@@ -92,8 +92,9 @@ def test_moments_equal_the_integrals_of_the_density(kind):
     d = DISTRIBUTIONS[kind]
     pdf = _parent_pdf(d)
     for k in range(1, 5):
-        expected, _ = integrate.quad(lambda r, k=k: r**k * pdf(r), d.r_min, d.r_max, epsabs=0,
-                                     epsrel=1e-12)  # fmt: skip
+        expected, _ = integrate.quad(
+            lambda r, k=k: r**k * pdf(r), d.r_min, d.r_max, epsabs=0, epsrel=1e-12
+        )
         assert d.moment(k) == pytest.approx(expected, rel=1e-10)
 
 
@@ -222,8 +223,10 @@ def test_counts_follow_the_volume_shares():
     for s, phi, n in zip(MIXTURE.species, MIXTURE.volume_fractions, counts, strict=True):
         assert abs(n * s.volume - phi * total) <= 0.5 * s.volume
     # the one-radius volumes would give other counts: the mean volume is used, not r_mean^3
-    naive = [round(phi * total / (4 / 3 * math.pi * s.radius**3))
-             for s, phi in zip(MIXTURE.species, MIXTURE.volume_fractions, strict=True)]  # fmt: skip
+    naive = [
+        round(phi * total / (4 / 3 * math.pi * s.radius**3))
+        for s, phi in zip(MIXTURE.species, MIXTURE.volume_fractions, strict=True)
+    ]
     assert naive[0] - counts[0] > 30
     rng = np.random.default_rng(2)
     for s, phi, n in zip(MIXTURE.species, MIXTURE.volume_fractions, counts, strict=True):

@@ -42,8 +42,9 @@ class _DriftingClock:
 def test_progress_bar_does_not_overshoot(capsys):
     """The last sample lands past t_end by round-off: no "clamping frac" TqdmWarning (an error
     under pytest's filterwarnings), no negative ETA, the bar ends at 100 %."""
-    res = tumbler.recording.run(_DriftingClock(), 1.0, sample_interval=0.1, observers={},
-                                progress=True)  # fmt: skip
+    res = tumbler.recording.run(
+        _DriftingClock(), 1.0, sample_interval=0.1, observers={}, progress=True
+    )
     assert len(res.time) == 11
     err = capsys.readouterr().err
     assert "100%" in err and "-00:00" not in err

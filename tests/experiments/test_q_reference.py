@@ -68,8 +68,7 @@ def test_the_summary_gives_the_random_mixture_floor_of_the_start(run_file):
     summary = summarize(run_file)
     t, q = q_series(run_file)
     with Trajectory(run_file) as tr:
-        floor = random_mixture_q(tr.position(0), tr.radii, tr.drum_radius,
-                                 small=tr.species == 0)  # fmt: skip
+        floor = random_mixture_q(tr.position(0), tr.radii, tr.drum_radius, small=tr.species == 0)
     assert summary.q_random_start == pytest.approx(floor, rel=1e-12)
     assert 0.0 < floor < 0.5
     assert abs(q[0] - floor) < 2 * floor

@@ -49,8 +49,9 @@ def execute(path: Path, tmp_path: Path, monkeypatch, results: Path | None = None
     monkeypatch.setenv("TUMBLER_MIXING_DRUM", "0.03")
     monkeypatch.setenv("TUMBLER_MIXING_DURATION", "0.6")
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()  # fmt: skip
+    NotebookClient(
+        nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
     return nb
 
 
@@ -137,8 +138,9 @@ def test_export_figure_writes_the_tables_of_the_finished_cases(tiny_sweep):
         shells = pd.read_csv(out / f"{case.name}.shells.csv")
         assert len(shells) == case.config.run.n_shells
         filled = shells["total"] > 0
-        np.testing.assert_allclose(shells["small"][filled] + shells["large"][filled],
-                                   shells["total"][filled], rtol=1e-4)  # fmt: skip
+        np.testing.assert_allclose(
+            shells["small"][filled] + shells["large"][filled], shells["total"][filled], rtol=1e-4
+        )
 
 
 def test_export_only_rebuilds_the_same_tables(tiny_sweep, tmp_path, monkeypatch):
@@ -149,8 +151,9 @@ def test_export_only_rebuilds_the_same_tables(tiny_sweep, tmp_path, monkeypatch)
     for path in written:
         again = tmp_path / "time_series" / path.name
         assert again.read_text() == path.read_text(), path.name
-    assert sorted(p.name for p in (tmp_path / "time_series").iterdir()) == \
-        sorted(p.name for p in written)  # fmt: skip
+    assert sorted(p.name for p in (tmp_path / "time_series").iterdir()) == sorted(
+        p.name for p in written
+    )
 
 
 def test_committed_tables_stand_in_for_a_lost_work_directory(
@@ -293,8 +296,9 @@ def test_split_start_exports_its_snapshots(tmp_path):
     experiment = tumbler.from_config(small_config(arrangement="split"), threads=1)
     experiment.settle(max_time=0.2)
     experiment.run(0.2, sample_interval=0.02, output=h5, progress=False)
-    written = run_figure.export_case(h5, tmp_path / "out", "split",
-                                     snapshot_times=(0.0, 0.1, 0.16, 5.0))  # fmt: skip
+    written = run_figure.export_case(
+        h5, tmp_path / "out", "split", snapshot_times=(0.0, 0.1, 0.16, 5.0)
+    )
     assert {p.name for p in written} >= {"split.centroids.csv", "split.snapshots.csv"}
     snaps = pd.read_csv(tmp_path / "out" / "split.snapshots.csv")
     assert list(snaps.columns) == ["t_s", "id", "x_m", "y_m", "z_m", "radius_m", "species"]
@@ -307,8 +311,9 @@ def test_split_start_exports_its_snapshots(tmp_path):
             assert list(frame["id"]) == list(range(n))
             np.testing.assert_array_equal(frame["species"], tr.species)
             np.testing.assert_allclose(frame["radius_m"], tr.radii, rtol=1e-5)
-            np.testing.assert_allclose(frame[["x_m", "y_m", "z_m"]], tr.position(k), rtol=1e-5,
-                                       atol=1e-8)  # fmt: skip
+            np.testing.assert_allclose(
+                frame[["x_m", "y_m", "z_m"]], tr.position(k), rtol=1e-5, atol=1e-8
+            )
         assert set(tr.species) == {0, 1}
 
 
@@ -373,8 +378,9 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
     assert (out["finished"] == [2, 1]).all()
     # a case that shared its core (wall 1.5x its CPU time) counts its CPU time, and its rate
     # per CPU second
-    shared = pd.DataFrame([case("c", 6000.0, 1e10, "complete", "new", 1500.0, 1e7, 1000.0),
-                           case("c", 6000.0, 3e10)])  # fmt: skip
+    shared = pd.DataFrame(
+        [case("c", 6000.0, 1e10, "complete", "new", 1500.0, 1e7, 1000.0), case("c", 6000.0, 3e10)]
+    )
     out_c = cost.cost([shared]).set_index("figure")
     assert out_c.loc["c", "CPU h measured"] == pytest.approx(1000.0 / 3600)
     assert out_c.loc["c", "rate [particle-steps/s]"] == pytest.approx(1.5e7)

@@ -34,9 +34,12 @@ def _fresh(threads=1, sort_every=0, dt=None, start=None):
         return experiment
     experiment = tumbler.from_config(cfg, threads=threads, fill=False)
     experiment.simulation.add_particles(
-        start.positions, start.radii, start.species, velocities=start.velocities,
+        start.positions,
+        start.radii,
+        start.species,
+        velocities=start.velocities,
         angular_velocities=start.angular_velocities,
-    )  # fmt: skip
+    )
     return experiment
 
 
@@ -115,8 +118,9 @@ def _end_wall_drum(seed=3):
     """28 beads of R = 1 mm in a turning drum with end walls 1.998 mm apart (fill places beads
     on a periodic axis only): each bead is pinched between both end walls (1 um overlap with
     each), so the walls' friction drags them round and both walls hold stretched springs."""
-    sim = tumbler.Simulation(tumbler.Drum(0.03, 1.998e-3, rpm=20.0, end_walls=True),
-                             gravity=(0.0, -9.81, 0.0))  # fmt: skip
+    sim = tumbler.Simulation(
+        tumbler.Drum(0.03, 1.998e-3, rpm=20.0, end_walls=True), gravity=(0.0, -9.81, 0.0)
+    )
     g = np.mgrid[-0.007:0.007:7j, -0.010:-0.002:4j, 0:0:1j].reshape(3, -1).T
     v = np.random.default_rng(seed).normal(0.0, 0.05, g.shape) * [1, 1, 0]
     sim.add_particles(g, np.full(len(g), 1.0e-3), velocities=v)
@@ -152,8 +156,9 @@ def test_file_rows_are_particle_ids(tmp_path):
         seen[s.step_count] = (_by_id(s, s.positions), _by_id(s, s.velocities))
         return seen[s.step_count][0]
 
-    experiment.run(0.04, sample_interval=0.02, observers={"x": by_id}, output=tmp_path / "s.h5",
-                   progress=False)  # fmt: skip
+    experiment.run(
+        0.04, sample_interval=0.02, observers={"x": by_id}, output=tmp_path / "s.h5", progress=False
+    )
     assert not np.array_equal(sim.ids, np.arange(sim.n_particles))
     with h5py.File(tmp_path / "s.h5") as f:
         beads = f["particles/beads"]
@@ -315,8 +320,9 @@ def test_cli_round_trip(tmp_path):
     with h5py.File(tmp_path / "o.h5", "r") as f:
         assert f["h5md/author"].attrs["name"] == b"Emmy Noether"
         assert f["h5md/author"].attrs["email"] == b"emmy@example.org"
-    stored = subprocess.run([*cli, "info", str(tmp_path / "o.h5"), "--config"], env=ENV,
-                            capture_output=True, text=True)  # fmt: skip
+    stored = subprocess.run(
+        [*cli, "info", str(tmp_path / "o.h5"), "--config"], env=ENV, capture_output=True, text=True
+    )
     assert tumbler.presets.Config.from_toml_string(stored.stdout) == cfg
     again = subprocess.run(
         [*cli, "run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o.h5")],
@@ -344,8 +350,9 @@ def test_cli_round_trip(tmp_path):
     )
     assert snap.returncode == 0, snap.stderr
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
-    helped = subprocess.run([*cli, "--help"], env=ENV, capture_output=True, text=True,
-                            timeout=TIMEOUT)  # fmt: skip
+    helped = subprocess.run(
+        [*cli, "--help"], env=ENV, capture_output=True, text=True, timeout=TIMEOUT
+    )
     assert helped.returncode == 0 and "snapshot" in helped.stdout
     # resume of a complete run to a longer end
     cfg.run.duration = 0.06
@@ -368,8 +375,9 @@ def test_cli_round_trip(tmp_path):
     assert res.returncode == 0, res.stderr
     with Trajectory(tmp_path / "o.h5") as tr:
         assert tr.n_frames == 4
-    info = subprocess.run([*cli, "info", str(tmp_path / "o.h5"), "--json"], env=ENV,
-                          capture_output=True, text=True)  # fmt: skip
+    info = subprocess.run(
+        [*cli, "info", str(tmp_path / "o.h5"), "--json"], env=ENV, capture_output=True, text=True
+    )
     fit = json.loads(info.stdout)["q_fit"]  # 0.06 s of rotation: no fit to trust
     assert fit["reliable"] is False and fit["problems"] and "t_c" in fit
 

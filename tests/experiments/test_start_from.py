@@ -35,8 +35,7 @@ def _by_id(sim, values):
     return np.asarray(values)[np.argsort(sim.ids)]
 
 
-def test_a_run_from_the_last_frame_of_another_with_new_rpm_and_friction(settled, tmp_path,
-                                                                       capsys):  # fmt: skip
+def test_a_run_from_the_last_frame_of_another_with_new_rpm_and_friction(settled, tmp_path, capsys):
     cfg = small_config(seed=7)
     cfg.mixture.small_fraction = 0.3  # not the bed's: the bed's mixture is the file's
     cfg.write_toml(tmp_path / "case.toml")
@@ -85,8 +84,7 @@ def test_a_chosen_frame_with_its_velocities(settled):
         t1 = float(src.frame_times[1])
     assert w.any()
     for choice in ({"start_frame": 1}, {"start_frame": -2}, {"start_time": t1 + 0.004}):
-        e = tumbler.from_config(small_config(), start_from=settled, start_velocities=True,
-                                **choice)  # fmt: skip
+        e = tumbler.from_config(small_config(), start_from=settled, start_velocities=True, **choice)
         sim = e.simulation
         assert np.array_equal(_by_id(sim, sim.positions), x)
         assert np.array_equal(_by_id(sim, sim.velocities), v)
@@ -146,8 +144,9 @@ def test_a_bed_from_another_drum_is_refused(settled, tmp_path, capsys, change, w
 
 def test_from_and_resume_are_exclusive(settled, tmp_path, capsys):
     small_config().write_toml(tmp_path / "c.toml")
-    code = main(["run", str(tmp_path / "c.toml"), "-o", str(settled), "--from", str(settled),
-                 "--resume"])  # fmt: skip
+    code = main(
+        ["run", str(tmp_path / "c.toml"), "-o", str(settled), "--from", str(settled), "--resume"]
+    )
     assert code == 1 and "give one of them" in capsys.readouterr().err
 
 

@@ -178,8 +178,9 @@ def test_paraview_readers_show_beads_and_drum(recorded_run, tmp_path):
     readers = ("Xdmf3ReaderS", "Xdmf3ReaderT", "XDMFReader")
     cases = [(str(cwd), r, name) for cwd, name in forms for r in readers]
     cases.append((str(data), "XDMFReader", "run.xdmf"))
-    run = subprocess.run([*command, str(script), json.dumps(cases)],
-                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    run = subprocess.run(
+        [*command, str(script), json.dumps(cases)], capture_output=True, text=True, timeout=300
+    )
     lines = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT ")]
     assert run.returncode == 0 and lines, run.stdout + run.stderr
     result = json.loads(lines[-1][len("RESULT ") :])
@@ -209,8 +210,9 @@ def test_xdmf3_readers_misread_a_bare_file_name(recorded_run, tmp_path):
     script.write_text(
         "from paraview import simple\nsimple.Xdmf3ReaderT(FileName=['run.xdmf']).UpdatePipeline()\n"
     )
-    run = subprocess.run([*command, str(script)], cwd=data, capture_output=True, text=True,
-                         timeout=120)  # fmt: skip
+    run = subprocess.run(
+        [*command, str(script)], cwd=data, capture_output=True, text=True, timeout=120
+    )
     assert run.returncode != 0 and "run.xdmfrun.h5" in run.stdout + run.stderr
 
 

@@ -1,4 +1,4 @@
-"""Head-on collisions against the analytic linear spring-dashpot (SPEC 2).
+"""Head-on collisions against the analytic linear spring-dashpot (docs/model.md, "Normal force").
 
 Each test names the plausible wrong law it must reject and checks that its tolerance does: the
 textbook damping ratio x = -ln e / sqrt(pi^2 + ln^2 e) (right only for an attractive dashpot),
@@ -47,8 +47,9 @@ def collide_pair(make_sim, r1: float, r2: float, speed: float, dt_fraction: floa
     gap = (40 + phase) * 2 * speed * sim.dt
     sim = make_sim(contact=contact or frictionless(), dt_fraction=dt_fraction)
     x1, x2 = -(r1 + 0.5 * gap), r2 + 0.5 * gap
-    sim.add_particles([[x1, 0, 0], [x2, 0, 0]], [r1, r2],
-                      velocities=[[speed, 0, 0], [-speed, 0, 0]])  # fmt: skip
+    sim.add_particles(
+        [[x1, 0, 0], [x2, 0, 0]], [r1, r2], velocities=[[speed, 0, 0], [-speed, 0, 0]]
+    )
     return sim
 
 
@@ -125,12 +126,14 @@ def end_wall_rebound(phase: float, speed: float = 0.4) -> float:
     """Restitution of a normal impact on the end wall at z = -L/2 of a turning drum."""
     r, half = 1.0e-3, 0.0125
     drum = tumbler.Drum(0.07, 2 * half, rpm=30.0, end_walls=True)
-    probe = tumbler.Simulation(drum, contact=frictionless(), gravity=(0, 0, 0),
-                               dt_fraction=DT_FRACTION)  # fmt: skip
+    probe = tumbler.Simulation(
+        drum, contact=frictionless(), gravity=(0, 0, 0), dt_fraction=DT_FRACTION
+    )
     probe.add_particles([[0, 0, 0]], [r])
     gap = (40 + phase) * speed * probe.dt
-    sim = tumbler.Simulation(drum, contact=frictionless(), gravity=(0, 0, 0),
-                             dt_fraction=DT_FRACTION)  # fmt: skip
+    sim = tumbler.Simulation(
+        drum, contact=frictionless(), gravity=(0, 0, 0), dt_fraction=DT_FRACTION
+    )
     sim.add_particles([[0.01, 0, -(half - r - gap)]], [r], velocities=[[0, 0, -speed]])
     sim.step(int(3 * contact_time_steps(sim)) + 60)
     assert sim.positions[0, 2] > -(half - r)  # back off the wall
@@ -244,7 +247,8 @@ def test_overdamped_collision(make_sim, e):
 
 
 def test_contact_time_and_default_dt(make_sim):
-    """dt defaults to contact_time / 25; contact_time is the smallest pair's (SPEC 2)."""
+    """dt defaults to contact_time / 25; contact_time is the smallest pair's (docs/model.md,
+    "Time step and blow-ups")."""
     sim = make_sim()
     sim.add_particles([[0, 0, 0], [0.01, 0, 0]], [1.0e-3, 1.5e-3])
     m1, m2 = sphere_mass(1.0e-3), sphere_mass(1.5e-3)
@@ -330,8 +334,9 @@ def colliding_cluster(make_sim, rng, contact):
     angles = np.linspace(0, 2 * np.pi, n, endpoint=False)
     positions = np.c_[0.006 * np.cos(angles), 0.006 * np.sin(angles), rng.uniform(-2e-3, 2e-3, n)]
     velocities = -positions / 0.006 * 0.5 + rng.normal(0, 0.05, (n, 3))
-    sim.add_particles(positions, radii, velocities=velocities,
-                      angular_velocities=rng.normal(0, 200.0, (n, 3)))  # fmt: skip
+    sim.add_particles(
+        positions, radii, velocities=velocities, angular_velocities=rng.normal(0, 200.0, (n, 3))
+    )
     return sim
 
 

@@ -138,7 +138,9 @@ def test_rotating_bed_against_lammps(settled):
     )
     layer = flowing_layer(*(np.concatenate(a) for a in zip(*late, strict=True)), D / 2,
                           rpm * 2 * math.pi / 60, method="zero")  # fmt: skip
-    print(f"surface {ours:.2f} deg (LAMMPS {theirs:.2f}), layer {layer.depth * 1e3:.2f} mm "
-          f"(LAMMPS {ref['layer_depth'] * 1e3:.2f})")  # fmt: skip
+    print(
+        f"surface {ours:.2f} deg (LAMMPS {theirs:.2f}), layer {layer.depth * 1e3:.2f} mm "
+        f"(LAMMPS {ref['layer_depth'] * 1e3:.2f})"
+    )
     assert abs(ours - theirs) < 1.5
     assert abs(layer.depth - ref["layer_depth"]) < 1.5e-3

@@ -1,8 +1,8 @@
-"""The particle-particle tangential law (paper eq. 2, SPEC 2): viscous friction
-F_t = -gamma_s v_t below the Coulomb limit, -mu F_n v_t^ above it, acting at the contact point
-of each bead (no rolling resistance here: test_wall_friction.py). Two overlapping beads at rest
-in the normal direction, one sliding past the other; forces and torques of the first
-evaluation against the closed form."""
+"""The particle-particle tangential law (paper eq. 2; docs/model.md, "Tangential forces"):
+viscous friction F_t = -gamma_s v_t below the Coulomb limit, -mu F_n v_t^ above it, acting at
+the contact point of each bead (no rolling resistance here: test_wall_friction.py). Two
+overlapping beads at rest in the normal direction, one sliding past the other; forces and
+torques of the first evaluation against the closed form."""
 
 from __future__ import annotations
 
@@ -125,8 +125,11 @@ def rolling_pair(make_sim, spin: float, r0: float, dt: float):
     sim = make_sim(contact=params)
     w1 = spin * R2 / (R1 + R2)
     w2 = -spin * R1 / (R1 + R2)
-    sim.add_particles([[-R1 + 0.5 * OVERLAP, 0, 0], [R2 - 0.5 * OVERLAP, 0, 0]], [R1, R2],
-                      angular_velocities=[[0, w1, 0], [0, w2, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-R1 + 0.5 * OVERLAP, 0, 0], [R2 - 0.5 * OVERLAP, 0, 0]],
+        [R1, R2],
+        angular_velocities=[[0, w1, 0], [0, w2, 0]],
+    )
     sim.dt = dt
     return sim, params
 

@@ -33,8 +33,11 @@ def spinning_pair(make_sim, rolling_law: str, w1: float, w2: float, dt: float = 
     params.rolling_r0 = R0
     params.rolling_law = rolling_law
     sim = make_sim(contact=params)
-    sim.add_particles([[-R1 + 0.5 * OVERLAP, 0, 0], [R2 - 0.5 * OVERLAP, 0, 0]], [R1, R2],
-                      angular_velocities=[[0, w1, 0], [0, w2, 0]])  # fmt: skip
+    sim.add_particles(
+        [[-R1 + 0.5 * OVERLAP, 0, 0], [R2 - 0.5 * OVERLAP, 0, 0]],
+        [R1, R2],
+        angular_velocities=[[0, w1, 0], [0, w2, 0]],
+    )
     sim.dt = dt
     sim.step(1)
     return sim, params.k_n * OVERLAP
@@ -105,8 +108,9 @@ def bead_carried_by_the_wall(rolling_law: str, rpm: float = 30.0):
     sim = tumbler.Simulation(drum, contact=params, gravity=(0, -G, 0))
     omega = rpm * 2 * np.pi / 60
     y = -(0.035 - R1 + sphere_mass(R1) * G / params.k_n)  # at its static overlap
-    sim.add_particles([[0.0, y, 0.0]], [R1], velocities=[[-omega * y, 0, 0]],
-                      angular_velocities=[[0, 0, omega]])  # fmt: skip
+    sim.add_particles(
+        [[0.0, y, 0.0]], [R1], velocities=[[-omega * y, 0, 0]], angular_velocities=[[0, 0, omega]]
+    )
     sim.step(1)
     return sim
 

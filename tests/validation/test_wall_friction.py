@@ -23,8 +23,9 @@ def sphere_on_wall(mu_wall: float = 0.6, r0: float = 0.0, v0: float = 0.2, rolli
     sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025, 0.0), contact=params, gravity=(0, -G, 0))
     sag = sphere_mass(R) * G / params.k_n  # start at the static overlap: no bounce
     spin = [[v0 / R, 0.0, 0.0]] if rolling else None  # w x (-R y^) = -v: no slip
-    sim.add_particles([[0.0, -(0.035 - R + sag), 0.0]], [R], velocities=[[0, 0, v0]],
-                      angular_velocities=spin)  # fmt: skip
+    sim.add_particles(
+        [[0.0, -(0.035 - R + sag), 0.0]], [R], velocities=[[0, 0, v0]], angular_velocities=spin
+    )
     return sim
 
 

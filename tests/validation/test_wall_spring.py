@@ -79,8 +79,10 @@ def test_sticking_spring_oscillates_at_the_contact_points_frequency(wall, k_s):
         return a * np.sin(w * t + phase)
 
     (a, w, _), _ = curve_fit(model, t, u, p0=(amplitude, w_t, 0.0))
-    print(f"{wall} k_s={stiffness:.4g}: w/w_t - 1 = {w / w_t - 1:+.1e}, a/a_t - 1 = "
-          f"{abs(a) / amplitude - 1:+.1e}")  # fmt: skip
+    print(
+        f"{wall} k_s={stiffness:.4g}: w/w_t - 1 = {w / w_t - 1:+.1e}, a/a_t - 1 = "
+        f"{abs(a) / amplitude - 1:+.1e}"
+    )
     assert w == pytest.approx(w_t, rel=2e-3)
     assert abs(a) == pytest.approx(amplitude, rel=2e-3)
     # The centre's velocity oscillates between v0 and 3/7 v0 (the spring's impulse shared by
@@ -162,7 +164,9 @@ def test_sphere_dropped_on_a_turning_wall_is_taken_along_at_its_surface_speed(wa
         slip, wall_speed = contact_point_slip(sim, wall, omega)
         slips.append(slip / wall_speed)
         centre.append(np.linalg.norm(sim.velocities[0]) / wall_speed)
-    print(f"{wall} {rpm} rpm: |mean slip| / V = {np.linalg.norm(np.mean(slips, axis=0)):.1e}, "
-          f"centre / V = {np.mean(centre):.5f} (2/7 = {2 / 7:.5f})")  # fmt: skip
+    print(
+        f"{wall} {rpm} rpm: |mean slip| / V = {np.linalg.norm(np.mean(slips, axis=0)):.1e}, "
+        f"centre / V = {np.mean(centre):.5f} (2/7 = {2 / 7:.5f})"
+    )
     assert np.linalg.norm(np.mean(slips, axis=0)) < 1e-4  # the spring's micro-slip averages out
     assert np.mean(centre) == pytest.approx(2 / 7, rel=5e-3)

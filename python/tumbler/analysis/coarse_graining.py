@@ -461,8 +461,11 @@ def _dataset(
     }
     if attrs["axial_slabs"]:
         edges = -0.5 * length + length / slabs * np.arange(slabs + 1)
-        coords["z_slab"] = ("z_slab", 0.5 * (edges[1:] + edges[:-1]),
-                            {"units": "m", "long_name": "centre of the axial slab"})  # fmt: skip
+        coords["z_slab"] = (
+            "z_slab",
+            0.5 * (edges[1:] + edges[:-1]),
+            {"units": "m", "long_name": "centre of the axial slab"},
+        )
     if keep_frames:
         coords["time"] = ("time", t, {"units": "s"})
     variables = {

@@ -197,11 +197,14 @@ def saturation_fit_problems(
         elif err <= 0.0:
             problems.append(f"the error of {name} is zero (no scatter to estimate it from)")
         elif err >= 0.5 * abs(value):
-            problems.append(f"{name} = {value:.3g} +- {err:.3g}{unit}: the error is above half "
-                            "the value")  # fmt: skip
+            problems.append(
+                f"{name} = {value:.3g} +- {err:.3g}{unit}: the error is above half the value"
+            )
     if math.isfinite(t_c) and not t_max >= min_coverage * t_c:
-        problems.append(f"the series ends at t = {t_max:.3g} s, before {min_coverage:g} t_c = "
-                        f"{min_coverage * t_c:.3g} s: q(t) has not saturated")  # fmt: skip
+        problems.append(
+            f"the series ends at t = {t_max:.3g} s, before {min_coverage:g} t_c = "
+            f"{min_coverage * t_c:.3g} s: q(t) has not saturated"
+        )
     return tuple(problems)
 
 

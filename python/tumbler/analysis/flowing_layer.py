@@ -693,8 +693,9 @@ def layer_profile(
     profile = np.full(n_bins, np.nan)
     rigid_profile = np.full(n_bins, np.nan)
     filled = counts > 0
-    np.divide(np.bincount(idx[ok], weights=u[ok], minlength=n_bins), counts, out=profile,
-              where=filled)  # fmt: skip
+    np.divide(
+        np.bincount(idx[ok], weights=u[ok], minlength=n_bins), counts, out=profile, where=filled
+    )
     np.divide(np.bincount(idx[ok], weights=rigid[ok], minlength=n_bins), counts,
               out=rigid_profile, where=filled)  # fmt: skip
     return LayerProfile(

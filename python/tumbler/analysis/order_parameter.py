@@ -152,7 +152,7 @@ class OrderParameter:
             positions: particle centres, shape (N, 3) [m], drum axis along z through x = y = 0.
             radii: particle radii, shape (N,) [m].
             drum_radius: drum radius R = D / 2 [m].
-            filling_fraction: f in (0, 1), as defined in the SPEC (occupied volume / drum
+            filling_fraction: f in (0, 1), as defined in docs/analysis.md (occupied volume / drum
                 volume); needed with ``reference="filling_fraction"`` only (with ``"bed"`` the
                 bed's own area takes the place of f pi R^2, and f is not used).
             small: boolean mask (N,) of the small species; default: the beads with the smaller

@@ -110,8 +110,9 @@ def plot_order_parameter(
         tt = np.linspace(0.0, float(t.max()), 400)
         curve = fit(tt)
         color = line.get_color()
-        ax.plot(tt, curve, "--" if fit.reliable else ":", color=color, lw=1.0,
-                label=_fit_label(fit))  # fmt: skip
+        ax.plot(
+            tt, curve, "--" if fit.reliable else ":", color=color, lw=1.0, label=_fit_label(fit)
+        )
         err = fit.uncertainty(tt)
         finite = np.isfinite(err)
         # the band is drawn where it is finite; the axis keeps to the data and the curve
@@ -275,9 +276,12 @@ def plot_cross_section(
         n_light = int(mask.sum())
         handles = [
             Patch(facecolor=(0.93, 0.93, 0.93), edgecolor="0.5", label=f"{light} ({n_light})"),
-            Patch(facecolor=(0.25, 0.25, 0.25), edgecolor="0.5",
-                  label=f"{dark} ({mask.size - n_light})"),
-        ]  # fmt: skip
+            Patch(
+                facecolor=(0.25, 0.25, 0.25),
+                edgecolor="0.5",
+                label=f"{dark} ({mask.size - n_light})",
+            ),
+        ]
         ax.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
                   bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2)  # fmt: skip
     if rotation is not None and v.real_scalar("rotation", rotation) != 0.0:
