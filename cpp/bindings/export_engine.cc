@@ -129,7 +129,8 @@ py::tuple vec(const Vec3& v) { return py::make_tuple(v[0], v[1], v[2]); }
 void export_engine(py::module_& m) {
     py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
 
-    py::class_<Engine>(m, "Engine")
+    py::class_<Engine> engine(m, "Engine");
+    engine
         .def(py::init([](double radius, double length, double omega, bool end_walls,
                          const ContactParams& contact, std::array<double, 3> gravity, double skin,
                          double dt_fraction, double max_overlap_fraction, int threads,
@@ -308,29 +309,6 @@ void export_engine(py::module_& m) {
             "Pairs of the Verlet list in use, as of its last build (no rebuild).")
         .def("contact_pairs", [](Engine& e) { return pairs_array(e.contact_pairs()); })
         .def_property_readonly(
-            "positions", [](const Engine& e) { return view(e.state().position, e.state().n, 3); })
-        .def_property_readonly(
-            "velocities", [](const Engine& e) { return view(e.state().velocity, e.state().n, 3); })
-        .def_property_readonly(
-            "angular_velocities",
-            [](const Engine& e) { return view(e.state().angular_velocity, e.state().n, 3); })
-        .def_property_readonly(
-            "forces", [](const Engine& e) { return view(e.state().force, e.state().n, 3); })
-        .def_property_readonly(
-            "torques", [](const Engine& e) { return view(e.state().torque, e.state().n, 3); })
-        .def_property_readonly(
-            "radii", [](const Engine& e) { return view(e.state().radius, e.state().n, 1); })
-        .def_property_readonly("masses",
-                               [](const Engine& e) { return view(e.state().mass, e.state().n, 1); })
-        .def_property_readonly(
-            "species", [](const Engine& e) { return view(e.state().species, e.state().n, 1); })
-        .def_property_readonly(
-            "material", [](const Engine& e) { return view(e.state().material, e.state().n, 1); })
-        .def_property_readonly(
-            "images", [](const Engine& e) { return view(e.state().image, e.state().n, 1); })
-        .def_property_readonly("ids",
-                               [](const Engine& e) { return view(e.state().id, e.state().n, 1); })
-        .def_property_readonly(
             "wall_springs",
             [](Engine& e) { return view(e.wall_springs(WallId::kCylinder), e.state().n, 3); })
         .def_property_readonly("pair_springs",
@@ -354,6 +332,33 @@ void export_engine(py::module_& m) {
             return py::make_tuple(view(e.wall_springs(WallId::kEndLow), e.state().n, 3),
                                   view(e.wall_springs(WallId::kEndHigh), e.state().n, 3));
         });
+    // One read-only numpy view per per-particle field, from its declaration
+    // (ParticleState::for_each_field), and the declarations themselves.
+    py::list fields;
+    ParticleState().for_each_field([&](const FieldInfo& info, const auto& array) {
+        using T = std::decay_t<decltype(*array.data())>;
+        const std::string name = info.name;
+        const auto columns = static_cast<std::size_t>(info.components);
+        engine.def_property_readonly(info.view_name, [name, columns](const Engine& e) {
+            py::array out;
+            e.state().for_each_field([&](const FieldInfo& f, const auto& a) {
+                if (name == f.name) out = view(a, e.state().n, columns);
+            });
+            return out;
+        });
+        const char* roles[] = {"state", "evaluation", "derived"};
+        py::dict d;
+        d["name"] = info.name;
+        d["view"] = info.view_name;
+        d["components"] = info.components;
+        d["role"] = roles[static_cast<int>(info.role)];
+        d["dtype"] = py::dtype::of<T>();
+        fields.append(d);
+    });
+    m.def(
+        "particle_fields", [fields]() { return fields; },
+        "Every per-particle field of the engine: name, the Engine's view, components, role "
+        "(state, evaluation, derived) and dtype.");
 }
 
 }  // namespace tumbler::bindings
