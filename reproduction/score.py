@@ -99,6 +99,14 @@ def _finished(name: str, results: Path, keys: dict[str, str]) -> pd.DataFrame:
     return rows
 
 
+def _finished_seeds(names: tuple[str, ...], results: Path, keys: dict[str, str]) -> pd.DataFrame:
+    """The finished cases of several figures that are the same cases with other seeds (a
+    figure and its ``_seed1`` sweep), as one table: a point's rows are then its seeds."""
+    frames = [_finished(name, results, keys) for name in names]
+    found = [f for f in frames if len(f)]
+    return pd.concat(found, ignore_index=True) if found else frames[0]
+
+
 def _at(rows: pd.DataFrame, **where: float) -> pd.DataFrame:
     """The rows whose columns equal ``where`` (floats compared to rounding)."""
     keep = np.ones(len(rows), dtype=bool)
@@ -357,8 +365,12 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
     figure repose_own_spin at r0 > 0, repose at r0 = 0, where the two laws are one model)."""
     paper = pd.read_csv(PAPER / "angle_of_repose_vs_rolling.csv")
     keys = {"r": "mixture.r_small", "mu": "contact.mu", "r0": "contact.rolling_r0"}
-    relative = _finished("repose", results, keys)
-    rolling = relative if law == "relative" else _finished("repose_own_spin", results, keys)
+    relative = _finished_seeds(("repose", "repose_seed1"), results, keys)
+    rolling = (
+        relative
+        if law == "relative"
+        else _finished_seeds(("repose_own_spin", "repose_own_spin_seed1"), results, keys)
+    )
     rows, id_ = [], 33
     same = "r0 = 0: no rolling torque, the same runs as the relative law's"
     for r_mm in (1.0, 1.5):
