@@ -41,6 +41,7 @@ from tumbler.presets.config import Config
 from tumbler.recording import (
     Observer,
     RunResult,
+    TerminateAsInterrupt,
     default_observers,
     run,
     usable_filling_fraction,
@@ -131,7 +132,8 @@ class Experiment:
         options = {"max_time": s.max_time, "tolerance": s.tolerance,
                    "check_interval": s.check_interval,
                    "allow_large": self.config.engine.allow_large, **options}  # fmt: skip
-        self.settle_report = settle(self.simulation, **options)
+        with TerminateAsInterrupt():  # a SIGTERM while settling: as Ctrl-C, with a message
+            self.settle_report = settle(self.simulation, **options)
         return self.settle_report
 
     def filling_fraction(self) -> float | None:

@@ -91,6 +91,28 @@ class _DeferredInterrupt:
             raise KeyboardInterrupt(signal.Signals(self.pending).name)
 
 
+class TerminateAsInterrupt:
+    """SIGTERM raised as KeyboardInterrupt("SIGTERM") while the block runs (settling, where
+    nothing is written yet): a batch scheduler's SIGTERM then ends the program as Ctrl-C does,
+    with its message, instead of killing it silently (exit 143). Only in the main thread and
+    only over the default handler; the previous one is put back at the end."""
+
+    def __enter__(self) -> TerminateAsInterrupt:
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+                self._previous = signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+
+    @staticmethod
+    def _handle(signum: int, frame) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
 # --------------------------------------------------------------------------- observers
 class Observer:
     """A quantity recorded at every sample: ``observer(sim)`` returns a number or a fixed-shape
@@ -156,8 +178,8 @@ def small_species(species) -> np.ndarray | None:
 
 
 class OrderParameter(Observer):
-    """The order parameter q (SPEC 3, ``tumbler.analysis.order_parameter``), small beads =
-    species label 0. ``reference``: what q's mean density rho_0 is taken over, "bed" (the
+    """The order parameter q (``tumbler.analysis.order_parameter``; docs/analysis.md), small
+    beads = species label 0. ``reference``: what q's mean density rho_0 is taken over, "bed" (the
     default: the area below the fitted free surface) or "filling_fraction" (f pi R^2, the
     paper's formula read literally; files written before ``reference`` existed were computed
     so, and a resume continues them so). ``filling_fraction``: the bed's f, used by the second;
@@ -473,8 +495,11 @@ def run(
     interrupted = False
     status, error = "complete", None
     interrupts = _DeferredInterrupt()
-    try:
-        with interrupts:
+    # The output is closed inside the handlers' scope: a SIGTERM or Ctrl-C during the close (a
+    # scheduler's preemption at the end of the job) waits until the file is closed, and is
+    # then raised below, instead of killing the process with the file half-closed.
+    with interrupts:
+        try:
             if record_initial and (writer is None or writer.n_samples == 0):
                 sample()
             for k in range(n_samples):
@@ -486,23 +511,24 @@ def run(
                 rate = sim.n_particles * taken / max(wall, 1e-9)
                 bar.set_postfix_str(f"{rate:.3g} particle-steps/s")
                 set_progress(bar, round(sim.time, 9))
-    except KeyboardInterrupt as err:
-        interrupted = True
-        status = "interrupted"
-        how = f" by {err}" if str(err).startswith("SIG") else ""
-        bar.write(
-            f"tumbler: interrupted{how} at t = {sim.time:.4g} s; "
-            + (f"{writer.path} is intact (resume with --resume)" if writer is not None else ""),
-            file=sys.stderr,
-        )
-        raise
-    except BaseException as err:
-        status, error = "failed", failure_text(err, sim)
-        raise
-    finally:
-        bar.close()
-        if writer is not None:
-            close_writer(writer, status, error)
+        except KeyboardInterrupt as err:
+            interrupted = True
+            status = "interrupted"
+            how = f" by {err}" if str(err).startswith("SIG") else ""
+            bar.write(
+                f"tumbler: interrupted{how} at t = {sim.time:.4g} s; "
+                + (f"{writer.path} is intact (resume with --resume)" if writer is not None
+                   else ""),
+                file=sys.stderr,
+            )  # fmt: skip
+            raise
+        except BaseException as err:
+            status, error = "failed", failure_text(err, sim)
+            raise
+        finally:
+            bar.close()
+            if writer is not None:
+                close_writer(writer, status, error)
     # A signal during the last sample: the run is complete (and its file says so), but whoever
     # pressed Ctrl-C wants the program to stop, not to go on to what follows the run.
     interrupts.check()

@@ -122,6 +122,8 @@ class Simulation:
             adaptive_threads=bool(adaptive_threads),
         )
         self._sort_every = int(sort_every)
+        #: engine threads (files record it: another count loses bitwise reproducibility)
+        self.threads = int(threads)
         self._materials = None
         if materials is not None:
             self.materials = materials

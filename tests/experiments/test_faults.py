@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import h5py
@@ -54,8 +55,9 @@ def _tiny_run(out: Path) -> None:
     """A recorded run of one bead: enough to reach the output."""
     sim = tumbler.Simulation(tumbler.Drum(0.04, 0.008), tumbler.ContactParams(k_n=200.0))
     sim.add_particles([[0.0, -0.01, 0.0]], [1e-3])
-    tumbler.recording.run(sim, 0.02, sample_interval=0.01, observers=TIME,
-                          output=HDF5Output(out), progress=False)  # fmt: skip
+    tumbler.recording.run(
+        sim, 0.02, sample_interval=0.01, observers=TIME, output=HDF5Output(out), progress=False
+    )
 
 
 def _digest(path: Path) -> str:
@@ -76,8 +78,9 @@ def _watchdog(p: subprocess.Popen) -> threading.Timer:
 
 
 def _cli(*args, **kw):
-    return subprocess.run([*CLI, *map(str, args)], env=ENV, capture_output=True, text=True,
-                          timeout=TIMEOUT, **kw)  # fmt: skip
+    return subprocess.run(
+        [*CLI, *map(str, args)], env=ENV, capture_output=True, text=True, timeout=TIMEOUT, **kw
+    )
 
 
 # The scripts of the subprocesses build the same system (conftest is importable, this module
@@ -229,8 +232,10 @@ def test_two_runs_started_together_on_a_new_file(tmp_path):
     out = tmp_path / "new.h5"
     _config().write_toml(tmp_path / "c.toml")
     args = [*CLI, "run", str(tmp_path / "c.toml"), "-o", str(out), "--no-progress"]
-    procs = [subprocess.Popen(args, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]  # fmt: skip
+    procs = [
+        subprocess.Popen(args, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
     results = []
     for p in procs:
         try:
@@ -282,7 +287,24 @@ def test_the_output_is_checked_before_fill_and_settle(tmp_path):
     assert "beads" not in r.stdout  # no fill, no settle
 
 
-def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path):
+def _wait_until_caught(pid: int, signum: int) -> None:
+    """Until process ``pid`` has a handler of ``signum`` (Linux: /proc/PID/status SigCgt), so
+    that a signal sent then is not the default action (for SIGTERM: death, exit 143)."""
+    status = Path(f"/proc/{pid}/status")
+    if not status.exists():
+        pytest.skip("needs /proc/PID/status (Linux)")
+    deadline = time.monotonic() + TIMEOUT
+    while time.monotonic() < deadline:
+        fields = dict(line.split(":", 1) for line in status.read_text().splitlines() if ":" in line)
+        if int(fields["SigCgt"], 16) >> (signum - 1) & 1:
+            return
+        time.sleep(0.01)  # polls a state, does not guess a duration
+    pytest.fail(f"the process never caught signal {signum}")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path, signum):
+    """Ctrl-C, or a scheduler's SIGTERM (which exited 143 without a word), while settling."""
     cfg = _config()
     cfg.settle.max_time, cfg.settle.tolerance = 5.0, 1e-300  # settles for the whole 5 s
     cfg.write_toml(tmp_path / "c.toml")
@@ -298,7 +320,9 @@ def test_ctrl_c_while_settling_says_no_file_was_written(tmp_path):
                 break
         else:
             pytest.fail("the run ended before it printed its bead count")
-        p.send_signal(signal.SIGINT)
+        if signum == signal.SIGTERM:
+            _wait_until_caught(p.pid, signum)  # the settle's handler: not before it is there
+        p.send_signal(signum)
         _, stderr = p.communicate(timeout=TIMEOUT)
     finally:
         watchdog.cancel()
@@ -346,8 +370,9 @@ def test_an_observer_that_raises_marks_the_file_failed(tmp_path):
         return 0.0
 
     with pytest.raises(ValueError, match="flaky"):
-        _sim(dt=2e-5, sort_every=0).run(0.1, sample_interval=0.02, observers={"v": flaky},
-                                        output=out, progress=False)  # fmt: skip
+        _sim(dt=2e-5, sort_every=0).run(
+            0.1, sample_interval=0.02, observers={"v": flaky}, output=out, progress=False
+        )
     status, error = _status(out)
     assert status == "failed" and "ValueError" in error and "flaky observer gave up" in error
     assert load_checkpoint(out).step_count == 1000
@@ -417,8 +442,11 @@ def test_sigkill_during_a_checkpoint(tmp_path):
     _sim(dt=2e-5, sort_every=0).run(0.08, sample_interval=0.02, output=ref, progress=False)
     with h5py.File(out, "r") as a, h5py.File(ref, "r") as b:
         assert a["tumbler/status"][()] == b"complete"
-        for name in ("particles/beads/position/value", "observables/kinetic_energy/value",
-                     "observables/q/time"):  # fmt: skip
+        for name in (
+            "particles/beads/position/value",
+            "observables/kinetic_energy/value",
+            "observables/q/time",
+        ):
             assert np.array_equal(a[name][()], b[name][()]), name
 
 
@@ -490,8 +518,9 @@ except OutputWriteError as err:
 def test_a_full_disk_stops_the_run_and_the_file_says_so(tmp_path, small_disk):
     out, filler = small_disk / "o.h5", small_disk / "filler"
     code = FILLS_THE_DISK.format(out=str(out), filler=str(filler))
-    r = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True,
-                       timeout=TIMEOUT)  # fmt: skip
+    r = subprocess.run(
+        [sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=TIMEOUT
+    )
     assert r.returncode == 0, r.stderr[-2000:]  # no crash at exit
     assert "OutputWriteError" in r.stdout and "the disk is full" in r.stdout, r.stdout
     status, error = _status(out)
@@ -537,14 +566,18 @@ def test_rows_beyond_the_committed_count_are_not_read(tmp_path):
         last = tr.position(n_frames - 1)
     assert n_frames >= 2 and names
     with h5py.File(out, "a") as f:  # the torn write: one more row announced, none written
-        assert list(f["tumbler"].attrs["committed"]) == [len(samples[names[0]][0]), n_frames]
+        assert list(f["tumbler/committed"][()]) == [len(samples[names[0]][0]), n_frames]
         beads = f["particles/beads"]
-        for group in ["particles/beads/position", "particles/beads/velocity",
-                      *(f"observables/{name}" for name in names)]:  # fmt: skip
+        for group in [
+            "particles/beads/position",
+            "particles/beads/velocity",
+            *(f"observables/{name}" for name in names),
+        ]:
             for part in ("value", "step", "time"):
                 ds = f[group][part]
-                if ds.shape[0] == (n_frames if group.startswith("particles") else
-                                   len(samples[names[0]][0])):  # fmt: skip
+                if ds.shape[0] == (
+                    n_frames if group.startswith("particles") else len(samples[names[0]][0])
+                ):
                     ds.resize(ds.shape[0] + 1, axis=0)
         assert beads["position/value"].shape[0] == n_frames + 1
     with Trajectory(out) as tr:
@@ -576,8 +609,10 @@ def test_a_killed_file_is_rebuilt_exactly_before_a_resume(tmp_path):
             def visit(name, obj):
                 if isinstance(obj, h5py.Dataset) and obj.is_virtual:
                     return
-                attrs = {k: (obj.attrs.get_id(k).dtype.str, np.asarray(obj.attrs[k]).tobytes())
-                         for k in obj.attrs}  # fmt: skip
+                attrs = {
+                    k: (obj.attrs.get_id(k).dtype.str, np.asarray(obj.attrs[k]).tobytes())
+                    for k in obj.attrs
+                }
                 data = obj[()] if isinstance(obj, h5py.Dataset) else None
                 raw = None if data is None else np.asarray(data).tobytes()
                 links = h5py.h5o.get_info(obj.id).rc

@@ -191,6 +191,8 @@ def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
         del f["parameters/simulation"].attrs["sort_every"]
         for slot in (0, 1):
             del f[f"tumbler/checkpoint/slot{slot}/row_ids"]
+            # files from before row ids had no checksum either (it would refuse the edit)
+            del f[f"tumbler/checkpoint/slot{slot}/sha256"]
     b = load_checkpoint(tmp_path / "o.h5")
     assert b.sort_every == 0 and b.step_count == a.step_count
     for x, y in zip(_state(a), _state(b), strict=True):

@@ -9,8 +9,10 @@ from tumbler.io.dump import open_frames, read_drum_toml, read_lammps_dump
 from tumbler.io.export import export as export_frames
 from tumbler.io.frames import Frames
 from tumbler.io.hdf5 import (
+    CorruptDataError,
     HDF5Output,
     OutputWriteError,
+    ResumeWarning,
     Trajectory,
     TrajectoryWriter,
     git_commit,
@@ -39,6 +41,8 @@ __all__ = [
     "recorded_observer",
     "recorded_observers",
     "resume",
+    "CorruptDataError",
+    "ResumeWarning",
     "save_snapshot",
     "snapshot_figure",
     "write_xdmf",

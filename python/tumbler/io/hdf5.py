@@ -27,13 +27,27 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
                                and pair_spring_ids (m, 2), pair_spring (m, 3) [m]: the
                                tangential springs between beads (Hertz-Mindlin; m = 0 for the
                                linear law; absent in older files: none)
+                               and sha256: the checksum of the slot's datasets (time, dt, step
+                               and the counts included), written last, checked on every load
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
-    /tumbler/status             "running" | "complete" | "interrupted" | "failed"
+    /tumbler/committed          [n_samples, n_frames] complete on disk (older files: an
+                               attribute of /tumbler)
+    /tumbler/status             "running" | "complete" | "interrupted" | "failed", a fixed-length
+                               string overwritten in place (older files: variable-length)
     /tumbler/error              why a "failed" run stopped (only then)
     /tumbler/xdmf               per-frame views for the XDMF sidecar (see tumbler.io.xdmf)
 
-The file is flushed after every sample: a run killed at any time (SIGKILL included) leaves a
-readable file holding every sample flushed before, and ``resume`` continues it bitwise exactly.
+The frame and observable series carry HDF5's fletcher32 checksum per chunk: a chunk changed on
+disk after it was written is an error on read (:class:`CorruptDataError`), never data.
+
+The file is flushed after every sample and fsynced before the counts that vouch for the sample
+and before a checkpoint is made active: a run killed at any time (SIGKILL, a power loss) leaves
+a readable file holding every sample committed before, and ``resume`` continues it bitwise
+exactly. Every record a writer changes in place (status, counts, active checkpoint) has a fixed
+size, so that a write torn by a kill cannot damage the file's structure. After a failed write
+(a full disk) the writer's HDF5 handle is abandoned without writing anything more through it
+(what HDF5 still held could overwrite good data); the file is reopened to record "failed" and
+the counts of the rows verified on disk, and a resume copies it into a fresh file first.
 
 With ``sort_every > 0`` the engine reorders its rows in memory; the checkpoint keeps that row
 order (``row_ids``) and the restart rebuilds it, because the next sort (a stable sort by cell)
@@ -46,17 +60,26 @@ same. See docs/experiments.md for what holds with several threads and ``sort_eve
 
 from __future__ import annotations
 
+import atexit
 import datetime
+import hashlib
 import json
 import math
 import os
 import shutil
+import sys
+import warnings
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 from tumbler import validation as check
 from tumbler._provenance import VERSION, git_commit
@@ -144,10 +167,11 @@ def _state(sim: Simulation) -> dict[str, np.ndarray]:
 
 
 def _extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Dataset:
+    # fletcher32: a chunk altered on disk (a flipped bit) fails its checksum on read
     chunk_rows = 1 if len(shape) else 256
     return group.create_dataset(
         name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
-        chunks=(chunk_rows, *shape) if shape else (chunk_rows,),
+        chunks=(chunk_rows, *shape) if shape else (chunk_rows,), fletcher32=True,
     )  # fmt: skip
 
 
@@ -179,6 +203,146 @@ def _write(ds: h5py.Dataset, index: Any, value: Any) -> None:
 
 #: Bytes kept for the error text of a failed run (``tumbler/error``; longer texts are cut).
 ERROR_BYTES = 2048
+#: Bytes of the fixed-length status (``tumbler/status``).
+STATUS_BYTES = 16
+#: What ``Trajectory.status`` says of a status record that cannot be read (a file from before
+#: the status had a fixed length, killed inside its write).
+UNKNOWN_STATUS = "unknown"
+
+
+class CorruptDataError(OSError):
+    """Data in a run file fails its checksum or its cross-checks: it changed after it was
+    written (a flipped bit, a torn write). The message names what and where."""
+
+
+class ResumeWarning(UserWarning):
+    """A resume that continues the file, but not bitwise as the original run would have."""
+
+
+def fsync_file(f: h5py.File) -> None:
+    """Flush ``f`` and fsync its file: what was written is on the disk, not only in the
+    operating system's cache (a power loss keeps it)."""
+    f.flush()
+    if f.driver == "sec2":  # its handle is the file descriptor
+        os.fsync(f.id.get_vfd_handle())
+        return
+    fd = os.open(f.filename, os.O_RDONLY)  # fsync covers the file, whichever descriptor
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def fsync_dir(path: Path) -> None:
+    """fsync the directory holding ``path``: a rename into it survives a power loss."""
+    try:
+        fd = os.open(Path(path).parent, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory; nothing more can be done there
+    finally:
+        os.close(fd)
+
+
+def _abandon(f: h5py.File, name: str | None = None) -> None:
+    """Close ``f`` without letting HDF5 write anything more into its file. After a failed write
+    HDF5's cached metadata may describe chunks that never reached the disk, and flushing it
+    (which closing does) has overwritten the index of good rows (a frame read back as zeros).
+    So the file descriptor is first pointed at /dev/null: whatever HDF5 still writes goes
+    nowhere, and the file keeps what the last successful flush put there."""
+    name = str(f.filename) if name is None else name
+    try:
+        if f.driver != "sec2":
+            raise OSError("no file descriptor")
+        fd = f.id.get_vfd_handle()
+        null = os.open(os.devnull, os.O_RDWR)
+        try:
+            os.dup2(null, fd)
+        finally:
+            os.close(null)
+    except Exception:  # noqa: BLE001 - closing must go on whatever state h5py is in
+        pass
+    try:
+        opened = {oid.id for oid in h5py.h5f.get_obj_ids(f.id, h5py.h5f.OBJ_ALL)}
+    except Exception:  # noqa: BLE001
+        opened = set()
+    opened.add(f.id.id)
+    try:
+        f.close()
+        return
+    except Exception:  # noqa: BLE001 - HDF5 reports the writes that failed
+        pass
+    # The close failed (even /dev/null refused the writes). HDF5 then holds objects it could
+    # not close, and closing one of them again (h5py does when its Python object is freed,
+    # e.g. with the error's traceback) crashed the interpreter: a segfault after a persistent
+    # ENOSPC. So every h5py object of those ids is locked (h5py never releases a locked id)
+    # and the file is kept; the process leaves them to the operating system.
+    import gc
+
+    stuck = opened  # those h5py tried to close and could not (listed before, not after)
+    for obj in gc.get_objects():  # the h5py objects (their ids are not tracked by gc)
+        if isinstance(obj, h5py._objects.ObjectID):
+            oid = obj
+        elif isinstance(obj, h5py._hl.base.CommonStateObject):
+            oid = getattr(obj, "_id", None)
+        else:
+            continue
+        if isinstance(oid, h5py._objects.ObjectID) and oid.id in stuck:
+            oid.locked = True
+    if not _ABANDONED:  # HDF5's own clean-up at exit would close them, and crash
+        atexit.register(_exit_without_hdf5_cleanup)
+    _ABANDONED.append(f)
+    _ABANDONED_NAMES.append(name)
+
+
+def _exit_without_hdf5_cleanup() -> None:
+    """At exit after a close that failed (see :func:`_abandon`): end the process before HDF5's
+    clean-up touches the objects it could not close (a segfault), with exit status 1."""
+    names = ", ".join(sorted(set(_ABANDONED_NAMES)))
+    print(f"tumbler: HDF5 could not close {names} after its writes failed; exiting without "
+          "HDF5's clean-up (exit status 1)", file=sys.stderr)  # fmt: skip
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(1)
+
+
+#: Files whose close failed after a failed write (see :func:`_abandon`).
+_ABANDONED: list[h5py.File] = []
+_ABANDONED_NAMES: list[str] = []
+
+
+def _set_status(tb: h5py.Group, status: str) -> None:
+    """Overwrite ``tumbler/status`` in place (fixed length; older files: their own type)."""
+    ds = tb["status"]
+    if ds.dtype.kind == "S":
+        _write(ds, (), np.bytes_(status.encode("ascii")[: ds.dtype.itemsize]))
+    else:
+        _write(ds, (), status)
+
+
+def read_status(f: h5py.File) -> str:
+    """The file's status; :data:`UNKNOWN_STATUS` if its record cannot be read."""
+    try:
+        value = f["tumbler/status"][()]
+    except (OSError, KeyError, RuntimeError, ValueError):
+        return UNKNOWN_STATUS
+    if isinstance(value, bytes):
+        value = value.rstrip(b"\0").decode("ascii", errors="replace")
+    text = str(value)
+    return text if text in ("running", "complete", "interrupted", "failed") else UNKNOWN_STATUS
+
+
+def read_committed(f: h5py.File) -> tuple[int, int] | None:
+    """(samples, frames) the writer committed, or None (a file from before it counted)."""
+    tb = f["tumbler"]
+    if isinstance(tb.get("committed"), h5py.Dataset):
+        n_samples, n_frames = (int(v) for v in tb["committed"][()])
+        return n_samples, n_frames
+    committed = tb.attrs.get("committed")
+    return None if committed is None else (int(committed[0]), int(committed[1]))
 
 
 def _set_error(tb: h5py.Group, text: str) -> None:
@@ -196,12 +360,66 @@ def _text(value: Any) -> str:
 
 
 def _commit(f: h5py.File, n_samples: int, n_frames: int) -> None:
-    """Record how many samples and frames the file holds complete, after a flush that put them
+    """Record how many samples and frames the file holds complete, after an fsync that put them
     on disk. Readers trust these counts, not the datasets' extents: HDF5 writes its metadata in
     no fixed order, so a run killed half-way through a sample can leave a dataset one row
-    longer than the data on disk (its last chunk past the file's end). The attribute reaches
-    the disk with a later flush, so after a kill it can lag the data but never lead it."""
-    f["tumbler"].attrs["committed"] = np.array([n_samples, n_frames], dtype=np.int64)
+    longer than the data on disk (its last chunk past the file's end). The counts reach the
+    disk with a later flush, so after a kill they can lag the data but never lead it. New
+    files keep them in a dataset overwritten in place (a torn write cannot move anything);
+    older ones in an attribute."""
+    counts = np.array([n_samples, n_frames], dtype=np.int64)
+    tb = f["tumbler"]
+    if isinstance(tb.get("committed"), h5py.Dataset):
+        _write(tb["committed"], ..., counts)
+    else:
+        tb.attrs["committed"] = counts
+
+
+#: The datasets of a checkpoint slot its checksum covers, in this order (those present).
+_SLOT_DATASETS = (*_STATE_VECTORS, "image", "row_ids", "pair_spring_ids", "pair_spring",
+                  "time", "dt", "step", "n_samples", "n_frames")  # fmt: skip
+
+
+def _slot_digest(values: dict[str, np.ndarray]) -> bytes:
+    """The sha256 of a checkpoint slot: every dataset's name, type, shape and bytes."""
+    h = hashlib.sha256()
+    for name in _SLOT_DATASETS:
+        if name not in values:
+            continue
+        a = np.ascontiguousarray(values[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+        h.update(a.tobytes())
+    return h.hexdigest().encode("ascii")
+
+
+def _slot_values(g: h5py.Group) -> dict[str, np.ndarray]:
+    return {name: np.asarray(g[name][()]) for name in _SLOT_DATASETS if name in g}
+
+
+def check_slot(path: Path, f: h5py.File, slot: int) -> dict[str, np.ndarray]:
+    """The datasets of checkpoint ``slot``, verified: its checksum (files from before they had
+    one: not) and its dt against the run's (its step and time: :func:`_check_grid`).
+    CorruptDataError naming what does not hold."""
+    g = f[f"tumbler/checkpoint/slot{slot}"]
+    where = f"{path}: checkpoint slot{slot}"
+    try:
+        values = _slot_values(g)
+        stored = g["sha256"][()] if "sha256" in g else None
+    except (OSError, RuntimeError) as err:
+        raise CorruptDataError(f"{where} cannot be read ({err}): the file is damaged; it is "
+                               "not resumed") from None  # fmt: skip
+    if stored is not None and bytes(stored) != _slot_digest(values):
+        raise CorruptDataError(
+            f"{where} (step {int(values['step'])}) fails its checksum: the file changed after "
+            "it was written (a flipped bit, a torn write); it is not resumed. Start the run "
+            "again, or read its frames (each checked on read)"
+        )
+    dt = float(values["dt"])
+    run_dt = float(f["parameters/simulation"].attrs["dt"])
+    if dt != run_dt:
+        raise CorruptDataError(f"{where}: dt = {dt!r} s, but the run's is {run_dt!r} s; it is "
+                               "not resumed")  # fmt: skip
+    return values
 
 
 def _truncate(group: h5py.Group, n: int) -> None:
@@ -218,6 +436,51 @@ def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observe
     per_sample = (n_observers + 1) * (8 + 8 + 8)
     checkpoints = 2 * n_particles * (8 * 3 * 8 + 16)
     return float(frames) * per_frame + float(n_samples) * per_sample + checkpoints + 2e5
+
+
+def _allocated_rows(ds: h5py.Dataset, n: int) -> int:
+    """How many of the first ``n`` rows of the series ``ds`` lie in chunks allocated on disk
+    (a chunk missing from the index reads as the fill value: zeros, not data)."""
+    rows = ds.chunks[0]
+    starts = set()
+    for i in range(ds.id.get_num_chunks()):
+        info = ds.id.get_chunk_info(i)
+        if info.byte_offset is not None and info.size > 0:
+            starts.add(info.chunk_offset[0])
+    for k in range(n):
+        if (k // rows) * rows not in starts:
+            return k
+    return n
+
+
+def _readable_rows(ds: h5py.Dataset, start: int, n: int) -> int:
+    """How many of the first ``n`` rows can be read, those from ``start`` on read and checked
+    (fletcher32) row by row; the rows before are taken as they are."""
+    for k in range(start, n):
+        try:
+            ds[k]
+        except (OSError, RuntimeError):
+            return k
+    return n
+
+
+def verified_counts(f: h5py.File, check_from: tuple[int, int] = (0, 0)) -> tuple[int, int]:
+    """(samples, frames) of ``f`` whose rows are on disk: the committed counts, cut to the rows
+    every series holds allocated, and readable with their checksums from ``check_from``
+    (samples, frames) on."""
+    beads = f[f"particles/{GROUP}"]
+    committed = read_committed(f)
+    names = json.loads(f["parameters/run"].attrs["observers"])
+    series = [(f"observables/{name}", 0) for name in names]
+    series += [(f"particles/{GROUP}/{name}", 1) for name in _frame_series(beads)]
+    counts = list(committed) if committed is not None else [None, None]
+    for group, which in series:
+        for part in ("value", "step", "time"):
+            ds = f[group][part]
+            n = ds.shape[0] if counts[which] is None else min(counts[which], ds.shape[0])
+            n = _allocated_rows(ds, n)
+            counts[which] = _readable_rows(ds, min(check_from[which], n), n)
+    return tuple(int(c or 0) for c in counts)  # type: ignore[return-value]
 
 
 class TrajectoryWriter:
@@ -255,7 +518,8 @@ class TrajectoryWriter:
         probe = {o.name: np.asarray(o(sim)) for o in observers}
         path.parent.mkdir(parents=True, exist_ok=True)
         partial = partial_path(path)
-        f = h5py.File(partial, "w")
+        remove_stale_partial(path)  # a killed writer's (the caller holds the lock)
+        f = h5py.File(partial, "x")  # exclusively: never through a link planted there
         try:
             cls._layout(
                 f,
@@ -270,8 +534,9 @@ class TrajectoryWriter:
                 settle_report,
                 start_from,
             )
-            f.flush()
+            fsync_file(f)  # on disk before its name says it exists
             os.replace(partial, path)
+            fsync_dir(path)
         except BaseException:
             f.close()
             partial.unlink(missing_ok=True)
@@ -346,6 +611,8 @@ class TrajectoryWriter:
         s.attrs["skin"] = sim.skin
         s.attrs["n_particles"] = n
         s.attrs["sort_every"] = int(sim.sort_every)
+        if getattr(sim, "threads", None) is not None:  # a resume with another count warns
+            s.attrs["threads"] = int(sim.threads)
         r = par.create_group("run")
         r.attrs["steps_per_sample"] = int(steps_per_sample)
         r.attrs["sample_interval"] = steps_per_sample * sim.dt
@@ -361,8 +628,11 @@ class TrajectoryWriter:
             par.create_group("start_from").attrs.update(start_from)
 
         tb = f.create_group("tumbler")
-        _commit(f, 0, 0)
-        tb.create_dataset("status", data="running", dtype=h5py.string_dtype())
+        # Fixed sizes, overwritten in place: a kill inside one of these writes tears at most
+        # its own bytes (a variable-length string lives in a heap block of its own, and a torn
+        # update of it made the whole file unreadable).
+        tb.create_dataset("committed", data=np.zeros(2, dtype=np.int64))
+        tb.create_dataset("status", data=np.bytes_(b"running"), dtype=f"S{STATUS_BYTES}")
         # Fixed size and written now, so that recording an error later needs no new space in
         # the file (the disk may be full by then).
         tb.create_dataset("error", data=np.bytes_(b""), dtype=f"S{ERROR_BYTES}")
@@ -377,35 +647,55 @@ class TrajectoryWriter:
                 g.create_dataset(name, shape=(), dtype=np.float64)
             for name in ("step", "n_samples", "n_frames"):
                 g.create_dataset(name, shape=(), dtype=np.int64)
+            g.create_dataset("sha256", data=np.bytes_(b""), dtype="S64")
         ck.create_dataset("active", data=np.array([-1, -1, 0, 0], dtype=np.int64))
 
     @classmethod
-    def reopen(cls, path, observers) -> TrajectoryWriter:
-        """Open an existing file to append, dropping samples newer than its checkpoint."""
+    def reopen(cls, path, observers, threads: int | None = None) -> TrajectoryWriter:
+        """Open an existing file to append, dropping samples newer than its checkpoint. A file
+        its writer did not close cleanly ("running", "failed", a "complete" one short of its
+        samples, an unreadable status) or of an older layout is first copied into a fresh
+        file (:func:`tumbler.io.rebuild.rebuild`): appending in place to a file whose last
+        writes failed has failed again ("free block size is zero?") and corrupted groups.
+        ``threads``: the continuation's thread count, recorded."""
         path = Path(path)
         with h5py.File(path, "r", locking=False) as f:
-            killed = _text(f["tumbler/status"][()]) == "running"
-            _, _, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
-        if killed:  # its writer never closed it: copy what it holds complete first
+            plan = resume_point(path, f)
+            layout_old = not isinstance(f["tumbler"].get("committed"), h5py.Dataset) or (
+                f["tumbler/status"].dtype.kind != "S"
+            )
+        slot, step, n_samples, n_frames = plan["active"]
+        if plan["rebuild"] or layout_old:
+            status = np.array(b"running", dtype=f"S{STATUS_BYTES}")  # the old may be unreadable
             rebuild(path, lambda group: n_samples if group.startswith("/observables/")
-                    else n_frames if group.startswith(f"/particles/{GROUP}") else None)  # fmt: skip
+                    else n_frames if group.startswith(f"/particles/{GROUP}") else None,
+                    replace={"/tumbler/status": status})  # fmt: skip
         f = h5py.File(path, "a")
         try:
             names = json.loads(f["parameters/run"].attrs["observers"])
             if [o.name for o in observers] != names:
                 raise ValueError(f"{path} records the observers {names}; resume with the same "
                                  f"ones, not {[o.name for o in observers]}")  # fmt: skip
-            slot, step, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
-            if slot < 0:
-                raise ValueError(f"{path} holds no checkpoint yet: start the run again")
+            tb = f["tumbler"]
+            if "committed" in tb.attrs:  # an older layout, in the fresh copy: upgrade
+                del tb.attrs["committed"]
+            if "committed" not in tb:
+                tb.create_dataset("committed", data=np.zeros(2, dtype=np.int64))
+            if tb["status"].dtype.kind != "S":
+                del tb["status"]
+                tb.create_dataset("status", data=np.bytes_(b"running"), dtype=f"S{STATUS_BYTES}")
             for name in names:
                 _truncate(f[f"observables/{name}"], n_samples)
             for name in _frame_series(f[f"particles/{GROUP}"]):
                 _truncate(f[f"particles/{GROUP}/{name}"], n_frames)
-            _set_error(f["tumbler"], "")  # of an earlier, failed attempt
-            _write(f["tumbler/status"], (), "running")
-            f.flush()
+            _write(tb["checkpoint/active"], ..., np.array(plan["active"], dtype=np.int64))
+            if threads is not None:
+                f["parameters/simulation"].attrs["threads"] = int(threads)
+            _set_error(tb, "")  # of an earlier, failed attempt
+            _set_status(tb, "running")
+            fsync_file(f)
             _commit(f, n_samples, n_frames)
+            f.flush()
         except BaseException:
             f.close()
             raise
@@ -490,10 +780,12 @@ class TrajectoryWriter:
             if isinstance(beads["box/edges"], h5py.Group):  # older files: a fixed box
                 d = sim.drum
                 _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
-        f.flush()
+        fsync_file(f)  # the sample is on disk before the counts vouch for it
         _commit(f, self.n_samples, self.n_frames)
         if checkpoint:
-            self._write_checkpoint(sim, state)
+            self._write_checkpoint(sim, state)  # flushes the counts with the checkpoint
+        else:
+            f.flush()
         if frame:
             self._frames_since_xdmf += 1
             if self._frames_since_xdmf >= 50:
@@ -536,31 +828,14 @@ class TrajectoryWriter:
         for name, value in (("time", sim.time), ("dt", sim.dt), ("step", step),
                             ("n_samples", n_samples), ("n_frames", n_frames)):  # fmt: skip
             _write(g[name], (), value)
-        f.flush()
+        if "sha256" not in g:  # a file written before checkpoints had a checksum
+            g.create_dataset("sha256", data=np.bytes_(b""), dtype="S64")
+        # the checksum of what was written, read back from the file
+        _write(g["sha256"], (), np.bytes_(_slot_digest(_slot_values(g))))
         # Only once the slot is on disk: a failed write above leaves the other slot active.
+        fsync_file(f)
         _write(ck["active"], ..., np.array([slot, step, n_samples, n_frames], dtype=np.int64))
         f.flush()
-
-    def _drop_after_checkpoint(self) -> None:
-        """Cut every time series back to the counts of the active checkpoint, as far as the
-        file allows: a dataset whose last write failed may refuse to shrink, but its ``step``
-        and ``time`` (which give the counts readers use) are cut first."""
-        f = self.file
-        slot, _, n_samples, n_frames = (int(v) for v in f["tumbler/checkpoint/active"][()])
-        groups = [(f"observables/{name}", n_samples)
-                  for name in json.loads(f["parameters/run"].attrs["observers"])]  # fmt: skip
-        beads = f[f"particles/{GROUP}"]
-        groups += [(f"particles/{GROUP}/{name}", n_frames) for name in _frame_series(beads)]
-        for group, n in groups:
-            for name in ("step", "time", "value"):
-                try:
-                    f[group][name].resize(n, axis=0)
-                except (OSError, RuntimeError, ValueError):
-                    pass
-        try:
-            _commit(f, n_samples, n_frames)
-        except (OSError, RuntimeError):
-            pass  # the counts are cut above; readers fall back to them
 
     def write_xdmf(self) -> None:
         write_xdmf(self.path, handle=self.file)
@@ -569,17 +844,23 @@ class TrajectoryWriter:
     def close(self, status: str = "complete", error: str | None = None) -> None:
         """Record ``status`` ("complete", "interrupted", "failed"; with ``error``, the reason,
         in ``tumbler/error``), flush and close. The file is closed even if these writes fail
-        (a full disk); their error is raised after."""
+        (a full disk); their error is raised after.
+
+        "complete" is written only after every sample is committed and on disk (fsync), so a
+        kill inside the close leaves "running" or a complete file, never "complete" over a
+        short one. After a failed write see :meth:`_close_failed`."""
         if not self.file.id.valid:
+            return
+        if self.write_failed:
+            self._close_failed(status, error)
             return
         try:
             tb = self.file["tumbler"]
-            if self.write_failed:  # what came after the last checkpoint may not be on disk
-                self._drop_after_checkpoint()
             if error is not None:
                 _set_error(tb, error)
-            _write(tb["status"], (), status)
-            self.file.flush()
+            fsync_file(self.file)  # the counts and the error first
+            _set_status(tb, status)
+            fsync_file(self.file)
             try:
                 self.write_xdmf()
             except OSError:
@@ -587,9 +868,38 @@ class TrajectoryWriter:
                     raise
         finally:
             self.file.close()
-            if self.lock is not None:
-                self.lock.release()
-                self.lock = None
+            self._release()
+
+    def _close_failed(self, status: str, error: str | None) -> None:
+        """Close after a failed write: abandon the handle (:func:`_abandon`), reopen the file,
+        count the rows actually on disk (:func:`verified_counts`: a committed count never
+        covers a row that is not there) and record them with ``status`` and ``error``. If even
+        that cannot be written the file stays "running"; either way a resume rebuilds it."""
+        _abandon(self.file, str(self.path))
+        try:
+            # stdio: another driver than the abandoned handle's, which HDF5 may still hold
+            # open (it refuses a second sec2 handle of one file with other flags)
+            with h5py.File(self.path, "r+", driver="stdio", locking=False) as f:
+                active = f["tumbler/checkpoint/active"][()]
+                older = f[f"tumbler/checkpoint/slot{1 - active[0]}/n_samples"][()] \
+                    if active[0] >= 0 else 0  # fmt: skip
+                older_frames = f[f"tumbler/checkpoint/slot{1 - active[0]}/n_frames"][()] \
+                    if active[0] >= 0 else 0  # fmt: skip
+                n_samples, n_frames = verified_counts(f, (int(older), int(older_frames)))
+                _commit(f, n_samples, n_frames)
+                tb = f["tumbler"]
+                if error is not None:
+                    _set_error(tb, error)
+                fsync_file(f)
+                _set_status(tb, status)
+                fsync_file(f)
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
 
 
 class HDF5Output:
@@ -688,8 +998,8 @@ class Trajectory:
         """How many rows of a time series are complete: the writer's count after its last
         flush (``tumbler.attrs["committed"]``: samples, frames), at most the dataset's extent.
         Files from before that count: the extent."""
-        committed = self.file["tumbler"].attrs.get("committed")
-        return extent if committed is None else min(extent, int(committed[index]))
+        committed = read_committed(self.file)
+        return extent if committed is None else min(extent, committed[index])
 
     @property
     def frame_times(self) -> np.ndarray:
@@ -704,7 +1014,13 @@ class Trajectory:
         n = self.n_frames
         if not -n <= index < n:
             raise IndexError(f"frame {index} of {self.path}: the file holds {n} frames")
-        return self.beads[f"{quantity}/value"][index % n]
+        try:
+            return self.beads[f"{quantity}/value"][index % n]
+        except (OSError, RuntimeError) as err:  # fletcher32: the chunk changed on disk
+            raise CorruptDataError(
+                f"{self.path}: frame {index % n} ({quantity}) cannot be read intact: {err}. "
+                "The file was damaged after it was written; its other frames can still be read"
+            ) from None
 
     @property
     def radii(self) -> np.ndarray:
@@ -724,7 +1040,10 @@ class Trajectory:
 
     @property
     def status(self) -> str:
-        return _text(self.file["tumbler/status"][()])
+        """One of running, complete, interrupted, failed; or unknown (an unreadable status
+        record: a file from before the status had a fixed length, killed inside its write;
+        its frames and checkpoint are as a "running" file's)."""
+        return read_status(self.file)
 
     @property
     def error(self) -> str:
@@ -754,7 +1073,13 @@ class Trajectory:
             raise KeyError(f"no observable {name!r}; the file has {self.observable_names}")
         g = self.file[f"observables/{name}"]
         n = self._committed(0, int(g["time"].shape[0]))
-        return g["time"][:n], g["value"][:n]
+        try:
+            return g["time"][:n], g["value"][:n]
+        except (OSError, RuntimeError) as err:  # fletcher32: a chunk changed on disk
+            raise CorruptDataError(
+                f"{self.path}: observable {name!r} cannot be read intact: "
+                f"{err}. The file was damaged after it was written"
+            ) from None
 
     def frame_index(self, time: float) -> int:
         """Index of the frame nearest to ``time`` [s]."""
@@ -845,26 +1170,145 @@ def _contact_value(value):
     return None if math.isnan(value) else value
 
 
+#: What a resumable run file must hold.
+_REQUIRED = ("parameters/run", "parameters/simulation", "parameters/drum", "parameters/contact",
+             f"particles/{GROUP}/position", f"particles/{GROUP}/radius", "observables",
+             "tumbler/checkpoint/active", "tumbler/checkpoint/slot0",
+             "tumbler/checkpoint/slot1")  # fmt: skip
+
+
+def _require(path: Path, f: h5py.File) -> None:
+    missing = [name for name in _REQUIRED if name not in f]
+    if "tumbler/status" not in f:
+        missing.append("tumbler/status")
+    if missing:
+        raise ValueError(f"{path} is not a resumable tumbler run file: it holds no "
+                         f"{', '.join(missing)}")  # fmt: skip
+
+
+def _complete(f: h5py.File, n_samples: int) -> bool:
+    """Whether the committed samples reach the run's planned end (a "complete" status is only
+    believed with them)."""
+    end_step = int(f["parameters/run"].attrs["end_step"])
+    names = json.loads(f["parameters/run"].attrs["observers"])
+    steps = f[f"observables/{names[0]}/step"] if names else f[f"particles/{GROUP}/position/step"]
+    n = min(n_samples, steps.shape[0])
+    try:
+        return n > 0 and int(steps[n - 1]) == end_step
+    except (OSError, RuntimeError):
+        return False
+
+
+def _slot_counts(values: dict[str, np.ndarray], slot: int) -> tuple[int, int, int, int]:
+    return (slot, int(values["step"]), int(values["n_samples"]), int(values["n_frames"]))
+
+
+def _check_grid(path: Path, f: h5py.File, point: tuple[int, int, int, int],
+                time: float) -> None:  # fmt: skip
+    """The checkpoint's step against the samples it says come before it (the last of them at
+    or before the step, the next one after it), and its time against the last one's plus the
+    steps between times dt."""
+    slot, step, n_samples, _ = point
+    run_attrs = f["parameters/run"].attrs
+    names = json.loads(run_attrs["observers"])
+    start, per = int(run_attrs["start_step"]), int(run_attrs["steps_per_sample"])
+    end = int(run_attrs["end_step"])
+    if not (start <= step and (end < 0 or step <= end)):
+        raise CorruptDataError(f"{path}: checkpoint slot{slot}: step {step} is outside the "
+                               f"run's steps {start}..{end}; it is not resumed")  # fmt: skip
+    if not names or n_samples == 0:
+        return
+    last = int(f[f"observables/{names[0]}/step"][n_samples - 1])
+    if not last <= step < last + per:
+        raise CorruptDataError(
+            f"{path}: checkpoint slot{slot}: step {step} does not follow its last sample (step "
+            f"{last}, every {per} steps); it is not resumed"
+        )
+    dt = float(f["parameters/simulation"].attrs["dt"])
+    expected = float(f[f"observables/{names[0]}/time"][n_samples - 1]) + (step - last) * dt
+    if not (math.isfinite(time) and abs(time - expected) <= 0.5 * dt):
+        raise CorruptDataError(
+            f"{path}: checkpoint slot{slot}: time = {time!r} s, but its last sample and "
+            f"{step - last} steps of dt = {dt!r} s give {expected!r} s; it is not resumed"
+        )
+
+
+def resume_point(path: Path, f: h5py.File) -> dict[str, Any]:
+    """Where a resume of ``f`` starts, verified: ``active`` (slot, step, n_samples, n_frames)
+    of the checkpoint to continue from, ``rebuild`` (copy the file into a fresh one first: its
+    writer did not close it cleanly), ``complete`` (the file holds every sample it promises),
+    ``status``, ``values`` (the slot's datasets).
+
+    A file closed cleanly ("interrupted", or "complete" with every sample) continues from its
+    active checkpoint. Any other file has its rows verified on disk (:func:`verified_counts`)
+    and continues from the newest checkpoint whose samples and frames are all there: after a
+    failed write the active one may vouch for a frame that never reached the disk, the other
+    one then holds. A checkpoint failing its checksum or cross-checks is refused
+    (CorruptDataError), never resumed."""
+    _require(path, f)
+    status = read_status(f)
+    committed = read_committed(f)
+    active = tuple(int(v) for v in f["tumbler/checkpoint/active"][()])
+    if active[0] < 0:
+        raise ValueError(f"{path} holds no checkpoint yet: start the run again")
+    n_committed = committed[0] if committed is not None else active[2]
+    complete = status == "complete" and _complete(f, n_committed)
+    clean = complete or status == "interrupted"
+    values = check_slot(path, f, active[0])
+    point = _slot_counts(values, active[0])
+    if point != active:
+        raise CorruptDataError(f"{path}: the active checkpoint record {list(active)} does not "
+                               f"match its slot {list(point)}; it is not resumed")  # fmt: skip
+    if not clean:
+        other = 1 - active[0]
+        og = f[f"tumbler/checkpoint/slot{other}"]
+        try:
+            older = (int(og["n_samples"][()]), int(og["n_frames"][()]))
+        except (OSError, RuntimeError):
+            older = (0, 0)
+        verified = verified_counts(f, older)
+        if point[2] > verified[0] or point[3] > verified[1]:
+            values = None
+            try:
+                candidate = check_slot(path, f, other)
+            except CorruptDataError:
+                candidate = None
+            if candidate is not None and "sha256" in og and bytes(og["sha256"][()]):
+                cpoint = _slot_counts(candidate, other)
+                if cpoint[1] < point[1] and cpoint[2] <= verified[0] and cpoint[3] <= verified[1]:
+                    values, point = candidate, cpoint
+            if values is None:
+                raise CorruptDataError(
+                    f"{path}: its checkpoint (step {point[1]}) vouches for {point[2]} samples "
+                    f"and {point[3]} frames, but only {verified[0]} and {verified[1]} are on "
+                    "disk intact (a failed write); it cannot be resumed exactly: start the run "
+                    "again"
+                )
+    _check_grid(path, f, point, float(values["time"]))
+    return {"active": point, "rebuild": not clean, "complete": complete, "status": status,
+            "values": values}  # fmt: skip
+
+
 def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
     """The state of the file's last checkpoint (a :class:`tumbler.SimulationState` in the
     engine's row order of that step) and the arguments that rebuild its Simulation
     (``drum``, ``contact``, ``gravity``, ``seed``, ``skin``, ``sort_every``), for
-    :meth:`tumbler.Simulation.from_state`."""
+    :meth:`tumbler.Simulation.from_state`. The checkpoint is verified first (its checksum,
+    its dt, time and step against the run's; see :func:`resume_point`): CorruptDataError if
+    it does not hold."""
     path = Path(path)
-    with h5py.File(path, "r") as f:
-        slot = int(f["tumbler/checkpoint/active"][0])
-        if slot < 0:
-            raise ValueError(f"{path} holds no checkpoint")
-        g = f[f"tumbler/checkpoint/slot{slot}"]
-        state = {k: g[k][()] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
+    if not path.exists():
+        raise FileNotFoundError(f"{path} does not exist")
+    with h5py.File(path, "r", locking=False) as f:
+        plan = resume_point(path, f)
+        g = plan["values"]
+        state = {k: g[k] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
         n = len(state["image"])
         # files written before pair springs existed: none
-        pair_ids = (
-            g["pair_spring_ids"][()] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
-        )
-        pair_springs = g["pair_spring"][()] if "pair_spring" in g else np.zeros((0, 3))
+        pair_ids = g["pair_spring_ids"] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
+        pair_springs = g["pair_spring"] if "pair_spring" in g else np.zeros((0, 3))
         # files written before row_ids existed never sorted: rows were ids
-        row_ids = g["row_ids"][()] if "row_ids" in g else np.arange(n, dtype=np.int64)
+        row_ids = g["row_ids"] if "row_ids" in g else np.arange(n, dtype=np.int64)
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
         c = {k: _contact_value(v) for k, v in f["parameters/contact"].attrs.items()}
@@ -965,11 +1409,11 @@ class _Continuation:
     """The output of a resumed run: the existing file, reopened to append (by
     :func:`tumbler.recording.run`, once it has checked its arguments)."""
 
-    def __init__(self, path: Path, end_step: int | None) -> None:
-        self.path, self.end_step = path, end_step
+    def __init__(self, path: Path, end_step: int | None, threads: int | None = None) -> None:
+        self.path, self.end_step, self.threads = path, end_step, threads
 
     def open(self, sim: Simulation, observers: list, plan: RunPlan) -> TrajectoryWriter:
-        writer = TrajectoryWriter.reopen(self.path, observers)
+        writer = TrajectoryWriter.reopen(self.path, observers, threads=self.threads)
         if self.end_step is not None:
             writer.file["parameters/run"].attrs["end_step"] = self.end_step
         return writer
@@ -982,6 +1426,7 @@ def resume(
     observers=None,
     progress: bool = True,
     lock: OutputLock | None = None,
+    config=None,
 ) -> RunResult:
     """Continue the run stored in ``path`` from its last checkpoint, appending to the file.
 
@@ -996,11 +1441,19 @@ def resume(
         observers: as in the original run; default the file's own (:func:`recorded_observers`).
         progress: show the progress bar.
         lock: the file's :class:`tumbler.io.locking.OutputLock` if the caller holds it already.
+        config: the config the caller means to continue (a :class:`tumbler.presets.Config`,
+            ``tumbler run --resume``'s): refused (ValueError naming each key) if it differs
+            from the file's own in anything but its name, description, notes, duration and
+            ``engine.allow_large``; None: not compared.
 
     The file is locked for the resume: a resume of a file that another run is writing is
-    refused. Samples and frames after the checkpoint are dropped and computed again (they may
-    be incomplete, e.g. after a failed write). The file is closed with status "complete",
-    "interrupted" or "failed" (with the error), as by :func:`tumbler.recording.run`.
+    refused. The checkpoint is verified first (:func:`resume_point`; a corrupted one is
+    refused). A file its writer did not close cleanly is copied into a fresh file first
+    (:func:`tumbler.io.rebuild.rebuild`). Samples and frames after the checkpoint are dropped
+    and computed again (they may be incomplete, e.g. after a failed write). The file is closed
+    with status "complete", "interrupted" or "failed" (with the error), as by
+    :func:`tumbler.recording.run`. A thread count other than the one the file records warns
+    (:class:`ResumeWarning`): the continuation is then not bitwise the original run's.
 
     Returns:
         the :class:`tumbler.recording.RunResult` of the continuation (its ``simulation``: the
@@ -1009,31 +1462,83 @@ def resume(
     path = Path(path)
     held = lock if lock is not None else OutputLock(path)
     try:
-        return _resume(path, threads, until, observers, progress)
+        return _resume(path, threads, until, observers, progress, config)
     finally:
         if lock is None:
             held.release()
 
 
-def _recorded_end(path: Path) -> tuple[int, float, str]:
-    """(step, time) of the last sample in the file, and its status."""
-    with h5py.File(path, "r") as f:
-        names = json.loads(f["parameters/run"].attrs["observers"])
-        g = f[f"observables/{names[0]}"] if names else f[f"particles/{GROUP}/position"]
-        steps, times = g["step"], g["time"]
-        n = steps.shape[0]
-        status = _text(f["tumbler/status"][()])
-        if n == 0:
-            return -1, math.nan, status
-        return int(steps[n - 1]), float(times[n - 1]), status
+#: Config keys a resume may change: they do not change what is computed.
+_RESUME_MAY_CHANGE = frozenset({"name", "description", "notes", "run.duration",
+                                "engine.allow_large"})  # fmt: skip
 
 
-def _resume(path: Path, threads, until, observers, progress) -> RunResult:
+def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def config_differences(stored_toml: str, config) -> list[str]:
+    """The keys in which ``config`` differs from a file's stored config (its TOML text), as
+    "key = new (the file: old)"; keys a resume may change are left out."""
+    old = _flat(tomllib.loads(stored_toml))
+    new = _flat(tomllib.loads(config.to_toml()))
+    out = []
+    for key in sorted(set(old) | set(new)):
+        if key in _RESUME_MAY_CHANGE or old.get(key) == new.get(key):
+            continue
+        out.append(f"{key} = {new.get(key, '(not set)')!r} (the file: "
+                   f"{old.get(key, '(not set)')!r})")  # fmt: skip
+    return out
+
+
+def _recorded_end(f: h5py.File) -> tuple[int, float]:
+    """(step, time) of the last committed sample in the file."""
+    names = json.loads(f["parameters/run"].attrs["observers"])
+    g = f[f"observables/{names[0]}"] if names else f[f"particles/{GROUP}/position"]
+    steps, times = g["step"], g["time"]
+    committed = read_committed(f)
+    n = steps.shape[0] if committed is None else min(steps.shape[0], committed[0 if names else 1])
+    if n == 0:
+        return -1, math.nan
+    return int(steps[n - 1]), float(times[n - 1])
+
+
+def _resume(path: Path, threads, until, observers, progress, config=None) -> RunResult:
     if not path.exists():
         raise FileNotFoundError(f"{path} does not exist: nothing to resume")
-    sim = load_checkpoint(path, threads=threads)
-    with h5py.File(path, "r") as f:
+    try:
+        f = h5py.File(path, "r", locking=False)
+    except OSError as err:
+        raise OSError(f"{path} is not a readable HDF5 file: {err}") from None
+    with f:
+        _require(path, f)
+        stored_toml = _text(f["parameters"].attrs.get("config_toml", ""))
+        if config is not None and stored_toml:
+            diffs = config_differences(stored_toml, config)
+            if diffs:
+                raise ValueError(
+                    f"{path} was run with another config: {'; '.join(diffs)}. A resume "
+                    "continues the file's own run (its config: `tumbler info --config`); "
+                    "start a new file to run the edited config"
+                )
+        recorded_threads = f["parameters/simulation"].attrs.get("threads")
         run_attrs = dict(f["parameters/run"].attrs)
+        plan = resume_point(path, f)
+        last_step, last_time = _recorded_end(f)
+    if recorded_threads is not None and int(recorded_threads) != int(threads):
+        warnings.warn(
+            f"{path} was run with {int(recorded_threads)} thread(s), resumed with {threads}: "
+            "the continuation is not bitwise the one the original run would have computed",
+            ResumeWarning,
+            stacklevel=3,
+        )
+    sim = load_checkpoint(path, threads=threads)
     steps_per_sample = int(run_attrs["steps_per_sample"])
     frame_every = int(run_attrs["frame_every"])
     end_step = int(run_attrs["end_step"])
@@ -1047,7 +1552,6 @@ def _resume(path: Path, threads, until, observers, progress) -> RunResult:
     # or (sort_every > 0) at the last sort step before one: the first interval may be shorter.
     start_step = int(run_attrs["start_step"])
     target = round((end_step - start_step) / steps_per_sample)  # intervals at the end
-    last_step, last_time, status = _recorded_end(path)
     recorded = (last_step - start_step) // steps_per_sample if last_step >= 0 else 0
     if target < recorded:
         asked = f"{until!r} s" if until is not None else f"t = {end_step * sim.dt:.6g} s"
@@ -1056,7 +1560,7 @@ def _resume(path: Path, threads, until, observers, progress) -> RunResult:
             f"end before that: a resume never shortens a file (give a duration >= "
             f"{last_time:.6g} s)"
         )
-    if target == recorded and status == "complete":  # nothing to add: leave the file as it is
+    if target == recorded and plan["complete"]:  # nothing to add: leave the file as it is
         return RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
                          output=path, steps=0, simulation=sim)  # fmt: skip
     done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
@@ -1065,6 +1569,7 @@ def _resume(path: Path, threads, until, observers, progress) -> RunResult:
     obs = recorded_observers(path) if observers is None else as_observers(observers, sim)
     return run(
         sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
-        observers=obs, output=_Continuation(path, end_step if until is not None else None),
+        observers=obs,
+        output=_Continuation(path, end_step if until is not None else None, threads),
         frame_every=frame_every, progress=progress, record_initial=False, first_interval=first,
     )  # fmt: skip
