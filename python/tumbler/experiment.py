@@ -325,10 +325,14 @@ def _from_bed(cfg: Config, threads: int, path, frame, time, velocities) -> Exper
                                   seed=source_cfg.seed).validate()  # fmt: skip
     sim = build(cfg, threads)
     # The masses bitwise as the file's (the densities that give them back, as from_state does).
+    # each bead the material its species has in the new config's pair table
+    material = (np.asarray(cfg.pair_table().species_materials, np.int32)[bed["species"]]
+                if cfg.uses_materials() else 0)  # fmt: skip
     sim.add_particles(bed["positions"], bed["radii"], species=bed["species"],
                       density=_density_for(bed["masses"], bed["radii"]),
                       velocities=bed.get("velocities"),
-                      angular_velocities=bed.get("angular_velocities"))  # fmt: skip
+                      angular_velocities=bed.get("angular_velocities"),
+                      material=material)  # fmt: skip
     if not np.array_equal(np.asarray(sim.masses), bed["masses"]):  # pragma: no cover
         raise RuntimeError(f"could not take the bead masses of {path} bitwise")
     return Experiment(sim, cfg, start_from=start)

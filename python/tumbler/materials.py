@@ -740,3 +740,52 @@ def _resolve(
     w = 2.0 * gamma_a if gamma_a == gamma_b else 2.0 * math.sqrt(gamma_a * gamma_b)
     return PairEntry(names, kind, k_n, k_s, restitution, mu, rolling_r0, e_star, g_star, w,
                      sources)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- files
+#: The coefficients of a pair table entry, in the order files store them.
+COEFFICIENTS = ("k_n", "k_s", "restitution", "mu", "rolling_r0", "e_star", "g_star",
+                "work_of_adhesion")  # fmt: skip
+
+
+def table_arrays(table: Any) -> dict[str, Any]:
+    """An engine pair table (``_core.MaterialTable``) as plain arrays, for files:
+    ``pairs`` (n, n, 8) and ``walls`` (n, n_wall, 8) of the :data:`COEFFICIENTS`, and
+    ``wall_materials`` (3,)."""
+    import numpy as np  # the model layer's numpy, only here
+
+    n, nw = table.n_materials, table.n_wall_materials
+    pairs = np.array([[[getattr(table.pair(a, b), c) for c in COEFFICIENTS] for b in range(n)]
+                      for a in range(n)])  # fmt: skip
+    walls = np.array([[[getattr(table.wall(a, w), c) for c in COEFFICIENTS] for w in range(nw)]
+                      for a in range(n)])  # fmt: skip
+    return {"pairs": pairs, "walls": walls, "wall_materials": np.array(table.wall_materials)}
+
+
+def table_from_arrays(pairs: Any, walls: Any, wall_materials: Any) -> Any:
+    """The engine pair table of :func:`table_arrays`' arrays (ValueError if they do not make
+    one)."""
+    import numpy as np
+
+    pairs, walls = np.asarray(pairs, dtype=float), np.asarray(walls, dtype=float)
+    n = pairs.shape[0]
+    if pairs.shape != (n, n, len(COEFFICIENTS)) or walls.ndim != 3 or walls.shape[0] != n:
+        raise ValueError(f"a pair table needs (n, n, {len(COEFFICIENTS)}) pair and (n, n_wall, "
+                         f"{len(COEFFICIENTS)}) wall coefficients, got {pairs.shape} and "
+                         f"{walls.shape}")  # fmt: skip
+    table = _core.MaterialTable(n, walls.shape[1])
+
+    def entry(values: Any) -> Any:
+        c = _core.PairCoefficients()
+        for name, value in zip(COEFFICIENTS, values, strict=True):
+            setattr(c, name, float(value))
+        return c
+
+    for a in range(n):
+        for b in range(a, n):
+            table.set_pair(a, b, entry(pairs[a, b]))
+        for w in range(walls.shape[1]):
+            table.set_wall(a, w, entry(walls[a, w]))
+    table.wall_materials = tuple(int(w) for w in wall_materials)
+    table.validate()
+    return table

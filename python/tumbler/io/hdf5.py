@@ -95,6 +95,7 @@ from tumbler.io.locking import (
 )
 from tumbler.io.rebuild import rebuild
 from tumbler.io.xdmf import write_xdmf
+from tumbler.materials import COEFFICIENTS, table_arrays, table_from_arrays
 from tumbler.recording import (
     Observer,
     OutputWriteError,
@@ -567,6 +568,9 @@ class TrajectoryWriter:
             h5md.link_step_time(_time_series(beads, name, shape, dtype, unit), position)
         ids = _row_ids(sim)
         beads.create_dataset("species", data=_by_id(sim.species, ids, np.int32))
+        # each bead's material id: an index into parameters/materials (files from before
+        # materials have none: every bead of the one material)
+        beads.create_dataset("material", data=_by_id(sim.material, ids, np.int32))
         h5md.set_unit(beads.create_dataset("radius", data=_by_id(sim.radii, ids)), "m")
         h5md.set_unit(beads.create_dataset("mass", data=_by_id(sim.masses, ids)), "kg")
 
@@ -592,8 +596,8 @@ class TrajectoryWriter:
             for section, values in cfg.to_dict().items():
                 if isinstance(values, dict):
                     g = par.require_group(f"config/{section}")
-                    for k, v in values.items():
-                        g.attrs[k] = v
+                    for k, v in values.items():  # a material is a table of its own: JSON
+                        g.attrs[k] = json.dumps(v) if isinstance(v, (dict, list)) else v
                 elif isinstance(values, list):
                     par.require_group("config").attrs[section] = json.dumps(values)
                 else:
@@ -604,6 +608,11 @@ class TrajectoryWriter:
         c = par.create_group("contact")
         for k, v in asdict(sim.contact).items():
             c.attrs[k] = np.nan if v is None else v
+        if sim._engine.has_materials:  # the pair table, resolved, as the engine has it
+            m = par.create_group("materials")
+            for k, v in table_arrays(sim._engine.materials).items():
+                m.create_dataset(k, data=v)
+            m.attrs["coefficients"] = json.dumps(COEFFICIENTS)
         s = par.create_group("simulation")
         s.attrs["gravity"] = sim.gravity
         s.attrs["seed"] = sim.seed
@@ -1322,6 +1331,12 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         beads = f[f"particles/{GROUP}"]
         radius, mass = beads["radius"][()], beads["mass"][()]
         species = beads["species"][()]
+        material = beads["material"][()] if "material" in beads else None
+        if "parameters/materials" in f:
+            m = f["parameters/materials"]
+            options["materials"] = table_from_arrays(
+                m["pairs"][()], m["walls"][()], m["wall_materials"][()]
+            )
     if row_ids.shape != (n,) or not np.array_equal(np.sort(row_ids), np.arange(n)):
         raise ValueError(f"{path}: the checkpoint's row_ids are not a permutation of 0..{n - 1}")
     # Back to the engine's row order of the checkpoint: rows[k] = by_id[row_ids[k]].
@@ -1338,6 +1353,7 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         time=float(state["time"]), step=int(state["step"]), dt=float(state["dt"]),
         pair_spring_pairs=row_of_id[pair_ids.astype(np.int64)].reshape(-1, 2),
         pair_springs=pair_springs.reshape(-1, 3),
+        material=None if material is None else material[row_ids].astype(np.int32),
     )  # fmt: skip
     return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
