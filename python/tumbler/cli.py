@@ -6,7 +6,8 @@ tumbler run CONFIG.toml -o RUN.h5 [--set KEY=VALUE]... [--duration T] [--threads
 tumbler config keys
 tumbler info RUN.h5 [--json] [--config]
 tumbler snapshot RUN.h5 --time 5.3 -o snap.png [--mkdir]
-tumbler export RUN.h5 --format lammps-dump|vtu|vtp|h5md-nm -o OUT [--frames a:b] [--mkdir]
+tumbler export RUN.h5 --format lammps-dump|vtu|vtp|h5md-nm -o OUT [--frames a:b] [--force]
+               [--mkdir]
 tumbler sweep SWEEP.toml -o DIR [--scheduler ADDRESS] [--workers N] [--threads-per-run T] [--plan]
 tumbler analyze FILE... [--drum DRUM.toml] [--radius R --length L --axis z --rpm RPM --dt DT]
                 [-o OUTDIR] [--force] [--mkdir]
@@ -20,9 +21,13 @@ tar or ffmpeg refuse one: a typo in a path should not create folders. (The Pytho
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
 import textwrap
+import threading
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -257,6 +262,48 @@ def _add_analyze_parser(sub) -> None:
 
 
 # --------------------------------------------------------------------------- shared checks
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (a batch scheduler ending the job, ``kill``) outside a recorded run, which
+    handles it itself (:mod:`tumbler.recording`): raised so that the command ends as on Ctrl-C
+    (exit 130), saying in one line what state its files are in, instead of dying silently."""
+
+
+@contextlib.contextmanager
+def _sigterm_raises():
+    """SIGTERM raises :class:`_Terminated` inside the block (main thread, over the default
+    handler only). Left before a recorded run starts: the run installs its own handler over
+    the default one, and closes its file "interrupted"."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):  # fmt: skip
+        yield
+        return
+
+    def handle(signum, frame):
+        raise _Terminated("SIGTERM")
+
+    handle._tumbler_interrupt = True  # a sweep's client defers it (tumbler.sweeps)
+    signal.signal(signal.SIGTERM, handle)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _refuse_control_characters(cfg: Config, where: object) -> None:
+    """The config's name, description and notes are stored in the run's file as TOML and
+    printed by ``tumbler info``: a newline (or another control character) in them would make
+    a file that ``info`` cannot read, so such a config is refused before anything runs."""
+    from tumbler.presets.config import ConfigError
+
+    texts = [("name", cfg.name), ("description", cfg.description),
+             *(("notes", n) for n in (cfg.notes or []))]  # fmt: skip
+    for what, text in texts:
+        if isinstance(text, str) and any(ord(c) < 32 or ord(c) == 127 for c in text):
+            raise ConfigError(f"{where}: {what} {text!r} holds a newline or another control "
+                              "character, which the run's file could not store readably: "
+                              "use one line of printable text")  # fmt: skip
+
+
 def _output_folder(output: Path, mkdir: bool) -> None:
     """Refuse an output whose folder does not exist, unless ``mkdir`` (``--mkdir``): then create
     it. Called before anything is written (and, for a run, before the output's lock, which
@@ -323,10 +370,15 @@ def read_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
 
 
 # --------------------------------------------------------------------------- commands
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line (warnings.showwarning): no source line, no path."""
+    print(f"tumbler: warning: {message}", file=sys.stderr)
+
+
 def _run(args) -> int:
     from tumbler.experiment import from_config
     from tumbler.io.hdf5 import estimated_size, resume
-    from tumbler.io.locking import OutputLock, check_free_space, check_writable
+    from tumbler.io.locking import OutputLock, check_free_space, check_name, check_writable
     from tumbler.presets.config import ConfigError
     from tumbler.simulation import available_cores
 
@@ -336,6 +388,8 @@ def _run(args) -> int:
         + (["engine.allow_large=true"] if args.allow_large else [])
     )
     cfg = read_config(args.config, overrides)  # ConfigError before anything runs
+    _refuse_control_characters(cfg, args.config)
+    check_name(args.output)  # a newline, or a sidecar's name (-o run.xdmf): before any lock
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
     starting = args.start_from is not None
@@ -359,31 +413,37 @@ def _run(args) -> int:
             if not args.output.exists():
                 raise FileNotFoundError(f"--resume: {args.output} does not exist")
             args.stage = "run"
-            res = resume(args.output, threads=args.threads, until=cfg.run.duration,
-                         progress=not args.no_progress, lock=lock)  # fmt: skip
+            with warnings.catch_warnings():  # another thread count than the file's: one line
+                warnings.showwarning = _warning_line
+                res = resume(args.output, threads=args.threads, until=cfg.run.duration,
+                             progress=not args.no_progress, lock=lock, config=cfg)  # fmt: skip
             print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
             return 0
         check_writable(args.output, force=args.force)
         args.stage = "set-up"
-        experiment = from_config(cfg, threads=args.threads, start_from=args.start_from,
-                                 start_frame=args.from_frame, start_time=args.from_time,
-                                 start_velocities=args.from_velocities)  # fmt: skip
-        sim, used = experiment.simulation, experiment.config
-        if used.run.sample_interval < 0.5 * sim.dt:
-            raise ConfigError(f"{args.config}: run.sample_interval = {used.run.sample_interval!r}"
-                              f" s is shorter than the time step dt = {sim.dt:.4g} s (sample at "
-                              "most once per step)")  # fmt: skip
-        samples = round(used.run.duration / used.run.sample_interval) + 1
-        check_free_space(args.output, estimated_size(sim.n_particles, samples,
-                                                     used.run.frame_every, 3))  # fmt: skip
-        print(f"{args.config}, with every default filled in (stored in the output file, see "
-              "`tumbler info --config`):")  # fmt: skip
-        print(textwrap.indent(used.to_toml().rstrip(), "    "))
-        print(f"{used.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
-        if experiment.start_from is None:
-            print(experiment.settle(progress=not args.no_progress))
-        else:
-            _print_start(experiment.start_from, cfg, used)
+        with _sigterm_raises():  # the fill and the settling: minutes, no file written yet
+            experiment = from_config(cfg, threads=args.threads, start_from=args.start_from,
+                                     start_frame=args.from_frame, start_time=args.from_time,
+                                     start_velocities=args.from_velocities)  # fmt: skip
+            sim, used = experiment.simulation, experiment.config
+            if used.run.sample_interval < 0.5 * sim.dt:
+                raise ConfigError(f"{args.config}: run.sample_interval = "
+                                  f"{used.run.sample_interval!r} s is shorter than the time step "
+                                  f"dt = {sim.dt:.4g} s (sample at most once per "
+                                  "step)")  # fmt: skip
+            samples = round(used.run.duration / used.run.sample_interval) + 1
+            check_free_space(args.output, estimated_size(sim.n_particles, samples,
+                                                         used.run.frame_every, 3))  # fmt: skip
+            print(f"{args.config}, with every default filled in (stored in the output file, "
+                  "see `tumbler info --config`):")  # fmt: skip
+            print(textwrap.indent(used.to_toml().rstrip(), "    "))
+            if used.uses_materials():  # the pair table every contact takes its values from
+                print(textwrap.indent(used.pair_table().format(), "    "))
+            print(f"{used.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
+            if experiment.start_from is None:
+                print(experiment.settle(progress=not args.no_progress))
+            else:
+                _print_start(experiment.start_from, cfg, used)
         args.stage = "run"
         res = experiment.run(output=args.output, progress=not args.no_progress,
                              author=args.author, lock=lock)  # fmt: skip
@@ -652,6 +712,7 @@ def _duration(seconds: float) -> str:
 
 def _sweep(args) -> int:
     from tumbler import sweeps  # lazy: pandas and dask load slowly, and only sweeps need them
+    from tumbler.io.locking import check_name
 
     spec = sweeps.load_sweep(args.sweep)  # SweepError before anything runs
     if args.plan:
@@ -665,6 +726,8 @@ def _sweep(args) -> int:
         return 0
     if args.output is None:
         raise ValueError("tumbler sweep: -o/--output DIR is required (except with --plan)")
+    check_name(args.output, "sweep output", reserved=False)
+    args.stage = "sweep"
     table = sweeps.sweep(spec, args.output, scheduler=args.scheduler, workers=args.workers,
                          threads_per_run=args.threads_per_run, retry_failed=args.retry_failed,
                          progress=not args.no_progress)  # fmt: skip
@@ -691,6 +754,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         commands = {"run": _run, "config": _config, "info": _info, "snapshot": _snapshot,
                     "export": _export, "sweep": _sweep, "analyze": _analyze}  # fmt: skip
+        if args.command == "sweep":  # the client runs no recorded run: SIGTERM is its own
+            with _sigterm_raises():
+                return commands[args.command](args)
         return commands[args.command](args)
     except _config_error() as err:  # evaluated only when an exception is being matched
         print(f"tumbler: config error: {err}", file=sys.stderr)
@@ -701,16 +767,29 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, FileExistsError, ValueError, KeyError, OSError) as err:
         print(f"tumbler: error: {err}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        if getattr(args, "stage", None) == "run":
-            print("tumbler: interrupted; the output file is intact (continue with --resume)",
+    except KeyboardInterrupt as err:
+        # SIGTERM: raised by _sigterm_raises, or by the recorded run as KeyboardInterrupt("SIGTERM")
+        terminated = isinstance(err, _Terminated) or str(err) == "SIGTERM"
+        how = "terminated (SIGTERM)" if terminated else "interrupted"
+        stage = getattr(args, "stage", None)
+        if stage == "run":
+            print(f"tumbler: {how}; the output file is intact (continue with --resume)",
                   file=sys.stderr)  # fmt: skip
+        elif stage == "set-up":
+            print(f"tumbler: {how} during the set-up (fill and settling), before the run "
+                  f"started; {args.output} was not touched", file=sys.stderr)  # fmt: skip
         elif args.command == "run":
-            print(f"tumbler: interrupted before the run started; {args.output} was not "
-                  "touched", file=sys.stderr)  # fmt: skip
+            print(f"tumbler: {how} before the run started; {args.output} was not touched",
+                  file=sys.stderr)  # fmt: skip
+        elif stage == "sweep":
+            table = getattr(err, "tumbler_table", None)
+            rebuilt = f"; {table} was rebuilt from the files" if table else ""
+            print(f"tumbler: sweep {how}: finished cases and their records are kept, cases "
+                  "under way stopped at their last checkpoint (they continue when the sweep "
+                  f"is run again){rebuilt}", file=sys.stderr)  # fmt: skip
         else:
-            print("tumbler: interrupted", file=sys.stderr)
-        return 130
+            print(f"tumbler: {how}", file=sys.stderr)
+        return 130  # SIGTERM too, as the recorded run treats it (tumbler.recording)
 
 
 if __name__ == "__main__":

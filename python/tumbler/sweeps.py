@@ -45,14 +45,19 @@ second sweep on the same directory. Units: SI, as in the configs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import errno
 import fcntl
 import itertools
 import json
 import math
 import os
 import re
+import signal
+import stat
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Mapping
@@ -68,6 +73,7 @@ from tumbler import presets
 from tumbler import validation as check
 from tumbler.experiment import build, from_config
 from tumbler.io import Trajectory, resume
+from tumbler.io.locking import OutputLock, check_name, replace_file
 from tumbler.presets import Config, ConfigError
 from tumbler.presets.config import read_toml
 from tumbler.run_summary import RunSummary, summarize
@@ -164,6 +170,9 @@ def _set_key(cfg: Config, key: str, value: Any) -> None:
     if len(parts) != 2:
         raise ConfigError(f"unknown key {key!r}: keys are 'section.key' or seed / dt")
     section, name = parts
+    if (section, name) == ("contact", "friction_mixing"):  # a Config field read in [contact]
+        cfg.friction_mixing = value
+        return
     part = getattr(cfg, section, None) if section in _sections() else None
     if part is None:
         raise ConfigError(f"unknown section in key {key!r}; sections: {', '.join(_sections())}")
@@ -181,8 +190,11 @@ def _set_key(cfg: Config, key: str, value: Any) -> None:
 
 
 def _sections() -> tuple[str, ...]:
+    """The config's sections a sweep key may name: its fields that are parameter objects
+    (not the [materials] tables or the [[pairs]] list, which a sweep key does not reach)."""
+    cfg = Config()
     return tuple(f.name for f in dataclasses.fields(Config)
-                 if f.name not in ("name", "description", "notes", "seed", "dt"))  # fmt: skip
+                 if dataclasses.is_dataclass(getattr(cfg, f.name)))  # fmt: skip
 
 
 def _base_config(base: Any, root: Path) -> Config:
@@ -249,10 +261,20 @@ def parse_sweep(data: Mapping[str, Any], root: str | Path = ".") -> Sweep:
     name = data.get("name", "sweep")
     if not isinstance(name, str):
         raise SweepError(f"name must be a string, got {name!r}")
+    try:  # stored in every case's file and printed in one-line messages
+        check_name(name, "sweep", reserved=False)
+    except ValueError as err:
+        raise SweepError(str(err)) from None
     try:
         base = _base_config(data.get("base", "paper"), root)
     except ConfigError as err:
         raise SweepError(f"base: {err}") from None
+    for what in ("name", "description"):
+        text = getattr(base, what)
+        if isinstance(text, str) and any(ord(c) < 32 or ord(c) == 127 for c in text):
+            raise SweepError(f"base: the config's {what} {text!r} holds a newline or another "
+                             "control character, which its files could not store "
+                             "readably")  # fmt: skip
     analyses = data.get("analyses", list(ANALYSES))
     if not isinstance(analyses, list) or not all(isinstance(a, str) for a in analyses):
         raise SweepError(f"analyses must be a list of names, got {analyses!r}")
@@ -328,7 +350,7 @@ def case_problem(config: Config) -> str | None:
     periodic axis against the largest bead, L > 2 (2 R_max + skin). Those depend on the beads
     only through the two lightest masses and the two largest radii (t_c of the lightest pair
     and of the lightest bead at the wall, ``Engine::contact_time``; for the linear law t_c =
-    pi / (sqrt(k_n / m*) sqrt(1 - x^2)), x the damping ratio of e_pp or e_pw, SPEC 2 after
+    pi / (sqrt(k_n / m*) sqrt(1 - x^2)), x the damping ratio of e_pp or e_pw, docs/model.md, after
     Dury & Ristow 1998, J. Phys. I France 7, 737), so the config's drum and contact law
     (:func:`tumbler.experiment.build`: the empty Simulation) are given at most two beads of each
     species present (:meth:`Config.bead_counts`, the fill's counts), of its smallest and of its
@@ -342,7 +364,7 @@ def case_problem(config: Config) -> str | None:
         config = config.copy().validate()
         counts = config.bead_counts()
         radii, labels, density = [], [], []
-        for kind, count in zip(config.mixture.to_mixture().species, counts, strict=True):
+        for kind, count in zip(config.to_mixture().species, counts, strict=True):
             sizes = {getattr(kind, "min_radius", kind.radius), getattr(kind, "max_radius",
                                                                        kind.radius)}  # fmt: skip
             for radius in sorted(sizes):
@@ -440,12 +462,33 @@ def _covers(h5: Path, duration: float) -> bool:
     return len(t) > 0 and float(t[-1]) >= duration - 0.5 * interval
 
 
+def _foreign(h5: Path, config: Config) -> str | None:
+    """Why the readable file ``h5`` at a case's path is not that case's file (another run
+    wrote it: another seed, other parameters, a longer duration; or it stores no config), or
+    None when its stored config is the case's (up to a shorter run, which the case continues).
+    """
+    try:
+        old = Config.from_trajectory(h5)
+    except Exception as err:  # a config that no longer validates, unreadable text, ...
+        return f"{h5.name}'s stored config cannot be read ({type(err).__name__}: {err})"
+    if old is None:
+        return f"{h5.name} stores no config, so it cannot be this case's file"
+    problem = config_mismatch(old, config)
+    return None if problem is None else f"{h5.name} was made with other settings ({problem})"
+
+
 def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]:
     """Run one case to completion (the task a sweep submits). Resumes a file that holds a
     checkpoint, skips a complete one, and never raises: a failure is returned as
     ``{"status": "failed", "error": ...}``. Returns what the case's JSON record holds besides
     its parameters: status, error, wall time and CPU time of this process [s] (they differ when
-    more runs than cores share the machine), particle-steps/s, and how it was started."""
+    more runs than cores share the machine), particle-steps/s, and how it was started.
+
+    The file's lock is held throughout (a ``tumbler run`` writing the path is refused, and
+    refused the path while the case runs), and a file found at the path is taken, skipped or
+    continued only if its stored config is the case's (:func:`config_mismatch`): another run's
+    file (``started_as = "foreign"``) or one that cannot be read (``"unreadable"``) is a failed
+    case with the reason, and is kept as it is, never deleted or overwritten."""
     h5 = Path(h5_path)
     out: dict[str, Any] = {"status": "failed", "error": "", "wall_time_s": math.nan,
                            "cpu_time_s": math.nan, "particle_steps_per_second": math.nan,
@@ -454,21 +497,38 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         cfg = Config.from_toml_string(config_toml)
-        status = _file_status(h5)
-        if status == "complete" and _covers(h5, cfg.run.duration):
-            out.update(status="complete", started_as="skipped")
-            return out
-        if status in ("running", "interrupted", "failed", "complete") and _has_checkpoint(h5):
-            with Trajectory(h5) as tr:
-                out["resumed_from_t"] = float(tr.summary()["checkpoint"]["time"])
-            out["started_as"] = "resumed"
-            result = resume(h5, threads=threads, until=cfg.run.duration, progress=False)
-        else:
-            if h5.exists():
-                h5.unlink()  # unreadable, or created without a checkpoint: nothing to keep
-            experiment = from_config(cfg, threads=threads)
-            experiment.settle()
-            result = experiment.run(output=h5, progress=False)
+        with OutputLock(h5) as lock:  # before the path is looked at: nobody writes it meanwhile
+            status = _file_status(h5)
+            problem = None
+            if status == "unreadable":
+                out["started_as"] = "unreadable"
+                problem = (f"{h5.name} exists but is not a readable tumbler file; it is kept: "
+                           "move it away (or delete it) and run the sweep again with "
+                           "--retry-failed")  # fmt: skip
+            elif status != "missing":
+                problem = _foreign(h5, cfg)
+                if problem is not None:
+                    out["started_as"] = "foreign"
+                    problem += ("; it is kept: move it away and run the sweep again with "
+                                "--retry-failed")  # fmt: skip
+            if problem is not None:
+                out["error"] = f"not this case's file: {problem}"
+                return out
+            if status == "complete" and _covers(h5, cfg.run.duration):
+                out.update(status="complete", started_as="skipped")
+                return out
+            # "unknown": a status record torn by a kill; the checkpoint decides
+            if status in ("running", "interrupted", "failed", "complete", "unknown") and \
+                    _has_checkpoint(h5):  # fmt: skip
+                with Trajectory(h5) as tr:
+                    out["resumed_from_t"] = float(tr.summary()["checkpoint"]["time"])
+                out["started_as"] = "resumed"
+                result = resume(h5, threads=threads, until=cfg.run.duration, progress=False,
+                                lock=lock, config=cfg)  # fmt: skip
+            else:  # none yet, or this case's own file created without a checkpoint: replaced
+                experiment = from_config(cfg, threads=threads)
+                experiment.settle()
+                result = experiment.run(output=h5, progress=False, lock=lock)
         out["particle_steps_per_second"] = float(result.particle_steps_per_second)
         out["status"] = "complete"
     except Exception as err:  # recorded, never raised: one case must not stop the others
@@ -490,10 +550,8 @@ def _write_record(out_dir: Path, case: Case, outcome: Mapping[str, Any]) -> None
     record = {"case": case.name, "parameters": case.parameters, **outcome}
     if outcome.get("started_as") == "skipped" and old:  # keep the run's own timing
         record = {**old, "status": outcome["status"]}
-    tmp = path.with_suffix(".json.tmp")
     text = json.dumps(_json_safe(record), indent=1, default=_json_default, allow_nan=False)
-    tmp.write_text(text + "\n")
-    os.replace(tmp, path)
+    replace_file(path, text + "\n", tmp=path.with_suffix(".json.tmp"))  # never through a link
 
 
 def _json_default(value: Any) -> Any:
@@ -546,19 +604,24 @@ def _row(out_dir: Path, spec: Sweep, case: Case) -> dict[str, Any]:
     row: dict[str, Any] = {"case": case.name, **_parameter_values(spec, case)}
     status = record.get("status", "not run")
     file_status = _file_status(h5)
-    if file_status == "complete":
+    foreign = _foreign(h5, case.config) if file_status not in ("missing", "unreadable") else None
+    if foreign is not None:  # another run's file at the case's path: none of its results
+        status, file_status = "failed", "foreign"
+    elif file_status == "complete" and not _covers(h5, case.config.run.duration):
+        status = "file complete, short of run.duration"  # an extended run not yet continued
+    elif file_status == "complete":
         status = "complete"
     elif status == "complete":  # the record says complete but the file does not: trust the file
         status = f"file {file_status}"
     elif status == "not run" and file_status != "missing":  # started, no record yet
         status = f"file {file_status}"
     row["status"] = status
-    row["error"] = record.get("error", "")
+    row["error"] = foreign or record.get("error", "")
     row["started_as"] = record.get("started_as", "")
     for key in _RECORD_NUMBERS:
         row[key] = _record_number(record, key)
     summary = RunSummary()
-    if file_status not in ("missing", "unreadable"):
+    if file_status not in ("missing", "unreadable", "foreign"):
         try:
             summary = summarize(h5)
         except Exception as err:
@@ -567,7 +630,7 @@ def _row(out_dir: Path, spec: Sweep, case: Case) -> dict[str, Any]:
     for key in _ALWAYS:
         if not (key in case.parameters and math.isnan(values[key])):  # no file: the case's dt
             row[key] = values[key]
-    row["settled"] = file_status not in ("missing", "unreadable") and _settled(h5)
+    row["settled"] = file_status not in ("missing", "unreadable", "foreign") and _settled(h5)
     for analysis in spec.analyses:
         for key in ANALYSES[analysis]:
             row[key] = values[key]
@@ -583,15 +646,19 @@ def collect(sweep_: Sweep | str | Path, out_dir: str | Path, write: bool = True)
     table = pd.DataFrame([_row(out, spec, c) for c in spec.cases])
     if write:
         out.mkdir(parents=True, exist_ok=True)
-        tmp = out / (TABLE + ".tmp")
-        table.to_csv(tmp, index=False)
-        os.replace(tmp, out / TABLE)
+        # never through a link planted at the table's temporary name (replace_file)
+        replace_file(out / TABLE, table.to_csv(index=False), tmp=out / (TABLE + ".tmp"))
         try:
             import pyarrow  # noqa: F401  (optional: the parquet copy only where it is installed)
-
-            table.to_parquet(out / "results.parquet", index=False)
         except ImportError:
             pass
+        else:
+            import io
+
+            buffer = io.BytesIO()
+            table.to_parquet(buffer, index=False)
+            replace_file(out / "results.parquet", buffer.getvalue(),
+                         tmp=out / "results.parquet.tmp")  # fmt: skip
     return table
 
 
@@ -605,12 +672,24 @@ class _DirectoryLock:
         self.fd: int | None = None
 
     def __enter__(self) -> _DirectoryLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        refused = SweepLockedError(f"the sweep's lock file {self.path} is a symbolic link or "
+                                   "not a regular file: refusing to write through it (remove "
+                                   "it)")  # fmt: skip
+        try:  # O_NOFOLLOW: a link planted at the lock's name must not get its target truncated
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
+                         | os.O_NONBLOCK, 0o644)  # fmt: skip
+        except OSError as err:
+            if err.errno == errno.ELOOP:
+                raise refused from None
+            raise
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise refused
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
             os.close(fd)
-            holder = self.path.read_text().strip() or "another process"
             raise SweepLockedError(
                 f"{self.path.parent} is in use by another sweep ({holder}); "
                 "wait for it to finish or use another directory"
@@ -633,6 +712,9 @@ def _check_existing_files(spec: Sweep, out: Path) -> None:
     for case in spec.cases:
         h5 = out / f"{case.name}.h5"
         if _file_status(h5) in ("missing", "unreadable"):
+            continue
+        record = _read_record(_record_path(out, case)) or {}
+        if record.get("started_as") == "foreign":  # recorded as failed with the reason already
             continue
         old = Config.from_trajectory(h5)
         problem = config_mismatch(old, case.config) if old is not None else None
@@ -687,7 +769,7 @@ def sweep(
         the table :func:`collect` builds (also written to ``out_dir/results.csv``).
     """
     # Lazy: dask.distributed takes seconds to import, and only a sweep that runs needs it.
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, LocalCluster
     from tqdm.auto import tqdm
 
     spec = sweep_file if isinstance(sweep_file, Sweep) else load_sweep(sweep_file)
@@ -720,16 +802,25 @@ def sweep(
                 if on_case_done is not None:
                     on_case_done(case, outcome)
         todo = [case for case in todo if case not in refused]
+        if todo and (out / TABLE).exists():
+            # The table of an earlier run lists results the cases to run now will change (a
+            # longer run.duration, a retried case): rebuilt from the files before any case
+            # runs, so that an interrupted sweep never leaves a table that is out of date.
+            collect(spec, out)
         if todo:
-            cluster = None
-            if scheduler is None:
-                cluster = LocalCluster(n_workers=min(n_workers, len(todo)), threads_per_worker=1,
-                                       processes=True, dashboard_address=":0",
-                                       silence_logs=40)  # fmt: skip
-                client = Client(cluster)
-            else:
-                client = Client(scheduler, timeout="30s")
+            cluster = client = bar = None
+            interrupted = False
+            signals = _DeferredSignals().__enter__()
             try:
+                if scheduler is None:
+                    with _quiet_workers():  # Ctrl-C is the client's: it stops the workers
+                        cluster = LocalCluster(n_workers=min(n_workers, len(todo)),
+                                               threads_per_worker=1, processes=True,
+                                               dashboard_address=":0",
+                                               silence_logs=40)  # fmt: skip
+                    client = Client(cluster)
+                else:
+                    client = Client(scheduler, timeout="30s")
                 if progress and client.dashboard_link:
                     print(f"dask dashboard: {client.dashboard_link}")
                 futures = {}
@@ -742,7 +833,7 @@ def sweep(
                 done, failed = 0, len(refused)
                 bar = tqdm(total=len(spec.cases), initial=len(spec.cases) - len(todo),
                            unit="case", desc=spec.name, disable=not progress)  # fmt: skip
-                for future in as_completed(futures):
+                for future in _completed(futures, signals):
                     case = futures[future]
                     try:
                         outcome = future.result()
@@ -758,12 +849,159 @@ def sweep(
                     bar.update(1)
                     if on_case_done is not None:
                         on_case_done(case, outcome)
+                    signals.check()
                 bar.close()
+            except KeyboardInterrupt as err:
+                # Ctrl-C or SIGTERM: the cases under way stop where their last checkpoint is
+                # (their files say "running" and resume at the next sweep); the workers are
+                # closed and the table rebuilt from the files before the interrupt goes on.
+                interrupted = True
+                if bar is not None:
+                    bar.close()  # before the command line's message, on a line of its own
+                with _quiet_shutdown():
+                    if cluster is not None:
+                        _stop_local_workers(cluster)
+                    if client is not None:
+                        client.close()
+                    if cluster is not None:
+                        cluster.close()
+                collect(spec, out)
+                err.tumbler_table = out / TABLE  # the command line says it is up to date
+                raise
             finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+                signals.__exit__()
+                if not interrupted:
+                    if client is not None:
+                        client.close()
+                    if cluster is not None:
+                        cluster.close()
         return collect(spec, out)
+
+
+class _DeferredSignals:
+    """Ctrl-C (SIGINT) and SIGTERM while the sweep's client waits for its cases, raised as
+    ``KeyboardInterrupt("SIGINT" / "SIGTERM")`` by :meth:`check` where the client polls
+    (:func:`_completed`), never in the middle of dask's or h5py's code: an exception raised
+    in a ``__del__`` or a weakref callback is dropped by Python, and a dropped SIGTERM left
+    the sweep running. Installed in the main thread only, over the default handlers and those
+    marked ``_tumbler_interrupt`` (the command line's); the previous ones are put back."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.pending: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                current = signal.getsignal(signum)
+                if (current in (signal.default_int_handler, signal.SIG_DFL)
+                        or getattr(current, "_tumbler_interrupt", False)):  # fmt: skip
+                    self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        self.pending = signum
+
+    def check(self) -> None:
+        if self.pending is not None:
+            raise KeyboardInterrupt(signal.Signals(self.pending).name)
+
+
+#: how often the client looks at its cases and for a signal [s]
+_POLL = 0.2
+
+
+def _completed(futures, signals: _DeferredSignals):
+    """The futures as they complete (in that order), checking for a signal between polls
+    (``Future.done`` is the client's own state: no message to the scheduler)."""
+    pending = list(futures)
+    while pending:
+        signals.check()
+        finished = [f for f in pending if f.done()]
+        if not finished:
+            time.sleep(_POLL)
+            continue
+        for future in finished:
+            pending.remove(future)
+            yield future
+
+
+@contextlib.contextmanager
+def _ignoring_sigint():
+    """SIGINT ignored inside the block (main thread only: a no-op elsewhere)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+#: The multiprocessing resource tracker's complaint when the workers of an interrupted sweep
+#: are killed: it removes their semaphores itself, so the warning says nothing to act on.
+_TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+@contextlib.contextmanager
+def _quiet_workers():
+    """While the local workers start: SIGINT ignored, which they inherit, so a Ctrl-C at the
+    terminal (sent to the whole process group) reaches the client only, which stops them,
+    instead of each worker printing its own traceback (a Ctrl-C during those seconds is lost:
+    a disposition is the process's, and a blocked signal does not survive the spawns); and
+    the resource tracker started with them told not to warn about the semaphores of killed
+    workers (:data:`_TRACKER_WARNING`)."""
+    before = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [before, _TRACKER_WARNING]))
+    try:
+        with _ignoring_sigint():
+            yield
+    finally:
+        if before is None:
+            os.environ.pop("PYTHONWARNINGS", None)
+        else:
+            os.environ["PYTHONWARNINGS"] = before
+
+
+def _stop_local_workers(cluster) -> None:
+    """Kill the worker processes of an interrupted sweep's LocalCluster at once: their cases
+    are abandoned at their last checkpoint (a killed case's file is intact and resumes), and
+    a worker left running while its scheduler closes logs errors about lost heartbeats."""
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(nanny, "pid", None)
+        if pid:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:  # already gone
+                pass
+
+
+@contextlib.contextmanager
+def _quiet_shutdown():
+    """While the cluster closes after an interrupt: dask's own log messages and tracebacks of
+    the tasks it cancels are not the user's business (the interrupt says what happened)."""
+    import logging
+
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [log.level for log in loggers]
+    for log in loggers:
+        log.setLevel(logging.CRITICAL + 1)
+    try:
+        with _ignoring_sigint():  # a second Ctrl-C must not break the shutdown half way
+            yield
+    except Exception:  # a close that fails after an interrupt changes nothing on disk
+        pass
+    finally:
+        for log, level in zip(loggers, levels, strict=True):
+            log.setLevel(level)
 
 
 def _executing(dask_worker) -> int:

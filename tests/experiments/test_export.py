@@ -5,6 +5,8 @@ The readers that are not installed are skipped (OVITO: ``pip install ovito``).""
 from __future__ import annotations
 
 import base64
+import os
+import shutil
 import subprocess
 import sys
 import warnings
@@ -266,3 +268,74 @@ def test_export_cli_errors(recorded_run, tmp_path):
         env=ENV, capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert run.returncode == 1 and "out of range" in run.stderr
+
+
+def _export_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tumbler", "export", *args], env=ENV,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+
+
+def test_export_refuses_to_overwrite_unless_force_and_never_its_input(recorded_run, tmp_path):
+    """Before: ``export -o other.h5`` wrote VTU text or a dump over any file, exit 0. Now an
+    existing file is refused unless --force (naming it, nothing written); the run file itself
+    is refused even with --force, as are a FIFO and a frame file of a collection; --force
+    replaces a regular file."""
+    source, other = tmp_path / "e.h5", tmp_path / "other.h5"
+    shutil.copyfile(recorded_run, source)
+    shutil.copyfile(recorded_run, other)
+    kept = {p: p.read_bytes() for p in (source, other)}
+    for fmt in ("lammps-dump", "vtu"):
+        r = _export_cli(str(source), "--format", fmt, "-o", str(other), "--frames", "-1")
+        assert r.returncode == 1 and "use --force to replace" in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+        r = _export_cli(str(source), "--format", fmt, "-o", str(source), "--force",
+                        "--frames", "-1")  # fmt: skip
+        assert r.returncode == 1 and "is the run file itself" in r.stderr, r.stderr
+    (tmp_path / "vtu").mkdir()
+    mine = tmp_path / "vtu" / "e_000001.vtu"
+    mine.write_text("the user's own file\n")
+    r = _export_cli(str(source), "--format", "vtu", "-o", str(tmp_path / "vtu" / "e.pvd"))
+    assert r.returncode == 1 and "e_000001.vtu" in r.stderr, r.stderr
+    assert mine.read_text() == "the user's own file\n"
+    assert sorted(p.name for p in (tmp_path / "vtu").iterdir()) == ["e_000001.vtu"]
+    fifo = tmp_path / "pipe.dump"
+    os.mkfifo(fifo)
+    r = _export_cli(str(source), "--format", "lammps-dump", "-o", str(fifo), "--force")
+    assert r.returncode == 1 and "not a regular file" in r.stderr and fifo.is_fifo()
+    assert {p: p.read_bytes() for p in (source, other)} == kept
+    r = _export_cli(str(source), "--format", "lammps-dump", "-o", str(other), "--force")
+    assert r.returncode == 0, r.stderr
+    assert [fr["step"] for fr in parse_lammps_dump(other)] == list(
+        _file_arrays(source)["position/step"]
+    )
+    assert other.stat().st_mode & 0o777 == 0o666 & ~_umask()  # a new file's permissions
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def test_a_failed_export_leaves_the_old_file_and_no_temporary(recorded_run, tmp_path,
+                                                              monkeypatch):  # fmt: skip
+    """Every export is written under a temporary name and renamed: a failure in the middle of
+    a dump (here the second frame) leaves the replaced file byte for byte and no temporary
+    file (before: the dump was truncated at once and left half written)."""
+    from tumbler.io import export as export_module
+
+    out = tmp_path / "run.dump"
+    out.write_text("an older dump\n")
+    real, calls = export_module._lammps_frame, []
+
+    def failing(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*args)
+
+    monkeypatch.setattr(export_module, "_lammps_frame", failing)
+    with pytest.raises(OSError, match="No space left"):
+        export(recorded_run, out, "lammps-dump", force=True)
+    assert out.read_text() == "an older dump\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.dump"]

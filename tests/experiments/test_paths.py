@@ -4,6 +4,7 @@ each against an exact expectation."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 import tumbler
-from subprocess_env import subprocess_env
+from subprocess_env import lines_within, subprocess_env
 from tumbler.io import HDF5Output, Trajectory, resume
 from tumbler.recording import run
 
@@ -97,8 +98,9 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
 
     def from_settled():
         experiment = tumbler.from_config(small_config(sort_every=0), fill=False)
-        experiment.simulation.add_particles(settled_state.positions, settled_state.radii,
-                                            settled_state.species)  # fmt: skip
+        experiment.simulation.add_particles(
+            settled_state.positions, settled_state.radii, settled_state.species
+        )
         return experiment
 
     whole = from_settled()
@@ -166,3 +168,36 @@ def test_settle_turns_the_drum_off_and_restores_its_rpm():
     with pytest.raises(tumbler.SimulationError):
         experiment.settle(max_time=1.0)
     assert sim.drum.rpm == 15.0 and sim._engine.omega == pytest.approx(15 * 2 * np.pi / 60)
+
+
+def test_sigterm_during_settling_says_the_output_was_not_touched(tmp_path):
+    """SIGTERM (a scheduler's preemption) while the bed settles, before any file is written:
+    before, the process died silently (killed by the signal, its lock file left behind). Now
+    it exits 130 (as on Ctrl-C) with one line saying the output was not touched: the existing
+    file that --force would have replaced keeps its bytes, and no lock file or temporary is
+    left."""
+    cfg = tiny_config()
+    cfg.settle.max_time, cfg.settle.tolerance = 60.0, 1e-30  # settles until stopped
+    cfg.write_toml(tmp_path / "c.toml")
+    out = tmp_path / "o.h5"
+    out.write_bytes(b"an earlier run\n")
+    proc = subprocess.Popen([*CLI, "run", str(tmp_path / "c.toml"), "-o", str(out), "--force",
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=ENV)  # fmt: skip
+    try:
+        for line in lines_within(proc, TIMEOUT):
+            if " beads, dt = " in line:  # printed just before the settling starts
+                break
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    err = err.decode()
+    assert proc.returncode == 130, (proc.returncode, err)
+    assert err.strip().splitlines() == [
+        f"tumbler: terminated (SIGTERM) during the set-up (fill and settling), before the run "
+        f"started; {out} was not touched"
+    ], err
+    assert out.read_bytes() == b"an earlier run\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml", "o.h5"]

@@ -4,6 +4,7 @@ directory lock and the cost plan."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -24,7 +25,7 @@ import pytest
 pytest.importorskip("distributed")
 
 import tumbler  # noqa: E402
-from subprocess_env import subprocess_env  # noqa: E402
+from subprocess_env import lines_within, subprocess_env  # noqa: E402
 from tumbler import sweeps  # noqa: E402
 from tumbler.io import Trajectory  # noqa: E402
 
@@ -594,3 +595,127 @@ def test_changed_settings_are_refused_and_a_longer_run_continues_the_file(tmp_pa
     assert t[-1] == pytest.approx(0.5, abs=0.03)
     gaps = np.diff(t)
     np.testing.assert_allclose(gaps, gaps[0], rtol=1e-9)  # the continuation kept the grid
+
+
+# --------------------------------------------------------------------------- foreign files
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_a_foreign_file_at_a_case_path_is_a_failed_case_and_is_kept(tmp_path, monkeypatch):
+    """A `tumbler run` (another seed, a longer duration) writes a not-yet-started case's path
+    after the sweep's start check. Before, the case skipped it as "complete" (its samples
+    reach the case's duration) and the table listed the other run's results as the case's.
+    Now each case compares the file's stored config with its own before it takes it: the case
+    fails, naming the seed, the file is kept byte for byte, its row shows no results, and a
+    rerun keeps it failed instead of refusing the whole sweep."""
+    path = write_sweep(tmp_path, "[vary]\nseed = [11, 12]\n", duration=0.2)
+    spec = sweeps.load_sweep(path)
+    other = spec.cases[1].config.copy()
+    other.seed, other.run.duration = 99, 0.3
+    foreign = tmp_path / "foreign.h5"
+    experiment = tumbler.from_config(other, threads=1)
+    experiment.settle()
+    experiment.run(output=foreign, progress=False)
+    out = tmp_path / "out"
+    target = out / "seed=12.h5"
+    real = sweeps._check_existing_files
+
+    def then_a_foreign_run(spec_, out_):
+        real(spec_, out_)
+        shutil.copyfile(foreign, target)  # written after the check, before the case starts
+
+    monkeypatch.setattr(sweeps, "_check_existing_files", then_a_foreign_run)
+    table = tumbler.sweep(path, out, workers=1, progress=False).set_index("case")
+    assert table.loc["seed=11", "status"] == "complete"
+    row = table.loc["seed=12"]
+    assert row["status"] == "failed", row.to_dict()
+    assert "seed: 99 in the file, 12 in the sweep" in row["error"], row["error"]
+    assert math.isnan(row["q_final"]) and math.isnan(row["angle_of_repose"])
+    record = _strict_json(out / "seed=12.json")
+    assert record["status"] == "failed" and record["started_as"] == "foreign"
+    assert _sha(target) == _sha(foreign)
+    monkeypatch.setattr(sweeps, "_check_existing_files", real)
+    again = tumbler.sweep(path, out, workers=1, progress=False).set_index("case")
+    assert again.loc["seed=12", "status"] == "failed" and _sha(target) == _sha(foreign)
+
+
+def test_run_case_refuses_an_unreadable_file_and_keeps_it(tmp_path):
+    """A file at a case's path that is not a readable tumbler file: before, run_case deleted
+    it and ran the case from scratch; now the case fails with the reason and the file stays."""
+    path = write_sweep(tmp_path, "[vary]\nseed = [13]\n", duration=0.2)
+    case = sweeps.load_sweep(path).cases[0]
+    h5 = tmp_path / "seed=13.h5"
+    h5.write_bytes(b"not an HDF5 file, but someone's data\n")
+    outcome = sweeps.run_case(case.config.to_toml(), str(h5))
+    assert outcome["status"] == "failed" and outcome["started_as"] == "unreadable"
+    assert "not a readable tumbler file" in outcome["error"]
+    assert h5.read_bytes() == b"not an HDF5 file, but someone's data\n"
+
+
+def test_an_interrupted_sweep_that_extends_durations_leaves_no_stale_table(tmp_path):
+    """Two cases complete at 0.2 s; the sweep is rerun at 0.3 s and interrupted after its first
+    case. Before, results.csv still listed both cases complete at 0.2 s while the files were
+    being extended. Now the table is rebuilt before any case runs (both "file complete, short
+    of run.duration" while the first case runs) and again at the interrupt: every row that
+    says complete reaches 0.3 s."""
+    out = tmp_path / "out"
+    short = write_sweep(tmp_path, "[vary]\nseed = [21, 22]\n", duration=0.2)
+    first = tumbler.sweep(short, out, workers=1, progress=False)
+    assert (first["status"] == "complete").all()
+    longer = write_sweep(tmp_path, "[vary]\nseed = [21, 22]\n", duration=0.3, name="l.toml")
+    seen = []
+
+    def interrupt(case, record):
+        seen.append((case.name, pd.read_csv(out / sweeps.TABLE)))
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tumbler.sweep(longer, out, workers=1, progress=False, on_case_done=interrupt)
+    ((done, during),) = seen
+    assert (during["status"] == "file complete, short of run.duration").all(), during
+    after = pd.read_csv(out / sweeps.TABLE).set_index("case")
+    assert after.loc[done, "status"] == "complete"
+    for name, row in after.iterrows():
+        if row["status"] == "complete":
+            assert row["duration"] == pytest.approx(0.3, abs=0.03), (name, row["duration"])
+    assert (after["status"] != "complete").sum() == 1  # the other case: not finished
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_the_sweep_command_stops_on_a_signal_with_one_line(tmp_path, signum):
+    """Ctrl-C at the terminal (SIGINT to the whole process group: the workers too) or SIGTERM
+    to the client, while the cases run: before, SIGTERM ended the client silently (143) and
+    Ctrl-C printed the workers' and dask's tracebacks. Now: exit 130, no traceback, one
+    line saying the files' state, and the rebuilt table lists no case as complete."""
+    path = write_sweep(tmp_path, "[vary]\nseed = [31, 32]\n", duration=30.0)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "tumbler.cli", "sweep", str(path), "-o",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=subprocess_env(), start_new_session=True)  # fmt: skip
+    try:
+        for line in lines_within(proc, 120):
+            if line.startswith("dask dashboard"):
+                break
+        deadline = time.monotonic() + 120
+        while not list(out.glob("*.h5")) and time.monotonic() < deadline:
+            time.sleep(0.2)  # a case under way
+        time.sleep(1.0)
+        if signum == signal.SIGINT:
+            os.killpg(proc.pid, signum)  # as the terminal sends it
+        else:
+            proc.send_signal(signum)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    err = err.decode()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Error" not in err, err
+    lines = [x for x in err.replace("\r", "\n").splitlines() if x.startswith("tumbler:")]
+    word = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    assert len(lines) == 1 and lines[0].startswith(f"tumbler: sweep {word}: "), err
+    assert "results.csv was rebuilt from the files" in lines[0]
+    table = pd.read_csv(out / sweeps.TABLE)
+    assert not (table["status"] == "complete").any()

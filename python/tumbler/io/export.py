@@ -49,6 +49,7 @@ from tumbler import validation as check
 from tumbler._provenance import VERSION
 from tumbler.io import h5md
 from tumbler.io.hdf5 import Trajectory
+from tumbler.io.locking import check_name, check_regular, new_temporary, replace_file
 
 FORMATS = ("lammps-dump", "vtu", "vtp", "h5md-nm")
 #: metres -> nanometres (h5md-nm)
@@ -198,9 +199,10 @@ def _write_pvd(pvd: Path, pieces: list[tuple[float, str]]) -> None:
     entries = "\n".join(
         f'<DataSet timestep="{t!r}" group="" part="0" file="{escape(name)}"/>' for t, name in pieces
     )
-    pvd.write_text(
+    replace_file(
+        pvd,
         '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n<Collection>\n'
-        f"{entries}\n</Collection>\n</VTKFile>\n"
+        f"{entries}\n</Collection>\n</VTKFile>\n",
     )
 
 
@@ -299,6 +301,7 @@ def export(
     format: str = "lammps-dump",
     frames: str | Sequence[int] | None = None,
     time: bool = False,
+    force: bool = False,
 ) -> list[Path]:
     """Write the frames of the run file ``path`` as ``format`` into ``output``.
 
@@ -313,6 +316,12 @@ def export(
         frames: which frames, a slice text (see :func:`parse_frames`) or a list of indices;
             default all.
         time: (lammps-dump) add ``ITEM: TIME`` with the simulated time [s] to each frame.
+        force: replace files that exist (default: refuse, naming them, before anything is
+            written). Never the run file itself, nor anything but a regular file (a device,
+            a FIFO, a directory), with ``force`` or not.
+
+    Every file is written under a temporary name in its folder and renamed when complete, so a
+    failed or killed export leaves no half file under the name (and an existing one as it was).
 
     Returns:
         the files written (for ``vtu`` and ``vtp``, the ``.pvd`` last).
@@ -322,10 +331,11 @@ def export(
     if format == "h5md-nm" and output.suffix != ".h5md":
         raise ValueError(f"output must end in .h5md for h5md-nm (MDAnalysis picks its H5MD "
                          f"reader by that suffix), got {output}")  # fmt: skip
-    if output.exists() and Path(path).exists() and output.samefile(path):
-        raise ValueError(f"output {output} is the run file itself")
+    check_name(output, "export", reserved=False)
     with Trajectory(path) as tr:
         picked = pick_frames(frames, tr.n_frames, path)
+        targets = _targets(output, format, picked)
+        _check_targets(Path(path), targets, force)
         beads = tr.beads
         spin = tr.has_angular_velocities
         radius, mass, species = tr.radii, tr.masses, tr.species.astype(np.int64)
@@ -335,8 +345,11 @@ def export(
         written: list[Path] = []
         output.parent.mkdir(parents=True, exist_ok=True)
         if format == "h5md-nm":
-            partial = output.with_name(output.name + ".partial")
-            try:  # written under another name, then renamed: no half file under the name
+            # A fresh unique name (O_EXCL), then renamed: no half file under the name, and
+            # never a write through a link planted at a fixed temporary name.
+            fd, partial = new_temporary(output, ".partial")
+            os.close(fd)
+            try:
                 with h5py.File(partial, "w") as out:
                     _write_h5md_nm(tr, picked, out)
                 os.replace(partial, output)
@@ -354,31 +367,62 @@ def export(
                 (-0.5 * length, 0.5 * length),
                 "ff ff pp" if periodic else "ff ff ff",
             )
-            with open(output, "w") as out:
-                for k in picked:
-                    w = tr.angular_velocity(k) if spin else None
-                    out.write(_lammps_frame(
-                        steps[k], times[k], box, ids, species, tr.position(k), tr.velocity(k),
-                        w, beads["image/value"][k], radius, mass, time,
-                    ))  # fmt: skip
+            fd, partial = new_temporary(output)
+            try:  # frame by frame into the temporary file (a dump can be large), then renamed
+                with os.fdopen(fd, "w") as out:
+                    for k in picked:
+                        w = tr.angular_velocity(k) if spin else None
+                        out.write(_lammps_frame(
+                            steps[k], times[k], box, ids, species, tr.position(k),
+                            tr.velocity(k), w, beads["image/value"][k], radius, mass, time,
+                        ))  # fmt: skip
+                    out.flush()
+                    os.fsync(out.fileno())
+                os.replace(partial, output)
+            except BaseException:
+                partial.unlink(missing_ok=True)
+                raise
             return [output]
         kind = "UnstructuredGrid" if format == "vtu" else "PolyData"
         pieces = []
-        for k in picked:
-            if len(picked) == 1:
-                target = output
-            else:
-                target = output.with_name(f"{output.stem}_{k:06d}.{format}")
+        for k, target in zip(picked, targets, strict=False):
             omega = tr.angular_velocity(k) if spin else None
             arrays = _vtk_arrays(format, tr.velocity(k), omega, radius, species, mass, ids)
-            target.write_text(_vtk_piece(kind, tr.position(k), arrays))
+            replace_file(target, _vtk_piece(kind, tr.position(k), arrays))
             written.append(target)
             pieces.append((float(times[k]), target.name))
     if len(picked) > 1:
-        pvd = output.with_suffix(".pvd")
+        pvd = targets[-1]
         _write_pvd(pvd, pieces)
         written.append(pvd)
     return written
+
+
+def _targets(output: Path, format: str, picked: list[int]) -> list[Path]:
+    """Every file an export writes: ``output``, or for several vtu/vtp frames the frame files
+    beside it and the ``.pvd`` (last)."""
+    if format in ("lammps-dump", "h5md-nm") or len(picked) == 1:
+        return [output]
+    frames = [output.with_name(f"{output.stem}_{k:06d}.{format}") for k in picked]
+    return [*frames, output.with_suffix(".pvd")]
+
+
+def _check_targets(source: Path, targets: list[Path], force: bool) -> None:
+    """Refuse, before anything is written: a target that is the run file itself (with
+    ``force`` too), one that is not a regular file, and existing ones without ``force``."""
+    existing = []
+    for target in targets:
+        if not os.path.lexists(target):
+            continue
+        if target.exists() and target.samefile(source):
+            raise ValueError(f"output {target} is the run file itself: refusing to write over "
+                             "it (--force or not)")  # fmt: skip
+        check_regular(target, "export")
+        existing.append(str(target))
+    if existing and not force:
+        shown = ", ".join(existing[:3]) + (f" and {len(existing) - 3} more" if len(existing) > 3
+                                           else "")  # fmt: skip
+        raise FileExistsError(f"{shown} exist(s): use --force to replace")
 
 
 def add_parser(sub) -> None:
@@ -398,11 +442,16 @@ def add_parser(sub) -> None:
                    help="frame indices, a Python slice: 0:10, ::5, -1 (default all)")  # fmt: skip
     e.add_argument("--time", action="store_true",
                    help="lammps-dump: add ITEM: TIME (simulated time) to each frame")  # fmt: skip
+    e.add_argument("--force", action="store_true",
+                   help="replace existing files (never the run file itself; default: "
+                        "refuse)")  # fmt: skip
 
 
 def run_cli(args) -> int:
     """``tumbler export``: returns the exit code."""
-    written = export(args.file, args.output, args.format, frames=args.frames, time=args.time)
+    written = export(
+        args.file, args.output, args.format, frames=args.frames, time=args.time, force=args.force
+    )
     main = written[-1]
     extra = f" and {len(written) - 1} .{args.format} files beside it" if len(written) > 1 else ""
     print(f"wrote {main}{extra}")

@@ -37,12 +37,13 @@ read a bare name too."""
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from xml.sax.saxutils import escape
 
 import h5py
 import numpy as np
+
+from tumbler.io.locking import check_name, check_sidecar, replace_file, sidecar_path
 
 GROUP = "beads"
 VIEWS = "tumbler/xdmf"
@@ -51,8 +52,10 @@ DRUM_SEGMENTS = 72
 
 
 def xdmf_path(h5_path: str | Path) -> Path:
-    """``RUN.h5`` -> ``RUN.xdmf``."""
-    return Path(h5_path).with_suffix(".xdmf")
+    """``RUN.h5`` -> ``RUN.xdmf``; any other name: the name + ``.xdmf`` (``RUN.hdf5`` ->
+    ``RUN.hdf5.xdmf``), so that two run files never share a sidecar
+    (:func:`tumbler.io.locking.sidecar_path`)."""
+    return sidecar_path(h5_path)
 
 
 def sync_frame_views(f: h5py.File) -> int:
@@ -107,12 +110,20 @@ def _drum_mesh(radius: float, length: float, segments: int = DRUM_SEGMENTS):
 
 
 def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
-    """Write (atomically replace) the XDMF file next to ``h5_path``, listing every frame.
+    """Write (atomically replace) the XDMF file next to ``h5_path`` (:func:`xdmf_path`),
+    listing every frame.
 
     ``handle``: the run's open file. The per-frame views are added to a writable file (without
     ``handle`` the file is opened to append them; if it cannot be, the views must be there).
+    Refused (before anything is written) for a run file named like a sidecar (``RUN.xdmf``:
+    it would replace itself) and where the sidecar's name holds another file's sidecar
+    (:func:`tumbler.io.locking.check_sidecar`). The temporary ``RUN.xdmf.tmp`` is created
+    exclusively, never through a link (:func:`tumbler.io.locking.replace_file`); call with the
+    run file's lock held.
     """
     h5_path = Path(h5_path)
+    check_name(h5_path, "run file")
+    check_sidecar(h5_path)
     f = handle
     if f is None:
         try:
@@ -201,11 +212,4 @@ def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
         if handle is None:
             f.close()
     out = xdmf_path(h5_path)
-    tmp = out.with_suffix(".xdmf.tmp")
-    try:
-        tmp.write_text("\n".join(lines))
-        os.replace(tmp, out)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return out
+    return replace_file(out, "\n".join(lines), tmp=out.with_name(out.name + ".tmp"))

@@ -1146,7 +1146,11 @@ def _toml_value(value: Any, inline: bool = False) -> str:
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        text = value.replace("\\", "\\\\").replace('"', '\\"')
+        # a TOML basic string holds no raw control character: a newline in a name made a file
+        # whose stored config no reader could parse
+        text = "".join(f"\\u{ord(c):04X}" if ord(c) < 32 or ord(c) == 127 else c for c in text)
+        return '"' + text + '"'
     if isinstance(value, list):
         if not value:
             return "[]"
