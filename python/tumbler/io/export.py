@@ -13,9 +13,11 @@ kg, times s), except ``h5md-nm`` (lengths in nm).
   Velocity, Radius, Mass, Periodic Image).
 - ``vtu``: VTK XML unstructured grids (one vertex cell per bead; point arrays ``velocity``,
   ``angular_velocity`` (where the file has it), ``radius``, ``species``, ``mass``, ``id``; binary,
-  base64 inline), one file per frame, and with several frames a ParaView collection ``.pvd`` listing
-  them with their times. For ParaView and meshio; OVITO has no reader of unstructured grids.
-- ``vtp``: the same frames as VTK XML PolyData of vertices, the particle files OVITO reads
+  zlib-compressed, written by meshio), one file per frame, and with several frames a ParaView
+  collection ``.pvd`` listing them with their times. For ParaView and meshio; OVITO has no reader
+  of unstructured grids.
+- ``vtp``: the same frames as VTK XML PolyData of vertices (written here: meshio writes no
+  PolyData), the particle files OVITO reads
   (``vtk/vtp/particles``) and ParaView too (not meshio), with the point arrays named as DEM codes
   (LIGGGHTS, Aspherix) name them, which OVITO maps to its standard properties: ``v`` (Velocity),
   ``omega`` (Angular Velocity), ``radius`` (Radius), ``shapetype`` = species (Particle Type 0, 1),
@@ -60,7 +62,6 @@ H5MD_NM_GROUP = "trajectory"
 #: id type x y z vx vy vz [omegax omegay omegaz] ix iy iz radius mass (%.17g: every float64 is
 #: read back exactly)
 _INT, _FLOAT = "%d", "%.17g"
-_VTK_VERTEX = 1
 
 
 def parse_frames(text: str | None, n_frames: int) -> list[int]:
@@ -147,9 +148,9 @@ def _data_array(name: str, array: np.ndarray, components: int = 1) -> str:
     )
 
 
-def _vtk_piece(kind: str, x, point_data: dict[str, np.ndarray]) -> str:
-    """One VTK XML file of N points ``x`` (N, 3) [m] with ``point_data``, each point its own
-    vertex cell: ``kind`` "UnstructuredGrid" (.vtu) or "PolyData" (.vtp, vertices only)."""
+def _vtp_piece(x, point_data: dict[str, np.ndarray]) -> str:
+    """One VTK XML PolyData file (.vtp) of N points ``x`` (N, 3) [m] with ``point_data``, each
+    point its own vertex."""
     n = len(x)
     arrays = "".join(
         _data_array(name, a, a.shape[1] if a.ndim == 2 else 1) for name, a in point_data.items()
@@ -157,29 +158,36 @@ def _vtk_piece(kind: str, x, point_data: dict[str, np.ndarray]) -> str:
     connectivity = _data_array("connectivity", np.arange(n, dtype=np.int64)) + _data_array(
         "offsets", np.arange(1, n + 1, dtype=np.int64)
     )
-    if kind == "UnstructuredGrid":
-        counts = f'NumberOfPoints="{n}" NumberOfCells="{n}"'
-        cells = (
-            "<Cells>"
-            + connectivity
-            + _data_array("types", np.full(n, _VTK_VERTEX, dtype=np.uint8))
-            + "</Cells>"
-        )
-    else:
-        counts = (
-            f'NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
-            'NumberOfPolys="0"'
-        )
-        cells = f"<Verts>{connectivity}</Verts>"
+    counts = (
+        f'NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
+        'NumberOfPolys="0"'
+    )
     return (
         '<?xml version="1.0"?>\n'
-        f'<VTKFile type="{kind}" version="1.0" byte_order="LittleEndian" '
-        f'header_type="UInt64">\n<{kind}>\n'
+        '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" '
+        'header_type="UInt64">\n<PolyData>\n'
         f"<Piece {counts}>\n"
         f"<PointData>{arrays}</PointData>\n"
         f"<Points>{_data_array('Points', np.asarray(x, dtype=np.float64), 3)}</Points>\n"
-        f"{cells}\n</Piece>\n</{kind}>\n</VTKFile>\n"
+        f"<Verts>{connectivity}</Verts>\n</Piece>\n</PolyData>\n</VTKFile>\n"
     )
+
+
+def _vtu_file(x, point_data: dict[str, np.ndarray]) -> bytes:
+    """One .vtu file (VTK XML unstructured grid, binary, zlib-compressed) of N points ``x``
+    (N, 3) [m], each its own vertex cell, with ``point_data``, written by meshio."""
+    import tempfile
+
+    import meshio  # on first use: only the vtu export needs it
+
+    n = len(x)
+    mesh = meshio.Mesh(np.asarray(x, dtype=np.float64),
+                       [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))],
+                       point_data=point_data)  # fmt: skip
+    with tempfile.TemporaryDirectory() as scratch:  # meshio writes to a path only
+        path = Path(scratch) / "frame.vtu"
+        meshio.write(path, mesh, file_format="vtu", binary=True)
+        return path.read_bytes()
 
 
 def _vtk_arrays(fmt: str, velocity, omega, radius, species, mass, ids) -> dict[str, np.ndarray]:
@@ -383,12 +391,13 @@ def export(
                 partial.unlink(missing_ok=True)
                 raise
             return [output]
-        kind = "UnstructuredGrid" if format == "vtu" else "PolyData"
         pieces = []
         for k, target in zip(picked, targets, strict=False):
             omega = tr.angular_velocity(k) if spin else None
             arrays = _vtk_arrays(format, tr.velocity(k), omega, radius, species, mass, ids)
-            replace_file(target, _vtk_piece(kind, tr.position(k), arrays))
+            x = tr.position(k)
+            content = _vtu_file(x, arrays) if format == "vtu" else _vtp_piece(x, arrays)
+            replace_file(target, content)
             written.append(target)
             pieces.append((float(times[k]), target.name))
     if len(picked) > 1:
