@@ -32,6 +32,7 @@ LAYERS = [
     ("setup", ["tumbler.setup"]),
     ("recording", ["tumbler.recording"]),
     ("io", ["tumbler.io"]),
+    ("continuation", ["tumbler.continuation"]),
     ("experiments", ["tumbler.presets", "tumbler.experiment"]),
     ("run_summary", ["tumbler.run_summary"]),
     ("sweeps", ["tumbler.sweeps"]),

@@ -376,8 +376,9 @@ def _warning_line(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _run(args) -> int:
+    from tumbler.continuation import resume
     from tumbler.experiment import from_config
-    from tumbler.io.hdf5 import estimated_size, resume
+    from tumbler.io.hdf5 import estimated_size
     from tumbler.io.locking import OutputLock, check_free_space, check_name, check_writable
     from tumbler.presets.config import ConfigError
     from tumbler.simulation import available_cores

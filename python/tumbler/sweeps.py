@@ -71,8 +71,9 @@ import pandas as pd
 
 from tumbler import presets
 from tumbler import validation as check
+from tumbler.continuation import resume
 from tumbler.experiment import build, from_config
-from tumbler.io import Trajectory, resume
+from tumbler.io import Trajectory
 from tumbler.io.locking import OutputLock, check_name, replace_file
 from tumbler.presets import Config, ConfigError
 from tumbler.presets.config import read_toml

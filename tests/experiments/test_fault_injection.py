@@ -19,7 +19,8 @@ import pytest
 
 from fault_injection import inject, require_strace, trace
 from subprocess_env import subprocess_env
-from tumbler.io.hdf5 import CorruptDataError, ResumeWarning, Trajectory, resume
+from tumbler.continuation import resume
+from tumbler.io.hdf5 import CorruptDataError, ResumeWarning, Trajectory
 
 from .conftest import small_config
 

@@ -24,7 +24,8 @@ import pytest
 import tumbler
 import tumbler.recording
 from subprocess_env import subprocess_env
-from tumbler.io import HDF5Output, Trajectory, load_checkpoint, resume
+from tumbler.continuation import resume
+from tumbler.io import HDF5Output, Trajectory, load_checkpoint
 from tumbler.io.locking import OutputBusyError, OutputLock, lock_path, partial_path
 
 from .conftest import small_config

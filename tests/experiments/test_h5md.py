@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import tumbler
-from tumbler.io import Trajectory, h5md, resume
+from tumbler.continuation import resume
+from tumbler.io import Trajectory, h5md
 from tumbler.io.export import export
 
 from .conftest import small_config

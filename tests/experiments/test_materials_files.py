@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import tumbler
-from tumbler.io import Trajectory, load_checkpoint, resume
+from tumbler.continuation import resume
+from tumbler.io import Trajectory, load_checkpoint
 from tumbler.materials import Material, PairOverride
 from tumbler.presets import glass_in_steel
 

@@ -14,7 +14,8 @@ import pytest
 
 import tumbler
 from subprocess_env import lines_within, subprocess_env
-from tumbler.io import HDF5Output, Trajectory, resume
+from tumbler.continuation import resume
+from tumbler.io import HDF5Output, ResumeWarning, Trajectory
 from tumbler.recording import run
 
 from .conftest import small_config
@@ -107,7 +108,8 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
     whole.run(0.06, sample_interval=0.02, output=tmp_path / "a.h5", progress=False)
     part = from_settled()
     part.run(0.04, sample_interval=0.02, output=tmp_path / "b.h5", progress=False)
-    res = resume(tmp_path / "b.h5", threads=2, until=0.06, progress=False)
+    with pytest.warns(ResumeWarning, match="run with 1 thread"):  # not bitwise: said so
+        res = resume(tmp_path / "b.h5", threads=2, until=0.06, progress=False)
     assert res.simulation.step_count == whole.simulation.step_count
     assert len(res.simulation._engine.worker_busy()) == 2  # two workers
     with h5py.File(tmp_path / "a.h5") as fa, h5py.File(tmp_path / "b.h5") as fb:

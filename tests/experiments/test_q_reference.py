@@ -15,7 +15,8 @@ import pytest
 
 import tumbler
 from tumbler.analysis import order_parameter, random_mixture_q
-from tumbler.io import Trajectory, recorded_observer, recorded_observers, resume
+from tumbler.continuation import resume
+from tumbler.io import Trajectory, recorded_observer, recorded_observers
 from tumbler.recording import FunctionObserver, OrderParameter
 from tumbler.run_summary import q_series, summarize
 

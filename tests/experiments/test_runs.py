@@ -12,7 +12,8 @@ import tumbler
 import tumbler.recording
 from subprocess_env import lines_within, subprocess_env
 from tumbler.analysis import free_surface
-from tumbler.io import HDF5Output, Trajectory, load_checkpoint, resume
+from tumbler.continuation import resume
+from tumbler.io import HDF5Output, Trajectory, load_checkpoint
 from tumbler.presets import Config
 from tumbler.recording import run as record
 

@@ -454,7 +454,8 @@ def test_resumed_hertz_run_continues_bitwise(sort_every):
 def test_hertz_checkpoint_resumes_bitwise(tmp_path):
     """The HDF5 checkpoint stores the pair springs (as particle ids): a run resumed from the
     file ends bitwise where the uninterrupted one does."""
-    from tumbler.io import HDF5Output, load_checkpoint, resume
+    from tumbler.continuation import resume
+    from tumbler.io import HDF5Output, load_checkpoint
     from tumbler.recording import run as record
 
     a = hertz_bed()

@@ -20,7 +20,6 @@ from tumbler.io.hdf5 import (
     read_checkpoint,
     recorded_observer,
     recorded_observers,
-    resume,
 )
 from tumbler.io.snapshot import save_snapshot, snapshot_figure
 from tumbler.io.xdmf import write_xdmf, xdmf_path
@@ -40,7 +39,6 @@ __all__ = [
     "read_lammps_dump",
     "recorded_observer",
     "recorded_observers",
-    "resume",
     "CorruptDataError",
     "ResumeWarning",
     "save_snapshot",
