@@ -2,7 +2,8 @@
 # The engine under sanitizers, on a reduced test set (called by .ci/run after the test suite).
 #
 #   ASan + UBSan: the engine's tests through the bindings (API, bad input, neighbour search,
-#                 collisions), one thread and two; any report fails the run.
+#                 collisions, materials, the law's parts, the state registry), one thread and
+#                 two; any report fails the run.
 #   TSan:         the tests that run two or more threads (cpp/core/tsan.h tells TSan about the
 #                 OpenMP barriers, which GCC's uninstrumented libgomp hides from it).
 #
@@ -24,7 +25,8 @@ JOBS=${TUMBLER_SANITIZER_JOBS:-2}
 
 ASAN_TESTS=(tests/test_api.py tests/test_bad_input.py tests/test_limits.py
             tests/test_neighbor_search.py tests/validation/test_collisions.py
-            tests/validation/test_rolling_laws.py)
+            tests/validation/test_rolling_laws.py tests/validation/test_materials_engine.py
+            tests/validation/test_sub_models.py tests/test_state_registry.py)
 TSAN_TESTS=(tests/test_api.py::test_bitwise_deterministic
             tests/test_api.py::test_adaptive_threads_never_change_the_result
             tests/test_api.py::test_spatial_sort_reorders_rows_consistently
