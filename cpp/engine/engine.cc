@@ -251,25 +251,33 @@ void Engine::use_automatic_dt() {
     dt_automatic_ = true;
 }
 
-void Engine::set_contact_params(const ContactParams& contact) {
-    validate(contact);
-    const ContactParams old = contact_;
-    ContactModel old_model = model_;
+void Engine::use_model(ContactModel model, const ContactParams& contact, bool has_materials) {
+    ContactModel old_model = std::move(model_);
+    const ContactParams old_contact = contact_;
+    const bool old_has = has_materials_;
+    model_ = std::move(model);
     contact_ = contact;
-    model_ = has_materials_ ? ContactModel(contact, old_model.materials()) : ContactModel(contact);
-    try {
+    has_materials_ = has_materials;
+    try {  // the new law's dt: chosen again (automatic) or checked (set)
         if (dt_automatic_) {
             if (state_.n) update_dt();
         } else {
             check_dt(dt_);
         }
-    } catch (...) {
-        contact_ = old;
+    } catch (...) {  // refused: nothing changes
         model_ = std::move(old_model);
+        contact_ = old_contact;
+        has_materials_ = old_has;
         throw;
     }
     forces_valid_ = false;
     if (list_valid_) update_pair_coefficients();
+}
+
+void Engine::set_contact_params(const ContactParams& contact) {
+    validate(contact);
+    use_model(has_materials_ ? ContactModel(contact, model_.materials()) : ContactModel(contact),
+              contact, has_materials_);
 }
 
 void Engine::set_materials(const MaterialTable& materials) {
@@ -278,29 +286,10 @@ void Engine::set_materials(const MaterialTable& materials) {
                 "particle " + std::to_string(i) + " has material " +
                     std::to_string(state_.material[i]) + ", not in a table of " +
                     std::to_string(materials.n_materials()) + " materials");
-    ContactModel old_model = model_;
-    const bool old_has = has_materials_;
-    model_ = ContactModel(contact_, materials);  // validates
-    has_materials_ = true;
-    try {
-        if (dt_automatic_) {
-            if (state_.n) update_dt();
-        } else {
-            check_dt(dt_);
-        }
-    } catch (...) {
-        model_ = std::move(old_model);
-        has_materials_ = old_has;
-        throw;
-    }
-    forces_valid_ = false;
-    if (list_valid_) update_pair_coefficients();
+    use_model(ContactModel(contact_, materials), contact_, true);  // the model validates
 }
 
-void Engine::clear_materials() {
-    has_materials_ = false;
-    set_contact_params(contact_);
-}
+void Engine::clear_materials() { use_model(ContactModel(contact_), contact_, false); }
 
 void Engine::set_omega(double omega) {
     require(std::isfinite(omega), "omega must be finite [rad/s]");

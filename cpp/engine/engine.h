@@ -179,6 +179,9 @@ class Engine {
     }
 
   private:
+    //! Switch to `model` (of `contact`, with or without a pair table of its own), its dt chosen
+    //! again or checked; throws and changes nothing if that dt is refused.
+    void use_model(ContactModel model, const ContactParams& contact, bool has_materials);
     void invalidate() {
         forces_valid_ = false;
         list_valid_ = false;

@@ -262,3 +262,35 @@ def test_state_round_trip_keeps_the_materials():
     sim.step(300)
     again.step(300)
     np.testing.assert_array_equal(again.positions, sim.positions)
+
+
+def test_a_refused_change_of_table_changes_nothing():
+    """dt fixed at 0.19 of the contact time (the limit is 0.2): a table with pairs 100 times
+    stiffer is refused, and the engine keeps its one material and dt; a table that changes only
+    a friction is taken; with a table, the contact parameters' k_n is not the pairs' (the
+    table's is), so a stiffer k_n is accepted, but going back to one material with it is
+    refused; None goes back to the one material."""
+    p = tumbler.ContactParams.paper()
+    sim = tumbler.Simulation(tumbler.Drum(0.07, 0.025, 0.0), contact=p)
+    sim.add_particles([[-0.01, 0, 0], [0.01, 0, 0]], [R, R])
+    contact_time = sim.contact_time()
+    sim._engine.set_dt(0.19 * contact_time)
+    dt = sim.dt
+    stiff = {"k_n": 100 * p.k_n}
+    with pytest.raises(ValueError, match="unsafe"):
+        sim.materials = table(p, pairs={(0, 0): stiff, (0, 1): stiff, (1, 1): stiff},
+                              walls={0: stiff, 1: stiff})  # fmt: skip
+    assert not sim._engine.has_materials and sim.materials is None
+    assert sim.dt == dt and sim.contact_time() == contact_time
+    sim.materials = table(p, pairs={(0, 1): {"mu": 0.4}})
+    assert sim._engine.has_materials and sim.dt == dt
+    harder = tumbler.ContactParams.paper()
+    harder.k_n = 100 * p.k_n
+    sim.contact = harder
+    assert sim._engine.has_materials and sim.contact_time() == contact_time
+    with pytest.raises(ValueError, match="unsafe"):  # one material again: the stiff k_n's
+        sim.materials = None
+    assert sim._engine.has_materials and sim.materials is not None
+    sim.contact = p
+    sim.materials = None
+    assert not sim._engine.has_materials and sim.dt == dt
