@@ -252,3 +252,48 @@ def test_readme_pvpython_snippet_runs(recorded_run, tmp_path, where, display_env
     assert run.returncode == 0, run.stdout + run.stderr
     small, large = _species_colours(cwd / "run.png")
     assert small > 1000 and large > 1000, (small, large)
+
+
+PV_VTU = r"""
+import json, sys
+from paraview import simple, servermanager
+out = []
+for name, filename in json.loads(sys.argv[1]):
+    reader = getattr(simple, name)(FileName=[filename])
+    reader.UpdatePipelineInformation()
+    times = list(reader.TimestepValues)
+    reader.UpdatePipeline(times[-1] if times else 0.0)
+    data = servermanager.Fetch(reader)
+    pd = data.GetPointData()
+    arrays = sorted(pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays()))
+    out.append([data.GetNumberOfPoints(), arrays, list(data.GetPoint(0)), len(times)])
+print("RESULT " + json.dumps(out))
+"""
+
+
+def test_paraview_reads_the_vtu_export(recorded_run, tmp_path):
+    """The VTU files meshio writes (tumbler export --format vtu) open in ParaView's own
+    readers, a frame alone and the .pvd collection of every frame: every bead, every array,
+    the last frame's first bead where the run file has it."""
+    from tumbler.io.export import export
+
+    command = _pvpython()
+    single = export(recorded_run, tmp_path / "last.vtu", "vtu", frames="-1")[0]
+    collection = export(recorded_run, tmp_path / "all" / "run.pvd", "vtu")[-1]
+    script = tmp_path / "pv_vtu.py"
+    script.write_text(PV_VTU)
+    cases = [("XMLUnstructuredGridReader", str(single)), ("PVDReader", str(collection))]
+    run = subprocess.run([*command, str(script), json.dumps(cases)], capture_output=True,
+                         text=True, timeout=300)  # fmt: skip
+    lines = [ln for ln in run.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert run.returncode == 0 and lines, run.stdout + run.stderr
+    result = json.loads(lines[-1][len("RESULT ") :])
+    with h5py.File(recorded_run, "r") as f:
+        n = f["particles/beads/radius"].shape[0]
+        frames = f["particles/beads/position/value"].shape[0]
+        first = f["particles/beads/position/value"][-1, 0].tolist()
+    arrays = ["angular_velocity", "id", "mass", "radius", "species", "velocity"]
+    (points, got, point, _), (points_c, got_c, point_c, times) = result
+    assert (points, got, points_c, got_c) == (n, arrays, n, arrays)
+    assert point == pytest.approx(first, abs=1e-12) and point_c == pytest.approx(first, abs=1e-12)
+    assert times == frames
