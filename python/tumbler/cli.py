@@ -518,6 +518,17 @@ def _info(args) -> int:
     print(f"  drum: D = {d['diameter']} m, L = {d['length']} m, {d['rpm']} rpm")
     print(f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s, "
           f"sort every {info['sort_every']} steps (rows of the file: particle ids)")  # fmt: skip
+    if "materials" in info:
+        m = info["materials"]
+        names = None
+        if cfg is not None and cfg.uses_materials():
+            table = cfg.pair_table()
+            names = (table.particle_materials, table.wall_materials)
+        if names is not None and len(names[0]) == m["pair_table"][0]:
+            beads = ", ".join(f"{names[0][i]} {c}" for i, c in m["beads"].items())
+            print(f"  materials: beads {beads}; walls {', '.join(names[1])}")
+        else:
+            print(f"  materials: beads per material id {m['beads']}")
     if "start_from" in info:
         st = info["start_from"]
         taken = "positions and velocities" if st.get("velocities") else "positions"

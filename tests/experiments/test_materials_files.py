@@ -100,3 +100,16 @@ def test_a_run_from_a_settled_two_material_bed_keeps_each_beads_material(tmp_pat
     sim = ex.simulation
     np.testing.assert_array_equal(np.asarray(sim.material), np.asarray(sim.species))
     assert not sim._engine.materials.uniform()
+
+
+def test_info_names_the_materials_and_counts_their_beads(tmp_path):
+    import subprocess
+    import sys
+
+    from subprocess_env import subprocess_env
+
+    run(two_materials(0.05), tmp_path / "r.h5")
+    command = [sys.executable, "-m", "tumbler", "info", str(tmp_path / "r.h5")]
+    r = subprocess.run(command, env=subprocess_env(), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "materials: beads glass 120, rubber 40; walls steel" in r.stdout, r.stdout

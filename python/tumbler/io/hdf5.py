@@ -1158,6 +1158,14 @@ class Trajectory:
         if "settle" in par:
             out["settle"] = {k: (v.item() if hasattr(v, "item") else v)
                              for k, v in par["settle"].attrs.items()}  # fmt: skip
+        beads = self.beads
+        if "material" in beads and "materials" in par:  # several materials: beads per material
+            ids, counts = np.unique(beads["material"][()], return_counts=True)
+            out["materials"] = {
+                "beads": {int(i): int(c) for i, c in zip(ids, counts, strict=True)},
+                "pair_table": list(par["materials/pairs"].shape[:2])
+                + [int(par["materials/walls"].shape[1])],
+            }
         return out
 
 
