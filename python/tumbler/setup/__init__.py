@@ -1,5 +1,6 @@
 """Set-up helpers: mixtures, filling a drum, settling the bed."""
 
+from tumbler.setup.coordinates import Coordinates, check_in_drum, read_coordinates
 from tumbler.setup.filling import (
     ARRANGEMENTS,
     PACKING,
@@ -20,6 +21,9 @@ from tumbler.setup.filling import (
 from tumbler.setup.mixtures import DISTRIBUTIONS, LARGE, SMALL, Mixture, SizeDistribution, Species
 
 __all__ = [
+    "Coordinates",
+    "check_in_drum",
+    "read_coordinates",
     "ARRANGEMENTS",
     "DISTRIBUTIONS",
     "PACKING",
