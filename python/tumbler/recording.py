@@ -36,7 +36,48 @@ SAMPLE_INTERVAL = 0.1
 
 
 # --------------------------------------------------------------------------- interrupts
-class _DeferredInterrupt:
+class DeferredSignals:
+    """Ctrl-C (SIGINT) and SIGTERM remembered when they come and raised as
+    ``KeyboardInterrupt("SIGINT" / "SIGTERM")`` by :meth:`check`, where the caller knows it is
+    safe: an exception raised in a ``__del__`` or a weakref callback (h5py's, dask's, the
+    garbage collector's) is printed as "ignored" and dropped. A context manager; installed in
+    the main thread only (Python allows no other), over the default handlers and, with
+    ``take_marked``, over those marked ``_tumbler_interrupt`` (the command line's); the
+    previous ones are put back at the end. The sweep's client uses it as it is
+    (tumbler.sweeps), the recorded run through :class:`_DeferredInterrupt`."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, take_marked: bool = False) -> None:
+        self.pending: int | None = None
+        self._take_marked = take_marked
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                current = signal.getsignal(signum)
+                if current in (signal.default_int_handler, signal.SIG_DFL) or (
+                    self._take_marked and getattr(current, "_tumbler_interrupt", False)
+                ):
+                    self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous.clear()
+
+    def _handle(self, signum: int, frame) -> None:
+        self.pending = signum
+
+    def check(self) -> None:
+        """Raise the KeyboardInterrupt of a signal that came while Python code ran."""
+        if self.pending is not None:
+            raise KeyboardInterrupt(signal.Signals(self.pending).name)
+
+
+class _DeferredInterrupt(DeferredSignals):
     """Ctrl-C (SIGINT) and SIGTERM during a recorded run, delivered where they are safe.
 
     Python's own SIGINT handler raises KeyboardInterrupt in whatever Python code runs at that
@@ -51,25 +92,9 @@ class _DeferredInterrupt:
     other) and only over the default handlers; the previous ones are put back at the end.
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
     def __init__(self) -> None:
-        self.pending: int | None = None
+        super().__init__()
         self.stepping = False
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> _DeferredInterrupt:
-        if threading.current_thread() is threading.main_thread():
-            for signum in self.SIGNALS:
-                current = signal.getsignal(signum)
-                if current in (signal.default_int_handler, signal.SIG_DFL):
-                    self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, previous in self._previous.items():
-            signal.signal(signum, previous)
-        self._previous.clear()
 
     def _handle(self, signum: int, frame) -> None:
         self.pending = signum
@@ -84,11 +109,6 @@ class _DeferredInterrupt:
             sim.step(n)
         finally:
             self.stepping = False
-
-    def check(self) -> None:
-        """Raise the KeyboardInterrupt of a signal that came while Python code ran."""
-        if self.pending is not None:
-            raise KeyboardInterrupt(signal.Signals(self.pending).name)
 
 
 class TerminateAsInterrupt:

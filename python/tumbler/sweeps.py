@@ -77,6 +77,7 @@ from tumbler.io import Trajectory
 from tumbler.io.locking import OutputLock, check_name, replace_file
 from tumbler.presets import Config, ConfigError
 from tumbler.presets.config import read_toml
+from tumbler.recording import DeferredSignals
 from tumbler.run_summary import RunSummary, summarize
 from tumbler.simulation import available_cores
 
@@ -811,7 +812,9 @@ def sweep(
         if todo:
             cluster = client = bar = None
             interrupted = False
-            signals = _DeferredSignals().__enter__()
+            # Ctrl-C and SIGTERM raised only where the client polls its cases (_completed),
+            # never in dask's or h5py's code, where a dropped SIGTERM left the sweep running
+            signals = DeferredSignals(take_marked=True).__enter__()
             try:
                 if scheduler is None:
                     with _quiet_workers():  # Ctrl-C is the client's: it stops the workers
@@ -879,47 +882,11 @@ def sweep(
         return collect(spec, out)
 
 
-class _DeferredSignals:
-    """Ctrl-C (SIGINT) and SIGTERM while the sweep's client waits for its cases, raised as
-    ``KeyboardInterrupt("SIGINT" / "SIGTERM")`` by :meth:`check` where the client polls
-    (:func:`_completed`), never in the middle of dask's or h5py's code: an exception raised
-    in a ``__del__`` or a weakref callback is dropped by Python, and a dropped SIGTERM left
-    the sweep running. Installed in the main thread only, over the default handlers and those
-    marked ``_tumbler_interrupt`` (the command line's); the previous ones are put back."""
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.pending: int | None = None
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> _DeferredSignals:
-        if threading.current_thread() is threading.main_thread():
-            for signum in self.SIGNALS:
-                current = signal.getsignal(signum)
-                if (current in (signal.default_int_handler, signal.SIG_DFL)
-                        or getattr(current, "_tumbler_interrupt", False)):  # fmt: skip
-                    self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, previous in self._previous.items():
-            signal.signal(signum, previous)
-        self._previous.clear()
-
-    def _handle(self, signum: int, frame) -> None:
-        self.pending = signum
-
-    def check(self) -> None:
-        if self.pending is not None:
-            raise KeyboardInterrupt(signal.Signals(self.pending).name)
-
-
 #: how often the client looks at its cases and for a signal [s]
 _POLL = 0.2
 
 
-def _completed(futures, signals: _DeferredSignals):
+def _completed(futures, signals: DeferredSignals):
     """The futures as they complete (in that order), checking for a signal between polls
     (``Future.done`` is the client's own state: no message to the scheduler)."""
     pending = list(futures)

@@ -51,7 +51,7 @@ from tumbler import validation as check
 from tumbler._provenance import VERSION
 from tumbler.io import h5md
 from tumbler.io.hdf5 import Trajectory
-from tumbler.io.locking import check_name, check_regular, new_temporary, replace_file
+from tumbler.io.locking import check_name, check_regular, new_temporary, replace_file, replacing
 
 FORMATS = ("lammps-dump", "vtu", "vtp", "h5md-nm")
 #: metres -> nanometres (h5md-nm)
@@ -375,21 +375,14 @@ def export(
                 (-0.5 * length, 0.5 * length),
                 "ff ff pp" if periodic else "ff ff ff",
             )
-            fd, partial = new_temporary(output)
-            try:  # frame by frame into the temporary file (a dump can be large), then renamed
-                with os.fdopen(fd, "w") as out:
-                    for k in picked:
-                        w = tr.angular_velocity(k) if spin else None
-                        out.write(_lammps_frame(
-                            steps[k], times[k], box, ids, species, tr.position(k),
-                            tr.velocity(k), w, beads["image/value"][k], radius, mass, time,
-                        ))  # fmt: skip
-                    out.flush()
-                    os.fsync(out.fileno())
-                os.replace(partial, output)
-            except BaseException:
-                partial.unlink(missing_ok=True)
-                raise
+            # frame by frame into the temporary file (a dump can be large), then renamed
+            with replacing(output, text=True) as out:
+                for k in picked:
+                    w = tr.angular_velocity(k) if spin else None
+                    out.write(_lammps_frame(
+                        steps[k], times[k], box, ids, species, tr.position(k),
+                        tr.velocity(k), w, beads["image/value"][k], radius, mass, time,
+                    ))  # fmt: skip
             return [output]
         pieces = []
         for k, target in zip(picked, targets, strict=False):

@@ -23,6 +23,7 @@ Readers (``tumbler info``, :class:`tumbler.io.Trajectory`) take no lock.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import html
@@ -344,16 +345,18 @@ def _fsync_directory(directory: Path) -> None:
         os.close(fd)
 
 
-def replace_file(path: str | Path, data: str | bytes, tmp: str | Path | None = None) -> Path:
-    """Write ``data`` to ``path`` atomically: into a new temporary file in the same folder
-    (created with ``O_EXCL | O_NOFOLLOW``, so never through a link; synced), renamed onto
-    ``path`` (which must be a regular file or absent, :func:`check_regular`), then the folder
-    synced. ``tmp``: the temporary name (the caller holds a lock that makes it its own: a
-    regular file left there by a killed writer is replaced, a link or anything else refused);
-    None: a fresh unique hidden name. Returns ``path``."""
+@contextlib.contextmanager
+def replacing(path: str | Path, text: bool = False, tmp: str | Path | None = None):
+    """A file to write that replaces ``path`` atomically once the block ends: a new temporary
+    file in the same folder (created with ``O_EXCL | O_NOFOLLOW``, so never through a link),
+    synced, renamed onto ``path`` (which must be a regular file or absent,
+    :func:`check_regular`), then the folder synced; an exception in the block removes the
+    temporary file and leaves ``path`` as it was. ``text``: a text file, else binary. ``tmp``:
+    the temporary name (the caller holds a lock that makes it its own: a regular file left
+    there by a killed writer is replaced, a link or anything else refused); None: a fresh
+    unique hidden name."""
     path = Path(path)
     check_regular(path, "file")
-    raw = data.encode() if isinstance(data, str) else bytes(data)
     if tmp is None:
         fd, tmp = new_temporary(path)
     else:
@@ -370,8 +373,8 @@ def replace_file(path: str | Path, data: str | bytes, tmp: str | Path | None = N
                 raise OSError(_not_regular(tmp, "the temporary file")) from None
             raise
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
+        with os.fdopen(fd, "w" if text else "wb") as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -379,4 +382,11 @@ def replace_file(path: str | Path, data: str | bytes, tmp: str | Path | None = N
         tmp.unlink(missing_ok=True)
         raise
     _fsync_directory(path.parent)
-    return path
+
+
+def replace_file(path: str | Path, data: str | bytes, tmp: str | Path | None = None) -> Path:
+    """Write ``data`` to ``path`` atomically (:func:`replacing`). Returns ``path``."""
+    raw = data.encode() if isinstance(data, str) else bytes(data)
+    with replacing(path, tmp=tmp) as f:
+        f.write(raw)
+    return Path(path)
