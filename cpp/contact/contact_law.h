@@ -15,7 +15,7 @@
 //!     (core/materials.h). One material, its elastic constants are members of the law, as they
 //!     always were; tabled, they travel in the per-contact coefficients, looked up by the
 //!     materials once per rebuild (pairs) or per wall contact, and the loop reads mu and r0 per
-//!     contact (FrictionCoefficients). Each law is written once, as a template on kTabled;
+//!     contact (FrictionAndAdhesion). Each law is written once, as a template on kTabled;
 //!   - `normal_force(c0, c1, c2, overlap, v_n)`: magnitude of the repulsive normal force [N];
 //!   - `normal_damping(c0, c1, c2, overlap)`: the normal dashpot coefficient [kg/s] (a
 //!     tangential damping given as a multiple of it reads it);
