@@ -28,6 +28,7 @@ find_package(OpenMP COMPONENTS CXX)
 add_library(tumbler_core STATIC
   cpp/core/contact_params.cc
   cpp/core/materials.cc
+  cpp/boundary/triangle_mesh.cc
   cpp/contact/restitution.cc
   cpp/contact/hertz_mindlin.cc
   cpp/contact/contact_model.cc

@@ -144,6 +144,9 @@ void export_contact(py::module_& m) {
                 return py::make_tuple(w[0], w[1], w[2]);
             },
             [](MaterialTable& t, std::array<int, 3> w) { t.set_wall_materials(w); })
+        .def_property("mesh_material", &MaterialTable::mesh_material,
+                      &MaterialTable::set_mesh_material,
+                      "The mesh wall's wall material (-1: the cylinder's).")
         .def("uniform", &MaterialTable::uniform)
         .def("validate", [](const MaterialTable& t) { validate(t); });
     m.def("hertz_peers_damping", &hertz_peers_damping, py::arg("e"),

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
+#include <type_traits>
+#include <utility>
 
 #include "engine/engine.h"
 
@@ -100,17 +102,38 @@ py::array pairs_array(const std::vector<Pair>& pairs) {
     return out;
 }
 
-void set_rows(Engine& e, const py::object& values, SharedArray<double>& target, const char* name) {
+void set_rows(Engine& e, const py::object& values, SharedArray<double>& target, const char* name,
+              std::size_t cols = 3) {
     DoubleArray holder;
-    const double* data = rows_of(values, e.state().n, 3, name, holder);
+    const double* data = rows_of(values, e.state().n, cols, name, holder);
     if (data == nullptr) throw py::type_error(std::string(name) + " must not be None");
-    for (std::size_t k = 0; k < 3 * e.state().n; ++k) {
+    for (std::size_t k = 0; k < cols * e.state().n; ++k) {
         if (!std::isfinite(data[k])) {
-            throw py::value_error(std::string(name) + "[" + std::to_string(k / 3) +
+            throw py::value_error(std::string(name) + "[" + std::to_string(k / cols) +
                                   "] must be finite");
         }
     }
-    std::copy(data, data + 3 * e.state().n, target.data());
+    std::copy(data, data + cols * e.state().n, target.data());
+}
+
+//! The mesh wall's vertices, (T, 3, 3) [m].
+std::pair<std::size_t, const double*> triangles_of(const py::object& obj, DoubleArray& holder) {
+    holder = DoubleArray::ensure(obj);
+    if (!holder || holder.ndim() != 3 || holder.shape(1) != 3 || holder.shape(2) != 3)
+        throw py::value_error("mesh triangles must be an array of shape (T, 3, 3) [m]");
+    return {static_cast<std::size_t>(holder.shape(0)), holder.data()};
+}
+
+py::dict contact_dict(const MeshContact& c) {
+    static const char* features[] = {"face", "edge", "vertex"};
+    py::dict d;
+    d["point"] = py::make_tuple(c.point[0], c.point[1], c.point[2]);
+    d["normal"] = py::make_tuple(c.normal[0], c.normal[1], c.normal[2]);
+    d["depth"] = c.depth;
+    d["triangle"] = c.triangle;
+    d["feature"] = features[static_cast<int>(c.feature)];
+    d["feature_id"] = c.feature_id;
+    return d;
 }
 
 void set_int64(Engine& e, const py::object& values, SharedArray<std::int64_t>& target,
@@ -328,10 +351,101 @@ void export_engine(py::module_& m) {
                                    }
                                    return py::make_tuple(ij, out);
                                })
-        .def_property_readonly("end_wall_springs", [](Engine& e) {
-            return py::make_tuple(view(e.wall_springs(WallId::kEndLow), e.state().n, 3),
-                                  view(e.wall_springs(WallId::kEndHigh), e.state().n, 3));
-        });
+        .def_property_readonly("end_wall_springs",
+                               [](Engine& e) {
+                                   return py::make_tuple(
+                                       view(e.wall_springs(WallId::kEndLow), e.state().n, 3),
+                                       view(e.wall_springs(WallId::kEndHigh), e.state().n, 3));
+                               })
+        .def(
+            "set_mesh",
+            [](Engine& e, const py::object& triangles, bool follows_drum, double omega,
+               const std::array<double, 3>& velocity, int wall_material) {
+                DoubleArray holder;
+                const auto [n, data] = triangles_of(triangles, holder);
+                e.set_mesh(n, data, follows_drum, omega, Vec3(velocity[0], velocity[1], velocity[2]),
+                           wall_material);
+            },
+            py::arg("triangles"), py::arg("follows_drum") = true, py::arg("omega") = 0.0,
+            py::arg("velocity") = std::array<double, 3>{0.0, 0.0, 0.0},
+            py::arg("wall_material") = -1,
+            "The mesh wall: triangles (T, 3, 3) [m] in the drum's frame, turning with the drum "
+            "(follows_drum) or at omega [rad/s] about z, moving at velocity [m/s]; wall_material "
+            "in the pair table (-1: the cylinder's).")
+        .def("clear_mesh", &Engine::clear_mesh)
+        .def_property_readonly("has_mesh", [](const Engine& e) { return e.mesh() != nullptr; })
+        .def_property_readonly(
+            "mesh_info",
+            [](const Engine& e) -> py::object {
+                const MeshWall* w = e.mesh();
+                if (!w) return py::none();
+                const TriangleMesh& m = w->mesh();
+                py::dict d;
+                d["triangles"] = m.size();
+                d["vertices"] = m.n_vertices();
+                d["edges"] = m.n_edges();
+                d["boundary_edges"] = m.n_boundary_edges();
+                d["grid_cells"] = m.n_cells();
+                d["grid_entries"] = m.n_listed();
+                d["grid_radius"] = m.grid_radius();
+                d["follows_drum"] = w->follows_drum();
+                d["omega"] = w->omega();
+                d["velocity"] = py::make_tuple(w->velocity()[0], w->velocity()[1], w->velocity()[2]);
+                d["wall_material"] = e.materials().mesh_material();
+                d["lower"] = py::make_tuple(m.lower()[0], m.lower()[1], m.lower()[2]);
+                d["upper"] = py::make_tuple(m.upper()[0], m.upper()[1], m.upper()[2]);
+                return d;
+            },
+            "The mesh wall's size, grid and motion (None without a mesh).")
+        .def_property_readonly("mesh_pose",
+                               [](const Engine& e) {
+                                   const MeshPose& p = e.mesh_pose();
+                                   return py::make_tuple(
+                                       p.angle, py::make_tuple(p.shift[0], p.shift[1], p.shift[2]));
+                               })
+        .def(
+            "set_mesh_pose",
+            [](Engine& e, double angle, const std::array<double, 3>& shift) {
+                e.set_mesh_pose(MeshPose{angle, Vec3(shift[0], shift[1], shift[2])});
+            },
+            py::arg("angle"), py::arg("shift"),
+            "The mesh's pose (a checkpoint's): turned by angle [rad] about z, moved by shift [m].")
+        .def_property_readonly("mesh_contacts_dropped", &Engine::mesh_contacts_dropped)
+        .def(
+            "mesh_contacts",
+            [](const Engine& e, std::size_t i) {
+                py::list out;
+                for (const MeshContact& c : e.mesh_contacts(i)) out.append(contact_dict(c));
+                return out;
+            },
+            py::arg("i"),
+            "Particle i's contacts with the mesh now (lab frame): point, normal, depth [m], "
+            "triangle, feature (face, edge, vertex), feature_id.")
+        .def(
+            "set_particle_field",
+            [](Engine& e, const std::string& name, const py::object& values) {
+                // Fields a checkpoint restores by copy; the others are set by add_particles
+                // (validated) or derived, or restored by their own setters (restore_forces).
+                static const char* by_copy[] = {"velocity", "angular_velocity", "mesh_normal",
+                                                "mesh_spring"};
+                bool found = false;
+                for (const char* f : by_copy) found = found || name == f;
+                if (!found)
+                    throw py::value_error("particle field " + name +
+                                          " cannot be set by copy (set_particle_field takes "
+                                          "velocity, angular_velocity, mesh_normal, mesh_spring)");
+                ParticleState& state = e.mutable_state();
+                state.for_each_field([&](const FieldInfo& info, auto& array) {
+                    using T = std::decay_t<decltype(*array.data())>;
+                    if constexpr (std::is_same_v<T, double>) {
+                        if (name == info.name)
+                            set_rows(e, values, array, info.name,
+                                     static_cast<std::size_t>(info.components));
+                    }
+                });
+            },
+            py::arg("name"), py::arg("values"),
+            "Copy values (N, components) into a per-particle field of the engine.");
     // One read-only numpy view per per-particle field, from its declaration
     // (ParticleState::for_each_field), and the declarations themselves.
     py::list fields;

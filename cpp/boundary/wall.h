@@ -1,7 +1,9 @@
 #pragma once
 //! What a wall of the drum is, for the step loop. Walls are bodies of infinite mass and radius
-//! (paper section 2); a sphere touches one in at most one point, so each wall keeps one history
-//! slot per particle: its static-friction spring (WallHistory).
+//! (paper section 2); a sphere touches an analytic wall in at most one point, so each keeps one
+//! history slot per particle: its static-friction spring (WallHistory). The mesh wall
+//! (mesh_wall.h), which a sphere may touch at several faces, edges and vertices at once, keeps
+//! a few slots per particle, one per contact, matched from step to step by their normals.
 //!
 //! A wall type W (CylinderWall, EndWall<...>; one file each) provides:
 //!   static constexpr WallId kId;
@@ -34,7 +36,9 @@ enum class WallId : std::uint8_t {
     kCylinder,  //!< the rotating cylinder, radius R_d about z
     kEndLow,    //!< the flat end wall at z = -L/2 (normal +z)
     kEndHigh,   //!< the flat end wall at z = +L/2 (normal -z)
+    kMesh,      //!< the triangle-mesh wall (boundary/mesh_wall.h), if the drum has one
 };
+//! The analytic walls (one history slot per particle each); the mesh keeps its own.
 constexpr std::size_t kWallCount = 3;
 constexpr std::size_t wall_index(WallId wall) { return static_cast<std::size_t>(wall); }
 
@@ -47,6 +51,8 @@ inline const char* wall_name(WallId wall) {
             return "an end wall (z = -L/2)";
         case WallId::kEndHigh:
             return "an end wall (z = +L/2)";
+        case WallId::kMesh:
+            return "the mesh wall";
     }
     return "a wall";
 }
@@ -84,10 +90,10 @@ struct RelativeMotion {
           wy(b.wy.data()),
           wz(b.wz.data()) {}
     void write(std::size_t k, const double* v, const double* w, double r, double wall_vx,
-               double wall_vy, double omega) const {
+               double wall_vy, double omega, double wall_vz = 0.0) const {
         vx[k] = v[0] - r * (w[1] * nz[k] - w[2] * ny[k]) - wall_vx;
         vy[k] = v[1] - r * (w[2] * nx[k] - w[0] * nz[k]) - wall_vy;
-        vz[k] = v[2] - r * (w[0] * ny[k] - w[1] * nx[k]);
+        vz[k] = v[2] - r * (w[0] * ny[k] - w[1] * nx[k]) - wall_vz;
         wx[k] = w[0];
         wy[k] = w[1];
         wz[k] = w[2] - omega;

@@ -149,7 +149,7 @@ void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count,
                                   const ParticleArrays& particles, std::size_t wall,
                                   double dt) const {
     const WallSpring tangential{b.sx.data(), b.sy.data(), b.sz.data(), dt};
-    const int w = materials_.wall_materials()[wall];
+    const int w = materials_.wall_material(wall);
     const PairCoefficients& one = materials_.wall(0, w);
     FrictionAndAdhesion friction{one.mu, one.rolling_r0};
     if (tabled_) {

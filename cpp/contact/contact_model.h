@@ -61,7 +61,7 @@ class ContactModel {
                           double dt, double overlap_limit, double* springs, std::int32_t first_pair,
                           std::int32_t last_pair) const;
     //! The law over contacts [0, count) with wall `wall` (a WallId's index: its material is
-    //! materials().wall_materials()[wall]) (kinematics, springs and stop rates set);
+    //! materials().wall_material(wall)) (kinematics, springs and stop rates set);
     //! particles: w (N, 3) [rad/s] and radius (N,) [m] are read; materials: masses, radii and
     //! material ids.
     void evaluate_walls(WallContactBatch& b, std::size_t count, const ParticleMaterials& materials,
@@ -82,11 +82,11 @@ class ContactModel {
         return with_law([&](const auto& law) { return law.pair_energy(a, b, ri, rj, overlap); });
     }
     double wall_normal_energy(int a, std::size_t wall, double r, double overlap) const {
-        const int w = materials_.wall_materials()[wall];
+        const int w = materials_.wall_material(wall);
         return with_law([&](const auto& law) { return law.wall_normal_energy(a, w, r, overlap); });
     }
     double wall_spring_energy(int a, std::size_t wall, double r, double overlap, double s2) const {
-        const int w = materials_.wall_materials()[wall];
+        const int w = materials_.wall_material(wall);
         return with_law(
             [&](const auto& law) { return law.wall_spring_energy(a, w, r, overlap, s2); });
     }

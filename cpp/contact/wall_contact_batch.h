@@ -25,12 +25,14 @@ struct WallContactBatch {
     //! and (cohesion) pull-off force [N], set with the coefficients (contact/contact_model.cc).
     AlignedVector<double> mu, r0, pull_off;
     AlignedVector<std::uint8_t> touching;  //!< per particle of the block being checked
+    AlignedVector<std::uint8_t> slot;      //!< mesh wall: the contact's history slot
     //! Particles per batch: a block of particles is checked against the wall at once.
     static constexpr std::size_t kCapacity = 1024;
 
     WallContactBatch() {
         index.resize(kCapacity);
         touching.resize(kCapacity);
+        slot.resize(kCapacity);
         for (auto* a :
              {&nx, &ny, &nz, &overlap,   &vx, &vy, &vz, &wx, &wy, &wz, &sx, &sy, &sz,
               &c0, &c1, &c2, &stop_rate, &fx, &fy, &fz, &tx, &ty, &tz, &mu, &r0, &pull_off})

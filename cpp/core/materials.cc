@@ -76,13 +76,20 @@ void MaterialTable::set_wall_materials(const std::array<int, 3>& w) {
     wall_materials_ = w;
 }
 
+void MaterialTable::set_mesh_material(int w) {
+    if (w >= 0) check_wall_material(w);
+    mesh_material_ = w < 0 ? -1 : w;
+}
+
 bool MaterialTable::uniform() const {
     for (const auto& c : pair_)
         if (c != pair_[0]) return false;
     const PairCoefficients& first = wall(0, wall_materials_[0]);
-    for (int a = 0; a < n_; ++a)
+    for (int a = 0; a < n_; ++a) {
         for (const int w : wall_materials_)
             if (wall(a, w) != first) return false;
+        if (mesh_material_ >= 0 && wall(a, mesh_material_) != first) return false;
+    }
     // The one-material loop has one stiffness for pairs and walls, as before materials.
     const PairCoefficients& pp = pair_[0];
     return pp.k_n == first.k_n && pp.e_star == first.e_star && pp.g_star == first.g_star;

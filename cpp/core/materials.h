@@ -65,8 +65,16 @@ class MaterialTable {
     //! The wall material of each wall (WallId order: cylinder, low end, high end).
     const std::array<int, 3>& wall_materials() const { return wall_materials_; }
     void set_wall_materials(const std::array<int, 3>& w);
+    //! The mesh wall's material (-1: none set, the cylinder's).
+    int mesh_material() const { return mesh_material_; }
+    void set_mesh_material(int w);
+    //! The material of a wall by its WallId index: the three analytic walls, then the mesh.
+    int wall_material(std::size_t wall) const {
+        if (wall < wall_materials_.size()) return wall_materials_[wall];
+        return mesh_material_ >= 0 ? mesh_material_ : wall_materials_[0];
+    }
     //! Whether every particle pair has the same coefficients, so has every particle-wall pair
-    //! of the walls in use, and pairs and walls share k_n, E* and G*: the engine then runs its
+    //! of the walls in use (the mesh's included), and pairs and walls share k_n, E* and G*: the engine then runs its
     //! one-material loop.
     bool uniform() const;
 
@@ -81,6 +89,7 @@ class MaterialTable {
     int n_ = 1, n_wall_ = 1;
     std::vector<PairCoefficients> pair_, wall_;
     std::array<int, 3> wall_materials_{0, 0, 0};
+    int mesh_material_ = -1;
 };
 
 //! Throws std::invalid_argument naming the first entry (pair or wall pair) out of range.

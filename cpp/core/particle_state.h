@@ -29,6 +29,9 @@ struct FieldInfo {
     FieldRole role;
 };
 
+//! History slots per particle for its contacts with the mesh wall (boundary/mesh_wall.h).
+constexpr int kMeshSlots = 4;
+
 struct ParticleState {
     std::size_t n = 0;
     SharedArray<double> position;          //!< (N, 3) [m]; z wrapped into [-L/2, L/2) when periodic
@@ -44,6 +47,11 @@ struct ParticleState {
     SharedArray<std::int32_t> material;    //!< (N,) material id: index into the MaterialTable
     SharedArray<std::int64_t> image;       //!< (N,) periodic images crossed along z
     SharedArray<std::int64_t> id;          //!< (N,) particle id: the order of addition
+    //! (N, 3 kMeshSlots): per mesh contact, its unit normal in the mesh's own frame (zero:
+    //! slot free); a contact of the next step continues the slot whose normal is closest.
+    SharedArray<double> mesh_normal;
+    //! (N, 3 kMeshSlots) [m]: per mesh contact, its static-friction spring.
+    SharedArray<double> mesh_spring;
 
     //! f(FieldInfo, array) for every per-particle array, in this order (the order of the
     //! checkpoints' datasets does not depend on it).
@@ -83,6 +91,8 @@ struct ParticleState {
         f(FieldInfo{"material", "material", 1, kState}, s.material);
         f(FieldInfo{"image", "images", 1, kState}, s.image);
         f(FieldInfo{"id", "ids", 1, kState}, s.id);
+        f(FieldInfo{"mesh_normal", "mesh_normals", 3 * kMeshSlots, kState}, s.mesh_normal);
+        f(FieldInfo{"mesh_spring", "mesh_springs", 3 * kMeshSlots, kState}, s.mesh_spring);
     }
 };
 

@@ -151,6 +151,7 @@ void Engine::add_particles(std::size_t count, const double* position, const doub
         invalidate();
         throw;
     }
+    fit_mesh_grid();
 }
 
 void Engine::reject_particle(std::size_t k, const double* position, const double* radius,
@@ -291,10 +292,108 @@ void Engine::set_materials(const MaterialTable& materials) {
 
 void Engine::clear_materials() { use_model(ContactModel(contact_), contact_, false); }
 
+void Engine::set_mesh(std::size_t n, const double* vertices, bool follows_drum, double omega,
+                      const Vec3& velocity, int wall_material) {
+    require(std::isfinite(omega), "the mesh's omega must be finite [rad/s]");
+    require(finite3(velocity.data()), "the mesh's velocity must be finite [m/s]");
+    require(!axis_.periodic || velocity[2] == 0.0,
+            "a mesh along a periodic axis cannot move along it (velocity z must be 0)");
+    TriangleMesh mesh(n, vertices);  // validates the triangles
+    // The analytic drum stays the container: every vertex inside it (to round-off).
+    const double slack = 1e-9 * drum_.radius;
+    for (std::size_t v = 0; v < 3 * n; ++v) {
+        const double* p = vertices + 3 * v;
+        const std::string which = "mesh triangle " + std::to_string(v / 3) + ", vertex " +
+                                  std::to_string(v % 3);
+        require(std::hypot(p[0], p[1]) <= drum_.radius + slack,
+                which + " lies outside the drum: distance from the axis " +
+                    fmt(std::hypot(p[0], p[1])) + " m > R_d = " + fmt(drum_.radius) +
+                    " m (the drum must enclose the mesh)");
+        require(std::fabs(p[2]) <= 0.5 * drum_.length + slack,
+                which + " lies outside the drum: |z| = " + fmt(std::fabs(p[2])) +
+                    " m > L/2 = " + fmt(0.5 * drum_.length) + " m");
+    }
+    if (wall_material >= 0)
+        require(wall_material < model_.materials().n_wall_materials(),
+                "the mesh's wall material " + std::to_string(wall_material) +
+                    " is not in the pair table (wall materials 0 to " +
+                    std::to_string(model_.materials().n_wall_materials() - 1) + ")");
+    // The table with the mesh's material (it may end the one-material loop).
+    MaterialTable table = model_.materials();
+    table.set_mesh_material(wall_material);
+    if (table.mesh_material() != model_.materials().mesh_material()) {
+        require(has_materials_ || wall_material == 0 || wall_material < 0,
+                "a mesh wall material needs a pair table (set_materials first)");
+        use_model(ContactModel(contact_, table), contact_, has_materials_);
+    }
+    mesh_.emplace(std::move(mesh), follows_drum, follows_drum ? drum_.omega : omega, velocity);
+    fit_mesh_grid();
+    mesh_pose_ = MeshPose{};
+    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(), 0.0);
+    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(), 0.0);
+    for (Worker& w : workers_) w.mesh_dropped = 0;
+    forces_valid_ = false;
+}
+
+void Engine::fit_mesh_grid() {
+    if (!mesh_) return;
+    double r_max = 0.0;
+    for (std::size_t i = 0; i < state_.n; ++i) r_max = std::max(r_max, state_.radius[i]);
+    if (r_max > 0.0 && r_max > mesh_->mesh().grid_radius()) mesh_->mesh().build_grid(r_max);
+}
+
+void Engine::clear_mesh() {
+    if (!mesh_) return;
+    mesh_.reset();
+    mesh_pose_ = MeshPose{};
+    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(), 0.0);
+    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(), 0.0);
+    forces_valid_ = false;
+}
+
+void Engine::set_mesh_pose(const MeshPose& pose) {
+    require(std::isfinite(pose.angle) && finite3(pose.shift.data()),
+            "the mesh's pose must be finite (angle [rad], shift [m])");
+    require(mesh_.has_value(), "the drum has no mesh wall");
+    mesh_pose_ = pose;
+    forces_valid_ = false;
+}
+
+std::int64_t Engine::mesh_contacts_dropped() const {
+    std::int64_t total = 0;
+    for (const Worker& w : workers_) total += w.mesh_dropped;
+    return total;
+}
+
+std::vector<MeshContact> Engine::mesh_contacts(std::size_t i) const {
+    require(i < state_.n, "particle " + std::to_string(i) + " does not exist");
+    std::vector<MeshContact> out;
+    if (!mesh_) return out;
+    // The grid reaches every particle (fit_mesh_grid); a copy only if it was never fitted.
+    std::optional<TriangleMesh> copy;
+    if (mesh_->mesh().grid_radius() < state_.radius[i]) {
+        copy = mesh_->mesh();
+        copy->build_grid(state_.radius[i]);
+    }
+    const TriangleMesh& mesh = copy ? *copy : mesh_->mesh();
+    const MeshFrame frame = mesh_frame(mesh_pose_);
+    MeshContact found[TriangleMesh::kMaxContacts];
+    const int m = mesh_contacts_of(mesh, frame, vec3_at(state_.position.data(), i),
+                                   state_.radius[i], found, nullptr);
+    for (int k = 0; k < m; ++k) {
+        MeshContact c = found[k];
+        c.point = frame.to_lab_vector(c.point) + frame.shift;
+        c.normal = frame.to_lab_vector(c.normal);
+        out.push_back(c);
+    }
+    return out;
+}
+
 void Engine::set_omega(double omega) {
     require(std::isfinite(omega), "omega must be finite [rad/s]");
     drum_.omega = omega;
     walls_.set_omega(omega);
+    if (mesh_) mesh_->drum_turns_at(omega);
     if (dt_automatic_ && state_.n) update_dt();  // a law's contact time may depend on speed
     forces_valid_ = false;
 }
@@ -378,6 +477,17 @@ double Engine::elastic_energy() const {
             e += model_.wall_spring_energy(a, id, ri, overlap,
                                            vec3_at(history.spring.data(), i).squaredNorm());
         });
+        if (mesh_) {  // contact j of the last evaluation holds slot j
+            const std::vector<MeshContact> found = mesh_contacts(i);
+            const std::size_t wall = wall_index(WallId::kMesh);
+            for (std::size_t j = 0; j < found.size(); ++j) {
+                e += model_.wall_normal_energy(a, wall, ri, found[j].depth);
+                if (j < static_cast<std::size_t>(kMeshSlots))
+                    e += model_.wall_spring_energy(
+                        a, wall, ri, found[j].depth,
+                        vec3_at(state_.mesh_spring.data() + 3 * kMeshSlots * i, j).squaredNorm());
+            }
+        }
     }
     return e;
 }

@@ -10,12 +10,14 @@
 //! (pair_forces.cc) and the orchestration of a step (step_loop.cc).
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "boundary/drum_walls.h"
+#include "boundary/mesh_wall.h"
 #include "boundary/periodic_axis.h"
 #include "contact/contact_batch.h"
 #include "contact/contact_model.h"
@@ -82,6 +84,25 @@ class Engine {
     void set_materials(const MaterialTable& materials);
     //! Back to the one material of the contact parameters (MaterialTable::single).
     void clear_materials();
+    //! The mesh wall (boundary/mesh_wall.h): n triangles, vertices (n, 3, 3) [m] in the
+    //! drum's frame as it is now (pose zero), turning with the drum (follows_drum) or at omega
+    //! [rad/s] about z, and translating at velocity [m/s]; wall_material: its material in the
+    //! pair table (-1: the cylinder's). Every vertex must lie inside the analytic drum, which
+    //! stays the container. Replaces a mesh set before; the particles' mesh histories are
+    //! cleared. Throws std::invalid_argument and changes nothing if a value is not valid.
+    void set_mesh(std::size_t n, const double* vertices, bool follows_drum, double omega,
+                  const Vec3& velocity, int wall_material);
+    void clear_mesh();
+    const MeshWall* mesh() const { return mesh_ ? &*mesh_ : nullptr; }
+    //! The mesh's pose now (advanced with every step) and, for a checkpoint, set.
+    const MeshPose& mesh_pose() const { return mesh_pose_; }
+    void set_mesh_pose(const MeshPose& pose);
+    //! Mesh contacts dropped since the mesh was set (more than TriangleMesh::kMaxContacts on
+    //! one particle at once; should stay 0).
+    std::int64_t mesh_contacts_dropped() const;
+    //! The contacts of particle i with the mesh now, in the lab frame: point, normal, depth,
+    //! triangle and feature (for tests and diagnostics).
+    std::vector<MeshContact> mesh_contacts(std::size_t i) const;
     void set_dt(double dt);  //!< explicit time step [s]; throws if above contact_time() / 5
     void use_automatic_dt();
     void set_omega(double omega);
@@ -247,6 +268,13 @@ class Engine {
     EngineOptions options_;
     Axis axis_;
     DrumWalls walls_;  // the walls, their springs (one history slot per particle and wall)
+    std::optional<MeshWall> mesh_;  // the mesh wall, if any (its histories are particle fields)
+    MeshPose mesh_pose_;            // of the last completed step
+    //! The mesh's grid rebuilt if a particle is larger than it reaches (O(N) check).
+    void fit_mesh_grid();
+    MeshFrame mesh_frame(const MeshPose& pose) const {
+        return MeshFrame(*mesh_, pose, axis_.periodic ? axis_.length : 0.0);
+    }
     ParticleState state_;
     VerletList verlet_;
     // The contact law and its per-pair coefficients, set at each rebuild: the square roots and

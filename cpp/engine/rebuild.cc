@@ -11,6 +11,7 @@ namespace tumbler {
 
 void Engine::prepare() {
     walls_.prepare_flags(state_.n);
+    fit_mesh_grid();
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
     packed_.resize(4 * state_.n);  // the pair sweep's copy of the positions, refreshed each drift
@@ -26,8 +27,10 @@ void Engine::prepare() {
             const Team team;
             // With fewer threads than workers, a thread runs its workers in increasing order,
             // so the earlier workers a pass waits for are done or on other threads.
-            for (int t = team.me; t < workers; t += team.size)
+            for (int t = team.me; t < workers; t += team.size) {
+                if (mesh_) workers_[t].mesh_frame = mesh_frame(mesh_pose_);
                 force_pass(t, kForcesOnly, epoch, step_);
+            }
             TUMBLER_TSAN_REGION_END();
         }
         TUMBLER_TSAN_JOIN();

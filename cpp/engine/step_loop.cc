@@ -9,6 +9,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "boundary/mesh_wall.h"
 #include "boundary/wall_forces.h"
 #include "core/rows4.h"
 #include "core/tsan.h"
@@ -59,6 +60,9 @@ bool Engine::run_steps(std::int64_t n, int threads) {
         const bool timer = team.me == 0;
         PhaseTimes& clock = phase_times_;
         auto mark = std::chrono::steady_clock::now();
+        // Every thread advances its own copy of the mesh's pose, step by step from the same
+        // start, so all agree on it without sharing a value.
+        MeshPose pose = mesh_pose_;
         // Each thread counts the steps itself: with one barrier per step, no thread may
         // write a shared counter that another still reads.
         for (std::int64_t s = 0; s < n; ++s) {
@@ -84,8 +88,12 @@ bool Engine::run_steps(std::int64_t n, int threads) {
                 if (timer) clock.neighbor += seconds_since(mark);
             }
             const bool last = s + 1 == n;
-            for (int t = team.me; t < workers; t += team.size)
+            // The forces of this step are those at its end (the drift is done).
+            if (mesh_) mesh_->advance(pose, dt_);
+            for (int t = team.me; t < workers; t += team.size) {
+                if (mesh_) workers_[t].mesh_frame = mesh_frame(pose);
                 force_pass(t, last ? kEndStep : kEndStepAndStartNext, first_epoch + s, step);
+            }
             if (timer) clock.pass += seconds_since(mark);
             TUMBLER_TSAN_BARRIER_BEFORE();
 #pragma omp barrier
@@ -101,7 +109,10 @@ bool Engine::run_steps(std::int64_t n, int threads) {
         TUMBLER_TSAN_REGION_END();
     }
     TUMBLER_TSAN_JOIN();
-    for (std::int64_t s = 0; s < done; ++s) time_ += dt_;  // as step by step, to the last bit
+    for (std::int64_t s = 0; s < done; ++s) {  // as step by step, to the last bit
+        time_ += dt_;
+        if (mesh_) mesh_->advance(mesh_pose_, dt_);
+    }
     step_ += done;
     phase_times_.steps += done;
     blow_up_ = workers_.merged_reports(static_cast<int>((step_ - 1) & 1));
@@ -250,6 +261,13 @@ void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, Fi
         outside =
             std::min(outside, wall_contacts(wall, history, inputs, w.walls, first, last, note));
     });
+    if (mesh_) {
+        const auto note = [&](double overlap, double r, std::int32_t i) {
+            report.note_overlap(overlap, r, limit, i, WallId::kMesh);
+        };
+        w.mesh_dropped +=
+            mesh_wall_forces(mesh_->mesh(), w.mesh_frame, inputs, w.walls, first, last, note);
+    }
     if (outside < static_cast<std::int64_t>(last) && report.outside < 0)
         report.outside = static_cast<std::int32_t>(outside);  // the first found
     auto now = ticks_now();

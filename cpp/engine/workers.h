@@ -18,6 +18,7 @@
 #include <memory>
 #include <vector>
 
+#include "boundary/mesh_wall.h"
 #include "contact/contact_batch.h"
 #include "contact/wall_contact_batch.h"
 #include "core/particle_state.h"
@@ -115,6 +116,8 @@ struct alignas(64) Worker {
     RowBlock rows;             // its share of a Verlet list build
     ContactBatch contacts;     // this worker's touching pairs of the current step
     WallContactBatch walls;    // and wall contacts, one block of particles at a time
+    MeshFrame mesh_frame;      // the mesh wall at the step being evaluated
+    std::int64_t mesh_dropped = 0;  // mesh contacts beyond TriangleMesh::kMaxContacts
 };
 
 class Workers {

@@ -1,0 +1,233 @@
+#include "boundary/triangle_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+namespace tumbler {
+
+ClosestPoint closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+    // The Voronoi regions of the vertices, then of the edges, then the face, told apart by
+    // the barycentric coordinates of p's projection (Ericson, Real-Time Collision Detection,
+    // 5.1.5). Each edge's denominator is its squared length: never zero for a triangle with an
+    // area.
+    const Vec3 ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+    if (d1 <= 0.0 && d2 <= 0.0) return {a, MeshFeature::kVertex, 0};
+    const Vec3 bp = p - b;
+    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+    if (d3 >= 0.0 && d4 <= d3) return {b, MeshFeature::kVertex, 1};
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return {a + ab * (d1 / (d1 - d3)), MeshFeature::kEdge, 0};
+    const Vec3 cp = p - c;
+    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+    if (d6 >= 0.0 && d5 <= d6) return {c, MeshFeature::kVertex, 2};
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return {a + ac * (d2 / (d2 - d6)), MeshFeature::kEdge, 2};
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0)
+        return {b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))), MeshFeature::kEdge, 1};
+    const double inv = 1.0 / (va + vb + vc);
+    return {a + ab * (vb * inv) + ac * (vc * inv), MeshFeature::kFace, 0};
+}
+
+TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
+    if (n == 0) throw std::invalid_argument("a mesh needs at least one triangle");
+    if (n > static_cast<std::size_t>(1) << 28)
+        throw std::invalid_argument("a mesh may have at most 2^28 triangles");
+    std::map<std::array<double, 3>, std::int32_t> vertex_ids;
+    std::map<std::array<std::int32_t, 2>, std::int32_t> edge_ids;
+    a_.resize(n);
+    b_.resize(n);
+    c_.resize(n);
+    normal_.resize(n);
+    tri_vertices_.resize(n);
+    tri_edges_.resize(n);
+    lower_ = Vec3::Constant(INFINITY);
+    upper_ = Vec3::Constant(-INFINITY);
+    for (std::size_t t = 0; t < n; ++t) {
+        const double* v = vertices + 9 * t;
+        for (int k = 0; k < 9; ++k)
+            if (!std::isfinite(v[k]))
+                throw std::invalid_argument("triangle " + std::to_string(t) +
+                                            " has a non-finite vertex coordinate");
+        a_[t] = Vec3(v[0], v[1], v[2]);
+        b_[t] = Vec3(v[3], v[4], v[5]);
+        c_[t] = Vec3(v[6], v[7], v[8]);
+        const Vec3 cross = (b_[t] - a_[t]).cross(c_[t] - a_[t]);
+        const double twice_area = cross.norm();
+        const double longest = std::max({(b_[t] - a_[t]).norm(), (c_[t] - b_[t]).norm(),
+                                         (a_[t] - c_[t]).norm()});
+        // Zero area, or so thin that its normal is round-off.
+        if (!(twice_area > 1e-12 * longest * longest))
+            throw std::invalid_argument("triangle " + std::to_string(t) +
+                                        " is degenerate (its vertices are collinear)");
+        normal_[t] = cross / twice_area;
+        for (int k = 0; k < 3; ++k) {
+            const Vec3& p = vertex(t, k);
+            lower_ = lower_.cwiseMin(p);
+            upper_ = upper_.cwiseMax(p);
+            const auto found =
+                vertex_ids.emplace(std::array<double, 3>{p[0], p[1], p[2]},
+                                   static_cast<std::int32_t>(vertex_ids.size()));
+            tri_vertices_[t][k] = found.first->second;
+        }
+        for (int k = 0; k < 3; ++k) {  // edges ab, bc, ca
+            std::int32_t u = tri_vertices_[t][k], w = tri_vertices_[t][(k + 1) % 3];
+            if (u > w) std::swap(u, w);
+            const auto found = edge_ids.emplace(std::array<std::int32_t, 2>{u, w},
+                                                static_cast<std::int32_t>(edge_vertices_.size()));
+            if (found.second) {
+                edge_vertices_.push_back({u, w});
+                edge_triangles_.push_back(0);
+            }
+            tri_edges_[t][k] = found.first->second;
+            ++edge_triangles_[found.first->second];
+        }
+    }
+    n_vertices_ = vertex_ids.size();
+    tolerance_ = 1e-9 * (upper_ - lower_).norm();
+}
+
+std::size_t TriangleMesh::n_boundary_edges() const {
+    return static_cast<std::size_t>(
+        std::count(edge_triangles_.begin(), edge_triangles_.end(), 1));
+}
+
+void TriangleMesh::build_grid(double max_radius) {
+    if (!(std::isfinite(max_radius) && max_radius > 0.0))
+        throw std::invalid_argument("the mesh grid needs a radius > 0 [m]");
+    grid_radius_ = max_radius;
+    // A margin of round-off, so that a sphere exactly at reach is still listed.
+    const double reach = max_radius * (1.0 + 1e-9) + tolerance_;
+    origin_ = lower_ - Vec3::Constant(reach);
+    const Vec3 extent = upper_ - lower_ + Vec3::Constant(2.0 * reach);
+    // Cells at least a diameter wide, and no more than about 2^22 of them.
+    double cell = 2.0 * max_radius;
+    const auto count = [&](int k) { return std::max(1, static_cast<int>(std::ceil(extent[k] / cell))); };
+    while (static_cast<double>(count(0)) * count(1) * count(2) > 4.2e6) cell *= 1.25;
+    cells_ = {count(0), count(1), count(2)};
+    inv_cell_ = 1.0 / cell;
+    const double half_diagonal = 0.5 * std::sqrt(3.0) * cell;
+    // Two passes over the triangles: count per cell, then fill (a CSR layout).
+    const std::size_t total = static_cast<std::size_t>(cells_[0]) * cells_[1] * cells_[2];
+    cell_start_.assign(total + 1, 0);
+    const auto visit = [&](auto&& listed) {
+        for (std::size_t t = 0; t < size(); ++t) {
+            Vec3 lo = a_[t].cwiseMin(b_[t]).cwiseMin(c_[t]) - Vec3::Constant(reach);
+            Vec3 hi = a_[t].cwiseMax(b_[t]).cwiseMax(c_[t]) + Vec3::Constant(reach);
+            std::array<int, 3> first{}, last{};
+            for (int k = 0; k < 3; ++k) {
+                first[k] = std::clamp(static_cast<int>(std::floor((lo[k] - origin_[k]) * inv_cell_)),
+                                      0, cells_[k] - 1);
+                last[k] = std::clamp(static_cast<int>(std::floor((hi[k] - origin_[k]) * inv_cell_)),
+                                     0, cells_[k] - 1);
+            }
+            for (int i = first[0]; i <= last[0]; ++i)
+                for (int j = first[1]; j <= last[1]; ++j)
+                    for (int k = first[2]; k <= last[2]; ++k) {
+                        // Only cells that come within reach of the triangle's plane: a large
+                        // slanted triangle's box holds many cells far from it.
+                        const Vec3 centre = origin_ + (Vec3(i, j, k) + Vec3::Constant(0.5)) * cell;
+                        if (std::fabs(normal_[t].dot(centre - a_[t])) > reach + half_diagonal)
+                            continue;
+                        listed((static_cast<std::size_t>(i) * cells_[1] + j) * cells_[2] + k,
+                               static_cast<std::int32_t>(t));
+                    }
+        }
+    };
+    visit([&](std::size_t cell_index, std::int32_t) { ++cell_start_[cell_index + 1]; });
+    for (std::size_t c = 0; c < total; ++c) cell_start_[c + 1] += cell_start_[c];
+    cell_triangles_.assign(cell_start_[total], 0);
+    std::vector<std::int32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
+    visit([&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
+}
+
+int TriangleMesh::cell_of(const Vec3& x) const {
+    std::array<int, 3> index{};
+    for (int k = 0; k < 3; ++k) {
+        const double u = (x[k] - origin_[k]) * inv_cell_;
+        if (!(u >= 0.0 && u < static_cast<double>(cells_[k]))) return -1;  // NaN included
+        index[k] = static_cast<int>(u);
+    }
+    return static_cast<int>((static_cast<std::size_t>(index[0]) * cells_[1] + index[1]) * cells_[2] +
+                            index[2]);
+}
+
+int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropped) const {
+    const int cell = cell_of(x);
+    if (cell < 0) return 0;
+    struct Candidate {
+        Vec3 point;
+        double distance2;
+        std::int32_t triangle;
+        MeshFeature feature;
+        std::int32_t id;
+    };
+    Candidate found[kMaxCandidates];
+    int n_found = 0, lost = 0;
+    const double r2 = r * r;
+    for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
+        const std::int32_t t = cell_triangles_[p];
+        const double height = normal_[t].dot(x - a_[t]);
+        if (height * height >= r2) continue;  // the plane is out of reach
+        const ClosestPoint cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
+        const double d2 = (x - cp.point).squaredNorm();
+        if (d2 >= r2) continue;
+        const std::int32_t id = cp.feature == MeshFeature::kFace   ? t
+                                : cp.feature == MeshFeature::kEdge ? tri_edges_[t][cp.local]
+                                                                   : tri_vertices_[t][cp.local];
+        if (n_found == kMaxCandidates) {
+            ++lost;
+            continue;
+        }
+        found[n_found++] = {cp.point, d2, t, cp.feature, id};
+    }
+    int m = 0;
+    const double tol2 = tolerance_ * tolerance_;
+    const auto in_a_face_plane = [&](const Vec3& point) {
+        for (int k = 0; k < m; ++k)
+            if (out[k].feature == MeshFeature::kFace &&
+                std::fabs(normal_[out[k].triangle].dot(point - out[k].point)) <= tolerance_)
+                return true;
+        return false;
+    };
+    const auto on_a_kept_edge = [&](std::int32_t vertex_id) {
+        for (int k = 0; k < m; ++k)
+            if (out[k].feature == MeshFeature::kEdge) {
+                const auto& ends = edge_vertices_[out[k].feature_id];
+                if (ends[0] == vertex_id || ends[1] == vertex_id) return true;
+            }
+        return false;
+    };
+    for (const MeshFeature pass : {MeshFeature::kFace, MeshFeature::kEdge, MeshFeature::kVertex}) {
+        for (int q = 0; q < n_found; ++q) {
+            const Candidate& c = found[q];
+            if (c.feature != pass) continue;
+            if (pass != MeshFeature::kFace && in_a_face_plane(c.point)) continue;
+            if (pass == MeshFeature::kVertex && on_a_kept_edge(c.id)) continue;
+            bool repeated = false;
+            for (int k = 0; k < m && !repeated; ++k)
+                repeated = (out[k].feature == c.feature && out[k].feature_id == c.id) ||
+                           (out[k].point - c.point).squaredNorm() <= tol2;
+            if (repeated) continue;
+            if (m == kMaxContacts) {
+                ++lost;
+                continue;
+            }
+            const double distance = std::sqrt(c.distance2);
+            Vec3 normal;
+            if (distance > 0.0) {
+                normal = (x - c.point) / distance;
+            } else {  // the centre on the surface: the face's side it came from is unknown
+                normal = normal_[c.triangle];
+            }
+            out[m++] = {c.point, normal, r - distance, c.triangle, c.feature, c.id};
+        }
+    }
+    if (dropped) *dropped += lost;
+    return m;
+}
+
+}  // namespace tumbler
