@@ -363,8 +363,8 @@ void export_engine(py::module_& m) {
                const std::array<double, 3>& velocity, int wall_material) {
                 DoubleArray holder;
                 const auto [n, data] = triangles_of(triangles, holder);
-                e.set_mesh(n, data, follows_drum, omega, Vec3(velocity[0], velocity[1], velocity[2]),
-                           wall_material);
+                e.set_mesh(n, data, follows_drum, omega,
+                           Vec3(velocity[0], velocity[1], velocity[2]), wall_material);
             },
             py::arg("triangles"), py::arg("follows_drum") = true, py::arg("omega") = 0.0,
             py::arg("velocity") = std::array<double, 3>{0.0, 0.0, 0.0},
@@ -390,7 +390,8 @@ void export_engine(py::module_& m) {
                 d["grid_radius"] = m.grid_radius();
                 d["follows_drum"] = w->follows_drum();
                 d["omega"] = w->omega();
-                d["velocity"] = py::make_tuple(w->velocity()[0], w->velocity()[1], w->velocity()[2]);
+                d["velocity"] =
+                    py::make_tuple(w->velocity()[0], w->velocity()[1], w->velocity()[2]);
                 d["wall_material"] = e.materials().mesh_material();
                 d["lower"] = py::make_tuple(m.lower()[0], m.lower()[1], m.lower()[2]);
                 d["upper"] = py::make_tuple(m.upper()[0], m.upper()[1], m.upper()[2]);

@@ -47,7 +47,7 @@ class MeshWall {
     const TriangleMesh& mesh() const { return mesh_; }
     TriangleMesh& mesh() { return mesh_; }
     bool follows_drum() const { return follows_drum_; }
-    double omega() const { return omega_; }  //!< [rad/s] about +z
+    double omega() const { return omega_; }             //!< [rad/s] about +z
     const Vec3& velocity() const { return velocity_; }  //!< [m/s]
     //! The drum's new rate, taken if the mesh turns with the drum.
     void drum_turns_at(double omega) {
@@ -105,13 +105,17 @@ inline int mesh_contacts_of(const TriangleMesh& mesh, const MeshFrame& frame, co
         const double offset = x[2] > 0.0 ? -frame.period : frame.period;
         MeshContact image[TriangleMesh::kMaxContacts];
         const int k = mesh.contacts(body + Vec3(0.0, 0.0, offset), r, image, dropped);
+        // The image's contacts in the particle's own frame; those the particle already has
+        // (the same surface seen across the boundary) are dropped by the same rules.
         for (int q = 0; q < k; ++q) {
+            MeshContact c = image[q];
+            c.point[2] -= offset;
+            if (mesh.repeats(c, out, m)) continue;
             if (m == TriangleMesh::kMaxContacts) {
                 if (dropped) ++*dropped;
                 continue;
             }
-            out[m] = image[q];
-            out[m++].point[2] -= offset;
+            out[m++] = c;
         }
     }
     return m;

@@ -19,12 +19,14 @@ ClosestPoint closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3&
     const double d3 = ab.dot(bp), d4 = ac.dot(bp);
     if (d3 >= 0.0 && d4 <= d3) return {b, MeshFeature::kVertex, 1};
     const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return {a + ab * (d1 / (d1 - d3)), MeshFeature::kEdge, 0};
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0)
+        return {a + ab * (d1 / (d1 - d3)), MeshFeature::kEdge, 0};
     const Vec3 cp = p - c;
     const double d5 = ab.dot(cp), d6 = ac.dot(cp);
     if (d6 >= 0.0 && d5 <= d6) return {c, MeshFeature::kVertex, 2};
     const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return {a + ac * (d2 / (d2 - d6)), MeshFeature::kEdge, 2};
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0)
+        return {a + ac * (d2 / (d2 - d6)), MeshFeature::kEdge, 2};
     const double va = d3 * d6 - d5 * d4;
     if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0)
         return {b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))), MeshFeature::kEdge, 1};
@@ -57,8 +59,8 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
         c_[t] = Vec3(v[6], v[7], v[8]);
         const Vec3 cross = (b_[t] - a_[t]).cross(c_[t] - a_[t]);
         const double twice_area = cross.norm();
-        const double longest = std::max({(b_[t] - a_[t]).norm(), (c_[t] - b_[t]).norm(),
-                                         (a_[t] - c_[t]).norm()});
+        const double longest =
+            std::max({(b_[t] - a_[t]).norm(), (c_[t] - b_[t]).norm(), (a_[t] - c_[t]).norm()});
         // Zero area, or so thin that its normal is round-off.
         if (!(twice_area > 1e-12 * longest * longest))
             throw std::invalid_argument("triangle " + std::to_string(t) +
@@ -68,9 +70,8 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
             const Vec3& p = vertex(t, k);
             lower_ = lower_.cwiseMin(p);
             upper_ = upper_.cwiseMax(p);
-            const auto found =
-                vertex_ids.emplace(std::array<double, 3>{p[0], p[1], p[2]},
-                                   static_cast<std::int32_t>(vertex_ids.size()));
+            const auto found = vertex_ids.emplace(std::array<double, 3>{p[0], p[1], p[2]},
+                                                  static_cast<std::int32_t>(vertex_ids.size()));
             tri_vertices_[t][k] = found.first->second;
         }
         for (int k = 0; k < 3; ++k) {  // edges ab, bc, ca
@@ -91,8 +92,7 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
 }
 
 std::size_t TriangleMesh::n_boundary_edges() const {
-    return static_cast<std::size_t>(
-        std::count(edge_triangles_.begin(), edge_triangles_.end(), 1));
+    return static_cast<std::size_t>(std::count(edge_triangles_.begin(), edge_triangles_.end(), 1));
 }
 
 void TriangleMesh::build_grid(double max_radius) {
@@ -105,7 +105,9 @@ void TriangleMesh::build_grid(double max_radius) {
     const Vec3 extent = upper_ - lower_ + Vec3::Constant(2.0 * reach);
     // Cells at least a diameter wide, and no more than about 2^22 of them.
     double cell = 2.0 * max_radius;
-    const auto count = [&](int k) { return std::max(1, static_cast<int>(std::ceil(extent[k] / cell))); };
+    const auto count = [&](int k) {
+        return std::max(1, static_cast<int>(std::ceil(extent[k] / cell)));
+    };
     while (static_cast<double>(count(0)) * count(1) * count(2) > 4.2e6) cell *= 1.25;
     cells_ = {count(0), count(1), count(2)};
     inv_cell_ = 1.0 / cell;
@@ -119,8 +121,9 @@ void TriangleMesh::build_grid(double max_radius) {
             Vec3 hi = a_[t].cwiseMax(b_[t]).cwiseMax(c_[t]) + Vec3::Constant(reach);
             std::array<int, 3> first{}, last{};
             for (int k = 0; k < 3; ++k) {
-                first[k] = std::clamp(static_cast<int>(std::floor((lo[k] - origin_[k]) * inv_cell_)),
-                                      0, cells_[k] - 1);
+                first[k] =
+                    std::clamp(static_cast<int>(std::floor((lo[k] - origin_[k]) * inv_cell_)), 0,
+                               cells_[k] - 1);
                 last[k] = std::clamp(static_cast<int>(std::floor((hi[k] - origin_[k]) * inv_cell_)),
                                      0, cells_[k] - 1);
             }
@@ -141,7 +144,8 @@ void TriangleMesh::build_grid(double max_radius) {
     for (std::size_t c = 0; c < total; ++c) cell_start_[c + 1] += cell_start_[c];
     cell_triangles_.assign(cell_start_[total], 0);
     std::vector<std::int32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
-    visit([&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
+    visit(
+        [&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
 }
 
 int TriangleMesh::cell_of(const Vec3& x) const {
@@ -151,8 +155,18 @@ int TriangleMesh::cell_of(const Vec3& x) const {
         if (!(u >= 0.0 && u < static_cast<double>(cells_[k]))) return -1;  // NaN included
         index[k] = static_cast<int>(u);
     }
-    return static_cast<int>((static_cast<std::size_t>(index[0]) * cells_[1] + index[1]) * cells_[2] +
-                            index[2]);
+    return static_cast<int>(
+        (static_cast<std::size_t>(index[0]) * cells_[1] + index[1]) * cells_[2] + index[2]);
+}
+
+bool TriangleMesh::repeats(const MeshContact& c, const MeshContact* kept, int m) const {
+    for (int k = 0; k < m; ++k) {
+        if ((kept[k].point - c.point).squaredNorm() <= tolerance_ * tolerance_) return true;
+        if (c.feature != MeshFeature::kFace && kept[k].feature == MeshFeature::kFace &&
+            std::fabs(normal_[kept[k].triangle].dot(c.point - kept[k].point)) <= tolerance_)
+            return true;
+    }
+    return false;
 }
 
 int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropped) const {
@@ -186,45 +200,84 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     }
     int m = 0;
     const double tol2 = tolerance_ * tolerance_;
-    const auto in_a_face_plane = [&](const Vec3& point) {
-        for (int k = 0; k < m; ++k)
-            if (out[k].feature == MeshFeature::kFace &&
-                std::fabs(normal_[out[k].triangle].dot(point - out[k].point)) <= tolerance_)
-                return true;
-        return false;
-    };
-    const auto on_a_kept_edge = [&](std::int32_t vertex_id) {
-        for (int k = 0; k < m; ++k)
-            if (out[k].feature == MeshFeature::kEdge) {
-                const auto& ends = edge_vertices_[out[k].feature_id];
-                if (ends[0] == vertex_id || ends[1] == vertex_id) return true;
-            }
-        return false;
-    };
-    for (const MeshFeature pass : {MeshFeature::kFace, MeshFeature::kEdge, MeshFeature::kVertex}) {
-        for (int q = 0; q < n_found; ++q) {
-            const Candidate& c = found[q];
-            if (c.feature != pass) continue;
-            if (pass != MeshFeature::kFace && in_a_face_plane(c.point)) continue;
-            if (pass == MeshFeature::kVertex && on_a_kept_edge(c.id)) continue;
-            bool repeated = false;
-            for (int k = 0; k < m && !repeated; ++k)
-                repeated = (out[k].feature == c.feature && out[k].feature_id == c.id) ||
-                           (out[k].point - c.point).squaredNorm() <= tol2;
-            if (repeated) continue;
-            if (m == kMaxContacts) {
-                ++lost;
-                continue;
-            }
-            const double distance = std::sqrt(c.distance2);
-            Vec3 normal;
-            if (distance > 0.0) {
-                normal = (x - c.point) / distance;
-            } else {  // the centre on the surface: the face's side it came from is unknown
-                normal = normal_[c.triangle];
-            }
-            out[m++] = {c.point, normal, r - distance, c.triangle, c.feature, c.id};
+    const auto keep = [&](const Candidate& c) {
+        if (m == kMaxContacts) {
+            ++lost;
+            return;
         }
+        const double distance = std::sqrt(c.distance2);
+        // The centre on the surface: the side it came from is unknown; the face's normal.
+        const Vec3 normal = distance > 0.0 ? Vec3((x - c.point) / distance) : normal_[c.triangle];
+        out[m++] = {c.point, normal, r - distance, c.triangle, c.feature, c.id};
+    };
+    // 1. Every face contact (repeats of one point aside: a triangle given twice).
+    for (int q = 0; q < n_found; ++q) {
+        const Candidate& c = found[q];
+        if (c.feature != MeshFeature::kFace) continue;
+        bool repeated = false;
+        for (int k = 0; k < m && !repeated; ++k)
+            repeated = (out[k].point - c.point).squaredNorm() <= tol2;
+        if (!repeated) keep(c);
+    }
+    const int faces = m;
+    // 2. Edges and vertices, nearest first, one feature (its records from all its triangles)
+    // at a time. A record is dominated when its point lies in the plane of a kept face, when
+    // a nearer kept contact lies in the plane of the record's own triangle (the sphere touches
+    // that flat part of the surface nearer already), or, for a vertex, when a kept edge ends
+    // there; a feature is dropped if any of its records is dominated.
+    int order[kMaxCandidates];
+    int n_order = 0;
+    for (int q = 0; q < n_found; ++q)
+        if (found[q].feature != MeshFeature::kFace) order[n_order++] = q;
+    std::sort(order, order + n_order, [&](int p, int q) {
+        const Candidate &a = found[p], &b = found[q];
+        if (a.feature != b.feature) return a.feature < b.feature;
+        if (a.id != b.id) return a.id < b.id;
+        return p < q;
+    });
+    struct Group {
+        int first, last;  // [first, last) in order
+        double distance2;
+    };
+    Group groups[kMaxCandidates];
+    int n_groups = 0;
+    for (int g = 0; g < n_order;) {
+        int h = g;
+        double d2 = found[order[g]].distance2;
+        while (h < n_order && found[order[h]].feature == found[order[g]].feature &&
+               found[order[h]].id == found[order[g]].id)
+            d2 = std::min(d2, found[order[h++]].distance2);
+        groups[n_groups++] = {g, h, d2};
+        g = h;
+    }
+    std::sort(groups, groups + n_groups, [&](const Group& a, const Group& b) {
+        if (a.distance2 != b.distance2) return a.distance2 < b.distance2;
+        return order[a.first] < order[b.first];
+    });
+    const auto dominated = [&](const Candidate& c) {
+        const std::int32_t t = c.triangle;
+        for (int k = 0; k < m; ++k) {
+            const MeshContact& kept = out[k];
+            if (k < faces &&
+                std::fabs(normal_[kept.triangle].dot(c.point - kept.point)) <= tolerance_)
+                return true;
+            if ((kept.point - c.point).squaredNorm() <= tol2) return true;
+            const double kept_distance2 = (r - kept.depth) * (r - kept.depth);
+            if (kept_distance2 <= c.distance2 + tol2 &&
+                std::fabs(normal_[t].dot(kept.point - a_[t])) <= tolerance_)
+                return true;
+            if (c.feature == MeshFeature::kVertex && kept.feature == MeshFeature::kEdge) {
+                const auto& ends = edge_vertices_[kept.feature_id];
+                if (ends[0] == c.id || ends[1] == c.id) return true;
+            }
+        }
+        return false;
+    };
+    for (int g = 0; g < n_groups; ++g) {
+        bool drop = false;
+        for (int q = groups[g].first; q < groups[g].last && !drop; ++q)
+            drop = dominated(found[order[q]]);
+        if (!drop) keep(found[order[groups[g].first]]);
     }
     if (dropped) *dropped += lost;
     return m;

@@ -29,9 +29,9 @@ enum class MeshFeature : std::uint8_t { kFace = 0, kEdge = 1, kVertex = 2 };
 
 //! One contact of a sphere with the surface, in the body frame.
 struct MeshContact {
-    Vec3 point;     //!< the closest point of the surface [m]
-    Vec3 normal;    //!< unit normal from the surface to the sphere's centre
-    double depth;   //!< overlap r - |x - point| [m]; > 0
+    Vec3 point;    //!< the closest point of the surface [m]
+    Vec3 normal;   //!< unit normal from the surface to the sphere's centre
+    double depth;  //!< overlap r - |x - point| [m]; > 0
     std::int32_t triangle;
     MeshFeature feature;
     std::int32_t feature_id;  //!< the triangle (face), the welded edge or the welded vertex
@@ -58,8 +58,16 @@ class TriangleMesh {
     //! Corners of the axis-aligned bounding box [m].
     const Vec3& lower() const { return lower_; }
     const Vec3& upper() const { return upper_; }
-    const Vec3& vertex(std::size_t t, int k) const { return k == 0 ? a_[t] : k == 1 ? b_[t] : c_[t]; }
+    const Vec3& vertex(std::size_t t, int k) const {
+        return k == 0 ? a_[t] : k == 1 ? b_[t] : c_[t];
+    }
     const Vec3& normal(std::size_t t) const { return normal_[t]; }
+    //! Lengths below this are round-off [m] (1e-9 of the bounding box's diagonal).
+    double tolerance() const { return tolerance_; }
+    //! Whether contact c repeats one of kept[0, m): its point lies in the plane of a kept face
+    //! contact (c not a face) or on a kept contact's point. (The rules of the file comment, for
+    //! contacts found by separate calls, such as those of a periodic image.)
+    bool repeats(const MeshContact& c, const MeshContact* kept, int m) const;
 
     //! (Re)build the grid for spheres of radius up to max_radius [m]. Cells are at least
     //! 2 max_radius wide; a triangle is listed in every cell its bounding box, grown by

@@ -74,8 +74,8 @@ class MaterialTable {
         return mesh_material_ >= 0 ? mesh_material_ : wall_materials_[0];
     }
     //! Whether every particle pair has the same coefficients, so has every particle-wall pair
-    //! of the walls in use (the mesh's included), and pairs and walls share k_n, E* and G*: the engine then runs its
-    //! one-material loop.
+    //! of the walls in use (the mesh's included), and pairs and walls share k_n, E* and G*: the
+    //! engine then runs its one-material loop.
     bool uniform() const;
 
     //! Flat index of the pair (a, b) in [0, n^2) and of (a, w) in [0, n n_wall): the per-class

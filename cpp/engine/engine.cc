@@ -303,8 +303,8 @@ void Engine::set_mesh(std::size_t n, const double* vertices, bool follows_drum, 
     const double slack = 1e-9 * drum_.radius;
     for (std::size_t v = 0; v < 3 * n; ++v) {
         const double* p = vertices + 3 * v;
-        const std::string which = "mesh triangle " + std::to_string(v / 3) + ", vertex " +
-                                  std::to_string(v % 3);
+        const std::string which =
+            "mesh triangle " + std::to_string(v / 3) + ", vertex " + std::to_string(v % 3);
         require(std::hypot(p[0], p[1]) <= drum_.radius + slack,
                 which + " lies outside the drum: distance from the axis " +
                     fmt(std::hypot(p[0], p[1])) + " m > R_d = " + fmt(drum_.radius) +
@@ -329,8 +329,10 @@ void Engine::set_mesh(std::size_t n, const double* vertices, bool follows_drum, 
     mesh_.emplace(std::move(mesh), follows_drum, follows_drum ? drum_.omega : omega, velocity);
     fit_mesh_grid();
     mesh_pose_ = MeshPose{};
-    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(), 0.0);
-    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(), 0.0);
+    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(),
+              0.0);
+    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(),
+              0.0);
     for (Worker& w : workers_) w.mesh_dropped = 0;
     forces_valid_ = false;
 }
@@ -346,8 +348,10 @@ void Engine::clear_mesh() {
     if (!mesh_) return;
     mesh_.reset();
     mesh_pose_ = MeshPose{};
-    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(), 0.0);
-    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(), 0.0);
+    std::fill(state_.mesh_normal.data(), state_.mesh_normal.data() + state_.mesh_normal.size(),
+              0.0);
+    std::fill(state_.mesh_spring.data(), state_.mesh_spring.data() + state_.mesh_spring.size(),
+              0.0);
     forces_valid_ = false;
 }
 

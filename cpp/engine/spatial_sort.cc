@@ -8,7 +8,12 @@ namespace tumbler {
 void SpatialSort::apply(const std::vector<std::int32_t>& order, ParticleState& state,
                         DrumWalls& walls) {
     const std::size_t n = state.n;
-    scratch_.resize(3 * n);
+    // Room for the widest field (the mesh histories have 3 kMeshSlots components).
+    std::size_t widest = 3;
+    state.for_each_field([&](const FieldInfo& info, const auto&) {
+        widest = std::max(widest, static_cast<std::size_t>(info.components));
+    });
+    scratch_.resize(widest * n);
     // Every per-particle array of the state (its one declaration), then the walls' histories.
     auto permute = [&](auto* a, int components) {
         using T = std::remove_pointer_t<decltype(a)>;

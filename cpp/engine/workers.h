@@ -112,11 +112,11 @@ struct alignas(64) Worker {
     // and are swept first; once rows [begin, publish_row) are swept too, the halos are
     // complete and the epoch is published.
     std::size_t tail_first = 0, publish_row = 0;
-    std::size_t finished = 0;  // the pass has finished the particles [begin, finished)
-    RowBlock rows;             // its share of a Verlet list build
-    ContactBatch contacts;     // this worker's touching pairs of the current step
-    WallContactBatch walls;    // and wall contacts, one block of particles at a time
-    MeshFrame mesh_frame;      // the mesh wall at the step being evaluated
+    std::size_t finished = 0;       // the pass has finished the particles [begin, finished)
+    RowBlock rows;                  // its share of a Verlet list build
+    ContactBatch contacts;          // this worker's touching pairs of the current step
+    WallContactBatch walls;         // and wall contacts, one block of particles at a time
+    MeshFrame mesh_frame;           // the mesh wall at the step being evaluated
     std::int64_t mesh_dropped = 0;  // mesh contacts beyond TriangleMesh::kMaxContacts
 };
 

@@ -395,6 +395,8 @@ class PairTable:
         wall_materials: names of the wall materials, by wall-material index.
         species_materials: the material id of each species, by species label.
         wall_assignment: the wall-material index of the cylinder, the low and the high end wall.
+        mesh_assignment: the wall-material index of the mesh wall, or None (no mesh named:
+            a mesh takes the cylinder's).
         materials: the :class:`Material` of every name used.
     """
 
@@ -408,8 +410,10 @@ class PairTable:
         wall_assignment: tuple[int, int, int],
         pairs: dict[tuple[int, int], PairEntry],
         walls: dict[tuple[int, int], PairEntry],
+        mesh_assignment: int | None = None,
     ) -> None:
         self.law = law
+        self.mesh_assignment = mesh_assignment
         self.materials = dict(materials)
         self.particle_materials = particle_materials
         self.wall_materials = wall_materials
@@ -428,6 +432,7 @@ class PairTable:
         walls: Sequence[str],
         pairs: Sequence[PairOverride] = (),
         friction_mixing: str = "geometric",
+        mesh: str | None = None,
     ) -> PairTable:
         """Resolve the table (module docstring: the mixing rules).
 
@@ -442,6 +447,7 @@ class PairTable:
                 MaterialError naming ``pairs[i]`` and the pair.
             friction_mixing: ``"geometric"`` or ``"min"``: the friction of two materials that
                 both set one.
+            mesh: the material of the mesh wall (None: the cylinder's).
         """
         if not isinstance(contact, ContactParams):
             raise TypeError("contact must be a tumbler.ContactParams")
@@ -466,14 +472,17 @@ class PairTable:
         species = (species,) if isinstance(species, str) else tuple(species)
         if not species:
             raise MaterialError("species must name at least one species' material")
-        for what, name in [*(("a species", s) for s in species), *zip(WALLS, walls, strict=True)]:
+        named = [*(("a species", s) for s in species), *zip(WALLS, walls, strict=True)]
+        if mesh is not None:
+            named.append(("the mesh wall", mesh))
+        for what, name in named:
             if name not in materials:
                 raise MaterialError(
                     f"{what} names the material {name!r}, which is not "
                     f"defined{_suggest(name, materials)}"
                 )
         particle = tuple(dict.fromkeys(species))
-        wall = tuple(dict.fromkeys(walls))
+        wall = tuple(dict.fromkeys((*walls, *(() if mesh is None else (mesh,)))))
         species_ids = tuple(particle.index(s) for s in species)
         assignment = tuple(wall.index(w) for w in walls)
         overrides = _overrides(pairs, materials, particle, wall)
@@ -498,6 +507,7 @@ class PairTable:
             assignment,  # type: ignore[arg-type]
             table_pairs,
             table_walls,
+            None if mesh is None else wall.index(mesh),
         )
 
     @classmethod
@@ -540,7 +550,7 @@ class PairTable:
         walls = [
             self.wall(a, w)
             for a in range(len(self.particle_materials))
-            for w in set(self.wall_assignment)
+            for w in {*self.wall_assignment, *self._mesh_walls()}
         ]
         first = walls[0]
         return (
@@ -551,16 +561,21 @@ class PairTable:
             and pairs[0].g_star == first.g_star
         )
 
+    def _mesh_walls(self) -> tuple[int, ...]:
+        return () if self.mesh_assignment is None else (self.mesh_assignment,)
+
     # ------------------------------------------------------------------ output
     def format(self) -> str:
         """The table as text: one line per pair with its coefficients and where each came
         from (what ``tumbler run`` prints). Only the stiffness of the table's law is shown
         (k_n, k_s for the linear law; E*, G* for Hertz-Mindlin)."""
         ids = ", ".join(f"{n} = {i}" for i, n in enumerate(self.particle_materials))
-        walls = ", ".join(
-            f"{n} ({', '.join(WALLS[k] for k, w in enumerate(self.wall_assignment) if w == i)})"
-            for i, n in enumerate(self.wall_materials)
-        )
+
+        def where(i: int) -> str:
+            names = [WALLS[k] for k, w in enumerate(self.wall_assignment) if w == i]
+            return ", ".join([*names, *(["mesh"] if self.mesh_assignment == i else [])])
+
+        walls = ", ".join(f"{n} ({where(i)})" for i, n in enumerate(self.wall_materials))
         hertz = self.law == "hertz_mindlin"
         head = ["pair", "kind", "restitution", "mu", "rolling_r0 [m]"]
         head += ["E* [Pa]", "G* [Pa]"] if hertz else ["k_n [N/m]", "k_s [N/m]"]
@@ -606,6 +621,7 @@ class PairTable:
         for (i, w), e in self._walls.items():
             table.set_wall(i, w, e.to_core())
         table.wall_materials = self.wall_assignment
+        table.mesh_material = -1 if self.mesh_assignment is None else self.mesh_assignment
         return table
 
 

@@ -1,4 +1,4 @@
-"""Set-up helpers: mixtures, filling a drum, settling the bed."""
+"""Set-up helpers: mixtures, filling a drum, settling the bed, beads and meshes from files."""
 
 from tumbler.setup.coordinates import Coordinates, check_in_drum, read_coordinates
 from tumbler.setup.filling import (
@@ -18,9 +18,13 @@ from tumbler.setup.filling import (
     place,
     settle,
 )
+from tumbler.setup.meshes import Mesh, lifters, read_mesh
 from tumbler.setup.mixtures import DISTRIBUTIONS, LARGE, SMALL, Mixture, SizeDistribution, Species
 
 __all__ = [
+    "Mesh",
+    "lifters",
+    "read_mesh",
     "Coordinates",
     "check_in_drum",
     "read_coordinates",
