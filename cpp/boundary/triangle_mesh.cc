@@ -130,11 +130,15 @@ void TriangleMesh::build_grid(double max_radius) {
             for (int i = first[0]; i <= last[0]; ++i)
                 for (int j = first[1]; j <= last[1]; ++j)
                     for (int k = first[2]; k <= last[2]; ++k) {
-                        // Only cells that come within reach of the triangle's plane: a large
-                        // slanted triangle's box holds many cells far from it.
+                        // Only cells whose centre lies within reach (grown by half the
+                        // cell's diagonal) of the triangle itself: a large slanted or sliver
+                        // triangle's box holds many cells far from it.
                         const Vec3 centre = origin_ + (Vec3(i, j, k) + Vec3::Constant(0.5)) * cell;
-                        if (std::fabs(normal_[t].dot(centre - a_[t])) > reach + half_diagonal)
-                            continue;
+                        const double limit = reach + half_diagonal;
+                        if (std::fabs(normal_[t].dot(centre - a_[t])) > limit) continue;
+                        const Vec3 near =
+                            closest_point_on_triangle(centre, a_[t], b_[t], c_[t]).point;
+                        if ((near - centre).squaredNorm() > limit * limit) continue;
                         listed((static_cast<std::size_t>(i) * cells_[1] + j) * cells_[2] + k,
                                static_cast<std::int32_t>(t));
                     }

@@ -1,0 +1,694 @@
+"""The community rotating-drum benchmark (Dosta et al. 2024, case 2) in LIGGGHTS: the reference.
+
+Runs LIGGGHTS (Debian package ``liggghts``, installed if missing) on the benchmark's published
+inputs (``PartCoordinates.txt``: 38000 beads, ``walls.txt``: the faceted drum, 1200 triangles)
+with the published parameters: Hertz-Mindlin, per-type restitution and sliding friction, no
+rolling friction, the drum turning at omega = (0, -2, 0) rad/s about the y axis, gravity
+(0, 0, -9.8) m/s^2. Every ``--output-every`` (0.1 s) LIGGGHTS itself counts the M1 (r = 1 mm) and
+M2 (r = 2 mm) beads in zone 1 (x > 0, z > 0) and zone 2 (x < 0, z < 0) and takes their centres of
+mass; the driver writes them as a CSV in the benchmark's frame (axis y, up z) with a sidecar JSON
+(same name, .json): LIGGGHTS version, dt, steps, ranks, variant, and the wall-clock cost per
+simulated second (LIGGGHTS's ``Loop time`` over the simulated time, set-up excluded).
+
+Variants: ``stiff`` = the published moduli (E 1 GPa / 0.5 GPa, steel 210 GPa), dt 8e-7 s;
+``soft`` = E 2 MPa / 1 MPa for M1 / M2 (steel keeps 210 GPa), dt 1.6e-5 s (benchmarks/peers/
+dosta2024/README.md explains the choice).
+
+    nice -n 10 python benchmarks/peers/dosta_liggghts.py --variant soft \\
+        --duration 0.02 --output-every 0.01
+    nice -n 10 python benchmarks/peers/dosta_liggghts.py --variant stiff --duration 1 \\
+        --ranks 2 --jitter 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import math
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+INPUTS = ROOT.parent / "shared" / "benchmarks" / "dosta2024_drum"
+RESULTS = ROOT / "benchmarks" / "results" / "dosta2024"
+CACHE = ROOT / "benchmarks" / "cache" / "dosta2024"
+
+N_BEADS = 38000
+N_TRIANGLES = 1200
+R_M1, R_M2 = 1.0e-3, 2.0e-3  # [m]
+DENSITY = {1: 2500.0, 2: 2000.0}  # [kg/m^3] by atom type: 1 = M1, 2 = M2 (3 = steel wall)
+POISSON = 0.2
+OMEGA_Y = -2.0  # [rad/s], the drum's angular velocity about +y (the README's (0, -2, 0))
+GRAVITY = 9.8  # [m/s^2], along -z
+JITTER = 1.0e-9  # [m], half-width of the uniform jitter of every initial coordinate
+SKIN = 5.0e-4  # [m], neighbour skin: a quarter of the M2 radius
+MESH_TOLERANCE = 1.5e-6  # [m], the turned mesh LIGGGHTS dumps (6 digits) against walls.txt's
+# box: the mesh reaches r = 0.102 m and |y| = 0.032 m (outer shell of the 2 mm plates)
+BOX = ((-0.105, 0.105), (-0.035, 0.035), (-0.105, 0.105))
+# restitution / sliding friction per type pair (1 = M1, 2 = M2, 3 = steel); the README's table.
+# steel-steel never meets (the wall is the only steel): given the M2-steel value.
+RESTITUTION = ((0.5, 0.45, 0.4), (0.45, 0.4, 0.4), (0.4, 0.4, 0.4))
+FRICTION = ((0.3, 0.2, 0.2), (0.2, 0.4, 0.2), (0.2, 0.2, 0.2))
+COLUMNS = (
+    "time",
+    "zone1_M1",
+    "zone1_M2",
+    "zone2_M1",
+    "zone2_M2",
+    "com_M1_x",
+    "com_M1_y",
+    "com_M1_z",
+    "com_M2_x",
+    "com_M2_y",
+    "com_M2_z",
+)
+
+
+@dataclass(frozen=True)
+class Variant:
+    youngs: tuple[float, float, float]  # [Pa] M1, M2, steel
+    dt: float  # [s]
+
+
+VARIANTS = {
+    "stiff": Variant(youngs=(1.0e9, 0.5e9, 210.0e9), dt=8.0e-7),
+    # dt: 8.5 % of the soft M1's Rayleigh time (1.89e-4 s), close to the published 8e-7 s's
+    # 9.5 % of the stiff M1's (8.46e-6 s); 6250 steps per 0.1 s (README.md)
+    "soft": Variant(youngs=(2.0e6, 1.0e6, 210.0e9), dt=1.6e-5),
+}
+
+
+class DriverError(Exception):
+    """A problem with the inputs or a run, reported as one line."""
+
+
+# ----------------------------------------------------------------------------- inputs
+def read_inputs(folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(radii (N,), positions (N, 3), triangles (T, 3, 3)) of the published files [m]."""
+    beads_file, walls_file = folder / "PartCoordinates.txt", folder / "walls.txt"
+    for f in (beads_file, walls_file):
+        if not f.is_file():
+            raise DriverError(f"missing input {f} (pass --inputs FOLDER)")
+    try:
+        beads = np.loadtxt(beads_file, skiprows=1, ndmin=2)
+        walls = np.loadtxt(walls_file, skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise DriverError(f"cannot read the inputs in {folder}: {exc}") from None
+    if beads.shape != (N_BEADS, 4) or walls.shape != (N_TRIANGLES, 9):
+        raise DriverError(
+            f"expected {N_BEADS} x 4 beads and {N_TRIANGLES} x 9 triangles, found "
+            f"{beads.shape[0]} x {beads.shape[1]} and {walls.shape[0]} x {walls.shape[1]}"
+        )
+    if not (np.all(np.isfinite(beads)) and np.all(np.isfinite(walls))):
+        raise DriverError("the inputs hold non-finite numbers")
+    radii = beads[:, 0]
+    if not np.all(np.isin(radii, (R_M1, R_M2))):
+        raise DriverError("PartCoordinates.txt holds radii other than 1 mm and 2 mm")
+    return radii, beads[:, 1:].copy(), walls.reshape(-1, 3, 3)
+
+
+def bead_types(radii: np.ndarray) -> np.ndarray:
+    """LIGGGHTS atom type of every bead: 1 = M1 (1 mm), 2 = M2 (2 mm)."""
+    return np.where(radii == R_M1, 1, 2)
+
+
+def jittered(positions: np.ndarray, seed: int) -> np.ndarray:
+    """The positions with every coordinate moved by U(-1e-9, 1e-9) m (seed 0: unchanged)."""
+    if seed == 0:
+        return positions.copy()
+    rng = np.random.default_rng(seed)
+    return positions + rng.uniform(-JITTER, JITTER, size=positions.shape)
+
+
+def observables(positions: np.ndarray, types: np.ndarray) -> dict[str, float]:
+    """Zone counts and centres of mass, as LIGGGHTS reports them (every bead of a type has the
+    same mass, so the centre of mass is the mean position)."""
+    x, z = positions[:, 0], positions[:, 2]
+    zone1, zone2 = (x > 0) & (z > 0), (x < 0) & (z < 0)
+    out: dict[str, float] = {}
+    for t, name in ((1, "M1"), (2, "M2")):
+        sel = types == t
+        out[f"zone1_{name}"] = int(np.count_nonzero(zone1 & sel))
+        out[f"zone2_{name}"] = int(np.count_nonzero(zone2 & sel))
+        com = positions[sel].mean(axis=0)
+        for k, axis in enumerate("xyz"):
+            out[f"com_{name}_{axis}"] = float(com[k])
+    return out
+
+
+# ----------------------------------------------------------------------------- geometry
+def rotate_y(points: np.ndarray, angle: float) -> np.ndarray:
+    """Points turned by ``angle`` [rad] about +y, right-handed (z goes towards x)."""
+    c, s = math.cos(angle), math.sin(angle)
+    out = np.array(points, dtype=float, copy=True)
+    x, z = points[..., 0], points[..., 2]
+    out[..., 0] = c * x + s * z
+    out[..., 2] = -s * x + c * z
+    return out
+
+
+def mesh_distance(mesh: np.ndarray, expected: np.ndarray) -> float:
+    """Largest distance [m] of a triangle of ``mesh`` from its nearest in ``expected`` (each
+    (T, 3, 3); vertices in the same cyclic order): MPI ranks write their triangles in any order."""
+    best = np.full(len(mesh), np.inf)
+    flat = mesh.reshape(len(mesh), 1, 9)
+    for shift in range(3):
+        cand = np.roll(expected, shift, axis=1).reshape(1, len(expected), 9)
+        for lo in range(0, len(mesh), 200):  # 200 x T x 9 at a time
+            d = np.max(np.abs(flat[lo : lo + 200] - cand), axis=2).min(axis=1)
+            best[lo : lo + 200] = np.minimum(best[lo : lo + 200], d)
+    return float(best.max())
+
+
+def inner_planes(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals and distances of the planes bounding the drum's inside: the facets of
+    the side wall nearest the axis and the end plates nearest y = 0."""
+    n = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    d = np.einsum("ij,ij->i", n, triangles[:, 0])
+    n *= np.where(d < 0, -1.0, 1.0)[:, None]  # outward: the origin is inside
+    d = np.abs(d)
+    side = np.abs(n[:, 1]) < 1e-9
+    ends = np.abs(np.abs(n[:, 1]) - 1.0) < 1e-9
+    # walls.txt's 6 digits scatter the facets' distances by ~1e-8 m; the outer shell of the
+    # 2 mm plates lies 2 mm further out
+    keep = (side & (d < d[side].min() + 1e-4)) | (ends & (d < d[ends].min() + 1e-4))
+    planes = np.unique(np.round(np.column_stack([n[keep], d[keep]]), 12), axis=0)
+    return planes[:, :3], planes[:, 3]
+
+
+def wall_penetration(
+    positions: np.ndarray, radii: np.ndarray, triangles: np.ndarray, angle: float
+) -> tuple[int, float]:
+    """(beads whose centre lies outside the drum, deepest overlap of a bead with the drum [m])
+    with the drum turned by ``angle`` about +y from walls.txt."""
+    normals, dist = inner_planes(triangles)
+    local = rotate_y(positions, -angle)
+    reach = local @ normals.T  # (N, planes)
+    outside = int(np.count_nonzero(np.any(reach >= dist[None, :], axis=1)))
+    overlap = float(np.max(reach + radii[:, None] - dist[None, :]))
+    return outside, overlap
+
+
+# ----------------------------------------------------------------------------- files
+def write_data(path: Path, positions: np.ndarray, types: np.ndarray, radii: np.ndarray) -> None:
+    """A LIGGGHTS data file (atom_style granular: id type diameter density x y z)."""
+    lines = [
+        "Dosta et al. 2024 case 2: PartCoordinates.txt (SI units)",
+        "",
+        f"{len(radii)} atoms",
+        "3 atom types",
+        "",
+    ]
+    for (lo, hi), name in zip(BOX, "xyz", strict=True):
+        lines.append(f"{lo:.10g} {hi:.10g} {name}lo {name}hi")
+    lines += ["", "Atoms", ""]
+    for i, (t, r, p) in enumerate(zip(types, radii, positions, strict=True)):
+        lines.append(
+            f"{i + 1} {t} {2.0 * r:.12g} {DENSITY[int(t)]:.12g} {p[0]:.17g} {p[1]:.17g} {p[2]:.17g}"
+        )
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_stl(path: Path, triangles: np.ndarray) -> None:
+    """walls.txt as an ASCII STL (facet normals from the vertex order; LIGGGHTS's wall contact
+    does not depend on their sign)."""
+    out = ["solid drum"]
+    for tri in triangles:
+        n = np.cross(tri[1] - tri[0], tri[2] - tri[0])
+        n /= np.linalg.norm(n)
+        out.append(f"  facet normal {n[0]:.9e} {n[1]:.9e} {n[2]:.9e}")
+        out.append("    outer loop")
+        for p in tri:
+            out.append(f"      vertex {p[0]:.12e} {p[1]:.12e} {p[2]:.12e}")
+        out.append("    endloop")
+        out.append("  endfacet")
+    out.append("endsolid drum")
+    path.write_text("\n".join(out) + "\n")
+
+
+def read_stl(path: Path) -> np.ndarray:
+    """Triangles (T, 3, 3) of an ASCII STL."""
+    vertices = [
+        [float(v) for v in line.split()[1:4]]
+        for line in path.read_text().splitlines()
+        if line.strip().startswith("vertex")
+    ]
+    return np.array(vertices).reshape(-1, 3, 3)
+
+
+def _matrix(rows: tuple[tuple[float, ...], ...]) -> str:
+    return " ".join(f"{x:.12g}" for row in rows for x in row)
+
+
+def deck(variant: Variant, steps: int, every: int, ranks: int) -> str:
+    """The LIGGGHTS input deck (files in its working directory: particles.data, drum.stl)."""
+    e1, e2, e3 = variant.youngs
+    period = 2.0 * math.pi / abs(OMEGA_Y)
+    # right-hand rule about the axis vector: axis -y gives omega = (0, -2, 0)
+    axis_y = -1.0 if OMEGA_Y < 0 else 1.0
+    values = [
+        "${st}",
+        "${z1m1}",
+        "${z1m2}",
+        "${z2m1}",
+        "${z2m2}",
+        "${cm1x}",
+        "${cm1y}",
+        "${cm1z}",
+        "${cm2x}",
+        "${cm2y}",
+        "${cm2z}",
+        "${nat}",
+    ]
+    row = " ".join(values)
+    lines = [
+        "# Dosta et al. 2024 case 2 (rotating drum), written by benchmarks/peers/dosta_liggghts.py",
+        "atom_style granular",
+        "atom_modify map array",
+        "boundary f f f",
+        "newton off",
+        "communicate single vel yes",
+        "units si",
+        # LIGGGHTS refuses E > 1 GPa (steel: 210 GPa) and E < 5 MPa in SI units without these
+        "hard_particles yes",
+        *(["soft_particles yes"] if min(variant.youngs) < 5e6 else []),
+        # the bed lies in z < 0 and spans x: split along x
+        f"processors {ranks} 1 1",
+        "read_data particles.data",
+        f"neighbor {SKIN:.10g} bin",
+        "neigh_modify delay 0",
+        f"fix m1 all property/global youngsModulus peratomtype {e1:.12g} {e2:.12g} {e3:.12g}",
+        f"fix m2 all property/global poissonsRatio peratomtype {POISSON} {POISSON} {POISSON}",
+        f"fix m3 all property/global coefficientRestitution peratomtypepair 3 "
+        f"{_matrix(RESTITUTION)}",
+        f"fix m4 all property/global coefficientFriction peratomtypepair 3 {_matrix(FRICTION)}",
+        "pair_style gran model hertz tangential history",
+        "pair_coeff * *",
+        f"timestep {variant.dt:.12g}",
+        f"fix grav all gravity {GRAVITY} vector 0.0 0.0 -1.0",
+        "fix drum all mesh/surface file drum.stl type 3",
+        f"fix turn all move/mesh mesh drum rotate origin 0. 0. 0. axis 0. {axis_y:.1f} 0. "
+        f"period {period:.17g}",
+        "fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes drum",
+        "fix integrate all nve/sphere",
+        # reports dt as fractions of the Rayleigh and Hertz times; warns above 20 %
+        f"fix ts all check/timestep/gran {min(every, 1000)} 0.2 0.2",
+        "group m1 type 1",
+        "group m2 type 2",
+        "region zone1 block 0 INF INF INF 0 INF units box",
+        "region zone2 block INF 0 INF INF INF 0 units box",
+        "variable st equal step",
+        "variable z1m1 equal count(m1,zone1)",
+        "variable z1m2 equal count(m2,zone1)",
+        "variable z2m1 equal count(m1,zone2)",
+        "variable z2m2 equal count(m2,zone2)",
+        "variable cm1x equal xcm(m1,x)",
+        "variable cm1y equal xcm(m1,y)",
+        "variable cm1z equal xcm(m1,z)",
+        "variable cm2x equal xcm(m2,x)",
+        "variable cm2y equal xcm(m2,y)",
+        "variable cm2z equal xcm(m2,z)",
+        "variable nat equal count(all)",
+        "thermo_style custom step atoms ke f_ts[1] f_ts[2] f_ts[3]",
+        f"thermo {every}",
+        "thermo_modify lost error norm no",
+        # fix print starts one interval after the current step: print step 0 by hand
+        'print "# step zone1_M1 zone1_M2 zone2_M1 zone2_M2 com_M1_x com_M1_y com_M1_z '
+        'com_M2_x com_M2_y com_M2_z atoms" file zones.txt screen no',
+        f'print "{row}" append zones.txt screen no',
+        f'fix out all print {every} "{row}" append zones.txt screen no title none',
+        f"dump beads all custom {steps} beads.dump id type radius x y z vx vy vz",
+        'dump_modify beads sort id format "%d %d %.9g %.17g %.17g %.17g %.9g %.9g %.9g"',
+        f"dump mesh all mesh/stl {steps} drum_*.stl drum",
+        f"run {steps}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- output
+def read_zones(path: Path, dt: float) -> list[dict[str, float]]:
+    """The rows LIGGGHTS printed to zones.txt, with time = step * dt."""
+    rows = []
+    for line in path.read_text().splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        v = line.split()
+        if len(v) != 12:
+            raise DriverError(f"{path}: malformed line {line!r}")
+        row: dict[str, float] = {"step": int(float(v[0])), "time": int(float(v[0])) * dt}
+        for k, name in enumerate(COLUMNS[1:5], start=1):
+            row[name] = int(float(v[k]))
+        for k, name in enumerate(COLUMNS[5:], start=5):
+            row[name] = float(v[k])
+        row["atoms"] = int(float(v[11]))
+        rows.append(row)
+    return rows
+
+
+def write_csv(path: Path, rows: list[dict[str, float]]) -> None:
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow(
+                [f"{r['time']:.10g}"]
+                + [str(r[c]) for c in COLUMNS[1:5]]
+                + [f"{r[c]:.15g}" for c in COLUMNS[5:]]
+            )
+    os.replace(tmp, path)
+
+
+# The reference does not import tumbler: run_peers.py's ensure_peers/_launch and decks.py's
+# loop_times/read_dump would (they import the package at module level), so a reference run would
+# depend on the code it checks. These are the same commands and formats.
+_LOOP = re.compile(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+
+
+def ensure_liggghts() -> None:
+    """Install Debian's ``liggghts`` if missing (as run_peers.ensure_peers; needs root)."""
+    if shutil.which("liggghts"):
+        return
+    print("# installing LIGGGHTS: apt-get install -y liggghts", flush=True)
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "liggghts"]):
+        if subprocess.run(cmd, env=env, check=False).returncode != 0:
+            raise DriverError(f"{' '.join(cmd)} failed: install LIGGGHTS by hand")
+    if not shutil.which("liggghts"):
+        raise DriverError("apt-get installed no liggghts executable")
+
+
+def launch(deck: Path, ranks: int, workdir: Path) -> str:
+    """Run LIGGGHTS on ``deck`` in ``workdir`` (as run_peers._launch); the text of its log."""
+    # LIGGGHTS crashes with "-screen none" (it prints to the screen while reading meshes)
+    cmd = ["liggghts", "-in", deck.name, "-log", "log.dosta", "-echo", "none"]
+    cmd += ["-screen", "screen.dosta"]
+    if ranks > 1:
+        cmd = ["mpirun", "--allow-run-as-root", "--bind-to", "none", "-np", str(ranks), *cmd]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, env=env, check=False)
+    log_file = workdir / "log.dosta"
+    text = log_file.read_text() if log_file.exists() else ""
+    errors = [line.strip() for line in text.splitlines() if line.startswith("ERROR")]
+    if proc.returncode != 0 or errors:
+        why = errors[0] if errors else (proc.stderr.strip().splitlines() or ["no output"])[-1]
+        raise DriverError(f"LIGGGHTS failed ({why}); log: {log_file}")
+    return text
+
+
+def loop_times(log: str) -> list[tuple[float, int, int, int]]:
+    """(seconds, procs, steps, atoms) of every ``run`` in the log."""
+    return [(float(a), int(b), int(c), int(d)) for a, b, c, d in _LOOP.findall(log)]
+
+
+def read_dump(path: Path) -> list[dict]:
+    """Frames (step, type, radius, x (N, 3)) of ``beads.dump``, sorted by atom id."""
+    lines = path.read_text().splitlines()
+    frames, k = [], 0
+    while k < len(lines):
+        if not lines[k].startswith("ITEM: TIMESTEP"):
+            k += 1
+            continue
+        step, n = int(lines[k + 1]), int(lines[k + 3])
+        cols = lines[k + 8].split()[2:]
+        data = np.loadtxt(lines[k + 9 : k + 9 + n], ndmin=2)
+        col = {c: data[:, i] for i, c in enumerate(cols)}
+        order = np.argsort(col["id"])
+        frames.append(
+            {
+                "step": step,
+                "type": col["type"][order].astype(int),
+                "radius": col["radius"][order],
+                "x": np.column_stack([col["x"], col["y"], col["z"]])[order],
+            }
+        )
+        k += 9 + n
+    return frames
+
+
+def liggghts_version(log: str) -> str:
+    m = re.search(r"LIGGGHTS \(Version ([^)]*)\)", log)
+    line = m.group(1).strip() if m else "unknown"
+    try:
+        pkg = subprocess.run(
+            ["dpkg-query", "-W", "-f", "${Version}", "liggghts"],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout.strip()
+    except OSError:
+        pkg = ""
+    return f"{line}; Debian package {pkg}" if pkg else line
+
+
+def timestep_fractions(log: str) -> tuple[float, float]:
+    """Largest dt/Rayleigh and dt/Hertz time in the thermo lines (f_ts[1], f_ts[2])."""
+    fr, fh = 0.0, 0.0
+    for line in log.splitlines():
+        v = line.split()
+        if len(v) == 6 and v[0].isdigit():
+            try:
+                fr, fh = max(fr, float(v[3])), max(fh, float(v[4]))
+            except ValueError:
+                continue
+    return fr, fh
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+# ----------------------------------------------------------------------------- main
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--variant", choices=sorted(VARIANTS), default="soft")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (5 s)")
+    p.add_argument("--dt", type=float, default=None, help="time step [s] (the variant's)")
+    p.add_argument(
+        "--output-every", type=float, default=0.1, help="output interval [s] (default 0.1)"
+    )
+    p.add_argument(
+        "--jitter",
+        type=int,
+        default=0,
+        metavar="SEED",
+        help="move every initial coordinate by U(-1e-9, 1e-9) m drawn from this seed\n"
+        "(numpy default_rng); 0 (default): the published positions unchanged",
+    )
+    p.add_argument("--ranks", type=int, choices=[1, 2], default=1)
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="CSV path (default benchmarks/results/dosta2024/liggghts_<variant>_<ranks>r_j<seed>\n"
+        ".csv, with _dt<dt> if --dt is not the variant's); its JSON beside it",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite the CSV and its JSON")
+    p.add_argument("--inputs", type=Path, default=INPUTS, help=f"input folder ({INPUTS})")
+    p.add_argument(
+        "--workdir",
+        type=Path,
+        default=None,
+        help="LIGGGHTS's deck, inputs, log and outputs, replaced at each run\n"
+        "(default benchmarks/cache/dosta2024/<the CSV's name without .csv>/)",
+    )
+    p.add_argument(
+        "--prepare-only", action="store_true", help="write deck, data file and STL; do not run"
+    )
+    args = p.parse_args(argv)
+    if args.duration is None:
+        args.duration = 5.0
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        p.error("--duration must be a positive number of seconds")
+    if args.dt is not None and not (math.isfinite(args.dt) and args.dt > 0):
+        p.error("--dt must be a positive number of seconds")
+    if not (math.isfinite(args.output_every) and args.output_every > 0):
+        p.error("--output-every must be a positive number of seconds")
+    if args.jitter < 0:
+        p.error("--jitter SEED must be >= 0")
+    return args
+
+
+def whole_steps(span: float, dt: float, what: str) -> int:
+    n = round(span / dt)
+    if n < 1 or abs(n * dt - span) > 1e-9 * span:
+        raise DriverError(f"{what} {span:g} s is not a whole number of time steps of {dt:g} s")
+    return n
+
+
+def run(args: argparse.Namespace) -> dict:
+    variant = VARIANTS[args.variant]
+    if args.dt is not None:
+        variant = Variant(youngs=variant.youngs, dt=args.dt)
+    steps = whole_steps(args.duration, variant.dt, "--duration")
+    every = whole_steps(args.output_every, variant.dt, "--output-every")
+    stem = f"liggghts_{args.variant}_{args.ranks}r_j{args.jitter}"
+    if variant.dt != VARIANTS[args.variant].dt:  # a default name must not hide another dt
+        stem += f"_dt{variant.dt:g}"
+    out = args.output or RESULTS / f"{stem}.csv"
+    side = out.with_suffix(".json")
+    if not args.prepare_only and not args.force:
+        for f in (out, side):
+            if f.exists():
+                raise DriverError(f"{f} exists (pass --force to overwrite it)")
+    work = args.workdir or CACHE / out.stem  # one per CSV: runs side by side do not share it
+    work.mkdir(parents=True, exist_ok=True)
+    radii, positions, triangles = read_inputs(args.inputs)
+    types = bead_types(radii)
+    start = jittered(positions, args.jitter)
+    write_data(work / "particles.data", start, types, radii)
+    write_stl(work / "drum.stl", triangles)
+    (work / "in.dosta").write_text(deck(variant, steps, every, args.ranks))
+    for old in ("zones.txt", "beads.dump", "log.dosta", "screen.dosta", *work.glob("drum_*.stl")):
+        (work / old).unlink(missing_ok=True)
+    if args.prepare_only:
+        print(f"wrote {work}/in.dosta, particles.data, drum.stl")
+        return {}
+    ensure_liggghts()
+    print(
+        f"# LIGGGHTS {args.variant}: dt {variant.dt:g} s, {steps} steps ({args.duration:g} s), "
+        f"output every {every} steps, {args.ranks} rank(s), jitter seed {args.jitter}; in {work}",
+        flush=True,
+    )
+    t0, cpu0 = time.perf_counter(), _children_cpu()
+    log = launch(work / "in.dosta", args.ranks, work)
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
+    loops = loop_times(log)
+    if len(loops) != 1 or loops[0][2] != steps:
+        raise DriverError(f"expected one run of {steps} steps in {work / 'log.dosta'}")
+    loop_s, procs, _, atoms_end = loops[0]
+    rows = read_zones(work / "zones.txt", variant.dt)
+    want = list(range(0, steps + 1, every))
+    if [r["step"] for r in rows] != want:
+        raise DriverError(
+            f"{work / 'zones.txt'} holds steps {[r['step'] for r in rows][:5]}..., expected "
+            f"{want[:5]}... ({len(want)} rows)"
+        )
+    lost = [r for r in rows if r["atoms"] != N_BEADS]
+    if lost or atoms_end != N_BEADS:
+        raise DriverError(f"LIGGGHTS lost beads: {atoms_end} of {N_BEADS} at the end")
+    # LIGGGHTS read the beads as written: its step-0 row is numpy's
+    expect = observables(start, types)
+    first = rows[0]
+    for k, v in expect.items():
+        # counts exactly; centres of mass to summation round-off
+        if abs(first[k] - v) > (0 if k.startswith("zone") else 1e-12):
+            raise DriverError(f"step 0: LIGGGHTS has {k} = {first[k]}, the inputs {v}")
+    frames = read_dump(work / "beads.dump")
+    if [f["step"] for f in frames] != [0, steps]:
+        raise DriverError(f"{work / 'beads.dump'}: expected frames at steps 0 and {steps}")
+    end = frames[-1]
+    angle = OMEGA_Y * steps * variant.dt
+    outside, overlap = wall_penetration(end["x"], end["radius"], triangles, angle)
+    outside0, overlap0 = wall_penetration(frames[0]["x"], frames[0]["radius"], triangles, 0.0)
+    # the mesh LIGGGHTS turned, against walls.txt turned by omega t about +y
+    mesh_end = read_stl(work / f"drum_{steps}.stl")
+    mesh_error = mesh_distance(mesh_end, rotate_y(triangles, angle))
+    # LIGGGHTS writes 6 digits: up to 5e-7 m of round-off at r = 0.1 m
+    if mesh_error > MESH_TOLERANCE:
+        mirror = mesh_distance(mesh_end, rotate_y(triangles, -angle))
+        raise DriverError(
+            f"the drum did not turn as omega = (0, {OMEGA_Y}, 0): its vertices are "
+            f"{mesh_error:.3g} m off (from the opposite sense: {mirror:.3g} m)"
+        )
+    if outside:
+        raise DriverError(f"{outside} beads left the drum (final frame in {work / 'beads.dump'})")
+    frac_r, frac_h = timestep_fractions(log)
+    simulated = steps * variant.dt
+    info = {
+        "benchmark": "Dosta et al. 2024, case 2 (rotating drum)",
+        "code": "LIGGGHTS",
+        "liggghts_version": liggghts_version(log),
+        "variant": args.variant,
+        "youngs_modulus_Pa": {"M1": variant.youngs[0], "M2": variant.youngs[1]}
+        | {"steel": variant.youngs[2]},
+        "poisson_ratio": POISSON,
+        "density_kg_m3": {"M1": DENSITY[1], "M2": DENSITY[2]},
+        "restitution": RESTITUTION,
+        "friction": FRICTION,
+        "type_order": ["M1", "M2", "steel"],
+        "omega_rad_s": [0.0, OMEGA_Y, 0.0],
+        "gravity_m_s2": [0.0, 0.0, -GRAVITY],
+        "skin_m": SKIN,
+        "dt": variant.dt,
+        "steps": steps,
+        "duration_s": simulated,
+        "output_every_steps": every,
+        "rows": len(rows),
+        "ranks": args.ranks,
+        "procs_in_log": procs,
+        "jitter_seed": args.jitter,
+        "jitter_m": JITTER if args.jitter else 0.0,
+        "loop_time_s": loop_s,
+        "wall_s_per_simulated_s": loop_s / simulated,
+        "process_wall_s": wall,
+        # CPU time of LIGGGHTS's processes (all ranks, set-up included): on a shared machine
+        # the loop time counts the time others had the core, the CPU time does not
+        "process_cpu_s": cpu,
+        "dt_over_rayleigh_max": frac_r,
+        "dt_over_hertz_max": frac_h,
+        "atoms_end": atoms_end,
+        "beads_outside_start": outside0,
+        "beads_outside_end": outside,
+        "max_wall_overlap_start_m": overlap0,
+        "max_wall_overlap_end_m": overlap,
+        "mesh_rotation_error_m": mesh_error,
+        "warnings": sorted({line.strip() for line in log.splitlines() if "WARNING" in line}),
+        "inputs_sha256": {
+            f.name: sha256(f)
+            for f in (args.inputs / "PartCoordinates.txt", args.inputs / "walls.txt")
+        },
+        "workdir": str(work),
+        "loadavg_after": os.getloadavg(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "csv": out.name,
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_csv(out, rows)
+    tmp = side.with_name(side.name + ".part")
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    os.replace(tmp, side)
+    print(
+        f"cost: {loop_s / simulated:.4g} s wall per simulated second at {args.ranks} rank(s) "
+        f"(loop time {loop_s:.4g} s for {steps} steps = {simulated:g} s; LIGGGHTS's CPU time "
+        f"{cpu:.4g} s, process wall {wall:.4g} s, set-up included); dt/Rayleigh "
+        f"{frac_r:.3g}, dt/Hertz {frac_h:.3g}; {atoms_end} beads, none outside, deepest wall "
+        f"overlap {1e6 * overlap:.3g} um"
+    )
+    for w in info["warnings"]:
+        print(f"LIGGGHTS: {w}")
+    print(f"wrote {out} ({len(rows)} rows) and {side.name}")
+    return info
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        run(args)
+    except DriverError as exc:
+        print(f"dosta_liggghts: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

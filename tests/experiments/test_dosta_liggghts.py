@@ -1,0 +1,206 @@
+"""benchmarks/peers/dosta_liggghts.py, the LIGGGHTS reference of the community drum benchmark
+(Dosta et al. 2024, case 2): its first output row is numpy's count of the published bed, the
+moduli reach LIGGGHTS (its Rayleigh-time check), the jitter stays within 1e-9 m, the drum turns
+with omega_y = -2 rad/s, beads outside the drum are caught, and nothing is overwritten."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+DOSTA = ROOT.parent / "shared/benchmarks/dosta2024_drum"
+
+needs_inputs = pytest.mark.skipif(
+    not DOSTA.exists(), reason="the benchmark's inputs are not at ../shared"
+)
+needs_liggghts = pytest.mark.skipif(shutil.which("liggghts") is None, reason="no liggghts")
+
+
+def _driver():
+    path = ROOT / "benchmarks" / "peers" / "dosta_liggghts.py"
+    spec = importlib.util.spec_from_file_location("dosta_liggghts", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclass looks its module up
+    spec.loader.exec_module(module)
+    return module
+
+
+drv = _driver()
+
+
+def published() -> tuple[np.ndarray, np.ndarray]:
+    beads = np.loadtxt(DOSTA / "PartCoordinates.txt", skiprows=1)
+    return beads[:, 0], beads[:, 1:]
+
+
+def numpy_row(radii: np.ndarray, x: np.ndarray) -> dict[str, float]:
+    """The benchmark's observables, computed here without the driver's code."""
+    row: dict[str, float] = {}
+    for name, r in (("M1", 0.001), ("M2", 0.002)):
+        sel = radii == r
+        row[f"zone1_{name}"] = int(np.sum(sel & (x[:, 0] > 0) & (x[:, 2] > 0)))
+        row[f"zone2_{name}"] = int(np.sum(sel & (x[:, 0] < 0) & (x[:, 2] < 0)))
+        for k, axis in enumerate("xyz"):
+            row[f"com_{name}_{axis}"] = float(np.mean(x[sel, k]))
+    return row
+
+
+def read_csv(path: Path) -> tuple[list[str], list[dict[str, float]]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], [{k: float(v) for k, v in zip(rows[0], r, strict=True)} for r in rows[1:]]
+
+
+def atoms_section(data: Path) -> np.ndarray:
+    """id type diameter density x y z of a LIGGGHTS data file."""
+    lines = data.read_text().splitlines()
+    start = lines.index("Atoms") + 2
+    return np.loadtxt(lines[start : start + 38000])
+
+
+# ----------------------------------------------------------------------------- with LIGGGHTS
+@needs_inputs
+@needs_liggghts
+def test_first_row_is_numpys_count_of_the_published_bed(tmp_path, capsys):
+    """10 stiff steps (8e-6 s, rows every 5 steps): the row at t = 0 holds numpy's zone counts
+    (0 / 0 in zone 1, 15047 M1 and 3963 M2 in zone 2) and centres of mass of the file; the JSON
+    has dt, steps, ranks, variant, version and a positive cost; LIGGGHTS's dt / Rayleigh time is
+    that of the published M1 (E 1 GPa, nu 0.2, rho 2500, r 1 mm), so its moduli are the ones
+    the README gives."""
+    out = tmp_path / "stiff.csv"
+    argv = ["--variant", "stiff", "--duration", "8e-6", "--output-every", "4e-6"]
+    assert drv.main([*argv, "-o", str(out), "--workdir", str(tmp_path / "w")]) == 0
+    header, rows = read_csv(out)
+    assert header == list(drv.COLUMNS)
+    assert [r["time"] for r in rows] == [0.0, 4e-6, 8e-6]
+    expect = numpy_row(*published())
+    assert [expect[k] for k in header[1:5]] == [0, 0, 15047, 3963]
+    for k, v in expect.items():
+        assert rows[0][k] == pytest.approx(v, abs=0 if k.startswith("zone") else 1e-12), k
+    info = json.loads(out.with_suffix(".json").read_text())
+    assert (info["variant"], info["dt"], info["steps"], info["ranks"]) == ("stiff", 8e-7, 10, 1)
+    assert info["liggghts_version"].startswith("LIGGGHTS-PUBLIC 3.8")
+    assert info["atoms_end"] == 38000 and info["beads_outside_end"] == 0
+    assert info["wall_s_per_simulated_s"] == pytest.approx(info["loop_time_s"] / 8e-6)
+    assert info["wall_s_per_simulated_s"] > 0
+    assert info["mesh_rotation_error_m"] < 1.5e-6
+    shear = 1e9 / (2 * 1.2)
+    rayleigh = math.pi * 1e-3 * math.sqrt(2500 / shear) / (0.1631 * 0.2 + 0.8766)
+    assert info["dt_over_rayleigh_max"] == pytest.approx(8e-7 / rayleigh, rel=1e-4)
+    assert "cost:" in capsys.readouterr().out
+
+
+@needs_inputs
+@needs_liggghts
+@pytest.mark.slow
+def test_soft_bed_stays_in_the_turning_drum_and_two_ranks_agree(tmp_path):
+    """0.02 s of the soft variant on 1 rank (~1 min on a busy machine): 38000 beads throughout
+    and none outside the turned drum at the end (the driver checks both and fails otherwise),
+    the bed sinks into its softer contacts (centres of mass lower); 0.004 s on 2 ranks gives
+    the 1-rank rows to round-off."""
+    one, two = tmp_path / "one.csv", tmp_path / "two.csv"
+    common = ["--variant", "soft", "--output-every", "0.004"]
+    assert drv.main([*common, "--duration", "0.02", "-o", str(one), "--workdir",
+                     str(tmp_path / "w1")]) == 0  # fmt: skip
+    info = json.loads(one.with_suffix(".json").read_text())
+    assert info["atoms_end"] == 38000 and info["beads_outside_end"] == 0
+    assert 0 < info["max_wall_overlap_end_m"] < 2e-4  # a tenth of an M2 radius
+    _, rows = read_csv(one)
+    assert len(rows) == 6
+    assert rows[-1]["com_M1_z"] < rows[0]["com_M1_z"] - 1e-4
+    assert drv.main([*common, "--duration", "0.004", "--ranks", "2", "-o", str(two),
+                     "--workdir", str(tmp_path / "w2")]) == 0  # fmt: skip
+    _, rows2 = read_csv(two)
+    for a, b in zip(rows[:2], rows2, strict=True):
+        for k in drv.COLUMNS:
+            assert b[k] == pytest.approx(a[k], abs=1e-12), k
+
+
+# ----------------------------------------------------------------------------- without it
+@needs_inputs
+def test_jitter_moves_every_coordinate_by_at_most_a_nanometre(tmp_path):
+    """--jitter SEED: every coordinate of the data file within 1e-9 m of the file's, almost all
+    moved, the same for the same seed, different for another; seed 0 writes the published
+    positions exactly. Types and diameters/densities by radius (M1 = type 1, 2500 kg/m^3)."""
+    radii, x = published()
+
+    def data(seed: int, name: str) -> np.ndarray:
+        work = tmp_path / name
+        assert drv.main(["--prepare-only", "--jitter", str(seed), "--workdir", str(work)]) == 0
+        return atoms_section(work / "particles.data")
+
+    a, again, other, zero = data(7, "a"), data(7, "b"), data(8, "c"), data(0, "d")
+    moved = a[:, 4:] - x
+    assert np.max(np.abs(moved)) <= 1e-9
+    assert np.max(np.abs(moved)) > 0.99e-9 and np.mean(moved != 0) > 0.999
+    assert np.array_equal(a, again) and not np.array_equal(a[:, 4:], other[:, 4:])
+    assert np.array_equal(zero[:, 4:], x)
+    assert np.array_equal(a[:, 0], np.arange(1, 38001))
+    assert np.array_equal(a[:, 1], np.where(radii == 0.001, 1, 2))
+    assert np.array_equal(a[:, 2], 2 * radii)
+    assert np.array_equal(a[:, 3], np.where(radii == 0.001, 2500.0, 2000.0))
+    stl = drv.read_stl(tmp_path / "a" / "drum.stl")
+    walls = np.loadtxt(DOSTA / "walls.txt", skiprows=1).reshape(-1, 3, 3)
+    np.testing.assert_allclose(stl, walls, rtol=0, atol=1e-14)
+
+
+def test_the_drum_turns_with_omega_y_minus_two_and_a_wrong_sense_is_caught():
+    """rotate_y(p, omega_y t) is p + (omega x p) t for small t with omega = (0, -2, 0) (the
+    bottom of the drum moves to +x, its +x side up); the mesh check tells the sense apart."""
+    omega = np.array([0.0, drv.OMEGA_Y, 0.0])
+    pts = np.array([[0.0, 0.01, -0.1], [0.1, -0.02, 0.0]])
+    t = 1e-7
+    turned = drv.rotate_y(pts, drv.OMEGA_Y * t)
+    np.testing.assert_allclose(turned, pts + np.cross(omega, pts) * t, rtol=0, atol=1e-14)
+    assert turned[0, 0] > 0 and turned[1, 2] > 0
+    tri = np.array([[[0.1, -0.03, 0.0], [0.0, -0.03, 0.1], [0.0, 0.03, 0.1]]])
+    right = drv.rotate_y(tri, -0.01)
+    assert drv.mesh_distance(right, drv.rotate_y(tri, -0.01)) == 0.0
+    assert drv.mesh_distance(right, drv.rotate_y(tri, 0.01)) > 1e-3
+    assert drv.mesh_distance(np.roll(right, 1, axis=1), right) == 0.0  # vertex order is cyclic
+
+
+@needs_inputs
+def test_a_bead_outside_the_turned_drum_is_caught():
+    """The published bed is inside walls.txt's drum (deepest overlap 1.917 um with a side
+    facet, found separately facet by facet: the bed was settled in this drum); the bed turned
+    with the drum too; one bead moved 0.5 mm past the side wall or an end plate is counted
+    outside."""
+    radii, x = published()
+    tris = np.loadtxt(DOSTA / "walls.txt", skiprows=1).reshape(-1, 3, 3)
+    outside, overlap = drv.wall_penetration(x, radii, tris, 0.0)
+    assert outside == 0 and overlap == pytest.approx(1.9169e-6, abs=1e-10)
+    assert drv.wall_penetration(drv.rotate_y(x, 0.3), radii, tris, 0.3)[0] == 0
+    for bad in ([0.0, 0.0, -0.1005], [0.0, 0.0305, -0.05]):
+        moved = x.copy()
+        moved[17] = bad
+        assert drv.wall_penetration(moved, radii, tris, 0.0)[0] == 1
+
+
+@needs_inputs
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        ([], "exists (pass --force"),
+        (["--variant", "soft", "--duration", "0.005"], "not a whole number of time steps"),
+    ],
+)
+def test_bad_requests_stop_with_one_line_and_touch_nothing(tmp_path, capsys, extra, message):
+    """An existing CSV is not overwritten without --force; a duration that is not whole steps of
+    the soft dt (1.6e-5 s) is refused; both before LIGGGHTS starts, with one line on stderr."""
+    out = tmp_path / "keep.csv"
+    out.write_text("mine\n")
+    assert drv.main([*extra, "-o", str(out), "--workdir", str(tmp_path / "w")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert out.read_text() == "mine\n" and not out.with_suffix(".json").exists()
+    assert not (tmp_path / "w" / "log.dosta").exists()
