@@ -249,6 +249,12 @@ def read_stl(path: Path) -> np.ndarray:
     return np.array(vertices).reshape(-1, 3, 3)
 
 
+def _check_interval(every: int) -> int:
+    """The largest divisor of the output interval up to 1000 steps: thermo prints the check's
+    values, so its steps must be among the check's."""
+    return max(d for d in range(1, min(every, 1000) + 1) if every % d == 0)
+
+
 def _matrix(rows: tuple[tuple[float, ...], ...]) -> str:
     return " ".join(f"{x:.12g}" for row in rows for x in row)
 
@@ -305,7 +311,7 @@ def deck(variant: Variant, steps: int, every: int, ranks: int) -> str:
         "fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes drum",
         "fix integrate all nve/sphere",
         # reports dt as fractions of the Rayleigh and Hertz times; warns above 20 %
-        f"fix ts all check/timestep/gran {min(every, 1000)} 0.2 0.2",
+        f"fix ts all check/timestep/gran {_check_interval(every)} 0.2 0.2",
         "group m1 type 1",
         "group m2 type 2",
         "region zone1 block 0 INF INF INF 0 INF units box",

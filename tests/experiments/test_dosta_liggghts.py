@@ -204,3 +204,13 @@ def test_bad_requests_stop_with_one_line_and_touch_nothing(tmp_path, capsys, ext
     assert message in err and len(err.splitlines()) == 1
     assert out.read_text() == "mine\n" and not out.with_suffix(".json").exists()
     assert not (tmp_path / "w" / "log.dosta").exists()
+
+
+@pytest.mark.parametrize("every", [1, 10, 250, 1000, 6250, 125000, 997])
+def test_the_timestep_check_prints_at_the_output_steps(every):
+    # thermo prints at every output step the check's values: LIGGGHTS refuses a check whose
+    # steps are not among them ("Thermo and fix not computed at compatible times"), which
+    # the 5 s soft run (6250 steps per output) hit with a check every 1000 steps.
+    check = drv._check_interval(every)
+    assert every % check == 0 and 1 <= check <= 1000
+    assert check == max(d for d in range(1, 1001) if every % d == 0)
