@@ -1,0 +1,79 @@
+"""benchmarks/peers/dosta_compare.py on synthetic runs with known answers: the benchmark's
+observables from tumbler's frame, the spread of one code's runs and the difference of the codes'
+mean curves, the CSV round trip and the command's errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load():
+    path = ROOT / "benchmarks" / "peers" / "dosta_compare.py"
+    spec = importlib.util.spec_from_file_location("dosta_compare", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+dc = _load()
+
+
+def test_observables_in_the_benchmarks_frame():
+    # Benchmark frame (x_b, y_b, z_b) = (-x, z, y) of tumbler's. Four beads: an M1 at
+    # x_b > 0, z_b > 0 (zone 1), an M1 at x_b < 0, z_b < 0 (zone 2), an M2 in zone 2, an M2 in
+    # neither (x_b > 0, z_b < 0).
+    b = np.array(
+        [[0.01, 0.002, 0.02], [-0.01, 0.0, -0.03], [-0.02, 0.01, -0.01], [0.03, 0.0, -0.02]]
+    )
+    tumbler_frame = np.stack([-b[:, 0], b[:, 2], b[:, 1]], axis=1)
+    radii = np.array([0.001, 0.001, 0.002, 0.002])
+    row = dc.observables(np.array([0.5]), tumbler_frame[None], radii)[0]
+    got = dict(zip(dc.COLUMNS, row, strict=True))
+    assert (got["zone1_M1"], got["zone1_M2"], got["zone2_M1"], got["zone2_M2"]) == (1, 0, 1, 1)
+    assert got["com_M1_x"] == pytest.approx(0.0) and got["com_M1_z"] == pytest.approx(-0.005)
+    assert got["com_M2_y"] == pytest.approx(0.005) and got["time"] == 0.5
+
+
+def run(offset: float, times: np.ndarray | None = None) -> np.ndarray:
+    times = np.arange(0, 0.5, 0.1) if times is None else times
+    r = np.zeros((len(times), len(dc.COLUMNS)))
+    r[:, 0] = times
+    r[:, 1:] = 100.0 + offset
+    return r
+
+
+def test_spread_and_difference(tmp_path):
+    liggghts = [run(0.0), run(2.0), run(1.0)]  # spread 2
+    tumbler = [run(3.0), run(3.5, times=np.arange(0, 0.7, 0.1))]  # spread 0.5, mean 3.25
+    times, result = dc.compare(liggghts, tumbler)
+    assert np.allclose(times, [0, 0.1, 0.2, 0.3, 0.4])
+    r = result["zone1_M1"]
+    assert r["spread_liggghts"] == pytest.approx(2.0) and r["spread_tumbler"] == pytest.approx(0.5)
+    assert r["difference"] == pytest.approx(2.25) and not r["within"]
+    # the CSV round trip and the command
+    paths = []
+    for k, x in enumerate([*liggghts, *tumbler]):
+        p = tmp_path / f"r{k}.csv"
+        np.savetxt(p, x, delimiter=",", header=",".join(dc.COLUMNS), comments="")
+        assert np.array_equal(dc.read_csv(p), x)
+        paths.append(str(p))
+    assert dc.main(["--liggghts", *paths[:3], "--tumbler", *paths[3:],
+                    "--plot", str(tmp_path / "f.png")]) == 0  # fmt: skip
+    assert (tmp_path / "f.png").stat().st_size > 0
+    assert (
+        dc.main(
+            ["--liggghts", *paths[:3], "--tumbler", *paths[3:], "--plot", str(tmp_path / "f.png")]
+        )
+        == 1
+    )  # fmt: skip  (exists)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,zone1_M1\n0,1\n")
+    assert dc.main(["--liggghts", str(bad), "--tumbler", paths[3]]) == 1
