@@ -7,8 +7,9 @@ O(N + contacts), whatever the number of triangles.
 
     PYTHONPATH=python python benchmarks/mesh_cost.py [--steps 200] [--rounds 3] [--threads 1]
 
-Prints, per variant, the median seconds per step and its ratio to the smooth drum, and the
-mesh's grid (cells, entries) and contacts per bead.
+Prints, per variant, the median seconds per step and its ratio to the smooth drum, the wall
+forces' share of the step's pass (the engine's cycle counts: less sensitive to a busy machine
+than the clock), and the mesh's grid (cells, entries) and contacts per bead.
 """
 
 from __future__ import annotations
@@ -67,17 +68,26 @@ def main() -> None:
             sims[name]._engine.set_mesh(mesh.triangles)
         sims[name].step(10)  # lists built, grids fitted
     seconds: dict[str, list[float]] = {name: [] for name in variants}
+    walls: dict[str, list[float]] = {name: [] for name in variants}
     for _ in range(args.rounds):
         for name, sim in sims.items():
+            sim._engine.reset_phase_times()
             start = time.perf_counter()
             sim.step(args.steps)
             seconds[name].append((time.perf_counter() - start) / args.steps)
+            # The engine's own split of its pass (cycle counts): the wall forces' share.
+            busy = sim._engine.worker_busy()
+            total = sum(b["pairs"] + b["walls"] + b["integration"] for b in busy)
+            walls[name].append(sum(b["walls"] for b in busy) / total)
     base = statistics.median(seconds["smooth"])
     print(f"{sims['smooth'].n_particles} beads, {args.steps} steps x {args.rounds} rounds, "
           f"{args.threads} thread(s), dt = {sims['smooth'].dt:.3g} s")  # fmt: skip
     for name, sim in sims.items():
         s = statistics.median(seconds[name])
-        line = f"{name:>14}: {s * 1e3:8.3f} ms/step  x{s / base:5.3f}"
+        share = statistics.median(walls[name])
+        line = (
+            f"{name:>14}: {s * 1e3:8.3f} ms/step  x{s / base:5.3f}  walls {share:6.1%} of the pass"
+        )
         info = sim._engine.mesh_info
         if info:
             sample = range(0, sim.n_particles, 20)
