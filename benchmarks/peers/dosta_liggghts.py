@@ -52,6 +52,7 @@ DENSITY = {1: 2500.0, 2: 2000.0}  # [kg/m^3] by atom type: 1 = M1, 2 = M2 (3 = s
 POISSON = 0.2
 OMEGA_Y = -2.0  # [rad/s], the drum's angular velocity about +y (the README's (0, -2, 0))
 GRAVITY = 9.8  # [m/s^2], along -z
+HALF_LENGTH = 0.03  # [m]: the flat end walls at y = +-0.03 m
 JITTER = 1.0e-9  # [m], half-width of the uniform jitter of every initial coordinate
 SKIN = 5.0e-4  # [m], neighbour skin: a quarter of the M2 radius
 MESH_TOLERANCE = 1.5e-6  # [m], the turned mesh LIGGGHTS dumps (6 digits) against walls.txt's
@@ -222,6 +223,23 @@ def write_data(path: Path, positions: np.ndarray, types: np.ndarray, radii: np.n
     path.write_text("\n".join(lines) + "\n")
 
 
+def end_discs(triangles: np.ndarray) -> np.ndarray:
+    """The drum's flat end walls at y = +-0.03 m as two fans of triangles (T, 3, 3): walls.txt
+    holds the side wall's plates and their 2 mm rims only, and the published drivers close the
+    drum with flat steel end walls at y = +-0.03 m (../../../shared/benchmarks/dosta2024_drum/
+    README.md). Each fan joins the axis to the plates' inner corners at that end, so the discs
+    meet the plates edge to edge; they turn with the drum."""
+    v = triangles.reshape(-1, 3)
+    discs = []
+    for y in (-HALF_LENGTH, HALF_LENGTH):
+        ring = v[(np.abs(v[:, 1] - y) < 1e-9) & (np.hypot(v[:, 0], v[:, 2]) < 0.1 + 1e-6)]
+        ring = np.unique(ring, axis=0)
+        ring = ring[np.argsort(np.arctan2(ring[:, 2], ring[:, 0]))]
+        centre = np.array([0.0, y, 0.0])
+        discs += [(centre, ring[k], ring[(k + 1) % len(ring)]) for k in range(len(ring))]
+    return np.array(discs)
+
+
 def write_stl(path: Path, triangles: np.ndarray) -> None:
     """walls.txt as an ASCII STL (facet normals from the vertex order; LIGGGHTS's wall contact
     does not depend on their sign)."""
@@ -260,7 +278,8 @@ def _matrix(rows: tuple[tuple[float, ...], ...]) -> str:
 
 
 def deck(variant: Variant, steps: int, every: int, ranks: int) -> str:
-    """The LIGGGHTS input deck (files in its working directory: particles.data, drum.stl)."""
+    """The LIGGGHTS input deck (files in its working directory: particles.data, drum.stl,
+    ends.stl)."""
     e1, e2, e3 = variant.youngs
     period = 2.0 * math.pi / abs(OMEGA_Y)
     # right-hand rule about the axis vector: axis -y gives omega = (0, -2, 0)
@@ -306,9 +325,12 @@ def deck(variant: Variant, steps: int, every: int, ranks: int) -> str:
         f"timestep {variant.dt:.12g}",
         f"fix grav all gravity {GRAVITY} vector 0.0 0.0 -1.0",
         "fix drum all mesh/surface file drum.stl type 3",
+        "fix ends all mesh/surface file ends.stl type 3",
+        f"fix turn_ends all move/mesh mesh ends rotate origin 0. 0. 0. axis 0. {axis_y:.1f} 0. "
+        f"period {period:.17g}",
         f"fix turn all move/mesh mesh drum rotate origin 0. 0. 0. axis 0. {axis_y:.1f} 0. "
         f"period {period:.17g}",
-        "fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes drum",
+        "fix walls all wall/gran model hertz tangential history mesh n_meshes 2 meshes drum ends",
         "fix integrate all nve/sphere",
         # reports dt as fractions of the Rayleigh and Hertz times; warns above 20 %
         f"fix ts all check/timestep/gran {_check_interval(every)} 0.2 0.2",
@@ -563,11 +585,12 @@ def run(args: argparse.Namespace) -> dict:
     start = jittered(positions, args.jitter)
     write_data(work / "particles.data", start, types, radii)
     write_stl(work / "drum.stl", triangles)
+    write_stl(work / "ends.stl", end_discs(triangles))
     (work / "in.dosta").write_text(deck(variant, steps, every, args.ranks))
     for old in ("zones.txt", "beads.dump", "log.dosta", "screen.dosta", *work.glob("drum_*.stl")):
         (work / old).unlink(missing_ok=True)
     if args.prepare_only:
-        print(f"wrote {work}/in.dosta, particles.data, drum.stl")
+        print(f"wrote {work}/in.dosta, particles.data, drum.stl, ends.stl")
         return {}
     ensure_liggghts()
     print(

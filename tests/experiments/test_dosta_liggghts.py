@@ -214,3 +214,24 @@ def test_the_timestep_check_prints_at_the_output_steps(every):
     check = drv._check_interval(every)
     assert every % check == 0 and 1 <= check <= 1000
     assert check == max(d for d in range(1, 1001) if every % d == 0)
+
+
+@needs_inputs
+def test_the_end_discs_close_the_drum_edge_to_edge():
+    # walls.txt holds the side wall's plates only (every vertex 0.100 or 0.102 m from the
+    # axis): the flat end walls at y = +-0.03 m are two fans whose rims are the plates' inner
+    # corners, so together they close the drum.
+    triangles = np.loadtxt(DOSTA / "walls.txt", skiprows=1).reshape(-1, 3, 3)
+    assert np.hypot(triangles[..., 0], triangles[..., 2]).min() > 0.0999
+    discs = drv.end_discs(triangles)
+    assert discs.shape == (200, 3, 3)
+    assert np.array_equal(np.unique(discs[..., 1]), [-0.03, 0.03])
+    rims = discs[:, 1:].reshape(-1, 3)
+    corners = triangles.reshape(-1, 3)
+    inner = corners[(np.abs(np.abs(corners[:, 1]) - 0.03) < 1e-9)
+                    & (np.hypot(corners[:, 0], corners[:, 2]) < 0.1001)]  # fmt: skip
+    assert {tuple(p) for p in rims} == {tuple(p) for p in inner}
+    area = 0.5 * np.linalg.norm(np.cross(discs[:, 1] - discs[:, 0], discs[:, 2] - discs[:, 0]),
+                                axis=1).sum()  # fmt: skip
+    # two 100-gons of circumradius 0.1 m
+    assert area == pytest.approx(2 * 0.5 * 100 * 0.1**2 * np.sin(2 * np.pi / 100), rel=1e-5)
