@@ -44,6 +44,7 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
     b_.resize(n);
     c_.resize(n);
     normal_.resize(n);
+    plane_.resize(n);
     tri_vertices_.resize(n);
     tri_edges_.resize(n);
     lower_ = Vec3::Constant(INFINITY);
@@ -66,6 +67,7 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
             throw std::invalid_argument("triangle " + std::to_string(t) +
                                         " is degenerate (its vertices are collinear)");
         normal_[t] = cross / twice_area;
+        plane_[t] = {normal_[t][0], normal_[t][1], normal_[t][2], normal_[t].dot(a_[t])};
         for (int k = 0; k < 3; ++k) {
             const Vec3& p = vertex(t, k);
             lower_ = lower_.cwiseMin(p);
@@ -188,7 +190,8 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     const double r2 = r * r;
     for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
         const std::int32_t t = cell_triangles_[p];
-        const double height = normal_[t].dot(x - a_[t]);
+        const std::array<double, 4>& plane = plane_[t];
+        const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
         if (height * height >= r2) continue;  // the plane is out of reach
         const ClosestPoint cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
         const double d2 = (x - cp.point).squaredNorm();

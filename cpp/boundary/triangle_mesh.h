@@ -87,6 +87,9 @@ class TriangleMesh {
   private:
     int cell_of(const Vec3& x) const;  // -1 outside the grid
     std::vector<Vec3> a_, b_, c_, normal_;
+    //! Per triangle (n_x, n_y, n_z, n . a): its plane in one load, for the first test of the
+    //! candidate loop, which most listed triangles fail.
+    std::vector<std::array<double, 4>> plane_;
     //! Welded ids: per triangle its vertices (a, b, c) and edges (ab, bc, ca).
     std::vector<std::array<std::int32_t, 3>> tri_vertices_, tri_edges_;
     std::vector<std::array<std::int32_t, 2>> edge_vertices_;

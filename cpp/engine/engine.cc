@@ -309,8 +309,10 @@ void Engine::set_mesh(std::size_t n, const double* vertices, bool follows_drum, 
                 which + " lies outside the drum: distance from the axis " +
                     fmt(std::hypot(p[0], p[1])) + " m > R_d = " + fmt(drum_.radius) +
                     " m (the drum must enclose the mesh)");
-        require(std::fabs(p[2]) <= 0.5 * drum_.length + slack,
-                which + " lies outside the drum: |z| = " + fmt(std::fabs(p[2])) +
+        // Beyond flat end walls a mesh is out of reach (a faceted drum's plates may run past
+        // them); along a periodic axis its images would overlap it.
+        require(!axis_.periodic || std::fabs(p[2]) <= 0.5 * drum_.length + slack,
+                which + " lies beyond the periodic length: |z| = " + fmt(std::fabs(p[2])) +
                     " m > L/2 = " + fmt(0.5 * drum_.length) + " m");
     }
     if (wall_material >= 0)

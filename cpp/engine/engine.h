@@ -87,9 +87,11 @@ class Engine {
     //! The mesh wall (boundary/mesh_wall.h): n triangles, vertices (n, 3, 3) [m] in the
     //! drum's frame as it is now (pose zero), turning with the drum (follows_drum) or at omega
     //! [rad/s] about z, and translating at velocity [m/s]; wall_material: its material in the
-    //! pair table (-1: the cylinder's). Every vertex must lie inside the analytic drum, which
-    //! stays the container. Replaces a mesh set before; the particles' mesh histories are
-    //! cleared. Throws std::invalid_argument and changes nothing if a value is not valid.
+    //! pair table (-1: the cylinder's). Every vertex must lie inside the analytic cylinder,
+    //! which stays the container, and along a periodic axis within its length (beyond flat end
+    //! walls a mesh is out of reach and allowed). Replaces a mesh set before; the particles' mesh
+    //! histories are cleared. Throws std::invalid_argument and changes nothing if a value is not
+    //! valid.
     void set_mesh(std::size_t n, const double* vertices, bool follows_drum, double omega,
                   const Vec3& velocity, int wall_material);
     void clear_mesh();

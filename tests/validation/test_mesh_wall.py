@@ -253,6 +253,11 @@ def test_bad_meshes_are_refused_with_one_line():
         e.set_mesh(np.array([[[0, 0, 0], [np.nan, 0, 0], [0, 0.01, 0]]], float))
     with pytest.raises(ValueError, match="outside the drum"):
         e.set_mesh(faceted_cylinder(0.06, 0.02, 20))
+    e.set_mesh(faceted_cylinder(0.045, 0.06, 20))  # past the end walls (L = 0.04): out of reach
+    e.clear_mesh()
+    periodic = engine(0.04, end_walls=False)
+    with pytest.raises(ValueError, match="beyond the periodic length"):
+        periodic.set_mesh(faceted_cylinder(0.045, 0.06, 20))
     with pytest.raises(ValueError, match="not in the pair table"):
         e.set_mesh(box((0, 0, 0), (0.01, 0.01, 0.01)), wall_material=3)
     assert not e.has_mesh
