@@ -11,6 +11,7 @@ tumbler export RUN.h5 --format lammps-dump|vtu|vtp|h5md-nm -o OUT [--frames a:b]
 tumbler sweep SWEEP.toml -o DIR [--scheduler ADDRESS] [--workers N] [--threads-per-run T] [--plan]
 tumbler analyze FILE... [--drum DRUM.toml] [--radius R --length L --axis z --rpm RPM --dt DT]
                 [-o OUTDIR] [--force] [--mkdir]
+tumbler regions RUN.h5 [-o TABLE.csv] [--force] [--mkdir]
 tumbler --version
 
 An output (``-o``) whose folder does not exist is refused unless ``--mkdir`` is given, as cp,
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 import textwrap
@@ -62,6 +64,7 @@ examples:
   tumbler snapshot run.h5 --time 5 -o snap.png             cross-section of one frame
   tumbler export run.h5 --format vtu -o vtu/run.pvd --mkdir   VTK files + ParaView collection
   tumbler analyze run.h5 -o analysis                       q(t), angle, flowing layer, mixing
+  tumbler regions run.h5 -o zones.csv                      beads per region and material
   tumbler sweep study.toml --plan                          a study's cases and their cost
 
 Configs are TOML files (examples/*.toml; `tumbler config keys` lists every key); results are
@@ -94,6 +97,8 @@ EXPORT_HELP = (
 )
 ANALYZE_HELP = ("q(t) and its fit, angle of repose, flowing layer, mixing indices of a tumbler "
                 "file or LAMMPS/LIGGGHTS dump(s)")  # fmt: skip
+REGIONS_HELP = ("the beads per region and material and the centres of mass a run recorded "
+                "([regions] of its config), as a CSV table")  # fmt: skip
 MKDIR_HELP = "create the output's folder if it does not exist (default: refuse)"
 
 
@@ -165,6 +170,12 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         _add_analyze_parser(sub)
     else:
         sub.add_parser("analyze", help=ANALYZE_HELP)
+    g = sub.add_parser("regions", help=REGIONS_HELP)
+    g.add_argument("file", type=Path, help="HDF5 run file")
+    g.add_argument("-o", "--output", type=Path, default=None,
+                   help="CSV file to write (default: print the table)")  # fmt: skip
+    g.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
+    g.add_argument("--mkdir", action="store_true", help=MKDIR_HELP)
     return p
 
 
@@ -344,13 +355,19 @@ def read_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
     """The config of the TOML file ``path`` with ``overrides`` (``KEY=VALUE`` texts, the later
     winning) applied to its tables before it is validated, so that an override is checked
     exactly as the same key in the file would be (:meth:`Config.from_dict`); the overrides are
-    added to the config's ``notes``. ConfigError naming the file, the overrides and the key."""
+    added to the config's ``notes``. ConfigError naming the file, the overrides and the key.
+    A relative ``fill.from_file`` is taken from the config file's folder in the file, and from
+    the current folder in an override (a path typed on the command line)."""
     from tumbler.presets.config import Config, ConfigError, read_toml
 
     data = read_toml(path)
     overrides = list(overrides)
     for text in overrides:
         key, value = _assignment(text)
+        if key == "fill.from_file" and isinstance(value, str) and value.strip():
+            # a path typed on the command line is the shell's: from the current folder (the
+            # file's own from_file is taken from the config file's folder)
+            value = str(Path(value).expanduser().absolute())
         section, _, name = key.rpartition(".")
         if not section:
             data[key] = value
@@ -363,7 +380,9 @@ def read_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
         data["notes"] = [*data.get("notes", []),
                          "command line: " + " ".join(f"--set {t}" for t in overrides)]  # fmt: skip
     try:
-        return Config.from_dict(data)
+        cfg = Config.from_dict(data, base_dir=Path(path).parent)
+        cfg.check_files()
+        return cfg
     except ConfigError as err:
         where = " ".join([str(path), *(f"--set {t}" for t in overrides)])
         raise ConfigError(f"{where}: {err}") from None
@@ -441,6 +460,8 @@ def _run(args) -> int:
             if used.uses_materials():  # the pair table every contact takes its values from
                 print(textwrap.indent(used.pair_table().format(), "    "))
             print(f"{used.name}: {sim.n_particles} beads, dt = {sim.dt:.3g} s")
+            if used.fill.from_file is not None and experiment.start_from is None:
+                print(f"fill: {experiment.fill_report}")
             if experiment.start_from is None:
                 print(experiment.settle(progress=not args.no_progress))
             else:
@@ -712,6 +733,45 @@ def _analyze(args) -> int:
     return 0
 
 
+def _regions(args) -> int:
+    import json
+
+    from tumbler.analysis.regions import region_table
+    from tumbler.io.hdf5 import Trajectory
+    from tumbler.io.locking import check_name, check_regular, replacing
+
+    if args.output is not None:  # refused before the run file is read
+        check_name(args.output, "region table", reserved=False)
+        if args.output.exists() and args.output.resolve() == args.file.resolve():
+            raise ValueError(f"output {args.output} is the run file itself: refusing to write "
+                             "over it (--force or not)")  # fmt: skip
+        if os.path.lexists(args.output):
+            check_regular(args.output, "region table")
+            if not args.force:
+                raise FileExistsError(f"{args.output} exists: use --force to replace")
+    with Trajectory(args.file) as tr:
+        if "region_counts" not in tr.observable_names:
+            raise ValueError(f"{args.file} recorded no region observables (its config has no "
+                             "[regions.NAME] tables)")  # fmt: skip
+        params = json.loads(tr.file["observables/region_counts"].attrs.get("parameters", "{}"))
+        times, counts = tr.observable("region_counts")
+        centres = None
+        if "centre_of_mass" in tr.observable_names:
+            _, centres = tr.observable("centre_of_mass")
+    labels = params.get("names") or [f"{params.get('by', 'material')}{k}"
+                                     for k in params.get("labels", [])]  # fmt: skip
+    table = region_table(times, counts, list(params.get("regions", {})), list(labels), centres)
+    if args.output is None:
+        print(table.to_csv(index=False), end="")
+        return 0
+    _output_folder(args.output, args.mkdir)
+    with replacing(args.output, text=True) as out:
+        table.to_csv(out, index=False)
+    print(f"wrote {args.output}: {len(table)} samples, {table.shape[1] - 1} columns "
+          f"(beads per region and {params.get('by', 'material')}, centres of mass)")  # fmt: skip
+    return 0
+
+
 def _duration(seconds: float) -> str:
     if not seconds == seconds:  # NaN: not measured
         return "an unknown time"
@@ -765,7 +825,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser(_command_of(argv)).parse_args(argv)
     try:
         commands = {"run": _run, "config": _config, "info": _info, "snapshot": _snapshot,
-                    "export": _export, "sweep": _sweep, "analyze": _analyze}  # fmt: skip
+                    "export": _export, "sweep": _sweep, "analyze": _analyze,
+                    "regions": _regions}  # fmt: skip
         if args.command == "sweep":  # the client runs no recorded run: SIGTERM is its own
             with _sigterm_raises():
                 return commands[args.command](args)

@@ -21,6 +21,17 @@ where the bed came from (``parameters/start_from``).
 ...     case = cfg.copy(); case.drum.rpm = rpm
 ...     tumbler.from_config(case, start_from="settled.h5", start_frame=0).run(
 ...         output=f"rpm{rpm}.h5")
+
+A config may also fill the drum from a coordinates file (``[fill] from_file``: a bed settled in
+another code, :mod:`tumbler.setup.coordinates`): ``from_config`` reads it (the config's
+validation has checked it already), adds its beads with the densities and materials of their
+species, and relaxes it for ``[fill] relax`` seconds if asked; :attr:`Experiment.fill_report`
+is then a :class:`tumbler.setup.coordinates.FileFillReport`. Unlike ``start_from`` the beads are
+then settled as a filled bed is, and nothing but the file's rows is taken from outside.
+
+With ``[regions.NAME]`` tables the run also records, at every sample, the beads of each
+material in each region and the centre of mass of each material
+(:class:`tumbler.recording.RegionCounts`, :class:`tumbler.recording.CentresOfMass`).
 """
 
 from __future__ import annotations
@@ -39,13 +50,16 @@ from tumbler.io.hdf5 import HDF5Output, Trajectory, load_checkpoint
 from tumbler.io.locking import OutputLock
 from tumbler.presets.config import Config
 from tumbler.recording import (
+    CentresOfMass,
     Observer,
+    RegionCounts,
     RunResult,
     TerminateAsInterrupt,
     default_observers,
     run,
     usable_filling_fraction,
 )
+from tumbler.setup.coordinates import FileFillReport, relax
 from tumbler.setup.filling import FillReport, SettleReport, settle
 from tumbler.setup.filling import fill as fill_drum  # from_config's argument fill is a flag
 from tumbler.simulation import Simulation, _density_for
@@ -111,8 +125,9 @@ class Experiment:
     Attributes:
         simulation: the :class:`tumbler.Simulation`.
         config: the validated :class:`tumbler.presets.Config` (a copy of the one given).
-        fill_report: what the fill placed (:class:`tumbler.setup.FillReport`), or None
-            (built with ``fill=False``, or loaded from a file).
+        fill_report: what the fill placed (:class:`tumbler.setup.FillReport`; from a
+            coordinates file, ``[fill] from_file``, a :class:`tumbler.setup.coordinates.
+            FileFillReport`), or None (built with ``fill=False``, or loaded from a file).
         settle_report: how :meth:`settle` left the bed (:class:`tumbler.setup.SettleReport`),
             or None before it.
         start_from: where the beads came from (:class:`StartFrom`), for an experiment built
@@ -121,7 +136,7 @@ class Experiment:
 
     simulation: Simulation
     config: Config
-    fill_report: FillReport | None = None
+    fill_report: FillReport | FileFillReport | None = None
     settle_report: SettleReport | None = None
     start_from: StartFrom | None = None
 
@@ -151,9 +166,25 @@ class Experiment:
 
     def observers(self) -> list[Observer]:
         """The default observers (:func:`tumbler.recording.default_observers`) with the
-        config's ``run.n_shells`` and :meth:`filling_fraction`."""
-        return default_observers(self.simulation, self.config.run.n_shells,
-                                 self.filling_fraction())  # fmt: skip
+        config's ``run.n_shells`` and :meth:`filling_fraction`; with ``[regions]``, also the
+        beads per region (:class:`tumbler.recording.RegionCounts`) and the centres of mass
+        (:class:`tumbler.recording.CentresOfMass`), per material when the config's species
+        are of different materials, else per species (one material tells nothing apart)."""
+        obs = default_observers(self.simulation, self.config.run.n_shells,
+                                self.filling_fraction())  # fmt: skip
+        if self.config.regions:
+            by = self.grouping()
+            obs.append(RegionCounts(self.config.regions, by=by))
+            obs.append(CentresOfMass(by=by))
+        return obs
+
+    def grouping(self) -> str:
+        """What the region observables count by: "material" when the config's species are of
+        different materials (the community benchmark's M1 and M2), else "species"."""
+        cfg = self.config
+        if cfg.uses_materials() and len(set(cfg.pair_table().species_materials)) > 1:
+            return "material"
+        return "species"
 
     def run(self, duration: float | None = None, output: str | Path | None = None, *,
             sample_interval: float | None = None, observers=None, frame_every: int | None = None,
@@ -211,8 +242,9 @@ def from_config(config: Config, threads: int = 1, fill: bool = True, *,
     Args:
         config: the experiment (validated again here, and copied).
         threads: engine threads.
-        fill: fill the drum as the config says (``fill`` section); False: empty. Not used with
-            ``start_from``.
+        fill: fill the drum as the config says (``fill`` section: the generated fill, or the
+            beads of ``fill.from_file``, relaxed for ``fill.relax`` s); False: empty. Not used
+            with ``start_from``.
         start_from: a run's HDF5 file: start from the beads of one of its frames instead of
             filling (no settling needed: frame 0 of a run is its settled bed). Their
             positions, radii, species and masses are the file's (the mixture is the file's:
@@ -241,13 +273,35 @@ def from_config(config: Config, threads: int = 1, fill: bool = True, *,
     if start_velocities is not False:
         raise ValueError("start_velocities takes the velocities of start_from, which is not given")
     experiment = Experiment(build(cfg, threads), cfg)
-    if fill:
+    if fill and cfg.fill.from_file is not None:
+        experiment.fill_report = _fill_from_file(experiment.simulation, cfg)
+    elif fill:
         mixture = cfg.to_mixture()
         fc = cfg.fill
         counts = None if fc.n_small is None else (fc.n_small, fc.n_large)
         experiment.fill_report = fill_drum(experiment.simulation, mixture, fc.filling_fraction,
                                            fc.arrangement, fc.packing, counts)  # fmt: skip
     return experiment
+
+
+def _fill_from_file(sim: Simulation, cfg: Config) -> FileFillReport:
+    """The beads of ``cfg.fill.from_file`` added to ``sim`` (each of its species' density and
+    material), relaxed for ``fill.relax`` seconds if asked."""
+    bed = cfg.file_bed()  # ConfigError for a missing or bad file, before anything is added
+    beads = bed.beads
+    mixture = cfg.to_mixture()
+    density = np.array([s.density for s in mixture.species])[beads.species]
+    material = 0
+    if cfg.uses_materials():
+        material = np.array([s.material for s in mixture.species], np.int32)[beads.species]
+    sim.add_particles(beads.positions, beads.radii, species=beads.species, density=density,
+                      material=material)  # fmt: skip
+    relaxation = None
+    duration = cfg.fill.file_option("relax")
+    if duration > 0:
+        relaxation = relax(sim, duration, allow_large=cfg.engine.allow_large)
+    return FileFillReport(str(beads.path), bed.counts, sim.n_particles, bed.species_from,
+                          bed.check, relaxation)  # fmt: skip
 
 
 def frame_at_time(trajectory: Trajectory, time: float, name: str = "time") -> int:
@@ -321,8 +375,9 @@ def _from_bed(cfg: Config, threads: int, path, frame, time, velocities) -> Exper
             source_filling_fraction=None if settled is None else settled.filling_fraction,
         )  # fmt: skip
     if source_cfg is not None:  # the beads are the source's: so is what describes them
+        # (a source filled from a file: the beads are the source run's, its file is not read)
         cfg = dataclasses.replace(cfg, mixture=source_cfg.mixture, fill=source_cfg.fill,
-                                  seed=source_cfg.seed).validate()  # fmt: skip
+                                  seed=source_cfg.seed).validate(read_files=False)  # fmt: skip
     sim = build(cfg, threads)
     # The masses bitwise as the file's (the densities that give them back, as from_state does).
     # each bead the material its species has in the new config's pair table

@@ -16,7 +16,7 @@ import signal
 import sys
 import threading
 import time as _time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -28,6 +28,7 @@ from tumbler._progress import progress_bar, set_progress
 from tumbler.analysis.free_surface import free_surface
 from tumbler.analysis.order_parameter import N_SHELLS, order_parameter
 from tumbler.analysis.order_parameter import REFERENCES as Q_REFERENCES
+from tumbler.analysis.regions import Region, region_from_dict
 from tumbler.setup.filling import measure_bed
 from tumbler.simulation import MAX_STEPS, Simulation
 
@@ -201,8 +202,9 @@ class OrderParameter(Observer):
     """The order parameter q (``tumbler.analysis.order_parameter``; docs/analysis.md), small
     beads = species label 0. ``reference``: what q's mean density rho_0 is taken over, "bed" (the
     default: the area below the fitted free surface) or "filling_fraction" (f pi R^2, the
-    paper's formula read literally; files written before ``reference`` existed were computed
-    so, and a resume continues them so). ``filling_fraction``: the bed's f, used by the second;
+    paper's formula read literally; q of a file of format version 0 that recorded no reference
+    was computed so, tumbler.io.format says so of it, and a resume continues it so).
+    ``filling_fraction``: the bed's f, used by the second;
     None: measured (:func:`bed_filling_fraction`) at the first sample and kept (a bed measured
     in motion would change with the flow)."""
 
@@ -245,8 +247,154 @@ class AngleOfRepose(Observer):
         return free_surface(sim.positions, sim.radii, drum_radius=sim.drum.radius).angle_deg
 
 
+#: What the region observables group the beads by: the engine's material ids
+#: (``Simulation.material``) or the species labels (``Simulation.species``).
+GROUPINGS = ("material", "species")
+
+
+def _group_labels(sim, by: str) -> np.ndarray:
+    return np.asarray(sim.material if by == "material" else sim.species)
+
+
+class _Grouped(Observer):
+    """An observer whose value has one entry per material (or species) label, fixed at the
+    first sample (the labels present then, sorted; or those given), so that every sample has
+    the same shape. A bead of another label later is an error (beads do not change material)."""
+
+    def __init__(self, by: str = "material", labels: Sequence[int] | None = None,
+                 names: Sequence[str] | None = None) -> None:  # fmt: skip
+        self.by = check.choice("by", by, GROUPINGS)
+        self.labels: list[int] | None = None
+        self.names: list[str] | None = None
+        if names is not None and (labels is None or len(names) != len(labels)):
+            raise ValueError("names go with labels, one name per label")
+        if labels is not None:
+            values = [check.integer("labels", k, 0) for k in labels]
+            if not values or len(set(values)) != len(values):
+                raise ValueError(f"labels must be distinct integers, at least one, got {labels!r}")
+            order = np.argsort(values, kind="stable")  # sorted, each name with its label
+            self.labels = [values[k] for k in order]
+            if names is not None:
+                self.names = [str(names[k]) for k in order]
+
+    def _index(self, sim) -> np.ndarray:
+        """Each bead's index into :attr:`labels` (fixing them at the first call)."""
+        ids = _group_labels(sim, self.by)
+        if self.labels is None:
+            self.labels = [int(k) for k in np.unique(ids)] or [0]
+        if self.names is None:
+            self.names = _label_names(sim, self.by, self.labels)
+        labels = np.asarray(self.labels)
+        index = np.minimum(np.searchsorted(labels, ids), len(labels) - 1)
+        stray = labels[index] != ids
+        if stray.any():
+            raise ValueError(f"a bead of {self.by} {int(ids[stray][0])} is none of the recorded "
+                             f"{self.by} labels {self.labels}")  # fmt: skip
+        return index
+
+    def parameters(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"by": self.by}
+        if self.labels is not None:
+            out["labels"] = list(self.labels)
+        if self.names is not None:
+            out["names"] = list(self.names)
+        return out
+
+
+def _label_names(sim, by: str, labels: list[int]) -> list[str]:
+    """The column names of the labels: a material's name in the simulation's pair table (its
+    ``[materials.NAME]``), else "material<k>" / "species<k>"."""
+    table = getattr(sim, "materials", None) if by == "material" else None
+    names = list(getattr(table, "particle_materials", None) or [])
+    return [names[k] if k < len(names) else f"{by}{k}" for k in labels]
+
+
+class RegionCounts(_Grouped):
+    """The beads of each material (or species) whose centre lies in each named region
+    (:mod:`tumbler.analysis.regions`), at every sample: an (R, K) int64 array, R regions in
+    the order given and K labels (:attr:`labels`, sorted). A bead counts wholly in the region
+    of its centre, as :func:`tumbler.analysis.regions.region_counts` counts it.
+
+    Args:
+        regions: name -> :class:`~tumbler.analysis.regions.Region` or its table
+            (:func:`~tumbler.analysis.regions.region_from_dict`), at least one.
+        by: "material" (the engine's material id of each bead, ``Simulation.material``) or
+            "species" (its species label).
+        labels: the material ids (or species labels) to count, one column each; None: those of
+            the beads at the first sample.
+        names: a name for each label (the region table's columns); None: the materials' names
+            in the simulation's pair table, else "material<k>" / "species<k>".
+    """
+
+    name = "region_counts"
+
+    def __init__(self, regions: Mapping[str, Any], by: str = "material",
+                 labels: Sequence[int] | None = None,
+                 names: Sequence[str] | None = None) -> None:  # fmt: skip
+        super().__init__(by, labels, names)
+        if not isinstance(regions, Mapping) or not regions:
+            raise ValueError("regions must be a non-empty mapping name -> region")
+        self.regions: dict[str, Region] = {}
+        for key, region in regions.items():
+            if not isinstance(key, str) or not key:
+                raise ValueError(f"region names must be non-empty strings, got {key!r}")
+            try:
+                self.regions[key] = (region if isinstance(region, Region)
+                                     else region_from_dict(region))  # fmt: skip
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"region {key!r}: {err}") from None
+
+    def __call__(self, sim) -> np.ndarray:
+        index = self._index(sim)
+        x = np.asarray(sim.positions)
+        out = np.zeros((len(self.regions), len(self.labels)), dtype=np.int64)
+        for k, region in enumerate(self.regions.values()):
+            out[k] = np.bincount(index[region.contains(x)], minlength=len(self.labels))
+        return out
+
+    def parameters(self) -> dict[str, Any]:
+        return {"regions": {k: r.to_dict() for k, r in self.regions.items()},
+                **super().parameters()}  # fmt: skip
+
+    @classmethod
+    def from_parameters(cls, parameters: Mapping[str, Any]) -> RegionCounts:
+        """The observer a file recorded (:meth:`parameters`)."""
+        return cls(parameters["regions"], str(parameters.get("by", "material")),
+                   parameters.get("labels"), parameters.get("names"))  # fmt: skip
+
+
+class CentresOfMass(_Grouped):
+    """The centre of mass of the beads of each material (or species) over the whole bed, at
+    every sample: a (K, 3) float64 array [m] (sum m_i x_i / sum m_i), labels as
+    :class:`RegionCounts`; NaN for a label with no bead. Along a periodic axis the beads'
+    unwrapped positions (``Simulation.unwrapped_positions``: each crossing of the period
+    counted), so that the axial centre moves as the beads do and does not jump at z = +-L/2."""
+
+    name, unit = "centre_of_mass", "m"
+
+    def __call__(self, sim) -> np.ndarray:
+        index = self._index(sim)
+        x = np.asarray(sim.unwrapped_positions)
+        m = np.asarray(sim.masses)
+        k = len(self.labels)
+        mass = np.bincount(index, weights=m, minlength=k)
+        out = np.full((k, 3), np.nan)
+        has = mass > 0
+        for axis in range(3):
+            total = np.bincount(index, weights=m * x[:, axis], minlength=k)
+            out[has, axis] = total[has] / mass[has]
+        return out
+
+    @classmethod
+    def from_parameters(cls, parameters: Mapping[str, Any]) -> CentresOfMass:
+        """The observer a file recorded (:meth:`parameters`)."""
+        return cls(str(parameters.get("by", "material")), parameters.get("labels"),
+                   parameters.get("names"))  # fmt: skip
+
+
 #: The built-in observers by class name (a file names each observer's class).
-BUILT_IN = {c.__name__: c for c in (KineticEnergy, OrderParameter, AngleOfRepose)}
+BUILT_IN = {c.__name__: c for c in (KineticEnergy, OrderParameter, AngleOfRepose, RegionCounts,
+                                    CentresOfMass)}  # fmt: skip
 
 
 def default_observers(sim=None, n_shells: int = N_SHELLS,
@@ -268,12 +416,21 @@ def rebuild_observer(class_name: str, name: str, parameters: Mapping[str, Any]) 
     if cls is None or cls.name != name:
         raise ValueError(f"observer {name!r} ({class_name}) is not a built-in one: pass the "
                          "observers of the original run again")  # fmt: skip
+    if hasattr(cls, "from_parameters"):  # an observer whose parameters say what it computes
+        try:
+            return cls.from_parameters(parameters)
+        except (KeyError, TypeError, ValueError) as err:
+            raise ValueError(
+                f"observer {name!r} ({class_name}): its recorded parameters "
+                f"cannot rebuild it: {err}"
+            ) from None
     if cls is OrderParameter:
         f = float(parameters.get("filling_fraction", math.nan))
-        # A file from before q recorded its reference was computed with the filling fraction.
+        # What the file recorded (tumbler.io.format gives a file of an older format version
+        # the parameters it implies); anything missing: the constructor's default.
         return OrderParameter(int(parameters.get("n_shells", N_SHELLS)),
                               None if math.isnan(f) else f,
-                              str(parameters.get("reference", "filling_fraction")))  # fmt: skip
+                              str(parameters.get("reference", "bed")))  # fmt: skip
     return cls()
 
 

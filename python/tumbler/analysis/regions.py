@@ -24,9 +24,17 @@ y, gravity along -z)::
     zone_1 = Intersection(HalfSpace((1, 0, 0), 0.0), HalfSpace((0, 0, 1), 0.0))  # x > 0, z > 0
     zone_2 = Intersection(HalfSpace((-1, 0, 0), 0.0), HalfSpace((0, 0, -1), 0.0))  # x < 0, z < 0
 
-In tumbler's frame (axis z, gravity -y) the benchmark's vertical z is our y, and the zones do not
-depend on the axial coordinate: they are ``AngularSector(0, 90)`` and ``AngularSector(180, 270)``
-(up to centres exactly on the planes x = 0 or y = 0).
+Its bed read into tumbler's frame (axis z, gravity -y) with ``axis="y", up="z"``
+(:mod:`tumbler.setup.coordinates`: z' = y, y' = z and, for a right-handed frame, x' = y' x z' =
+-x), the zones are the same beads as :func:`dosta_zones` (``zone_1``: x' < 0 and y' > 0, the
+sector ``AngularSector(90, 180)``; ``zone_2``: x' > 0 and y' < 0, ``AngularSector(270, 360)``,
+up to centres exactly on the planes). The bed turns the same way in both frames: the
+benchmark's (0, -2, 0) rad/s about its y is -2 rad/s about z' (clockwise seen from +z'), and
+zone 1 is the bed's raised shoulder in both. (Read with ``axis="-y"`` instead, x' = x, and the
+zones are the sectors [0, 90) and [180, 270).)
+
+:func:`region_table` is the flat table of a recorded run's region observables
+(``tumbler regions RUN.h5``).
 
 Conventions: SI units (positions [m], masses [kg], densities [kg/m^3], times [s], angles [deg]);
 drum axis z through x = y = 0, cross-section x-y, z periodic in [-L/2, L/2); species are integer
@@ -57,8 +65,10 @@ __all__ = [
     "HalfSpace",
     "Intersection",
     "Region",
+    "dosta_zones",
     "region_counts",
     "region_from_dict",
+    "region_table",
     "species_centres_of_mass",
 ]
 
@@ -644,3 +654,83 @@ def species_centres_of_mass(
     out = pd.DataFrame(columns, index=frame_index)
     out.columns = pd.MultiIndex.from_tuples(list(columns), names=["species", "quantity"])
     return out
+
+
+# ----------------------------------------------------------------------------- the benchmark
+
+#: The rotation from the community drum benchmark's frame (drum axis y, up z) to tumbler's, its
+#: rows x', y', z' in the benchmark's coordinates: ``tumbler.setup.coordinates.frame_rotation(
+#: "y", "z")`` (a test checks that they agree; the analysis layer imports no set-up).
+DOSTA_FRAME = ((-1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0))
+
+
+def dosta_zones(frame: ArrayLike = DOSTA_FRAME) -> dict[str, Region]:
+    """The two zones of the community drum benchmark (Dosta et al. 2024, Comput. Phys. Commun.
+    296, 109066, case 2), zone 1 (x > 0 and z > 0) and zone 2 (x < 0 and z < 0) of its frame,
+    in tumbler's: each half-space's normal n turned into R n by ``frame``, the 3x3 rotation R
+    from the benchmark's coordinates to tumbler's (default :data:`DOSTA_FRAME`, the frame its
+    bed is read in with ``axis="y", up="z"``: zone 1 is x' < 0 and y' > 0, zone 2 x' > 0 and
+    y' < 0). The planes are strict, as the benchmark's inequalities: a centre on x = 0 or z = 0
+    is in neither zone.
+
+    Returns:
+        {"zone_1": Intersection(...), "zone_2": Intersection(...)}; ``.to_dict()`` of each is
+        the table a config's ``[regions.zone_1]`` takes.
+    """
+    r = v.as_float_array("frame", frame)  # type: ignore[arg-type]
+    if r.shape != (3, 3) or not np.allclose(r @ r.T, np.eye(3), atol=1e-12):
+        raise ValueError(f"frame must be a 3x3 rotation matrix (R R^T = 1), got {r.tolist()}")
+
+    def half(n: tuple[float, float, float]) -> HalfSpace:
+        turned = r @ np.asarray(n, dtype=float)
+        turned[np.abs(turned) < 1e-15] = 0.0  # exact zeros: a clean table
+        return HalfSpace(tuple(float(c) for c in turned), 0.0)
+
+    return {
+        "zone_1": Intersection(half((1.0, 0.0, 0.0)), half((0.0, 0.0, 1.0))),
+        "zone_2": Intersection(half((-1.0, 0.0, 0.0)), half((0.0, 0.0, -1.0))),
+    }
+
+
+# ----------------------------------------------------------------------------- recorded tables
+
+
+def region_table(
+    times: ArrayLike,
+    counts: ArrayLike,
+    regions: list[str],
+    labels: list[str],
+    centres: ArrayLike | None = None,
+) -> pd.DataFrame:
+    """The flat table of a run's region observables: one row per sample, the columns ``t_s``
+    (time [s]), then ``count_<region>_<label>`` per region and label (regions outer), then
+    ``com_x_<label>_m``, ``com_y_<label>_m``, ``com_z_<label>_m`` per label [m].
+
+    Args:
+        times: (M,) sample times [s].
+        counts: (M, R, K) beads per sample, region and label (the ``region_counts``
+            observable of :class:`tumbler.recording.RegionCounts`).
+        regions: the R region names. labels: the K label names (materials or species).
+        centres: (M, K, 3) centres of mass [m] (the ``centre_of_mass`` observable), or None.
+    """
+    import pandas as pd  # loaded on first use: see region_counts
+
+    t = v.series_array("times", times)
+    c = np.asarray(counts)
+    m = t.size
+    if c.shape != (m, len(regions), len(labels)):
+        raise ValueError(f"counts must have shape (samples, regions, labels) = "
+                         f"{(m, len(regions), len(labels))}, got {c.shape}")  # fmt: skip
+    columns: dict[str, NDArray] = {"t_s": t}
+    for i, region in enumerate(regions):
+        for k, label in enumerate(labels):
+            columns[f"count_{region}_{label}"] = c[:, i, k]
+    if centres is not None:
+        x = np.asarray(centres, dtype=float)
+        if x.shape != (m, len(labels), 3):
+            raise ValueError(f"centres must have shape (samples, labels, 3) = "
+                             f"{(m, len(labels), 3)}, got {x.shape}")  # fmt: skip
+        for k, label in enumerate(labels):
+            for a, axis in enumerate("xyz"):
+                columns[f"com_{axis}_{label}_m"] = x[:, k, a]
+    return pd.DataFrame(columns)

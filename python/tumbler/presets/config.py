@@ -22,6 +22,7 @@ import difflib
 import functools
 import math
 import os
+import re
 import resource
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -35,6 +36,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 from tumbler import _core
 from tumbler import validation as check
 from tumbler.analysis.order_parameter import N_SHELLS
+from tumbler.analysis.regions import Region, region_from_dict
 from tumbler.contact import ContactParams
 from tumbler.io.hdf5 import Trajectory, estimated_size
 from tumbler.materials import (
@@ -47,6 +49,15 @@ from tumbler.materials import (
     PairTable,
 )
 from tumbler.recording import SAMPLE_INTERVAL
+from tumbler.setup.coordinates import (
+    AXES,
+    COLUMNS,
+    DEFAULT_COLUMNS,
+    FileBed,
+    check_columns,
+    frame_rotation,
+    load_bed,
+)
 from tumbler.setup.filling import (
     ARRANGEMENTS,
     MAX_PACKING,
@@ -111,6 +122,8 @@ _MAX_DT_FRACTION = 0.2
 #: Observers of a config's run (kinetic energy, q, angle of repose), for the file's size.
 _N_OBSERVERS = 3
 _OPT_IN = "set [engine] allow_large = true to run it anyway"
+#: A region's name (``[regions.NAME]``): it names the columns of ``tumbler regions``' table.
+REGION_NAME = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def available_memory() -> float:
@@ -378,20 +391,64 @@ class MixtureConfig(_Strict):
         return Mixture(species, mixture.volume_fractions)
 
 
+#: The [fill] keys of a fill from a coordinates file, none of them without ``from_file``.
+FILE_KEYS = ("columns", "axis", "up", "header", "radius_tolerance", "max_overlap", "relax")
+#: The [fill] keys of the generated fill, none of them with ``from_file``.
+GENERATED_KEYS = ("filling_fraction", "n_small", "n_large", "arrangement", "packing")
+#: What a fill from a file takes when its keys are left out: the file's columns and frame,
+#: the header lines, the relative radius tolerance of the species' match, the largest overlap
+#: read (the engine's limit), no relaxation [s].
+FILE_DEFAULTS: dict[str, Any] = {"columns": list(DEFAULT_COLUMNS), "axis": "z", "up": "y",
+                                 "header": 1, "radius_tolerance": 1e-3,
+                                 "max_overlap": _core.defaults["max_overlap_fraction"],
+                                 "relax": 0.0}  # fmt: skip
+
+
 @dataclass
 class FillConfig(_Strict):
     """How the drum is filled: a target filling fraction at packing eta, or explicit counts
-    (n_small and n_large, then filling_fraction must be absent); arrangement "mixed" | "split"."""
+    (n_small and n_large, then filling_fraction must be absent); arrangement "mixed" | "split".
+
+    Or from a coordinates file (``from_file``, the beads of a bed settled elsewhere, one row
+    per bead: :mod:`tumbler.setup.coordinates`), with ``columns``, the file's frame (``axis``,
+    ``up``), ``header`` lines, each bead's species from the file's ``species`` column or by its
+    radius (the mixture's r_small / r_large or distributions, within ``radius_tolerance``),
+    overlaps up to ``max_overlap`` of a radius, and ``relax`` seconds of relaxation before the
+    settling (:func:`tumbler.setup.coordinates.relax`); the generated fill's keys are then left
+    out (None; in Python their defaults are taken as absent). A relative ``from_file`` is taken
+    from the config file's folder (``Config.from_toml``) or else the current one, and kept as an
+    absolute path once validated, so the run's stored config names the file wherever it is read.
+    """
 
     _where: ClassVar[str] = "[fill] (FillConfig)"
 
     filling_fraction: float | None = 0.5
     n_small: int | None = None
     n_large: int | None = None
-    arrangement: str = "mixed"
-    packing: float = PACKING
+    arrangement: str | None = "mixed"
+    packing: float | None = PACKING
+    from_file: str | None = None
+    columns: list[str] | None = None
+    axis: str | None = None
+    up: str | None = None
+    header: int | None = None
+    radius_tolerance: float | None = None
+    max_overlap: float | None = None
+    relax: float | None = None
 
     def validate(self, p: str = "fill") -> None:
+        if self.from_file is not None:
+            self._validate_file_keys(p)
+            self._drop_generated(p)
+            return
+        given = [k for k in FILE_KEYS if getattr(self, k) is not None]
+        if given:
+            raise ConfigError(f"{p}.{given[0]} describes a coordinates file, but {p}.from_file "
+                              "is not given")  # fmt: skip
+        if self.arrangement is None:  # left out by a config that no longer reads a file
+            self.arrangement = "mixed"
+        if self.packing is None:
+            self.packing = PACKING
         counts = (self.n_small, self.n_large)
         if any(c is not None for c in counts):
             if self.filling_fraction is not None:
@@ -408,6 +465,73 @@ class FillConfig(_Strict):
             self.filling_fraction = _number(f"{p}.filling_fraction", self.filling_fraction, 0, 1)
         self.arrangement = _choice(f"{p}.arrangement", self.arrangement, ARRANGEMENTS)
         self.packing = _number(f"{p}.packing", self.packing, 0.0, MAX_PACKING)
+
+    def _validate_file_keys(self, p: str) -> None:
+        """from_file and the values of the file's keys that are given."""
+        if isinstance(self.from_file, os.PathLike):
+            self.from_file = os.fspath(self.from_file)
+        if not isinstance(self.from_file, str) or not self.from_file.strip():
+            raise ConfigError(
+                f"{p}.from_file must be the path of a coordinates file (a string), got "
+                f"{self.from_file!r}"
+            )
+        # absolute from here on: the run's stored config names the file wherever it is read
+        self.from_file = os.path.abspath(os.path.expanduser(self.from_file))
+        if self.columns is not None:
+            if isinstance(self.columns, tuple):
+                self.columns = list(self.columns)
+            if not isinstance(self.columns, list) or not all(
+                isinstance(c, str) for c in self.columns
+            ):
+                raise ConfigError(f"{p}.columns must be a list of column names (of "
+                                  f"{', '.join(COLUMNS)}), got {self.columns!r}")  # fmt: skip
+            try:
+                check_columns(self.columns)
+            except ValueError as err:
+                raise ConfigError(f"{p}.{err}") from None
+        for name in ("axis", "up"):
+            if getattr(self, name) is not None:
+                _choice(f"{p}.{name}", getattr(self, name), AXES)
+        try:
+            frame_rotation(self.axis or FILE_DEFAULTS["axis"], self.up or FILE_DEFAULTS["up"])
+        except ValueError as err:
+            raise ConfigError(f"{p}.axis and {p}.up: {err}") from None
+        if self.header is not None:
+            self.header = _number(f"{p}.header", self.header, 0, None, False, integer=True)
+        if self.radius_tolerance is not None:
+            self.radius_tolerance = check.real(
+                f"{p}.radius_tolerance", self.radius_tolerance, 0.0, 1.0, low_open=False,
+                high_open=True, error=ConfigError, type_error=None, kind="a number",
+            )  # fmt: skip
+        if self.max_overlap is not None:
+            self.max_overlap = _number(f"{p}.max_overlap", self.max_overlap, 0.0,
+                                       FILE_DEFAULTS["max_overlap"])  # fmt: skip
+        if self.relax is not None:
+            self.relax = _number(f"{p}.relax", self.relax, 0.0, low_open=False)
+
+    def _drop_generated(self, p: str) -> None:
+        """With from_file, the generated fill's keys are absent: refused if set to anything but
+        the dataclass's default (which a Python user did not choose), then dropped (None), so
+        that the config reads and writes without them."""
+        defaults = {f.name: f.default for f in fields(self)}
+        given = [k for k in GENERATED_KEYS
+                 if getattr(self, k) is not None and getattr(self, k) != defaults[k]]  # fmt: skip
+        if given:
+            raise ConfigError(generated_with_file(p, given))
+        for k in GENERATED_KEYS:
+            setattr(self, k, None)
+
+    def file_option(self, name: str) -> Any:
+        """The value of a file key (:data:`FILE_KEYS`): the one given, else its default."""
+        value = getattr(self, name)
+        return FILE_DEFAULTS[name] if value is None else value
+
+
+def generated_with_file(p: str, given: list[str]) -> str:
+    """The message for the generated fill's keys given with ``from_file``."""
+    return (f"{p}.from_file fills the drum from a file: leave out {p}."
+            f"{f' and {p}.'.join(given)} (the generated fill's {', '.join(GENERATED_KEYS)} do "
+            "not apply)")  # fmt: skip
 
 
 @dataclass
@@ -501,6 +625,10 @@ class Config(_Strict):
             ``mixture.small_material`` / ``large_material`` and ``drum.material`` /
             ``end_wall_material``; empty: one material, [contact]'s, as before materials.
         pairs: the ``[[pairs]]`` overrides (:class:`tumbler.materials.PairOverride`, or tables).
+        regions: the ``[regions.NAME]`` tables, by name: regions of the drum whose beads a run
+            counts per material at every sample (:func:`tumbler.analysis.regions.
+            region_from_dict`'s tables; a :class:`~tumbler.analysis.regions.Region` is turned
+            into its table when validated); empty: no region observables.
         friction_mixing: ``[contact] friction_mixing``: "geometric" (default) or "min", the
             friction of a pair whose two materials both set one (held here, not in
             :class:`tumbler.ContactParams`, which the engine receives; written to TOML in
@@ -523,20 +651,30 @@ class Config(_Strict):
     engine: EngineConfig = field(default_factory=EngineConfig)
     materials: dict[str, Material] = field(default_factory=dict)
     pairs: list[PairOverride] = field(default_factory=list)
+    regions: dict[str, dict[str, Any]] = field(default_factory=dict)
     friction_mixing: str = field(default="geometric", metadata={"section": "contact"})
 
-    def validate(self) -> Config:
+    def validate(self, *, read_files: bool = True) -> Config:
         """Check every value, then the sizes (:meth:`estimate`: the bead count, memory, file,
         steps and shells against the limits, unless ``engine.allow_large``); raises
         :class:`ConfigError` naming the key and the numbers. Arithmetic only: nothing of the
-        run is allocated. Returns self."""
+        run is allocated. Returns self.
+
+        A fill from a file (``fill.from_file``) is read, its beads labelled and checked against
+        the drum (:meth:`file_bed`, cached while the file is unchanged) when the file exists:
+        a missing one is refused where the beads are needed (:meth:`file_bed`,
+        ``from_config``), and by :meth:`from_toml`, not here, so that a run's stored config
+        stays readable after its bed file has moved. ``read_files=False``: not read at all (a
+        stored config describing a past run: :meth:`from_trajectory`)."""
         self._validate_values()
-        estimate = self._estimate()
+        bed = self._bed_if_readable(read_files)
+        estimate = self._estimate(bed)
         self._check_engine_limits(estimate)
         if not self.engine.allow_large:
             self._check_sizes(estimate)
-        self._check_placeable()  # counts as ints: safe now that they are bounded
-        self._check_periodic_axis()
+        if self.fill.from_file is None:
+            self._check_placeable()  # counts as ints: safe now that they are bounded
+        self._check_periodic_axis(bed)
         if self.run.sample_interval < 0.5 * estimate.dt:
             raise ConfigError(
                 f"run.sample_interval = {self.run.sample_interval!r} s is shorter than the time "
@@ -551,7 +689,7 @@ class Config(_Strict):
         dt, steps), from its values alone, in milliseconds: the values are checked, the limits
         are not (``validate`` checks them)."""
         self._validate_values()
-        return self._estimate()
+        return self._estimate(self._bed_if_readable(True))
 
     def _validate_values(self) -> None:
         if not isinstance(self.name, str) or not isinstance(self.description, str):
@@ -571,6 +709,81 @@ class Config(_Strict):
                 raise ConfigError(f"[{section}] must be a table, got {part!r}")
             part.validate(section)
         self._validate_materials()
+        self._validate_regions()
+
+    def _validate_regions(self) -> None:
+        """Each ``[regions.NAME]`` table is a region (:func:`tumbler.analysis.regions.
+        region_from_dict`), kept as its canonical table."""
+        if not isinstance(self.regions, dict):
+            raise ConfigError(f"regions must be a table of [regions.NAME] tables, got "
+                              f"{self.regions!r}")  # fmt: skip
+        for name, table in list(self.regions.items()):
+            if not isinstance(name, str) or not REGION_NAME.fullmatch(name):
+                raise ConfigError(f"regions.{name}: a region's name must be letters, digits, "
+                                  "'_' or '-' (it names columns of the region table)")  # fmt: skip
+            try:
+                region = table if isinstance(table, Region) else region_from_dict(table)
+            except (TypeError, ValueError) as err:
+                raise ConfigError(f"regions.{name}: {err}") from None
+            self.regions[name] = region.to_dict()
+
+    def region_objects(self) -> dict[str, Region]:
+        """The config's regions as :class:`tumbler.analysis.regions.Region` objects, by name."""
+        return {name: region_from_dict(table) for name, table in self.regions.items()}
+
+    def file_bed(self) -> FileBed:
+        """The beads of ``fill.from_file`` (:func:`tumbler.setup.coordinates.load_bed`): read
+        in the file's frame, each given the species of the mixture its radius is (or its
+        ``species`` column's, checked against the same radii), checked against the drum.
+        ConfigError naming the file's line (or the missing file) and the keys to look at."""
+        f = self.fill
+        if f.from_file is None:
+            raise ConfigError("fill.from_file is not given: the drum is filled by the generated "
+                              "fill")  # fmt: skip
+        m, d = self.mixture, self.drum
+        radii, names = [], []
+        for size, dist in zip(("small", "large"), m.distributions(), strict=True):
+            radii.append((dist.min_radius, dist.max_radius))
+            given = getattr(m, f"{size}_distribution") is not None
+            names.append(f"{size} (mixture.{f'{size}_distribution' if given else f'r_{size}'})")
+        try:
+            return load_bed(f.from_file, columns=f.file_option("columns"),
+                            axis=f.file_option("axis"), up=f.file_option("up"),
+                            header=f.file_option("header"), radii=radii,
+                            tolerance=f.file_option("radius_tolerance"), diameter=d.diameter,
+                            length=d.length, end_walls=d.end_walls,
+                            max_overlap=f.file_option("max_overlap"), names=names)  # fmt: skip
+        except FileNotFoundError:
+            raise ConfigError(f"fill.from_file = {f.from_file!r}: no such file") from None
+        except (ValueError, OSError) as err:
+            text = str(err)
+            if "overlap by" in text:
+                hint = (
+                    "fill.max_overlap sets the limit, at most the engine's "
+                    f"{FILE_DEFAULTS['max_overlap']:g}; fill.relax lets such a bed expand"
+                )
+            elif "beyond the drum" in text:
+                hint = ("drum.diameter, drum.length, drum.end_walls, and fill.axis / fill.up "
+                        "(the file's frame)")  # fmt: skip
+            elif "species" in text or "none of the mixture's" in text:
+                hint = "mixture.r_small / r_large (or distributions), fill.radius_tolerance"
+            else:
+                hint = "fill.columns, fill.header"
+            raise ConfigError(f"fill.from_file: {text} ({hint})") from None
+
+    def _bed_if_readable(self, read_files: bool) -> FileBed | None:
+        """:meth:`file_bed` if the config fills from a file that exists (and ``read_files``)."""
+        f = self.fill
+        if not read_files or f.from_file is None or not os.path.exists(f.from_file):
+            return None
+        return self.file_bed()
+
+    def check_files(self) -> None:
+        """ConfigError if a file the config reads (``fill.from_file``) does not exist: a
+        user's config, checked when it is read (:meth:`from_toml`, ``tumbler run``)."""
+        f = self.fill
+        if f.from_file is not None and not os.path.isfile(f.from_file):
+            raise ConfigError(f"fill.from_file = {f.from_file!r}: no such file")
 
     def _validate_materials(self) -> None:
         """The materials, the overrides and the names that refer to them; then the pair table
@@ -678,19 +891,27 @@ class Config(_Strict):
         return Mixture(species, mixture.volume_fractions)
 
     def bead_counts(self) -> tuple[int, ...]:
-        """Beads per species the fill asks for: its explicit counts, or the counts of its
-        filling fraction and packing (tumbler.setup.filling.particle_counts)."""
+        """Beads per species the fill asks for: those of ``fill.from_file`` (read), its explicit
+        counts, or the counts of its filling fraction and packing
+        (tumbler.setup.filling.particle_counts)."""
         f = self.fill
+        if f.from_file is not None:  # the file's beads per species
+            return self.file_bed().counts
         if f.n_small is not None:
             return (int(f.n_small), int(f.n_large))
         radius, length = 0.5 * self.drum.diameter, self.drum.length
         mixture = self.to_mixture()
         return particle_counts(mixture, radius, length, f.filling_fraction, f.packing)
 
-    def _expected_counts(self, mixture: Mixture) -> list[float]:
+    def _expected_counts(self, mixture: Mixture, bed: FileBed | None = None) -> list[float]:
         """:meth:`bead_counts` as floats, unrounded: a radius in the wrong unit asks for more
-        beads than an int64 holds, and the limits must see that number, not an overflow."""
+        beads than an int64 holds, and the limits must see that number, not an overflow. A
+        fill from a file: its counts (``bed``), one bead per species while it is not read."""
         f = self.fill
+        if f.from_file is not None:
+            return (
+                [float(c) for c in bed.counts] if bed is not None else [1.0] * len(mixture.species)
+            )
         if f.n_small is not None:
             return [float(f.n_small), float(f.n_large)]
         volume = f.filling_fraction * f.packing * math.pi * (0.5 * self.drum.diameter) ** 2
@@ -698,10 +919,11 @@ class Config(_Strict):
         shares = zip(mixture.species, mixture.volume_fractions, strict=True)
         return [v * volume / s.volume for s, v in shares]
 
-    def _estimate(self) -> SizeEstimate:
-        """:class:`SizeEstimate` of validated values (see :meth:`estimate`)."""
+    def _estimate(self, bed: FileBed | None = None) -> SizeEstimate:
+        """:class:`SizeEstimate` of validated values (see :meth:`estimate`); ``bed``: the
+        beads of ``fill.from_file``, if read."""
         mixture = self.to_mixture()
-        counts = self._expected_counts(mixture)
+        counts = self._expected_counts(mixture, bed)
         present = [(s, c) for s, c in zip(mixture.species, counts, strict=True) if c >= 0.5]
         if not present:  # no bead: _check_placeable says so
             present = list(zip(mixture.species, [1.0] * len(counts), strict=True))
@@ -725,7 +947,7 @@ class Config(_Strict):
         except ValueError as err:  # a restitution Hertz-Mindlin's damping cannot reach
             raise ConfigError(f"[contact]: {err}") from None
         dt = self.dt if self.dt is not None else _DT_FRACTION * t_c
-        steps = (self.settle.max_time + self.run.duration) / dt
+        steps = (self.settle.max_time + (self.fill.relax or 0.0) + self.run.duration) / dt
         samples = self.run.duration / self.run.sample_interval + 1.0
         file_size = estimated_size(beads, samples, self.run.frame_every, _N_OBSERVERS)
         return SizeEstimate(beads, memory, available_memory(), file_size, t_c, dt, steps, cells)
@@ -733,6 +955,8 @@ class Config(_Strict):
     def _bead_origin(self) -> str:
         """The keys that set the bead count, for a message."""
         f, m, d = self.fill, self.mixture, self.drum
+        if f.from_file is not None:
+            return f"fill.from_file = {f.from_file!r}"
         if f.n_small is not None:
             return f"fill.n_small = {f.n_small}, fill.n_large = {f.n_large}"
         return (f"mixture.r_small = {m.r_small!r} m, mixture.r_large = {m.r_large!r} m at "
@@ -760,13 +984,17 @@ class Config(_Strict):
                 f"at most {ENGINE_MAX_CELLS:.3g} (an int32 count)"
             )
 
-    def _check_periodic_axis(self) -> None:
+    def _check_periodic_axis(self, bed: FileBed | None = None) -> None:
         """The engine's own check of a periodic axis (cpp/engine/engine.cc), made before the
         fill rather than after it: the axis needs room for two beads and the Verlet skin."""
         if self.drum.end_walls:
             return
         mixture = self.to_mixture()
-        present = [s for s, c in zip(mixture.species, self.bead_counts(), strict=True) if c > 0]
+        if self.fill.from_file is None:
+            counts = self.bead_counts()
+        else:  # a file not read yet: every species may be there
+            counts = bed.counts if bed is not None else (1,) * len(mixture.species)
+        present = [s for s, c in zip(mixture.species, counts, strict=True) if c > 0]
         need = 2.0 * (2.0 * max(s.max_radius for s in present)
                       + 0.2 * min(s.min_radius for s in present))  # fmt: skip
         if not need < self.drum.length:
@@ -866,6 +1094,11 @@ class Config(_Strict):
                 value = [
                     p.to_dict() if isinstance(p, PairOverride) else dict(p) for p in value
                 ] or None
+            elif f.name == "regions":  # left out when empty: configs read and write as before
+                value = {
+                    n: r.to_dict() if isinstance(r, Region) else copy.deepcopy(r)
+                    for n, r in value.items()
+                } or None
             elif f.name in _SECTIONS:
                 value = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
                 if f.name == "contact":
@@ -881,10 +1114,19 @@ class Config(_Strict):
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], *, allow_large: bool = False) -> Config:
+    def from_dict(
+        cls,
+        data: dict[str, Any],
+        *,
+        allow_large: bool = False,
+        base_dir: str | Path | None = None,
+        read_files: bool = True,
+    ) -> Config:
         """Build and validate a Config; unknown keys raise :class:`ConfigError`.
         ``allow_large=True`` sets ``engine.allow_large`` (whatever the data says) before the
-        validation: a run past the size limits on purpose (``tumbler run --allow-large``)."""
+        validation: a run past the size limits on purpose (``tumbler run --allow-large``).
+        ``base_dir``: the folder a relative ``fill.from_file`` is taken from (the config file's;
+        None: the current folder). ``read_files``: as :meth:`validate`."""
         if not isinstance(data, dict):
             raise ConfigError(f"a config must be a table of keys, got {type(data).__name__}")
         if not isinstance(allow_large, bool):
@@ -920,6 +1162,14 @@ class Config(_Strict):
                         f"unknown key '{key}.{bad[0]}'{hint}; allowed keys in [{key}]: "
                         f"{', '.join(sorted(allowed))}"
                     )
+                if key == "fill" and "from_file" in value:
+                    given = [k for k in GENERATED_KEYS if k in value]
+                    if given:
+                        raise ConfigError(generated_with_file("fill", given))
+                    value = {**value, **{k: None for k in GENERATED_KEYS}}
+                    where = value["from_file"]
+                    if isinstance(where, str) and base_dir is not None and where.strip():
+                        value["from_file"] = os.path.join(base_dir, os.path.expanduser(where))
                 if key == "fill" and ("n_small" in value or "n_large" in value):
                     value = {"filling_fraction": None, **value}
                 if key == "mixture":  # a species' distribution stands in for its radius
@@ -941,14 +1191,17 @@ class Config(_Strict):
         cfg = cls(**kwargs)
         if allow_large:
             cfg.engine.allow_large = True
-        return cfg.validate()
+        return cfg.validate(read_files=read_files)
 
     @classmethod
     def from_toml(cls, path: str | Path, *, allow_large: bool = False) -> Config:
-        """Read a TOML file (see ``examples/*.toml``); ``allow_large``: as :meth:`from_dict`."""
+        """Read a TOML file (see ``examples/*.toml``); ``allow_large``: as :meth:`from_dict`. A
+        relative ``fill.from_file`` is taken from the file's folder, and must exist."""
         data = read_toml(path)
         try:
-            return cls.from_dict(data, allow_large=allow_large)
+            cfg = cls.from_dict(data, allow_large=allow_large, base_dir=Path(path).parent)
+            cfg.check_files()
+            return cfg
         except ConfigError as err:
             raise ConfigError(f"{path}: {err}") from None
 
@@ -961,16 +1214,18 @@ class Config(_Strict):
         else:
             with Trajectory(trajectory) as tr:
                 text = tr.config_toml
-        return cls.from_toml_string(text) if text else None
+        # a record of a past run: its bed file (fill.from_file) is not read again
+        return cls.from_toml_string(text, read_files=False) if text else None
 
     @classmethod
-    def from_toml_string(cls, text: str, *, allow_large: bool = False) -> Config:
-        """A config from TOML text; ``allow_large``: as :meth:`from_dict`."""
+    def from_toml_string(cls, text: str, *, allow_large: bool = False,
+                         read_files: bool = True) -> Config:  # fmt: skip
+        """A config from TOML text; ``allow_large``, ``read_files``: as :meth:`from_dict`."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"not valid TOML: {err}") from None
-        return cls.from_dict(data, allow_large=allow_large)
+        return cls.from_dict(data, allow_large=allow_large, read_files=read_files)
 
     def to_toml(self) -> str:
         """The config as TOML text (scalars, strings and lists of strings; the materials as

@@ -23,9 +23,11 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from tumbler import _core
 from tumbler import validation as check
 from tumbler.contact import COHESIONS, HERTZ_DAMPINGS, LAWS, ROLLING_LAWS, TANGENTIAL_LAWS
 from tumbler.materials import FRICTION_MIXING, MATERIAL_PROPERTIES, PAIR_PROPERTIES, UNSET
+from tumbler.setup.coordinates import AXES, DEFAULT_COLUMNS
 from tumbler.setup.filling import ARRANGEMENTS, MAX_PACKING
 from tumbler.simulation import MAX_STEPS
 
@@ -87,6 +89,9 @@ def _n(unit: str, low=None, high=None, low_open=True, high_open=False, **kw) -> 
 def _i(low=None, high=None, **kw) -> Key:
     return Key("integer", "", low, high, False, False, **kw)
 
+
+#: The largest overlap a bead may have in the engine, / the smaller radius (``fill.max_overlap``).
+MAX_OVERLAP = _core.defaults["max_overlap_fraction"]
 
 # fmt: off
 #: Every key, as ``section.key`` (top-level keys bare), in the order of the dataclasses.
@@ -162,9 +167,34 @@ KEYS: dict[str, Key] = {
                        help="small beads (explicit count)"),
     "fill.n_large": _i(0, none="from filling_fraction", also="with fill.n_small",
                        help="large beads (explicit count)"),
-    "fill.arrangement": Key("choice", choices=ARRANGEMENTS,
+    "fill.arrangement": Key("choice", choices=ARRANGEMENTS, also="not with fill.from_file",
                             help="mixed, or small left / large right"),
-    "fill.packing": _n("", 0.0, MAX_PACKING, help="bead volume fraction assumed by the fill"),
+    "fill.packing": _n("", 0.0, MAX_PACKING, also="not with fill.from_file",
+                       help="bead volume fraction assumed by the fill"),
+    "fill.from_file": Key("text", none="the generated fill (filling_fraction or counts)",
+                          also="not with filling_fraction, n_small, n_large, arrangement, "
+                               "packing; relative to the config file's folder",
+                          help="coordinates file of the beads (one row each: radius, centre)"),
+    "fill.columns": Key("texts", none=repr(list(DEFAULT_COLUMNS)), also="with fill.from_file",
+                        help="the file's columns in order: radius, x, y, z once, species "
+                             "(labels 0 small, 1 large: else by radius), skip"),
+    "fill.axis": Key("choice", choices=AXES, none="'z'", also="with fill.from_file",
+                     help="the file's axis along the drum's axis (becomes z)"),
+    "fill.up": Key("choice", choices=AXES, none="'y'", also="with fill.from_file; not axis",
+                   help="the file's axis against gravity (becomes y)"),
+    "fill.header": _i(0, none="1", also="with fill.from_file",
+                      help="lines before the first bead"),
+    "fill.radius_tolerance": _n("", 0.0, 1.0, low_open=False, high_open=True, none="1e-3",
+                                also="with fill.from_file",
+                                help="relative tolerance of a bead's radius against its "
+                                     "species' (r_small / r_large or distribution range)"),
+    "fill.max_overlap": _n("", 0.0, MAX_OVERLAP, none=f"{MAX_OVERLAP:g} (the engine's)",
+                           also="with fill.from_file",
+                           help="largest overlap of two beads or a bead and a wall in the "
+                                "file, / the smaller radius; more is refused"),
+    "fill.relax": _n("s", 0.0, low_open=False, none="0 (none)", also="with fill.from_file",
+                     help="relaxation of the file's bed before the settle: drum at rest, "
+                          "bead speeds capped (5 % of r_min per contact time), then zeroed"),
     "settle.max_time": _n("s", 0.0, help="cap on the settling time"),
     "settle.tolerance": _n("", 0.0, help="at rest when E_kin / sum m g 2R is below"),
     "settle.check_interval": _n("s", 0.0, help="time between the settling checks"),
@@ -179,6 +209,10 @@ KEYS: dict[str, Key] = {
                      help="[materials.NAME] tables, one per material (materials.NAME.* below)"),
     "pairs": Key("tables", none="the mixing rules alone",
                  help="[[pairs]] overrides of pairs of materials (pairs[].* below)"),
+    "regions": Key("table", none="no region observables",
+                   help="[regions.NAME] tables (type = 'half_space' | 'box' | "
+                        "'angular_sector' | 'intersection', ...): beads per region and "
+                        "material recorded at every sample (`tumbler regions`)"),
 }
 # fmt: on
 
