@@ -74,8 +74,10 @@ from tumbler.analysis.regions import (
     HalfSpace,
     Intersection,
     Region,
+    dosta_zones,
     region_counts,
     region_from_dict,
+    region_table,
     species_centres_of_mass,
 )
 from tumbler.analysis.spectrum import FluctuationSpectrum, fluctuation_spectrum
@@ -97,7 +99,9 @@ __all__ = [
     "HalfSpace",
     "Intersection",
     "Region",
+    "dosta_zones",
     "region_counts",
+    "region_table",
     "region_from_dict",
     "species_centres_of_mass",
     "PHI_T",
