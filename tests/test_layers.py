@@ -28,7 +28,8 @@ LAYERS = [
     ("foundations", ["tumbler._core", "tumbler.validation", "tumbler._provenance",
                      "tumbler._progress", "tumbler._build_info"]),
     ("analysis", ["tumbler.analysis"]),
-    ("model", ["tumbler.drum", "tumbler.contact", "tumbler.materials", "tumbler.simulation"]),
+    ("model", ["tumbler.drum", "tumbler.contact", "tumbler.materials", "tumbler.mesh",
+               "tumbler.simulation"]),
     ("setup", ["tumbler.setup"]),
     ("recording", ["tumbler.recording"]),
     ("io", ["tumbler.io"]),
@@ -235,4 +236,5 @@ def test_a_module_imports_alone_in_its_own_interpreter():
     assert r.returncode == 0, r.stderr
     loaded = set(ast.literal_eval(r.stdout.strip().splitlines()[-1]))
     assert loaded == {"tumbler", "tumbler._core", "tumbler._provenance", "tumbler.contact",
-                      "tumbler.drum", "tumbler.simulation", "tumbler.validation"}  # fmt: skip
+                      "tumbler.drum", "tumbler.mesh", "tumbler.simulation",
+                      "tumbler.validation"}  # fmt: skip

@@ -423,6 +423,22 @@ void export_engine(py::module_& m) {
             "Particle i's contacts with the mesh now (lab frame): point, normal, depth [m], "
             "triangle, feature (face, edge, vertex), feature_id.")
         .def(
+            "mesh_depths",
+            [](const Engine& e, const py::object& centres, const py::object& radii) {
+                DoubleArray xh = DoubleArray::ensure(centres), rh = DoubleArray::ensure(radii);
+                if (!xh || xh.ndim() != 2 || xh.shape(1) != 3)
+                    throw py::value_error("centres must have shape (n, 3) [m]");
+                const auto n = static_cast<std::size_t>(xh.shape(0));
+                if (!rh || rh.ndim() != 1 || static_cast<std::size_t>(rh.shape(0)) != n)
+                    throw py::value_error("radii must have shape (" + std::to_string(n) + ",)");
+                py::array_t<double> out(static_cast<py::ssize_t>(n));
+                e.mesh_depths(n, xh.data(), rh.data(), out.mutable_data());
+                return out;
+            },
+            py::arg("centres"), py::arg("radii"),
+            "The deepest overlap [m] of each of n spheres (not the run's particles) with the "
+            "mesh now; 0 where a sphere touches none.")
+        .def(
             "set_particle_field",
             [](Engine& e, const std::string& name, const py::object& values) {
                 // Fields a checkpoint restores by copy; the others are set by add_particles

@@ -371,6 +371,26 @@ std::int64_t Engine::mesh_contacts_dropped() const {
     return total;
 }
 
+void Engine::mesh_depths(std::size_t n, const double* centre, const double* radius,
+                         double* depth) const {
+    std::fill(depth, depth + n, 0.0);
+    if (!mesh_ || n == 0) return;
+    const double r_max = *std::max_element(radius, radius + n);
+    require(std::isfinite(r_max) && r_max > 0.0, "radii must be finite and > 0 [m]");
+    std::optional<TriangleMesh> copy;  // a grid that reaches these spheres
+    if (mesh_->mesh().grid_radius() < r_max) {
+        copy = mesh_->mesh();
+        copy->build_grid(r_max);
+    }
+    const TriangleMesh& mesh = copy ? *copy : mesh_->mesh();
+    const MeshFrame frame = mesh_frame(mesh_pose_);
+    MeshContact found[TriangleMesh::kMaxContacts];
+    for (std::size_t k = 0; k < n; ++k) {
+        const int m = mesh_contacts_of(mesh, frame, vec3_at(centre, k), radius[k], found, nullptr);
+        for (int q = 0; q < m; ++q) depth[k] = std::max(depth[k], found[q].depth);
+    }
+}
+
 std::vector<MeshContact> Engine::mesh_contacts(std::size_t i) const {
     require(i < state_.n, "particle " + std::to_string(i) + " does not exist");
     std::vector<MeshContact> out;

@@ -105,6 +105,11 @@ class Engine {
     //! The contacts of particle i with the mesh now, in the lab frame: point, normal, depth,
     //! triangle and feature (for tests and diagnostics).
     std::vector<MeshContact> mesh_contacts(std::size_t i) const;
+    //! For n spheres (centres (n, 3) [m], radii (n,) [m], not particles of the run): the
+    //! deepest overlap of each with the mesh now [m] (0 if it touches none), into depth (n,).
+    //! For placing beads clear of the mesh.
+    void mesh_depths(std::size_t n, const double* centre, const double* radius,
+                     double* depth) const;
     void set_dt(double dt);  //!< explicit time step [s]; throws if above contact_time() / 5
     void use_automatic_dt();
     void set_omega(double omega);

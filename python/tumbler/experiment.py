@@ -48,7 +48,7 @@ from tumbler import validation as check
 from tumbler.drum import Drum
 from tumbler.io.hdf5 import HDF5Output, Trajectory, load_checkpoint
 from tumbler.io.locking import OutputLock
-from tumbler.presets.config import Config
+from tumbler.presets.config import Config, ConfigError
 from tumbler.recording import (
     CentresOfMass,
     Observer,
@@ -222,14 +222,24 @@ class Experiment:
 
 def build(config: Config, threads: int = 1) -> Simulation:
     """The empty :class:`tumbler.Simulation` of a validated ``config``: its drum, contact law,
-    pair table (with materials), seed, time step and ``engine.sort_every`` (rows reordered by
-    cell: index particles through ``sim.ids``; files are written in id order)."""
+    pair table (with materials), mesh wall ([mesh]), seed, time step and ``engine.sort_every``
+    (rows reordered by cell: index particles through ``sim.ids``; files are written in id
+    order)."""
     d = config.drum
     contact = type(config.contact)(**asdict(config.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
     materials = config.pair_table() if config.uses_materials() else None
-    return Simulation(drum, contact, seed=config.seed, threads=threads, dt=config.dt,
-                      sort_every=config.engine.sort_every, materials=materials)  # fmt: skip
+    sim = Simulation(drum, contact, seed=config.seed, threads=threads, dt=config.dt,
+                     sort_every=config.engine.sort_every, materials=materials)  # fmt: skip
+    mesh = config.mesh.build(config.drum)
+    if mesh is not None:
+        m = config.mesh
+        try:
+            sim.set_mesh(mesh, material=m.material, follows_drum=m.follows_drum, rpm=m.rpm,
+                         velocity=m.velocity)  # fmt: skip
+        except ValueError as err:
+            raise ConfigError(f"[mesh] {mesh.source}: {err}") from None
+    return sim
 
 
 def from_config(config: Config, threads: int = 1, fill: bool = True, *,

@@ -131,7 +131,7 @@ def _with(key: str, value: object) -> dict:
     if key.startswith("fill.n_"):  # explicit counts: both, without a filling fraction
         data["fill"] = {"n_small": 10, "n_large": 10}
     section, _, name = key.rpartition(".")
-    (data[section] if section else data)[name] = value
+    (data.setdefault(section, {}) if section else data)[name] = value  # [mesh]: absent
     return data
 
 

@@ -140,3 +140,53 @@ def test_the_mesh_walls_material_enters_the_pair_table():
     assert e.mesh_info["wall_material"] == 1
     with pytest.raises(tumbler.materials.MaterialError, match="mesh wall"):
         PairTable.build(contact, [glass, steel], ["glass"], "steel", mesh="rubbr")
+
+
+# ------------------------------------------------------------------- [mesh] in a config
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_a_config_with_lifters_fills_around_them_and_runs(tmp_path):
+    from tumbler.experiment import from_config
+    from tumbler.presets.config import Config
+
+    cfg = Config.from_toml(EXAMPLES / "lifters_quick.toml")
+    assert cfg.mesh.lifters == 4 and cfg.to_toml() == (EXAMPLES / "lifters_quick.toml").read_text()
+    cfg.run.duration = 0.3
+    cfg.settle.max_time = 0.3
+    plain = cfg.copy()
+    plain.mesh.lifters, plain.mesh.lifter_height, plain.mesh.lifter_thickness = 0, None, None
+    with_lifters, without = from_config(cfg), from_config(plain)
+    sim = with_lifters.simulation
+    assert sim.mesh_info["triangles"] == 4 * 6
+    # The same placement, less the beads the fill put inside a lifter.
+    n, n0 = sim.n_particles, without.simulation.n_particles
+    assert 0 < n0 - n < 0.1 * n0
+    assert (sim.mesh_depths(sim.positions, sim.radii) <= 0).all()
+    with_lifters.settle()
+    result = with_lifters.run(output=tmp_path / "lifters.h5", progress=False)
+    assert result is not None
+    touching = sum(bool(sim.mesh_contacts(i)) for i in range(sim.n_particles))
+    assert touching > 0 and sim.mesh_info["omega"] == pytest.approx(sim.drum.omega)
+    assert sim._engine.mesh_contacts_dropped == 0
+
+
+def test_mesh_keys_are_checked_and_a_mesh_file_is_read_from_the_configs_folder(tmp_path):
+    from tumbler.presets.config import Config, ConfigError
+
+    bars = lifters(0.035, 0.008, 3, 0.004, 0.002)
+    bars.write_stl(tmp_path / "bars.stl")
+    text = (EXAMPLES / "quick_mixed.toml").read_text() + '\n[mesh]\nfile = "bars.stl"\n'
+    (tmp_path / "c.toml").write_text(text)
+    cfg = Config.from_toml(tmp_path / "c.toml")
+    assert cfg.mesh.file == str(tmp_path / "bars.stl")
+    mesh = cfg.mesh.build(cfg.drum)
+    assert len(mesh) == 18 and np.abs(mesh.triangles - bars.triangles).max() < 1e-8
+    for bad, word in [('lifters = 2', "lifter_height"), ('rpm = 3.0', "follows_drum"),
+                      ('velocity = [1, 2]', "velocity"), ('format = "obj"', "format"),
+                      ('lifter_height = 0.01', "lifters = 0"), ('axis = "y"\nup = "y"', "axis"),
+                      ('material = "steel"', "materials.steel")]:  # fmt: skip
+        (tmp_path / "bad.toml").write_text((EXAMPLES / "quick_mixed.toml").read_text()
+                                           + f"\n[mesh]\n{bad}\n")  # fmt: skip
+        with pytest.raises(ConfigError, match=word):
+            Config.from_toml(tmp_path / "bad.toml")

@@ -68,6 +68,7 @@ from tumbler.setup.filling import (
     particle_counts,
     placement_region,
 )
+from tumbler.setup.meshes import FORMATS, lifters, read_mesh
 from tumbler.setup.mixtures import Mixture, SizeDistribution
 from tumbler.simulation import MAX_RUN_STEPS, MAX_STEPS
 
@@ -600,6 +601,107 @@ class EngineConfig(_Strict):
             raise ConfigError(f"{p}.allow_large must be true or false, got {self.allow_large!r}")
 
 
+@dataclass
+class MeshConfig(_Strict):
+    """The drum's mesh wall (docs/model.md, "Mesh walls"): triangles read from ``file`` (STL, or
+    one triangle per row of a text file such as the benchmark's walls.txt; ``format``, ``axis``,
+    ``up``, ``scale`` and ``header`` as :func:`tumbler.setup.read_mesh` takes them) and/or
+    ``lifters`` bars along the cylinder (``lifter_height``, ``lifter_thickness`` [m],
+    ``lifter_phase`` [deg] of the first from +x), as one rigid body: turning with the drum
+    (``follows_drum``) or at its own ``rpm``, translating at ``velocity`` [m/s]; ``material``:
+    the name of its ``[materials.NAME]`` (None: the cylinder's). No file and no lifters: no
+    mesh (and no [mesh] table written). A relative ``file`` is taken from the config file's
+    folder and kept absolute."""
+
+    _where: ClassVar[str] = "[mesh] (MeshConfig)"
+
+    file: str | None = None
+    format: str | None = None
+    axis: str = "z"
+    up: str = "y"
+    scale: float = 1.0
+    header: int = 1
+    lifters: int = 0
+    lifter_height: float | None = None
+    lifter_thickness: float | None = None
+    lifter_phase: float = 0.0
+    material: str | None = None
+    follows_drum: bool = True
+    rpm: float | None = None
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    @property
+    def empty(self) -> bool:
+        return self.file is None and self.lifters == 0
+
+    def validate(self, p: str = "mesh") -> None:
+        if self.file is not None:
+            if isinstance(self.file, os.PathLike):
+                self.file = os.fspath(self.file)
+            if not isinstance(self.file, str) or not self.file.strip():
+                raise ConfigError(f"{p}.file must be the path of a mesh file, got {self.file!r}")
+            self.file = os.path.abspath(os.path.expanduser(self.file))
+        if self.format is not None and self.format not in FORMATS:
+            raise ConfigError(f"{p}.format must be one of {', '.join(FORMATS)}, got "
+                              f"{self.format!r}")  # fmt: skip
+        for key in ("axis", "up"):
+            if getattr(self, key) not in AXES:
+                raise ConfigError(f"{p}.{key} must be one of {', '.join(AXES)}, got "
+                                  f"{getattr(self, key)!r}")  # fmt: skip
+        if self.axis.lstrip("-") == self.up.lstrip("-"):
+            raise ConfigError(f"{p}.axis and {p}.up must be different axes")
+        self.scale = _number(f"{p}.scale", self.scale, 0.0)
+        self.header = _number(f"{p}.header", self.header, 0, None, False, integer=True)
+        self.lifters = _number(f"{p}.lifters", self.lifters, 0, 1000, False, integer=True)
+        if self.lifters:
+            for key in ("lifter_height", "lifter_thickness"):
+                if getattr(self, key) is None:
+                    raise ConfigError(f"{p}.lifters = {self.lifters} needs {p}.{key} [m]")
+                setattr(self, key, _number(f"{p}.{key}", getattr(self, key), 0.0))
+        else:
+            given = [k for k in ("lifter_height", "lifter_thickness")
+                     if getattr(self, k) is not None]  # fmt: skip
+            if given:
+                raise ConfigError(f"{p}.{given[0]} is set but {p}.lifters = 0")
+        self.lifter_phase = _number(f"{p}.lifter_phase", self.lifter_phase)
+        _material_name(f"{p}.material", self.material)
+        if not isinstance(self.follows_drum, bool):
+            raise ConfigError(f"{p}.follows_drum must be true or false, got "
+                              f"{self.follows_drum!r}")  # fmt: skip
+        if self.rpm is not None:
+            if self.follows_drum:
+                raise ConfigError(f"{p}.rpm is the mesh's own rate: set {p}.follows_drum = "
+                                  "false with it")  # fmt: skip
+            self.rpm = _number(f"{p}.rpm", self.rpm)
+        v = self.velocity
+        if not (isinstance(v, list | tuple) and len(v) == 3):
+            raise ConfigError(f"{p}.velocity must be 3 numbers [m/s], got {v!r}")
+        self.velocity = [_number(f"{p}.velocity[{k}]", c) for k, c in enumerate(v)]
+
+    def build(self, drum: DrumConfig) -> Any:
+        """The :class:`tumbler.mesh.Mesh` (the file's triangles, then the lifters), or None."""
+        if self.empty:
+            return None
+        parts = []
+        if self.file is not None:
+            try:
+                parts.append(read_mesh(self.file, self.format, self.axis, self.up, self.scale,
+                                       self.header))  # fmt: skip
+            except (OSError, ValueError) as err:
+                raise ConfigError(f"mesh.file: {err}") from None
+        if self.lifters:
+            try:
+                parts.append(lifters(0.5 * drum.diameter, drum.length, self.lifters,
+                                     self.lifter_height, self.lifter_thickness,
+                                     math.radians(self.lifter_phase)))  # fmt: skip
+            except ValueError as err:
+                raise ConfigError(f"mesh.{err}") from None
+        mesh = parts[0]
+        for part in parts[1:]:
+            mesh = mesh + part
+        return mesh
+
+
 _SECTIONS = {
     "drum": DrumConfig,
     "contact": ContactParams,
@@ -608,6 +710,7 @@ _SECTIONS = {
     "settle": SettleConfig,
     "run": RunConfig,
     "engine": EngineConfig,
+    "mesh": MeshConfig,
 }
 
 
@@ -649,6 +752,7 @@ class Config(_Strict):
     settle: SettleConfig = field(default_factory=SettleConfig)
     run: RunConfig = field(default_factory=RunConfig)
     engine: EngineConfig = field(default_factory=EngineConfig)
+    mesh: MeshConfig = field(default_factory=MeshConfig)
     materials: dict[str, Material] = field(default_factory=dict)
     pairs: list[PairOverride] = field(default_factory=list)
     regions: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -827,6 +931,7 @@ class Config(_Strict):
                 ("mixture.large_material", m.large_material),
                 ("drum.material", d.material),
                 ("drum.end_wall_material", d.end_wall_material),
+                ("mesh.material", self.mesh.material),
             ]
             for key, name in named:
                 if name is not None and name not in self.materials:
@@ -850,13 +955,14 @@ class Config(_Strict):
         m, d = self.mixture, self.drum
         return any(
             n is not None
-            for n in (m.small_material, m.large_material, d.material, d.end_wall_material)
-        )
+            for n in (m.small_material, m.large_material, d.material, d.end_wall_material,
+                      self.mesh.material)
+        )  # fmt: skip
 
     def pair_table(self) -> PairTable:
         """The resolved pair table of this config's materials (:class:`tumbler.materials.
         PairTable`): particle material ids in the order small, large (each once), wall materials
-        in the order cylinder, end walls. Without materials, the one-material table of
+        in the order cylinder, end walls, mesh. Without materials, the one-material table of
         [contact] (its material named ``"contact"``), bitwise the engine's own. MaterialError
         (a ValueError) naming the pair for a bad override."""
         m, d = self.mixture, self.drum
@@ -867,8 +973,9 @@ class Config(_Strict):
         if IMPLICIT in species or IMPLICIT in walls:
             density = m.density if m.density is not None else 2500.0  # unused: a wall's
             materials[IMPLICIT] = Material(IMPLICIT, density)
+        mesh = None if self.mesh.empty else self.mesh.material
         return PairTable.build(
-            self.contact, materials, species, walls, self.pairs, self.friction_mixing
+            self.contact, materials, species, walls, self.pairs, self.friction_mixing, mesh=mesh
         )
 
     def species_densities(self) -> tuple[float, float]:
@@ -1099,8 +1206,16 @@ class Config(_Strict):
                     n: r.to_dict() if isinstance(r, Region) else copy.deepcopy(r)
                     for n, r in value.items()
                 } or None
+            elif f.name == "mesh" and value.empty:  # configs without a mesh as before it
+                value = None
             elif f.name in _SECTIONS:
                 value = {k: v for k, v in dataclasses.asdict(value).items() if v is not None}
+                if f.name == "mesh":  # the file's keys without a file, no translation: left out
+                    if "file" not in value:
+                        for key in ("axis", "up", "scale", "header"):
+                            value.pop(key)
+                    if not any(value["velocity"]):
+                        value.pop("velocity")
                 if f.name == "contact":
                     value = _contact_section(value)
                 if f.name == "engine" and not value.get("allow_large"):
@@ -1170,6 +1285,9 @@ class Config(_Strict):
                     where = value["from_file"]
                     if isinstance(where, str) and base_dir is not None and where.strip():
                         value["from_file"] = os.path.join(base_dir, os.path.expanduser(where))
+                where = value.get("file") if key == "mesh" else None
+                if isinstance(where, str) and where.strip() and base_dir is not None:
+                    value = {**value, "file": os.path.join(base_dir, os.path.expanduser(where))}
                 if key == "fill" and ("n_small" in value or "n_large" in value):
                     value = {"filling_fraction": None, **value}
                 if key == "mixture":  # a species' distribution stands in for its radius

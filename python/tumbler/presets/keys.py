@@ -29,6 +29,7 @@ from tumbler.contact import COHESIONS, HERTZ_DAMPINGS, LAWS, ROLLING_LAWS, TANGE
 from tumbler.materials import FRICTION_MIXING, MATERIAL_PROPERTIES, PAIR_PROPERTIES, UNSET
 from tumbler.setup.coordinates import AXES, DEFAULT_COLUMNS
 from tumbler.setup.filling import ARRANGEMENTS, MAX_PACKING
+from tumbler.setup.meshes import FORMATS as MESH_FORMATS
 from tumbler.simulation import MAX_STEPS
 
 
@@ -37,7 +38,8 @@ class Key:
     """One config key.
 
     Attributes:
-        kind: "number", "integer", "bool", "text", "texts" (a list of strings), "choice",
+        kind: "number", "integer", "bool", "text", "texts" (a list of strings), "numbers",
+            "choice",
             "table" (a table, such as a size distribution) or "tables" (a list of tables).
         unit: the unit ("" for a pure number or a text).
         low, high, low_open, high_open: the range of a number or integer (None: unbounded;
@@ -70,6 +72,8 @@ class Key:
             return "a string"
         if self.kind == "texts":
             return "a list of strings"
+        if self.kind == "numbers":
+            return "a list of numbers"
         if self.kind == "table":
             return "a table"
         if self.kind == "tables":
@@ -205,6 +209,29 @@ KEYS: dict[str, Key] = {
     "run.n_shells": _i(1, help="shells of the order parameter q"),
     "engine.sort_every": _i(0, MAX_STEPS, help="steps between spatial sorts (0: never)"),
     "engine.allow_large": Key("bool", help="let a run past the size limits through on purpose"),
+    "mesh.file": Key("text", none="no mesh file", also="relative to the config file's folder",
+                     help="the mesh wall's triangles: STL, or one triangle per row (9 numbers)"),
+    "mesh.format": Key("choice", choices=MESH_FORMATS, none="by suffix (.stl: stl)",
+                       help="the mesh file's format"),
+    "mesh.axis": Key("choice", choices=AXES, also="with mesh.file",
+                     help="the mesh file's axis along the drum's axis (becomes z)"),
+    "mesh.up": Key("choice", choices=AXES, also="with mesh.file; not axis",
+                   help="the mesh file's axis against gravity (becomes y)"),
+    "mesh.scale": _n("m", 0.0, also="with mesh.file",
+                     help="the mesh file's unit (multiplies its numbers: 0.001 for mm)"),
+    "mesh.header": _i(0, also="with mesh.file, a text file",
+                      help="lines before the first triangle"),
+    "mesh.lifters": _i(0, 1000, help="lifter bars along the cylinder (0: none)"),
+    "mesh.lifter_height": _n("m", 0.0, also="with mesh.lifters",
+                             help="a lifter's height from the wall into the drum"),
+    "mesh.lifter_thickness": _n("m", 0.0, also="with mesh.lifters", help="a lifter's width"),
+    "mesh.lifter_phase": _n("deg", help="the first lifter's angle from +x (counter-clockwise)"),
+    "mesh.material": Key("text", none="the cylinder's", help="the mesh's [materials.NAME]"),
+    "mesh.follows_drum": Key("bool", help="the mesh turns with the drum (else at mesh.rpm)"),
+    "mesh.rpm": _n("rpm", none="0 (at rest)", also="with follows_drum = false",
+                   help="the mesh's own rate about the axis"),
+    "mesh.velocity": Key("numbers", unit="m/s", help="[vx, vy, vz]: the mesh's constant "
+                                                     "translation (not along a periodic axis)"),
     "materials": Key("table", none="one material, [contact]'s",
                      help="[materials.NAME] tables, one per material (materials.NAME.* below)"),
     "pairs": Key("tables", none="the mixing rules alone",

@@ -14,6 +14,7 @@ generator before the centres; its margins are those of its largest possible bead
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
 from collections.abc import Sequence
@@ -106,6 +107,17 @@ class Placement:
     iterations: int
     initial_packing: float
     material: np.ndarray | None = None
+
+    def subset(self, keep: np.ndarray) -> Placement:
+        """The beads where ``keep`` (N,) is true, the counts per species redone (beads placed
+        inside a mesh wall are left out so)."""
+        counts = tuple(int(np.count_nonzero(self.species[keep] == k))
+                       for k in range(len(self.counts)))  # fmt: skip
+        return dataclasses.replace(
+            self, positions=self.positions[keep], radii=self.radii[keep],
+            species=self.species[keep], density=self.density[keep], counts=counts,
+            material=None if self.material is None else self.material[keep],
+        )  # fmt: skip
 
 
 def particle_counts(
@@ -600,6 +612,10 @@ def fill(
         counts=counts,
         rng=sim.rng,
     )
+    if sim.mesh is not None:  # lifters or baffles: the beads placed inside them left out
+        clear = sim.mesh_depths(p.positions, p.radii) <= 0.0
+        if not clear.all():
+            p = p.subset(clear)
     sim.add_particles(
         p.positions,
         p.radii,
