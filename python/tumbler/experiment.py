@@ -229,8 +229,9 @@ def build(config: Config, threads: int = 1) -> Simulation:
     contact = type(config.contact)(**asdict(config.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
     materials = config.pair_table() if config.uses_materials() else None
-    sim = Simulation(drum, contact, seed=config.seed, threads=threads, dt=config.dt,
-                     sort_every=config.engine.sort_every, materials=materials)  # fmt: skip
+    sim = Simulation(drum, contact, gravity=(0.0, -config.gravity, 0.0), seed=config.seed,
+                     threads=threads, dt=config.dt, sort_every=config.engine.sort_every,
+                     materials=materials)  # fmt: skip
     mesh = config.mesh.build(config.drum)
     if mesh is not None:
         m = config.mesh

@@ -227,6 +227,30 @@ def cohesive_quick() -> Config:
     return cfg.validate()
 
 
+def lifters_quick() -> Config:
+    """The quick mixed drum with four lifter bars turning with it (a mesh wall: docs/model.md,
+    "Mesh walls"): 4 mm high, 2 mm wide, along the whole periodic length, the first at 45 deg."""
+    cfg = quick()
+    cfg.name = "quick-lifters-f50-mixed"
+    cfg.description = (
+        "The quick mixed drum (f = 0.5, r = 1 / 1.5 mm) with four lifter bars turning with it"
+    )
+    cfg.notes = [
+        "the quick mixed drum (examples/quick_mixed.toml) with a mesh wall: 4 lifters 4 mm high "
+        "and 2 mm wide along the whole periodic length (open ends: the mesh is seen across the "
+        "boundary)",
+        "beads the fill places inside a lifter are left out (fill report); the lifters carry the "
+        "bed up and drop it, so the free surface is no longer a flat layer",
+        "run 4 s of rotation: a quick look (tumbler run, then tumbler snapshot)",
+    ]
+    cfg.mesh.lifters = 4
+    cfg.mesh.lifter_height = 0.004
+    cfg.mesh.lifter_thickness = 0.002
+    cfg.mesh.lifter_phase = 45.0
+    cfg.run.duration = 4.0
+    return cfg.validate()
+
+
 #: The presets written to ``examples/<name>.toml``.
 EXAMPLES = {
     "paper_mixed": paper,
@@ -235,6 +259,7 @@ EXAMPLES = {
     "quick_split": quick_split,
     "glass_in_steel": glass_in_steel,
     "cohesive_quick": cohesive_quick,
+    "lifters_quick": lifters_quick,
 }
 
 __all__ = [
@@ -250,6 +275,7 @@ __all__ = [
     "SizeEstimate",
     "cohesive_quick",
     "glass_in_steel",
+    "lifters_quick",
     "make_quick",
     "paper",
     "paper_split",

@@ -123,6 +123,9 @@ _MAX_DT_FRACTION = 0.2
 #: Observers of a config's run (kinetic energy, q, angle of repose), for the file's size.
 _N_OBSERVERS = 3
 _OPT_IN = "set [engine] allow_large = true to run it anyway"
+#: The default gravity [m/s^2] (along -y): the Simulation's.
+GRAVITY = 9.81
+
 #: A region's name (``[regions.NAME]``): it names the columns of ``tumbler regions``' table.
 REGION_NAME = re.compile(r"[A-Za-z0-9_-]+")
 
@@ -723,6 +726,7 @@ class Config(_Strict):
         name: short identifier. description: one line. notes: what a preset changes and why.
         seed: seed of the filling's random numbers.
         dt: time step [s]; None: contact time / 25 (docs/model.md, "Time step and blow-ups").
+        gravity: g [m/s^2], along -y (written to TOML only when not 9.81).
         materials: the ``[materials.NAME]`` tables, by name (:class:`tumbler.materials.Material`;
             a plain dict of properties is converted when validated). Named by
             ``mixture.small_material`` / ``large_material`` and ``drum.material`` /
@@ -745,6 +749,7 @@ class Config(_Strict):
     notes: list[str] = field(default_factory=list)
     seed: int = 0
     dt: float | None = None
+    gravity: float = GRAVITY
     drum: DrumConfig = field(default_factory=DrumConfig)
     contact: ContactParams = field(default_factory=ContactParams.paper)
     mixture: MixtureConfig = field(default_factory=MixtureConfig)
@@ -803,6 +808,7 @@ class Config(_Strict):
         self.seed = _number("seed", self.seed, 0, None, False, integer=True)
         if self.dt is not None:
             self.dt = _number("dt", self.dt, 0.0)
+        self.gravity = _number("gravity", self.gravity, 0.0, 1e4)
         for section in _SECTIONS:
             part = getattr(self, section)
             if section == "contact":
@@ -1189,6 +1195,8 @@ class Config(_Strict):
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "gravity" and value == GRAVITY:  # as before the key: left out
+                continue
             if f.name == "friction_mixing":
                 if value != "geometric":
                     out["contact"]["friction_mixing"] = value

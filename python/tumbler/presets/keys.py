@@ -106,6 +106,7 @@ KEYS: dict[str, Key] = {
     "seed": _i(0, help="seed of the fill's random numbers"),
     "dt": _n("s", 0.0, none="contact time / 25 (docs/model.md)",
              also="run.sample_interval >= dt / 2", help="time step"),
+    "gravity": _n("m/s^2", 0.0, 1e4, help="gravity, along -y"),
     "drum.diameter": _n("m", 0.0, help="drum diameter D"),
     "drum.length": _n("m", 0.0, help="drum length L (the periodic axis)"),
     "drum.rpm": _n("rpm", help="rotation, > 0 counter-clockwise seen from +z"),
