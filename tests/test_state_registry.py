@@ -1,20 +1,29 @@
 """The per-particle fields are declared once (ParticleState::for_each_field, listed by
 ``_core.particle_fields()``): every declared field has its numpy view, is carried by the spatial
 sort and by growth, and every field a run needs to continue (roles "state" and "evaluation") is
-in :class:`tumbler.SimulationState`, so a field added to the declaration and forgotten in any of
-these fails here."""
+in :class:`tumbler.SimulationState`, in a written checkpoint (its own dataset, under the slot's
+checksum) and back in the engine after ``from_state``, bitwise; so a field added to the
+declaration and forgotten in any of these fails here. Nothing here names a field of roles state
+or evaluation but the ones whose values are constrained (ids, materials, positions, radii,
+masses): a field declared later is tested as it comes."""
 
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
+import h5py
 import numpy as np
 import pytest
 
 import tumbler
 from tumbler import _core
+from tumbler.io import format as fmt
+from tumbler.io.hdf5 import CorruptDataError, TrajectoryWriter, load_checkpoint, read_checkpoint
+from tumbler.simulation import STATE_FIELDS
 
 FIELDS = _core.particle_fields()
+STORED = [f for f in FIELDS if f["role"] in ("state", "evaluation")]
 
 
 def bed(sort_every: int = 0, n: int = 60) -> tumbler.Simulation:
@@ -44,15 +53,25 @@ def test_the_declaration_is_complete_and_well_formed():
     assert {"position", "velocity", "angular_velocity", "force", "torque", "radius", "mass",
             "species", "material", "image", "id"} <= set(names)  # fmt: skip
     for f in FIELDS:
-        assert f["components"] in (1, 3)
+        assert isinstance(f["components"], int) and f["components"] >= 1
         assert f["role"] in ("state", "evaluation", "derived")
+    # the Python side reads the same declaration (what states and checkpoints are made of)
+    assert [(f.name, f.view, f.components, f.dtype) for f in STATE_FIELDS] == [
+        (f["name"], f["view"], f["components"], f["dtype"]) for f in STORED
+    ]
+
+
+def shape_of(f, n: int) -> tuple:
+    """A declared field's array for ``n`` particles: (n,) for one component, (n, components)
+    for any other number."""
+    return (n,) if f["components"] == 1 else (n, f["components"])
 
 
 def test_every_field_has_its_view_of_the_declared_shape_and_type():
     sim = bed()
     for f in FIELDS:
         view = getattr(sim._engine, f["view"])
-        shape = (sim.n_particles, 3) if f["components"] == 3 else (sim.n_particles,)
+        shape = shape_of(f, sim.n_particles)
         assert view.shape == shape, f["name"]
         assert view.dtype == f["dtype"], f["name"]
         assert not view.flags.writeable, f["name"]
@@ -65,11 +84,108 @@ def test_every_field_a_run_needs_is_in_the_simulation_state():
     sim.step(5)
     state = sim.state()
     attributes = {f.name for f in dataclasses.fields(tumbler.SimulationState)}
-    for f in FIELDS:
-        if f["role"] == "derived":
-            continue
+    for f in STORED:
         assert f["view"] in attributes, f"{f['name']} is not in SimulationState"
-        np.testing.assert_array_equal(getattr(state, f["view"]), getattr(sim._engine, f["view"]))
+        value = getattr(state, f["view"])
+        assert value.shape == shape_of(f, sim.n_particles) and value.dtype == f["dtype"], f["name"]
+        np.testing.assert_array_equal(value, getattr(sim._engine, f["view"]))
+        assert not np.shares_memory(value, getattr(sim._engine, f["view"]))  # a copy
+
+
+def marked_state(sim: tumbler.Simulation) -> tumbler.SimulationState:
+    """``sim.state()`` with every per-particle field it may hold set to values of its own (random,
+    different in each field and row), so that a field dropped on the way reads back as the
+    engine's default and differs. Constrained fields keep what makes them valid: positions,
+    radii and masses their values, the ids a permutation, the materials ids of the table."""
+    rng = np.random.default_rng(11)
+    state = sim.state()
+    n = sim.n_particles
+    for f in STORED:
+        shape = shape_of(f, n)
+        if f["name"] in ("position", "radius", "mass"):
+            continue
+        if f["name"] == "id":
+            value = rng.permutation(n).astype(f["dtype"])
+        elif f["name"] == "material":
+            value = rng.integers(0, 2, n).astype(f["dtype"])
+        elif f["dtype"].kind == "f":
+            value = rng.uniform(-1.0, 1.0, shape).astype(f["dtype"])
+        else:
+            value = rng.integers(-5, 6, shape).astype(f["dtype"])
+        setattr(state, f["view"], value)
+    return state
+
+
+def test_a_state_comes_back_in_the_engine_bitwise_field_by_field():
+    """from_state gives the engine every field of the state: each view equals the state's
+    array bitwise (marked values, so that a field left at the engine's default fails)."""
+    sim = bed()
+    sim.step(5)
+    state = marked_state(sim)
+    again = tumbler.Simulation.from_state(state, sim.drum, sim.contact, seed=1,
+                                          materials=sim.materials)  # fmt: skip
+    for f in STORED:
+        np.testing.assert_array_equal(getattr(again._engine, f["view"]), getattr(state, f["view"]),
+                                      err_msg=f["name"])  # fmt: skip
+        assert getattr(again._engine, f["view"]).dtype == f["dtype"], f["name"]
+    # a field of the wrong shape is refused, naming it
+    f = next(f for f in STORED if f["name"] not in ("position", "radius", "mass", "id"))
+    bad = marked_state(sim)
+    setattr(bad, f["view"], np.zeros((sim.n_particles + 1, *shape_of(f, 1)[1:])))
+    with pytest.raises(ValueError, match=f"state.{f['view']} must have shape"):
+        tumbler.Simulation.from_state(bad, sim.drum, sim.contact, materials=sim.materials)
+
+
+def checkpoint_of(sim: tumbler.Simulation, path) -> None:
+    """A run file of ``sim`` holding one checkpoint of its state as it is (no step taken)."""
+    writer = TrajectoryWriter.create(path, sim, [], steps_per_sample=1, end_step=sim.step_count)
+    writer.write_checkpoint(sim)
+    writer.close("interrupted")
+
+
+def test_a_checkpoint_holds_every_field_under_its_checksum(tmp_path):
+    """A written checkpoint holds each field as its own dataset (declared name, shape, dtype),
+    in id order; read back it gives the state bitwise, and load_checkpoint the engine; a bit
+    flipped in any field's dataset fails the slot's checksum."""
+    sim = bed()
+    sim.step(5)
+    marked = tumbler.Simulation.from_state(marked_state(sim), sim.drum, sim.contact, seed=1,
+                                           materials=sim.materials)  # fmt: skip
+    state = marked.state()
+    path = tmp_path / "ck.h5"
+    checkpoint_of(marked, path)
+    n = sim.n_particles
+    ids = state.ids
+    with h5py.File(path, "r") as f:
+        g = f[f"tumbler/checkpoint/slot{int(f['tumbler/checkpoint/active'][0])}"]
+        for field in STATE_FIELDS:
+            ds = g[fmt.checkpoint_name(field)]
+            assert ds.shape == ((n,) if field.components == 1 else (n, field.components))
+            assert ds.dtype == field.dtype, field.name
+            expected = getattr(state, field.view)
+            if field.name != "id":  # stored in id order (the ids: the engine's row order)
+                expected = np.empty_like(expected)
+                expected[ids] = getattr(state, field.view)
+            np.testing.assert_array_equal(ds[()], expected, err_msg=field.name)
+    back, options = read_checkpoint(path)
+    for f in STORED:
+        np.testing.assert_array_equal(getattr(back, f["view"]), getattr(state, f["view"]),
+                                      err_msg=f["name"])  # fmt: skip
+    restored = load_checkpoint(path)
+    for f in STORED:
+        np.testing.assert_array_equal(getattr(restored._engine, f["view"]),
+                                      getattr(state, f["view"]), err_msg=f["name"])  # fmt: skip
+    for field in STATE_FIELDS:  # every field's bytes are under the checksum
+        bad = tmp_path / f"bad_{field.name}.h5"
+        shutil.copy(path, bad)
+        with h5py.File(bad, "r+") as f:
+            slot = int(f["tumbler/checkpoint/active"][0])
+            ds = f[f"tumbler/checkpoint/slot{slot}/{fmt.checkpoint_name(field)}"]
+            raw = ds[()]
+            raw.view(np.uint8).reshape(-1)[0] ^= 1  # one bit of the first value
+            ds[...] = raw
+        with pytest.raises(CorruptDataError, match="checksum"):
+            read_checkpoint(bad)
 
 
 @pytest.mark.parametrize("sort_every", [0, 7])

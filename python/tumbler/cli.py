@@ -532,7 +532,8 @@ def _info(args) -> int:
     print(f"{info['file']}  ({info['status']})")
     if info["error"]:
         print(f"  error: {info['error']}")
-    print(f"  tumbler {info['tumbler_version']}, git {info['git_commit']}")
+    print(f"  tumbler {info['tumbler_version']}, git {info['git_commit']}, file format "
+          f"version {info['format_version']}")  # fmt: skip
     if cfg is not None:
         print(f"  config: {cfg.name}: {cfg.description}")
     d = info["drum"]

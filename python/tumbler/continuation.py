@@ -197,6 +197,8 @@ def _resume(path: Path, threads, until, observers, progress, config=None) -> Run
             f"end before that: a resume never shortens a file (give a duration >= "
             f"{last_time:.6g} s)"
         )
+    if until is not None:  # the step of the last sample, as a new run records its end
+        end_step = start_step + target * steps_per_sample
     if target == recorded and plan["complete"]:  # nothing to add: leave the file as it is
         return RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
                          output=path, steps=0, simulation=sim)  # fmt: skip

@@ -305,7 +305,11 @@ def _fill_from_file(sim: Simulation, cfg: Config) -> FileFillReport:
     material = 0
     if cfg.uses_materials():
         material = np.array([s.material for s in mixture.species], np.int32)[beads.species]
-    sim.add_particles(beads.positions, beads.radii, species=beads.species, density=density,
+    positions = beads.positions
+    jitter = cfg.fill.file_option("jitter")
+    if jitter > 0:  # the seed's numbers: runs that differ by a perturbation of this size
+        positions = positions + sim.rng.uniform(-jitter, jitter, positions.shape)
+    sim.add_particles(positions, beads.radii, species=beads.species, density=density,
                       material=material)  # fmt: skip
     relaxation = None
     duration = cfg.fill.file_option("relax")

@@ -21,8 +21,9 @@ begins at and cannot be told from.
 
 q is reported with its mean density rho_0 over the bed below the free surface (``reference =
 "bed"``, ``tumbler.analysis.order_parameter``). A file whose q was recorded the other way
-(``"filling_fraction"``: every file written before q recorded its reference) has its q(t)
-recomputed from its frames when it holds a frame at every sample; the ``*_by_f`` columns give
+(``"filling_fraction"``: every file of format version 0 whose q recorded no reference, see
+:mod:`tumbler.io.format`) has its q(t) recomputed from its frames when it holds a frame at
+every sample; the ``*_by_f`` columns give
 the fit of q with rho_0 = N_s / (f pi R^2 L), recorded or recomputed the same way, so that
 both readings of the paper's formula can be compared on every run.
 Everything is recomputed from the file, so a table built from these rows is never the only copy

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, make_dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -19,6 +19,7 @@ from tumbler import _core
 from tumbler import validation as check
 from tumbler.contact import ContactParams
 from tumbler.drum import Drum
+from tumbler.mesh import Mesh
 
 #: The most steps a simulation may reach (the engine counts them in int64).
 MAX_STEPS = 2**62
@@ -236,6 +237,100 @@ class Simulation:
             self._engine.set_materials(core if isinstance(core, _core.MaterialTable) else core())
         self._materials = table
 
+    # ----------------------------------------------------------------- mesh wall
+    def set_mesh(
+        self,
+        mesh: Any,
+        *,
+        material: str | int | None = None,
+        follows_drum: bool = True,
+        rpm: float | None = None,
+        velocity: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        """Give the drum a wall of triangles (docs/model.md, "Mesh walls"): lifters, baffles
+        or a faceted drum, as one rigid body in the analytic drum, which stays the container.
+
+        Args:
+            mesh: a :class:`tumbler.mesh.Mesh` (``tumbler.setup.read_mesh``, ``lifters``) or
+                triangles (T, 3, 3) [m] in the drum's frame as they are now.
+            material: the mesh's wall material: its name (or index) among the pair table's
+                wall materials (build the table with ``PairTable.build(..., mesh=NAME)``);
+                None: the cylinder's.
+            follows_drum: turn with the drum (its rpm, also when that changes); False: at
+                ``rpm`` (0: at rest).
+            rpm: the mesh's own rate about the axis [rpm] when it does not follow the drum.
+            velocity: a constant translation [m/s] (not along a periodic axis).
+
+        ValueError (nothing changed) for triangles that are degenerate or outside the drum,
+        an unknown material, or a motion that is not finite. Replaces a mesh set before; the
+        beads' mesh contact histories start again.
+        """
+        if not isinstance(mesh, Mesh):
+            mesh = Mesh(check.as_array("mesh triangles", mesh), "triangles")
+        follows_drum = check.boolean("follows_drum", follows_drum)
+        if follows_drum and rpm is not None:
+            raise ValueError("rpm is the mesh's own rate: give it only with follows_drum=False")
+        own = 0.0 if rpm is None else check.real("rpm", rpm, unit="rpm", error=ValueError)
+        v = check.as_array("velocity", velocity)
+        if v.shape != (3,):
+            raise ValueError(f"velocity must have 3 components [m/s], got shape {v.shape}")
+        check.finite_rows("velocity", v.reshape(1, 3))
+        wall = -1
+        if material is not None:
+            names = tuple(getattr(self._materials, "wall_materials", ()))
+            if isinstance(material, str):
+                if material not in names:
+                    raise ValueError(
+                        f"the mesh's material {material!r} is not a wall material of the pair "
+                        f"table ({', '.join(names) or 'no pair table'}); build the table with "
+                        "PairTable.build(..., mesh=NAME)"
+                    )
+                wall = names.index(material)
+            else:
+                wall = check.integer("material", material, 0)
+        self._engine.set_mesh(mesh.triangles, follows_drum, own * 2.0 * np.pi / 60.0,
+                              tuple(float(c) for c in v), wall)  # fmt: skip
+        self._mesh = mesh
+
+    def clear_mesh(self) -> None:
+        """Remove the mesh wall (and the beads' mesh contact histories)."""
+        self._engine.clear_mesh()
+        self._mesh = None
+
+    @property
+    def mesh(self) -> Any:
+        """The mesh wall's :class:`tumbler.mesh.Mesh` as it was given (pose zero), or None."""
+        return getattr(self, "_mesh", None)
+
+    @property
+    def mesh_info(self) -> dict[str, Any] | None:
+        """The mesh's size, grid and motion (triangles, vertices, edges, grid cells, omega
+        [rad/s], velocity [m/s], wall material), or None without a mesh."""
+        return self._engine.mesh_info
+
+    @property
+    def mesh_pose(self) -> tuple[float, tuple[float, float, float]]:
+        """(angle [rad] about z, shift (3,) [m]): where the mesh is now, from where it was given."""
+        return self._engine.mesh_pose
+
+    def set_mesh_pose(self, angle: float, shift: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """Put the mesh where a checkpoint had it."""
+        self._engine.set_mesh_pose(float(angle), tuple(float(c) for c in shift))
+
+    def mesh_depths(self, centres: ArrayLike, radii: ArrayLike) -> NDArray[np.float64]:
+        """(n,) the deepest overlap [m] of each of n spheres (centres (n, 3), radii (n,) [m],
+        not beads of the run) with the mesh now, 0 where one touches none (all 0 without a
+        mesh): for placing beads clear of it."""
+        x = check.as_array("centres", centres)
+        r = check.as_array("radii", radii)
+        return self._engine.mesh_depths(np.ascontiguousarray(x, dtype=np.float64),
+                                        np.ascontiguousarray(r, dtype=np.float64))  # fmt: skip
+
+    def mesh_contacts(self, i: int) -> list[dict[str, Any]]:
+        """Bead i's contacts with the mesh now: point and normal (lab frame), depth [m],
+        triangle, feature ("face", "edge", "vertex")."""
+        return self._engine.mesh_contacts(check.integer("i", i, 0))
+
     @property
     def material(self) -> NDArray[np.int32]:
         """(N,) material id of each bead: its index among the pair table's particle
@@ -340,22 +435,19 @@ class Simulation:
     # ----------------------------------------------------------------- state in and out
     def state(self) -> SimulationState:
         """A copy of everything that changes as the simulation runs (see
-        :class:`SimulationState`), in the engine's row order. :meth:`from_state` builds a
-        Simulation that continues from it bitwise."""
+        :class:`SimulationState`), in the engine's row order: every per-particle field the
+        engine declares with role state or evaluation (:data:`STATE_FIELDS`), the wall and
+        pair springs and the clock. :meth:`from_state` builds a Simulation that continues from
+        it bitwise."""
         e = self._engine
         end0, end1 = e.end_wall_springs
         pairs, pair_springs = e.pair_springs
+        particles = {f.view: np.array(getattr(e, f.view), dtype=f.dtype) for f in STATE_FIELDS}
         return SimulationState(
-            positions=np.array(e.positions), velocities=np.array(e.velocities),
-            angular_velocities=np.array(e.angular_velocities),
-            images=np.array(e.images, dtype=np.int64), wall_springs=np.array(e.wall_springs),
-            end_wall_springs=np.stack([np.array(end0), np.array(end1)]),
-            forces=np.array(e.forces), torques=np.array(e.torques),
-            ids=np.array(e.ids, dtype=np.int64), species=np.array(e.species, dtype=np.int32),
-            radii=np.array(e.radii), masses=np.array(e.masses), time=float(e.time),
+            **particles, wall_springs=np.array(e.wall_springs),
+            end_wall_springs=np.stack([np.array(end0), np.array(end1)]), time=float(e.time),
             step=int(e.step_count), dt=float(e.dt),
             pair_spring_pairs=np.array(pairs, dtype=np.int64), pair_springs=np.array(pair_springs),
-            material=np.array(e.material, dtype=np.int32),
         )  # fmt: skip
 
     @classmethod
@@ -368,6 +460,17 @@ class Simulation:
         law with pair history, Hertz-Mindlin), and the forces and torques of the last
         evaluation (not evaluated again: that would advance the wall springs a second time).
 
+        Every per-particle field of :data:`STATE_FIELDS` is restored: those
+        :meth:`add_particles` takes through it, the forces and torques through the engine's
+        ``restore_forces``, the ids and images through their setters (``set_ids``,
+        ``set_images``: any field with a setter ``set_<view>``), every other one by copy
+        (``set_particle_field``: the fields declared later, such as the mesh wall's contact
+        history). A field that is None in ``state`` keeps the value the engine gives an added
+        particle (none recorded: a checkpoint written before the field existed); forces and
+        torques that are None are evaluated at the first step. A field the engine cannot be
+        given is refused (ValueError), unless it already holds the value; so is one that does
+        not come back bitwise.
+
         Args:
             state: the state. drum, contact: as for the constructor.
             options: the constructor's other arguments (gravity, seed, threads, skin,
@@ -379,21 +482,48 @@ class Simulation:
         if "dt" in options:
             raise TypeError("from_state takes dt from the state")
         n = len(state.radii)
-        ids = np.asarray(state.ids, dtype=np.int64)
-        if ids.shape != (n,) or not np.array_equal(np.sort(ids), np.arange(n)):
+        given: dict[str, np.ndarray] = {}
+        for f in STATE_FIELDS:
+            value = getattr(state, f.view)
+            if value is None:
+                continue
+            a = np.asarray(value)
+            if a.shape != f.shape(n):
+                raise ValueError(f"state.{f.view} must have shape {f.shape(n)}, got {a.shape}")
+            given[f.name] = a
+        ids = given.get("id")
+        if ids is not None and not np.array_equal(np.sort(ids), np.arange(n)):
             raise ValueError(f"state.ids must be a permutation of 0..{n - 1}")
+        if ("force" in given) != ("torque" in given):
+            raise ValueError("state.forces and state.torques are restored together: give both "
+                             "or neither")  # fmt: skip
         sim = cls(drum, contact, **options)
         sim.add_particles(
-            state.positions, state.radii, species=state.species,
-            density=_density_for(state.masses, state.radii), velocities=state.velocities,
-            angular_velocities=state.angular_velocities,
-            material=0 if state.material is None else state.material,
+            given["position"], given["radius"], species=given.get("species", 0),
+            density=_density_for(given["mass"], given["radius"]),
+            velocities=given.get("velocity"), angular_velocities=given.get("angular_velocity"),
+            material=given.get("material", 0),
         )  # fmt: skip
-        if not np.array_equal(np.asarray(sim.masses), state.masses):
+        if not np.array_equal(np.asarray(sim.masses), given["mass"]):
             raise RuntimeError("could not restore the bead masses bitwise")
         e = sim._engine
-        e.set_ids(ids)
-        e.set_images(np.asarray(state.images, dtype=np.int64))
+        for f in STATE_FIELDS:  # the fields add_particles and restore_forces do not take
+            if f.name not in given or f.name in _ADDED or f.name in _RESTORED_FORCES:
+                continue
+            value = np.ascontiguousarray(given[f.name], dtype=f.dtype)
+            setter = getattr(e, f"set_{f.view}", None)
+            if setter is not None:  # its own setter (ids, images), validated
+                setter(value)
+                continue
+            try:
+                copy = getattr(e, "set_particle_field", None)
+                if copy is None:
+                    raise ValueError(f"the engine cannot be given the particle field {f.name}")
+                copy(f.name, value)  # the fields restored by copy
+            except ValueError:
+                if not np.array_equal(getattr(e, f.view), value):
+                    raise
+                # the value an added particle has already: nothing to restore
         e.set_wall_springs(np.ascontiguousarray(state.wall_springs),
                            np.ascontiguousarray(state.end_wall_springs[0]),
                            np.ascontiguousarray(state.end_wall_springs[1]))  # fmt: skip
@@ -405,7 +535,14 @@ class Simulation:
             e.set_pair_springs(pairs.astype(np.int32), springs)
         e.set_dt(float(state.dt))
         e.set_time(float(state.time), int(state.step))
-        e.restore_forces(state.forces, state.torques)  # last: nothing may invalidate them
+        if "force" in given:  # last: nothing may invalidate them
+            e.restore_forces(given["force"], given["torque"])
+        # Every field given comes back bitwise (positions: add_particles wraps z on a periodic
+        # axis; those of state() are wrapped already, and the tests compare them too).
+        for f in STATE_FIELDS:
+            if f.name in given and f.name != "position":
+                if not np.array_equal(np.asarray(getattr(e, f.view)), given[f.name]):
+                    raise ValueError(f"state.{f.view} did not come back bitwise in the engine")
         return sim
 
     # ----------------------------------------------------------------- state
@@ -570,55 +707,127 @@ def _material_ids(material: ArrayLike | int, n: int, n_materials: int) -> np.nda
     return np.ascontiguousarray(m, dtype=np.int32)
 
 
-@dataclass
-class SimulationState:
-    """Everything that changes as a :class:`Simulation` runs, in the engine's row order: what
-    :meth:`Simulation.state` returns, what checkpoints store and what
-    :meth:`Simulation.from_state` restores. Arrays are copies. Row k holds particle ``ids[k]``
-    (its index in the order of addition); files store the rows in id order.
+@dataclass(frozen=True)
+class ParticleField:
+    """One per-particle field as the engine declares it (``ParticleState::for_each_field``,
+    listed by ``_core.particle_fields()``)."""
 
-    Attributes:
+    name: str  #: its C++ and checkpoint name ("position")
+    view: str  #: the Engine's numpy view and the SimulationState attribute ("positions")
+    components: int  #: values per particle: 1 (an (N,) array) or more (N, components)
+    role: str  #: "state", "evaluation" (the last force evaluation) or "derived" (not stored)
+    dtype: np.dtype
+
+    def shape(self, n: int) -> tuple[int, ...]:
+        """The array's shape for ``n`` particles: (n,) for one component, else (n, components)."""
+        return (n,) if self.components == 1 else (n, self.components)
+
+
+#: Every per-particle field the engine declares, in its order.
+PARTICLE_FIELDS: tuple[ParticleField, ...] = tuple(
+    ParticleField(f["name"], f["view"], int(f["components"]), f["role"], np.dtype(f["dtype"]))
+    for f in _core.particle_fields()
+)
+#: The fields a :class:`SimulationState` and a checkpoint hold: every declared field but the
+#: derived ones (roles state and evaluation; a role declared later is held too).
+STATE_FIELDS: tuple[ParticleField, ...] = tuple(f for f in PARTICLE_FIELDS if f.role != "derived")
+#: The fields :meth:`Simulation.add_particles` takes (mass through the density), and those the
+#: engine's restore_forces takes (last); from_state gives any other through ``set_<view>``.
+_ADDED = frozenset({"position", "radius", "mass", "species", "velocity", "angular_velocity",
+                    "material"})  # fmt: skip
+_RESTORED_FORCES = frozenset({"force", "torque"})
+#: The fields a state cannot do without (add_particles needs them).
+_REQUIRED = frozenset({"position", "radius", "mass"})
+
+
+class _StateMethods:
+    """What :class:`SimulationState` has besides its fields."""
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.radii)  # type: ignore[attr-defined]
+
+    def particle_arrays(self) -> dict[str, np.ndarray | None]:
+        """The per-particle fields (:data:`STATE_FIELDS`) by their declared name."""
+        return {f.name: getattr(self, f.view) for f in STATE_FIELDS}
+
+
+_STATE_DOC = """Everything that changes as a :class:`Simulation` runs, in the engine's row order:
+    what :meth:`Simulation.state` returns, what checkpoints store and what
+    :meth:`Simulation.from_state` restores. Arrays are copies. Row k holds particle ``ids[k]``
+    (its index in the order of addition); files store the rows in id order. A dataclass; its
+    arguments are keywords.
+
+    Its per-particle attributes are the engine's declaration (:data:`STATE_FIELDS`: every
+    field of ``_core.particle_fields()`` of role state or evaluation, by its view's name): a
+    field added in C++ is an attribute here, and in the checkpoints, with no change in Python.
+    An array has shape (N,) for a field of one component and (N, components) otherwise, and
+    the declared dtype. Those declared today:
+
         positions: (N, 3) centres [m] (z wrapped on a periodic axis).
         velocities: (N, 3) [m/s]. angular_velocities: (N, 3) spins [rad/s].
+        forces: (N, 3) [N] and torques: (N, 3) [N m] of the last evaluation.
+        radii: (N,) [m]. masses: (N,) [kg]. species: (N,) int32 labels.
+        material: (N,) int32 material ids (indices into the pair table's particle materials).
         images: (N,) int64 periodic images crossed along z.
+        ids: (N,) int64 particle id of each row.
+
+    positions, radii and masses are required; any other per-particle attribute may be None:
+    not recorded (a checkpoint written before the field existed), the value the engine gives
+    an added particle (material 0, no image, rows in the order of the ids...; forces and
+    torques: evaluated at the first step).
+
+    The other attributes:
         wall_springs: (N, 3) static-friction springs at the cylinder [m].
         end_wall_springs: (2, N, 3) the springs at the end walls z = -L/2 and +L/2 [m].
-        forces: (N, 3) [N] and torques: (N, 3) [N m] of the last evaluation.
-        ids: (N,) int64 particle id of each row. species: (N,) int32 labels.
-        radii: (N,) [m]. masses: (N,) [kg].
         time: simulated time [s]. step: step count. dt: time step [s].
         pair_spring_pairs: (m, 2) int64 rows (i, j) of the bead pairs with a tangential spring
             (Hertz-Mindlin's Mindlin spring; none for the linear law, whose friction between
             beads has no history). pair_springs: (m, 3) their springs, the tangential
-            displacement of i relative to j [m]. A pair not listed has none (m = 0: none at
-            all, as in checkpoints written before pair springs existed).
-        material: (N,) int32 material ids (indices into the pair table's particle materials),
-            or None: every bead of material 0 (one material; states written before materials
-            existed).
+            displacement of i relative to j [m]. A pair not listed has none (m = 0: none).
     """
 
-    positions: np.ndarray
-    velocities: np.ndarray
-    angular_velocities: np.ndarray
-    images: np.ndarray
-    wall_springs: np.ndarray
-    end_wall_springs: np.ndarray
-    forces: np.ndarray
-    torques: np.ndarray
-    ids: np.ndarray
-    species: np.ndarray
-    radii: np.ndarray
-    masses: np.ndarray
-    time: float
-    step: int
-    dt: float
-    pair_spring_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
-    pair_springs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    material: np.ndarray | None = None
 
-    @property
-    def n_particles(self) -> int:
-        return len(self.radii)
+def _state_class() -> type:
+    """SimulationState: a dataclass of the declared fields (:data:`STATE_FIELDS`) and the
+    state that is not per particle."""
+    per_particle: list[tuple] = [
+        (f.view, np.ndarray) if f.name in _REQUIRED
+        else (f.view, "np.ndarray | None", field(default=None))
+        for f in STATE_FIELDS
+    ]  # fmt: skip
+    others: list[tuple] = [
+        ("wall_springs", np.ndarray),
+        ("end_wall_springs", np.ndarray),
+        ("time", float),
+        ("step", int),
+        ("dt", float),
+        ("pair_spring_pairs", np.ndarray,
+         field(default_factory=lambda: np.zeros((0, 2), np.int64))),
+        ("pair_springs", np.ndarray, field(default_factory=lambda: np.zeros((0, 3)))),
+    ]  # fmt: skip
+    names = [spec[0] for spec in per_particle + others]
+    if len(set(names)) != len(names):  # a field declared under a name the state already uses
+        raise ImportError(f"the engine declares a per-particle field whose view name clashes "
+                          f"with SimulationState's: {sorted(names)}")  # fmt: skip
+    cls = make_dataclass("SimulationState", per_particle + others, bases=(_StateMethods,),
+                         kw_only=True)  # fmt: skip
+    cls.__module__ = __name__  # where pickle finds it (make_dataclass's module= is 3.12's)
+    cls.__doc__ = _STATE_DOC
+    return cls
+
+
+if TYPE_CHECKING:
+
+    class SimulationState(_StateMethods):
+        """Type checkers' view: the attributes are generated from the engine's declaration."""
+
+        def __init__(self, **fields: Any) -> None: ...
+        def __getattr__(self, name: str) -> Any: ...
+        def __setattr__(self, name: str, value: Any) -> None: ...
+
+else:
+    SimulationState = _state_class()
 
 
 def _density_for(mass: np.ndarray, radius: np.ndarray) -> np.ndarray:

@@ -81,3 +81,17 @@ def test_the_case_starts_as_published(variant):
     sim.step(20)
     assert sim._engine.mesh_contacts_dropped == 0
     assert math.isfinite(sim.kinetic_energy())
+
+
+def test_a_jittered_start_moves_every_bead_by_at_most_the_jitter():
+    cfg = Config.from_toml(CASE / "smooth.toml")
+    plain = from_config(cfg).simulation.positions.copy()
+    cfg.fill.jitter = 1e-9
+    cfg.seed = 3
+    first = from_config(cfg.copy()).simulation.positions
+    again = from_config(cfg.copy()).simulation.positions
+    cfg.seed = 4
+    other = from_config(cfg.copy()).simulation.positions
+    shift = np.abs(first - plain)
+    assert 0 < shift.max() <= 1e-9 and np.median(shift) > 1e-10
+    assert np.array_equal(first, again) and not np.array_equal(first, other)

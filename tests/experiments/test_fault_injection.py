@@ -296,10 +296,12 @@ def test_a_flipped_bit_in_the_checkpoint_is_refused(tmp_path, reference, killed,
 
 
 def test_checkpoint_step_and_time_are_cross_checked_without_a_checksum(tmp_path, killed):
-    """A file without checkpoint checksums (written before them): a flipped step still fails
-    the cross-check time = step * dt, and a dt that is not the run's is refused."""
+    """A file without checkpoint checksums (written before them, format version 0): a flipped
+    step still fails the cross-check time = step * dt, and a dt that is not the run's is
+    refused."""
     out = _copy(killed, tmp_path)
     with h5py.File(out, "r+") as f:
+        del f.attrs["format_version"]  # such a file has no version (tumbler.io.format)
         slot = int(f["tumbler/checkpoint/active"][0])
         g = f[f"tumbler/checkpoint/slot{slot}"]
         del g["sha256"]

@@ -110,10 +110,12 @@ def test_default_author_from_the_environment(monkeypatch):
 
 
 def test_files_of_the_earlier_layout_still_resume(recorded_run, tmp_path):
-    """Files written before: step/time copied per series, a fixed box, no XDMF views."""
+    """Files written before (format version 0): step/time copied per series, a fixed box, no
+    XDMF views."""
     old = tmp_path / "old.h5"
     shutil.copy(recorded_run, old)
     with h5py.File(old, "a") as f:
+        del f.attrs["format_version"]  # such a file has no version (tumbler.io.format)
         beads = f["particles/beads"]
         for name in ("velocity", "image"):
             for part in ("step", "time"):

@@ -41,6 +41,7 @@ def _as_before_references(src, dst):
     shutil.copyfile(src, dst)
     t, q_f = q_series(src, "filling_fraction")
     with h5py.File(dst, "r+") as f:
+        del f.attrs["format_version"]  # such a file has no version (tumbler.io.format)
         g = f["observables/q"]
         params = json.loads(g.attrs["parameters"])
         del params["reference"]

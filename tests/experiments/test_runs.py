@@ -184,11 +184,13 @@ def test_file_rows_are_particle_ids(tmp_path):
 
 
 def test_checkpoint_of_a_file_without_row_ids(settled_state, tmp_path):
-    """Files written before row_ids and sort_every were recorded still load (rows were ids)."""
+    """Files written before row_ids and sort_every were recorded (format version 0) still load
+    (rows were ids)."""
     ea = _fresh(start=settled_state)
     ea.run(0.02, sample_interval=0.02, output=tmp_path / "o.h5", progress=False)
     a = ea.simulation
     with h5py.File(tmp_path / "o.h5", "a") as f:
+        del f.attrs["format_version"]  # such a file has no version (tumbler.io.format)
         del f["parameters/simulation"].attrs["sort_every"]
         for slot in (0, 1):
             del f[f"tumbler/checkpoint/slot{slot}/row_ids"]

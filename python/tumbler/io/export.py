@@ -29,7 +29,8 @@ kg, times s), except ``h5md-nm`` (lengths in nm).
   text; H5MD asks fixed-length, so this file differs from H5MD 1.1 in that only), and the
   observables at the exported frames only (MDAnalysis reads row k of every observable with
   frame k). The run file itself stays in SI metres, which MDAnalysis does not know (it knows
-  Angstrom, nm, pm and fm).
+  Angstrom, nm, pm and fm). Like every HDF5 file tumbler writes, it carries the root attribute
+  ``format_version`` (:mod:`tumbler.io.format`).
 
 Frames are chosen with a Python slice over frame indices (``frames="10:20"``, ``"::5"``,
 ``"-1"``); see :func:`parse_frames`.
@@ -49,6 +50,7 @@ import numpy as np
 
 from tumbler import validation as check
 from tumbler._provenance import VERSION
+from tumbler.io import format as fmt
 from tumbler.io import h5md
 from tumbler.io.hdf5 import Trajectory
 from tumbler.io.locking import check_name, check_regular, new_temporary, replace_file, replacing
@@ -235,6 +237,7 @@ def _unit_of(obj: h5py.HLObject) -> str | None:
 def _write_h5md_nm(tr: Trajectory, picked: list[int], out: h5py.File) -> None:
     """The ``h5md-nm`` layout (module docstring) of the frames ``picked`` into ``out``."""
     src, beads = tr.file, tr.beads
+    fmt.stamp(out)
     src.copy(src["h5md"], out, "h5md")  # version, author, units module as in the run
     if "creator" in out["h5md"]:  # this file's creator: the tumbler that exported it
         out["h5md/creator"].attrs["version"] = h5md.fixed_string(VERSION)
@@ -275,9 +278,7 @@ def _write_h5md_nm(tr: Trajectory, picked: list[int], out: h5py.File) -> None:
         box.attrs[name] = value  # dimension, boundary (fixed-length strings)
     edges = box.create_group("edges")
     edges["step"], edges["time"] = g["position/step"], g["position/time"]
-    edges_m = beads["box/edges"]  # a time series, or a dataset in files of the earlier layout
-    edges_m = edges_m["value"][()][picked] if isinstance(edges_m, h5py.Group) else edges_m[()]
-    edges_m = np.broadcast_to(edges_m, (t, 3))
+    edges_m = fmt.box_edges(beads, picked)  # (a fixed box in a version-0 file)
     # H5MD: along a "none" boundary the edge is a placeholder. MDAnalysis takes every axis of
     # its box as periodic; twice the drum's extent there keeps its minimum image from joining
     # beads across the wall (|dx| < D = half the placeholder).

@@ -254,7 +254,7 @@ class Frames:
             names = [name] if values.ndim == 1 else [f"{name}[{j}]" for j in range(flat.shape[1])]
             index = pandas.Index(np.asarray(t), name="time")
             columns.append(pandas.DataFrame(flat, columns=names, index=index))
-        # samples are recorded together: the join is one index (outer: a file of older layout)
+        # samples are recorded together: the join is one index (outer: series not sampled together)
         return pandas.concat(columns, axis=1, join="outer").sort_index()
 
     # ----------------------------------------------------------- readers
@@ -263,9 +263,9 @@ class Frames:
         """The frames of a tumbler HDF5 run file (read with :class:`tumbler.io.Trajectory`; a
         killed run's file too: its committed frames), with its drum, dt, status and recorded
         observables. ``frames``: which frames, a slice text ``"a:b:c"`` or indices (see
-        :func:`tumbler.io.export.parse_frames`); default all. Angular velocities are not in
-        the frames of files written before frames held them (only in their checkpoints):
-        None then."""
+        :func:`tumbler.io.export.parse_frames`); default all. A file of an older format
+        version reads as the current one (:mod:`tumbler.io.format`); where its frames hold no
+        angular velocities (written before they did: only its checkpoints have them), None."""
         with Trajectory(path) as tr:
             n_frames = tr.n_frames
             picked = pick_frames(frames, n_frames, path)
@@ -277,9 +277,7 @@ class Frames:
             drum = tr.file["parameters/drum"].attrs
             sim = tr.file["parameters/simulation"].attrs
             rpm = float(drum["rpm"])
-            # files written before frames held angular velocities have them only in their
-            # checkpoints
-            spin = beads["angular_velocity/value"][index] if "angular_velocity" in beads else None
+            spin = beads["angular_velocity/value"][index] if tr.has_angular_velocities else None
             return cls(
                 times=beads["position/time"][index],
                 positions=beads["position/value"][index],

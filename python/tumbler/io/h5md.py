@@ -88,6 +88,29 @@ def set_unit(obj: h5py.HLObject, unit: str) -> None:
     obj.attrs["unit"] = fixed_string(unit)
 
 
+def extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Dataset:
+    """A dataset of rows of ``shape`` that grows along its first axis (chunked: one row per
+    chunk for arrays, 256 for scalars)."""
+    # fletcher32: a chunk altered on disk (a flipped bit) fails its checksum on read
+    chunk_rows = 1 if len(shape) else 256
+    return group.create_dataset(
+        name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
+        chunks=(chunk_rows, *shape) if shape else (chunk_rows,), fletcher32=True,
+    )  # fmt: skip
+
+
+def time_series(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str = "") -> h5py.Group:
+    """An H5MD time series ``name``: ``value`` (rows of ``shape``, with ``unit``), ``step`` and
+    ``time`` [s], all empty and extendable."""
+    g = parent.create_group(name)
+    v = extendable(g, "value", shape, dtype)
+    if unit:
+        set_unit(v, unit)
+    extendable(g, "step", (), np.int64)
+    set_unit(extendable(g, "time", (), np.float64), "s")
+    return g
+
+
 def link_step_time(group: h5py.Group, source: h5py.Group) -> None:
     """Make ``group/step`` and ``group/time`` hard links to ``source``'s (replacing copies)."""
     for name in ("step", "time"):

@@ -2,17 +2,20 @@
 
 Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
 
+    /                          attrs: format_version = 1 (tumbler.io.format: the versions, and
+                               how a file of an older one is read and upgraded)
     /h5md                      version, author, creator, modules/units (see tumbler.io.h5md)
     /particles/beads/box       dimension = 3, boundary = (none, none, periodic),
                                edges/{value (T, 3) [m], step, time}
     /particles/beads/position/{value (T, N, 3) [m], step (T,), time (T,) [s]}
     /particles/beads/velocity/{value (T, N, 3) [m/s], step, time}
-    /particles/beads/angular_velocity/{value (T, N, 3) [rad/s], step, time}  (absent in files
-                               written before frames held it: readers and resumes allow that)
+    /particles/beads/angular_velocity/{value (T, N, 3) [rad/s], step, time}  (absent only in a
+                               file upgraded from one whose frames did not hold it)
     /particles/beads/image/{value (T, N, 3) periodic images crossed (z only), step, time}
     (the step and time of velocity, angular_velocity, image and box/edges are hard links to
     position's)
-    /particles/beads/{species (N,), radius (N,) [m], mass (N,) [kg]}   fixed in time
+    /particles/beads/{species (N,), material (N,), radius (N,) [m], mass (N,) [kg]}   fixed in
+                               time (material: an index into parameters/materials)
     (every per-particle array, frames and checkpoints included, is in particle-id order: row k
     is the particle added k-th, whatever order the engine keeps its rows in, see sort_every)
     /observables/<name>/{value (M, ...), step (M,), time (M,) [s]}      every sample
@@ -23,19 +26,27 @@ Layout (H5MD 1.1, https://www.nongnu.org/h5md/)::
                                tumbler.experiment.from_config's start_from)
     /tumbler/checkpoint/slot0|slot1/...  the full state at the last samples (two slots, so
                                that a kill while writing one leaves the other valid), in id
-                               order, plus row_ids (N,): the engine's row order at that step,
-                               and pair_spring_ids (m, 2), pair_spring (m, 3) [m]: the
-                               tangential springs between beads (Hertz-Mindlin; m = 0 for the
-                               linear law; absent in older files: none)
-                               and sha256: the checksum of the slot's datasets (time, dt, step
-                               and the counts included), written last, checked on every load
+                               order: every per-particle field the engine declares with role
+                               state or evaluation (tumbler.simulation.STATE_FIELDS: position,
+                               velocity, ..., radius, mass, species, material, image), each
+                               under its declared name, (N,) or (N, components) of its dtype,
+                               except the ids: row_ids (N,), the engine's row order at that
+                               step; wall_spring, end_spring0, end_spring1 (N, 3) [m]: the
+                               springs at the cylinder and the end walls; pair_spring_ids
+                               (m, 2), pair_spring (m, 3) [m]: the tangential springs between
+                               beads (Hertz-Mindlin; m = 0 for the linear law); time, dt, step,
+                               n_samples, n_frames; and sha256: the checksum of every other
+                               dataset of the slot, written last, checked on every load
     /tumbler/checkpoint/active  [slot, step, n_samples, n_frames], written after the slot
-    /tumbler/committed          [n_samples, n_frames] complete on disk (older files: an
-                               attribute of /tumbler)
+    /tumbler/committed          [n_samples, n_frames] complete on disk
     /tumbler/status             "running" | "complete" | "interrupted" | "failed", a fixed-length
-                               string overwritten in place (older files: variable-length)
-    /tumbler/error              why a "failed" run stopped (only then)
+                               string overwritten in place
+    /tumbler/error              why a "failed" run stopped ("" otherwise), fixed length
     /tumbler/xdmf               per-frame views for the XDMF sidecar (see tumbler.io.xdmf)
+
+Files of an older format version (tumbler.io.format) are read through the same functions, which
+present them in this layout; a resume rewrites such a file into a fresh one of this layout first.
+A file of a newer version is refused, in one line.
 
 The frame and observable series carry HDF5's fletcher32 checksum per chunk: a chunk changed on
 disk after it was written is an error on read (:class:`CorruptDataError`), never data.
@@ -62,7 +73,6 @@ from __future__ import annotations
 
 import atexit
 import datetime
-import hashlib
 import json
 import math
 import os
@@ -78,7 +88,16 @@ import numpy as np
 from tumbler._provenance import VERSION, git_commit
 from tumbler.contact import ContactParams
 from tumbler.drum import Drum
+from tumbler.io import format as fmt
 from tumbler.io import h5md
+from tumbler.io.format import (
+    ERROR_BYTES,
+    FORMAT_VERSION,
+    STATUS_BYTES,
+    CorruptDataError,
+    FormatVersionError,
+    check_version,
+)
 from tumbler.io.locking import (
     OutputLock,
     check_free_space,
@@ -89,19 +108,11 @@ from tumbler.io.locking import (
 from tumbler.io.rebuild import rebuild
 from tumbler.io.xdmf import write_xdmf
 from tumbler.materials import COEFFICIENTS, table_arrays, table_from_arrays
-from tumbler.recording import (
-    Observer,
-    OutputWriteError,
-    RunPlan,
-    rebuild_observer,
-    usable_filling_fraction,
-)
+from tumbler.recording import Observer, OutputWriteError, RunPlan, rebuild_observer
 from tumbler.setup.filling import SettleReport
-from tumbler.simulation import Simulation, SimulationState
+from tumbler.simulation import STATE_FIELDS, Simulation, SimulationState
 
-GROUP = "beads"
-_STATE_VECTORS = ("position", "velocity", "angular_velocity", "force", "torque", "wall_spring",
-                  "end_spring0", "end_spring1")  # fmt: skip
+GROUP = fmt.GROUP
 
 
 def _by_id(values, ids: np.ndarray, dtype=None) -> np.ndarray:
@@ -112,14 +123,7 @@ def _by_id(values, ids: np.ndarray, dtype=None) -> np.ndarray:
     return out
 
 
-#: The per-frame time series of /particles/beads (a file may lack angular_velocity: written
-#: before frames held it; box/edges: a fixed box in older files).
-_FRAME_SERIES = ("position", "velocity", "angular_velocity", "image", "box/edges")
-
-
-def _frame_series(beads: h5py.Group) -> list[str]:
-    """The frame time series this file's beads group holds."""
-    return [name for name in _FRAME_SERIES if isinstance(beads.get(name), h5py.Group)]
+_frame_series = fmt.frame_series
 
 
 def _row_ids(sim: Simulation) -> np.ndarray:
@@ -138,42 +142,26 @@ def _frame(sim: Simulation, ids: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def _state(sim: Simulation) -> dict[str, np.ndarray]:
-    """The checkpoint: the full state (:meth:`Simulation.state`) in id order, and ``row_ids``
-    (the engine's row order)."""
+    """The checkpoint: the full state (:meth:`Simulation.state`) in id order: every
+    per-particle field of :data:`tumbler.simulation.STATE_FIELDS` by its checkpoint name
+    (:func:`tumbler.io.format.checkpoint_name`; the ids as ``row_ids``, the engine's row order),
+    the wall springs and the springs between beads."""
     st = sim.state()
-    ids = st.ids
-    state = {"position": _by_id(st.positions, ids), "velocity": _by_id(st.velocities, ids),
-             "image": _by_id(st.images, ids)}  # fmt: skip
-    for name, rows in (
-        ("angular_velocity", st.angular_velocities), ("force", st.forces),
-        ("torque", st.torques), ("wall_spring", st.wall_springs),
-        ("end_spring0", st.end_wall_springs[0]), ("end_spring1", st.end_wall_springs[1]),
-    ):  # fmt: skip
+    ids = np.asarray(st.ids, dtype=np.int64)
+    state: dict[str, np.ndarray] = {}
+    for field in STATE_FIELDS:
+        rows = getattr(st, field.view)
+        name = fmt.checkpoint_name(field)
+        state[name] = ids if name == "row_ids" else _by_id(rows, ids, field.dtype)
+    for name, rows in zip(fmt.WALL_SPRINGS, (st.wall_springs, *st.end_wall_springs), strict=True):
         state[name] = _by_id(rows, ids)
-    state["row_ids"] = ids
     # The springs between beads (Hertz-Mindlin), their pairs as particle ids.
     state["pair_spring_ids"] = ids[st.pair_spring_pairs].reshape(-1, 2)
     state["pair_spring"] = st.pair_springs.reshape(-1, 3)
     return state
 
 
-def _extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Dataset:
-    # fletcher32: a chunk altered on disk (a flipped bit) fails its checksum on read
-    chunk_rows = 1 if len(shape) else 256
-    return group.create_dataset(
-        name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
-        chunks=(chunk_rows, *shape) if shape else (chunk_rows,), fletcher32=True,
-    )  # fmt: skip
-
-
-def _time_series(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str = "") -> h5py.Group:
-    g = parent.create_group(name)
-    v = _extendable(g, "value", shape, dtype)
-    if unit:
-        h5md.set_unit(v, unit)
-    _extendable(g, "step", (), np.int64)
-    h5md.set_unit(_extendable(g, "time", (), np.float64), "s")
-    return g
+_time_series = h5md.time_series
 
 
 def _append_row(group: h5py.Group, value: Any, step: int, time: float) -> None:
@@ -192,18 +180,9 @@ def _write(ds: h5py.Dataset, index: Any, value: Any) -> None:
     ds.flush()
 
 
-#: Bytes kept for the error text of a failed run (``tumbler/error``; longer texts are cut).
-ERROR_BYTES = 2048
-#: Bytes of the fixed-length status (``tumbler/status``).
-STATUS_BYTES = 16
-#: What ``Trajectory.status`` says of a status record that cannot be read (a file from before
-#: the status had a fixed length, killed inside its write).
+#: What ``Trajectory.status`` says of a status record that cannot be read (a file of format
+#: version 0, whose status had no fixed length, killed inside its write).
 UNKNOWN_STATUS = "unknown"
-
-
-class CorruptDataError(OSError):
-    """Data in a run file fails its checksum or its cross-checks: it changed after it was
-    written (a flipped bit, a torn write). The message names what and where."""
 
 
 class ResumeWarning(UserWarning):
@@ -306,12 +285,9 @@ _ABANDONED_NAMES: list[str] = []
 
 
 def _set_status(tb: h5py.Group, status: str) -> None:
-    """Overwrite ``tumbler/status`` in place (fixed length; older files: their own type)."""
+    """Overwrite ``tumbler/status`` in place (fixed length)."""
     ds = tb["status"]
-    if ds.dtype.kind == "S":
-        _write(ds, (), np.bytes_(status.encode("ascii")[: ds.dtype.itemsize]))
-    else:
-        _write(ds, (), status)
+    _write(ds, (), np.bytes_(status.encode("ascii")[: ds.dtype.itemsize]))
 
 
 def read_status(f: h5py.File) -> str:
@@ -323,26 +299,16 @@ def read_status(f: h5py.File) -> str:
     if isinstance(value, bytes):
         value = value.rstrip(b"\0").decode("ascii", errors="replace")
     text = str(value)
-    return text if text in ("running", "complete", "interrupted", "failed") else UNKNOWN_STATUS
+    return text if text in fmt.STATUSES else UNKNOWN_STATUS
 
 
-def read_committed(f: h5py.File) -> tuple[int, int] | None:
-    """(samples, frames) the writer committed, or None (a file from before it counted)."""
-    tb = f["tumbler"]
-    if isinstance(tb.get("committed"), h5py.Dataset):
-        n_samples, n_frames = (int(v) for v in tb["committed"][()])
-        return n_samples, n_frames
-    committed = tb.attrs.get("committed")
-    return None if committed is None else (int(committed[0]), int(committed[1]))
+#: (samples, frames) the writer committed, or None (a version-0 file from before it counted).
+read_committed = fmt.committed
 
 
 def _set_error(tb: h5py.Group, text: str) -> None:
-    """Record ``text`` in ``tumbler/error`` (in place; files from before it get one)."""
-    data = np.bytes_(text.encode("utf-8", errors="replace")[:ERROR_BYTES])
-    if "error" not in tb:
-        tb.create_dataset("error", data=data, dtype=f"S{ERROR_BYTES}")
-        return
-    _write(tb["error"], (), data)
+    """Record ``text`` in ``tumbler/error`` (in place)."""
+    _write(tb["error"], (), np.bytes_(text.encode("utf-8", errors="replace")[:ERROR_BYTES]))
 
 
 def _text(value: Any) -> str:
@@ -360,51 +326,30 @@ def _commit(f: h5py.File, n_samples: int, n_frames: int) -> None:
     on disk. Readers trust these counts, not the datasets' extents: HDF5 writes its metadata in
     no fixed order, so a run killed half-way through a sample can leave a dataset one row
     longer than the data on disk (its last chunk past the file's end). The counts reach the
-    disk with a later flush, so after a kill they can lag the data but never lead it. New
-    files keep them in a dataset overwritten in place (a torn write cannot move anything);
-    older ones in an attribute."""
-    counts = np.array([n_samples, n_frames], dtype=np.int64)
-    tb = f["tumbler"]
-    if isinstance(tb.get("committed"), h5py.Dataset):
-        _write(tb["committed"], ..., counts)
-    else:
-        tb.attrs["committed"] = counts
+    disk with a later flush, so after a kill they can lag the data but never lead it. They are
+    kept in a dataset overwritten in place (a torn write cannot move anything)."""
+    _write(f["tumbler/committed"], ..., np.array([n_samples, n_frames], dtype=np.int64))
 
 
-#: The datasets of a checkpoint slot its checksum covers, in this order (those present).
-_SLOT_DATASETS = (*_STATE_VECTORS, "image", "row_ids", "pair_spring_ids", "pair_spring",
-                  "time", "dt", "step", "n_samples", "n_frames")  # fmt: skip
-
-
-def _slot_digest(values: dict[str, np.ndarray]) -> bytes:
-    """The sha256 of a checkpoint slot: every dataset's name, type, shape and bytes."""
-    h = hashlib.sha256()
-    for name in _SLOT_DATASETS:
-        if name not in values:
-            continue
-        a = np.ascontiguousarray(values[name])
-        h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
-        h.update(a.tobytes())
-    return h.hexdigest().encode("ascii")
-
-
-def _slot_values(g: h5py.Group) -> dict[str, np.ndarray]:
-    return {name: np.asarray(g[name][()]) for name in _SLOT_DATASETS if name in g}
+_slot_digest = fmt.slot_digest
+_slot_values = fmt.slot_values
 
 
 def check_slot(path: Path, f: h5py.File, slot: int) -> dict[str, np.ndarray]:
-    """The datasets of checkpoint ``slot``, verified: its checksum (files from before they had
+    """The datasets of checkpoint ``slot``, verified: its checksum (a version-0 slot without
     one: not) and its dt against the run's (its step and time: :func:`_check_grid`).
     CorruptDataError naming what does not hold."""
     g = f[f"tumbler/checkpoint/slot{slot}"]
     where = f"{path}: checkpoint slot{slot}"
     try:
         values = _slot_values(g)
-        stored = g["sha256"][()] if "sha256" in g else None
+        stored = fmt.stored_digest(f, g)
+    except CorruptDataError:
+        raise
     except (OSError, RuntimeError) as err:
         raise CorruptDataError(f"{where} cannot be read ({err}): the file is damaged; it is "
                                "not resumed") from None  # fmt: skip
-    if stored is not None and bytes(stored) != _slot_digest(values):
+    if stored is not None and stored != _slot_digest(values):
         raise CorruptDataError(
             f"{where} (step {int(values['step'])}) fails its checksum: the file changed after "
             "it was written (a flipped bit, a torn write); it is not resumed. Start the run "
@@ -430,7 +375,7 @@ def estimated_size(n_particles: int, n_samples: int, frame_every: int, n_observe
     frames = math.ceil(n_samples / frame_every)
     per_frame = n_particles * 3 * (8 + 8 + 8 + 4) + 3 * 16
     per_sample = (n_observers + 1) * (8 + 8 + 8)
-    checkpoints = 2 * n_particles * (8 * 3 * 8 + 16)
+    checkpoints = 2 * fmt.checkpoint_bytes(n_particles)
     return float(frames) * per_frame + float(n_samples) * per_sample + checkpoints + 2e5
 
 
@@ -547,6 +492,7 @@ class TrajectoryWriter:
                 start_from=None) -> None:  # fmt: skip
         """The groups, datasets and parameters of a new file (see the module docstring)."""
         n = sim.n_particles
+        fmt.stamp(f)
         h5md.write_header(f, author)
 
         beads = f.create_group(f"particles/{GROUP}")
@@ -563,8 +509,7 @@ class TrajectoryWriter:
             h5md.link_step_time(_time_series(beads, name, shape, dtype, unit), position)
         ids = _row_ids(sim)
         beads.create_dataset("species", data=_by_id(sim.species, ids, np.int32))
-        # each bead's material id: an index into parameters/materials (files from before
-        # materials have none: every bead of the one material)
+        # each bead's material id: an index into parameters/materials
         beads.create_dataset("material", data=_by_id(sim.material, ids, np.int32))
         h5md.set_unit(beads.create_dataset("radius", data=_by_id(sim.radii, ids)), "m")
         h5md.set_unit(beads.create_dataset("mass", data=_by_id(sim.masses, ids)), "kg")
@@ -642,38 +587,29 @@ class TrajectoryWriter:
         tb.create_dataset("error", data=np.bytes_(b""), dtype=f"S{ERROR_BYTES}")
         ck = tb.create_group("checkpoint")
         for slot in (0, 1):
-            g = ck.create_group(f"slot{slot}")
-            for name in _STATE_VECTORS:
-                g.create_dataset(name, shape=(n, 3), dtype=np.float64)
-            g.create_dataset("image", shape=(n,), dtype=np.int64)
-            g.create_dataset("row_ids", shape=(n,), dtype=np.int64)
-            for name in ("time", "dt"):
-                g.create_dataset(name, shape=(), dtype=np.float64)
-            for name in ("step", "n_samples", "n_frames"):
-                g.create_dataset(name, shape=(), dtype=np.int64)
-            g.create_dataset("sha256", data=np.bytes_(b""), dtype="S64")
+            fmt.create_slot(ck.create_group(f"slot{slot}"), n)
         ck.create_dataset("active", data=np.array([-1, -1, 0, 0], dtype=np.int64))
 
     @classmethod
     def reopen(cls, path, observers, threads: int | None = None) -> TrajectoryWriter:
         """Open an existing file to append, dropping samples newer than its checkpoint. A file
         its writer did not close cleanly ("running", "failed", a "complete" one short of its
-        samples, an unreadable status) or of an older layout is first copied into a fresh
-        file (:func:`tumbler.io.rebuild.rebuild`): appending in place to a file whose last
-        writes failed has failed again ("free block size is zero?") and corrupted groups.
-        ``threads``: the continuation's thread count, recorded."""
+        samples, an unreadable status) or of an older format version is first copied into a
+        fresh file (:func:`tumbler.io.rebuild.rebuild`; an older one upgraded to the current
+        layout in that copy, :func:`tumbler.io.format.upgrade`): appending in place to a file
+        whose last writes failed has failed again ("free block size is zero?") and corrupted
+        groups. ``threads``: the continuation's thread count, recorded."""
         path = Path(path)
         with h5py.File(path, "r", locking=False) as f:
-            plan = resume_point(path, f)
-            layout_old = not isinstance(f["tumbler"].get("committed"), h5py.Dataset) or (
-                f["tumbler/status"].dtype.kind != "S"
-            )
+            plan = resume_point(path, f)  # refuses a newer format version
+            old = fmt.version_of(f) < FORMAT_VERSION
         slot, step, n_samples, n_frames = plan["active"]
-        if plan["rebuild"] or layout_old:
+        if plan["rebuild"] or old:
             status = np.array(b"running", dtype=f"S{STATUS_BYTES}")  # the old may be unreadable
             rebuild(path, lambda group: n_samples if group.startswith("/observables/")
                     else n_frames if group.startswith(f"/particles/{GROUP}") else None,
-                    replace={"/tumbler/status": status})  # fmt: skip
+                    replace={"/tumbler/status": status},
+                    finish=lambda copy: fmt.upgrade(copy, plan["active"]))  # fmt: skip
         f = h5py.File(path, "a")
         try:
             names = json.loads(f["parameters/run"].attrs["observers"])
@@ -681,13 +617,6 @@ class TrajectoryWriter:
                 raise ValueError(f"{path} records the observers {names}; resume with the same "
                                  f"ones, not {[o.name for o in observers]}")  # fmt: skip
             tb = f["tumbler"]
-            if "committed" in tb.attrs:  # an older layout, in the fresh copy: upgrade
-                del tb.attrs["committed"]
-            if "committed" not in tb:
-                tb.create_dataset("committed", data=np.zeros(2, dtype=np.int64))
-            if tb["status"].dtype.kind != "S":
-                del tb["status"]
-                tb.create_dataset("status", data=np.bytes_(b"running"), dtype=f"S{STATUS_BYTES}")
             for name in names:
                 _truncate(f[f"observables/{name}"], n_samples)
             for name in _frame_series(f[f"particles/{GROUP}"]):
@@ -753,7 +682,7 @@ class TrajectoryWriter:
 
     def _check_space(self, sim, frame: bool, checkpoint: bool) -> None:
         n = sim.n_particles
-        needed = 2 * (n * 3 * (8 + 8 + 4) * frame + n * (8 * 3 * 8 + 16) * checkpoint + 4096)
+        needed = 2 * (n * 3 * (8 + 8 + 4) * frame + fmt.checkpoint_bytes(n) * checkpoint + 4096)
         try:
             free = shutil.disk_usage(self.path.parent).free
         except OSError:
@@ -776,14 +705,14 @@ class TrajectoryWriter:
             beads = f[f"particles/{GROUP}"]
             _append_row(beads["position"], state["position"], step, time)
             _append_row(beads["velocity"], state["velocity"], step, time)
-            if "angular_velocity" in beads:  # older files: frames without it
+            # (absent from a file upgraded from one whose frames did not hold it)
+            if fmt.has_angular_velocity_frames(beads):
                 _append_row(beads["angular_velocity"], state["angular_velocity"], step, time)
             image = np.zeros((sim.n_particles, 3), dtype=np.int32)
             image[:, 2] = state["image"]
             _append_row(beads["image"], image, step, time)
-            if isinstance(beads["box/edges"], h5py.Group):  # older files: a fixed box
-                d = sim.drum
-                _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
+            d = sim.drum
+            _append_row(beads["box/edges"], [d.diameter, d.diameter, d.length], step, time)
         fsync_file(f)  # the sample is on disk before the counts vouch for it
         _commit(f, self.n_samples, self.n_frames)
         if checkpoint:
@@ -815,15 +744,10 @@ class TrajectoryWriter:
         ck = f["tumbler/checkpoint"]
         slot = 1 - int(ck["active"][0]) if int(ck["active"][0]) >= 0 else 0
         g = ck[f"slot{slot}"]
-        if "row_ids" not in g:  # a file written before row_ids existed (rows were ids)
-            g.create_dataset("row_ids", shape=(sim.n_particles,), dtype=np.int64)
-        for name, width, dtype in (
-            ("pair_spring_ids", 2, np.int64),
-            ("pair_spring", 3, np.float64),
-        ):
-            if name not in g:  # their number changes from checkpoint to checkpoint
-                g.create_dataset(name, shape=(0, width), maxshape=(None, width), dtype=dtype,
-                                 chunks=(256, width))  # fmt: skip
+        # a field declared after the file was made (or the slot of an upgraded file not
+        # written since) gets its dataset now
+        fmt.require_slot_datasets(g, state)
+        for name in fmt.PAIR_SPRINGS:  # their number changes from checkpoint to checkpoint
             g[name].resize(len(state[name]), axis=0)
         for name, value in state.items():
             _write(g[name], ..., value)
@@ -832,8 +756,6 @@ class TrajectoryWriter:
         for name, value in (("time", sim.time), ("dt", sim.dt), ("step", step),
                             ("n_samples", n_samples), ("n_frames", n_frames)):  # fmt: skip
             _write(g[name], (), value)
-        if "sha256" not in g:  # a file written before checkpoints had a checksum
-            g.create_dataset("sha256", data=np.bytes_(b""), dtype="S64")
         # the checksum of what was written, read back from the file
         _write(g["sha256"], (), np.bytes_(_slot_digest(_slot_values(g))))
         # Only once the slot is on disk: a failed write above leaves the other slot active.
@@ -977,6 +899,12 @@ class Trajectory:
             self.file = h5py.File(self.path, "r", locking=False)
         except OSError as err:
             raise OSError(f"{self.path} is not a readable HDF5 file: {err}") from None
+        try:
+            #: the file's format version (tumbler.io.format; older ones read as the current)
+            self.format_version = check_version(self.file, self.path)
+        except FormatVersionError:
+            self.file.close()
+            raise
         if f"particles/{GROUP}" not in self.file:
             self.file.close()
             raise ValueError(f"{self.path} is not a tumbler trajectory (no particles/{GROUP})")
@@ -1000,8 +928,8 @@ class Trajectory:
 
     def _committed(self, index: int, extent: int) -> int:
         """How many rows of a time series are complete: the writer's count after its last
-        flush (``tumbler.attrs["committed"]``: samples, frames), at most the dataset's extent.
-        Files from before that count: the extent."""
+        flush (``tumbler/committed``: samples, frames), at most the dataset's extent. A
+        version-0 file from before that count: the extent."""
         committed = read_committed(self.file)
         return extent if committed is None else min(extent, committed[index])
 
@@ -1045,16 +973,14 @@ class Trajectory:
     @property
     def status(self) -> str:
         """One of running, complete, interrupted, failed; or unknown (an unreadable status
-        record: a file from before the status had a fixed length, killed inside its write;
+        record: a version-0 file, whose status had no fixed length, killed inside its write;
         its frames and checkpoint are as a "running" file's)."""
         return read_status(self.file)
 
     @property
     def error(self) -> str:
         """Why a run with status "failed" stopped ("" otherwise)."""
-        if "error" not in self.file["tumbler"]:
-            return ""
-        return self.file["tumbler/error"][()].decode("utf-8", errors="replace")
+        return fmt.error_text(self.file)
 
     @property
     def config_toml(self) -> str:
@@ -1104,8 +1030,13 @@ class Trajectory:
 
     @property
     def has_angular_velocities(self) -> bool:
-        """Whether the frames hold angular velocities (files written before they did: not)."""
-        return "angular_velocity" in self.file[f"particles/{GROUP}"]
+        """Whether the frames hold angular velocities (not in a file from before they did, nor
+        in one upgraded from it: :func:`tumbler.io.format.has_angular_velocity_frames`)."""
+        return fmt.has_angular_velocity_frames(self.beads)
+
+    def box_edges(self) -> np.ndarray:
+        """(T, 3) box edges [m] of the frames (the drum's D, D, L)."""
+        return fmt.box_edges(self.beads)[: self.n_frames]
 
     def angular_velocity(self, index: int) -> np.ndarray:
         """(N, 3) angular velocities [rad/s] of frame ``index``; ValueError for a file whose
@@ -1123,6 +1054,7 @@ class Trajectory:
         t = self.frame_times
         out: dict[str, Any] = {
             "file": str(self.path),
+            "format_version": self.format_version,
             "status": self.status,
             "error": self.error,
             "tumbler_version": str(par.attrs["tumbler_version"]),
@@ -1137,7 +1069,7 @@ class Trajectory:
                 for k, v in self.file["parameters/drum"].attrs.items()
             },  # fmt: skip
             "dt": float(self.file["parameters/simulation"].attrs["dt"]),
-            "sort_every": int(self.file["parameters/simulation"].attrs.get("sort_every", 0)),
+            "sort_every": fmt.sort_every(self.file),
             "n_frames": self.n_frames,
             "time_range": (float(t[0]), float(t[-1])) if len(t) else None,
             "observables": {},
@@ -1158,9 +1090,8 @@ class Trajectory:
         if "settle" in par:
             out["settle"] = {k: (v.item() if hasattr(v, "item") else v)
                              for k, v in par["settle"].attrs.items()}  # fmt: skip
-        beads = self.beads
-        if "material" in beads and "materials" in par:  # several materials: beads per material
-            ids, counts = np.unique(beads["material"][()], return_counts=True)
+        if "materials" in par:  # several materials: beads per material
+            ids, counts = np.unique(fmt.material(self.file), return_counts=True)
             out["materials"] = {
                 "beads": {int(i): int(c) for i, c in zip(ids, counts, strict=True)},
                 "pair_table": list(par["materials/pairs"].shape[:2])
@@ -1190,7 +1121,9 @@ _REQUIRED = ("parameters/run", "parameters/simulation", "parameters/drum", "para
 
 
 def check_run_file(path: Path, f: h5py.File) -> None:
-    """ValueError unless ``f`` holds what a resumable tumbler run file holds."""
+    """ValueError unless ``f`` holds what a resumable tumbler run file holds (and is of a
+    format version this tumbler reads: :class:`FormatVersionError`)."""
+    check_version(f, path)
     missing = [name for name in _REQUIRED if name not in f]
     if "tumbler/status" not in f:
         missing.append("tumbler/status")
@@ -1305,23 +1238,19 @@ def resume_point(path: Path, f: h5py.File) -> dict[str, Any]:
 def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
     """The state of the file's last checkpoint (a :class:`tumbler.SimulationState` in the
     engine's row order of that step) and the arguments that rebuild its Simulation
-    (``drum``, ``contact``, ``gravity``, ``seed``, ``skin``, ``sort_every``), for
-    :meth:`tumbler.Simulation.from_state`. The checkpoint is verified first (its checksum,
+    (``drum``, ``contact``, ``gravity``, ``seed``, ``skin``, ``sort_every``, ``materials``),
+    for :meth:`tumbler.Simulation.from_state`. The checkpoint is verified first (its checksum,
     its dt, time and step against the run's; see :func:`resume_point`): CorruptDataError if
-    it does not hold."""
+    it does not hold. A file of an older format version is read as the current one
+    (:func:`tumbler.io.format.checkpoint_arrays`); a per-particle field the checkpoint does not
+    hold (declared after it was written) is None in the state."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path} does not exist")
     with h5py.File(path, "r", locking=False) as f:
         plan = resume_point(path, f)
-        g = plan["values"]
-        state = {k: g[k] for k in (*_STATE_VECTORS, "image", "time", "dt", "step")}
-        n = len(state["image"])
-        # files written before pair springs existed: none
-        pair_ids = g["pair_spring_ids"] if "pair_spring_ids" in g else np.zeros((0, 2), np.int64)
-        pair_springs = g["pair_spring"] if "pair_spring" in g else np.zeros((0, 3))
-        # files written before row_ids existed never sorted: rows were ids
-        row_ids = g["row_ids"] if "row_ids" in g else np.arange(n, dtype=np.int64)
+        g = fmt.checkpoint_arrays(f, plan["values"])
+        n = int(f[f"particles/{GROUP}/radius"].shape[0])
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
         c = {k: _contact_value(v) for k, v in f["parameters/contact"].attrs.items()}
@@ -1330,34 +1259,42 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
             "gravity": tuple(float(x) for x in s["gravity"]),
             "seed": int(s["seed"]),
             "skin": float(s["skin"]),
-            "sort_every": int(s.get("sort_every", 0)),
-        }  # files from before: never sorted
-        beads = f[f"particles/{GROUP}"]
-        radius, mass = beads["radius"][()], beads["mass"][()]
-        species = beads["species"][()]
-        material = beads["material"][()] if "material" in beads else None
+            "sort_every": fmt.sort_every(f),
+        }
         if "parameters/materials" in f:
             m = f["parameters/materials"]
             options["materials"] = table_from_arrays(
                 m["pairs"][()], m["walls"][()], m["wall_materials"][()]
             )
+    row_ids = np.asarray(g["row_ids"], dtype=np.int64)
     if row_ids.shape != (n,) or not np.array_equal(np.sort(row_ids), np.arange(n)):
         raise ValueError(f"{path}: the checkpoint's row_ids are not a permutation of 0..{n - 1}")
     # Back to the engine's row order of the checkpoint: rows[k] = by_id[row_ids[k]].
-    rows = {k: v[row_ids] for k, v in state.items() if isinstance(v, np.ndarray) and v.ndim}
+    particles: dict[str, np.ndarray | None] = {}
+    for field in STATE_FIELDS:
+        name = fmt.checkpoint_name(field)
+        a = g[name]
+        if name == "row_ids":
+            particles[field.view] = row_ids
+        elif a is None:
+            particles[field.view] = None
+        elif np.shape(a) != field.shape(n):
+            raise CorruptDataError(f"{path}: the checkpoint's {name} has shape {np.shape(a)}, "
+                                   f"not {field.shape(n)}; it is not resumed")  # fmt: skip
+        else:
+            particles[field.view] = np.asarray(a, dtype=field.dtype)[row_ids]
+    missing = [k for k in ("positions", "radii", "masses") if particles.get(k) is None]
+    if missing:
+        raise CorruptDataError(f"{path}: the checkpoint holds no {', '.join(missing)}; it is "
+                               "not resumed")  # fmt: skip
     row_of_id = np.empty(n, dtype=np.int64)
     row_of_id[row_ids] = np.arange(n, dtype=np.int64)
+    walls = [np.asarray(g[name])[row_ids] for name in fmt.WALL_SPRINGS]
     sim_state = SimulationState(
-        positions=rows["position"], velocities=rows["velocity"],
-        angular_velocities=rows["angular_velocity"], images=rows["image"],
-        wall_springs=rows["wall_spring"],
-        end_wall_springs=np.stack([rows["end_spring0"], rows["end_spring1"]]),
-        forces=rows["force"], torques=rows["torque"], ids=row_ids.astype(np.int64),
-        species=species[row_ids].astype(np.int32), radii=radius[row_ids], masses=mass[row_ids],
-        time=float(state["time"]), step=int(state["step"]), dt=float(state["dt"]),
-        pair_spring_pairs=row_of_id[pair_ids.astype(np.int64)].reshape(-1, 2),
-        pair_springs=pair_springs.reshape(-1, 3),
-        material=None if material is None else material[row_ids].astype(np.int32),
+        **particles, wall_springs=walls[0], end_wall_springs=np.stack(walls[1:]),
+        time=float(g["time"]), step=int(g["step"]), dt=float(g["dt"]),
+        pair_spring_pairs=row_of_id[np.asarray(g["pair_spring_ids"], np.int64)].reshape(-1, 2),
+        pair_springs=np.asarray(g["pair_spring"]).reshape(-1, 3),
     )  # fmt: skip
     return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
@@ -1381,10 +1318,11 @@ def load_checkpoint(path: str | Path, threads: int = 1) -> Simulation:
 
 def recorded_observers(path: str | Path) -> list[Observer]:
     """The built-in observers of the run in ``path``, rebuilt with the parameters the file
-    recorded (a file written before it recorded them: q as those runs took it, see
-    :func:`_earlier_q`). ValueError if the run recorded an observer of its own (pass it to
-    :func:`resume`)."""
+    recorded (a version-0 file from before it recorded them: q as those runs took it, see
+    :func:`tumbler.io.format.observer_parameters`). ValueError if the run recorded an observer
+    of its own (pass it to :func:`resume`)."""
     with h5py.File(path, "r", locking=False) as f:
+        check_version(f, path)
         names = json.loads(f["parameters/run"].attrs["observers"])
         return [_rebuild(f, name) for name in names]
 
@@ -1394,32 +1332,11 @@ def recorded_observer(path: str | Path, name: str) -> Observer:
     whatever else the run recorded; KeyError if it recorded no observable of that name,
     ValueError if ``name`` is not a built-in one."""
     with h5py.File(path, "r", locking=False) as f:
+        check_version(f, path)
         if f"observables/{name}" not in f:
             raise KeyError(f"{path} recorded no observable {name!r}")
         return _rebuild(f, name)
 
 
 def _rebuild(f: h5py.File, name: str) -> Observer:
-    attrs = f[f"observables/{name}"].attrs
-    params = json.loads(attrs["parameters"]) if "parameters" in attrs else {}
-    if name == "q" and not params:
-        params = _earlier_q(f["parameters"])
-    return rebuild_observer(_text(attrs.get("observer", "")), name, params)
-
-
-def _earlier_q(par: h5py.Group) -> dict[str, Any]:
-    """The parameters of q in a file from before they were recorded: the config's
-    ``run.n_shells``, and the filling fraction measured by settling (else the config's)."""
-
-    def attr(group: str, key: str):
-        return par[group].attrs.get(key) if group in par else None
-
-    params: dict[str, Any] = {}
-    settled, target = attr("settle", "filling_fraction"), attr("config/fill", "filling_fraction")
-    if settled is not None and math.isfinite(settled):
-        params["filling_fraction"] = usable_filling_fraction(float(settled))
-    elif target is not None:
-        params["filling_fraction"] = float(target)
-    if attr("config/run", "n_shells") is not None:
-        params["n_shells"] = int(attr("config/run", "n_shells"))
-    return params
+    return rebuild_observer(fmt.observer_class(f, name), name, fmt.observer_parameters(f, name))

@@ -6,7 +6,10 @@ rows before are intact, but appending to such a file collides with that chunk ("
 overflow") and the resumed run would fail. So a resume first copies what the file holds
 complete into a fresh file (the time series cut to the active checkpoint's counts; every other
 object as it is, with its attributes' exact types and its hard links) and renames it onto the
-path. Virtual datasets (the XDMF views) are left out: the writer makes them again.
+path. Virtual datasets (the XDMF views) are left out: the writer makes them again. A file of an
+older format version is upgraded in the copy (the ``finish`` step, given
+:func:`tumbler.io.format.upgrade` by the resume), so that the copy that takes the file's name is
+of the current version.
 
 Every row copied is read through HDF5's checksums (fletcher32, where the file has them): a
 damaged chunk stops the rebuild with an error naming the dataset and row, and the original file
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -62,13 +66,16 @@ def _copy_dataset(src: h5py.Dataset, dst_group: h5py.Group, name: str, rows: int
     _copy_attrs(src, out)
 
 
-def rebuild(path: str | Path, rows_of, replace: dict[str, Any] | None = None) -> None:
+def rebuild(path: str | Path, rows_of, replace: dict[str, Any] | None = None,
+            finish: Callable[[h5py.File], None] | None = None) -> None:  # fmt: skip
     """Rewrite ``path`` keeping ``rows_of(group_path)`` rows of each series dataset in that
     group (None: all) and everything else as it is; the new file replaces ``path`` only once
     complete and on disk (written under :func:`tumbler.io.locking.partial_path`, fsynced, then
     renamed). ``replace``: dataset path -> value written instead of the dataset (e.g. a status
-    record that may be unreadable). OSError before anything is written if the disk cannot take
-    the copy. The caller holds the output's lock."""
+    record that may be unreadable). ``finish``: called with the copy, writable, once
+    everything is copied and before it is made durable and renamed (the upgrade of an older
+    format version). OSError before anything is written if the disk cannot take the copy. The
+    caller holds the output's lock."""
     path = Path(path)
     replace = dict(replace or {})
     tmp = partial_path(path)
@@ -117,6 +124,8 @@ def rebuild(path: str | Path, rows_of, replace: dict[str, Any] | None = None) ->
         with h5py.File(path, "r", locking=False) as src, h5py.File(tmp, "x") as dst:
             _copy_attrs(src, dst)
             walk(src, dst)
+            if finish is not None:
+                finish(dst)
             dst.flush()
             os.fsync(dst.id.get_vfd_handle())  # on disk before it takes the run's name
         os.replace(tmp, path)

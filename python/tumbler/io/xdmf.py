@@ -8,7 +8,7 @@ to the drum's cylinder wall.
   ``/tumbler/xdmf/drum_points``, ``drum_cells``), a temporal collection with the same wall at every
   frame time (so that ParaView's Xdmf3 readers show it at every time);
 - ``beads``: a temporal collection with one grid per frame: Polyvertex points whose geometry,
-  ``velocity``, ``angular_velocity`` (files written before frames held it: none) and ``position``
+  ``velocity``, ``angular_velocity`` (where the frames hold it, tumbler.io.format) and ``position``
   point arrays are plain ``Format="HDF"`` DataItems, one dataset per frame, and ``radius``,
   ``species`` (fixed in time).
 
@@ -43,6 +43,7 @@ from xml.sax.saxutils import escape
 import h5py
 import numpy as np
 
+from tumbler.io import format as fmt
 from tumbler.io.locking import check_name, check_sidecar, replace_file, sidecar_path
 
 GROUP = "beads"
@@ -91,9 +92,9 @@ def sync_frame_views(f: h5py.File) -> int:
 
 
 def _vector_series(beads: h5py.Group) -> tuple[str, ...]:
-    """The per-frame (N, 3) series with a view: positions, velocities and, in files written
-    since frames hold them, angular velocities."""
-    extra = ("angular_velocity",) if "angular_velocity" in beads else ()
+    """The per-frame (N, 3) series with a view: positions, velocities and, where the frames
+    hold them (:func:`tumbler.io.format.has_angular_velocity_frames`), angular velocities."""
+    extra = ("angular_velocity",) if fmt.has_angular_velocity_frames(beads) else ()
     return ("position", "velocity", *extra)
 
 
@@ -115,9 +116,10 @@ def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
 
     ``handle``: the run's open file. The per-frame views are added to a writable file (without
     ``handle`` the file is opened to append them; if it cannot be, the views must be there).
-    Refused (before anything is written) for a run file named like a sidecar (``RUN.xdmf``:
-    it would replace itself) and where the sidecar's name holds another file's sidecar
-    (:func:`tumbler.io.locking.check_sidecar`). The temporary ``RUN.xdmf.tmp`` is created
+    Refused (before anything is written) for a file of a newer format version
+    (:class:`tumbler.io.format.FormatVersionError`), for a run file named like a sidecar
+    (``RUN.xdmf``: it would replace itself) and where the sidecar's name holds another file's
+    sidecar (:func:`tumbler.io.locking.check_sidecar`). The temporary ``RUN.xdmf.tmp`` is created
     exclusively, never through a link (:func:`tumbler.io.locking.replace_file`); call with the
     run file's lock held.
     """
@@ -131,13 +133,15 @@ def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
         except OSError:  # read-only file system, or the file is open elsewhere
             f = h5py.File(h5_path, "r", locking=False)
     try:
+        if handle is None:
+            fmt.check_version(f, h5_path)
         beads = f[f"particles/{GROUP}"]
         if f.mode != "r":
             sync_frame_views(f)
         times = beads["position/time"][()]
         n = beads["radius"].shape[0]
         # Angular velocities where the file's frames and their views hold them.
-        spin = "angular_velocity" in beads and (
+        spin = fmt.has_angular_velocity_frames(beads) and (
             len(times) == 0 or f"/{VIEWS}/frame0/angular_velocity" in f
         )
         name = escape(h5_path.name)

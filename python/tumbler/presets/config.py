@@ -396,7 +396,8 @@ class MixtureConfig(_Strict):
 
 
 #: The [fill] keys of a fill from a coordinates file, none of them without ``from_file``.
-FILE_KEYS = ("columns", "axis", "up", "header", "radius_tolerance", "max_overlap", "relax")
+FILE_KEYS = ("columns", "axis", "up", "header", "radius_tolerance", "max_overlap", "relax",
+             "jitter")  # fmt: skip
 #: The [fill] keys of the generated fill, none of them with ``from_file``.
 GENERATED_KEYS = ("filling_fraction", "n_small", "n_large", "arrangement", "packing")
 #: What a fill from a file takes when its keys are left out: the file's columns and frame,
@@ -405,7 +406,7 @@ GENERATED_KEYS = ("filling_fraction", "n_small", "n_large", "arrangement", "pack
 FILE_DEFAULTS: dict[str, Any] = {"columns": list(DEFAULT_COLUMNS), "axis": "z", "up": "y",
                                  "header": 1, "radius_tolerance": 1e-3,
                                  "max_overlap": _core.defaults["max_overlap_fraction"],
-                                 "relax": 0.0}  # fmt: skip
+                                 "relax": 0.0, "jitter": 0.0}  # fmt: skip
 
 
 @dataclass
@@ -417,7 +418,9 @@ class FillConfig(_Strict):
     per bead: :mod:`tumbler.setup.coordinates`), with ``columns``, the file's frame (``axis``,
     ``up``), ``header`` lines, each bead's species from the file's ``species`` column or by its
     radius (the mixture's r_small / r_large or distributions, within ``radius_tolerance``),
-    overlaps up to ``max_overlap`` of a radius, and ``relax`` seconds of relaxation before the
+    overlaps up to ``max_overlap`` of a radius, every coordinate moved by a uniform random
+    number in [-jitter, jitter] [m] (``seed``'s; for runs that differ only by round-off-sized
+    perturbations), and ``relax`` seconds of relaxation before the
     settling (:func:`tumbler.setup.coordinates.relax`); the generated fill's keys are then left
     out (None; in Python their defaults are taken as absent). A relative ``from_file`` is taken
     from the config file's folder (``Config.from_toml``) or else the current one, and kept as an
@@ -439,6 +442,7 @@ class FillConfig(_Strict):
     radius_tolerance: float | None = None
     max_overlap: float | None = None
     relax: float | None = None
+    jitter: float | None = None
 
     def validate(self, p: str = "fill") -> None:
         if self.from_file is not None:
@@ -512,6 +516,8 @@ class FillConfig(_Strict):
                                        FILE_DEFAULTS["max_overlap"])  # fmt: skip
         if self.relax is not None:
             self.relax = _number(f"{p}.relax", self.relax, 0.0, low_open=False)
+        if self.jitter is not None:
+            self.jitter = _number(f"{p}.jitter", self.jitter, 0.0, 1e-3, low_open=False)
 
     def _drop_generated(self, p: str) -> None:
         """With from_file, the generated fill's keys are absent: refused if set to anything but

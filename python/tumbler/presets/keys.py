@@ -200,6 +200,10 @@ KEYS: dict[str, Key] = {
     "fill.relax": _n("s", 0.0, low_open=False, none="0 (none)", also="with fill.from_file",
                      help="relaxation of the file's bed before the settle: drum at rest, "
                           "bead speeds capped (5 % of r_min per contact time), then zeroed"),
+    "fill.jitter": _n("m", 0.0, 1e-3, low_open=False, none="0 (none)",
+                      also="with fill.from_file",
+                      help="every coordinate moved by a uniform random number in [-jitter, "
+                           "jitter] (the seed's): runs differing only by a perturbation"),
     "settle.max_time": _n("s", 0.0, help="cap on the settling time"),
     "settle.tolerance": _n("", 0.0, help="at rest when E_kin / sum m g 2R is below"),
     "settle.check_interval": _n("s", 0.0, help="time between the settling checks"),
