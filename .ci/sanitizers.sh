@@ -26,7 +26,8 @@ JOBS=${TUMBLER_SANITIZER_JOBS:-2}
 ASAN_TESTS=(tests/test_api.py tests/test_bad_input.py tests/test_limits.py
             tests/test_neighbor_search.py tests/validation/test_collisions.py
             tests/validation/test_rolling_laws.py tests/validation/test_materials_engine.py
-            tests/validation/test_sub_models.py tests/test_state_registry.py)
+            tests/validation/test_sub_models.py tests/test_state_registry.py
+            tests/validation/test_mesh_wall.py tests/experiments/test_meshes.py)
 TSAN_TESTS=(tests/test_api.py::test_bitwise_deterministic
             tests/test_api.py::test_adaptive_threads_never_change_the_result
             tests/test_api.py::test_spatial_sort_reorders_rows_consistently

@@ -438,7 +438,7 @@ class Simulation:
         :class:`SimulationState`), in the engine's row order: every per-particle field the
         engine declares with role state or evaluation (:data:`STATE_FIELDS`), the wall and
         pair springs and the clock. :meth:`from_state` builds a Simulation that continues from
-        it bitwise."""
+        it bitwise (the mesh wall too: its triangles, motion and pose)."""
         e = self._engine
         end0, end1 = e.end_wall_springs
         pairs, pair_springs = e.pair_springs
@@ -448,7 +448,22 @@ class Simulation:
             end_wall_springs=np.stack([np.array(end0), np.array(end1)]), time=float(e.time),
             step=int(e.step_count), dt=float(e.dt),
             pair_spring_pairs=np.array(pairs, dtype=np.int64), pair_springs=np.array(pair_springs),
+            **self._mesh_state(),
         )  # fmt: skip
+
+    def _mesh_state(self) -> dict[str, np.ndarray | None]:
+        """The mesh wall's part of the state: its triangles as given, its motion
+        (follows_drum, omega [rad/s], velocity (3) [m/s], wall material) and its pose (angle
+        [rad], shift (3) [m]); all None without a mesh."""
+        info = self._engine.mesh_info
+        if info is None:
+            return {"mesh_triangles": None, "mesh_motion": None, "mesh_pose": None}
+        angle, shift = self._engine.mesh_pose
+        motion = [float(info["follows_drum"]), info["omega"], *info["velocity"],
+                  float(info["wall_material"])]  # fmt: skip
+        return {"mesh_triangles": np.array(self.mesh.triangles),
+                "mesh_motion": np.array(motion, dtype=np.float64),
+                "mesh_pose": np.array([angle, *shift], dtype=np.float64)}  # fmt: skip
 
     @classmethod
     def from_state(cls, state: SimulationState, drum: Drum, contact: ContactParams | None = None,
@@ -507,6 +522,16 @@ class Simulation:
         if not np.array_equal(np.asarray(sim.masses), given["mass"]):
             raise RuntimeError("could not restore the bead masses bitwise")
         e = sim._engine
+        if state.mesh_triangles is not None:  # before the beads' mesh histories: it clears them
+            motion = np.asarray(state.mesh_motion, dtype=np.float64)
+            pose = np.asarray(state.mesh_pose, dtype=np.float64)
+            if motion.shape != (6,) or pose.shape != (4,):
+                raise ValueError("state.mesh_motion must have 6 values and state.mesh_pose 4")
+            e.set_mesh(np.ascontiguousarray(state.mesh_triangles, dtype=np.float64),
+                       bool(motion[0]), float(motion[1]), tuple(float(v) for v in motion[2:5]),
+                       int(motion[5]))  # fmt: skip
+            e.set_mesh_pose(float(pose[0]), tuple(float(v) for v in pose[1:]))
+            sim._mesh = Mesh(state.mesh_triangles, "checkpoint")
         for f in STATE_FIELDS:  # the fields add_particles and restore_forces do not take
             if f.name not in given or f.name in _ADDED or f.name in _RESTORED_FORCES:
                 continue
@@ -785,6 +810,10 @@ _STATE_DOC = """Everything that changes as a :class:`Simulation` runs, in the en
             (Hertz-Mindlin's Mindlin spring; none for the linear law, whose friction between
             beads has no history). pair_springs: (m, 3) their springs, the tangential
             displacement of i relative to j [m]. A pair not listed has none (m = 0: none).
+        mesh_triangles: (T, 3, 3) the mesh wall's triangles as given [m] (pose zero), or None
+            (no mesh). mesh_motion: (6,) follows_drum (1 or 0), omega [rad/s] about z, velocity
+            (3) [m/s], wall material (-1: the cylinder's). mesh_pose: (4,) the angle [rad] it
+            has turned and the shift (3) [m] it has moved since it was given.
     """
 
 
@@ -805,6 +834,9 @@ def _state_class() -> type:
         ("pair_spring_pairs", np.ndarray,
          field(default_factory=lambda: np.zeros((0, 2), np.int64))),
         ("pair_springs", np.ndarray, field(default_factory=lambda: np.zeros((0, 3)))),
+        ("mesh_triangles", "np.ndarray | None", field(default=None)),
+        ("mesh_motion", "np.ndarray | None", field(default=None)),
+        ("mesh_pose", "np.ndarray | None", field(default=None)),
     ]  # fmt: skip
     names = [spec[0] for spec in per_particle + others]
     if len(set(names)) != len(names):  # a field declared under a name the state already uses

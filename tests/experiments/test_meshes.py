@@ -154,6 +154,7 @@ def test_a_config_with_lifters_fills_around_them_and_runs(tmp_path):
     assert cfg.mesh.lifters == 4 and cfg.to_toml() == (EXAMPLES / "lifters_quick.toml").read_text()
     cfg.run.duration = 0.3
     cfg.settle.max_time = 0.3
+    cfg.fill.filling_fraction = 0.3
     plain = cfg.copy()
     plain.mesh.lifters, plain.mesh.lifter_height, plain.mesh.lifter_thickness = 0, None, None
     with_lifters, without = from_config(cfg), from_config(plain)
@@ -190,3 +191,36 @@ def test_mesh_keys_are_checked_and_a_mesh_file_is_read_from_the_configs_folder(t
                                            + f"\n[mesh]\n{bad}\n")  # fmt: skip
         with pytest.raises(ConfigError, match=word):
             Config.from_toml(tmp_path / "bad.toml")
+
+
+def test_a_run_with_a_mesh_resumes_bitwise(tmp_path):
+    # The mesh's triangles, motion and pose and the beads' mesh histories are in the
+    # checkpoint: a resumed run ends where the uninterrupted one does, to the last bit.
+    from tumbler.continuation import resume
+    from tumbler.experiment import from_config
+    from tumbler.recording import KineticEnergy
+    from tumbler.presets.config import Config
+
+    cfg = Config.from_toml(EXAMPLES / "lifters_quick.toml")
+    cfg.settle.max_time = 0.05
+    cfg.fill.filling_fraction = 0.25  # fewer beads: the resume is the point
+    cfg.run.duration = 0.2
+    cfg.run.sample_interval = 0.05
+
+    def settled():
+        e = from_config(cfg)
+        e.settle()
+        return e
+
+    whole = settled()
+    quiet = [KineticEnergy()]  # the resume is the point, not the observables
+    whole.run(output=tmp_path / "whole.h5", observers=quiet, progress=False)
+    cut = settled()
+    cut.run(output=tmp_path / "cut.h5", duration=0.1, observers=[KineticEnergy()], progress=False)
+    state = cut.simulation.state()
+    assert state.mesh_triangles.shape == (24, 3, 3) and state.mesh_pose[0] != 0.0
+    assert np.count_nonzero(state.mesh_normals) > 0  # beads were touching the lifters
+    end, ref = resume(tmp_path / "cut.h5", until=0.2, progress=False).simulation, whole.simulation
+    assert end.mesh_pose == ref.mesh_pose
+    for name in ("positions", "velocities", "mesh_springs", "mesh_normals"):
+        assert np.array_equal(getattr(end._engine, name), getattr(ref._engine, name)), name

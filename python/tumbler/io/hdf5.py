@@ -158,7 +158,14 @@ def _state(sim: Simulation) -> dict[str, np.ndarray]:
     # The springs between beads (Hertz-Mindlin), their pairs as particle ids.
     state["pair_spring_ids"] = ids[st.pair_spring_pairs].reshape(-1, 2)
     state["pair_spring"] = st.pair_springs.reshape(-1, 3)
+    for name in MESH_STATE:  # the mesh wall, if the drum has one (no rows: not by id)
+        if getattr(st, name) is not None:
+            state[name] = np.asarray(getattr(st, name), dtype=np.float64)
     return state
+
+
+#: The mesh wall's checkpoint datasets (SimulationState's attributes of the same names).
+MESH_STATE = ("mesh_triangles", "mesh_motion", "mesh_pose")
 
 
 _time_series = h5md.time_series
@@ -1295,6 +1302,7 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         time=float(g["time"]), step=int(g["step"]), dt=float(g["dt"]),
         pair_spring_pairs=row_of_id[np.asarray(g["pair_spring_ids"], np.int64)].reshape(-1, 2),
         pair_springs=np.asarray(g["pair_spring"]).reshape(-1, 3),
+        **{name: None if g.get(name) is None else np.asarray(g[name]) for name in MESH_STATE},
     )  # fmt: skip
     return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
