@@ -44,6 +44,8 @@ def _start(build: Path, args: argparse.Namespace, cpu: int | None = None) -> sub
     cmd = [sys.executable, str(HERE / "quick_rate.py"), "--size", args.size]
     cmd += ["--threads", str(args.threads), "--steps", str(args.steps)]
     cmd += ["--repeats", str(args.repeats)]
+    if args.whole_team:
+        cmd.append("--whole-team")
     env = dict(os.environ, PYTHONPATH=str(build))
     if cpu is not None:  # OpenMP's one thread inherits the affinity; so does the BLAS pool
         env["OMP_NUM_THREADS"] = "1"
@@ -96,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=10000)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--whole-team", action="store_true",
+                   help="quick_rate.py --whole-team: no fall-back to one thread")  # fmt: skip
     p.add_argument(
         "--side-by-side",
         action="store_true",

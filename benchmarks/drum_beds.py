@@ -248,8 +248,10 @@ def make_simulation(
     rpm: float = RPM,
     sort_every: int = 0,
     skin: float | None = None,
+    adaptive_threads: bool = True,
 ) -> tumbler.Simulation:
-    """A Simulation holding the bed's state with the given k_n and dt."""
+    """A Simulation holding the bed's state with the given k_n and dt (``adaptive_threads``
+    False: always the whole team, as a thread-scaling measurement needs)."""
     sim = tumbler.Simulation(
         tumbler.Drum(b.diameter, b.length, rpm),
         contact=contact(k_n, rolling_r0),
@@ -257,6 +259,7 @@ def make_simulation(
         threads=threads,
         sort_every=sort_every,
         skin=skin,
+        adaptive_threads=adaptive_threads,
     )
     sim.add_particles(
         b.positions,

@@ -31,6 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--skin", type=float, default=None, help="Verlet skin [m] (default: engine's)")
     p.add_argument("--sort-every", type=int, default=1000)
+    p.add_argument("--whole-team", action="store_true",
+                   help="never fall back to one thread (adaptive_threads=False)")  # fmt: skip
     a = p.parse_args(argv)
     slab = drum_beds.prepare_stiff_slab(
         drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
@@ -38,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     bed = drum_beds.replicate(slab, drum_beds.SIZES[a.size])
     sim = drum_beds.make_simulation(
         bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads, sort_every=a.sort_every,
-        skin=a.skin,
+        skin=a.skin, adaptive_threads=not a.whole_team,
     )  # fmt: skip
     n = sim.n_particles
     sim.step(2000)
