@@ -95,18 +95,27 @@ EXPORT_HELP = (
     "write frames as a LAMMPS dump (OVITO, LAMMPS, LIGGGHTS, MDAnalysis), VTU (ParaView, "
     "meshio), VTP (OVITO) or H5MD in nm (MDAnalysis)"
 )
-ANALYZE_HELP = ("q(t) and its fit, angle of repose, flowing layer, mixing indices of a tumbler "
-                "file or LAMMPS/LIGGGHTS dump(s)")  # fmt: skip
-REGIONS_HELP = ("the beads per region and material and the centres of mass a run recorded "
-                "([regions] of its config), as a CSV table")  # fmt: skip
+ANALYZE_HELP = (
+    "q(t) and its fit, angle of repose, flowing layer, mixing indices of a tumbler "
+    "file or LAMMPS/LIGGGHTS dump(s)"
+)
+REGIONS_HELP = (
+    "the beads per region and material and the centres of mass a run recorded "
+    "([regions] of its config), as a CSV table"
+)
 MKDIR_HELP = "create the output's folder if it does not exist (default: refuse)"
 
 
 class _Version(argparse.Action):
     """``--version``, its text made only when asked: in a source tree it asks git."""
 
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
-                 help="print the version and the git commit, and exit"):  # fmt: skip
+    def __init__(
+        self,
+        option_strings,
+        dest=argparse.SUPPRESS,
+        default=argparse.SUPPRESS,
+        help="print the version and the git commit, and exit",
+    ):
         super().__init__(option_strings, dest, nargs=0, default=default, help=help)
 
     def __call__(self, parser, namespace, values, option_string=None):
@@ -138,13 +147,20 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="summarise an HDF5 trajectory")
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true", help="print JSON")
-    i.add_argument("--config", action="store_true",
-                   help="print the config stored in the file (TOML, defaults filled)")  # fmt: skip
+    i.add_argument(
+        "--config",
+        action="store_true",
+        help="print the config stored in the file (TOML, defaults filled)",
+    )
     s = sub.add_parser("snapshot", help="cross-section image of one frame")
     s.add_argument("file", type=Path)
-    s.add_argument("--time", type=float, default=None,
-                   help="time [s] within the file's frames (the nearest frame is drawn); "
-                        "default the last frame")  # fmt: skip
+    s.add_argument(
+        "--time",
+        type=float,
+        default=None,
+        help="time [s] within the file's frames (the nearest frame is drawn); "
+        "default the last frame",
+    )
     s.add_argument("-o", "--output", type=Path, required=True, help="image file (.png)")
     s.add_argument("--mkdir", action="store_true", help=MKDIR_HELP)
     if command == "export":
@@ -157,13 +173,20 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run many cases of a sweep file on dask, one results table")
     w.add_argument("sweep", type=Path, help="sweep file (TOML, see tumbler.sweeps)")
     w.add_argument("-o", "--output", type=Path, help="directory of the case files and table")
-    w.add_argument("--scheduler", help="address of a running dask scheduler (default: a "
-                   "LocalCluster on this machine)")  # fmt: skip
-    w.add_argument("--workers", type=int, default=None,
-                   help="local workers (default: cores // threads-per-run)")  # fmt: skip
+    w.add_argument(
+        "--scheduler",
+        help="address of a running dask scheduler (default: a LocalCluster on this machine)",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local workers (default: cores // threads-per-run)",
+    )
     w.add_argument("--threads-per-run", type=int, default=1, help="engine threads of each case")
-    w.add_argument("--plan", action="store_true",
-                   help="print the cases and their projected cost; run nothing")  # fmt: skip
+    w.add_argument(
+        "--plan", action="store_true", help="print the cases and their projected cost; run nothing"
+    )
     w.add_argument("--retry-failed", action="store_true", help="run failed cases again")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     if command == "analyze":
@@ -172,8 +195,13 @@ def _parser(command: str | None = None) -> argparse.ArgumentParser:
         sub.add_parser("analyze", help=ANALYZE_HELP)
     g = sub.add_parser("regions", help=REGIONS_HELP)
     g.add_argument("file", type=Path, help="HDF5 run file")
-    g.add_argument("-o", "--output", type=Path, default=None,
-                   help="CSV file to write (default: print the table)")  # fmt: skip
+    g.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="CSV file to write (default: print the table)",
+    )
     g.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
     g.add_argument("--mkdir", action="store_true", help=MKDIR_HELP)
     return p
@@ -189,9 +217,15 @@ def _add_run_parser(sub) -> None:
     )
     r.add_argument("config", type=Path, help="experiment config (TOML)")
     r.add_argument("-o", "--output", type=Path, required=True, help="HDF5 file to write")
-    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="change a key of the config (drum.rpm=10, contact.mu=0.3, seed=2; "
-                        "`tumbler config keys` lists them); repeat for several")  # fmt: skip
+    r.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a key of the config (drum.rpm=10, contact.mu=0.3, seed=2; "
+        "`tumbler config keys` lists them); repeat for several",
+    )
     r.add_argument(
         "--duration",
         default=None,
@@ -213,63 +247,122 @@ def _add_run_parser(sub) -> None:
     r.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
     r.add_argument("--mkdir", action="store_true", help=MKDIR_HELP)
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
-    r.add_argument("--author", default=None,
-                   help='the file\'s H5MD author, "Name" or "Name <email>" (default: '
-                        "$TUMBLER_AUTHOR, else the login name)")  # fmt: skip
+    r.add_argument(
+        "--author",
+        default=None,
+        help='the file\'s H5MD author, "Name" or "Name <email>" (default: '
+        "$TUMBLER_AUTHOR, else the login name)",
+    )
     b = r.add_argument_group("start from another run's bed (instead of filling and settling)")
-    b.add_argument("--from", dest="start_from", type=Path, default=None, metavar="RUN.h5",
-                   help="take the beads of a frame of this run file (the same drum)")  # fmt: skip
+    b.add_argument(
+        "--from",
+        dest="start_from",
+        type=Path,
+        default=None,
+        metavar="RUN.h5",
+        help="take the beads of a frame of this run file (the same drum)",
+    )
     which = b.add_mutually_exclusive_group()
-    which.add_argument("--from-frame", type=int, default=None, metavar="K",
-                       help="its frame K (0: the settled bed; negative from the end; default "
-                            "the last)")  # fmt: skip
-    which.add_argument("--from-time", type=float, default=None, metavar="T",
-                       help="its frame nearest to T [s] (within its frames)")  # fmt: skip
-    b.add_argument("--from-velocities", action="store_true",
-                   help="take the frame's velocities and angular velocities too (default: "
-                        "at rest)")  # fmt: skip
+    which.add_argument(
+        "--from-frame",
+        type=int,
+        default=None,
+        metavar="K",
+        help="its frame K (0: the settled bed; negative from the end; default the last)",
+    )
+    which.add_argument(
+        "--from-time",
+        type=float,
+        default=None,
+        metavar="T",
+        help="its frame nearest to T [s] (within its frames)",
+    )
+    b.add_argument(
+        "--from-velocities",
+        action="store_true",
+        help="take the frame's velocities and angular velocities too (default: at rest)",
+    )
 
 
 def _add_analyze_parser(sub) -> None:
     from tumbler.run_summary import MIXING_CELL_DIAMETERS  # its default, for the help only
 
     a = sub.add_parser("analyze", help=ANALYZE_HELP)
-    a.add_argument("file", type=Path, nargs="+",
-                   help="a tumbler HDF5 run file, or LAMMPS/LIGGGHTS text dump(s) (.gz "
-                        "too)")  # fmt: skip
-    a.add_argument("-o", "--output", type=Path, default=None,
-                   help="directory for the tables (CSV) and the q(t) plot (PNG); its parent "
-                        "must exist (or give --mkdir)")  # fmt: skip
+    a.add_argument(
+        "file",
+        type=Path,
+        nargs="+",
+        help="a tumbler HDF5 run file, or LAMMPS/LIGGGHTS text dump(s) (.gz too)",
+    )
+    a.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="directory for the tables (CSV) and the q(t) plot (PNG); its parent "
+        "must exist (or give --mkdir)",
+    )
     a.add_argument("--force", action="store_true", help="replace existing files in OUTPUT")
-    a.add_argument("--mkdir", action="store_true",
-                   help="create OUTPUT's parent folders if they do not exist (default: "
-                        "refuse)")  # fmt: skip
+    a.add_argument(
+        "--mkdir",
+        action="store_true",
+        help="create OUTPUT's parent folders if they do not exist (default: refuse)",
+    )
     a.add_argument("--frames", default=None, help="frame indices, a Python slice (0:10, ::5)")
-    a.add_argument("--cell-size", type=float, default=None,
-                   help="edge of the mixing indices' cells, columns along the axis [m] "
-                        f"(default: {MIXING_CELL_DIAMETERS:g} small-bead diameters)")  # fmt: skip
+    a.add_argument(
+        "--cell-size",
+        type=float,
+        default=None,
+        help="edge of the mixing indices' cells, columns along the axis [m] "
+        f"(default: {MIXING_CELL_DIAMETERS:g} small-bead diameters)",
+    )
     d = a.add_argument_group("the drum of a dump (a tumbler file records its own)")
-    d.add_argument("--drum", type=Path, default=None,
-                   help="drum TOML (radius, length, axis, gravity, centre, rpm or omega, dt, "
-                        "bead_radius, [type_map]; or a tumbler config); the options below "
-                        "win")  # fmt: skip
+    d.add_argument(
+        "--drum",
+        type=Path,
+        default=None,
+        help="drum TOML (radius, length, axis, gravity, centre, rpm or omega, dt, "
+        "bead_radius, [type_map]; or a tumbler config); the options below "
+        "win",
+    )
     d.add_argument("--radius", type=float, default=None, help="drum radius R [m]")
-    d.add_argument("--length", type=float, default=None,
-                   help="drum length L [m] (default: the box along the axis)")  # fmt: skip
+    d.add_argument(
+        "--length",
+        type=float,
+        default=None,
+        help="drum length L [m] (default: the box along the axis)",
+    )
     d.add_argument("--axis", default=None, help="the dump's drum axis: x, y, z, -x... (default z)")
     d.add_argument("--gravity", default=None, help="the dump's gravity direction (default -y)")
-    d.add_argument("--centre", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
-                   help="the middle of the drum axis in the dump's coordinates [m]")  # fmt: skip
+    d.add_argument(
+        "--centre",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="the middle of the drum axis in the dump's coordinates [m]",
+    )
     d.add_argument("--rpm", type=float, default=None, help="drum rotation [rpm]")
     d.add_argument("--omega", type=float, default=None, help="drum rotation [rad/s]")
-    d.add_argument("--dt", type=float, default=None,
-                   help="time step [s]: a frame's time is step x dt (unless the dump has "
-                        "ITEM: TIME)")  # fmt: skip
-    d.add_argument("--type-map", default=None, metavar="T=S,...",
-                   help="atom type -> species label, e.g. 1=0,2=1 (default type t -> t - 1; "
-                        "species 0 are the small beads)")  # fmt: skip
-    d.add_argument("--bead-radius", type=float, default=None,
-                   help="one bead radius [m] for a dump without radius or diameter")  # fmt: skip
+    d.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        help="time step [s]: a frame's time is step x dt (unless the dump has ITEM: TIME)",
+    )
+    d.add_argument(
+        "--type-map",
+        default=None,
+        metavar="T=S,...",
+        help="atom type -> species label, e.g. 1=0,2=1 (default type t -> t - 1; "
+        "species 0 are the small beads)",
+    )
+    d.add_argument(
+        "--bead-radius",
+        type=float,
+        default=None,
+        help="one bead radius [m] for a dump without radius or diameter",
+    )
 
 
 # --------------------------------------------------------------------------- shared checks
@@ -284,8 +377,10 @@ def _sigterm_raises():
     """SIGTERM raises :class:`_Terminated` inside the block (main thread, over the default
     handler only). Left before a recorded run starts: the run installs its own handler over
     the default one, and closes its file "interrupted"."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):  # fmt: skip
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
         yield
         return
 
@@ -306,13 +401,18 @@ def _refuse_control_characters(cfg: Config, where: object) -> None:
     a file that ``info`` cannot read, so such a config is refused before anything runs."""
     from tumbler.presets.config import ConfigError
 
-    texts = [("name", cfg.name), ("description", cfg.description),
-             *(("notes", n) for n in (cfg.notes or []))]  # fmt: skip
+    texts = [
+        ("name", cfg.name),
+        ("description", cfg.description),
+        *(("notes", n) for n in (cfg.notes or [])),
+    ]
     for what, text in texts:
         if isinstance(text, str) and any(ord(c) < 32 or ord(c) == 127 for c in text):
-            raise ConfigError(f"{where}: {what} {text!r} holds a newline or another control "
-                              "character, which the run's file could not store readably: "
-                              "use one line of printable text")  # fmt: skip
+            raise ConfigError(
+                f"{where}: {what} {text!r} holds a newline or another control "
+                "character, which the run's file could not store readably: "
+                "use one line of printable text"
+            )
 
 
 def _output_folder(output: Path, mkdir: bool) -> None:
@@ -325,8 +425,9 @@ def _output_folder(output: Path, mkdir: bool) -> None:
     if folder.exists():
         raise NotADirectoryError(f"{folder} is not a folder (the output {output} would go in it)")
     if not mkdir:
-        raise FileNotFoundError(f"the output folder {folder} does not exist: create it, or "
-                                "give --mkdir")  # fmt: skip
+        raise FileNotFoundError(
+            f"the output folder {folder} does not exist: create it, or give --mkdir"
+        )
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -342,8 +443,10 @@ def _assignment(text: str) -> tuple[str, object]:
     key = key.strip()
     parts = key.split(".")
     if not sep or len(parts) > 2 or not all(parts):
-        raise ConfigError(f"--set takes KEY=VALUE, KEY a key or a section.key (`tumbler config "
-                          f"keys` lists them), got {text!r}")  # fmt: skip
+        raise ConfigError(
+            f"--set takes KEY=VALUE, KEY a key or a section.key (`tumbler config "
+            f"keys` lists them), got {text!r}"
+        )
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -377,8 +480,10 @@ def read_config(path: str | Path, overrides: Sequence[str] = ()) -> Config:
             raise ConfigError(f"--set {text}: {section} is not a table of the config")
         table[name] = value
     if overrides and isinstance(data.get("notes", []), list):
-        data["notes"] = [*data.get("notes", []),
-                         "command line: " + " ".join(f"--set {t}" for t in overrides)]  # fmt: skip
+        data["notes"] = [
+            *data.get("notes", []),
+            "command line: " + " ".join(f"--set {t}" for t in overrides),
+        ]
     try:
         cfg = Config.from_dict(data, base_dir=Path(path).parent)
         cfg.check_files()
@@ -413,18 +518,25 @@ def _run(args) -> int:
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1, got {args.threads}")
     starting = args.start_from is not None
-    if not starting and (args.from_frame is not None or args.from_time is not None
-                         or args.from_velocities):  # fmt: skip
-        raise ValueError("--from-frame, --from-time and --from-velocities choose what to take "
-                         "from --from RUN.h5, which is not given")  # fmt: skip
+    if not starting and (
+        args.from_frame is not None or args.from_time is not None or args.from_velocities
+    ):
+        raise ValueError(
+            "--from-frame, --from-time and --from-velocities choose what to take "
+            "from --from RUN.h5, which is not given"
+        )
     if starting and args.resume:
-        raise ValueError("--from starts a new run from another run's bed; --resume continues "
-                         "OUTPUT itself: give one of them")  # fmt: skip
+        raise ValueError(
+            "--from starts a new run from another run's bed; --resume continues "
+            "OUTPUT itself: give one of them"
+        )
     cores = available_cores()
     if args.threads > cores:
-        print(f"tumbler: warning: --threads {args.threads} is more than the {cores} cores "
-              "available: the workers share them, no faster than fewer threads",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"tumbler: warning: --threads {args.threads} is more than the {cores} cores "
+            "available: the workers share them, no faster than fewer threads",
+            file=sys.stderr,
+        )
     _output_folder(args.output, args.mkdir)
     # The output is checked and locked before anything else: a second run on the same file is
     # refused here, and a run that cannot write fails before minutes of filling and settling.
@@ -435,27 +547,43 @@ def _run(args) -> int:
             args.stage = "run"
             with warnings.catch_warnings():  # another thread count than the file's: one line
                 warnings.showwarning = _warning_line
-                res = resume(args.output, threads=args.threads, until=cfg.run.duration,
-                             progress=not args.no_progress, lock=lock, config=cfg)  # fmt: skip
+                res = resume(
+                    args.output,
+                    threads=args.threads,
+                    until=cfg.run.duration,
+                    progress=not args.no_progress,
+                    lock=lock,
+                    config=cfg,
+                )
             print(f"resumed {args.output}: {res.steps} steps in {res.wall_time:.1f} s")
             return 0
         check_writable(args.output, force=args.force)
         args.stage = "set-up"
         with _sigterm_raises():  # the fill and the settling: minutes, no file written yet
-            experiment = from_config(cfg, threads=args.threads, start_from=args.start_from,
-                                     start_frame=args.from_frame, start_time=args.from_time,
-                                     start_velocities=args.from_velocities)  # fmt: skip
+            experiment = from_config(
+                cfg,
+                threads=args.threads,
+                start_from=args.start_from,
+                start_frame=args.from_frame,
+                start_time=args.from_time,
+                start_velocities=args.from_velocities,
+            )
             sim, used = experiment.simulation, experiment.config
             if used.run.sample_interval < 0.5 * sim.dt:
-                raise ConfigError(f"{args.config}: run.sample_interval = "
-                                  f"{used.run.sample_interval!r} s is shorter than the time step "
-                                  f"dt = {sim.dt:.4g} s (sample at most once per "
-                                  "step)")  # fmt: skip
+                raise ConfigError(
+                    f"{args.config}: run.sample_interval = "
+                    f"{used.run.sample_interval!r} s is shorter than the time step "
+                    f"dt = {sim.dt:.4g} s (sample at most once per "
+                    "step)"
+                )
             samples = round(used.run.duration / used.run.sample_interval) + 1
-            check_free_space(args.output, estimated_size(sim.n_particles, samples,
-                                                         used.run.frame_every, 3))  # fmt: skip
-            print(f"{args.config}, with every default filled in (stored in the output file, "
-                  "see `tumbler info --config`):")  # fmt: skip
+            check_free_space(
+                args.output, estimated_size(sim.n_particles, samples, used.run.frame_every, 3)
+            )
+            print(
+                f"{args.config}, with every default filled in (stored in the output file, "
+                "see `tumbler info --config`):"
+            )
             print(textwrap.indent(used.to_toml().rstrip(), "    "))
             if used.uses_materials():  # the pair table every contact takes its values from
                 print(textwrap.indent(used.pair_table().format(), "    "))
@@ -467,8 +595,9 @@ def _run(args) -> int:
             else:
                 _print_start(experiment.start_from, cfg, used)
         args.stage = "run"
-        res = experiment.run(output=args.output, progress=not args.no_progress,
-                             author=args.author, lock=lock)  # fmt: skip
+        res = experiment.run(
+            output=args.output, progress=not args.no_progress, author=args.author, lock=lock
+        )
     print(
         f"wrote {args.output}: {len(res.time)} samples, {res.steps} steps in "
         f"{res.wall_time:.1f} s ({res.particle_steps_per_second:.3g} particle-steps/s)"
@@ -480,14 +609,19 @@ def _print_start(start, given, used) -> None:
     """What a run --from took, and which of the given config's values the source's replaced."""
     print(f"start: {start}; no fill, no settling")
     if not start.config_from_source:
-        print(f"tumbler: note: {start.source} stores no config: the stored config's [mixture] "
-              "and [fill] do not describe its beads", file=sys.stderr)  # fmt: skip
+        print(
+            f"tumbler: note: {start.source} stores no config: the stored config's [mixture] "
+            "and [fill] do not describe its beads",
+            file=sys.stderr,
+        )
         return
     changed = [k for k in ("mixture", "fill", "seed") if getattr(given, k) != getattr(used, k)]
     if changed:
-        print(f"tumbler: note: the beads are {start.source}'s: the run takes its config's "
-              f"[mixture], [fill] and seed (this config's differ: {', '.join(changed)})",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"tumbler: note: the beads are {start.source}'s: the run takes its config's "
+            f"[mixture], [fill] and seed (this config's differ: {', '.join(changed)})",
+            file=sys.stderr,
+        )
 
 
 def _config(args) -> int:
@@ -497,12 +631,19 @@ def _config(args) -> int:
     rows = listing(Config())
     columns = ("key", "unit", "default", "range", "help")
     widths = {c: max(len(c), *(len(r[c]) for r in rows)) for c in columns[:-1]}
-    header = {"key": "KEY", "unit": "UNIT", "default": "DEFAULT", "range": "ALLOWED",
-              "help": "WHAT IT SETS"}  # fmt: skip
+    header = {
+        "key": "KEY",
+        "unit": "UNIT",
+        "default": "DEFAULT",
+        "range": "ALLOWED",
+        "help": "WHAT IT SETS",
+    }
     for row in (header, *rows):
         print("  ".join(row[c].ljust(widths[c]) for c in columns[:-1]) + "  " + row["help"])
-    print("\nSI units, the drum's rotation in rpm. Keys are `section.key` (`[section]` tables "
-          "of the TOML file); `tumbler run CONFIG --set KEY=VALUE` changes one.")  # fmt: skip
+    print(
+        "\nSI units, the drum's rotation in rpm. Keys are `section.key` (`[section]` tables "
+        "of the TOML file); `tumbler run CONFIG --set KEY=VALUE` changes one."
+    )
     return 0
 
 
@@ -519,8 +660,9 @@ def _info(args) -> int:
             info["q_fit"] = fit_summary(*tr.observable("q"))
         start = tr.file["parameters"].get("start_from")
         if start is not None:
-            info["start_from"] = {k: (v.item() if hasattr(v, "item") else v)
-                                  for k, v in start.attrs.items()}  # fmt: skip
+            info["start_from"] = {
+                k: (v.item() if hasattr(v, "item") else v) for k, v in start.attrs.items()
+            }
     if args.config:
         print(config_toml if cfg is not None else "# the file stores no config")
         return 0
@@ -532,14 +674,18 @@ def _info(args) -> int:
     print(f"{info['file']}  ({info['status']})")
     if info["error"]:
         print(f"  error: {info['error']}")
-    print(f"  tumbler {info['tumbler_version']}, git {info['git_commit']}, file format "
-          f"version {info['format_version']}")  # fmt: skip
+    print(
+        f"  tumbler {info['tumbler_version']}, git {info['git_commit']}, file format "
+        f"version {info['format_version']}"
+    )
     if cfg is not None:
         print(f"  config: {cfg.name}: {cfg.description}")
     d = info["drum"]
     print(f"  drum: D = {d['diameter']} m, L = {d['length']} m, {d['rpm']} rpm")
-    print(f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s, "
-          f"sort every {info['sort_every']} steps (rows of the file: particle ids)")  # fmt: skip
+    print(
+        f"  {info['n_particles']} beads, species {info['species']}, dt = {info['dt']:.4g} s, "
+        f"sort every {info['sort_every']} steps (rows of the file: particle ids)"
+    )
     if "materials" in info:
         m = info["materials"]
         names = None
@@ -554,9 +700,11 @@ def _info(args) -> int:
     if "start_from" in info:
         st = info["start_from"]
         taken = "positions and velocities" if st.get("velocities") else "positions"
-        print(f"  started from: {st.get('source')}, frame {st.get('frame')} (t = "
-              f"{float(st.get('time', math.nan)):.4g} s, git {st.get('source_git_commit')}): "
-              f"{taken}")  # fmt: skip
+        print(
+            f"  started from: {st.get('source')}, frame {st.get('frame')} (t = "
+            f"{float(st.get('time', math.nan)):.4g} s, git {st.get('source_git_commit')}): "
+            f"{taken}"
+        )
     tr_ = info["time_range"]
     span = f"t = {tr_[0]:.4g} .. {tr_[1]:.4g} s" if tr_ else "no frame"
     print(f"  {info['n_frames']} frames, {span}")
@@ -573,8 +721,10 @@ def _info(args) -> int:
         print(f"  q fit: {fit['text']}")
     if "settle" in info:
         s = info["settle"]
-        print(f"  settled: {bool(s['converged'])} after {s['time']:.3g} s; f = "
-              f"{s['filling_fraction']:.3f}, eta = {s['packing_fraction']:.3f}")  # fmt: skip
+        print(
+            f"  settled: {bool(s['converged'])} after {s['time']:.3g} s; f = "
+            f"{s['filling_fraction']:.3f}, eta = {s['packing_fraction']:.3f}"
+        )
     return 0
 
 
@@ -613,8 +763,9 @@ def _type_map(text: str | None) -> dict[int, int] | None:
         pairs = [item.split("=") for item in text.split(",") if item.strip()]
         out = {int(t): int(sp) for t, sp in pairs}
     except ValueError:
-        raise ValueError(f"--type-map must look like 1=0,2=1 (atom type = species label), got "
-                         f"{text!r}") from None  # fmt: skip
+        raise ValueError(
+            f"--type-map must look like 1=0,2=1 (atom type = species label), got {text!r}"
+        ) from None
     if not out:
         raise ValueError(f"--type-map names no type: {text!r}")
     return out
@@ -639,13 +790,20 @@ def _print_analysis(frames, table, summary, fit) -> None:
     """What ``analyze`` prints: the source, its drum, the per-frame table and the results."""
     kind = "tumbler run file" if frames.format == "tumbler" else "LAMMPS/LIGGGHTS dump"
     status = f" ({frames.status})" if frames.status else ""
-    print(f"{frames.source}: {kind}{status}, {frames.n_particles} beads, species "
-          f"{frames.species_counts()}, {frames.n_frames} frames, t = {frames.times[0]:.4g} .. "
-          f"{frames.times[-1]:.4g} s")  # fmt: skip
-    rotation = (f"omega = {frames.omega:.4g} rad/s ({frames.omega * 60 / (2 * math.pi):.4g} rpm)"
-                if frames.omega is not None else "rotation not given")  # fmt: skip
-    print(f"  drum: R = {frames.drum_radius:.4g} m, L = {frames.drum_length:.4g} m "
-          f"({'periodic' if frames.periodic else 'end walls'}), {rotation}")  # fmt: skip
+    print(
+        f"{frames.source}: {kind}{status}, {frames.n_particles} beads, species "
+        f"{frames.species_counts()}, {frames.n_frames} frames, t = {frames.times[0]:.4g} .. "
+        f"{frames.times[-1]:.4g} s"
+    )
+    rotation = (
+        f"omega = {frames.omega:.4g} rad/s ({frames.omega * 60 / (2 * math.pi):.4g} rpm)"
+        if frames.omega is not None
+        else "rotation not given"
+    )
+    print(
+        f"  drum: R = {frames.drum_radius:.4g} m, L = {frames.drum_length:.4g} m "
+        f"({'periodic' if frames.periodic else 'end walls'}), {rotation}"
+    )
     step = max(1, math.ceil(len(table) / 25))
     shown = table.iloc[::step]
     print(textwrap.indent(shown.to_string(index=False, float_format=lambda x: f"{x:.4g}"), "  "))
@@ -654,30 +812,42 @@ def _print_analysis(frames, table, summary, fit) -> None:
     if "q" not in table:
         print(f"  q: not computed ({table.attrs['q']})")
     elif fit is None:
-        print(f"  q: final {summary.q_final:.4g}; no saturation fit (needs 8 frames with q, "
-              "or the fit failed)")  # fmt: skip
+        print(
+            f"  q: final {summary.q_final:.4g}; no saturation fit (needs 8 frames with q, "
+            "or the fit failed)"
+        )
     else:
         print(f"  q: final {summary.q_final:.4g}; saturation fit {fit}")
     if math.isfinite(summary.angle_of_repose):
-        print(f"  angle of repose: {summary.angle_of_repose:.4g} +- "
-              f"{summary.angle_of_repose_std:.2g} deg (mean |slope| of the steady "
-              "frames)")  # fmt: skip
+        print(
+            f"  angle of repose: {summary.angle_of_repose:.4g} +- "
+            f"{summary.angle_of_repose_std:.2g} deg (mean |slope| of the steady "
+            "frames)"
+        )
     if math.isfinite(summary.layer_depth):
-        print(f"  flowing layer: depth {summary.layer_depth * 1e3:.4g} +- "
-              f"{summary.layer_depth_std * 1e3:.2g} mm, chord "
-              f"{summary.layer_length * 1e3:.4g} mm")  # fmt: skip
+        print(
+            f"  flowing layer: depth {summary.layer_depth * 1e3:.4g} +- "
+            f"{summary.layer_depth_std * 1e3:.2g} mm, chord "
+            f"{summary.layer_length * 1e3:.4g} mm"
+        )
     else:
-        why = ("no velocities" if frames.velocities is None else
-               "rotation not given (--rpm / --omega)" if not frames.omega else
-               "no frame with a flowing layer")  # fmt: skip
+        why = (
+            "no velocities"
+            if frames.velocities is None
+            else "rotation not given (--rpm / --omega)"
+            if not frames.omega
+            else "no frame with a flowing layer"
+        )
         print(f"  flowing layer: not measured ({why})")
     if "mixing" in table.attrs:
         print(f"  mixing indices: not computed ({table.attrs['mixing']})")
     else:
         names = [c for c in table.columns if c not in ("t_s", "step", "q", "angle_deg")]
         last = ", ".join(f"{c} {table[c].iloc[-1]:.4g}" for c in names)
-        print(f"  mixing indices (last frame, cells of {table.attrs['cell_size'] * 1e3:.3g} mm): "
-              f"{last}")  # fmt: skip
+        print(
+            f"  mixing indices (last frame, cells of {table.attrs['cell_size'] * 1e3:.3g} mm): "
+            f"{last}"
+        )
 
 
 def _warn_if_species_0_is_large(frames) -> None:
@@ -688,9 +858,12 @@ def _warn_if_species_0_is_large(frames) -> None:
         r0 = float(frames.radii[frames.species == 0].mean())
         r1 = float(frames.radii[frames.species == 1].mean())
         if r0 > r1:
-            print(f"tumbler: warning: species 0 (mean radius {r0:.3g} m) are larger than species "
-                  f"1 ({r1:.3g} m), but q counts species 0 as the small beads: give --type-map "
-                  "(e.g. 1=1,2=0)", file=sys.stderr)  # fmt: skip
+            print(
+                f"tumbler: warning: species 0 (mean radius {r0:.3g} m) are larger than species "
+                f"1 ({r1:.3g} m), but q counts species 0 as the small beads: give --type-map "
+                "(e.g. 1=1,2=0)",
+                file=sys.stderr,
+            )
 
 
 def _analyze(args) -> int:
@@ -699,11 +872,18 @@ def _analyze(args) -> int:
 
     targets = _analyze_outputs(args.output, args.force, args.mkdir)  # before any reading
     drum_options = {
-        "drum_radius": args.radius, "drum_length": args.length, "axis": args.axis,
-        "gravity": args.gravity, "centre": args.centre, "rpm": args.rpm, "omega": args.omega,
-        "dt": args.dt, "type_map": _type_map(args.type_map), "bead_radius": args.bead_radius,
+        "drum_radius": args.radius,
+        "drum_length": args.length,
+        "axis": args.axis,
+        "gravity": args.gravity,
+        "centre": args.centre,
+        "rpm": args.rpm,
+        "omega": args.omega,
+        "dt": args.dt,
+        "type_map": _type_map(args.type_map),
+        "bead_radius": args.bead_radius,
         "frames": args.frames,
-    }  # fmt: skip
+    }
     files = args.file[0] if len(args.file) == 1 else args.file
     frames = open_frames(files, drum=args.drum, **drum_options)
     if args.cell_size is not None and not args.cell_size > 0:
@@ -726,8 +906,12 @@ def _analyze(args) -> int:
     written = [frames_csv, summary_csv]
     if "q" in table:
         ok = np.isfinite(table["q"].to_numpy())
-        fig = plot_order_parameter(table["t_s"].to_numpy()[ok], table["q"].to_numpy()[ok], fit,
-                                   label=Path(frames.source.split(", ")[0]).name)  # fmt: skip
+        fig = plot_order_parameter(
+            table["t_s"].to_numpy()[ok],
+            table["q"].to_numpy()[ok],
+            fit,
+            label=Path(frames.source.split(", ")[0]).name,
+        )
         fig.savefig(q_png, dpi=120)
         written.append(q_png)
     print(f"wrote {', '.join(str(p) for p in written)}")
@@ -744,23 +928,28 @@ def _regions(args) -> int:
     if args.output is not None:  # refused before the run file is read
         check_name(args.output, "region table", reserved=False)
         if args.output.exists() and args.output.resolve() == args.file.resolve():
-            raise ValueError(f"output {args.output} is the run file itself: refusing to write "
-                             "over it (--force or not)")  # fmt: skip
+            raise ValueError(
+                f"output {args.output} is the run file itself: refusing to write "
+                "over it (--force or not)"
+            )
         if os.path.lexists(args.output):
             check_regular(args.output, "region table")
             if not args.force:
                 raise FileExistsError(f"{args.output} exists: use --force to replace")
     with Trajectory(args.file) as tr:
         if "region_counts" not in tr.observable_names:
-            raise ValueError(f"{args.file} recorded no region observables (its config has no "
-                             "[regions.NAME] tables)")  # fmt: skip
+            raise ValueError(
+                f"{args.file} recorded no region observables (its config has no "
+                "[regions.NAME] tables)"
+            )
         params = json.loads(tr.file["observables/region_counts"].attrs.get("parameters", "{}"))
         times, counts = tr.observable("region_counts")
         centres = None
         if "centre_of_mass" in tr.observable_names:
             _, centres = tr.observable("centre_of_mass")
-    labels = params.get("names") or [f"{params.get('by', 'material')}{k}"
-                                     for k in params.get("labels", [])]  # fmt: skip
+    labels = params.get("names") or [
+        f"{params.get('by', 'material')}{k}" for k in params.get("labels", [])
+    ]
     table = region_table(times, counts, list(params.get("regions", {})), list(labels), centres)
     if args.output is None:
         print(table.to_csv(index=False), end="")
@@ -768,8 +957,10 @@ def _regions(args) -> int:
     _output_folder(args.output, args.mkdir)
     with replacing(args.output, text=True) as out:
         table.to_csv(out, index=False)
-    print(f"wrote {args.output}: {len(table)} samples, {table.shape[1] - 1} columns "
-          f"(beads per region and {params.get('by', 'material')}, centres of mass)")  # fmt: skip
+    print(
+        f"wrote {args.output}: {len(table)} samples, {table.shape[1] - 1} columns "
+        f"(beads per region and {params.get('by', 'material')}, centres of mass)"
+    )
     return 0
 
 
@@ -792,18 +983,26 @@ def _sweep(args) -> int:
         table = sweeps.plan(spec, workers=args.workers, threads_per_run=args.threads_per_run)
         print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
         a = table.attrs
-        print(f"{len(table)} cases, {a['total_particle_steps']:.3g} particle-steps; measured "
-              f"{a['particle_steps_per_second']:.3g} particle-steps/s per run with "
-              f"{a['threads_per_run']} thread(s); {a['workers']} workers in parallel: about "
-              f"{_duration(a['projected_wall_s'])} of wall time")  # fmt: skip
+        print(
+            f"{len(table)} cases, {a['total_particle_steps']:.3g} particle-steps; measured "
+            f"{a['particle_steps_per_second']:.3g} particle-steps/s per run with "
+            f"{a['threads_per_run']} thread(s); {a['workers']} workers in parallel: about "
+            f"{_duration(a['projected_wall_s'])} of wall time"
+        )
         return 0
     if args.output is None:
         raise ValueError("tumbler sweep: -o/--output DIR is required (except with --plan)")
     check_name(args.output, "sweep output", reserved=False)
     args.stage = "sweep"
-    table = sweeps.sweep(spec, args.output, scheduler=args.scheduler, workers=args.workers,
-                         threads_per_run=args.threads_per_run, retry_failed=args.retry_failed,
-                         progress=not args.no_progress)  # fmt: skip
+    table = sweeps.sweep(
+        spec,
+        args.output,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        threads_per_run=args.threads_per_run,
+        retry_failed=args.retry_failed,
+        progress=not args.no_progress,
+    )
     counts = table["status"].value_counts().to_dict()
     print(
         f"wrote {args.output / sweeps.TABLE}: {len(table)} cases "
@@ -825,9 +1024,16 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser(_command_of(argv)).parse_args(argv)
     try:
-        commands = {"run": _run, "config": _config, "info": _info, "snapshot": _snapshot,
-                    "export": _export, "sweep": _sweep, "analyze": _analyze,
-                    "regions": _regions}  # fmt: skip
+        commands = {
+            "run": _run,
+            "config": _config,
+            "info": _info,
+            "snapshot": _snapshot,
+            "export": _export,
+            "sweep": _sweep,
+            "analyze": _analyze,
+            "regions": _regions,
+        }
         if args.command == "sweep":  # the client runs no recorded run: SIGTERM is its own
             with _sigterm_raises():
                 return commands[args.command](args)
@@ -847,20 +1053,30 @@ def main(argv: list[str] | None = None) -> int:
         how = "terminated (SIGTERM)" if terminated else "interrupted"
         stage = getattr(args, "stage", None)
         if stage == "run":
-            print(f"tumbler: {how}; the output file is intact (continue with --resume)",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"tumbler: {how}; the output file is intact (continue with --resume)",
+                file=sys.stderr,
+            )
         elif stage == "set-up":
-            print(f"tumbler: {how} during the set-up (fill and settling), before the run "
-                  f"started; {args.output} was not touched", file=sys.stderr)  # fmt: skip
+            print(
+                f"tumbler: {how} during the set-up (fill and settling), before the run "
+                f"started; {args.output} was not touched",
+                file=sys.stderr,
+            )
         elif args.command == "run":
-            print(f"tumbler: {how} before the run started; {args.output} was not touched",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"tumbler: {how} before the run started; {args.output} was not touched",
+                file=sys.stderr,
+            )
         elif stage == "sweep":
             table = getattr(err, "tumbler_table", None)
             rebuilt = f"; {table} was rebuilt from the files" if table else ""
-            print(f"tumbler: sweep {how}: finished cases and their records are kept, cases "
-                  "under way stopped at their last checkpoint (they continue when the sweep "
-                  f"is run again){rebuilt}", file=sys.stderr)  # fmt: skip
+            print(
+                f"tumbler: sweep {how}: finished cases and their records are kept, cases "
+                "under way stopped at their last checkpoint (they continue when the sweep "
+                f"is run again){rebuilt}",
+                file=sys.stderr,
+            )
         else:
             print(f"tumbler: {how}", file=sys.stderr)
         return 130  # SIGTERM too, as the recorded run treats it (tumbler.recording)

@@ -106,8 +106,9 @@ def resume(
 
 
 #: Config keys a resume may change: they do not change what is computed.
-_RESUME_MAY_CHANGE = frozenset({"name", "description", "notes", "run.duration",
-                                "engine.allow_large"})  # fmt: skip
+_RESUME_MAY_CHANGE = frozenset(
+    {"name", "description", "notes", "run.duration", "engine.allow_large"}
+)
 
 
 def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
@@ -129,8 +130,9 @@ def config_differences(stored_toml: str, config) -> list[str]:
     for key in sorted(set(old) | set(new)):
         if key in _RESUME_MAY_CHANGE or old.get(key) == new.get(key):
             continue
-        out.append(f"{key} = {new.get(key, '(not set)')!r} (the file: "
-                   f"{old.get(key, '(not set)')!r})")  # fmt: skip
+        out.append(
+            f"{key} = {new.get(key, '(not set)')!r} (the file: {old.get(key, '(not set)')!r})"
+        )
     return out
 
 
@@ -180,8 +182,15 @@ def _resume(path: Path, threads, until, observers, progress, config=None) -> Run
     frame_every = int(run_attrs["frame_every"])
     end_step = int(run_attrs["end_step"])
     if until is not None:
-        until = check.real("until", until, 0.0, low_open=False, unit="s", kind="a finite time",
-                           type_error=ValueError)  # fmt: skip
+        until = check.real(
+            "until",
+            until,
+            0.0,
+            low_open=False,
+            unit="s",
+            kind="a finite time",
+            type_error=ValueError,
+        )
         end_step = int(round(until / sim.dt))
     if end_step < 0:
         raise ValueError("the file does not record a planned end: pass until=")
@@ -200,15 +209,26 @@ def _resume(path: Path, threads, until, observers, progress, config=None) -> Run
     if until is not None:  # the step of the last sample, as a new run records its end
         end_step = start_step + target * steps_per_sample
     if target == recorded and plan["complete"]:  # nothing to add: leave the file as it is
-        return RunResult(time=np.array([]), step=np.array([], dtype=np.int64), observables={},
-                         output=path, steps=0, simulation=sim)  # fmt: skip
+        return RunResult(
+            time=np.array([]),
+            step=np.array([], dtype=np.int64),
+            observables={},
+            output=path,
+            steps=0,
+            simulation=sim,
+        )
     done = (sim.step_count - start_step) // steps_per_sample  # intervals before the checkpoint
     first = start_step + (done + 1) * steps_per_sample - sim.step_count
     remaining = max(0, target - done)
     obs = recorded_observers(path) if observers is None else as_observers(observers, sim)
     return run(
-        sim, remaining * steps_per_sample * sim.dt, sample_interval=steps_per_sample * sim.dt,
+        sim,
+        remaining * steps_per_sample * sim.dt,
+        sample_interval=steps_per_sample * sim.dt,
         observers=obs,
         output=_Continuation(path, end_step if until is not None else None, threads),
-        frame_every=frame_every, progress=progress, record_initial=False, first_interval=first,
-    )  # fmt: skip
+        frame_every=frame_every,
+        progress=progress,
+        record_initial=False,
+        first_interval=first,
+    )

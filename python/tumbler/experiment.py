@@ -114,8 +114,10 @@ class StartFrom:
 
     def __str__(self) -> str:
         taken = "positions and velocities" if self.velocities else "positions (at rest)"
-        return (f"{self.n_particles} beads from {self.source}, frame {self.frame} (t = "
-                f"{self.time:.4g} s): {taken}")  # fmt: skip
+        return (
+            f"{self.n_particles} beads from {self.source}, frame {self.frame} (t = "
+            f"{self.time:.4g} s): {taken}"
+        )
 
 
 @dataclass
@@ -144,9 +146,13 @@ class Experiment:
         """:func:`tumbler.setup.settle` with the config's ``[settle]`` values (``options``
         override them); the report is kept as :attr:`settle_report`."""
         s = self.config.settle
-        options = {"max_time": s.max_time, "tolerance": s.tolerance,
-                   "check_interval": s.check_interval,
-                   "allow_large": self.config.engine.allow_large, **options}  # fmt: skip
+        options = {
+            "max_time": s.max_time,
+            "tolerance": s.tolerance,
+            "check_interval": s.check_interval,
+            "allow_large": self.config.engine.allow_large,
+            **options,
+        }
         with TerminateAsInterrupt():  # a SIGTERM while settling: as Ctrl-C, with a message
             self.settle_report = settle(self.simulation, **options)
         return self.settle_report
@@ -170,8 +176,7 @@ class Experiment:
         beads per region (:class:`tumbler.recording.RegionCounts`) and the centres of mass
         (:class:`tumbler.recording.CentresOfMass`), per material when the config's species
         are of different materials, else per species (one material tells nothing apart)."""
-        obs = default_observers(self.simulation, self.config.run.n_shells,
-                                self.filling_fraction())  # fmt: skip
+        obs = default_observers(self.simulation, self.config.run.n_shells, self.filling_fraction())
         if self.config.regions:
             by = self.grouping()
             obs.append(RegionCounts(self.config.regions, by=by))
@@ -186,10 +191,18 @@ class Experiment:
             return "material"
         return "species"
 
-    def run(self, duration: float | None = None, output: str | Path | None = None, *,
-            sample_interval: float | None = None, observers=None, frame_every: int | None = None,
-            progress: bool = True, author: str | None = None,
-            lock: OutputLock | None = None) -> RunResult:  # fmt: skip
+    def run(
+        self,
+        duration: float | None = None,
+        output: str | Path | None = None,
+        *,
+        sample_interval: float | None = None,
+        observers=None,
+        frame_every: int | None = None,
+        progress: bool = True,
+        author: str | None = None,
+        lock: OutputLock | None = None,
+    ) -> RunResult:
         """A recorded run (:func:`tumbler.recording.run`) with the config's defaults.
 
         Args:
@@ -208,16 +221,24 @@ class Experiment:
         out = None
         if output is not None:
             start = None if self.start_from is None else self.start_from.attrs()
-            out = HDF5Output(output, author=author, config=self.config,
-                             settle_report=self.settle_report, lock=lock,
-                             start_from=start)  # fmt: skip
+            out = HDF5Output(
+                output,
+                author=author,
+                config=self.config,
+                settle_report=self.settle_report,
+                lock=lock,
+                start_from=start,
+            )
         return run(
-            self.simulation, r.duration if duration is None else duration,
+            self.simulation,
+            r.duration if duration is None else duration,
             sample_interval=r.sample_interval if sample_interval is None else sample_interval,
-            observers=self.observers() if observers is None else observers, output=out,
+            observers=self.observers() if observers is None else observers,
+            output=out,
             frame_every=r.frame_every if frame_every is None else frame_every,
-            progress=progress, allow_large=self.config.engine.allow_large,
-        )  # fmt: skip
+            progress=progress,
+            allow_large=self.config.engine.allow_large,
+        )
 
 
 def build(config: Config, threads: int = 1) -> Simulation:
@@ -229,24 +250,42 @@ def build(config: Config, threads: int = 1) -> Simulation:
     contact = type(config.contact)(**asdict(config.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
     materials = config.pair_table() if config.uses_materials() else None
-    sim = Simulation(drum, contact, gravity=(0.0, -config.gravity, 0.0), seed=config.seed,
-                     threads=threads, dt=config.dt, sort_every=config.engine.sort_every,
-                     materials=materials)  # fmt: skip
+    sim = Simulation(
+        drum,
+        contact,
+        gravity=(0.0, -config.gravity, 0.0),
+        seed=config.seed,
+        threads=threads,
+        dt=config.dt,
+        sort_every=config.engine.sort_every,
+        materials=materials,
+    )
     mesh = config.mesh.build(config.drum)
     if mesh is not None:
         m = config.mesh
         try:
-            sim.set_mesh(mesh, material=m.material, follows_drum=m.follows_drum, rpm=m.rpm,
-                         velocity=m.velocity)  # fmt: skip
+            sim.set_mesh(
+                mesh,
+                material=m.material,
+                follows_drum=m.follows_drum,
+                rpm=m.rpm,
+                velocity=m.velocity,
+            )
         except ValueError as err:
             raise ConfigError(f"[mesh] {mesh.source}: {err}") from None
     return sim
 
 
-def from_config(config: Config, threads: int = 1, fill: bool = True, *,
-                start_from: str | Path | None = None, start_frame: int | None = None,
-                start_time: float | None = None,
-                start_velocities: bool = False) -> Experiment:  # fmt: skip
+def from_config(
+    config: Config,
+    threads: int = 1,
+    fill: bool = True,
+    *,
+    start_from: str | Path | None = None,
+    start_frame: int | None = None,
+    start_time: float | None = None,
+    start_velocities: bool = False,
+) -> Experiment:
     """An :class:`Experiment` built from ``config`` and, with ``fill``, filled by it (ready to
     :meth:`Experiment.settle`), or holding the beads of another run's frame (``start_from``).
 
@@ -290,8 +329,9 @@ def from_config(config: Config, threads: int = 1, fill: bool = True, *,
         mixture = cfg.to_mixture()
         fc = cfg.fill
         counts = None if fc.n_small is None else (fc.n_small, fc.n_large)
-        experiment.fill_report = fill_drum(experiment.simulation, mixture, fc.filling_fraction,
-                                           fc.arrangement, fc.packing, counts)  # fmt: skip
+        experiment.fill_report = fill_drum(
+            experiment.simulation, mixture, fc.filling_fraction, fc.arrangement, fc.packing, counts
+        )
     return experiment
 
 
@@ -309,14 +349,16 @@ def _fill_from_file(sim: Simulation, cfg: Config) -> FileFillReport:
     jitter = cfg.fill.file_option("jitter")
     if jitter > 0:  # the seed's numbers: runs that differ by a perturbation of this size
         positions = positions + sim.rng.uniform(-jitter, jitter, positions.shape)
-    sim.add_particles(positions, beads.radii, species=beads.species, density=density,
-                      material=material)  # fmt: skip
+    sim.add_particles(
+        positions, beads.radii, species=beads.species, density=density, material=material
+    )
     relaxation = None
     duration = cfg.fill.file_option("relax")
     if duration > 0:
         relaxation = relax(sim, duration, allow_large=cfg.engine.allow_large)
-    return FileFillReport(str(beads.path), bed.counts, sim.n_particles, bed.species_from,
-                          bed.check, relaxation)  # fmt: skip
+    return FileFillReport(
+        str(beads.path), bed.counts, sim.n_particles, bed.species_from, bed.check, relaxation
+    )
 
 
 def frame_at_time(trajectory: Trajectory, time: float, name: str = "time") -> int:
@@ -331,8 +373,10 @@ def frame_at_time(trajectory: Trajectory, time: float, name: str = "time") -> in
     half = 0.5 * float(trajectory.file["parameters/run"].attrs["sample_interval"])
     if not t[0] - half <= time <= t[-1] + half:
         given = f"{name} {time:g}" if name.startswith("-") else f"{name} = {time:g}"
-        raise ValueError(f"{given} s is outside the frames of {trajectory.path}: t = "
-                         f"{t[0]:.6g} .. {t[-1]:.6g} s ({len(t)} frames)")  # fmt: skip
+        raise ValueError(
+            f"{given} s is outside the frames of {trajectory.path}: t = "
+            f"{t[0]:.6g} .. {t[-1]:.6g} s ({len(t)} frames)"
+        )
     return trajectory.frame_index(time)
 
 
@@ -357,8 +401,10 @@ def _from_bed(cfg: Config, threads: int, path, frame, time, velocities) -> Exper
         else:
             k = -1 if frame is None else check.integer("start_frame", frame)
             if not -n <= k < n:
-                raise ValueError(f"start_frame = {k}: {path} holds {n} frames (0 .. {n - 1}, "
-                                 "or negative from the end)")  # fmt: skip
+                raise ValueError(
+                    f"start_frame = {k}: {path} holds {n} frames (0 .. {n - 1}, "
+                    "or negative from the end)"
+                )
             k %= n
         d = tr.file["parameters/drum"].attrs
         drum = (float(d["diameter"]), float(d["length"]), bool(d["end_walls"]))
@@ -370,8 +416,12 @@ def _from_bed(cfg: Config, threads: int, path, frame, time, velocities) -> Exper
                 f"L = {want[1]:g} m{' with end walls' if want[2] else ''}: a bed is only "
                 "taken into the same drum (drum.diameter, drum.length, drum.end_walls)"
             )
-        bed = {"positions": tr.position(k), "radii": tr.radii, "species": tr.species,
-               "masses": tr.masses}  # fmt: skip
+        bed = {
+            "positions": tr.position(k),
+            "radii": tr.radii,
+            "species": tr.species,
+            "masses": tr.masses,
+        }
         if velocities:
             bed["velocities"] = tr.velocity(k)
             if tr.has_angular_velocities:  # files from before frames held them: spin 0
@@ -380,29 +430,42 @@ def _from_bed(cfg: Config, threads: int, path, frame, time, velocities) -> Exper
         settled = tr.settle_report
         par = tr.file["parameters"]
         start = StartFrom(
-            source=str(path.resolve()), frame=int(k), time=float(tr.frame_times[k]),
-            step=int(tr.beads["position/step"][k]), velocities=velocities,
-            n_particles=tr.n_particles, source_git_commit=str(par.attrs["git_commit"]),
+            source=str(path.resolve()),
+            frame=int(k),
+            time=float(tr.frame_times[k]),
+            step=int(tr.beads["position/step"][k]),
+            velocities=velocities,
+            n_particles=tr.n_particles,
+            source_git_commit=str(par.attrs["git_commit"]),
             source_tumbler_version=str(par.attrs["tumbler_version"]),
-            source_created=str(par.attrs.get("created", "")), source_status=tr.status,
+            source_created=str(par.attrs.get("created", "")),
+            source_status=tr.status,
             source_config="" if source_cfg is None else source_cfg.name,
             config_from_source="" if source_cfg is None else "mixture, fill, seed",
             source_filling_fraction=None if settled is None else settled.filling_fraction,
-        )  # fmt: skip
+        )
     if source_cfg is not None:  # the beads are the source's: so is what describes them
         # (a source filled from a file: the beads are the source run's, its file is not read)
-        cfg = dataclasses.replace(cfg, mixture=source_cfg.mixture, fill=source_cfg.fill,
-                                  seed=source_cfg.seed).validate(read_files=False)  # fmt: skip
+        cfg = dataclasses.replace(
+            cfg, mixture=source_cfg.mixture, fill=source_cfg.fill, seed=source_cfg.seed
+        ).validate(read_files=False)
     sim = build(cfg, threads)
     # The masses bitwise as the file's (the densities that give them back, as from_state does).
     # each bead the material its species has in the new config's pair table
-    material = (np.asarray(cfg.pair_table().species_materials, np.int32)[bed["species"]]
-                if cfg.uses_materials() else 0)  # fmt: skip
-    sim.add_particles(bed["positions"], bed["radii"], species=bed["species"],
-                      density=_density_for(bed["masses"], bed["radii"]),
-                      velocities=bed.get("velocities"),
-                      angular_velocities=bed.get("angular_velocities"),
-                      material=material)  # fmt: skip
+    material = (
+        np.asarray(cfg.pair_table().species_materials, np.int32)[bed["species"]]
+        if cfg.uses_materials()
+        else 0
+    )
+    sim.add_particles(
+        bed["positions"],
+        bed["radii"],
+        species=bed["species"],
+        density=_density_for(bed["masses"], bed["radii"]),
+        velocities=bed.get("velocities"),
+        angular_velocities=bed.get("angular_velocities"),
+        material=material,
+    )
     if not np.array_equal(np.asarray(sim.masses), bed["masses"]):  # pragma: no cover
         raise RuntimeError(f"could not take the bead masses of {path} bitwise")
     return Experiment(sim, cfg, start_from=start)
@@ -420,7 +483,9 @@ def load(path: str | Path, threads: int = 1) -> Experiment:
         start = tr.file["parameters"].get("start_from")
         start = None if start is None else StartFrom.from_attrs(start.attrs)
     if config is None:
-        raise ValueError(f"{path} stores no config: load its Simulation with "
-                         "tumbler.io.load_checkpoint")  # fmt: skip
-    return Experiment(load_checkpoint(path, threads=threads), config, settle_report=report,
-                      start_from=start)  # fmt: skip
+        raise ValueError(
+            f"{path} stores no config: load its Simulation with tumbler.io.load_checkpoint"
+        )
+    return Experiment(
+        load_checkpoint(path, threads=threads), config, settle_report=report, start_from=start
+    )

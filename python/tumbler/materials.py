@@ -754,14 +754,21 @@ def _resolve(
     gamma_b = b.surface_energy if b.surface_energy is not None else contact.surface_energy
     # Equal surfaces: 2 gamma exactly (sqrt(gamma gamma) need not round back to gamma).
     w = 2.0 * gamma_a if gamma_a == gamma_b else 2.0 * math.sqrt(gamma_a * gamma_b)
-    return PairEntry(names, kind, k_n, k_s, restitution, mu, rolling_r0, e_star, g_star, w,
-                     sources)  # fmt: skip
+    return PairEntry(names, kind, k_n, k_s, restitution, mu, rolling_r0, e_star, g_star, w, sources)
 
 
 # --------------------------------------------------------------------------- files
 #: The coefficients of a pair table entry, in the order files store them.
-COEFFICIENTS = ("k_n", "k_s", "restitution", "mu", "rolling_r0", "e_star", "g_star",
-                "work_of_adhesion")  # fmt: skip
+COEFFICIENTS = (
+    "k_n",
+    "k_s",
+    "restitution",
+    "mu",
+    "rolling_r0",
+    "e_star",
+    "g_star",
+    "work_of_adhesion",
+)
 
 
 def table_arrays(table: Any) -> dict[str, Any]:
@@ -771,10 +778,15 @@ def table_arrays(table: Any) -> dict[str, Any]:
     import numpy as np  # the model layer's numpy, only here
 
     n, nw = table.n_materials, table.n_wall_materials
-    pairs = np.array([[[getattr(table.pair(a, b), c) for c in COEFFICIENTS] for b in range(n)]
-                      for a in range(n)])  # fmt: skip
-    walls = np.array([[[getattr(table.wall(a, w), c) for c in COEFFICIENTS] for w in range(nw)]
-                      for a in range(n)])  # fmt: skip
+    pairs = np.array(
+        [[[getattr(table.pair(a, b), c) for c in COEFFICIENTS] for b in range(n)] for a in range(n)]
+    )
+    walls = np.array(
+        [
+            [[getattr(table.wall(a, w), c) for c in COEFFICIENTS] for w in range(nw)]
+            for a in range(n)
+        ]
+    )
     return {"pairs": pairs, "walls": walls, "wall_materials": np.array(table.wall_materials)}
 
 
@@ -786,9 +798,11 @@ def table_from_arrays(pairs: Any, walls: Any, wall_materials: Any) -> Any:
     pairs, walls = np.asarray(pairs, dtype=float), np.asarray(walls, dtype=float)
     n = pairs.shape[0]
     if pairs.shape != (n, n, len(COEFFICIENTS)) or walls.ndim != 3 or walls.shape[0] != n:
-        raise ValueError(f"a pair table needs (n, n, {len(COEFFICIENTS)}) pair and (n, n_wall, "
-                         f"{len(COEFFICIENTS)}) wall coefficients, got {pairs.shape} and "
-                         f"{walls.shape}")  # fmt: skip
+        raise ValueError(
+            f"a pair table needs (n, n, {len(COEFFICIENTS)}) pair and (n, n_wall, "
+            f"{len(COEFFICIENTS)}) wall coefficients, got {pairs.shape} and "
+            f"{walls.shape}"
+        )
     table = _core.MaterialTable(n, walls.shape[1])
 
     def entry(values: Any) -> Any:

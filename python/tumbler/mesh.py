@@ -55,8 +55,9 @@ class Mesh:
 
     def __add__(self, other: Mesh) -> Mesh:
         """Both meshes' triangles as one body."""
-        return Mesh(np.concatenate([self.triangles, other.triangles]),
-                    f"{self.source} + {other.source}")  # fmt: skip
+        return Mesh(
+            np.concatenate([self.triangles, other.triangles]), f"{self.source} + {other.source}"
+        )
 
     def write_stl(self, path: str | Path, binary: bool = False) -> Path:
         """Write the triangles as an STL file (meshio); refuses to replace an existing file."""
@@ -67,6 +68,7 @@ class Mesh:
             raise FileExistsError(f"{path} exists: not replaced")
         points = self.triangles.reshape(-1, 3)
         cells = np.arange(points.shape[0]).reshape(-1, 3)
-        meshio.write(path, meshio.Mesh(points, [("triangle", cells)]), file_format="stl",
-                     binary=binary)  # fmt: skip
+        meshio.write(
+            path, meshio.Mesh(points, [("triangle", cells)]), file_format="stl", binary=binary
+        )
         return path

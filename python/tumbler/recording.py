@@ -210,13 +210,18 @@ class OrderParameter(Observer):
 
     name = "q"
 
-    def __init__(self, n_shells: int = N_SHELLS, filling_fraction: float | None = None,
-                 reference: str = "bed") -> None:  # fmt: skip
+    def __init__(
+        self,
+        n_shells: int = N_SHELLS,
+        filling_fraction: float | None = None,
+        reference: str = "bed",
+    ) -> None:
         self.n_shells = check.integer("n_shells", n_shells, 1)
         self.filling_fraction = (
-            None if filling_fraction is None
+            None
+            if filling_fraction is None
             else check.real("filling_fraction", filling_fraction, 0.0, 1.0, high_open=True)
-        )  # fmt: skip
+        )
         if reference not in Q_REFERENCES:
             raise ValueError(f"reference must be one of {Q_REFERENCES}, got {reference!r}")
         self.reference = reference
@@ -226,15 +231,22 @@ class OrderParameter(Observer):
             self.filling_fraction = bed_filling_fraction(sim)
         small = small_species(sim.species)
         return order_parameter(
-            sim.positions, sim.radii, drum_radius=sim.drum.radius,
-            filling_fraction=self.filling_fraction, n_shells=self.n_shells, small=small,
+            sim.positions,
+            sim.radii,
+            drum_radius=sim.drum.radius,
+            filling_fraction=self.filling_fraction,
+            n_shells=self.n_shells,
+            small=small,
             reference=self.reference,
-        )  # fmt: skip
+        )
 
     def parameters(self) -> dict[str, Any]:
         f = self.filling_fraction
-        return {"n_shells": self.n_shells, "filling_fraction": math.nan if f is None else f,
-                "reference": self.reference}  # fmt: skip
+        return {
+            "n_shells": self.n_shells,
+            "filling_fraction": math.nan if f is None else f,
+            "reference": self.reference,
+        }
 
 
 class AngleOfRepose(Observer):
@@ -261,8 +273,12 @@ class _Grouped(Observer):
     first sample (the labels present then, sorted; or those given), so that every sample has
     the same shape. A bead of another label later is an error (beads do not change material)."""
 
-    def __init__(self, by: str = "material", labels: Sequence[int] | None = None,
-                 names: Sequence[str] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        by: str = "material",
+        labels: Sequence[int] | None = None,
+        names: Sequence[str] | None = None,
+    ) -> None:
         self.by = check.choice("by", by, GROUPINGS)
         self.labels: list[int] | None = None
         self.names: list[str] | None = None
@@ -288,8 +304,10 @@ class _Grouped(Observer):
         index = np.minimum(np.searchsorted(labels, ids), len(labels) - 1)
         stray = labels[index] != ids
         if stray.any():
-            raise ValueError(f"a bead of {self.by} {int(ids[stray][0])} is none of the recorded "
-                             f"{self.by} labels {self.labels}")  # fmt: skip
+            raise ValueError(
+                f"a bead of {self.by} {int(ids[stray][0])} is none of the recorded "
+                f"{self.by} labels {self.labels}"
+            )
         return index
 
     def parameters(self) -> dict[str, Any]:
@@ -328,9 +346,13 @@ class RegionCounts(_Grouped):
 
     name = "region_counts"
 
-    def __init__(self, regions: Mapping[str, Any], by: str = "material",
-                 labels: Sequence[int] | None = None,
-                 names: Sequence[str] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        regions: Mapping[str, Any],
+        by: str = "material",
+        labels: Sequence[int] | None = None,
+        names: Sequence[str] | None = None,
+    ) -> None:
         super().__init__(by, labels, names)
         if not isinstance(regions, Mapping) or not regions:
             raise ValueError("regions must be a non-empty mapping name -> region")
@@ -339,8 +361,9 @@ class RegionCounts(_Grouped):
             if not isinstance(key, str) or not key:
                 raise ValueError(f"region names must be non-empty strings, got {key!r}")
             try:
-                self.regions[key] = (region if isinstance(region, Region)
-                                     else region_from_dict(region))  # fmt: skip
+                self.regions[key] = (
+                    region if isinstance(region, Region) else region_from_dict(region)
+                )
             except (TypeError, ValueError) as err:
                 raise ValueError(f"region {key!r}: {err}") from None
 
@@ -353,14 +376,20 @@ class RegionCounts(_Grouped):
         return out
 
     def parameters(self) -> dict[str, Any]:
-        return {"regions": {k: r.to_dict() for k, r in self.regions.items()},
-                **super().parameters()}  # fmt: skip
+        return {
+            "regions": {k: r.to_dict() for k, r in self.regions.items()},
+            **super().parameters(),
+        }
 
     @classmethod
     def from_parameters(cls, parameters: Mapping[str, Any]) -> RegionCounts:
         """The observer a file recorded (:meth:`parameters`)."""
-        return cls(parameters["regions"], str(parameters.get("by", "material")),
-                   parameters.get("labels"), parameters.get("names"))  # fmt: skip
+        return cls(
+            parameters["regions"],
+            str(parameters.get("by", "material")),
+            parameters.get("labels"),
+            parameters.get("names"),
+        )
 
 
 class CentresOfMass(_Grouped):
@@ -388,17 +417,21 @@ class CentresOfMass(_Grouped):
     @classmethod
     def from_parameters(cls, parameters: Mapping[str, Any]) -> CentresOfMass:
         """The observer a file recorded (:meth:`parameters`)."""
-        return cls(str(parameters.get("by", "material")), parameters.get("labels"),
-                   parameters.get("names"))  # fmt: skip
+        return cls(
+            str(parameters.get("by", "material")), parameters.get("labels"), parameters.get("names")
+        )
 
 
 #: The built-in observers by class name (a file names each observer's class).
-BUILT_IN = {c.__name__: c for c in (KineticEnergy, OrderParameter, AngleOfRepose, RegionCounts,
-                                    CentresOfMass)}  # fmt: skip
+BUILT_IN = {
+    c.__name__: c
+    for c in (KineticEnergy, OrderParameter, AngleOfRepose, RegionCounts, CentresOfMass)
+}
 
 
-def default_observers(sim=None, n_shells: int = N_SHELLS,
-                      filling_fraction: float | None = None) -> list[Observer]:  # fmt: skip
+def default_observers(
+    sim=None, n_shells: int = N_SHELLS, filling_fraction: float | None = None
+) -> list[Observer]:
     """Kinetic energy, q (for mixtures; see :class:`OrderParameter` for its arguments) and the
     free-surface angle."""
     obs: list[Observer] = [KineticEnergy()]
@@ -414,8 +447,10 @@ def rebuild_observer(class_name: str, name: str, parameters: Mapping[str, Any]) 
     again)."""
     cls = BUILT_IN.get(class_name)
     if cls is None or cls.name != name:
-        raise ValueError(f"observer {name!r} ({class_name}) is not a built-in one: pass the "
-                         "observers of the original run again")  # fmt: skip
+        raise ValueError(
+            f"observer {name!r} ({class_name}) is not a built-in one: pass the "
+            "observers of the original run again"
+        )
     if hasattr(cls, "from_parameters"):  # an observer whose parameters say what it computes
         try:
             return cls.from_parameters(parameters)
@@ -428,9 +463,11 @@ def rebuild_observer(class_name: str, name: str, parameters: Mapping[str, Any]) 
         f = float(parameters.get("filling_fraction", math.nan))
         # What the file recorded (tumbler.io.format gives a file of an older format version
         # the parameters it implies); anything missing: the constructor's default.
-        return OrderParameter(int(parameters.get("n_shells", N_SHELLS)),
-                              None if math.isnan(f) else f,
-                              str(parameters.get("reference", "bed")))  # fmt: skip
+        return OrderParameter(
+            int(parameters.get("n_shells", N_SHELLS)),
+            None if math.isnan(f) else f,
+            str(parameters.get("reference", "bed")),
+        )
     return cls()
 
 
@@ -606,12 +643,25 @@ def run(
         with status "failed" and the error, and is re-raised. Either way the last checkpoint
         stays resumable.
     """
-    duration = check.real("duration", duration, 0.0, low_open=False, unit="s",
-                          kind="a finite time", type_error=ValueError)  # fmt: skip
+    duration = check.real(
+        "duration",
+        duration,
+        0.0,
+        low_open=False,
+        unit="s",
+        kind="a finite time",
+        type_error=ValueError,
+    )
     if sim.n_particles == 0:
         raise ValueError("add particles (tumbler.setup.fill) before running")
-    sample_interval = check.real("sample_interval", sample_interval, 0.0, unit="s",
-                                 kind="a finite time", type_error=ValueError)  # fmt: skip
+    sample_interval = check.real(
+        "sample_interval",
+        sample_interval,
+        0.0,
+        unit="s",
+        kind="a finite time",
+        type_error=ValueError,
+    )
     frame_every = check.integer("frame_every", frame_every, 1, type_error=ValueError)
     obs = as_observers(observers, sim)
     dt = sim.dt
@@ -694,10 +744,9 @@ def run(
             how = f" by {err}" if str(err).startswith("SIG") else ""
             bar.write(
                 f"tumbler: interrupted{how} at t = {sim.time:.4g} s; "
-                + (f"{writer.path} is intact (resume with --resume)" if writer is not None
-                   else ""),
+                + (f"{writer.path} is intact (resume with --resume)" if writer is not None else ""),
                 file=sys.stderr,
-            )  # fmt: skip
+            )
             raise
         except BaseException as err:
             status, error = "failed", failure_text(err, sim)

@@ -97,8 +97,13 @@ MIXING_CELL_DIAMETERS = 4.0
 #: The mixing indices at the end of a run: the mean over the frames of its last 10 %.
 MIXING_FINAL_FRACTION = 0.1
 #: The indices of tumbler.analysis.mixing_indices, as the columns' stems.
-MIXING_INDICES = ("lacey", "entropy", "nearest_neighbour", "radial_segregation",
-                  "axial_segregation")  # fmt: skip
+MIXING_INDICES = (
+    "lacey",
+    "entropy",
+    "nearest_neighbour",
+    "radial_segregation",
+    "axial_segregation",
+)
 
 _NAN = float("nan")
 
@@ -232,12 +237,20 @@ def _q_series(path: str, mtime_ns: int, size: int, reference: str) -> tuple[np.n
                     "be recomputed"
                 )
             small = small_species(tr.species)
-            q = np.array([
-                order_parameter(tr.position(k), tr.radii, tr.drum_radius,
-                                recorded.filling_fraction, recorded.n_shells, small,
-                                reference=reference)
-                for k in range(len(frames))
-            ])  # fmt: skip
+            q = np.array(
+                [
+                    order_parameter(
+                        tr.position(k),
+                        tr.radii,
+                        tr.drum_radius,
+                        recorded.filling_fraction,
+                        recorded.n_shells,
+                        small,
+                        reference=reference,
+                    )
+                    for k in range(len(frames))
+                ]
+            )
     t.flags.writeable = False
     q.flags.writeable = False
     return t, q
@@ -410,9 +423,13 @@ def layer_columns(
         out.mean_velocity = float(np.mean(speeds))
         try:
             out.surface_speed_mid_chord = surface_speed_mid_chord(
-                np.stack(positions), np.stack(velocities), radii, drum_radius, omega,
+                np.stack(positions),
+                np.stack(velocities),
+                radii,
+                drum_radius,
+                omega,
                 surfaces=surfaces,
-            )  # fmt: skip
+            )
         except ValueError:  # no top bead near mid-chord in any frame
             pass
     if periods:
@@ -455,8 +472,14 @@ def _mixing_cell(radii: np.ndarray) -> float:
     return MIXING_CELL_DIAMETERS * 2.0 * float(np.min(radii))
 
 
-def _mixing_columns(tr: Trajectory, radii: np.ndarray, species: np.ndarray, drum_radius: float,
-                    drum_length: float, out: RunSummary) -> None:  # fmt: skip
+def _mixing_columns(
+    tr: Trajectory,
+    radii: np.ndarray,
+    species: np.ndarray,
+    drum_radius: float,
+    drum_length: float,
+    out: RunSummary,
+) -> None:
     """The mixing indices (tumbler.analysis.mixing) of the first frame and, averaged, of the
     frames of the run's last 10 %: Lacey and entropy over columns of MIXING_CELL_DIAMETERS
     small-bead diameters. A bed that is not binary (one species) keeps NaN."""
@@ -468,9 +491,15 @@ def _mixing_columns(tr: Trajectory, radii: np.ndarray, species: np.ndarray, drum
     cell = _mixing_cell(radii)
     for stem, frames in (("start", [0]), ("final", last.tolist())):
         try:
-            values = mixing_indices(np.stack([tr.position(k) for k in frames]), species, radii,
-                                    drum_radius=drum_radius, drum_length=drum_length,
-                                    cell_size=cell, grid="2d")  # fmt: skip
+            values = mixing_indices(
+                np.stack([tr.position(k) for k in frames]),
+                species,
+                radii,
+                drum_radius=drum_radius,
+                drum_length=drum_length,
+                cell_size=cell,
+                grid="2d",
+            )
         except ValueError:  # too few countable cells (a tiny bed): no index
             continue
         for name in MIXING_INDICES:
@@ -548,10 +577,15 @@ def frame_observables(frames: Frames, cell_size: float | None = None) -> pd.Data
     table["angle_deg"] = angle
     size = _mixing_cell(radii) if cell_size is None else cell_size
     try:
-        indices = mixing_indices(frames.positions, species, radii,
-                                 drum_radius=frames.drum_radius,
-                                 drum_length=frames.drum_length, cell_size=size,
-                                 grid="2d")  # fmt: skip
+        indices = mixing_indices(
+            frames.positions,
+            species,
+            radii,
+            drum_radius=frames.drum_radius,
+            drum_length=frames.drum_length,
+            cell_size=size,
+            grid="2d",
+        )
     except ValueError as err:  # not a binary bed of labels 0 and 1, cells too large...
         table.attrs["mixing"] = str(err)
     else:

@@ -103,8 +103,16 @@ class Simulation:
         sort_every = check.integer("sort_every", sort_every, 0, MAX_STEPS)  # steps; 0: never
         adaptive_threads = check.boolean("adaptive_threads", adaptive_threads)
         if skin is not None:
-            skin = check.real("skin", skin, 0.0, low_open=False, unit="m", error=ValueError,
-                              type_error=ValueError, kind="None or a finite length")  # fmt: skip
+            skin = check.real(
+                "skin",
+                skin,
+                0.0,
+                low_open=False,
+                unit="m",
+                error=ValueError,
+                type_error=ValueError,
+                kind="None or a finite length",
+            )
         self._drum = drum
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
@@ -188,9 +196,14 @@ class Simulation:
             check.finite_rows(name, a)
         m = _material_ids(material, n, self._engine.materials.n_materials)
         self._engine.add_particles(
-            x, r, np.ascontiguousarray(s, dtype=np.int32), d,
-            arrays.get("velocities"), arrays.get("angular_velocities"), m,
-        )  # fmt: skip
+            x,
+            r,
+            np.ascontiguousarray(s, dtype=np.int32),
+            d,
+            arrays.get("velocities"),
+            arrays.get("angular_velocities"),
+            m,
+        )
 
     def set_velocities(self, velocities: ArrayLike) -> None:
         """Replace all velocities, (N, 3) [m/s]."""
@@ -288,8 +301,9 @@ class Simulation:
                 wall = names.index(material)
             else:
                 wall = check.integer("material", material, 0)
-        self._engine.set_mesh(mesh.triangles, follows_drum, own * 2.0 * np.pi / 60.0,
-                              tuple(float(c) for c in v), wall)  # fmt: skip
+        self._engine.set_mesh(
+            mesh.triangles, follows_drum, own * 2.0 * np.pi / 60.0, tuple(float(c) for c in v), wall
+        )
         self._mesh = mesh
 
     def clear_mesh(self) -> None:
@@ -323,8 +337,9 @@ class Simulation:
         mesh): for placing beads clear of it."""
         x = check.as_array("centres", centres)
         r = check.as_array("radii", radii)
-        return self._engine.mesh_depths(np.ascontiguousarray(x, dtype=np.float64),
-                                        np.ascontiguousarray(r, dtype=np.float64))  # fmt: skip
+        return self._engine.mesh_depths(
+            np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(r, dtype=np.float64)
+        )
 
     def mesh_contacts(self, i: int) -> list[dict[str, Any]]:
         """Bead i's contacts with the mesh now: point and normal (lab frame), depth [m],
@@ -347,8 +362,10 @@ class Simulation:
         if not isinstance(drum, Drum):
             raise TypeError(f"drum must be a tumbler.Drum, got {type(drum).__name__}")
         if (drum.diameter, drum.length, drum.end_walls) != (
-            self._drum.diameter, self._drum.length, self._drum.end_walls,
-        ):  # fmt: skip
+            self._drum.diameter,
+            self._drum.length,
+            self._drum.end_walls,
+        ):
             raise ValueError("only the drum's rpm can change after construction")
         self._engine.set_omega(drum.omega)
         self._drum = drum
@@ -386,8 +403,15 @@ class Simulation:
         More than ``MAX_RUN_STEPS`` (1e9) steps of the current dt are refused with a
         ValueError naming dt and where it comes from (a k_n or dt typo would otherwise run
         for ever); ``allow_large=True`` runs them on purpose."""
-        duration = check.real("duration", duration, 0.0, low_open=False, unit="s",
-                              type_error=ValueError, kind="a finite time")  # fmt: skip
+        duration = check.real(
+            "duration",
+            duration,
+            0.0,
+            low_open=False,
+            unit="s",
+            type_error=ValueError,
+            kind="a finite time",
+        )
         allow_large = check.boolean("allow_large", allow_large)
         if self.n_particles == 0:
             raise ValueError("add particles (tumbler.setup.fill) before running")
@@ -420,10 +444,15 @@ class Simulation:
         if not self._engine.dt_is_automatic:
             return "set by dt"
         c = self._engine.contact
-        stiffness = (f"youngs_modulus = {c.youngs_modulus:.3g} Pa" if c.law == "hertz_mindlin"
-                     else f"k_n = {c.k_n:.3g} N/m")  # fmt: skip
-        return (f"the automatic dt: contact time {self.contact_time():.3g} s of the lightest "
-                f"particles, {stiffness}")  # fmt: skip
+        stiffness = (
+            f"youngs_modulus = {c.youngs_modulus:.3g} Pa"
+            if c.law == "hertz_mindlin"
+            else f"k_n = {c.k_n:.3g} N/m"
+        )
+        return (
+            f"the automatic dt: contact time {self.contact_time():.3g} s of the lightest "
+            f"particles, {stiffness}"
+        )
 
     def set_clock(self, time: float = 0.0, step: int = 0) -> None:
         """Set the simulated time [s] and the step count (``tumbler.setup.settle`` starts the
@@ -444,12 +473,16 @@ class Simulation:
         pairs, pair_springs = e.pair_springs
         particles = {f.view: np.array(getattr(e, f.view), dtype=f.dtype) for f in STATE_FIELDS}
         return SimulationState(
-            **particles, wall_springs=np.array(e.wall_springs),
-            end_wall_springs=np.stack([np.array(end0), np.array(end1)]), time=float(e.time),
-            step=int(e.step_count), dt=float(e.dt),
-            pair_spring_pairs=np.array(pairs, dtype=np.int64), pair_springs=np.array(pair_springs),
+            **particles,
+            wall_springs=np.array(e.wall_springs),
+            end_wall_springs=np.stack([np.array(end0), np.array(end1)]),
+            time=float(e.time),
+            step=int(e.step_count),
+            dt=float(e.dt),
+            pair_spring_pairs=np.array(pairs, dtype=np.int64),
+            pair_springs=np.array(pair_springs),
             **self._mesh_state(),
-        )  # fmt: skip
+        )
 
     def _mesh_state(self) -> dict[str, np.ndarray | None]:
         """The mesh wall's part of the state: its triangles as given, its motion
@@ -459,15 +492,22 @@ class Simulation:
         if info is None:
             return {"mesh_triangles": None, "mesh_motion": None, "mesh_pose": None}
         angle, shift = self._engine.mesh_pose
-        motion = [float(info["follows_drum"]), info["omega"], *info["velocity"],
-                  float(info["wall_material"])]  # fmt: skip
-        return {"mesh_triangles": np.array(self.mesh.triangles),
-                "mesh_motion": np.array(motion, dtype=np.float64),
-                "mesh_pose": np.array([angle, *shift], dtype=np.float64)}  # fmt: skip
+        motion = [
+            float(info["follows_drum"]),
+            info["omega"],
+            *info["velocity"],
+            float(info["wall_material"]),
+        ]
+        return {
+            "mesh_triangles": np.array(self.mesh.triangles),
+            "mesh_motion": np.array(motion, dtype=np.float64),
+            "mesh_pose": np.array([angle, *shift], dtype=np.float64),
+        }
 
     @classmethod
-    def from_state(cls, state: SimulationState, drum: Drum, contact: ContactParams | None = None,
-                   **options) -> Simulation:  # fmt: skip
+    def from_state(
+        cls, state: SimulationState, drum: Drum, contact: ContactParams | None = None, **options
+    ) -> Simulation:
         """A Simulation in ``state`` (from :meth:`state`, or read from a checkpoint) that
         continues bitwise as the one it was taken from: the same row order, images, wall
         springs, masses (densities chosen so that the engine's masses come out bitwise equal),
@@ -510,15 +550,19 @@ class Simulation:
         if ids is not None and not np.array_equal(np.sort(ids), np.arange(n)):
             raise ValueError(f"state.ids must be a permutation of 0..{n - 1}")
         if ("force" in given) != ("torque" in given):
-            raise ValueError("state.forces and state.torques are restored together: give both "
-                             "or neither")  # fmt: skip
+            raise ValueError(
+                "state.forces and state.torques are restored together: give both or neither"
+            )
         sim = cls(drum, contact, **options)
         sim.add_particles(
-            given["position"], given["radius"], species=given.get("species", 0),
+            given["position"],
+            given["radius"],
+            species=given.get("species", 0),
             density=_density_for(given["mass"], given["radius"]),
-            velocities=given.get("velocity"), angular_velocities=given.get("angular_velocity"),
+            velocities=given.get("velocity"),
+            angular_velocities=given.get("angular_velocity"),
             material=given.get("material", 0),
-        )  # fmt: skip
+        )
         if not np.array_equal(np.asarray(sim.masses), given["mass"]):
             raise RuntimeError("could not restore the bead masses bitwise")
         e = sim._engine
@@ -527,9 +571,13 @@ class Simulation:
             pose = np.asarray(state.mesh_pose, dtype=np.float64)
             if motion.shape != (6,) or pose.shape != (4,):
                 raise ValueError("state.mesh_motion must have 6 values and state.mesh_pose 4")
-            e.set_mesh(np.ascontiguousarray(state.mesh_triangles, dtype=np.float64),
-                       bool(motion[0]), float(motion[1]), tuple(float(v) for v in motion[2:5]),
-                       int(motion[5]))  # fmt: skip
+            e.set_mesh(
+                np.ascontiguousarray(state.mesh_triangles, dtype=np.float64),
+                bool(motion[0]),
+                float(motion[1]),
+                tuple(float(v) for v in motion[2:5]),
+                int(motion[5]),
+            )
             e.set_mesh_pose(float(pose[0]), tuple(float(v) for v in pose[1:]))
             sim._mesh = Mesh(state.mesh_triangles, "checkpoint")
         for f in STATE_FIELDS:  # the fields add_particles and restore_forces do not take
@@ -549,9 +597,11 @@ class Simulation:
                 if not np.array_equal(getattr(e, f.view), value):
                     raise
                 # the value an added particle has already: nothing to restore
-        e.set_wall_springs(np.ascontiguousarray(state.wall_springs),
-                           np.ascontiguousarray(state.end_wall_springs[0]),
-                           np.ascontiguousarray(state.end_wall_springs[1]))  # fmt: skip
+        e.set_wall_springs(
+            np.ascontiguousarray(state.wall_springs),
+            np.ascontiguousarray(state.end_wall_springs[0]),
+            np.ascontiguousarray(state.end_wall_springs[1]),
+        )
         pairs = np.asarray(state.pair_spring_pairs, dtype=np.int64).reshape(-1, 2)
         if len(pairs):  # a law without pair history has none (and takes none)
             if pairs.min() < 0 or pairs.max() >= n:
@@ -758,8 +808,9 @@ PARTICLE_FIELDS: tuple[ParticleField, ...] = tuple(
 STATE_FIELDS: tuple[ParticleField, ...] = tuple(f for f in PARTICLE_FIELDS if f.role != "derived")
 #: The fields :meth:`Simulation.add_particles` takes (mass through the density), and those the
 #: engine's restore_forces takes (last); from_state gives any other through ``set_<view>``.
-_ADDED = frozenset({"position", "radius", "mass", "species", "velocity", "angular_velocity",
-                    "material"})  # fmt: skip
+_ADDED = frozenset(
+    {"position", "radius", "mass", "species", "velocity", "angular_velocity", "material"}
+)
 _RESTORED_FORCES = frozenset({"force", "torque"})
 #: The fields a state cannot do without (add_particles needs them).
 _REQUIRED = frozenset({"position", "radius", "mass"})
@@ -821,29 +872,36 @@ def _state_class() -> type:
     """SimulationState: a dataclass of the declared fields (:data:`STATE_FIELDS`) and the
     state that is not per particle."""
     per_particle: list[tuple] = [
-        (f.view, np.ndarray) if f.name in _REQUIRED
+        (f.view, np.ndarray)
+        if f.name in _REQUIRED
         else (f.view, "np.ndarray | None", field(default=None))
         for f in STATE_FIELDS
-    ]  # fmt: skip
+    ]
     others: list[tuple] = [
         ("wall_springs", np.ndarray),
         ("end_wall_springs", np.ndarray),
         ("time", float),
         ("step", int),
         ("dt", float),
-        ("pair_spring_pairs", np.ndarray,
-         field(default_factory=lambda: np.zeros((0, 2), np.int64))),
+        (
+            "pair_spring_pairs",
+            np.ndarray,
+            field(default_factory=lambda: np.zeros((0, 2), np.int64)),
+        ),
         ("pair_springs", np.ndarray, field(default_factory=lambda: np.zeros((0, 3)))),
         ("mesh_triangles", "np.ndarray | None", field(default=None)),
         ("mesh_motion", "np.ndarray | None", field(default=None)),
         ("mesh_pose", "np.ndarray | None", field(default=None)),
-    ]  # fmt: skip
+    ]
     names = [spec[0] for spec in per_particle + others]
     if len(set(names)) != len(names):  # a field declared under a name the state already uses
-        raise ImportError(f"the engine declares a per-particle field whose view name clashes "
-                          f"with SimulationState's: {sorted(names)}")  # fmt: skip
-    cls = make_dataclass("SimulationState", per_particle + others, bases=(_StateMethods,),
-                         kw_only=True)  # fmt: skip
+        raise ImportError(
+            f"the engine declares a per-particle field whose view name clashes "
+            f"with SimulationState's: {sorted(names)}"
+        )
+    cls = make_dataclass(
+        "SimulationState", per_particle + others, bases=(_StateMethods,), kw_only=True
+    )
     cls.__module__ = __name__  # where pickle finds it (make_dataclass's module= is 3.12's)
     cls.__doc__ = _STATE_DOC
     return cls

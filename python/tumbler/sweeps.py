@@ -97,22 +97,60 @@ __all__ = [
 
 #: The analyses a sweep can gather, and the table columns each brings (from RunSummary).
 ANALYSES: dict[str, tuple[str, ...]] = {
-    "saturation": ("q_final", "q_inf", "q_inf_err", "t_c", "t_c_err", "n_c", "n_c_err",
-                   "fit_residual_rms", "fit_reliable", "q_reference", "q_random_start",
-                   "q_final_by_f",
-                   "q_inf_by_f", "q_inf_by_f_err", "t_c_by_f", "t_c_by_f_err"),
+    "saturation": (
+        "q_final",
+        "q_inf",
+        "q_inf_err",
+        "t_c",
+        "t_c_err",
+        "n_c",
+        "n_c_err",
+        "fit_residual_rms",
+        "fit_reliable",
+        "q_reference",
+        "q_random_start",
+        "q_final_by_f",
+        "q_inf_by_f",
+        "q_inf_by_f_err",
+        "t_c_by_f",
+        "t_c_by_f_err",
+    ),
     "spectrum": ("residual_period", "residual_period_err"),
     "angle_of_repose": ("angle_of_repose", "angle_of_repose_std"),
-    "flowing_layer": ("layer_depth", "layer_depth_std", "layer_length", "block_arc",
-                      "mean_velocity", "recirculation_period", "surface_speed_mid_chord",
-                      "layer_pass_time", "layer_passes", "mean_velocity_from_period"),
-    "centroids": ("centroid_period", "centroid_t_c", "centroid_t_c_err", "stretched_t_c",
-                  "stretched_t_c_err", "stretched_beta", "stretched_beta_err",
-                  "centroid_distance_final"),
-    "mixing": tuple(f"{name}_{when}" for name in ("lacey", "entropy", "nearest_neighbour",
-                                                  "radial_segregation", "axial_segregation")
-                    for when in ("start", "final")),
-}  # fmt: skip
+    "flowing_layer": (
+        "layer_depth",
+        "layer_depth_std",
+        "layer_length",
+        "block_arc",
+        "mean_velocity",
+        "recirculation_period",
+        "surface_speed_mid_chord",
+        "layer_pass_time",
+        "layer_passes",
+        "mean_velocity_from_period",
+    ),
+    "centroids": (
+        "centroid_period",
+        "centroid_t_c",
+        "centroid_t_c_err",
+        "stretched_t_c",
+        "stretched_t_c_err",
+        "stretched_beta",
+        "stretched_beta_err",
+        "centroid_distance_final",
+    ),
+    "mixing": tuple(
+        f"{name}_{when}"
+        for name in (
+            "lacey",
+            "entropy",
+            "nearest_neighbour",
+            "radial_segregation",
+            "axial_segregation",
+        )
+        for when in ("start", "final")
+    ),
+}
 _ALWAYS = ("n_particles", "duration", "dt", "filling_fraction", "packing_fraction")
 _TOP_LEVEL_KEYS = ("seed", "dt")
 #: Preset names a sweep's ``base`` may use (``examples/<name>.toml`` are the same presets).
@@ -163,10 +201,15 @@ def _set_key(cfg: Config, key: str, value: Any) -> None:
     parts = key.split(".")
     if len(parts) == 1:
         if key not in _TOP_LEVEL_KEYS:
-            sections = ", ".join(f.name for f in dataclasses.fields(Config)
-                                 if f.name not in ("name", "description", "notes"))  # fmt: skip
-            raise ConfigError(f"unknown key {key!r}: use seed, dt or section.key "
-                              f"(sections and top-level keys: {sections})")  # fmt: skip
+            sections = ", ".join(
+                f.name
+                for f in dataclasses.fields(Config)
+                if f.name not in ("name", "description", "notes")
+            )
+            raise ConfigError(
+                f"unknown key {key!r}: use seed, dt or section.key "
+                f"(sections and top-level keys: {sections})"
+            )
         setattr(cfg, key, value)
         return
     if len(parts) != 2:
@@ -195,8 +238,9 @@ def _sections() -> tuple[str, ...]:
     """The config's sections a sweep key may name: its fields that are parameter objects
     (not the [materials] tables or the [[pairs]] list, which a sweep key does not reach)."""
     cfg = Config()
-    return tuple(f.name for f in dataclasses.fields(Config)
-                 if dataclasses.is_dataclass(getattr(cfg, f.name)))  # fmt: skip
+    return tuple(
+        f.name for f in dataclasses.fields(Config) if dataclasses.is_dataclass(getattr(cfg, f.name))
+    )
 
 
 def _base_config(base: Any, root: Path) -> Config:
@@ -209,8 +253,10 @@ def _base_config(base: Any, root: Path) -> Config:
     path = Path(base)
     path = path if path.is_absolute() else root / path
     if not path.exists():
-        raise SweepError(f"base {base!r} is neither a preset ({', '.join(PRESETS)}) "
-                         f"nor an existing config file ({path})")  # fmt: skip
+        raise SweepError(
+            f"base {base!r} is neither a preset ({', '.join(PRESETS)}) "
+            f"nor an existing config file ({path})"
+        )
     return Config.from_toml(path)
 
 
@@ -238,8 +284,10 @@ def _config_value(cfg: Config, key: str) -> Any:
 def _parameter_values(spec: Sweep, case: Case) -> dict[str, Any]:
     """The value of every key the sweep varies, for ``case``: the one it sets, else its config's
     (the base's or [set]'s): a table never shows NaN for a seed that a case did not vary."""
-    return {key: case.parameters[key] if key in case.parameters
-            else _config_value(case.config, key) for key in spec.varied}  # fmt: skip
+    return {
+        key: case.parameters[key] if key in case.parameters else _config_value(case.config, key)
+        for key in spec.varied
+    }
 
 
 def _as_list(key: str, value: Any) -> list:
@@ -274,9 +322,11 @@ def parse_sweep(data: Mapping[str, Any], root: str | Path = ".") -> Sweep:
     for what in ("name", "description"):
         text = getattr(base, what)
         if isinstance(text, str) and any(ord(c) < 32 or ord(c) == 127 for c in text):
-            raise SweepError(f"base: the config's {what} {text!r} holds a newline or another "
-                             "control character, which its files could not store "
-                             "readably")  # fmt: skip
+            raise SweepError(
+                f"base: the config's {what} {text!r} holds a newline or another "
+                "control character, which its files could not store "
+                "readably"
+            )
     analyses = data.get("analyses", list(ANALYSES))
     if not isinstance(analyses, list) or not all(isinstance(a, str) for a in analyses):
         raise SweepError(f"analyses must be a list of names, got {analyses!r}")
@@ -367,8 +417,10 @@ def case_problem(config: Config) -> str | None:
         counts = config.bead_counts()
         radii, labels, density = [], [], []
         for kind, count in zip(config.to_mixture().species, counts, strict=True):
-            sizes = {getattr(kind, "min_radius", kind.radius), getattr(kind, "max_radius",
-                                                                       kind.radius)}  # fmt: skip
+            sizes = {
+                getattr(kind, "min_radius", kind.radius),
+                getattr(kind, "max_radius", kind.radius),
+            }
             for radius in sorted(sizes):
                 n = min(int(count), 2)
                 radii += [radius] * n
@@ -383,9 +435,12 @@ def case_problem(config: Config) -> str | None:
             return None
         grid = (np.arange(side) - 0.5 * (side - 1)) * spacing
         x, y = (a.ravel()[: len(r)] for a in np.meshgrid(grid, grid))
-        build(config).add_particles(np.column_stack([x, y, np.zeros_like(x)]), r,
-                                    species=np.asarray(labels, dtype=np.int32),
-                                    density=np.asarray(density))  # fmt: skip
+        build(config).add_particles(
+            np.column_stack([x, y, np.zeros_like(x)]),
+            r,
+            species=np.asarray(labels, dtype=np.int32),
+            density=np.asarray(density),
+        )
     except (ValueError, TypeError) as err:  # ConfigError is a ValueError
         return str(err)
     return None
@@ -449,8 +504,10 @@ def config_mismatch(old: Config, new: Config) -> str | None:
             continue
         return f"{'.'.join(key)}: {a.get(key)!r} in the file, {b.get(key)!r} in the sweep"
     if new.run.duration < old.run.duration - 1e-9:
-        return (f"run.duration: {old.run.duration!r} s in the file, {new.run.duration!r} s in "
-                "the sweep (a sweep never shortens a run)")  # fmt: skip
+        return (
+            f"run.duration: {old.run.duration!r} s in the file, {new.run.duration!r} s in "
+            "the sweep (a sweep never shortens a run)"
+        )
     return None
 
 
@@ -492,10 +549,17 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
     file (``started_as = "foreign"``) or one that cannot be read (``"unreadable"``) is a failed
     case with the reason, and is kept as it is, never deleted or overwritten."""
     h5 = Path(h5_path)
-    out: dict[str, Any] = {"status": "failed", "error": "", "wall_time_s": math.nan,
-                           "cpu_time_s": math.nan, "particle_steps_per_second": math.nan,
-                           "started_as": "new", "resumed_from_t": math.nan,
-                           "host": os.uname().nodename, "pid": os.getpid()}  # fmt: skip
+    out: dict[str, Any] = {
+        "status": "failed",
+        "error": "",
+        "wall_time_s": math.nan,
+        "cpu_time_s": math.nan,
+        "particle_steps_per_second": math.nan,
+        "started_as": "new",
+        "resumed_from_t": math.nan,
+        "host": os.uname().nodename,
+        "pid": os.getpid(),
+    }
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         cfg = Config.from_toml_string(config_toml)
@@ -504,15 +568,18 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
             problem = None
             if status == "unreadable":
                 out["started_as"] = "unreadable"
-                problem = (f"{h5.name} exists but is not a readable tumbler file; it is kept: "
-                           "move it away (or delete it) and run the sweep again with "
-                           "--retry-failed")  # fmt: skip
+                problem = (
+                    f"{h5.name} exists but is not a readable tumbler file; it is kept: "
+                    "move it away (or delete it) and run the sweep again with "
+                    "--retry-failed"
+                )
             elif status != "missing":
                 problem = _foreign(h5, cfg)
                 if problem is not None:
                     out["started_as"] = "foreign"
-                    problem += ("; it is kept: move it away and run the sweep again with "
-                                "--retry-failed")  # fmt: skip
+                    problem += (
+                        "; it is kept: move it away and run the sweep again with --retry-failed"
+                    )
             if problem is not None:
                 out["error"] = f"not this case's file: {problem}"
                 return out
@@ -520,13 +587,24 @@ def run_case(config_toml: str, h5_path: str, threads: int = 1) -> dict[str, Any]
                 out.update(status="complete", started_as="skipped")
                 return out
             # "unknown": a status record torn by a kill; the checkpoint decides
-            if status in ("running", "interrupted", "failed", "complete", "unknown") and \
-                    _has_checkpoint(h5):  # fmt: skip
+            if status in (
+                "running",
+                "interrupted",
+                "failed",
+                "complete",
+                "unknown",
+            ) and _has_checkpoint(h5):
                 with Trajectory(h5) as tr:
                     out["resumed_from_t"] = float(tr.summary()["checkpoint"]["time"])
                 out["started_as"] = "resumed"
-                result = resume(h5, threads=threads, until=cfg.run.duration, progress=False,
-                                lock=lock, config=cfg)  # fmt: skip
+                result = resume(
+                    h5,
+                    threads=threads,
+                    until=cfg.run.duration,
+                    progress=False,
+                    lock=lock,
+                    config=cfg,
+                )
             else:  # none yet, or this case's own file created without a checkpoint: replaced
                 experiment = from_config(cfg, threads=threads)
                 experiment.settle()
@@ -659,8 +737,9 @@ def collect(sweep_: Sweep | str | Path, out_dir: str | Path, write: bool = True)
 
             buffer = io.BytesIO()
             table.to_parquet(buffer, index=False)
-            replace_file(out / "results.parquet", buffer.getvalue(),
-                         tmp=out / "results.parquet.tmp")  # fmt: skip
+            replace_file(
+                out / "results.parquet", buffer.getvalue(), tmp=out / "results.parquet.tmp"
+            )
     return table
 
 
@@ -674,12 +753,17 @@ class _DirectoryLock:
         self.fd: int | None = None
 
     def __enter__(self) -> _DirectoryLock:
-        refused = SweepLockedError(f"the sweep's lock file {self.path} is a symbolic link or "
-                                   "not a regular file: refusing to write through it (remove "
-                                   "it)")  # fmt: skip
+        refused = SweepLockedError(
+            f"the sweep's lock file {self.path} is a symbolic link or "
+            "not a regular file: refusing to write through it (remove "
+            "it)"
+        )
         try:  # O_NOFOLLOW: a link planted at the lock's name must not get its target truncated
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
-                         | os.O_NONBLOCK, 0o644)  # fmt: skip
+            fd = os.open(
+                self.path,
+                os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW | os.O_NONBLOCK,
+                0o644,
+            )
         except OSError as err:
             if err.errno == errno.ELOOP:
                 raise refused from None
@@ -721,15 +805,18 @@ def _check_existing_files(spec: Sweep, out: Path) -> None:
         old = Config.from_trajectory(h5)
         problem = config_mismatch(old, case.config) if old is not None else None
         if problem:
-            raise SweepError(f"case {case.name}: {h5} was made with other settings ({problem}); "
-                             "run this sweep in another directory")  # fmt: skip
+            raise SweepError(
+                f"case {case.name}: {h5} was made with other settings ({problem}); "
+                "run this sweep in another directory"
+            )
 
 
 def default_layout(threads_per_run: int = 1, workers: int | None = None) -> tuple[int, int]:
     """(workers, threads per run) that use this machine's cores without oversubscribing them:
     one thread per run and one worker per core by default (the most runs per hour)."""
-    threads_per_run = check.integer("threads_per_run", threads_per_run, 1, error=SweepError,
-                                    type_error=None)  # fmt: skip
+    threads_per_run = check.integer(
+        "threads_per_run", threads_per_run, 1, error=SweepError, type_error=None
+    )
     if workers is None:
         workers = max(1, available_cores() // threads_per_run)
     else:
@@ -784,8 +871,12 @@ def sweep(
         for case in spec.cases:
             h5 = out / f"{case.name}.h5"
             record = _read_record(_record_path(out, case))
-            if (_file_status(h5) == "complete" and record and record.get("status") == "complete"
-                    and _covers(h5, case.config.run.duration)):  # fmt: skip
+            if (
+                _file_status(h5) == "complete"
+                and record
+                and record.get("status") == "complete"
+                and _covers(h5, case.config.run.duration)
+            ):
                 continue  # finished: nothing to do
             if record and record.get("status") == "failed" and not retry_failed:
                 continue
@@ -795,9 +886,12 @@ def sweep(
             problem = case_problem(case.config)
             if problem is not None:
                 refused.append(case)
-                outcome = {"status": "failed", "error": f"refused before running: {problem}",
-                           "started_as": REFUSED,
-                           **dict.fromkeys(_RECORD_NUMBERS, math.nan)}  # fmt: skip
+                outcome = {
+                    "status": "failed",
+                    "error": f"refused before running: {problem}",
+                    "started_as": REFUSED,
+                    **dict.fromkeys(_RECORD_NUMBERS, math.nan),
+                }
                 _write_record(out, case, outcome)
                 if progress:
                     print(f"{spec.name}: case {case.name} not run: {problem}", file=sys.stderr)
@@ -818,10 +912,13 @@ def sweep(
             try:
                 if scheduler is None:
                     with _quiet_workers():  # Ctrl-C is the client's: it stops the workers
-                        cluster = LocalCluster(n_workers=min(n_workers, len(todo)),
-                                               threads_per_worker=1, processes=True,
-                                               dashboard_address=":0",
-                                               silence_logs=40)  # fmt: skip
+                        cluster = LocalCluster(
+                            n_workers=min(n_workers, len(todo)),
+                            threads_per_worker=1,
+                            processes=True,
+                            dashboard_address=":0",
+                            silence_logs=40,
+                        )
                     client = Client(cluster)
                 else:
                     client = Client(scheduler, timeout="30s")
@@ -829,14 +926,23 @@ def sweep(
                     print(f"dask dashboard: {client.dashboard_link}")
                 futures = {}
                 for case in todo:
-                    future = client.submit(run_case, case.config.to_toml(),
-                                           str((out / f"{case.name}.h5").resolve()), threads,
-                                           key=f"tumbler-case-{spec.name}-{case.name}-"
-                                           f"{time.time_ns()}", pure=False)  # fmt: skip
+                    future = client.submit(
+                        run_case,
+                        case.config.to_toml(),
+                        str((out / f"{case.name}.h5").resolve()),
+                        threads,
+                        key=f"tumbler-case-{spec.name}-{case.name}-{time.time_ns()}",
+                        pure=False,
+                    )
                     futures[future] = case
                 done, failed = 0, len(refused)
-                bar = tqdm(total=len(spec.cases), initial=len(spec.cases) - len(todo),
-                           unit="case", desc=spec.name, disable=not progress)  # fmt: skip
+                bar = tqdm(
+                    total=len(spec.cases),
+                    initial=len(spec.cases) - len(todo),
+                    unit="case",
+                    desc=spec.name,
+                    disable=not progress,
+                )
                 for future in _completed(futures, signals):
                     case = futures[future]
                     try:
@@ -848,8 +954,10 @@ def sweep(
                     failed += outcome.get("status") != "complete"
                     running = _running(client)
                     queued = len(todo) - done - running
-                    bar.set_postfix_str(f"done {done + len(refused) - failed}, failed {failed}, "
-                                        f"running {running}, queued {queued}")  # fmt: skip
+                    bar.set_postfix_str(
+                        f"done {done + len(refused) - failed}, failed {failed}, "
+                        f"running {running}, queued {queued}"
+                    )
                     bar.update(1)
                     if on_case_done is not None:
                         on_case_done(case, outcome)
@@ -1020,14 +1128,23 @@ def plan(
                 beads = sum(cfg.bead_counts())
             except (ValueError, OverflowError):  # no count to give (an impossible fill)
                 beads = pd.NA
-            row.update(n_particles=beads,
-                       dt=math.nan if cfg.dt is None else cfg.dt, steps=pd.NA,
-                       particle_steps=math.nan, problem=problem)  # fmt: skip
+            row.update(
+                n_particles=beads,
+                dt=math.nan if cfg.dt is None else cfg.dt,
+                steps=pd.NA,
+                particle_steps=math.nan,
+                problem=problem,
+            )
             rows.append(row)
             continue
         steps = math.ceil(cfg.settle.max_time / sim.dt) + math.ceil(cfg.run.duration / sim.dt)
-        row.update(n_particles=sim.n_particles, dt=sim.dt, steps=steps,
-                   particle_steps=float(sim.n_particles) * steps, problem="")  # fmt: skip
+        row.update(
+            n_particles=sim.n_particles,
+            dt=sim.dt,
+            steps=steps,
+            particle_steps=float(sim.n_particles) * steps,
+            problem="",
+        )
         rows.append(row)
         if largest is None or sim.n_particles > largest.n_particles:
             largest = sim
@@ -1053,7 +1170,12 @@ def plan(
     table["problem"] = problems
     total = float(table["particle_steps"].sum())
     projected = total / rate / n_workers if rate == rate else math.nan  # rate is NaN unmeasured
-    table.attrs.update(workers=n_workers, threads_per_run=threads, particle_steps_per_second=rate,
-                       total_particle_steps=total, projected_wall_s=projected,
-                       invalid=invalid)  # fmt: skip
+    table.attrs.update(
+        workers=n_workers,
+        threads_per_run=threads,
+        particle_steps_per_second=rate,
+        total_particle_steps=total,
+        projected_wall_s=projected,
+        invalid=invalid,
+    )
     return table

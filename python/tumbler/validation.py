@@ -35,8 +35,12 @@ def _bound(value: float) -> str:
     return str(value)
 
 
-def range_text(low: float | None = None, high: float | None = None, low_open: bool = True,
-               high_open: bool = False) -> str:  # fmt: skip
+def range_text(
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = True,
+    high_open: bool = False,
+) -> str:
     """The allowed range as a message says it: " > 0", " >= 1", " <= 5", " in (0, 1]"..."""
     if low is None and high is None:
         return ""
@@ -47,18 +51,32 @@ def range_text(low: float | None = None, high: float | None = None, low_open: bo
     return f" in {'(' if low_open else '['}{_bound(low)}, {_bound(high)}{')' if high_open else ']'}"
 
 
-def in_range(value: float, low: float | None = None, high: float | None = None,
-             low_open: bool = True, high_open: bool = False) -> bool:  # fmt: skip
+def in_range(
+    value: float,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = True,
+    high_open: bool = False,
+) -> bool:
     """Whether ``value`` lies in the range (see :func:`range_text`)."""
     if low is not None and (value <= low if low_open else value < low):
         return False
     return not (high is not None and (value >= high if high_open else value > high))
 
 
-def real(name: str, value: object, low: float | None = None, high: float | None = None, *,
-         low_open: bool = True, high_open: bool = False, unit: str = "",
-         error: type[Exception] = ValueError, type_error: type[Exception] | None = TypeError,
-         kind: str = "a finite number") -> float:  # fmt: skip
+def real(
+    name: str,
+    value: object,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = True,
+    high_open: bool = False,
+    unit: str = "",
+    error: type[Exception] = ValueError,
+    type_error: type[Exception] | None = TypeError,
+    kind: str = "a finite number",
+) -> float:
     """A finite real number in the range, as a float.
 
     Not a real number: ``type_error`` (``None``: ``error``); not finite or out of range:
@@ -76,9 +94,16 @@ def real(name: str, value: object, low: float | None = None, high: float | None 
     return out
 
 
-def integer(name: str, value: object, low: int | None = None, high: int | None = None, *,
-            unit: str = "", error: type[Exception] = ValueError,
-            type_error: type[Exception] | None = TypeError) -> int:  # fmt: skip
+def integer(
+    name: str,
+    value: object,
+    low: int | None = None,
+    high: int | None = None,
+    *,
+    unit: str = "",
+    error: type[Exception] = ValueError,
+    type_error: type[Exception] | None = TypeError,
+) -> int:
     """An integer (not a bool) in [low, high], as an int (a count, a seed, steps)."""
     unit_text = f" [{unit}]" if unit else ""
     message = f"{name} must be an integer{range_text(low, high, False)}{unit_text}, got {value!r}"

@@ -696,8 +696,12 @@ def layer_profile(
     np.divide(
         np.bincount(idx[ok], weights=u[ok], minlength=n_bins), counts, out=profile, where=filled
     )
-    np.divide(np.bincount(idx[ok], weights=rigid[ok], minlength=n_bins), counts,
-              out=rigid_profile, where=filled)  # fmt: skip
+    np.divide(
+        np.bincount(idx[ok], weights=rigid[ok], minlength=n_bins),
+        counts,
+        out=rigid_profile,
+        where=filled,
+    )
     return LayerProfile(
         depth=centres,
         edges=edges,

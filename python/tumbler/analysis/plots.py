@@ -116,15 +116,30 @@ def plot_order_parameter(
         err = fit.uncertainty(tt)
         finite = np.isfinite(err)
         # the band is drawn where it is finite; the axis keeps to the data and the curve
-        ax.fill_between(tt[finite], (curve - err)[finite], (curve + err)[finite], color=color,
-                        alpha=0.2, lw=0, label=r"fit $\pm 1\sigma$")  # fmt: skip
+        ax.fill_between(
+            tt[finite],
+            (curve - err)[finite],
+            (curve + err)[finite],
+            color=color,
+            alpha=0.2,
+            lw=0,
+            label=r"fit $\pm 1\sigma$",
+        )
         if np.all(np.isfinite(curve)):
             bottom = min(bottom, float(curve.min()))
             top = max(top, float(curve.max()))
         if not fit.reliable:
-            ax.text(0.02, 0.98, "fit not reliable:\n" + "\n".join(fit.problems),
-                    transform=ax.transAxes, va="top", ha="left", fontsize="x-small",
-                    color="C3", wrap=True)  # fmt: skip
+            ax.text(
+                0.02,
+                0.98,
+                "fit not reliable:\n" + "\n".join(fit.problems),
+                transform=ax.transAxes,
+                va="top",
+                ha="left",
+                fontsize="x-small",
+                color="C3",
+                wrap=True,
+            )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("q(t)")
     pad = 0.08 * (top - bottom) if top > bottom else 0.1
@@ -282,22 +297,40 @@ def plot_cross_section(
                 label=f"{dark} ({mask.size - n_light})",
             ),
         ]
-        ax.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
-                  bbox_to_anchor=(0.0, 1.0), borderaxespad=0.2)  # fmt: skip
+        ax.legend(
+            handles=handles,
+            loc="upper left",
+            fontsize="small",
+            frameon=False,
+            bbox_to_anchor=(0.0, 1.0),
+            borderaxespad=0.2,
+        )
     if rotation is not None and v.real_scalar("rotation", rotation) != 0.0:
         r_mm = radius * 1000.0
         sense = 1.0 if rotation > 0 else -1.0
         start, end = np.radians(20.0), np.radians(70.0)  # upper right, outside the wall
         a, b = (start, end) if sense > 0 else (end, start)
-        ax.add_patch(FancyArrowPatch(
-            (1.06 * r_mm * np.cos(a), 1.06 * r_mm * np.sin(a)),
-            (1.06 * r_mm * np.cos(b), 1.06 * r_mm * np.sin(b)),
-            connectionstyle=f"arc3,rad={0.2 * sense}", arrowstyle="-|>", mutation_scale=12,
-            lw=1.2, color="C3", label="rotation",
-        ))  # fmt: skip
-        ax.text(1.1 * r_mm * np.cos(np.radians(45)), 1.1 * r_mm * np.sin(np.radians(45)),
-                "ccw" if sense > 0 else "cw", color="C3", fontsize="small", ha="left",
-                va="bottom")  # fmt: skip
+        ax.add_patch(
+            FancyArrowPatch(
+                (1.06 * r_mm * np.cos(a), 1.06 * r_mm * np.sin(a)),
+                (1.06 * r_mm * np.cos(b), 1.06 * r_mm * np.sin(b)),
+                connectionstyle=f"arc3,rad={0.2 * sense}",
+                arrowstyle="-|>",
+                mutation_scale=12,
+                lw=1.2,
+                color="C3",
+                label="rotation",
+            )
+        )
+        ax.text(
+            1.1 * r_mm * np.cos(np.radians(45)),
+            1.1 * r_mm * np.sin(np.radians(45)),
+            "ccw" if sense > 0 else "cw",
+            color="C3",
+            fontsize="small",
+            ha="left",
+            va="bottom",
+        )
     if surface is not None:
         if not isinstance(surface, FreeSurface):
             raise TypeError(f"surface must be a FreeSurface, got {type(surface).__name__}")
@@ -452,8 +485,18 @@ def plot_fields(
         u, w = vx[::step, ::step], vy[::step, ::step]
         ok = np.isfinite(u) & np.isfinite(w)
         if ok.any():
-            ax.quiver(xx[ok], yy[ok], u[ok], w[ok], angles="xy", pivot="middle", color="w",
-                      edgecolor="k", linewidth=0.3, label="velocity")  # fmt: skip
+            ax.quiver(
+                xx[ok],
+                yy[ok],
+                u[ok],
+                w[ok],
+                angles="xy",
+                pivot="middle",
+                color="w",
+                edgecolor="k",
+                linewidth=0.3,
+                label="velocity",
+            )
     ax.add_patch(Circle((0.0, 0.0), radius * 1000.0, fill=False, lw=1.2, color="k"))
     if surf is not None:
         half = 0.5 * surf.chord_length

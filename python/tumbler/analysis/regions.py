@@ -719,8 +719,10 @@ def region_table(
     c = np.asarray(counts)
     m = t.size
     if c.shape != (m, len(regions), len(labels)):
-        raise ValueError(f"counts must have shape (samples, regions, labels) = "
-                         f"{(m, len(regions), len(labels))}, got {c.shape}")  # fmt: skip
+        raise ValueError(
+            f"counts must have shape (samples, regions, labels) = "
+            f"{(m, len(regions), len(labels))}, got {c.shape}"
+        )
     columns: dict[str, NDArray] = {"t_s": t}
     for i, region in enumerate(regions):
         for k, label in enumerate(labels):
@@ -728,8 +730,10 @@ def region_table(
     if centres is not None:
         x = np.asarray(centres, dtype=float)
         if x.shape != (m, len(labels), 3):
-            raise ValueError(f"centres must have shape (samples, labels, 3) = "
-                             f"{(m, len(labels), 3)}, got {x.shape}")  # fmt: skip
+            raise ValueError(
+                f"centres must have shape (samples, labels, 3) = "
+                f"{(m, len(labels), 3)}, got {x.shape}"
+            )
         for k, label in enumerate(labels):
             for a, axis in enumerate("xyz"):
                 columns[f"com_{axis}_{label}_m"] = x[:, k, a]

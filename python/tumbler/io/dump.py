@@ -126,8 +126,10 @@ class _Lines:
         raw = self.fh.readline()
         if not raw:
             if what is not None:
-                raise ValueError(f"{self.path} is truncated: it ends where {what} should follow "
-                                 f"(after line {self.number})")  # fmt: skip
+                raise ValueError(
+                    f"{self.path} is truncated: it ends where {what} should follow "
+                    f"(after line {self.number})"
+                )
             return None
         self.number += 1
         return raw.decode("ascii", errors="replace").strip()
@@ -138,8 +140,9 @@ class _Lines:
             return kind(text)
         except ValueError:
             kind_text = "an integer" if kind is int else "a number"
-            raise ValueError(f"{self.where()}: {what} must be {kind_text}, got "
-                             f"{text[:60]!r}") from None  # fmt: skip
+            raise ValueError(
+                f"{self.where()}: {what} must be {kind_text}, got {text[:60]!r}"
+            ) from None
 
     def block(self) -> _Block | None:
         """The next frame, or None at the end of the file."""
@@ -152,8 +155,9 @@ class _Lines:
         while True:
             if not line.startswith("ITEM:"):
                 first = "" if self.number > 1 else " (is it a LAMMPS text dump?)"
-                raise ValueError(f"{self.where()}: expected an 'ITEM:' line, got "
-                                 f"{line[:60]!r}{first}")  # fmt: skip
+                raise ValueError(
+                    f"{self.where()}: expected an 'ITEM:' line, got {line[:60]!r}{first}"
+                )
             item = line[5:].strip()
             if item == "TIMESTEP":
                 step = self.number_of(int, "the time step")
@@ -162,8 +166,10 @@ class _Lines:
             elif item == "UNITS":
                 units = self.next("the units")
                 if units.lower() != "si":
-                    raise ValueError(f"{self.where()}: the dump is in LAMMPS units {units!r}; "
-                                     "tumbler reads SI (units si) only")  # fmt: skip
+                    raise ValueError(
+                        f"{self.where()}: the dump is in LAMMPS units {units!r}; "
+                        "tumbler reads SI (units si) only"
+                    )
             elif item == "NUMBER OF ATOMS":
                 n = self.number_of(int, "the number of atoms")
                 if n < 1:
@@ -171,8 +177,10 @@ class _Lines:
             elif item.startswith("BOX BOUNDS"):
                 flags = tuple(item.split()[2:])
                 if any(f in ("xy", "xz", "yz") for f in flags):
-                    raise ValueError(f"{self.where()}: a triclinic box ({item!r}); a drum's box "
-                                     "is orthogonal, and only that is read")  # fmt: skip
+                    raise ValueError(
+                        f"{self.where()}: a triclinic box ({item!r}); a drum's box "
+                        "is orthogonal, and only that is read"
+                    )
                 if len(flags) != 3:
                     flags = ("pp", "pp", "pp")  # LAMMPS before 2009 wrote no flags: periodic
                 bounds = np.empty((3, 2))
@@ -181,19 +189,25 @@ class _Lines:
                     try:
                         bounds[k] = [float(v) for v in text.split()[:2]]
                     except ValueError:
-                        raise ValueError(f"{self.where()}: box bounds must be two numbers, got "
-                                         f"{text[:60]!r}") from None  # fmt: skip
+                        raise ValueError(
+                            f"{self.where()}: box bounds must be two numbers, got {text[:60]!r}"
+                        ) from None
                 if not np.all(np.isfinite(bounds)) or np.any(bounds[:, 1] <= bounds[:, 0]):
-                    raise ValueError(f"{self.where()}: the box bounds {bounds.tolist()} are not "
-                                     "finite intervals lo < hi")  # fmt: skip
+                    raise ValueError(
+                        f"{self.where()}: the box bounds {bounds.tolist()} are not "
+                        "finite intervals lo < hi"
+                    )
             elif item.startswith("ATOMS"):
                 columns = item.split()[1:]
                 break
             else:
                 raise ValueError(f"{self.where()}: unknown item {line[:60]!r}")
             line = self.next("the next ITEM line")
-        for value, name in ((step, "ITEM: TIMESTEP"), (n, "ITEM: NUMBER OF ATOMS"),
-                            (bounds, "ITEM: BOX BOUNDS")):  # fmt: skip
+        for value, name in (
+            (step, "ITEM: TIMESTEP"),
+            (n, "ITEM: NUMBER OF ATOMS"),
+            (bounds, "ITEM: BOX BOUNDS"),
+        ):
             if value is None:
                 raise ValueError(f"{self.where()}: the frame has no {name} before its atoms")
         if not columns:
@@ -208,12 +222,13 @@ class _Lines:
         rows = list(islice(self.fh, n))  # C-level: no Python loop over the beads
         self.number += len(rows)
         if len(rows) < n:
-            raise ValueError(f"{self.path} is truncated: the frame whose atoms start at line "
-                             f"{first} announces {n} atoms, the file ends after "
-                             f"{len(rows)}")  # fmt: skip
+            raise ValueError(
+                f"{self.path} is truncated: the frame whose atoms start at line "
+                f"{first} announces {n} atoms, the file ends after "
+                f"{len(rows)}"
+            )
         try:  # numpy's C parser: no Python loop over the beads
-            data = np.loadtxt(io.BytesIO(b"".join(rows)), dtype=np.float64, ndmin=2,
-                              comments=None)  # fmt: skip
+            data = np.loadtxt(io.BytesIO(b"".join(rows)), dtype=np.float64, ndmin=2, comments=None)
         except ValueError:
             data = None
         if data is not None and data.shape == (n, m):
@@ -227,15 +242,18 @@ class _Lines:
         if np.any(counts != m):
             bad = int(np.nonzero(counts != m)[0][0])
             end = " (the file may be truncated)" if bad == n - 1 and counts[bad] < m else ""
-            return ValueError(f"{self.where(first + bad)}: {counts[bad]} values, the ITEM: ATOMS "
-                              f"header names {m} columns{end}")  # fmt: skip
+            return ValueError(
+                f"{self.where(first + bad)}: {counts[bad]} values, the ITEM: ATOMS "
+                f"header names {m} columns{end}"
+            )
         tokens = b"".join(rows).split()
         bad = _first_non_number(tokens)
         if bad is None:  # pragma: no cover - numpy refused what pandas reads
             return ValueError(f"{self.where(first)}: the atom rows could not be read as numbers")
         text = tokens[bad][:40].decode(errors="replace")
-        return ValueError(f"{self.where(first + bad // m)}: {text!r} is not a number (column "
-                          f"{bad % m + 1})")  # fmt: skip
+        return ValueError(
+            f"{self.where(first + bad // m)}: {text!r} is not a number (column {bad % m + 1})"
+        )
 
 
 def _first_non_number(tokens: list[bytes]) -> int | None:
@@ -270,8 +288,9 @@ def _blocks(path: Path) -> Iterator[_Block]:
             while (block := lines.block()) is not None:
                 yield block
         except EOFError:  # gzip: the compressed stream ends early
-            raise ValueError(f"{path} is truncated (the gzip stream ends early, after line "
-                             f"{lines.number})") from None  # fmt: skip
+            raise ValueError(
+                f"{path} is truncated (the gzip stream ends early, after line {lines.number})"
+            ) from None
 
 
 # --------------------------------------------------------------------------- one frame
@@ -281,8 +300,10 @@ def _columns(block: _Block) -> dict[str, NDArray[np.float64]]:
     for k, name in enumerate(block.columns):
         if name in out:
             if not np.array_equal(out[name], block.data[:, k], equal_nan=True):
-                raise ValueError(f"{block.path}, line {block.line}: the column {name!r} is "
-                                 "named twice with different values")  # fmt: skip
+                raise ValueError(
+                    f"{block.path}, line {block.line}: the column {name!r} is "
+                    "named twice with different values"
+                )
             continue
         out[name] = block.data[:, k]
     return out
@@ -301,8 +322,10 @@ def _triple(block: _Block, cols: dict, names: Sequence[str], what: str) -> NDArr
         return None
     if not all(present):
         missing = [n for n, p in zip(names, present, strict=True) if not p]
-        raise ValueError(f"{block.path}, line {block.line}: {what} needs the columns "
-                         f"{' '.join(names)}; {' '.join(missing)} missing")  # fmt: skip
+        raise ValueError(
+            f"{block.path}, line {block.line}: {what} needs the columns "
+            f"{' '.join(names)}; {' '.join(missing)} missing"
+        )
     return np.column_stack([cols[n] for n in names])
 
 
@@ -343,8 +366,9 @@ def _frame(block: _Block) -> _Frame:
     for d, axis in enumerate(_AXES):
         name = next((axis + v for v in _VARIANTS if axis + v in cols), None)
         if name is None:
-            raise ValueError(f"{where}: no {axis} coordinate (a column {axis}, {axis}u, {axis}s "
-                             f"or {axis}su)")  # fmt: skip
+            raise ValueError(
+                f"{where}: no {axis} coordinate (a column {axis}, {axis}u, {axis}s or {axis}su)"
+            )
         values = cols[name]
         if "s" in name[1:]:  # scaled: a fraction of the box
             lo, hi = block.bounds[d]
@@ -358,7 +382,7 @@ def _frame(block: _Block) -> _Frame:
         "velocities": _triple(block, cols, ("vx", "vy", "vz"), "a velocity"),
         "angular_velocities": _triple(
             block, cols, ("omegax", "omegay", "omegaz"), "an angular velocity"
-        ),  # fmt: skip
+        ),
         "radii": radius,
         "masses": cols.get("mass"),
     }
@@ -369,20 +393,27 @@ def _frame(block: _Block) -> _Frame:
             raise ValueError(f"{where}: atom {row} has a non-finite {name[:-1]} (NaN or inf)")
     images = _triple(block, cols, ("ix", "iy", "iz"), "the periodic images")
     return _Frame(
-        step=block.step, time=block.time, bounds=block.bounds, flags=block.flags, ids=ids,
-        types=_integers(block, "type", cols["type"])[order], positions=positions,
+        step=block.step,
+        time=block.time,
+        bounds=block.bounds,
+        flags=block.flags,
+        ids=ids,
+        types=_integers(block, "type", cols["type"])[order],
+        positions=positions,
         unwrapped=tuple(unwrapped),
         images=None if images is None else _integers(block, "ix iy iz", images)[order],
-        **{k: None if a is None else a[order] for k, a in arrays.items()}, where=where,
-    )  # fmt: skip
+        **{k: None if a is None else a[order] for k, a in arrays.items()},
+        where=where,
+    )
 
 
 # --------------------------------------------------------------------------- the drum frame
 def _direction(name: str, text: object) -> NDArray[np.float64]:
     """The unit vector of an axis name: "x", "+y", "-z"..."""
     if not isinstance(text, str) or text not in [s + a for s in ("", "+", "-") for a in _AXES]:
-        raise ValueError(f"{name} must be one of x, y, z, optionally signed (-x, +y...); got "
-                         f"{text!r}")  # fmt: skip
+        raise ValueError(
+            f"{name} must be one of x, y, z, optionally signed (-x, +y...); got {text!r}"
+        )
     out = np.zeros(3)
     out[_AXES.index(text[-1])] = -1.0 if text.startswith("-") else 1.0
     return out
@@ -396,52 +427,61 @@ def drum_rotation(axis: str = "z", gravity: str | None = None) -> NDArray[np.flo
     e_z = _direction("axis", axis)
     if gravity is None:
         if e_z[1] != 0:
-            raise ValueError("axis is along y: give the direction of gravity (gravity='-z', "
-                             "'-x'...)")  # fmt: skip
+            raise ValueError(
+                "axis is along y: give the direction of gravity (gravity='-z', '-x'...)"
+            )
         gravity = "-y"
     e_y = -_direction("gravity", gravity)
     if abs(float(e_y @ e_z)) > 0:
-        raise ValueError(f"gravity ({gravity!r}) must be perpendicular to the drum axis "
-                         f"({axis!r})")  # fmt: skip
+        raise ValueError(f"gravity ({gravity!r}) must be perpendicular to the drum axis ({axis!r})")
     return np.stack([np.cross(e_y, e_z), e_y, e_z])
 
 
 def _type_species(types: NDArray[np.int64], type_map: Mapping | None, where: str) -> NDArray:
     if type_map is None:
         if np.any(types < 1):
-            raise ValueError(f"{where}: atom types must be >= 1 (LAMMPS types), got "
-                             f"{int(types.min())}")  # fmt: skip
+            raise ValueError(
+                f"{where}: atom types must be >= 1 (LAMMPS types), got {int(types.min())}"
+            )
         return types - 1
     if not isinstance(type_map, Mapping) or not type_map:
-        raise TypeError(f"type_map must be a mapping atom type -> species label, got "
-                        f"{type_map!r}")  # fmt: skip
+        raise TypeError(f"type_map must be a mapping atom type -> species label, got {type_map!r}")
     keys = np.array([check.integer("type_map key", k, 1) for k in type_map], dtype=np.int64)
-    values = np.array([check.integer(f"type_map[{k}]", v, 0) for k, v in type_map.items()],
-                      dtype=np.int64)  # fmt: skip
+    values = np.array(
+        [check.integer(f"type_map[{k}]", v, 0) for k, v in type_map.items()], dtype=np.int64
+    )
     order = np.argsort(keys)
     keys, values = keys[order], values[order]
     slot = np.minimum(np.searchsorted(keys, types), len(keys) - 1)
     missing = np.unique(types[keys[slot] != types])
     if missing.size:
-        raise ValueError(f"{where}: atom type(s) {missing.tolist()} are not in type_map "
-                         f"({dict(type_map)})")  # fmt: skip
+        raise ValueError(
+            f"{where}: atom type(s) {missing.tolist()} are not in type_map ({dict(type_map)})"
+        )
     return values[slot]
 
 
 def _bead_radii(frame: _Frame, bead_radius) -> NDArray[np.float64]:
     if frame.radii is not None:
         if bead_radius is not None:
-            raise ValueError(f"{frame.where}: the dump has a radius (or diameter) column; "
-                             "bead_radius is for dumps without one")  # fmt: skip
+            raise ValueError(
+                f"{frame.where}: the dump has a radius (or diameter) column; "
+                "bead_radius is for dumps without one"
+            )
         radii = frame.radii
     elif bead_radius is None:
-        raise ValueError(f"{frame.where}: the dump has no radius or diameter column: give "
-                         "bead_radius (one radius [m] for all beads, or a mapping type -> "
-                         "radius)")  # fmt: skip
+        raise ValueError(
+            f"{frame.where}: the dump has no radius or diameter column: give "
+            "bead_radius (one radius [m] for all beads, or a mapping type -> "
+            "radius)"
+        )
     elif isinstance(bead_radius, Mapping):
-        by_type = {check.integer("bead_radius key", k, 1):
-                   check.real(f"bead_radius[{k}]", r, 0.0, unit="m")
-                   for k, r in bead_radius.items()}  # fmt: skip
+        by_type = {
+            check.integer("bead_radius key", k, 1): check.real(
+                f"bead_radius[{k}]", r, 0.0, unit="m"
+            )
+            for k, r in bead_radius.items()
+        }
         missing = sorted(set(np.unique(frame.types).tolist()) - set(by_type))
         if missing:
             raise ValueError(f"{frame.where}: atom type(s) {missing} have no bead_radius")
@@ -456,17 +496,23 @@ def _bead_radii(frame: _Frame, bead_radius) -> NDArray[np.float64]:
 
 def _same_atoms(first: _Frame, frame: _Frame) -> None:
     if len(frame.ids) != len(first.ids):
-        raise ValueError(f"{frame.where}: {len(frame.ids)} atoms, the first frame ({first.where}) "
-                         f"{len(first.ids)}: the atom count changes between frames (inserted "
-                         "or lost beads); read the frames after the change only")  # fmt: skip
+        raise ValueError(
+            f"{frame.where}: {len(frame.ids)} atoms, the first frame ({first.where}) "
+            f"{len(first.ids)}: the atom count changes between frames (inserted "
+            "or lost beads); read the frames after the change only"
+        )
     if not np.array_equal(frame.ids, first.ids):
-        raise ValueError(f"{frame.where}: other atom ids than in the first frame ({first.where}) "
-                         "(beads replaced); read the frames after the change only")  # fmt: skip
+        raise ValueError(
+            f"{frame.where}: other atom ids than in the first frame ({first.where}) "
+            "(beads replaced); read the frames after the change only"
+        )
     for name in ("types", "radii"):
         a, b = getattr(first, name), getattr(frame, name)
         if a is not None and not np.array_equal(a, b):
-            raise ValueError(f"{frame.where}: the atoms' {name} differ from the first frame's: "
-                             "a drum study takes fixed beads")  # fmt: skip
+            raise ValueError(
+                f"{frame.where}: the atoms' {name} differ from the first frame's: "
+                "a drum study takes fixed beads"
+            )
     for name in ("velocities", "angular_velocities", "images", "masses"):
         if (getattr(first, name) is None) != (getattr(frame, name) is None):
             raise ValueError(f"{frame.where}: the frame has other columns than the first frame")
@@ -540,8 +586,10 @@ def read_lammps_dump(
         if fr.step == kept[-1].step:  # the first step of a run, dumped by the run before too
             continue
         if fr.step < kept[-1].step:
-            raise ValueError(f"{fr.where}: step {fr.step} comes after step {kept[-1].step}: the "
-                             "frames are out of order (a reset_timestep?)")  # fmt: skip
+            raise ValueError(
+                f"{fr.where}: step {fr.step} comes after step {kept[-1].step}: the "
+                "frames are out of order (a reset_timestep?)"
+            )
         kept.append(fr)
     first = kept[0]
     for fr in kept[1:]:
@@ -558,8 +606,10 @@ def read_lammps_dump(
     elif dt is not None:
         times = np.array([fr.step for fr in kept], dtype=np.float64) * dt
     else:
-        raise ValueError(f"{first.where}: the dump has no ITEM: TIME: give dt (the time step "
-                         "[s]) so that a frame's time is step x dt")  # fmt: skip
+        raise ValueError(
+            f"{first.where}: the dump has no ITEM: TIME: give dt (the time step "
+            "[s]) so that a frame's time is step x dt"
+        )
 
     # the box along the axis
     a = int(np.argmax(np.abs(rotation[2])))
@@ -569,17 +619,23 @@ def read_lammps_dump(
     for fr in kept:
         length = float(fr.bounds[a, 1] - fr.bounds[a, 0])
         if periodic and not math.isclose(length, box, rel_tol=1e-12):
-            raise ValueError(f"{fr.where}: the periodic box length along the axis changes "
-                             f"({length!r} m, first {box!r} m)")  # fmt: skip
+            raise ValueError(
+                f"{fr.where}: the periodic box length along the axis changes "
+                f"({length!r} m, first {box!r} m)"
+            )
     if drum_length is None:
         if first.flags[a] != "pp" and first.flags[a] != "ff":
-            raise ValueError(f"{first.where}: the box is shrink-wrapped along the axis "
-                             f"({first.flags[a]}): give drum_length")  # fmt: skip
+            raise ValueError(
+                f"{first.where}: the box is shrink-wrapped along the axis "
+                f"({first.flags[a]}): give drum_length"
+            )
         drum_length = box
     drum_length = check.real("drum_length", drum_length, 0.0, unit="m")
     if periodic and not math.isclose(drum_length, box, rel_tol=1e-9):
-        raise ValueError(f"drum_length = {drum_length!r} m, but the dump's box is periodic along "
-                         f"the axis with length {box!r} m")  # fmt: skip
+        raise ValueError(
+            f"drum_length = {drum_length!r} m, but the dump's box is periodic along "
+            f"the axis with length {box!r} m"
+        )
 
     # into the drum frame: x' = R (x - c), wrapped into [-L/2, L/2) along a periodic axis
     if centre is None:
@@ -612,17 +668,30 @@ def read_lammps_dump(
     rho = np.hypot(positions[..., 0], positions[..., 1])
     if float(rho.max()) > drum_radius + float(radii.max()):
         k, i = np.unravel_index(int(np.argmax(rho)), rho.shape)
-        raise ValueError(f"{kept[k].where}: atom {int(first.ids[i])} lies {float(rho[k, i])!r} m "
-                         f"from the drum axis, outside the drum of radius {drum_radius!r} m: "
-                         "check drum_radius, axis and centre")  # fmt: skip
+        raise ValueError(
+            f"{kept[k].where}: atom {int(first.ids[i])} lies {float(rho[k, i])!r} m "
+            f"from the drum axis, outside the drum of radius {drum_radius!r} m: "
+            "check drum_radius, axis and centre"
+        )
     return Frames(
-        times=times, positions=positions, velocities=turned("velocities"),
-        angular_velocities=turned("angular_velocities"), images=images,
-        steps=np.array([fr.step for fr in kept], dtype=np.int64), radii=radii,
-        species=_type_species(first.types, type_map, first.where), ids=first.ids,
-        masses=first.masses, drum_radius=drum_radius, drum_length=drum_length, omega=omega,
-        periodic=periodic, source=", ".join(str(p) for p in paths), format="lammps-dump", dt=dt,
-    )  # fmt: skip
+        times=times,
+        positions=positions,
+        velocities=turned("velocities"),
+        angular_velocities=turned("angular_velocities"),
+        images=images,
+        steps=np.array([fr.step for fr in kept], dtype=np.int64),
+        radii=radii,
+        species=_type_species(first.types, type_map, first.where),
+        ids=first.ids,
+        masses=first.masses,
+        drum_radius=drum_radius,
+        drum_length=drum_length,
+        omega=omega,
+        periodic=periodic,
+        source=", ".join(str(p) for p in paths),
+        format="lammps-dump",
+        dt=dt,
+    )
 
 
 # --------------------------------------------------------------------------- the drum TOML
@@ -669,15 +738,18 @@ def read_drum_toml(path: str | Path) -> dict[str, Any]:
         out["drum_radius"] = 0.5 * check.real("diameter", table.pop("diameter"), 0.0, unit="m")
     unknown = sorted(set(table) - set(DRUM_KEYS))
     if unknown:
-        raise ValueError(f"drum file {path}: unknown key(s) {unknown}; known: "
-                         f"{sorted([*DRUM_KEYS, 'diameter'])}")  # fmt: skip
+        raise ValueError(
+            f"drum file {path}: unknown key(s) {unknown}; known: {sorted([*DRUM_KEYS, 'diameter'])}"
+        )
     for key, value in table.items():
         if key in ("type_map", "bead_radius") and isinstance(value, dict):
             try:
                 value = {int(k): v for k, v in value.items()}
             except ValueError:
-                raise ValueError(f"drum file {path}: [{key}] keys must be atom types "
-                                 f"(integers), got {sorted(value)}") from None  # fmt: skip
+                raise ValueError(
+                    f"drum file {path}: [{key}] keys must be atom types "
+                    f"(integers), got {sorted(value)}"
+                ) from None
         out[DRUM_KEYS[key]] = value
     return out
 
@@ -712,12 +784,15 @@ def open_frames(
     if single and is_tumbler_file(path):
         extra = sorted(set(options) - {"frames"}) + (["drum"] if drum is not None else [])
         if extra:
-            raise ValueError(f"{path} is a tumbler run file: it records its drum and time step; "
-                             f"{', '.join(extra)} apply to dumps only")  # fmt: skip
+            raise ValueError(
+                f"{path} is a tumbler run file: it records its drum and time step; "
+                f"{', '.join(extra)} apply to dumps only"
+            )
         return Frames.from_trajectory(path, frames=options.get("frames"))
     if not single and any(is_tumbler_file(p) for p in path):
-        raise ValueError("several files are read as LAMMPS dumps only; open a tumbler run "
-                         "file alone")  # fmt: skip
+        raise ValueError(
+            "several files are read as LAMMPS dumps only; open a tumbler run file alone"
+        )
     if drum is None:
         settings: dict[str, Any] = {}
     elif isinstance(drum, Mapping):
@@ -726,6 +801,8 @@ def open_frames(
         settings = read_drum_toml(drum)
     settings.update(options)
     if "drum_radius" not in settings:
-        raise ValueError(f"{path}: a dump does not record its drum: give drum_radius (tumbler "
-                         "analyze --radius) or a drum TOML with radius")  # fmt: skip
+        raise ValueError(
+            f"{path}: a dump does not record its drum: give drum_radius (tumbler "
+            "analyze --radius) or a drum TOML with radius"
+        )
     return read_lammps_dump(path, **settings)

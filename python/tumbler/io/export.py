@@ -183,9 +183,11 @@ def _vtu_file(x, point_data: dict[str, np.ndarray]) -> bytes:
     import meshio  # on first use: only the vtu export needs it
 
     n = len(x)
-    mesh = meshio.Mesh(np.asarray(x, dtype=np.float64),
-                       [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))],
-                       point_data=point_data)  # fmt: skip
+    mesh = meshio.Mesh(
+        np.asarray(x, dtype=np.float64),
+        [("vertex", np.arange(n, dtype=np.int64).reshape(n, 1))],
+        point_data=point_data,
+    )
     with tempfile.TemporaryDirectory() as scratch:  # meshio writes to a path only
         path = Path(scratch) / "frame.vtu"
         meshio.write(path, mesh, file_format="vtu", binary=True)
@@ -338,8 +340,10 @@ def export(
     check.choice("format", format, FORMATS)
     output = Path(output)
     if format == "h5md-nm" and output.suffix != ".h5md":
-        raise ValueError(f"output must end in .h5md for h5md-nm (MDAnalysis picks its H5MD "
-                         f"reader by that suffix), got {output}")  # fmt: skip
+        raise ValueError(
+            f"output must end in .h5md for h5md-nm (MDAnalysis picks its H5MD "
+            f"reader by that suffix), got {output}"
+        )
     check_name(output, "export", reserved=False)
     with Trajectory(path) as tr:
         picked = pick_frames(frames, tr.n_frames, path)
@@ -380,10 +384,22 @@ def export(
             with replacing(output, text=True) as out:
                 for k in picked:
                     w = tr.angular_velocity(k) if spin else None
-                    out.write(_lammps_frame(
-                        steps[k], times[k], box, ids, species, tr.position(k),
-                        tr.velocity(k), w, beads["image/value"][k], radius, mass, time,
-                    ))  # fmt: skip
+                    out.write(
+                        _lammps_frame(
+                            steps[k],
+                            times[k],
+                            box,
+                            ids,
+                            species,
+                            tr.position(k),
+                            tr.velocity(k),
+                            w,
+                            beads["image/value"][k],
+                            radius,
+                            mass,
+                            time,
+                        )
+                    )
             return [output]
         pieces = []
         for k, target in zip(picked, targets, strict=False):
@@ -418,13 +434,16 @@ def _check_targets(source: Path, targets: list[Path], force: bool) -> None:
         if not os.path.lexists(target):
             continue
         if target.exists() and target.samefile(source):
-            raise ValueError(f"output {target} is the run file itself: refusing to write over "
-                             "it (--force or not)")  # fmt: skip
+            raise ValueError(
+                f"output {target} is the run file itself: refusing to write over "
+                "it (--force or not)"
+            )
         check_regular(target, "export")
         existing.append(str(target))
     if existing and not force:
-        shown = ", ".join(existing[:3]) + (f" and {len(existing) - 3} more" if len(existing) > 3
-                                           else "")  # fmt: skip
+        shown = ", ".join(existing[:3]) + (
+            f" and {len(existing) - 3} more" if len(existing) > 3 else ""
+        )
         raise FileExistsError(f"{shown} exist(s): use --force to replace")
 
 
@@ -437,17 +456,28 @@ def add_parser(sub) -> None:
     )
     e.add_argument("file", type=Path, help="HDF5 run file")
     e.add_argument("--format", choices=FORMATS, required=True)
-    e.add_argument("-o", "--output", type=Path, required=True,
-                   help="lammps-dump: the dump file; vtu, vtp: the .vtu/.vtp (one frame) or the "
-                        ".pvd collection (several; the frames go beside it); h5md-nm: the "
-                        ".h5md file")  # fmt: skip
-    e.add_argument("--frames", default=None,
-                   help="frame indices, a Python slice: 0:10, ::5, -1 (default all)")  # fmt: skip
-    e.add_argument("--time", action="store_true",
-                   help="lammps-dump: add ITEM: TIME (simulated time) to each frame")  # fmt: skip
-    e.add_argument("--force", action="store_true",
-                   help="replace existing files (never the run file itself; default: "
-                        "refuse)")  # fmt: skip
+    e.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        help="lammps-dump: the dump file; vtu, vtp: the .vtu/.vtp (one frame) or the "
+        ".pvd collection (several; the frames go beside it); h5md-nm: the "
+        ".h5md file",
+    )
+    e.add_argument(
+        "--frames", default=None, help="frame indices, a Python slice: 0:10, ::5, -1 (default all)"
+    )
+    e.add_argument(
+        "--time",
+        action="store_true",
+        help="lammps-dump: add ITEM: TIME (simulated time) to each frame",
+    )
+    e.add_argument(
+        "--force",
+        action="store_true",
+        help="replace existing files (never the run file itself; default: refuse)",
+    )
 
 
 def run_cli(args) -> int:

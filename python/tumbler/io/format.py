@@ -112,8 +112,10 @@ def version_of(f: h5py.File, path: str | Path | None = None) -> int:
         return 0
     value = np.asarray(raw)
     if value.shape != () or value.dtype.kind not in "iu" or int(value) < 1:
-        raise FormatVersionError(f"{_name(f, path)}: format_version = {raw!r} is not a format "
-                                 "version (a whole number from 1)")  # fmt: skip
+        raise FormatVersionError(
+            f"{_name(f, path)}: format_version = {raw!r} is not a format "
+            "version (a whole number from 1)"
+        )
     return int(value)
 
 
@@ -130,8 +132,10 @@ def check_version(f: h5py.File, path: str | Path | None = None) -> int:
 
 
 def _damaged(f: h5py.File, what: str, version: int) -> CorruptDataError:
-    return CorruptDataError(f"{_name(f, None)}: {what} is missing, which every file of format "
-                            f"version {version} holds: the file is damaged")  # fmt: skip
+    return CorruptDataError(
+        f"{_name(f, None)}: {what} is missing, which every file of format "
+        f"version {version} holds: the file is damaged"
+    )
 
 
 def _text(value: Any) -> str:
@@ -256,12 +260,27 @@ def observer_parameters(f: h5py.File, name: str) -> dict[str, Any]:
 #: springs at the walls (per wall), between beads (as pairs of ids), the clock and the counts.
 WALL_SPRINGS = ("wall_spring", "end_spring0", "end_spring1")
 PAIR_SPRINGS = {"pair_spring_ids": (2, np.int64), "pair_spring": (3, np.float64)}
-SCALARS = {"time": np.float64, "dt": np.float64, "step": np.int64, "n_samples": np.int64,
-           "n_frames": np.int64}  # fmt: skip
+SCALARS = {
+    "time": np.float64,
+    "dt": np.float64,
+    "step": np.int64,
+    "n_samples": np.int64,
+    "n_frames": np.int64,
+}
 #: The checksum's first datasets, in this order: those of version 0 (whose checksums are
 #: computed so); any other dataset of a slot follows in the order of the names.
-_DIGEST_FIRST = ("position", "velocity", "angular_velocity", "force", "torque", *WALL_SPRINGS,
-                 "image", "row_ids", *PAIR_SPRINGS, *SCALARS)  # fmt: skip
+_DIGEST_FIRST = (
+    "position",
+    "velocity",
+    "angular_velocity",
+    "force",
+    "torque",
+    *WALL_SPRINGS,
+    "image",
+    "row_ids",
+    *PAIR_SPRINGS,
+    *SCALARS,
+)
 
 
 def checkpoint_name(field: ParticleField) -> str:
@@ -286,8 +305,11 @@ _check_names()
 
 def slot_values(g: h5py.Group) -> dict[str, np.ndarray]:
     """Every dataset of a checkpoint slot but its checksum, as read."""
-    return {name: np.asarray(g[name][()]) for name in g
-            if name != "sha256" and isinstance(g.get(name), h5py.Dataset)}  # fmt: skip
+    return {
+        name: np.asarray(g[name][()])
+        for name in g
+        if name != "sha256" and isinstance(g.get(name), h5py.Dataset)
+    }
 
 
 def slot_digest(values: dict[str, np.ndarray]) -> bytes:
@@ -346,8 +368,14 @@ def _slot_dataset(g: h5py.Group, name: str, value: np.ndarray) -> None:
     grow and shrink from checkpoint to checkpoint)."""
     if name in PAIR_SPRINGS:
         width, dtype = PAIR_SPRINGS[name]
-        g.create_dataset(name, shape=(len(value), width), maxshape=(None, width), dtype=dtype,
-                         chunks=(256, width), data=value if len(value) else None)  # fmt: skip
+        g.create_dataset(
+            name,
+            shape=(len(value), width),
+            maxshape=(None, width),
+            dtype=dtype,
+            chunks=(256, width),
+            data=value if len(value) else None,
+        )
     else:
         g.create_dataset(name, data=value, dtype=value.dtype)
 
@@ -442,8 +470,10 @@ def upgrade(f: h5py.File, point: tuple[int, int, int, int]) -> None:
     values = slot_values(g)
     stored = stored_digest(f, g)
     if stored is not None and stored != slot_digest(values):
-        raise OSError(f"{f.filename}: checkpoint slot{slot} fails its checksum in the copy made "
-                      "to upgrade the file; the file was left as it was")  # fmt: skip
+        raise OSError(
+            f"{f.filename}: checkpoint slot{slot} fails its checksum in the copy made "
+            "to upgrade the file; the file was left as it was"
+        )
     arrays = checkpoint_arrays(f, values)
     for name, a in arrays.items():
         if name not in g and a is not None:

@@ -102,8 +102,7 @@ class Frames:
         set_ = object.__setattr__  # frozen: the checked, converted arrays replace the inputs
         pos = check.as_array("positions", self.positions)
         if pos.ndim != 3 or pos.shape[2] != 3 or pos.shape[0] == 0 or pos.shape[1] == 0:
-            raise ValueError(f"positions must have shape (F, N, 3) with F, N >= 1, got "
-                             f"{pos.shape}")  # fmt: skip
+            raise ValueError(f"positions must have shape (F, N, 3) with F, N >= 1, got {pos.shape}")
         f, n = pos.shape[:2]
         check.finite_rows("positions", pos.reshape(f * n, 3))
         set_(self, "positions", pos)
@@ -111,8 +110,10 @@ class Frames:
         check.finite_rows("times", times)
         if f > 1 and not np.all(np.diff(times) > 0):
             k = int(np.nonzero(np.diff(times) <= 0)[0][0])
-            raise ValueError(f"times must increase strictly: frame {k + 1} at t = "
-                             f"{times[k + 1]!r} s follows t = {times[k]!r} s")  # fmt: skip
+            raise ValueError(
+                f"times must increase strictly: frame {k + 1} at t = "
+                f"{times[k + 1]!r} s follows t = {times[k]!r} s"
+            )
         set_(self, "times", times)
         for name in ("velocities", "angular_velocities"):
             arr = _per_frame(name, getattr(self, name), f, n)
@@ -125,8 +126,11 @@ class Frames:
             raise ValueError("radii must be finite and > 0 [m]")
         set_(self, "radii", radii)
         for name in ("species", "ids"):
-            arr = check.shape(name, check.as_array(name, self.species if name == "species"
-                                                   else self.ids, np.int64), (n,))  # fmt: skip
+            arr = check.shape(
+                name,
+                check.as_array(name, self.species if name == "species" else self.ids, np.int64),
+                (n,),
+            )
             set_(self, name, arr)
         if np.any(self.species < 0):
             raise ValueError("species must be labels >= 0")
@@ -168,8 +172,9 @@ class Frames:
     def velocity(self, index: int) -> NDArray[np.float64]:
         """(N, 3) velocities [m/s] of frame ``index``; ValueError if the source has none."""
         if self.velocities is None:
-            raise ValueError(f"{self.source or 'these frames'} hold no velocities (a dump "
-                             "without vx vy vz)")  # fmt: skip
+            raise ValueError(
+                f"{self.source or 'these frames'} hold no velocities (a dump without vx vy vz)"
+            )
         return self.velocities[self._index(index)]
 
     def _index(self, index: int) -> int:
@@ -188,8 +193,10 @@ class Frames:
         """(F, N, 3) positions with the periodic images added back: x + images * (0, 0, L)
         [m] (ValueError if the source recorded no images)."""
         if self.images is None:
-            raise ValueError(f"{self.source or 'these frames'} hold no periodic images (a dump "
-                             "without ix iy iz or unwrapped xu yu zu)")  # fmt: skip
+            raise ValueError(
+                f"{self.source or 'these frames'} hold no periodic images (a dump "
+                "without ix iy iz or unwrapped xu yu zu)"
+            )
         box = np.array([0.0, 0.0, self.drum_length if self.periodic else 0.0])
         return self.positions + self.images * box
 
@@ -217,18 +224,25 @@ class Frames:
             coords["step"] = ("time", self.steps)
         dims = ("time", "particle", "xyz")
         data: dict[str, Any] = {"position": (dims, self.positions, {"units": "m"})}
-        for name, arr, unit in (("velocity", self.velocities, "m s-1"),
-                                ("angular_velocity", self.angular_velocities, "rad s-1"),
-                                ("image", self.images, "")):  # fmt: skip
+        for name, arr, unit in (
+            ("velocity", self.velocities, "m s-1"),
+            ("angular_velocity", self.angular_velocities, "rad s-1"),
+            ("image", self.images, ""),
+        ):
             if arr is not None:
                 data[name] = (dims, arr, {"units": unit} if unit else {})
         data["radius"] = ("particle", self.radii, {"units": "m"})
         data["species"] = ("particle", self.species)
         if self.masses is not None:
             data["mass"] = ("particle", self.masses, {"units": "kg"})
-        attrs = {"drum_radius": self.drum_radius, "drum_length": self.drum_length,
-                 "periodic": int(self.periodic), "source": self.source, "format": self.format,
-                 "conventions": "SI; drum axis z through x = y = 0, gravity -y"}  # fmt: skip
+        attrs = {
+            "drum_radius": self.drum_radius,
+            "drum_length": self.drum_length,
+            "periodic": int(self.periodic),
+            "source": self.source,
+            "format": self.format,
+            "conventions": "SI; drum axis z through x = y = 0, gravity -y",
+        }
         if self.omega is not None:
             attrs["omega"] = self.omega
         if self.dt is not None:
@@ -244,9 +258,11 @@ class Frames:
         import pandas  # on first use: slow to import, and only the tables need it
 
         if not self.observable_series:
-            raise ValueError(f"{self.source or 'these frames'} ({self.format}) record no "
-                             "observables: compute them from the frames (tumbler "
-                             "analyze)")  # fmt: skip
+            raise ValueError(
+                f"{self.source or 'these frames'} ({self.format}) record no "
+                "observables: compute them from the frames (tumbler "
+                "analyze)"
+            )
         columns = []
         for name, (t, values) in self.observable_series.items():
             values = np.asarray(values)
@@ -298,4 +314,4 @@ class Frames:
                 dt=float(sim["dt"]),
                 status=tr.status,
                 observable_series={name: tr.observable(name) for name in tr.observable_names},
-            )  # fmt: skip
+            )

@@ -94,9 +94,13 @@ def extendable(group: h5py.Group, name: str, shape: tuple, dtype) -> h5py.Datase
     # fletcher32: a chunk altered on disk (a flipped bit) fails its checksum on read
     chunk_rows = 1 if len(shape) else 256
     return group.create_dataset(
-        name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype,
-        chunks=(chunk_rows, *shape) if shape else (chunk_rows,), fletcher32=True,
-    )  # fmt: skip
+        name,
+        shape=(0, *shape),
+        maxshape=(None, *shape),
+        dtype=dtype,
+        chunks=(chunk_rows, *shape) if shape else (chunk_rows,),
+        fletcher32=True,
+    )
 
 
 def time_series(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str = "") -> h5py.Group:

@@ -279,8 +279,11 @@ def _exit_without_hdf5_cleanup() -> None:
     """At exit after a close that failed (see :func:`_abandon`): end the process before HDF5's
     clean-up touches the objects it could not close (a segfault), with exit status 1."""
     names = ", ".join(sorted(set(_ABANDONED_NAMES)))
-    print(f"tumbler: HDF5 could not close {names} after its writes failed; exiting without "
-          "HDF5's clean-up (exit status 1)", file=sys.stderr)  # fmt: skip
+    print(
+        f"tumbler: HDF5 could not close {names} after its writes failed; exiting without "
+        "HDF5's clean-up (exit status 1)",
+        file=sys.stderr,
+    )
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(1)
@@ -354,8 +357,9 @@ def check_slot(path: Path, f: h5py.File, slot: int) -> dict[str, np.ndarray]:
     except CorruptDataError:
         raise
     except (OSError, RuntimeError) as err:
-        raise CorruptDataError(f"{where} cannot be read ({err}): the file is damaged; it is "
-                               "not resumed") from None  # fmt: skip
+        raise CorruptDataError(
+            f"{where} cannot be read ({err}): the file is damaged; it is not resumed"
+        ) from None
     if stored is not None and stored != _slot_digest(values):
         raise CorruptDataError(
             f"{where} (step {int(values['step'])}) fails its checksum: the file changed after "
@@ -365,8 +369,9 @@ def check_slot(path: Path, f: h5py.File, slot: int) -> dict[str, np.ndarray]:
     dt = float(values["dt"])
     run_dt = float(f["parameters/simulation"].attrs["dt"])
     if dt != run_dt:
-        raise CorruptDataError(f"{where}: dt = {dt!r} s, but the run's is {run_dt!r} s; it is "
-                               "not resumed")  # fmt: skip
+        raise CorruptDataError(
+            f"{where}: dt = {dt!r} s, but the run's is {run_dt!r} s; it is not resumed"
+        )
     return values
 
 
@@ -434,8 +439,9 @@ def verified_counts(f: h5py.File, check_from: tuple[int, int] = (0, 0)) -> tuple
 class TrajectoryWriter:
     """Writes one run into an H5MD file; see the module docstring for the layout."""
 
-    def __init__(self, path: Path, handle: h5py.File, observers: list,
-                 lock: OutputLock | None = None) -> None:  # fmt: skip
+    def __init__(
+        self, path: Path, handle: h5py.File, observers: list, lock: OutputLock | None = None
+    ) -> None:
         self.path = path
         self.file = handle
         self.observers = observers
@@ -445,10 +451,19 @@ class TrajectoryWriter:
 
     # ----------------------------------------------------------------- creation
     @classmethod
-    def create(cls, path, sim, observers, steps_per_sample: int, frame_every: int = 1,
-               end_step: int | None = None, author: str | None = None, config=None,
-               settle_report: SettleReport | None = None,
-               start_from: dict[str, Any] | None = None) -> TrajectoryWriter:  # fmt: skip
+    def create(
+        cls,
+        path,
+        sim,
+        observers,
+        steps_per_sample: int,
+        frame_every: int = 1,
+        end_step: int | None = None,
+        author: str | None = None,
+        config=None,
+        settle_report: SettleReport | None = None,
+        start_from: dict[str, Any] | None = None,
+    ) -> TrajectoryWriter:
         """Create (replace) ``path`` for a run of ``sim`` recording ``observers``. ``author``:
         the H5MD author, "Name" or "Name <email>" (default ``$TUMBLER_AUTHOR``, else the login
         name). ``config``: the experiment's config (anything with ``to_toml()`` and
@@ -494,9 +509,19 @@ class TrajectoryWriter:
         return writer
 
     @staticmethod
-    def _layout(f, sim, observers, probe, steps_per_sample, frame_every, end_step,
-                author=None, config=None, settle_report=None,
-                start_from=None) -> None:  # fmt: skip
+    def _layout(
+        f,
+        sim,
+        observers,
+        probe,
+        steps_per_sample,
+        frame_every,
+        end_step,
+        author=None,
+        config=None,
+        settle_report=None,
+        start_from=None,
+    ) -> None:
         """The groups, datasets and parameters of a new file (see the module docstring)."""
         n = sim.n_particles
         fmt.stamp(f)
@@ -509,10 +534,12 @@ class TrajectoryWriter:
             ["none", "none", "none" if sim.drum.end_walls else "periodic"]
         )
         position = _time_series(beads, "position", (n, 3), np.float64, "m")
-        for name, shape, dtype, unit in (("velocity", (n, 3), np.float64, "m s-1"),
-                                         ("angular_velocity", (n, 3), np.float64, "rad s-1"),
-                                         ("image", (n, 3), np.int32, ""),
-                                         ("box/edges", (3,), np.float64, "m")):  # fmt: skip
+        for name, shape, dtype, unit in (
+            ("velocity", (n, 3), np.float64, "m s-1"),
+            ("angular_velocity", (n, 3), np.float64, "rad s-1"),
+            ("image", (n, 3), np.int32, ""),
+            ("box/edges", (3,), np.float64, "m"),
+        ):
             h5md.link_step_time(_time_series(beads, name, shape, dtype, unit), position)
         ids = _row_ids(sim)
         beads.create_dataset("species", data=_by_id(sim.species, ids, np.int32))
@@ -613,16 +640,26 @@ class TrajectoryWriter:
         slot, step, n_samples, n_frames = plan["active"]
         if plan["rebuild"] or old:
             status = np.array(b"running", dtype=f"S{STATUS_BYTES}")  # the old may be unreadable
-            rebuild(path, lambda group: n_samples if group.startswith("/observables/")
-                    else n_frames if group.startswith(f"/particles/{GROUP}") else None,
-                    replace={"/tumbler/status": status},
-                    finish=lambda copy: fmt.upgrade(copy, plan["active"]))  # fmt: skip
+            rebuild(
+                path,
+                lambda group: (
+                    n_samples
+                    if group.startswith("/observables/")
+                    else n_frames
+                    if group.startswith(f"/particles/{GROUP}")
+                    else None
+                ),
+                replace={"/tumbler/status": status},
+                finish=lambda copy: fmt.upgrade(copy, plan["active"]),
+            )
         f = h5py.File(path, "a")
         try:
             names = json.loads(f["parameters/run"].attrs["observers"])
             if [o.name for o in observers] != names:
-                raise ValueError(f"{path} records the observers {names}; resume with the same "
-                                 f"ones, not {[o.name for o in observers]}")  # fmt: skip
+                raise ValueError(
+                    f"{path} records the observers {names}; resume with the same "
+                    f"ones, not {[o.name for o in observers]}"
+                )
             tb = f["tumbler"]
             for name in names:
                 _truncate(f[f"observables/{name}"], n_samples)
@@ -760,8 +797,13 @@ class TrajectoryWriter:
             _write(g[name], ..., value)
         step = sim.step_count
         n_samples, n_frames = self.n_samples, self.n_frames
-        for name, value in (("time", sim.time), ("dt", sim.dt), ("step", step),
-                            ("n_samples", n_samples), ("n_frames", n_frames)):  # fmt: skip
+        for name, value in (
+            ("time", sim.time),
+            ("dt", sim.dt),
+            ("step", step),
+            ("n_samples", n_samples),
+            ("n_frames", n_frames),
+        ):
             _write(g[name], (), value)
         # the checksum of what was written, read back from the file
         _write(g["sha256"], (), np.bytes_(_slot_digest(_slot_values(g))))
@@ -814,10 +856,16 @@ class TrajectoryWriter:
             # open (it refuses a second sec2 handle of one file with other flags)
             with h5py.File(self.path, "r+", driver="stdio", locking=False) as f:
                 active = f["tumbler/checkpoint/active"][()]
-                older = f[f"tumbler/checkpoint/slot{1 - active[0]}/n_samples"][()] \
-                    if active[0] >= 0 else 0  # fmt: skip
-                older_frames = f[f"tumbler/checkpoint/slot{1 - active[0]}/n_frames"][()] \
-                    if active[0] >= 0 else 0  # fmt: skip
+                older = (
+                    f[f"tumbler/checkpoint/slot{1 - active[0]}/n_samples"][()]
+                    if active[0] >= 0
+                    else 0
+                )
+                older_frames = (
+                    f[f"tumbler/checkpoint/slot{1 - active[0]}/n_frames"][()]
+                    if active[0] >= 0
+                    else 0
+                )
                 n_samples, n_frames = verified_counts(f, (int(older), int(older_frames)))
                 _commit(f, n_samples, n_frames)
                 tb = f["tumbler"]
@@ -859,9 +907,16 @@ class HDF5Output:
         force: replace an existing file (the API's default; the command line asks first).
     """
 
-    def __init__(self, path: str | Path, author: str | None = None, config=None,
-                 settle_report: SettleReport | None = None, lock: OutputLock | None = None,
-                 force: bool = True, start_from: dict[str, Any] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        path: str | Path,
+        author: str | None = None,
+        config=None,
+        settle_report: SettleReport | None = None,
+        lock: OutputLock | None = None,
+        force: bool = True,
+        start_from: dict[str, Any] | None = None,
+    ) -> None:
         self.path = Path(path)
         self.author, self.config, self.settle_report = author, config, settle_report
         self.start_from = start_from
@@ -871,16 +926,23 @@ class HDF5Output:
         lock = self.lock if self.lock is not None else OutputLock(self.path)  # before the path
         try:
             check_writable(self.path, force=self.force)
-            size = estimated_size(sim.n_particles, plan.n_samples + 1, plan.frame_every,
-                                  len(observers))  # fmt: skip
+            size = estimated_size(
+                sim.n_particles, plan.n_samples + 1, plan.frame_every, len(observers)
+            )
             check_free_space(self.path, size)
             remove_stale_partial(self.path)
             writer = TrajectoryWriter.create(
-                self.path, sim, observers, steps_per_sample=plan.steps_per_sample,
-                frame_every=plan.frame_every, end_step=plan.end_step, author=self.author,
-                config=self.config, settle_report=self.settle_report,
+                self.path,
+                sim,
+                observers,
+                steps_per_sample=plan.steps_per_sample,
+                frame_every=plan.frame_every,
+                end_step=plan.end_step,
+                author=self.author,
+                config=self.config,
+                settle_report=self.settle_report,
                 start_from=self.start_from,
-            )  # fmt: skip
+            )
         except BaseException:
             if self.lock is None:
                 lock.release()
@@ -1070,11 +1132,11 @@ class Trajectory:
             "species": {
                 int(s): int(c)
                 for s, c in zip(*np.unique(self.species, return_counts=True), strict=True)
-            },  # fmt: skip
+            },
             "drum": {
                 k: (v.item() if hasattr(v, "item") else v)
                 for k, v in self.file["parameters/drum"].attrs.items()
-            },  # fmt: skip
+            },
             "dt": float(self.file["parameters/simulation"].attrs["dt"]),
             "sort_every": fmt.sort_every(self.file),
             "n_frames": self.n_frames,
@@ -1084,8 +1146,11 @@ class Trajectory:
         for name in self.observable_names:
             tt, v = self.observable(name)
             if v.ndim == 1 and len(v):
-                out["observables"][name] = {"n": len(v), "last": float(v[-1]),
-                                            "mean": float(np.mean(v))}  # fmt: skip
+                out["observables"][name] = {
+                    "n": len(v),
+                    "last": float(v[-1]),
+                    "mean": float(np.mean(v)),
+                }
             else:
                 out["observables"][name] = {"n": len(tt)}
         ck = self.file["tumbler/checkpoint/active"][()]
@@ -1095,8 +1160,9 @@ class Trajectory:
         end_step = int(self.file["parameters/run"].attrs["end_step"])
         out["planned_end_time"] = end_step * out["dt"] if end_step >= 0 else None
         if "settle" in par:
-            out["settle"] = {k: (v.item() if hasattr(v, "item") else v)
-                             for k, v in par["settle"].attrs.items()}  # fmt: skip
+            out["settle"] = {
+                k: (v.item() if hasattr(v, "item") else v) for k, v in par["settle"].attrs.items()
+            }
         if "materials" in par:  # several materials: beads per material
             ids, counts = np.unique(fmt.material(self.file), return_counts=True)
             out["materials"] = {
@@ -1121,10 +1187,18 @@ def _contact_value(value):
 
 
 #: What a resumable run file must hold.
-_REQUIRED = ("parameters/run", "parameters/simulation", "parameters/drum", "parameters/contact",
-             f"particles/{GROUP}/position", f"particles/{GROUP}/radius", "observables",
-             "tumbler/checkpoint/active", "tumbler/checkpoint/slot0",
-             "tumbler/checkpoint/slot1")  # fmt: skip
+_REQUIRED = (
+    "parameters/run",
+    "parameters/simulation",
+    "parameters/drum",
+    "parameters/contact",
+    f"particles/{GROUP}/position",
+    f"particles/{GROUP}/radius",
+    "observables",
+    "tumbler/checkpoint/active",
+    "tumbler/checkpoint/slot0",
+    "tumbler/checkpoint/slot1",
+)
 
 
 def check_run_file(path: Path, f: h5py.File) -> None:
@@ -1135,8 +1209,9 @@ def check_run_file(path: Path, f: h5py.File) -> None:
     if "tumbler/status" not in f:
         missing.append("tumbler/status")
     if missing:
-        raise ValueError(f"{path} is not a resumable tumbler run file: it holds no "
-                         f"{', '.join(missing)}")  # fmt: skip
+        raise ValueError(
+            f"{path} is not a resumable tumbler run file: it holds no {', '.join(missing)}"
+        )
 
 
 def _complete(f: h5py.File, n_samples: int) -> bool:
@@ -1156,8 +1231,7 @@ def _slot_counts(values: dict[str, np.ndarray], slot: int) -> tuple[int, int, in
     return (slot, int(values["step"]), int(values["n_samples"]), int(values["n_frames"]))
 
 
-def _check_grid(path: Path, f: h5py.File, point: tuple[int, int, int, int],
-                time: float) -> None:  # fmt: skip
+def _check_grid(path: Path, f: h5py.File, point: tuple[int, int, int, int], time: float) -> None:
     """The checkpoint's step against the samples it says come before it (the last of them at
     or before the step, the next one after it), and its time against the last one's plus the
     steps between times dt."""
@@ -1167,8 +1241,10 @@ def _check_grid(path: Path, f: h5py.File, point: tuple[int, int, int, int],
     start, per = int(run_attrs["start_step"]), int(run_attrs["steps_per_sample"])
     end = int(run_attrs["end_step"])
     if not (start <= step and (end < 0 or step <= end)):
-        raise CorruptDataError(f"{path}: checkpoint slot{slot}: step {step} is outside the "
-                               f"run's steps {start}..{end}; it is not resumed")  # fmt: skip
+        raise CorruptDataError(
+            f"{path}: checkpoint slot{slot}: step {step} is outside the "
+            f"run's steps {start}..{end}; it is not resumed"
+        )
     if not names or n_samples == 0:
         return
     last = int(f[f"observables/{names[0]}/step"][n_samples - 1])
@@ -1210,8 +1286,10 @@ def resume_point(path: Path, f: h5py.File) -> dict[str, Any]:
     values = check_slot(path, f, active[0])
     point = _slot_counts(values, active[0])
     if point != active:
-        raise CorruptDataError(f"{path}: the active checkpoint record {list(active)} does not "
-                               f"match its slot {list(point)}; it is not resumed")  # fmt: skip
+        raise CorruptDataError(
+            f"{path}: the active checkpoint record {list(active)} does not "
+            f"match its slot {list(point)}; it is not resumed"
+        )
     if not clean:
         other = 1 - active[0]
         og = f[f"tumbler/checkpoint/slot{other}"]
@@ -1238,8 +1316,13 @@ def resume_point(path: Path, f: h5py.File) -> dict[str, Any]:
                     "again"
                 )
     _check_grid(path, f, point, float(values["time"]))
-    return {"active": point, "rebuild": not clean, "complete": complete, "status": status,
-            "values": values}  # fmt: skip
+    return {
+        "active": point,
+        "rebuild": not clean,
+        "complete": complete,
+        "status": status,
+        "values": values,
+    }
 
 
 def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
@@ -1286,24 +1369,31 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         elif a is None:
             particles[field.view] = None
         elif np.shape(a) != field.shape(n):
-            raise CorruptDataError(f"{path}: the checkpoint's {name} has shape {np.shape(a)}, "
-                                   f"not {field.shape(n)}; it is not resumed")  # fmt: skip
+            raise CorruptDataError(
+                f"{path}: the checkpoint's {name} has shape {np.shape(a)}, "
+                f"not {field.shape(n)}; it is not resumed"
+            )
         else:
             particles[field.view] = np.asarray(a, dtype=field.dtype)[row_ids]
     missing = [k for k in ("positions", "radii", "masses") if particles.get(k) is None]
     if missing:
-        raise CorruptDataError(f"{path}: the checkpoint holds no {', '.join(missing)}; it is "
-                               "not resumed")  # fmt: skip
+        raise CorruptDataError(
+            f"{path}: the checkpoint holds no {', '.join(missing)}; it is not resumed"
+        )
     row_of_id = np.empty(n, dtype=np.int64)
     row_of_id[row_ids] = np.arange(n, dtype=np.int64)
     walls = [np.asarray(g[name])[row_ids] for name in fmt.WALL_SPRINGS]
     sim_state = SimulationState(
-        **particles, wall_springs=walls[0], end_wall_springs=np.stack(walls[1:]),
-        time=float(g["time"]), step=int(g["step"]), dt=float(g["dt"]),
+        **particles,
+        wall_springs=walls[0],
+        end_wall_springs=np.stack(walls[1:]),
+        time=float(g["time"]),
+        step=int(g["step"]),
+        dt=float(g["dt"]),
         pair_spring_pairs=row_of_id[np.asarray(g["pair_spring_ids"], np.int64)].reshape(-1, 2),
         pair_springs=np.asarray(g["pair_spring"]).reshape(-1, 3),
         **{name: None if g.get(name) is None else np.asarray(g[name]) for name in MESH_STATE},
-    )  # fmt: skip
+    )
     return sim_state, {"drum": drum, "contact": ContactParams(**c), **options}
 
 

@@ -91,15 +91,19 @@ def check_sidecar(output: str | Path) -> None:
     if found is None:
         if text.startswith(_SIDECAR_HEAD):
             return  # a tumbler sidecar of a file without frames yet
-        raise FileExistsError(f"{sidecar}, where the XDMF sidecar of {output} goes, exists and is "
-                              "not a tumbler sidecar: refusing to replace it (move it, or give "
-                              "the output another name)")  # fmt: skip
+        raise FileExistsError(
+            f"{sidecar}, where the XDMF sidecar of {output} goes, exists and is "
+            "not a tumbler sidecar: refusing to replace it (move it, or give "
+            "the output another name)"
+        )
     other = html.unescape(found.group(1))
     if other != output.name and (output.parent / other).exists():
-        raise FileExistsError(f"{sidecar} is the XDMF sidecar of {output.parent / other}, and "
-                              f"{output} would need the same one: give the output another "
-                              "name (RUN.h5 has RUN.xdmf, any other name NAME.xdmf "
-                              "appended)")  # fmt: skip
+        raise FileExistsError(
+            f"{sidecar} is the XDMF sidecar of {output.parent / other}, and "
+            f"{output} would need the same one: give the output another "
+            "name (RUN.h5 has RUN.xdmf, any other name NAME.xdmf "
+            "appended)"
+        )
 
 
 class OutputLock:
@@ -138,8 +142,11 @@ class OutputLock:
             try:
                 # O_NOFOLLOW: a link planted at the lock's name must not get its target
                 # truncated; O_NONBLOCK: a FIFO there must not hang the open.
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW
-                             | os.O_NONBLOCK, 0o644)  # fmt: skip
+                fd = os.open(
+                    self.path,
+                    os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW | os.O_NONBLOCK,
+                    0o644,
+                )
             except OSError as err:
                 if err.errno == errno.ELOOP:
                     raise OSError(_not_regular(self.path, "the lock file")) from None
@@ -212,8 +219,10 @@ def _read_holder(fd: int) -> str:
 
 def _not_regular(path: Path, what: str) -> str:
     kind = "a symbolic link" if path.is_symlink() else "not a regular file"
-    return (f"{what} {path} is {kind}: refusing to write through it (remove it, or choose "
-            "another output)")  # fmt: skip
+    return (
+        f"{what} {path} is {kind}: refusing to write through it (remove it, or choose "
+        "another output)"
+    )
 
 
 def check_name(output: str | Path, what: str = "output", reserved: bool = True) -> None:
@@ -225,14 +234,18 @@ def check_name(output: str | Path, what: str = "output", reserved: bool = True) 
     have no sidecar)."""
     text = os.fspath(output)
     if any(ord(c) < 32 or ord(c) == 127 for c in text):
-        raise ValueError(f"the {what} name {text!r} holds a newline or another control "
-                         "character: choose a name without")  # fmt: skip
+        raise ValueError(
+            f"the {what} name {text!r} holds a newline or another control "
+            "character: choose a name without"
+        )
     name = Path(text).name.lower()
     for suffix in RESERVED_SUFFIXES if reserved else ():
         if name.endswith(suffix):
-            raise ValueError(f"the {what} {text} ends in {suffix}, the name of a file tumbler "
-                             "writes beside an output (RUN.xdmf, RUN.h5.lock, .RUN.h5.partial, "
-                             "*.tmp): give the HDF5 file a name such as RUN.h5")  # fmt: skip
+            raise ValueError(
+                f"the {what} {text} ends in {suffix}, the name of a file tumbler "
+                "writes beside an output (RUN.xdmf, RUN.h5.lock, .RUN.h5.partial, "
+                "*.tmp): give the HDF5 file a name such as RUN.h5"
+            )
 
 
 def check_regular(path: str | Path, what: str = "output") -> None:
@@ -247,9 +260,11 @@ def check_regular(path: str | Path, what: str = "output") -> None:
     if stat.S_ISDIR(st.st_mode):
         raise IsADirectoryError(f"{path} is a directory; give a file name for the {what}")
     if not stat.S_ISREG(st.st_mode):
-        raise OSError(f"the {what} {path} exists and is not a regular file (a device, FIFO or "
-                      "socket): tumbler replaces only regular files, with --force or "
-                      "not")  # fmt: skip
+        raise OSError(
+            f"the {what} {path} exists and is not a regular file (a device, FIFO or "
+            "socket): tumbler replaces only regular files, with --force or "
+            "not"
+        )
 
 
 def check_writable(output: str | Path, force: bool = False) -> None:
@@ -312,8 +327,7 @@ def remove_stale_partial(output: str | Path) -> None:
 def create_exclusive(path: str | Path) -> int:
     """Create ``path`` for writing, failing if anything (a link included) is at that name
     (``O_CREAT | O_EXCL | O_NOFOLLOW``); returns the descriptor."""
-    return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-                   0o644)  # fmt: skip
+    return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
 
 
 def _umask() -> int:

@@ -61,13 +61,19 @@ def _copy_dataset(src: h5py.Dataset, dst_group: h5py.Group, name: str, rows: int
         elif shape[0] > 0:
             out[...] = src[: shape[0]]
     except (OSError, RuntimeError) as err:
-        raise OSError(f"{src.file.filename}: {src.name} cannot be read intact ({err}); the file "
-                      "was left as it was") from None  # fmt: skip
+        raise OSError(
+            f"{src.file.filename}: {src.name} cannot be read intact ({err}); the file "
+            "was left as it was"
+        ) from None
     _copy_attrs(src, out)
 
 
-def rebuild(path: str | Path, rows_of, replace: dict[str, Any] | None = None,
-            finish: Callable[[h5py.File], None] | None = None) -> None:  # fmt: skip
+def rebuild(
+    path: str | Path,
+    rows_of,
+    replace: dict[str, Any] | None = None,
+    finish: Callable[[h5py.File], None] | None = None,
+) -> None:
     """Rewrite ``path`` keeping ``rows_of(group_path)`` rows of each series dataset in that
     group (None: all) and everything else as it is; the new file replaces ``path`` only once
     complete and on disk (written under :func:`tumbler.io.locking.partial_path`, fsynced, then
@@ -82,9 +88,11 @@ def rebuild(path: str | Path, rows_of, replace: dict[str, Any] | None = None,
     size = path.stat().st_size
     free = shutil.disk_usage(path.parent).free
     if free < size + (1 << 16):  # the copy is at most the original (its rows cut), plus slack
-        raise OSError(f"{path} must be copied before it is resumed (its last writes did not "
-                      f"finish): that needs about {size / 1e6:.3g} MB free, {free / 1e6:.3g} MB "
-                      "are; free some space and resume again")  # fmt: skip
+        raise OSError(
+            f"{path} must be copied before it is resumed (its last writes did not "
+            f"finish): that needs about {size / 1e6:.3g} MB free, {free / 1e6:.3g} MB "
+            "are; free some space and resume again"
+        )
     copied: dict[tuple[int, int], str] = {}  # object (file, address) -> its first new path
 
     def walk(src: h5py.Group, dst: h5py.Group) -> None:

@@ -37,8 +37,9 @@ def snapshot_figure(
             labels = ("species 0 (small)", "other species")
             if len(np.unique(species)) == 2:
                 labels = ("species 0 (small)", f"species {int(species[species != 0][0])} (large)")
-    return plot_cross_section(positions, radii, drum_radius, small, title=title, labels=labels,
-                              rotation=rpm)  # fmt: skip
+    return plot_cross_section(
+        positions, radii, drum_radius, small, title=title, labels=labels, rotation=rpm
+    )
 
 
 def save_snapshot(
@@ -62,14 +63,26 @@ def save_snapshot(
                 raise ValueError(f"{source} holds no frame")
             t = float(tr.frame_times[k])
             rpm = float(tr.file["parameters/drum"].attrs["rpm"])
-            fig = snapshot_figure(tr.position(k), tr.radii, tr.drum_radius, tr.species,
-                                  title=f"t = {t:.2f} s", rpm=rpm)  # fmt: skip
+            fig = snapshot_figure(
+                tr.position(k),
+                tr.radii,
+                tr.drum_radius,
+                tr.species,
+                title=f"t = {t:.2f} s",
+                rpm=rpm,
+            )
     else:
         if time is not None:
             raise ValueError("time= selects a frame of a file; a Simulation is drawn as it is")
         t = source.time
-        fig = snapshot_figure(source.positions, source.radii, source.drum.radius, source.species,
-                              title=f"t = {t:.2f} s", rpm=source.drum.rpm)  # fmt: skip
+        fig = snapshot_figure(
+            source.positions,
+            source.radii,
+            source.drum.radius,
+            source.species,
+            title=f"t = {t:.2f} s",
+            rpm=source.drum.rpm,
+        )
     FigureCanvasAgg(fig)
     output = Path(output)
     fig.savefig(output, dpi=dpi, bbox_inches="tight")

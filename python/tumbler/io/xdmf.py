@@ -170,8 +170,12 @@ def write_xdmf(h5_path: str | Path, handle: h5py.File | None = None) -> Path:
         # TimeSeriesReader takes the beads (the last temporal collection).
         lines.append('<Grid Name="drum" GridType="Collection" CollectionType="Temporal">')
         for t in times:
-            lines += ['<Grid Name="drum" GridType="Uniform">', f'<Time Value="{float(t)!r}"/>',
-                      drum, "</Grid>"]  # fmt: skip
+            lines += [
+                '<Grid Name="drum" GridType="Uniform">',
+                f'<Time Value="{float(t)!r}"/>',
+                drum,
+                "</Grid>",
+            ]
         lines += ["</Grid>", '<Grid Name="beads" GridType="Collection" CollectionType="Temporal">']
         topology = (
             f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'

@@ -82,19 +82,40 @@ def paper(
     return make_quick(cfg) if quick else cfg
 
 
-def _arguments(preset: str, fill: object, r_small: object, small_fraction: object,
-               arrangement: object, quick: object = False) -> tuple:  # fmt: skip
+def _arguments(
+    preset: str,
+    fill: object,
+    r_small: object,
+    small_fraction: object,
+    arrangement: object,
+    quick: object = False,
+) -> tuple:
     """The preset's arguments checked before any is used: a :class:`ConfigError` naming the
     argument (the preset's name first), not a TypeError from the formatting of its name."""
     where = f"{preset}(): "
-    fill = check.real(where + "fill", fill, 0.0, 1.0, error=ConfigError, type_error=None,
-                      kind="a number")  # fmt: skip
-    r_small = check.real(where + "r_small", r_small, 0.0, PAPER_R_LARGE, unit="m",
-                         error=ConfigError, type_error=None,
-                         kind="a radius")  # fmt: skip
-    small_fraction = check.real(where + "small_fraction", small_fraction, 0.0, 1.0,
-                                low_open=False, error=ConfigError, type_error=None,
-                                kind="a number")  # fmt: skip
+    fill = check.real(
+        where + "fill", fill, 0.0, 1.0, error=ConfigError, type_error=None, kind="a number"
+    )
+    r_small = check.real(
+        where + "r_small",
+        r_small,
+        0.0,
+        PAPER_R_LARGE,
+        unit="m",
+        error=ConfigError,
+        type_error=None,
+        kind="a radius",
+    )
+    small_fraction = check.real(
+        where + "small_fraction",
+        small_fraction,
+        0.0,
+        1.0,
+        low_open=False,
+        error=ConfigError,
+        type_error=None,
+        kind="a number",
+    )
     arrangement = check.choice(where + "arrangement", arrangement, ARRANGEMENTS, ConfigError)
     quick = check.boolean(where + "quick", quick, ConfigError)
     return fill, r_small, small_fraction, arrangement, quick
@@ -129,8 +150,9 @@ def make_quick(cfg: Config) -> Config:
     Explicit bead counts are scaled with the length.
     """
     if not isinstance(cfg, Config):
-        raise ConfigError(f"make_quick(): cfg must be a tumbler.presets.Config, got "
-                          f"{type(cfg).__name__}")  # fmt: skip
+        raise ConfigError(
+            f"make_quick(): cfg must be a tumbler.presets.Config, got {type(cfg).__name__}"
+        )
     q = cfg.copy()
     scale = QUICK_LENGTH / q.drum.length
     q.name = "quick-" + q.name

@@ -187,18 +187,34 @@ class SizeEstimate:
     cells: float
 
     def __str__(self) -> str:
-        return (f"{self.beads:.4g} beads, ~{self.memory / 1e9:.3g} GB of memory (of "
-                f"{self.available_memory / 1e9:.3g} GB), a ~{self.file_size / 1e9:.3g} GB file, "
-                f"dt = {self.dt:.3g} s, {self.steps:.3g} steps")  # fmt: skip
+        return (
+            f"{self.beads:.4g} beads, ~{self.memory / 1e9:.3g} GB of memory (of "
+            f"{self.available_memory / 1e9:.3g} GB), a ~{self.file_size / 1e9:.3g} GB file, "
+            f"dt = {self.dt:.3g} s, {self.steps:.3g} steps"
+        )
 
 
-def _number(key: str, value: Any, low: float | None = None, high: float | None = None,
-            low_open: bool = True, integer: bool = False) -> float | int:  # fmt: skip
+def _number(
+    key: str,
+    value: Any,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = True,
+    integer: bool = False,
+) -> float | int:
     """A number of the config (an integer with ``integer``) in the range, else ConfigError."""
     if integer:
         return check.integer(key, value, low, high, error=ConfigError, type_error=None)
-    return check.real(key, value, low, high, low_open=low_open, error=ConfigError,
-                      type_error=None, kind="a number")  # fmt: skip
+    return check.real(
+        key,
+        value,
+        low,
+        high,
+        low_open=low_open,
+        error=ConfigError,
+        type_error=None,
+        kind="a number",
+    )
 
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
@@ -228,8 +244,9 @@ def read_toml(path: str | Path, kind: str = "config") -> dict[str, Any]:
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML: {err}") from None
     except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a TOML text file (not UTF-8: {err.reason} at byte "
-                          f"{err.start})") from None  # fmt: skip
+        raise ConfigError(
+            f"{path}: not a TOML text file (not UTF-8: {err.reason} at byte {err.start})"
+        ) from None
     except OSError as err:
         raise ConfigError(f"{kind} file {str(path)!r} cannot be read: {err.strerror}") from None
 
@@ -322,12 +339,15 @@ class MixtureConfig(_Strict):
             if table is None:
                 if getattr(self, radius_key) is None:
                     raise ConfigError(f"give {p}.{radius_key} or {p}.{table_key}")
-                setattr(self, radius_key, _number(f"{p}.{radius_key}", getattr(self, radius_key),
-                                                  0.0))  # fmt: skip
+                setattr(
+                    self, radius_key, _number(f"{p}.{radius_key}", getattr(self, radius_key), 0.0)
+                )
                 continue
             if getattr(self, radius_key) is not None:
-                raise ConfigError(f"give either {p}.{radius_key} or {p}.{table_key}, not "
-                                  f"both (in Python: {radius_key}=None)")  # fmt: skip
+                raise ConfigError(
+                    f"give either {p}.{radius_key} or {p}.{table_key}, not "
+                    f"both (in Python: {radius_key}=None)"
+                )
             if isinstance(table, SizeDistribution):  # a Python user's object: kept as its table
                 table = table.to_dict()
             try:
@@ -338,8 +358,9 @@ class MixtureConfig(_Strict):
         small, large = self.distributions()
         if small.mean_radius > large.mean_radius:
             if self.small_distribution is None and self.large_distribution is None:
-                raise ConfigError(f"{p}.r_small ({self.r_small} m) must be <= {p}.r_large "
-                                  f"({self.r_large} m)")  # fmt: skip
+                raise ConfigError(
+                    f"{p}.r_small ({self.r_small} m) must be <= {p}.r_large ({self.r_large} m)"
+                )
             raise ConfigError(
                 f"{p}: the small species' mean radius ({small.mean_radius:.6g} m) must be <= "
                 f"the large species' ({large.mean_radius:.6g} m)"
@@ -366,9 +387,11 @@ class MixtureConfig(_Strict):
         """The radii of the small and the large species (``fixed`` for r_small / r_large)."""
         return tuple(
             SizeDistribution.fixed(radius) if table is None else SizeDistribution.from_dict(table)
-            for radius, table in ((self.r_small, self.small_distribution),
-                                  (self.r_large, self.large_distribution))
-        )  # type: ignore[return-value]  # fmt: skip
+            for radius, table in (
+                (self.r_small, self.small_distribution),
+                (self.r_large, self.large_distribution),
+            )
+        )  # type: ignore[return-value]
 
     def to_mixture(self, densities: tuple[float, float] | None = None) -> Mixture:
         """The :class:`tumbler.setup.Mixture` these values describe (labels: small 0, large 1),
@@ -396,17 +419,31 @@ class MixtureConfig(_Strict):
 
 
 #: The [fill] keys of a fill from a coordinates file, none of them without ``from_file``.
-FILE_KEYS = ("columns", "axis", "up", "header", "radius_tolerance", "max_overlap", "relax",
-             "jitter")  # fmt: skip
+FILE_KEYS = (
+    "columns",
+    "axis",
+    "up",
+    "header",
+    "radius_tolerance",
+    "max_overlap",
+    "relax",
+    "jitter",
+)
 #: The [fill] keys of the generated fill, none of them with ``from_file``.
 GENERATED_KEYS = ("filling_fraction", "n_small", "n_large", "arrangement", "packing")
 #: What a fill from a file takes when its keys are left out: the file's columns and frame,
 #: the header lines, the relative radius tolerance of the species' match, the largest overlap
 #: read (the engine's limit), no relaxation [s].
-FILE_DEFAULTS: dict[str, Any] = {"columns": list(DEFAULT_COLUMNS), "axis": "z", "up": "y",
-                                 "header": 1, "radius_tolerance": 1e-3,
-                                 "max_overlap": _core.defaults["max_overlap_fraction"],
-                                 "relax": 0.0, "jitter": 0.0}  # fmt: skip
+FILE_DEFAULTS: dict[str, Any] = {
+    "columns": list(DEFAULT_COLUMNS),
+    "axis": "z",
+    "up": "y",
+    "header": 1,
+    "radius_tolerance": 1e-3,
+    "max_overlap": _core.defaults["max_overlap_fraction"],
+    "relax": 0.0,
+    "jitter": 0.0,
+}
 
 
 @dataclass
@@ -451,8 +488,9 @@ class FillConfig(_Strict):
             return
         given = [k for k in FILE_KEYS if getattr(self, k) is not None]
         if given:
-            raise ConfigError(f"{p}.{given[0]} describes a coordinates file, but {p}.from_file "
-                              "is not given")  # fmt: skip
+            raise ConfigError(
+                f"{p}.{given[0]} describes a coordinates file, but {p}.from_file is not given"
+            )
         if self.arrangement is None:  # left out by a config that no longer reads a file
             self.arrangement = "mixed"
         if self.packing is None:
@@ -460,8 +498,9 @@ class FillConfig(_Strict):
         counts = (self.n_small, self.n_large)
         if any(c is not None for c in counts):
             if self.filling_fraction is not None:
-                raise ConfigError(f"give either {p}.filling_fraction or {p}.n_small and "
-                                  f"{p}.n_large, not both")  # fmt: skip
+                raise ConfigError(
+                    f"give either {p}.filling_fraction or {p}.n_small and {p}.n_large, not both"
+                )
             for name in ("n_small", "n_large"):
                 value = getattr(self, name)
                 if value is None:
@@ -491,8 +530,10 @@ class FillConfig(_Strict):
             if not isinstance(self.columns, list) or not all(
                 isinstance(c, str) for c in self.columns
             ):
-                raise ConfigError(f"{p}.columns must be a list of column names (of "
-                                  f"{', '.join(COLUMNS)}), got {self.columns!r}")  # fmt: skip
+                raise ConfigError(
+                    f"{p}.columns must be a list of column names (of "
+                    f"{', '.join(COLUMNS)}), got {self.columns!r}"
+                )
             try:
                 check_columns(self.columns)
             except ValueError as err:
@@ -508,12 +549,20 @@ class FillConfig(_Strict):
             self.header = _number(f"{p}.header", self.header, 0, None, False, integer=True)
         if self.radius_tolerance is not None:
             self.radius_tolerance = check.real(
-                f"{p}.radius_tolerance", self.radius_tolerance, 0.0, 1.0, low_open=False,
-                high_open=True, error=ConfigError, type_error=None, kind="a number",
-            )  # fmt: skip
+                f"{p}.radius_tolerance",
+                self.radius_tolerance,
+                0.0,
+                1.0,
+                low_open=False,
+                high_open=True,
+                error=ConfigError,
+                type_error=None,
+                kind="a number",
+            )
         if self.max_overlap is not None:
-            self.max_overlap = _number(f"{p}.max_overlap", self.max_overlap, 0.0,
-                                       FILE_DEFAULTS["max_overlap"])  # fmt: skip
+            self.max_overlap = _number(
+                f"{p}.max_overlap", self.max_overlap, 0.0, FILE_DEFAULTS["max_overlap"]
+            )
         if self.relax is not None:
             self.relax = _number(f"{p}.relax", self.relax, 0.0, low_open=False)
         if self.jitter is not None:
@@ -524,8 +573,11 @@ class FillConfig(_Strict):
         the dataclass's default (which a Python user did not choose), then dropped (None), so
         that the config reads and writes without them."""
         defaults = {f.name: f.default for f in fields(self)}
-        given = [k for k in GENERATED_KEYS
-                 if getattr(self, k) is not None and getattr(self, k) != defaults[k]]  # fmt: skip
+        given = [
+            k
+            for k in GENERATED_KEYS
+            if getattr(self, k) is not None and getattr(self, k) != defaults[k]
+        ]
         if given:
             raise ConfigError(generated_with_file(p, given))
         for k in GENERATED_KEYS:
@@ -539,9 +591,11 @@ class FillConfig(_Strict):
 
 def generated_with_file(p: str, given: list[str]) -> str:
     """The message for the generated fill's keys given with ``from_file``."""
-    return (f"{p}.from_file fills the drum from a file: leave out {p}."
-            f"{f' and {p}.'.join(given)} (the generated fill's {', '.join(GENERATED_KEYS)} do "
-            "not apply)")  # fmt: skip
+    return (
+        f"{p}.from_file fills the drum from a file: leave out {p}."
+        f"{f' and {p}.'.join(given)} (the generated fill's {', '.join(GENERATED_KEYS)} do "
+        "not apply)"
+    )
 
 
 @dataclass
@@ -604,8 +658,10 @@ class EngineConfig(_Strict):
     def validate(self, p: str = "engine") -> None:
         self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, None, False, True)
         if self.sort_every > MAX_STEPS:
-            raise ConfigError(f"{p}.sort_every must be an integer >= 0 and <= {MAX_STEPS} "
-                              f"(steps the engine counts), got {self.sort_every!r}")  # fmt: skip
+            raise ConfigError(
+                f"{p}.sort_every must be an integer >= 0 and <= {MAX_STEPS} "
+                f"(steps the engine counts), got {self.sort_every!r}"
+            )
         if not isinstance(self.allow_large, bool):
             raise ConfigError(f"{p}.allow_large must be true or false, got {self.allow_large!r}")
 
@@ -651,12 +707,14 @@ class MeshConfig(_Strict):
                 raise ConfigError(f"{p}.file must be the path of a mesh file, got {self.file!r}")
             self.file = os.path.abspath(os.path.expanduser(self.file))
         if self.format is not None and self.format not in FORMATS:
-            raise ConfigError(f"{p}.format must be one of {', '.join(FORMATS)}, got "
-                              f"{self.format!r}")  # fmt: skip
+            raise ConfigError(
+                f"{p}.format must be one of {', '.join(FORMATS)}, got {self.format!r}"
+            )
         for key in ("axis", "up"):
             if getattr(self, key) not in AXES:
-                raise ConfigError(f"{p}.{key} must be one of {', '.join(AXES)}, got "
-                                  f"{getattr(self, key)!r}")  # fmt: skip
+                raise ConfigError(
+                    f"{p}.{key} must be one of {', '.join(AXES)}, got {getattr(self, key)!r}"
+                )
         if self.axis.lstrip("-") == self.up.lstrip("-"):
             raise ConfigError(f"{p}.axis and {p}.up must be different axes")
         self.scale = _number(f"{p}.scale", self.scale, 0.0)
@@ -668,19 +726,20 @@ class MeshConfig(_Strict):
                     raise ConfigError(f"{p}.lifters = {self.lifters} needs {p}.{key} [m]")
                 setattr(self, key, _number(f"{p}.{key}", getattr(self, key), 0.0))
         else:
-            given = [k for k in ("lifter_height", "lifter_thickness")
-                     if getattr(self, k) is not None]  # fmt: skip
+            given = [
+                k for k in ("lifter_height", "lifter_thickness") if getattr(self, k) is not None
+            ]
             if given:
                 raise ConfigError(f"{p}.{given[0]} is set but {p}.lifters = 0")
         self.lifter_phase = _number(f"{p}.lifter_phase", self.lifter_phase)
         _material_name(f"{p}.material", self.material)
         if not isinstance(self.follows_drum, bool):
-            raise ConfigError(f"{p}.follows_drum must be true or false, got "
-                              f"{self.follows_drum!r}")  # fmt: skip
+            raise ConfigError(f"{p}.follows_drum must be true or false, got {self.follows_drum!r}")
         if self.rpm is not None:
             if self.follows_drum:
-                raise ConfigError(f"{p}.rpm is the mesh's own rate: set {p}.follows_drum = "
-                                  "false with it")  # fmt: skip
+                raise ConfigError(
+                    f"{p}.rpm is the mesh's own rate: set {p}.follows_drum = false with it"
+                )
             self.rpm = _number(f"{p}.rpm", self.rpm)
         v = self.velocity
         if not (isinstance(v, list | tuple) and len(v) == 3):
@@ -694,15 +753,23 @@ class MeshConfig(_Strict):
         parts = []
         if self.file is not None:
             try:
-                parts.append(read_mesh(self.file, self.format, self.axis, self.up, self.scale,
-                                       self.header))  # fmt: skip
+                parts.append(
+                    read_mesh(self.file, self.format, self.axis, self.up, self.scale, self.header)
+                )
             except (OSError, ValueError) as err:
                 raise ConfigError(f"mesh.file: {err}") from None
         if self.lifters:
             try:
-                parts.append(lifters(0.5 * drum.diameter, drum.length, self.lifters,
-                                     self.lifter_height, self.lifter_thickness,
-                                     math.radians(self.lifter_phase)))  # fmt: skip
+                parts.append(
+                    lifters(
+                        0.5 * drum.diameter,
+                        drum.length,
+                        self.lifters,
+                        self.lifter_height,
+                        self.lifter_thickness,
+                        math.radians(self.lifter_phase),
+                    )
+                )
             except ValueError as err:
                 raise ConfigError(f"mesh.{err}") from None
         mesh = parts[0]
@@ -831,12 +898,15 @@ class Config(_Strict):
         """Each ``[regions.NAME]`` table is a region (:func:`tumbler.analysis.regions.
         region_from_dict`), kept as its canonical table."""
         if not isinstance(self.regions, dict):
-            raise ConfigError(f"regions must be a table of [regions.NAME] tables, got "
-                              f"{self.regions!r}")  # fmt: skip
+            raise ConfigError(
+                f"regions must be a table of [regions.NAME] tables, got {self.regions!r}"
+            )
         for name, table in list(self.regions.items()):
             if not isinstance(name, str) or not REGION_NAME.fullmatch(name):
-                raise ConfigError(f"regions.{name}: a region's name must be letters, digits, "
-                                  "'_' or '-' (it names columns of the region table)")  # fmt: skip
+                raise ConfigError(
+                    f"regions.{name}: a region's name must be letters, digits, "
+                    "'_' or '-' (it names columns of the region table)"
+                )
             try:
                 region = table if isinstance(table, Region) else region_from_dict(table)
             except (TypeError, ValueError) as err:
@@ -854,8 +924,9 @@ class Config(_Strict):
         ConfigError naming the file's line (or the missing file) and the keys to look at."""
         f = self.fill
         if f.from_file is None:
-            raise ConfigError("fill.from_file is not given: the drum is filled by the generated "
-                              "fill")  # fmt: skip
+            raise ConfigError(
+                "fill.from_file is not given: the drum is filled by the generated fill"
+            )
         m, d = self.mixture, self.drum
         radii, names = [], []
         for size, dist in zip(("small", "large"), m.distributions(), strict=True):
@@ -863,12 +934,20 @@ class Config(_Strict):
             given = getattr(m, f"{size}_distribution") is not None
             names.append(f"{size} (mixture.{f'{size}_distribution' if given else f'r_{size}'})")
         try:
-            return load_bed(f.from_file, columns=f.file_option("columns"),
-                            axis=f.file_option("axis"), up=f.file_option("up"),
-                            header=f.file_option("header"), radii=radii,
-                            tolerance=f.file_option("radius_tolerance"), diameter=d.diameter,
-                            length=d.length, end_walls=d.end_walls,
-                            max_overlap=f.file_option("max_overlap"), names=names)  # fmt: skip
+            return load_bed(
+                f.from_file,
+                columns=f.file_option("columns"),
+                axis=f.file_option("axis"),
+                up=f.file_option("up"),
+                header=f.file_option("header"),
+                radii=radii,
+                tolerance=f.file_option("radius_tolerance"),
+                diameter=d.diameter,
+                length=d.length,
+                end_walls=d.end_walls,
+                max_overlap=f.file_option("max_overlap"),
+                names=names,
+            )
         except FileNotFoundError:
             raise ConfigError(f"fill.from_file = {f.from_file!r}: no such file") from None
         except (ValueError, OSError) as err:
@@ -879,8 +958,10 @@ class Config(_Strict):
                     f"{FILE_DEFAULTS['max_overlap']:g}; fill.relax lets such a bed expand"
                 )
             elif "beyond the drum" in text:
-                hint = ("drum.diameter, drum.length, drum.end_walls, and fill.axis / fill.up "
-                        "(the file's frame)")  # fmt: skip
+                hint = (
+                    "drum.diameter, drum.length, drum.end_walls, and fill.axis / fill.up "
+                    "(the file's frame)"
+                )
             elif "species" in text or "none of the mixture's" in text:
                 hint = "mixture.r_small / r_large (or distributions), fill.radius_tolerance"
             else:
@@ -967,9 +1048,14 @@ class Config(_Strict):
         m, d = self.mixture, self.drum
         return any(
             n is not None
-            for n in (m.small_material, m.large_material, d.material, d.end_wall_material,
-                      self.mesh.material)
-        )  # fmt: skip
+            for n in (
+                m.small_material,
+                m.large_material,
+                d.material,
+                d.end_wall_material,
+                self.mesh.material,
+            )
+        )
 
     def pair_table(self) -> PairTable:
         """The resolved pair table of this config's materials (:class:`tumbler.materials.
@@ -1057,8 +1143,9 @@ class Config(_Strict):
         per_bead = BYTES_PER_BEAD
         if self.contact.law == "hertz_mindlin":
             per_bead += PAIR_HISTORY_BYTES_PER_BEAD
-        memory = (FIXED_BYTES + beads * per_bead + cells * CELL_BYTES
-                  + self.run.n_shells * SHELL_BYTES)  # fmt: skip
+        memory = (
+            FIXED_BYTES + beads * per_bead + cells * CELL_BYTES + self.run.n_shells * SHELL_BYTES
+        )
         try:
             t_c = _contact_time(
                 self.contact, present, 0.5 * self.drum.diameter, self.drum.rpm, self.pair_table()
@@ -1078,9 +1165,11 @@ class Config(_Strict):
             return f"fill.from_file = {f.from_file!r}"
         if f.n_small is not None:
             return f"fill.n_small = {f.n_small}, fill.n_large = {f.n_large}"
-        return (f"mixture.r_small = {m.r_small!r} m, mixture.r_large = {m.r_large!r} m at "
-                f"fill.filling_fraction = {f.filling_fraction!r} of drum.diameter = "
-                f"{d.diameter!r} m x drum.length = {d.length!r} m")  # fmt: skip
+        return (
+            f"mixture.r_small = {m.r_small!r} m, mixture.r_large = {m.r_large!r} m at "
+            f"fill.filling_fraction = {f.filling_fraction!r} of drum.diameter = "
+            f"{d.diameter!r} m x drum.length = {d.length!r} m"
+        )
 
     def _stiffness(self) -> str:
         """The contact key that sets the automatic dt, for a message."""
@@ -1114,8 +1203,9 @@ class Config(_Strict):
         else:  # a file not read yet: every species may be there
             counts = bed.counts if bed is not None else (1,) * len(mixture.species)
         present = [s for s, c in zip(mixture.species, counts, strict=True) if c > 0]
-        need = 2.0 * (2.0 * max(s.max_radius for s in present)
-                      + 0.2 * min(s.min_radius for s in present))  # fmt: skip
+        need = 2.0 * (
+            2.0 * max(s.max_radius for s in present) + 0.2 * min(s.min_radius for s in present)
+        )
         if not need < self.drum.length:
             raise ConfigError(
                 f"drum.length = {self.drum.length!r} m is too short for the periodic axis: it "
@@ -1162,9 +1252,12 @@ class Config(_Strict):
                 f"process may use; {_OPT_IN}"
             )
         if e.steps > MAX_RUN_STEPS:
-            where = (f"dt = {self.dt!r} s" if self.dt is not None else
-                     f"{self._stiffness()}: dt = contact time {e.contact_time:.3g} s / "
-                     f"{1 / _DT_FRACTION:.0f} = {e.dt:.3g} s")  # fmt: skip
+            where = (
+                f"dt = {self.dt!r} s"
+                if self.dt is not None
+                else f"{self._stiffness()}: dt = contact time {e.contact_time:.3g} s / "
+                f"{1 / _DT_FRACTION:.0f} = {e.dt:.3g} s"
+            )
             raise ConfigError(
                 f"{where}: settle.max_time + run.duration = "
                 f"{self.settle.max_time + self.run.duration:.4g} s is {e.steps:.3g} steps, more "
@@ -1265,8 +1358,9 @@ class Config(_Strict):
         if unknown:
             close = difflib.get_close_matches(unknown[0], sorted(top), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(f"unknown key {unknown[0]!r}{hint}; allowed keys: "
-                              f"{', '.join(sorted(top))}")  # fmt: skip
+            raise ConfigError(
+                f"unknown key {unknown[0]!r}{hint}; allowed keys: {', '.join(sorted(top))}"
+            )
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
             if key == "materials":
@@ -1350,8 +1444,9 @@ class Config(_Strict):
         return cls.from_toml_string(text, read_files=False) if text else None
 
     @classmethod
-    def from_toml_string(cls, text: str, *, allow_large: bool = False,
-                         read_files: bool = True) -> Config:  # fmt: skip
+    def from_toml_string(
+        cls, text: str, *, allow_large: bool = False, read_files: bool = True
+    ) -> Config:
         """A config from TOML text; ``allow_large``, ``read_files``: as :meth:`from_dict`."""
         try:
             data = tomllib.loads(text)
@@ -1436,8 +1531,9 @@ def _contact_time(
     m_pair, m_wall = m1 * m2 / (m1 + m2), m1
     r_pair, r_wall = r1 * r2 / (r1 + r2), r1
     omega = abs(rpm) * 2.0 * math.pi / 60.0
-    speed = max(omega * drum_radius, math.sqrt(4.0 * 9.81 * drum_radius),
-                _core.defaults["min_impact_speed"])  # fmt: skip
+    speed = max(
+        omega * drum_radius, math.sqrt(4.0 * 9.81 * drum_radius), _core.defaults["min_impact_speed"]
+    )
     # The pairs the engine can make: every pair of particle materials, every particle material
     # at the walls in use.
     n = len(table.particle_materials)
@@ -1501,8 +1597,13 @@ def _materials_hint(name: str, materials: dict[str, Any]) -> str:
 
 
 #: [contact] keys written only when they differ from these (see _contact_section).
-_CONTACT_DEFAULTS = {"rolling_law": "relative", "hertz_damping": "exact", "tangential_law": None,
-                     "cohesion": "none", "surface_energy": 0.0}  # fmt: skip
+_CONTACT_DEFAULTS = {
+    "rolling_law": "relative",
+    "hertz_damping": "exact",
+    "tangential_law": None,
+    "cohesion": "none",
+    "surface_energy": 0.0,
+}
 
 
 def _contact_section(values: dict[str, Any]) -> dict[str, Any]:

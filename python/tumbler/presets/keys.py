@@ -320,8 +320,15 @@ def listing(default_config: Any) -> list[dict[str, str]]:
         value = _default(default_config, key)
         notes = [f"none: {k.none}" if k.none else "", k.also]
         text = k.help + "".join(f"; {n}" for n in notes if n)
-        rows.append({"key": key, "unit": k.unit or "-", "default": _text(value),
-                     "range": k.range_text(), "help": text})  # fmt: skip
+        rows.append(
+            {
+                "key": key,
+                "unit": k.unit or "-",
+                "default": _text(value),
+                "range": k.range_text(),
+                "help": text,
+            }
+        )
     for key, k in {**MATERIAL_KEYS, **PAIR_KEYS}.items():
         text = k.help + (f"; none: {k.none}" if k.none else "")
         default = "none" if k.none else "-"

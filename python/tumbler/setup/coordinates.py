@@ -80,13 +80,20 @@ def check_columns(columns: Sequence[str]) -> None:
     missing = [c for c in DEFAULT_COLUMNS if c not in columns]
     named = [c for c in columns if c != "skip"]
     if unknown or missing or len(set(named)) != len(named):
-        raise ValueError(f"columns {list(columns)!r}: each of radius, x, y, z once (and "
-                         f"optionally species; 'skip' for any other), got unknown {unknown}, "
-                         f"missing {missing}")  # fmt: skip
+        raise ValueError(
+            f"columns {list(columns)!r}: each of radius, x, y, z once (and "
+            f"optionally species; 'skip' for any other), got unknown {unknown}, "
+            f"missing {missing}"
+        )
 
 
-def read_coordinates(path: str | Path, columns: tuple[str, ...] = ("radius", "x", "y", "z"),
-                     axis: str = "z", up: str = "y", header: int = 1) -> Coordinates:  # fmt: skip
+def read_coordinates(
+    path: str | Path,
+    columns: tuple[str, ...] = ("radius", "x", "y", "z"),
+    axis: str = "z",
+    up: str = "y",
+    header: int = 1,
+) -> Coordinates:
     """The beads of a whitespace-separated text file, ``header`` lines skipped.
 
     Args:
@@ -107,20 +114,24 @@ def read_coordinates(path: str | Path, columns: tuple[str, ...] = ("radius", "x"
     try:
         table = np.loadtxt(path, skiprows=header, ndmin=2)
     except ValueError as err:
-        raise ValueError(f"{path}: not a table of numbers after {header} header line(s): "
-                         f"{err}") from None  # fmt: skip
+        raise ValueError(
+            f"{path}: not a table of numbers after {header} header line(s): {err}"
+        ) from None
     if table.shape[0] == 0:
         raise ValueError(f"{path}: no bead after {header} header line(s)")
     if table.shape[1] != len(columns):
-        raise ValueError(f"{path}: {table.shape[1]} columns, but {len(columns)} are named "
-                         f"({', '.join(columns)})")  # fmt: skip
+        raise ValueError(
+            f"{path}: {table.shape[1]} columns, but {len(columns)} are named ({', '.join(columns)})"
+        )
     col = {name: table[:, k] for k, name in enumerate(columns) if name != "skip"}
     rows = np.arange(table.shape[0]) + header + 1
     radii = col["radius"]
     bad = np.flatnonzero(~(np.isfinite(radii) & (radii > 0)))
     if bad.size:
-        raise ValueError(f"{path}, line {rows[bad[0]]}: radius {float(radii[bad[0]])!r} is not a "
-                         "finite length > 0 [m]")  # fmt: skip
+        raise ValueError(
+            f"{path}, line {rows[bad[0]]}: radius {float(radii[bad[0]])!r} is not a "
+            "finite length > 0 [m]"
+        )
     xyz = np.column_stack([col["x"], col["y"], col["z"]])
     bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1))
     if bad.size:
@@ -129,8 +140,9 @@ def read_coordinates(path: str | Path, columns: tuple[str, ...] = ("radius", "x"
         s = col["species"]
         bad = np.flatnonzero(s != np.round(s))
         if bad.size:
-            raise ValueError(f"{path}, line {rows[bad[0]]}: species {float(s[bad[0]])!r} is not an "
-                             "integer label")  # fmt: skip
+            raise ValueError(
+                f"{path}, line {rows[bad[0]]}: species {float(s[bad[0]])!r} is not an integer label"
+            )
         species = s.astype(np.int32)
     else:  # by radius: the k-th smallest radius is species k
         species = np.unique(radii, return_inverse=True)[1].astype(np.int32)
@@ -151,10 +163,12 @@ class DrumCheck:
     n_pair_overlaps: int = 0
 
     def __str__(self) -> str:
-        return (f"{self.n_beads} beads; pairs overlap by at most {self.pair_overlap * 100:.3g} % "
-                f"of the smaller radius ({self.n_pair_overlaps} pairs overlap), the walls by "
-                f"{self.wall_overlap * 100:.3g} % of a radius ({self.n_wall_overlaps} "
-                "beads)")  # fmt: skip
+        return (
+            f"{self.n_beads} beads; pairs overlap by at most {self.pair_overlap * 100:.3g} % "
+            f"of the smaller radius ({self.n_pair_overlaps} pairs overlap), the walls by "
+            f"{self.wall_overlap * 100:.3g} % of a radius ({self.n_wall_overlaps} "
+            "beads)"
+        )
 
 
 @dataclass(frozen=True)
@@ -164,8 +178,9 @@ class _Overlaps:
     pair: np.ndarray  # (P,) their overlap / the smaller radius (< 0: apart)
 
 
-def _overlaps(x: np.ndarray, r: np.ndarray, diameter: float, length: float,
-              end_walls: bool) -> _Overlaps:  # fmt: skip
+def _overlaps(
+    x: np.ndarray, r: np.ndarray, diameter: float, length: float, end_walls: bool
+) -> _Overlaps:
     radius = 0.5 * diameter
     wall = (np.hypot(x[:, 0], x[:, 1]) + r - radius) / r
     if end_walls:
@@ -195,8 +210,9 @@ def _report(o: _Overlaps, wall: float, pair: float) -> DrumCheck:
     return DrumCheck(wall, pair, len(o.wall), n_wall, n_pair)
 
 
-def measure_overlaps(positions: np.ndarray, radii: np.ndarray, diameter: float, length: float,
-                     end_walls: bool) -> DrumCheck:  # fmt: skip
+def measure_overlaps(
+    positions: np.ndarray, radii: np.ndarray, diameter: float, length: float, end_walls: bool
+) -> DrumCheck:
     """The overlaps of beads (N, 3) [m] with radii (N,) [m] in a drum (a :class:`DrumCheck`),
     without refusing any: a bed in an engine, before and after :func:`relax`."""
     x, r = np.asarray(positions, dtype=float), np.asarray(radii, dtype=float)
@@ -206,8 +222,13 @@ def measure_overlaps(positions: np.ndarray, radii: np.ndarray, diameter: float, 
     )
 
 
-def check_in_drum(beads: Coordinates, diameter: float, length: float, end_walls: bool,
-                  max_overlap_fraction: float = 0.25) -> DrumCheck:  # fmt: skip
+def check_in_drum(
+    beads: Coordinates,
+    diameter: float,
+    length: float,
+    end_walls: bool,
+    max_overlap_fraction: float = 0.25,
+) -> DrumCheck:
     """ValueError naming the file's line of the first bead that lies outside the drum by more
     than ``max_overlap_fraction`` of its radius (the engine's limit) and, with end walls,
     beyond them; a periodic axis takes z modulo the length. Returns the overlaps it found,
@@ -229,10 +250,12 @@ def check_in_drum(beads: Coordinates, diameter: float, length: float, end_walls:
         if pair > max_overlap_fraction:
             i, j = o.pairs[k]
             n = int(np.count_nonzero(o.pair > max_overlap_fraction))
-            raise ValueError(f"{beads.path}, lines {beads.rows[i]} and {beads.rows[j]}: two "
-                             f"beads overlap by {pair * 100:.3g} % of the smaller radius; at "
-                             f"most {max_overlap_fraction * 100:g} % is allowed ({n} pair(s) "
-                             "overlap more)")  # fmt: skip
+            raise ValueError(
+                f"{beads.path}, lines {beads.rows[i]} and {beads.rows[j]}: two "
+                f"beads overlap by {pair * 100:.3g} % of the smaller radius; at "
+                f"most {max_overlap_fraction * 100:g} % is allowed ({n} pair(s) "
+                "overlap more)"
+            )
     return _report(o, max(0.0, float(o.wall[worst])), pair)
 
 
@@ -241,9 +264,12 @@ def _range_text(low: float, high: float) -> str:
     return f"{low:g} m" if low == high else f"{low:g} .. {high:g} m"
 
 
-def species_by_radius(beads: Coordinates, radii: Sequence[tuple[float, float]],
-                      tolerance: float = 1e-3,
-                      names: Sequence[str] | None = None) -> np.ndarray:  # fmt: skip
+def species_by_radius(
+    beads: Coordinates,
+    radii: Sequence[tuple[float, float]],
+    tolerance: float = 1e-3,
+    names: Sequence[str] | None = None,
+) -> np.ndarray:
     """The species label of each bead from its radius: label k for a radius within
     ``radii[k]`` = (smallest, largest) [m] widened by the relative ``tolerance`` (r_low (1 -
     tol) <= r <= r_high (1 + tol)). ValueError naming the file's line of the first bead whose
@@ -251,8 +277,7 @@ def species_by_radius(beads: Coordinates, radii: Sequence[tuple[float, float]],
     ``names``: the species in messages (default "species k")."""
     r = beads.radii
     names = [f"species {k}" for k in range(len(radii))] if names is None else list(names)
-    fits = np.stack([(r >= lo * (1 - tolerance)) & (r <= hi * (1 + tolerance))
-                     for lo, hi in radii])  # fmt: skip
+    fits = np.stack([(r >= lo * (1 - tolerance)) & (r <= hi * (1 + tolerance)) for lo, hi in radii])
     known = ", ".join(
         f"{n} {_range_text(lo, hi)}" for n, (lo, hi) in zip(names, radii, strict=True)
     )
@@ -260,21 +285,28 @@ def species_by_radius(beads: Coordinates, radii: Sequence[tuple[float, float]],
     none = np.flatnonzero(~fits.any(axis=0))
     if none.size:
         k = none[0]
-        raise ValueError(f"{beads.path}, line {beads.rows[k]}: radius {r[k]:g} m is none of the "
-                         f"mixture's ({known}, {within}; {none.size} bead(s) of "
-                         f"{len(r)} fit none)")  # fmt: skip
+        raise ValueError(
+            f"{beads.path}, line {beads.rows[k]}: radius {r[k]:g} m is none of the "
+            f"mixture's ({known}, {within}; {none.size} bead(s) of "
+            f"{len(r)} fit none)"
+        )
     both = np.flatnonzero(fits.sum(axis=0) > 1)
     if both.size:
         k = both[0]
-        raise ValueError(f"{beads.path}, line {beads.rows[k]}: radius {r[k]:g} m fits more than "
-                         f"one species ({known}, {within}): their radii must be told "
-                         "apart")  # fmt: skip
+        raise ValueError(
+            f"{beads.path}, line {beads.rows[k]}: radius {r[k]:g} m fits more than "
+            f"one species ({known}, {within}): their radii must be told "
+            "apart"
+        )
     return np.argmax(fits, axis=0).astype(np.int32)
 
 
-def check_species_radii(beads: Coordinates, radii: Sequence[tuple[float, float]],
-                        tolerance: float = 1e-3,
-                        names: Sequence[str] | None = None) -> None:  # fmt: skip
+def check_species_radii(
+    beads: Coordinates,
+    radii: Sequence[tuple[float, float]],
+    tolerance: float = 1e-3,
+    names: Sequence[str] | None = None,
+) -> None:
     """ValueError naming the file's line of the first bead whose ``species`` label is not one
     of 0 .. len(radii) - 1, or whose radius is not within its species' ``radii`` (as
     :func:`species_by_radius`): a file's species column must agree with the mixture."""
@@ -283,19 +315,23 @@ def check_species_radii(beads: Coordinates, radii: Sequence[tuple[float, float]]
     bad = np.flatnonzero((s < 0) | (s >= len(radii)))
     if bad.size:
         k = bad[0]
-        raise ValueError(f"{beads.path}, line {beads.rows[k]}: species {int(s[k])} is not a "
-                         f"species of the mixture (0 .. {len(radii) - 1}: "
-                         f"{', '.join(names)})")  # fmt: skip
+        raise ValueError(
+            f"{beads.path}, line {beads.rows[k]}: species {int(s[k])} is not a "
+            f"species of the mixture (0 .. {len(radii) - 1}: "
+            f"{', '.join(names)})"
+        )
     lo = np.array([a for a, _ in radii])[s] * (1 - tolerance)
     hi = np.array([b for _, b in radii])[s] * (1 + tolerance)
     bad = np.flatnonzero((r < lo) | (r > hi))
     if bad.size:
         k = bad[0]
         low, high = radii[s[k]]
-        raise ValueError(f"{beads.path}, line {beads.rows[k]}: a bead of species {int(s[k])} "
-                         f"({names[s[k]]}) has radius {r[k]:g} m, not the species' "
-                         f"{_range_text(low, high)} (within {tolerance * 100:.3g} %; "
-                         f"{bad.size} bead(s) disagree)")  # fmt: skip
+        raise ValueError(
+            f"{beads.path}, line {beads.rows[k]}: a bead of species {int(s[k])} "
+            f"({names[s[k]]}) has radius {r[k]:g} m, not the species' "
+            f"{_range_text(low, high)} (within {tolerance * 100:.3g} %; "
+            f"{bad.size} bead(s) disagree)"
+        )
 
 
 # --------------------------------------------------------------------------- a config's bed
@@ -320,10 +356,21 @@ def _file_key(path: Path) -> tuple:
     return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
 
 
-def load_bed(path: str | Path, *, columns: Sequence[str] = DEFAULT_COLUMNS, axis: str = "z",
-             up: str = "y", header: int = 1, radii: Sequence[tuple[float, float]],
-             tolerance: float = 1e-3, diameter: float, length: float, end_walls: bool,
-             max_overlap: float = 0.25, names: Sequence[str] | None = None) -> FileBed:  # fmt: skip
+def load_bed(
+    path: str | Path,
+    *,
+    columns: Sequence[str] = DEFAULT_COLUMNS,
+    axis: str = "z",
+    up: str = "y",
+    header: int = 1,
+    radii: Sequence[tuple[float, float]],
+    tolerance: float = 1e-3,
+    diameter: float,
+    length: float,
+    end_walls: bool,
+    max_overlap: float = 0.25,
+    names: Sequence[str] | None = None,
+) -> FileBed:
     """A coordinates file read (:func:`read_coordinates`), each bead given the species of the
     mixture whose ``radii`` (one (smallest, largest) pair per label [m]) it fits (the file's
     ``species`` column, if it has one, checked against them instead: :func:`check_species_radii`;
@@ -336,14 +383,39 @@ def load_bed(path: str | Path, *, columns: Sequence[str] = DEFAULT_COLUMNS, axis
         raise FileNotFoundError(f"{path}: no such coordinates file")
     radii = tuple((float(lo), float(hi)) for lo, hi in radii)
     names = None if names is None else tuple(names)
-    return _load_bed(path, _file_key(path), tuple(columns), axis, up, int(header), radii,
-                     float(tolerance), float(diameter), float(length), bool(end_walls),
-                     float(max_overlap), names)  # fmt: skip
+    return _load_bed(
+        path,
+        _file_key(path),
+        tuple(columns),
+        axis,
+        up,
+        int(header),
+        radii,
+        float(tolerance),
+        float(diameter),
+        float(length),
+        bool(end_walls),
+        float(max_overlap),
+        names,
+    )
 
 
 @functools.lru_cache(maxsize=8)
-def _load_bed(path, key, columns, axis, up, header, radii, tolerance, diameter, length,
-              end_walls, max_overlap, names) -> FileBed:  # fmt: skip
+def _load_bed(
+    path,
+    key,
+    columns,
+    axis,
+    up,
+    header,
+    radii,
+    tolerance,
+    diameter,
+    length,
+    end_walls,
+    max_overlap,
+    names,
+) -> FileBed:
     beads = read_coordinates(path, columns, axis=axis, up=up, header=header)
     if "species" in columns:
         check_species_radii(beads, radii, tolerance, names)
@@ -374,10 +446,12 @@ class RelaxReport:
 
     def __str__(self) -> str:
         b, a = self.before, self.after
-        return (f"relaxed {self.time:.3g} s ({self.steps} steps, speeds capped at "
-                f"{self.speed:.3g} m/s): largest pair overlap {b.pair_overlap * 100:.3g} -> "
-                f"{a.pair_overlap * 100:.3g} % of the smaller radius, wall "
-                f"{b.wall_overlap * 100:.3g} -> {a.wall_overlap * 100:.3g} %")  # fmt: skip
+        return (
+            f"relaxed {self.time:.3g} s ({self.steps} steps, speeds capped at "
+            f"{self.speed:.3g} m/s): largest pair overlap {b.pair_overlap * 100:.3g} -> "
+            f"{a.pair_overlap * 100:.3g} % of the smaller radius, wall "
+            f"{b.wall_overlap * 100:.3g} -> {a.wall_overlap * 100:.3g} %"
+        )
 
 
 #: :func:`relax`'s speed cap, as a share of the smallest radius per contact time, and how
@@ -388,8 +462,13 @@ RELAX_SPEED = 0.05
 RELAX_EVERY = 1.0 / 12.5
 
 
-def relax(sim, duration: float, speed: float | None = None, every: int | None = None,
-          allow_large: bool = False) -> RelaxReport:  # fmt: skip
+def relax(
+    sim,
+    duration: float,
+    speed: float | None = None,
+    every: int | None = None,
+    allow_large: bool = False,
+) -> RelaxReport:
     """Let a bed whose beads overlap (one settled in another geometry, or with softer contacts
     than this engine's) expand before it is settled: ``duration`` [s] of steps with the drum at
     rest (its rotation is restored afterwards) and every bead's speed capped, then every
@@ -410,8 +489,15 @@ def relax(sim, duration: float, speed: float | None = None, every: int | None = 
     relaxing: a bead squeezed by several neighbours is pushed further into one of them.
     The bed is left at rest, ready for :func:`tumbler.setup.settle`.
     """
-    duration = check.real("relax duration", duration, 0.0, low_open=False, unit="s",
-                          kind="a finite time", type_error=ValueError)  # fmt: skip
+    duration = check.real(
+        "relax duration",
+        duration,
+        0.0,
+        low_open=False,
+        unit="s",
+        kind="a finite time",
+        type_error=ValueError,
+    )
     if sim.n_particles == 0:
         raise ValueError("nothing to relax: add beads first")
     d = sim.drum
@@ -473,6 +559,8 @@ class FileFillReport:
     relaxation: RelaxReport | None = None
 
     def __str__(self) -> str:
-        text = (f"{self.n_particles} beads from {self.path} (per species {list(self.counts)}, by "
-                f"{self.species_from}); as read: {self.check}")  # fmt: skip
+        text = (
+            f"{self.n_particles} beads from {self.path} (per species {list(self.counts)}, by "
+            f"{self.species_from}); as read: {self.check}"
+        )
         return text + (f"; {self.relaxation}" if self.relaxation is not None else "")

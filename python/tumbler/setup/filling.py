@@ -111,13 +111,18 @@ class Placement:
     def subset(self, keep: np.ndarray) -> Placement:
         """The beads where ``keep`` (N,) is true, the counts per species redone (beads placed
         inside a mesh wall are left out so)."""
-        counts = tuple(int(np.count_nonzero(self.species[keep] == k))
-                       for k in range(len(self.counts)))  # fmt: skip
+        counts = tuple(
+            int(np.count_nonzero(self.species[keep] == k)) for k in range(len(self.counts))
+        )
         return dataclasses.replace(
-            self, positions=self.positions[keep], radii=self.radii[keep],
-            species=self.species[keep], density=self.density[keep], counts=counts,
+            self,
+            positions=self.positions[keep],
+            radii=self.radii[keep],
+            species=self.species[keep],
+            density=self.density[keep],
+            counts=counts,
             material=None if self.material is None else self.material[keep],
-        )  # fmt: skip
+        )
 
 
 def particle_counts(
@@ -533,9 +538,12 @@ def settle(
     converged = False
     ratio = float("inf")
     bar = progress_bar(
-        total=round(n_max * sim.dt, 9), disable=not progress, desc="settling", unit="s",
+        total=round(n_max * sim.dt, 9),
+        disable=not progress,
+        desc="settling",
+        unit="s",
         bar_format="{desc}: t = {n:.2f} s (at most {total:.2f} s) [{elapsed}{postfix}]",
-    )  # fmt: skip
+    )
     try:
         while steps < n_max:
             k = min(n_check, n_max - steps)
@@ -543,8 +551,9 @@ def settle(
             steps += k
             ratio = sim.kinetic_energy() / e_ref
             calm = calm + 1 if ratio < tolerance else 0
-            bar.set_postfix_str(f"E_kin/E_ref = {ratio:.1e}, at rest below {tolerance:.0e}",
-                                refresh=False)  # fmt: skip
+            bar.set_postfix_str(
+                f"E_kin/E_ref = {ratio:.1e}, at rest below {tolerance:.0e}", refresh=False
+            )
             set_progress(bar, round(steps * sim.dt, 9))
             if calm >= 2 and steps * sim.dt >= min_time:
                 converged = True
@@ -600,8 +609,9 @@ def fill(
     :func:`place` for the arguments. The drum must be periodic along z (the paper's setup).
     """
     if sim.drum.end_walls:
-        raise ValueError("fill places beads on a periodic axis; drums with end walls are not "
-                         "supported yet")  # fmt: skip
+        raise ValueError(
+            "fill places beads on a periodic axis; drums with end walls are not supported yet"
+        )
     p = place(
         mixture,
         sim.drum.radius,

@@ -36,8 +36,14 @@ def _format_of(path: Path, fmt: str | None) -> str:
     return fmt
 
 
-def read_mesh(path: str | Path, format: str | None = None, axis: str = "z", up: str = "y",
-              scale: float = 1.0, header: int = 1) -> Mesh:  # fmt: skip
+def read_mesh(
+    path: str | Path,
+    format: str | None = None,
+    axis: str = "z",
+    up: str = "y",
+    scale: float = 1.0,
+    header: int = 1,
+) -> Mesh:
     """The triangles of a mesh file, in tumbler's frame.
 
     Args:
@@ -63,11 +69,14 @@ def read_mesh(path: str | Path, format: str | None = None, axis: str = "z", up: 
         try:
             table = np.loadtxt(path, skiprows=header, ndmin=2)
         except ValueError as err:
-            raise ValueError(f"{path}: not a table of numbers after {header} header line(s): "
-                             f"{err}") from None  # fmt: skip
+            raise ValueError(
+                f"{path}: not a table of numbers after {header} header line(s): {err}"
+            ) from None
         if table.shape[0] == 0 or table.shape[1] != 9:
-            raise ValueError(f"{path}: expected rows of 9 numbers (x1 y1 z1 x2 y2 z2 x3 y3 z3), "
-                             f"got {table.shape[1] if table.size else 0} columns")  # fmt: skip
+            raise ValueError(
+                f"{path}: expected rows of 9 numbers (x1 y1 z1 x2 y2 z2 x3 y3 z3), "
+                f"got {table.shape[1] if table.size else 0} columns"
+            )
         bad = np.flatnonzero(~np.isfinite(table).all(axis=1))
         if bad.size:
             raise ValueError(f"{path}, line {bad[0] + header + 1}: a coordinate is not finite")
@@ -91,22 +100,29 @@ def _read_stl(path: Path) -> np.ndarray:
     return np.asarray(m.points, dtype=np.float64)[np.concatenate(cells)]
 
 
-def lifters(radius: float, length: float, count: int, height: float, thickness: float,
-            phase: float = 0.0) -> Mesh:  # fmt: skip
+def lifters(
+    radius: float, length: float, count: int, height: float, thickness: float, phase: float = 0.0
+) -> Mesh:
     """``count`` lifter bars evenly spaced around the wall of a drum of ``radius`` [m], each
     along the whole ``length`` [m] (z in [-L/2, L/2]), ``height`` [m] from the wall into the
     drum and ``thickness`` [m] wide; the first centred at ``phase`` [rad] from +x
     (counter-clockwise). Each bar is its two sides and its top face (the face against the wall
     and the ends are never reached), as 6 triangles; its corners stay inside the cylinder."""
-    for name, value in (("radius", radius), ("length", length), ("height", height),
-                        ("thickness", thickness)):  # fmt: skip
+    for name, value in (
+        ("radius", radius),
+        ("length", length),
+        ("height", height),
+        ("thickness", thickness),
+    ):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise ValueError(f"lifters: {name} must be a finite length > 0 [m], got {value!r}")
     if not (isinstance(count, int) and count >= 1):
         raise ValueError(f"lifters: count must be an integer >= 1, got {count!r}")
     if not (thickness < 2 * radius and height < radius - 0.5 * thickness):
-        raise ValueError("lifters: the bars must fit inside the drum (thickness < 2 R, "
-                         "height < R - thickness / 2)")  # fmt: skip
+        raise ValueError(
+            "lifters: the bars must fit inside the drum (thickness < 2 R, "
+            "height < R - thickness / 2)"
+        )
     half = 0.5 * thickness
     base = math.sqrt(radius * radius - half * half) * (1 - 1e-12)  # the corners inside R
     top = base - height

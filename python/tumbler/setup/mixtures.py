@@ -103,12 +103,15 @@ class SizeDistribution:
         given = {k: getattr(self, k) for k in _PARAMETERS if getattr(self, k) is not None}
         for key in given:
             if key not in wanted:
-                raise ValueError(f"{key} is not a parameter of a {kind!r} distribution (its "
-                                 f"parameters: {', '.join(wanted)})")  # fmt: skip
+                raise ValueError(
+                    f"{key} is not a parameter of a {kind!r} distribution (its "
+                    f"parameters: {', '.join(wanted)})"
+                )
         for key in wanted:
             if key not in given:
-                raise ValueError(f"{key} is missing: a {kind!r} distribution needs "
-                                 f"{', '.join(wanted)}")  # fmt: skip
+                raise ValueError(
+                    f"{key} is missing: a {kind!r} distribution needs {', '.join(wanted)}"
+                )
         if kind == "list":
             radii = self.radii
             if isinstance(radii, (str, bytes, Mapping)) or not isinstance(
@@ -157,8 +160,7 @@ class SizeDistribution:
         return cls("normal", mean=mean, std=std, r_min=r_min, r_max=r_max)
 
     @classmethod
-    def lognormal(cls, median: float, sigma: float, r_min: float,
-                  r_max: float) -> SizeDistribution:  # fmt: skip
+    def lognormal(cls, median: float, sigma: float, r_min: float, r_max: float) -> SizeDistribution:
         """ln r normal with mean ln(median) and standard deviation ``sigma`` (dimensionless),
         truncated to r in [r_min, r_max] [m]."""
         return cls("lognormal", median=median, sigma=sigma, r_min=r_min, r_max=r_max)
@@ -174,8 +176,10 @@ class SizeDistribution:
         sigma = 0.1, r_min = 0.8e-3, r_max = 1.2e-3}`` (the inverse of :meth:`to_dict`).
         ValueError or TypeError naming ``name.key`` for an unknown key or a bad value."""
         if not isinstance(data, Mapping):
-            raise TypeError(f"{name} must be a table such as {{kind = \"uniform\", r_min = "
-                            f"0.9e-3, r_max = 1.1e-3}}, got {data!r}")  # fmt: skip
+            raise TypeError(
+                f'{name} must be a table such as {{kind = "uniform", r_min = '
+                f"0.9e-3, r_max = 1.1e-3}}, got {data!r}"
+            )
         if "kind" not in data:
             raise ValueError(
                 f"{name}.kind is missing: one of {', '.join(map(repr, DISTRIBUTIONS))}"
@@ -185,8 +189,10 @@ class SizeDistribution:
         try:
             if unknown:
                 kind = check.choice("kind", data["kind"], tuple(DISTRIBUTIONS))
-                raise ValueError(f"{unknown[0]} is not a parameter of a {kind!r} distribution "
-                                 f"(its parameters: {', '.join(DISTRIBUTIONS[kind])})")  # fmt: skip
+                raise ValueError(
+                    f"{unknown[0]} is not a parameter of a {kind!r} distribution "
+                    f"(its parameters: {', '.join(DISTRIBUTIONS[kind])})"
+                )
             return cls(**values)
         except (ValueError, TypeError) as err:
             raise type(err)(f"{name}.{err}") from None
@@ -205,8 +211,9 @@ class SizeDistribution:
         if self.kind == "list" and len(self.radii) > 6:  # a long list: its size, not its entries
             params["radii"] = f"<{len(self.radii)} radii>"
         name = "from_list" if self.kind == "list" else self.kind
-        args = ", ".join(f"{k}={v!r}" if not isinstance(v, str) else f"{k}={v}"
-                         for k, v in params.items())  # fmt: skip
+        args = ", ".join(
+            f"{k}={v!r}" if not isinstance(v, str) else f"{k}={v}" for k, v in params.items()
+        )
         return f"SizeDistribution.{name}({args})"
 
     # ------------------------------------------------------------------ properties
@@ -252,12 +259,20 @@ class SizeDistribution:
             return (hi ** (k + 1) - lo ** (k + 1)) / ((k + 1) * (hi - lo))
         if self.kind == "normal":
             m = self._standard_moments(k)
-            return float(sum(math.comb(k, j) * self.mean ** (k - j) * self.std**j * m[j]
-                             for j in range(k + 1)))  # fmt: skip
+            return float(
+                sum(
+                    math.comb(k, j) * self.mean ** (k - j) * self.std**j * m[j]
+                    for j in range(k + 1)
+                )
+            )
         a, b = self._standard_bounds()
         s = self.sigma
-        return (self.median**k * math.exp(0.5 * (k * s) ** 2)
-                * _cdf_difference(a - k * s, b - k * s) / _cdf_difference(a, b))  # fmt: skip
+        return (
+            self.median**k
+            * math.exp(0.5 * (k * s) ** 2)
+            * _cdf_difference(a - k * s, b - k * s)
+            / _cdf_difference(a, b)
+        )
 
     @property
     def mean_radius(self) -> float:
@@ -362,13 +377,17 @@ class Species:
             dist = SizeDistribution.fixed(radius)
         else:
             if not isinstance(dist, SizeDistribution):
-                raise TypeError(f"distribution must be a tumbler.setup.SizeDistribution, got "
-                                f"{type(dist).__name__}")  # fmt: skip
+                raise TypeError(
+                    f"distribution must be a tumbler.setup.SizeDistribution, got "
+                    f"{type(dist).__name__}"
+                )
             radius = dist.mean_radius
             # A radius given as well must be that mean (dataclasses.replace passes both).
             if self.radius is not None and _positive("radius", self.radius) != radius:
-                raise ValueError(f"radius = {self.radius!r} m is not the distribution's mean "
-                                 f"radius {radius!r} m: give the distribution alone")  # fmt: skip
+                raise ValueError(
+                    f"radius = {self.radius!r} m is not the distribution's mean "
+                    f"radius {radius!r} m: give the distribution alone"
+                )
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "distribution", dist)
         object.__setattr__(self, "density", _positive("density", self.density))
@@ -462,8 +481,10 @@ class Mixture:
         large = _size("r_large", r_large)
         if small.mean_radius > large.mean_radius:
             what = "" if small.kind == large.kind == "fixed" else "the mean radius of "
-            raise ValueError(f"{what}r_small = {small.mean_radius} m must be <= {what}r_large "
-                             f"= {large.mean_radius} m")  # fmt: skip
+            raise ValueError(
+                f"{what}r_small = {small.mean_radius} m must be <= {what}r_large "
+                f"= {large.mean_radius} m"
+            )
         if isinstance(small_fraction, bool) or not (0.0 <= float(small_fraction) <= 1.0):
             raise ValueError(f"small_fraction must be in [0, 1], got {small_fraction!r}")
         phi = float(small_fraction)
