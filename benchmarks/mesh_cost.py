@@ -26,7 +26,7 @@ import tumbler
 from tumbler.setup import read_coordinates, read_mesh
 from tumbler.setup.meshes import Mesh
 
-CASE = Path(__file__).resolve().parents[1] / ".." / "shared" / "benchmarks" / "dosta2024_drum"
+CASE = Path(__file__).resolve().parents[1] / "examples" / "dosta2024"
 
 
 def subdivided(mesh: Mesh, times: int) -> Mesh:

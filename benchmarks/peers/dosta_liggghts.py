@@ -41,7 +41,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-INPUTS = ROOT.parent / "shared" / "benchmarks" / "dosta2024_drum"
+INPUTS = ROOT / "examples" / "dosta2024"  # the published inputs, unchanged (SOURCE.md)
 RESULTS = ROOT / "benchmarks" / "results" / "dosta2024"
 CACHE = ROOT / "benchmarks" / "cache" / "dosta2024"
 
@@ -226,7 +226,7 @@ def write_data(path: Path, positions: np.ndarray, types: np.ndarray, radii: np.n
 def end_discs(triangles: np.ndarray) -> np.ndarray:
     """The drum's flat end walls at y = +-0.03 m as two fans of triangles (T, 3, 3): walls.txt
     holds the side wall's plates and their 2 mm rims only, and the published drivers close the
-    drum with flat steel end walls at y = +-0.03 m (../../../shared/benchmarks/dosta2024_drum/
+    drum with flat steel end walls at y = +-0.03 m (examples/dosta2024/
     README.md). Each fan joins the axis to the plates' inner corners at that end, so the discs
     meet the plates edge to edge; they turn with the drum."""
     v = triangles.reshape(-1, 3)

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-DOSTA = ROOT.parent / "shared/benchmarks/dosta2024_drum"
+DOSTA = ROOT / "examples" / "dosta2024"
 
 needs_inputs = pytest.mark.skipif(
-    not DOSTA.exists(), reason="the benchmark's inputs are not at ../shared"
+    not DOSTA.exists(), reason="the benchmark's inputs are not in examples/dosta2024"
 )
 needs_liggghts = pytest.mark.skipif(shutil.which("liggghts") is None, reason="no liggghts")
 

@@ -16,13 +16,13 @@ from tumbler.materials import Material, PairTable
 from tumbler.setup import lifters, read_mesh
 from tumbler.setup.meshes import Mesh
 
-WALLS = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "dosta2024_drum"
+WALLS = Path(__file__).resolve().parents[2] / "examples" / "dosta2024"
 
 
 def test_the_benchmark_drum_reads_into_tumblers_frame():
     path = WALLS / "walls.txt"
     if not path.is_file():
-        pytest.skip("../shared is not reachable from this checkout")
+        pytest.skip("examples/dosta2024 is not in this checkout")
     mesh = read_mesh(path, axis="y", up="z")
     assert len(mesh) == 1200
     # The drum's axis (the file's y) is our z; its ends at y = +-0.032 m, its plates' corners
@@ -198,8 +198,8 @@ def test_a_run_with_a_mesh_resumes_bitwise(tmp_path):
     # checkpoint: a resumed run ends where the uninterrupted one does, to the last bit.
     from tumbler.continuation import resume
     from tumbler.experiment import from_config
-    from tumbler.recording import KineticEnergy
     from tumbler.presets.config import Config
+    from tumbler.recording import KineticEnergy
 
     cfg = Config.from_toml(EXAMPLES / "lifters_quick.toml")
     cfg.settle.max_time = 0.05
