@@ -80,7 +80,7 @@ def test_the_drum_check_names_the_bead_outside_and_the_overlapping_pair(tmp_path
     assert check.pair_overlap == 0.0 and check.n_beads == 2
 
 
-@pytest.mark.skipif(not DOSTA.exists(), reason="the benchmark's inputs are not in examples/dosta2024")
+@pytest.mark.skipif(not DOSTA.exists(), reason="no examples/dosta2024")
 def test_the_benchmarks_published_bed_is_read_checked_and_added():
     """38000 beads, 30000 of radius 1 mm (species 0) and 8000 of 2 mm (1), inside the smooth
     drum of the benchmark (D = 0.2 m, L = 0.06 m, end walls) to 0.2 % of a radius, their largest
