@@ -371,18 +371,22 @@ std::int64_t Engine::mesh_contacts_dropped() const {
     return total;
 }
 
+const TriangleMesh& Engine::mesh_reaching(double r, std::optional<TriangleMesh>& copy) const {
+    // The grid reaches every particle (fit_mesh_grid); a copy only for a larger sphere.
+    if (mesh_->mesh().grid_radius() >= r) return mesh_->mesh();
+    copy = mesh_->mesh();
+    copy->build_grid(r);
+    return *copy;
+}
+
 void Engine::mesh_depths(std::size_t n, const double* centre, const double* radius,
                          double* depth) const {
     std::fill(depth, depth + n, 0.0);
     if (!mesh_ || n == 0) return;
     const double r_max = *std::max_element(radius, radius + n);
     require(std::isfinite(r_max) && r_max > 0.0, "radii must be finite and > 0 [m]");
-    std::optional<TriangleMesh> copy;  // a grid that reaches these spheres
-    if (mesh_->mesh().grid_radius() < r_max) {
-        copy = mesh_->mesh();
-        copy->build_grid(r_max);
-    }
-    const TriangleMesh& mesh = copy ? *copy : mesh_->mesh();
+    std::optional<TriangleMesh> copy;
+    const TriangleMesh& mesh = mesh_reaching(r_max, copy);
     const MeshFrame frame = mesh_frame(mesh_pose_);
     MeshContact found[TriangleMesh::kMaxContacts];
     for (std::size_t k = 0; k < n; ++k) {
@@ -395,13 +399,8 @@ std::vector<MeshContact> Engine::mesh_contacts(std::size_t i) const {
     require(i < state_.n, "particle " + std::to_string(i) + " does not exist");
     std::vector<MeshContact> out;
     if (!mesh_) return out;
-    // The grid reaches every particle (fit_mesh_grid); a copy only if it was never fitted.
     std::optional<TriangleMesh> copy;
-    if (mesh_->mesh().grid_radius() < state_.radius[i]) {
-        copy = mesh_->mesh();
-        copy->build_grid(state_.radius[i]);
-    }
-    const TriangleMesh& mesh = copy ? *copy : mesh_->mesh();
+    const TriangleMesh& mesh = mesh_reaching(state_.radius[i], copy);
     const MeshFrame frame = mesh_frame(mesh_pose_);
     MeshContact found[TriangleMesh::kMaxContacts];
     const int m = mesh_contacts_of(mesh, frame, vec3_at(state_.position.data(), i),

@@ -279,6 +279,9 @@ class Engine {
     MeshPose mesh_pose_;            // of the last completed step
     //! The mesh's grid rebuilt if a particle is larger than it reaches (O(N) check).
     void fit_mesh_grid();
+    //! The mesh with a grid that reaches spheres of radius r: the engine's, or a copy with its
+    //! own grid held in `copy` (for spheres that are not the run's particles).
+    const TriangleMesh& mesh_reaching(double r, std::optional<TriangleMesh>& copy) const;
     MeshFrame mesh_frame(const MeshPose& pose) const {
         return MeshFrame(*mesh_, pose, axis_.periodic ? axis_.length : 0.0);
     }

@@ -321,16 +321,7 @@ class PairEntry:
     def to_core(self) -> Any:
         """This entry as a ``_core.PairCoefficients``."""
         c = _core.PairCoefficients()
-        for key in (
-            "k_n",
-            "k_s",
-            "restitution",
-            "mu",
-            "rolling_r0",
-            "e_star",
-            "g_star",
-            "work_of_adhesion",
-        ):
+        for key in COEFFICIENTS:
             setattr(c, key, getattr(self, key))
         return c
 

@@ -221,6 +221,18 @@ def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
     return check.choice(key, value, allowed, error=ConfigError)
 
 
+def _check_frame(p: str, axis: str | None, up: str | None) -> None:
+    """A file's frame (``axis``, ``up``; None: the defaults z, y): each one of AXES, and two
+    different axes, else ConfigError naming the section."""
+    for name, value in (("axis", axis), ("up", up)):
+        if value is not None:
+            _choice(f"{p}.{name}", value, AXES)
+    try:
+        frame_rotation(axis or FILE_DEFAULTS["axis"], up or FILE_DEFAULTS["up"])
+    except ValueError as err:
+        raise ConfigError(f"{p}.axis and {p}.up: {err}") from None
+
+
 def _material_name(key: str, value: Any) -> str | None:
     """None, or the name of a material (letters, digits, '_', '-'), else ConfigError."""
     if value is None:
@@ -538,13 +550,7 @@ class FillConfig(_Strict):
                 check_columns(self.columns)
             except ValueError as err:
                 raise ConfigError(f"{p}.{err}") from None
-        for name in ("axis", "up"):
-            if getattr(self, name) is not None:
-                _choice(f"{p}.{name}", getattr(self, name), AXES)
-        try:
-            frame_rotation(self.axis or FILE_DEFAULTS["axis"], self.up or FILE_DEFAULTS["up"])
-        except ValueError as err:
-            raise ConfigError(f"{p}.axis and {p}.up: {err}") from None
+        _check_frame(p, self.axis, self.up)
         if self.header is not None:
             self.header = _number(f"{p}.header", self.header, 0, None, False, integer=True)
         if self.radius_tolerance is not None:
@@ -710,13 +716,7 @@ class MeshConfig(_Strict):
             raise ConfigError(
                 f"{p}.format must be one of {', '.join(FORMATS)}, got {self.format!r}"
             )
-        for key in ("axis", "up"):
-            if getattr(self, key) not in AXES:
-                raise ConfigError(
-                    f"{p}.{key} must be one of {', '.join(AXES)}, got {getattr(self, key)!r}"
-                )
-        if self.axis.lstrip("-") == self.up.lstrip("-"):
-            raise ConfigError(f"{p}.axis and {p}.up must be different axes")
+        _check_frame(p, self.axis, self.up)
         self.scale = _number(f"{p}.scale", self.scale, 0.0)
         self.header = _number(f"{p}.header", self.header, 0, None, False, integer=True)
         self.lifters = _number(f"{p}.lifters", self.lifters, 0, 1000, False, integer=True)

@@ -87,6 +87,17 @@ def check_columns(columns: Sequence[str]) -> None:
         )
 
 
+def read_table(path: Path, header: int) -> np.ndarray:
+    """A whitespace-separated table of numbers, (rows, columns), after ``header`` lines;
+    ValueError naming the file for anything else (coordinates and mesh files alike)."""
+    try:
+        return np.loadtxt(path, skiprows=header, ndmin=2)
+    except ValueError as err:
+        raise ValueError(
+            f"{path}: not a table of numbers after {header} header line(s): {err}"
+        ) from None
+
+
 def read_coordinates(
     path: str | Path,
     columns: tuple[str, ...] = ("radius", "x", "y", "z"),
@@ -111,12 +122,7 @@ def read_coordinates(
         raise FileNotFoundError(f"{path}: no such coordinates file")
     check_columns(columns)
     rotation = frame_rotation(axis, up)
-    try:
-        table = np.loadtxt(path, skiprows=header, ndmin=2)
-    except ValueError as err:
-        raise ValueError(
-            f"{path}: not a table of numbers after {header} header line(s): {err}"
-        ) from None
+    table = read_table(path, header)
     if table.shape[0] == 0:
         raise ValueError(f"{path}: no bead after {header} header line(s)")
     if table.shape[1] != len(columns):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tumbler.mesh import Mesh
-from tumbler.setup.coordinates import frame_rotation
+from tumbler.setup.coordinates import frame_rotation, read_table
 
 #: The formats :func:`read_mesh` reads: STL, and one triangle per row of a text file.
 FORMATS = ("stl", "triangles")
@@ -66,12 +66,7 @@ def read_mesh(
     if _format_of(path, format) == "stl":
         triangles = _read_stl(path)
     else:
-        try:
-            table = np.loadtxt(path, skiprows=header, ndmin=2)
-        except ValueError as err:
-            raise ValueError(
-                f"{path}: not a table of numbers after {header} header line(s): {err}"
-            ) from None
+        table = read_table(path, header)
         if table.shape[0] == 0 or table.shape[1] != 9:
             raise ValueError(
                 f"{path}: expected rows of 9 numbers (x1 y1 z1 x2 y2 z2 x3 y3 z3), "
