@@ -185,7 +185,7 @@ def _still_stands(case: sweeps.Case, row: pd.Series, out: Path) -> str | None:
         return "its series table is missing"
     config_file = out / f"{case.name}.config.toml"
     if config_file.is_file():  # the config the run was made with: compare everything
-        return sweeps.config_mismatch(Config.from_toml(config_file), case.config)
+        return sweeps.config_mismatch(Config.from_record(config_file.read_text()), case.config)
     # Tables exported before the config was kept with them: the bead count and the duration.
     config = case.config
     beads = sum(config.bead_counts())

@@ -62,7 +62,7 @@ struct ContactParams {
     double gamma_s = -defaults::kTangentialDampingRatio;
     double k_s = -1.0;  //!< linear law: wall tangential spring [N/m]; < 0 means 2/7 k_n
     double rolling_r0 = defaults::kRollingLength;       //!< rolling-resistance length r0 [m], >= 0
-    RollingLaw rolling_law = RollingLaw::kRelative;     //!< what the rolling torque acts on
+    RollingLaw rolling_law = RollingLaw::kOwnSpin;      //!< what the rolling torque acts on
     double youngs_modulus = defaults::kYoungsModulus;   //!< Hertz-Mindlin: Y [Pa], > 0
     double poisson_ratio = defaults::kPoissonRatio;     //!< Hertz-Mindlin: nu in (-1, 0.5)
     HertzDamping hertz_damping = HertzDamping::kExact;  //!< Hertz-Mindlin: alpha from e

@@ -7,7 +7,9 @@ The defaults are defined once, in the engine (cpp/core/defaults.h), and read her
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 from tumbler import _core
 from tumbler.validation import is_real as _real
@@ -18,6 +20,24 @@ LAWS = ("linear", "hertz_mindlin")
 #: relative rolling velocity of the two bodies; "own_spin", the paper's appendix, each body's
 #: own spin.
 ROLLING_LAWS = ("relative", "own_spin")
+#: The rolling law of every run made before ``rolling_law`` could be chosen, and the default
+#: until the paper's Fig. 12 decided for "own_spin": what a file or a recorded config without
+#: the key ran with.
+RECORDED_ROLLING_LAW = "relative"
+
+
+def has_rolling_resistance(config: Mapping[str, Any]) -> bool:
+    """Whether a config, as its TOML tables (``Config.to_dict()`` or the parsed text), has
+    any rolling resistance: ``[contact] rolling_r0`` (its default when absent), a material's
+    or a pair override's ``rolling_r0`` above 0. Without any, the rolling laws are one model
+    (no rolling torque), so a difference in ``rolling_law`` alone changes nothing computed."""
+    contact = config.get("contact", {})
+    if contact.get("rolling_r0", _DEFAULTS["rolling_r0"]) > 0:
+        return True
+    tables = [*config.get("materials", {}).values(), *config.get("pairs", [])]
+    return any((table.get("rolling_r0") or 0.0) > 0 for table in tables)
+
+
 #: How Hertz-Mindlin's damping follows from the restitution (docs/model.md, "Hertz-Mindlin"):
 #: "exact", the damping whose clamped collision restitutes e; "peers", the closed form of
 #: LIGGGHTS, MercuryDPM and Yade (its collisions restitute more than e).
@@ -120,11 +140,11 @@ class ContactParams:
             that matters, whatever the stiffness.
         k_s: particle-wall tangential spring [N/m]; None: 2/7 k_n; linear law.
         rolling_r0: rolling-resistance length r0 [m] (paper appendix).
-        rolling_law: what the rolling torque r0 |F_n| opposes: ``"relative"`` (default), the
-            relative rolling velocity of the two bodies (w_i - w_j; w_i - Omega at the wall),
-            equal and opposite on both; ``"own_spin"``, the paper's appendix, each body's own
-            spin perpendicular to the normal (w_i; at the wall too), capped by that body's
-            I w / dt.
+        rolling_law: what the rolling torque r0 |F_n| opposes: ``"own_spin"`` (default), the
+            paper's appendix, each body's own spin perpendicular to the normal (w_i; at the
+            wall too), capped by that body's I w / dt; ``"relative"``, the relative rolling
+            velocity of the two bodies (w_i - w_j; w_i - Omega at the wall), equal and opposite
+            on both (frame-independent; the default before Fig. 12 chose, docs/reproduction.md).
         youngs_modulus: Young's modulus Y of beads and walls [Pa]; Hertz-Mindlin.
         poisson_ratio: Poisson's ratio nu in (-1, 0.5) of beads and walls; Hertz-Mindlin.
         hertz_damping: how Hertz-Mindlin's damping follows from e_pp and e_pw: ``"exact"``
@@ -152,7 +172,7 @@ class ContactParams:
     gamma_s_ratio: float = _DEFAULTS["gamma_s_ratio"]
     k_s: float | None = None
     rolling_r0: float = _DEFAULTS["rolling_r0"]
-    rolling_law: str = "relative"
+    rolling_law: str = "own_spin"
     youngs_modulus: float = _DEFAULTS["youngs_modulus"]
     poisson_ratio: float = _DEFAULTS["poisson_ratio"]
     hertz_damping: str = "exact"

@@ -21,6 +21,7 @@ import h5py
 import numpy as np
 
 from tumbler import validation as check
+from tumbler.contact import RECORDED_ROLLING_LAW, has_rolling_resistance
 from tumbler.io.hdf5 import (
     GROUP,
     ResumeWarning,
@@ -123,12 +124,18 @@ def _flat(table: dict, prefix: str = "") -> dict[str, Any]:
 
 def config_differences(stored_toml: str, config) -> list[str]:
     """The keys in which ``config`` differs from a file's stored config (its TOML text), as
-    "key = new (the file: old)"; keys a resume may change are left out."""
-    old = _flat(tomllib.loads(stored_toml))
-    new = _flat(tomllib.loads(config.to_toml()))
+    "key = new (the file: old)"; keys a resume may change are left out. A stored config
+    without ``contact.rolling_law`` ran the relative law (:meth:`Config.from_record`); the law
+    alone is no difference where neither config has rolling resistance (one model then)."""
+    stored, given = tomllib.loads(stored_toml), tomllib.loads(config.to_toml())
+    old, new = _flat(stored), _flat(given)
+    old.setdefault("contact.rolling_law", RECORDED_ROLLING_LAW)
+    may_change = _RESUME_MAY_CHANGE
+    if not (has_rolling_resistance(stored) or has_rolling_resistance(given)):
+        may_change = may_change | {"contact.rolling_law"}  # no rolling torque: one model
     out = []
     for key in sorted(set(old) | set(new)):
-        if key in _RESUME_MAY_CHANGE or old.get(key) == new.get(key):
+        if key in may_change or old.get(key) == new.get(key):
             continue
         out.append(
             f"{key} = {new.get(key, '(not set)')!r} (the file: {old.get(key, '(not set)')!r})"

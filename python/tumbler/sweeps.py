@@ -71,6 +71,7 @@ import pandas as pd
 
 from tumbler import presets
 from tumbler import validation as check
+from tumbler.contact import has_rolling_resistance
 from tumbler.continuation import resume
 from tumbler.experiment import build, from_config
 from tumbler.io import Trajectory
@@ -497,10 +498,15 @@ def _flatten(data: Mapping[str, Any], prefix: tuple = ()) -> dict[tuple, Any]:
 def config_mismatch(old: Config, new: Config) -> str | None:
     """What differs between the config a case's file was made with and the config the sweep
     now gives it, other than its name and a longer run (None: nothing). A sweep refuses to
-    reuse a file made with other settings: its results would be passed off as the new ones."""
-    a, b = _flatten(old.to_dict()), _flatten(new.to_dict())
+    reuse a file made with other settings: its results would be passed off as the new ones.
+    The rolling law alone is no difference where neither has rolling resistance."""
+    old_tables, new_tables = old.to_dict(), new.to_dict()
+    a, b = _flatten(old_tables), _flatten(new_tables)
+    ignored = _IGNORED
+    if not (has_rolling_resistance(old_tables) or has_rolling_resistance(new_tables)):
+        ignored = ignored | {("contact", "rolling_law")}  # no rolling torque: one model
     for key in sorted(set(a) | set(b), key=str):
-        if key in _IGNORED or a.get(key) == b.get(key):
+        if key in ignored or a.get(key) == b.get(key):
             continue
         return f"{'.'.join(key)}: {a.get(key)!r} in the file, {b.get(key)!r} in the sweep"
     if new.run.duration < old.run.duration - 1e-9:

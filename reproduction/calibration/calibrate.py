@@ -88,6 +88,8 @@ class Case:
         cfg.contact.gamma_s = None
         cfg.contact.gamma_s_ratio = self.gamma_s_ratio
         cfg.contact.rolling_r0 = self.rolling_r0
+        # the law every calibration case ran with (the default then): its tables stay its own
+        cfg.contact.rolling_law = "relative"
         if self.k_s_ratio is not None:
             cfg.contact.k_s = self.k_s_ratio * self.k_n
         cfg.run.duration = DURATION

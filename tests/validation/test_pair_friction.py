@@ -122,6 +122,9 @@ def rolling_pair(make_sim, spin: float, r0: float, dt: float):
     params = tumbler.ContactParams.paper()
     params.mu = 0.0
     params.rolling_r0 = r0
+    params.rolling_law = (
+        "relative"  # the law with the pair's I_eff cap (own spin: test_rolling_laws)
+    )
     sim = make_sim(contact=params)
     w1 = spin * R2 / (R1 + R2)
     w2 = -spin * R1 / (R1 + R2)

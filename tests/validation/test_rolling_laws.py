@@ -133,7 +133,7 @@ def test_rolling_law_is_validated_and_recorded():
     params = tumbler.ContactParams.paper()
     with pytest.raises(ValueError, match="rolling_law"):
         params.rolling_law = "paper"
-    assert params.rolling_law == "relative"
-    params.rolling_law = "own_spin"
-    assert params.to_core().rolling_law == "own_spin"
-    assert tumbler.ContactParams.from_core(params.to_core()).rolling_law == "own_spin"
+    assert params.rolling_law == "own_spin"  # the default (docs/reproduction.md, Fig. 12)
+    params.rolling_law = "relative"
+    assert params.to_core().rolling_law == "relative"
+    assert tumbler.ContactParams.from_core(params.to_core()).rolling_law == "relative"

@@ -16,6 +16,8 @@ it opened. The numbers count the layouts of those files, one sequence for all of
     hard links to position's;
   - lack ``particles/beads/material`` (every bead of material 0) and the ``sort_every``
     attribute of ``parameters/simulation`` (0: rows never sorted);
+  - lack the ``rolling_law`` attribute of ``parameters/contact`` (the run had the relative law,
+    the only one then);
   - keep ``tumbler/committed`` as an attribute of ``/tumbler``, or not at all (then the
     datasets' extents are the counts), ``tumbler/status`` as a variable-length string, and
     lack ``tumbler/error`` or keep it variable-length ("": none);
@@ -36,6 +38,11 @@ it opened. The numbers count the layouts of those files, one sequence for all of
   (N, components). The frames lack angular velocities only in a file upgraded from version 0
   whose frames had none. An ``h5md-nm`` export of version 1 has the layout
   :mod:`tumbler.io.export` describes (tumbler does not read those files back).
+
+The config recorded with a run (``parameters``' ``config_toml``) is read by
+:meth:`tumbler.presets.Config.from_record`: in files of every version, a recorded config
+without ``contact.rolling_law`` is of the relative law (the default until it became
+"own_spin"; configs written since always hold the key).
 
 A per-particle field declared in C++ after a file was written is simply absent from that
 file's checkpoints: it then takes the value the engine gives an added particle (the
@@ -68,6 +75,7 @@ import h5py
 import numpy as np
 
 from tumbler._provenance import VERSION
+from tumbler.contact import RECORDED_ROLLING_LAW
 from tumbler.io import h5md
 from tumbler.recording import usable_filling_fraction
 from tumbler.simulation import STATE_FIELDS, ParticleField
@@ -192,6 +200,23 @@ def sort_every(f: h5py.File) -> int:
     if version >= 1:
         raise _damaged(f, "parameters/simulation's sort_every", version)
     return 0
+
+
+def contact_parameters(f: h5py.File) -> dict[str, Any]:
+    """``parameters/contact`` as :class:`tumbler.ContactParams` keywords: numbers (None for the
+    stored NaN of an unset one) and names. Without ``rolling_law`` (files from before it could
+    be chosen) the run had the relative law, :data:`tumbler.contact.RECORDED_ROLLING_LAW`; a
+    parameter added later is absent from older files and takes its default, which has not
+    changed."""
+    values: dict[str, Any] = {}
+    for key, raw in f["parameters/contact"].attrs.items():
+        if isinstance(raw, bytes | str):
+            values[key] = _text(raw)
+        else:
+            value = float(raw)
+            values[key] = None if math.isnan(value) else value
+    values.setdefault("rolling_law", RECORDED_ROLLING_LAW)
+    return values
 
 
 #: The per-frame time series of /particles/beads a run file may hold.

@@ -1178,14 +1178,6 @@ def _settle_report(attrs) -> SettleReport:
     return SettleReport(**{k: (v.item() if hasattr(v, "item") else v) for k, v in attrs.items()})
 
 
-def _contact_value(value):
-    """A contact parameter as the file stores it: a number (NaN for None) or a string."""
-    if isinstance(value, bytes | str):
-        return value.decode() if isinstance(value, bytes) else value
-    value = float(value)
-    return None if math.isnan(value) else value
-
-
 #: What a resumable run file must hold.
 _REQUIRED = (
     "parameters/run",
@@ -1343,7 +1335,7 @@ def read_checkpoint(path: str | Path) -> tuple[SimulationState, dict[str, Any]]:
         n = int(f[f"particles/{GROUP}/radius"].shape[0])
         d = f["parameters/drum"].attrs
         drum = Drum(float(d["diameter"]), float(d["length"]), float(d["rpm"]), bool(d["end_walls"]))
-        c = {k: _contact_value(v) for k, v in f["parameters/contact"].attrs.items()}
+        c = fmt.contact_parameters(f)
         s = f["parameters/simulation"].attrs
         options = {
             "gravity": tuple(float(x) for x in s["gravity"]),

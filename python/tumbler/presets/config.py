@@ -37,7 +37,7 @@ from tumbler import _core
 from tumbler import validation as check
 from tumbler.analysis.order_parameter import N_SHELLS
 from tumbler.analysis.regions import Region, region_from_dict
-from tumbler.contact import ContactParams
+from tumbler.contact import RECORDED_ROLLING_LAW, ContactParams
 from tumbler.io.hdf5 import Trajectory, estimated_size
 from tumbler.materials import (
     FRICTION_MIXING,
@@ -1440,8 +1440,20 @@ class Config(_Strict):
         else:
             with Trajectory(trajectory) as tr:
                 text = tr.config_toml
-        # a record of a past run: its bed file (fill.from_file) is not read again
-        return cls.from_toml_string(text, read_files=False) if text else None
+        return cls.from_record(text) if text else None
+
+    @classmethod
+    def from_record(cls, text: str) -> Config:
+        """The config of a past run from the TOML text recorded with it (a run file's, a
+        sweep's or a figure's ``<case>.config.toml``). Unlike :meth:`from_toml_string`, a
+        record without ``contact.rolling_law`` is of the relative law, which every run used
+        before the default became "own_spin" (records written since always hold the key); its
+        bed file (``fill.from_file``) is not read again."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"not valid TOML: {err}") from None
+        return cls.from_dict(_as_recorded(data), read_files=False)
 
     @classmethod
     def from_toml_string(
@@ -1596,9 +1608,18 @@ def _materials_hint(name: str, materials: dict[str, Any]) -> str:
     return f"{hint}; materials: {known}"
 
 
+def _as_recorded(data: Any) -> Any:
+    """``data`` of a recorded config with the rolling law it ran with made explicit."""
+    if not isinstance(data, dict):
+        return data  # from_dict refuses it
+    contact = data.get("contact", {})
+    if not isinstance(contact, dict) or "rolling_law" in contact:
+        return data
+    return {**data, "contact": {**contact, "rolling_law": RECORDED_ROLLING_LAW}}
+
+
 #: [contact] keys written only when they differ from these (see _contact_section).
 _CONTACT_DEFAULTS = {
-    "rolling_law": "relative",
     "hertz_damping": "exact",
     "tangential_law": None,
     "cohesion": "none",
@@ -1607,12 +1628,13 @@ _CONTACT_DEFAULTS = {
 
 
 def _contact_section(values: dict[str, Any]) -> dict[str, Any]:
-    """The [contact] table: a config leaves out the relative rolling law, and a linear-law
-    config the law and the Hertz-Mindlin material while they are the defaults, so that configs
-    written before these could be chosen read and write the same (their sweeps' records stay
-    those of the same cases). The sub-models added later are left out while they are their
-    defaults: a missing ``rolling_law`` always means "relative", ``hertz_damping`` "exact",
-    ``tangential_law`` the law's own, ``cohesion`` "none" and ``surface_energy`` 0."""
+    """The [contact] table: a linear-law config leaves out the law and the Hertz-Mindlin
+    material while they are the defaults, so that configs written before these could be chosen
+    read and write the same (their sweeps' records stay those of the same cases). The
+    sub-models added later are left out while they are their defaults: ``hertz_damping``
+    "exact", ``tangential_law`` the law's own, ``cohesion`` "none" and ``surface_energy`` 0.
+    ``rolling_law`` is always written: its default changed (from "relative" to "own_spin"),
+    so a record without it is of a run with the relative law (:func:`_as_recorded`)."""
     values = {
         k: v for k, v in values.items() if k not in _CONTACT_DEFAULTS or v != _CONTACT_DEFAULTS[k]
     }
