@@ -55,6 +55,7 @@ def liggghts_cost(driver, steps: int, ranks: int, work: Path) -> float:
     info = driver.run(driver.parse_args([
         "--variant", "soft", "--duration", repr(steps * dt), "--output-every", repr(steps * dt),
         "--ranks", str(ranks), "-o", str(out), "--workdir", str(work / f"w{ranks}"),
+        "--restart-every", "0",  # no restart files: their writes would count in the loop time
     ]))  # fmt: skip
     return float(info["wall_s_per_simulated_s"])
 
