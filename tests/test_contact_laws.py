@@ -49,7 +49,7 @@ def test_a_linear_config_reads_and_writes_as_before():
     """No law key and no Hertz material in a linear-law config left at its defaults: files
     written before the law could be chosen round-trip unchanged."""
     text = tumbler.presets.paper().to_toml()
-    assert "law" not in text
+    assert "\nlaw = " not in text  # (rolling_law is always written: test_rolling_law_default)
     assert "youngs_modulus" not in text
     assert Config.from_toml_string(text).to_toml() == text
     lin = tumbler.presets.paper()

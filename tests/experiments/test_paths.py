@@ -95,10 +95,15 @@ def test_resume_with_another_thread_count(settled_state, tmp_path):
     uninterrupted run, its first frames bitwise, the continuation equal to round-off (the
     two worker counts sum the pair forces in another order; over 0.02 s the difference stays
     at 1.6e-17 m, checked to 1e-12 m). Rejects a resume that ignored the thread count (one
-    worker) or continued from another state."""
+    worker) or continued from another state. With the relative rolling law: the own-spin law's
+    per-contact cap makes the beads' spins chatter and amplifies round-off (the same bed's 1-
+    and 2-thread runs 3e-7 m apart after 1400 steps, 4e-15 m with the relative law;
+    docs/model.md, "Rolling resistance")."""
 
     def from_settled():
-        experiment = tumbler.from_config(small_config(sort_every=0), fill=False)
+        cfg = small_config(sort_every=0)
+        cfg.contact.rolling_law = "relative"
+        experiment = tumbler.from_config(cfg, fill=False)
         experiment.simulation.add_particles(
             settled_state.positions, settled_state.radii, settled_state.species
         )

@@ -352,8 +352,33 @@ def test_angular_momentum_in_particle_collisions(make_sim, rng, law):
     impulse: measured 3.0e-4 of the spin exchanged, checked to 1e-2. Rejects a tangential force
     applied at the centres (no lever arm: the orbital angular momentum it changes is not given
     back to the spins, a change of order 1 of the exchange) and rolling torques that are not
-    equal and opposite."""
-    contact = frictionless(rolling_r0=2.5e-5) if law == "frictionless" else None
+    equal and opposite. Both with the relative rolling law: the own-spin law does not conserve
+    the angular momentum (the next test)."""
+    if law == "frictionless":
+        contact = frictionless(rolling_r0=2.5e-5, rolling_law="relative")
+    else:
+        contact = tumbler.ContactParams.paper()
+        contact.rolling_law = "relative"
+    change = _angular_momentum_change(make_sim, rng, contact)
+    print(f"{law}: |dL| / exchanged spin = {change:.1e}")
+    assert change < (1e-9 if law == "frictionless" else 1e-2)
+
+
+def test_the_own_spin_law_does_not_conserve_angular_momentum(make_sim, rng):
+    """The paper's own-spin rolling law brakes each bead's own spin, so the two torques of a
+    pair are not equal and opposite (docs/model.md, "Rolling resistance"): the same frictionless
+    cluster changes its angular momentum by a measured 8.9e-2 of the spin exchanged, where the
+    relative law keeps it to 1e-12 (above). Rejects an own-spin law that gave the partner minus
+    the bead's torque."""
+    change = _angular_momentum_change(
+        make_sim, rng, frictionless(rolling_r0=2.5e-5, rolling_law="own_spin")
+    )
+    print(f"own spin: |dL| / exchanged spin = {change:.1e}")
+    assert change > 1e-2
+
+
+def _angular_momentum_change(make_sim, rng, contact) -> float:
+    """|change of the cluster's angular momentum| over 5000 steps / the spin it exchanged."""
     sim = colliding_cluster(make_sim, rng, contact)
     inertia = 0.4 * np.asarray(sim.masses) * np.asarray(sim.radii) ** 2
     l0, w0 = angular_momentum(sim), np.array(sim.angular_velocities)
@@ -364,6 +389,4 @@ def test_angular_momentum_in_particle_collisions(make_sim, rng, law):
     assert touched > 50
     exchanged = np.sum(inertia[:, None] * np.abs(sim.angular_velocities - w0))
     assert exchanged > 1e-3 * np.sum(inertia[:, None] * np.abs(w0))  # the contacts did turn them
-    change = np.abs(angular_momentum(sim) - l0).max() / exchanged
-    print(f"{law}: |dL| / exchanged spin = {change:.1e}")
-    assert change < (1e-9 if law == "frictionless" else 1e-2)
+    return float(np.abs(angular_momentum(sim) - l0).max() / exchanged)

@@ -34,6 +34,7 @@ def settled_bed() -> tumbler.Simulation:
     rng = np.random.default_rng(7)
     params = tumbler.ContactParams.paper()
     params.k_n = 600.0  # soft springs keep the test fast; overlaps stay below 1 %
+    params.rolling_law = "relative"  # the law LAMMPS's reference bed was settled with
     sim = tumbler.Simulation(tumbler.Drum(D, L), contact=params, gravity=(0, -9.81, 0))
     x = loose_bed(rng)
     radii = np.where(rng.uniform(size=len(x)) < 0.5, 0.75e-3, 1.0e-3)
