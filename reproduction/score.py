@@ -12,7 +12,9 @@ both normalisations of q: the default (rho_0 over the bed below the free surface
 (the paper's literal rho_0 = N_s / (f pi R^2 L)). Fig. 12 is scored twice: with the relative
 rolling law (figure ``repose``) and with the paper's own-spin law (``repose_own_spin``, which
 runs r0 > 0 only; at r0 = 0 both laws are the same model, so its rise is taken from the
-``repose`` run at r0 = 0).
+``repose`` run at r0 = 0). The own-spin law, the default, also scores the 50 % fill of Figs. 3
+and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``; every other row is of the relative law's
+figure set, which ran before the default changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
 Where it gives none: 0.06 in q; 0.1 in the filling fraction where q_inf peaks; 10 % of the
@@ -202,8 +204,10 @@ def _paper_point(table: pd.DataFrame, series: str, x_col: str, x: float, y_col: 
     return float(s.at[k, x_col]), float(s.at[k, y_col]), float(s.at[k, f"{y_col}_err"])
 
 
-def _common_rows(results: Path) -> list[dict]:
-    """Rows 1-32: Figs. 3-10 (everything but Fig. 12)."""
+def _common_rows(results: Path, law: str = "relative") -> list[dict]:
+    """Rows 1-32: Figs. 3-10 (everything but Fig. 12). With ``law`` "own_spin", the 50 % fill
+    of Figs. 3 and 4 (rows 1, 2, 5, 7) from time_series_own_spin where it has finished cases
+    (labelled with the law); every other row is of the relative law's figure set."""
     rows: list[dict] = []
     paper_q = pd.read_csv(PAPER / "q_inf_vs_filling.csv")
     paper_nc = pd.read_csv(PAPER / "n_c_vs_filling.csv")
@@ -212,6 +216,12 @@ def _common_rows(results: Path) -> list[dict]:
     # Figs. 3 and 4: time_series (50 and 80 % fill)
     ts = _finished("time_series", results, {"fill": "fill.filling_fraction"})
     half, full = _at(ts, fill=0.5), _at(ts, fill=0.8)
+    half_law = ""
+    if law == "own_spin":
+        own = _at(_finished("time_series_own_spin", results, {"fill": "fill.filling_fraction"}),
+                  fill=0.5)  # fmt: skip
+        if len(own):
+            half, half_law = own, law
     _, q80, q80_err = _paper_point(paper_q, "1.0mm", "f_percent", 80.4, "q_inf")
     _, nc80, nc80_err = _paper_point(paper_nc, "1.0mm", "f_percent", 80.4, "n_c")
     to_t = 2 * math.pi / OMEGA  # t_c = 2 pi n_c / Omega
@@ -222,17 +232,19 @@ def _common_rows(results: Path) -> list[dict]:
          f"paper: Fig. 5 at 80.4 % (q_inf); t_c = 2 pi n_c / Omega from Fig. 6's "
          f"n_c = {nc80:.2f} +- {nc80_err:.2f}"),
     ):  # fmt: skip
+        label = half_law if fill == 50 else ""
         rows.append(scored_row(id_, "Fig. 3", f"q_inf, {fill} % fill", q, q_err, "q",
                                seed_mean(sub, "q_inf"), seed_mean(sub, "q_inf_by_f"),
-                               goal=goal, note=note))  # fmt: skip
+                               goal=goal, law=label, note=note))  # fmt: skip
         rows.append(scored_row(id_ + 1, "Fig. 3", f"t_c [s], {fill} % fill", t, t_err, "time",
                                seed_mean(sub, "t_c"), seed_mean(sub, "t_c_by_f"), goal=goal,
-                               fmt=".2f"))  # fmt: skip
+                               law=label, fmt=".2f"))  # fmt: skip
     period = seed_mean(half, "residual_period")
-    for id_, fill, sub, (T, T_err) in ((5, 50, half, (2.56, 0.09)), (6, 80, full, (3.18, 0.15))):
+    for id_, fill, sub, (T, T_err), label in ((5, 50, half, (2.56, 0.09), half_law),
+                                              (6, 80, full, (3.18, 0.15), "")):  # fmt: skip
         rows.append(scored_row(id_, "Fig. 4", f"residual main period T [s], {fill} % fill", T,
                                T_err, "time", seed_mean(sub, "residual_period"), goal=True,
-                               fmt=".2f"))  # fmt: skip
+                               law=label, fmt=".2f"))  # fmt: skip
     # <v> the paper's way: T = alpha / Omega + l / <v>, alpha = pi, l = 2 R at half fill
     gap = period.value - math.pi / OMEGA
     speed = 2 * DRUM_RADIUS / gap if gap > 0 else math.nan
@@ -241,7 +253,7 @@ def _common_rows(results: Path) -> list[dict]:
         7, "Fig. 4", "<v> = 2 R / (T - pi / Omega) [m/s], 50 % fill",
         2 * DRUM_RADIUS / (2.56 - math.pi / OMEGA), math.nan, "speed",
         _merged(speed, speed * period.err / gap if gap > 0 else math.nan, [period], period.kind),
-        goal=True,
+        goal=True, law=half_law,
         note="from the 50 % residual period T of row 5 (its spread propagated); not scored: our "
         f"chord-average <v> (results.csv mean_velocity) is "
         f"{_text(chord.value, chord.err, chord.kind, '.3f')} m/s",
@@ -398,8 +410,10 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
 def score_tables(results: Path = RESULTS) -> dict[str, pd.DataFrame]:
     """The scored table (44 rows) for each rolling law of Fig. 12, from the tables in
     ``results`` (``<figure>/results.csv``; missing ones give "not run" rows)."""
-    common = _common_rows(Path(results))
-    return {law: pd.DataFrame(common + _repose_rows(Path(results), law)) for law in LAWS}
+    return {
+        law: pd.DataFrame(_common_rows(Path(results), law) + _repose_rows(Path(results), law))
+        for law in LAWS
+    }
 
 
 # --------------------------------------------------------------------------- output
@@ -410,7 +424,8 @@ COLUMNS = {"id": "id", "figure": "figure", "quantity": "quantity", "law": "law",
 
 
 def combined(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """One table: every row with the relative law, then the own-spin law's Fig. 12 rows."""
+    """One table: every row with the relative law, then the own-spin law's own rows (Fig. 12,
+    and the 50 % fill of Figs. 3 and 4)."""
     own = tables["own_spin"]
     return pd.concat([tables["relative"], own[own["law"] == "own_spin"]], ignore_index=True)
 
@@ -466,7 +481,7 @@ def render(tables: dict[str, pd.DataFrame], markdown: bool = False) -> str:
     )
     lines.append("")
     for law, label in (("relative", "relative"), ("own_spin", "own-spin")):
-        lines.append(f"{bullet}Fig. 12 with the {label} rolling law: {counts(tables[law])}")
+        lines.append(f"{bullet}with the {label} rolling law: {counts(tables[law])}")
     return "\n".join(lines)
 
 

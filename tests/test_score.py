@@ -51,7 +51,7 @@ def test_main_on_the_committed_tables(run):
         assert list(table["id"]) == list(range(1, 45))
     assert out.count("inside: ") == 2 and "of 33 goal rows (default q)" in out
     written = pd.read_csv(csv)
-    assert len(written) == 44 + 12  # the own-spin law's Fig. 12 rows added
+    assert len(written) == 44 + 16  # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %
 
 
 @pytest.mark.parametrize(
@@ -78,6 +78,22 @@ def test_rows_carry_the_numbers_docs_quote(committed, id_, ours, err, seeds, dig
     assert row["ours"] == pytest.approx(ours, abs=half)
     assert row["ours_err"] == pytest.approx(err, abs=half)
     assert row["seeds"] == seeds
+
+
+def test_the_own_spin_table_scores_the_default_laws_time_series(committed):
+    """With the own-spin law (the default), the 50 % fill of Figs. 3 and 4 comes from
+    time_series_own_spin (2 seeds: q_inf 0.586 and 0.594, t_c 5.615 and 5.613 s, T 2.507 s
+    both), labelled with the law; the 80 % rows stay the relative law's, unlabelled."""
+    own, relative = committed["own_spin"], committed["relative"]
+    for id_, ours, err in ((1, 0.590, 0.005), (2, 5.614, 0.002), (5, 2.507, 0.0005)):
+        row = _row(own, id_)
+        assert row["law"] == "own_spin" and row["seeds"] == 2
+        assert row["ours"] == pytest.approx(ours, abs=5e-4)
+        assert row["ours_err"] == pytest.approx(err, abs=5e-4)
+    assert _row(own, 5)["inside"] and not _row(relative, 5)["inside"]
+    assert _row(own, 7)["law"] == "own_spin"
+    for id_ in (3, 4, 6):
+        assert _row(own, id_)["law"] == "" and _row(own, id_)["ours"] == _row(relative, id_)["ours"]
 
 
 def test_rows_carry_their_scale(committed):
