@@ -24,6 +24,7 @@ with ``--side-by-side``: on the first or the second CPU).
     python benchmarks/ab_compare.py /tmp/old /tmp/new --rounds 6
     python benchmarks/ab_compare.py /tmp/old /tmp/old --rounds 6          # order effect, noise
     python benchmarks/ab_compare.py /tmp/old /tmp/new --rounds 8 --side-by-side
+    python benchmarks/ab_compare.py /tmp/old /tmp/new --case dosta-soft --steps 300 --repeats 1
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ _MEDIAN = re.compile(r"median ([0-9.eE+-]+) p-steps/s")
 
 
 def _start(build: Path, args: argparse.Namespace, cpu: int | None = None) -> subprocess.Popen:
-    cmd = [sys.executable, str(HERE / "quick_rate.py"), "--size", args.size]
+    cmd = [sys.executable, str(HERE / "quick_rate.py"), "--case", args.case, "--size", args.size]
     cmd += ["--threads", str(args.threads), "--steps", str(args.steps)]
     cmd += ["--repeats", str(args.repeats)]
     if args.whole_team:
@@ -94,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("builds", nargs="+", type=Path, help="directories holding a tumbler package")
     p.add_argument("--rounds", type=int, default=6)
+    p.add_argument("--case", default="drum", choices=("drum", "dosta-soft"),
+                   help="quick_rate.py --case (drum: --size)")  # fmt: skip
     p.add_argument("--size", default="4.4k")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=10000)

@@ -8,6 +8,12 @@ in a minute. For the full study (sizes, thread counts, memory, JSON) use drum_th
 
     PYTHONPATH=python python benchmarks/quick_rate.py --threads 2
     PYTHONPATH=python python benchmarks/quick_rate.py --size 70k --steps 3000 --skin 2e-4
+
+``--case dosta-soft`` runs the community drum benchmark instead (Dosta et al. 2024 case 2, the
+soft variant, examples/dosta2024/soft.toml: 38000 beads, Hertz-Mindlin with a pair table, a mesh
+wall), after ``--warmup`` untimed steps (default 50 for it, as benchmarks/peers/dosta_cost.py):
+
+    PYTHONPATH=python python benchmarks/quick_rate.py --case dosta-soft --steps 300 --repeats 1
 """
 
 from __future__ import annotations
@@ -22,10 +28,28 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import drum_beds  # noqa: E402
 
+DOSTA_SOFT = Path(__file__).resolve().parents[1] / "examples" / "dosta2024" / "soft.toml"
+
+
+def _dosta_soft(threads: int, skin: float | None, sort_every: int, whole_team: bool):
+    """The soft variant of the community drum benchmark, as its config file builds it."""
+    from tumbler.experiment import from_config
+    from tumbler.presets.config import Config
+
+    cfg = Config.from_toml(DOSTA_SOFT)
+    if skin is not None or sort_every != 1000 or whole_team:
+        raise SystemExit("--case dosta-soft runs the config as written: no --skin, --sort-every, "
+                         "--whole-team")  # fmt: skip
+    return from_config(cfg, threads=threads).simulation
+
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--case", default="drum", choices=("drum", "dosta-soft"),
+                   help="the paper's drum (--size) or the Dosta et al. soft benchmark")  # fmt: skip
     p.add_argument("--size", default="4.4k", choices=sorted(drum_beds.SIZES))
+    p.add_argument("--warmup", type=int, default=None,
+                   help="untimed steps first (default: 2000; dosta-soft: 50)")  # fmt: skip
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=10000, help="timed steps per repeat")
     p.add_argument("--repeats", type=int, default=3)
@@ -34,16 +58,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--whole-team", action="store_true",
                    help="never fall back to one thread (adaptive_threads=False)")  # fmt: skip
     a = p.parse_args(argv)
-    slab = drum_beds.prepare_stiff_slab(
-        drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
-    )
-    bed = drum_beds.replicate(slab, drum_beds.SIZES[a.size])
-    sim = drum_beds.make_simulation(
-        bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads, sort_every=a.sort_every,
-        skin=a.skin, adaptive_threads=not a.whole_team,
-    )  # fmt: skip
+    if a.case == "dosta-soft":
+        sim = _dosta_soft(a.threads, a.skin, a.sort_every, a.whole_team)
+        warmup = 50 if a.warmup is None else a.warmup
+    else:
+        slab = drum_beds.prepare_stiff_slab(
+            drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
+        )
+        bed = drum_beds.replicate(slab, drum_beds.SIZES[a.size])
+        sim = drum_beds.make_simulation(
+            bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads, sort_every=a.sort_every,
+            skin=a.skin, adaptive_threads=not a.whole_team,
+        )  # fmt: skip
+        warmup = 2000 if a.warmup is None else a.warmup
     n = sim.n_particles
-    sim.step(2000)
+    sim.step(warmup)
     engine = sim._engine
     engine.reset_phase_times()
     builds = engine.neighbor_builds

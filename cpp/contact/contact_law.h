@@ -123,11 +123,11 @@ struct FrictionAndAdhesion {
 //! resistance see) minus the contact's pull-off force, and may pull (Cohesion::kDmt).
 template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class Tangential,
           class Batch>
-inline double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
-                              std::size_t count, const ParticleArrays& particles,
-                              const double* const* tables, const double* inertia_eff,
-                              const FrictionAndAdhesion& friction, double dt,
-                              double overlap_limit) {
+[[gnu::noinline]] double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
+                                         std::size_t count, const ParticleArrays& particles,
+                                         const double* const* tables, const double* inertia_eff,
+                                         const FrictionAndAdhesion& friction, double dt,
+                                         double overlap_limit) {
     constexpr bool kPairs = std::is_same_v<Batch, ContactBatch>;
     constexpr int kCoefficients = kPairs ? Law::kPairTables : Law::kWallCoefficients;
     const double* v = particles.v;
@@ -185,6 +185,11 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
     const double *mu_table = friction.mu_table, *r0_table = friction.r0_table;
     const double* pull_off = friction.pull_off_table;
     const double inv_dt = 1.0 / dt;
+    // A local copy of the tangential sub-model: its pointers (the springs) are then loop
+    // invariants. Read through the caller's reference they are reloaded at every contact (the
+    // loop's stores might alias them), so the springs' stores look like a scatter, which AVX2
+    // lacks: the whole loop then ran scalar (3x slower).
+    const Tangential tangent = tangential;
     double worst_excess = 0.0;
 #pragma omp simd reduction(max : worst_excess)
     for (std::size_t k = 0; k < count; ++k) {
@@ -251,8 +256,8 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             (void)slot;
         }
         double ftx, fty, ftz;
-        tangential(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny,
-                   vz - vn * nz, mu * load, ftx, fty, ftz);
+        tangent(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny, vz - vn * nz,
+                mu * load, ftx, fty, ftz);
         fx[k] = f_n * nx + ftx;
         fy[k] = f_n * ny + fty;
         fz[k] = f_n * nz + ftz;
