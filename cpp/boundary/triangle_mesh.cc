@@ -152,9 +152,13 @@ void TriangleMesh::build_grid(double max_radius) {
     std::vector<std::int32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
     visit(
         [&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
+    cell_planes_.resize(cell_triangles_.size());
+    for (std::size_t q = 0; q < cell_triangles_.size(); ++q)
+        cell_planes_[q] = plane_[cell_triangles_[q]];
 }
 
-int TriangleMesh::cell_of(const Vec3& x) const {
+// Inlined into contacts, once per particle and step.
+[[gnu::always_inline]] inline int TriangleMesh::cell_of(const Vec3& x) const {
     std::array<int, 3> index{};
     for (int k = 0; k < 3; ++k) {
         const double u = (x[k] - origin_[k]) * inv_cell_;
@@ -177,7 +181,8 @@ bool TriangleMesh::repeats(const MeshContact& c, const MeshContact* kept, int m)
 
 int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropped) const {
     const int cell = cell_of(x);
-    if (cell < 0) return 0;
+    // Outside the grid, or in a cell that no triangle reaches (most of a drum's bed).
+    if (cell < 0 || cell_start_[cell] == cell_start_[cell + 1]) return 0;
     struct Candidate {
         Vec3 point;
         double distance2;
@@ -189,10 +194,10 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     int n_found = 0, lost = 0;
     const double r2 = r * r;
     for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
-        const std::int32_t t = cell_triangles_[p];
-        const std::array<double, 4>& plane = plane_[t];
+        const std::array<double, 4>& plane = cell_planes_[p];
         const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
         if (height * height >= r2) continue;  // the plane is out of reach
+        const std::int32_t t = cell_triangles_[p];
         const ClosestPoint cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
         const double d2 = (x - cp.point).squaredNorm();
         if (d2 >= r2) continue;

@@ -94,6 +94,12 @@ using PairSpring = StaticSpring<true>;
 
 // --- the one batch loop -----------------------------------------------------------------------
 
+//! The rolling resistance the loop computes: on the relative rolling velocity
+//! (RollingLaw::kRelative), on each body's own spin (RollingLaw::kOwnSpin), or none, when every
+//! pair of materials and every wall has r0 = 0 (its torque would be zero: its square root,
+//! division and two gathers per contact are saved).
+enum RollingKernel : int { kRollRelative = 0, kRollOwnSpin = 1, kRollNone = 2 };
+
 //! The particles' arrays the loop reads: (N, 3) velocities [m/s] (pairs) and angular
 //! velocities [rad/s] (pairs; walls with the own-spin rolling law), (N,) radii [m] and inverse
 //! moments of inertia [1/(kg m^2)] (pairs with the own-spin rolling law).
@@ -117,11 +123,15 @@ struct FrictionAndAdhesion {
 //! (the wall has written the kinematics; force and torque on the particle; the wall is a body
 //! of infinite mass and radius). Returns the largest overlap - overlap_limit x smaller radius
 //! [m] if positive, else 0 (pairs; walls report their overlaps in their scatter).
-//! kOwnSpin: rolling resistance on each body's own spin (RollingLaw::kOwnSpin), else on the
-//! relative rolling velocity. kTabled: mu and r0 per contact (friction's tables). kCohesive:
-//! the normal force is the law's repulsive force (the load that Coulomb friction and rolling
-//! resistance see) minus the contact's pull-off force, and may pull (Cohesion::kDmt).
-template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class Tangential,
+//! kRolling (RollingKernel): rolling resistance on each body's own spin (RollingLaw::kOwnSpin),
+//! on the relative rolling velocity, or none (every r0 of the table is 0). kTabled: mu and r0 per
+//! contact (friction's tables). kCohesive: the normal force is the law's repulsive force (the load
+//! that Coulomb friction and rolling resistance see) minus the contact's pull-off force, and may
+//! pull (Cohesion::kDmt).
+// Not inlined: each instantiation is its own function, so that the inliner's budget goes to
+// what the loop calls (inlined into ContactModel::evaluate_walls, the wall loops kept the
+// static spring as a call, and a call keeps a loop scalar).
+template <int kRolling, bool kTabled, bool kCohesive = false, class Law, class Tangential,
           class Batch>
 [[gnu::noinline]] double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
                                          std::size_t count, const ParticleArrays& particles,
@@ -129,6 +139,7 @@ template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class 
                                          const FrictionAndAdhesion& friction, double dt,
                                          double overlap_limit) {
     constexpr bool kPairs = std::is_same_v<Batch, ContactBatch>;
+    constexpr bool kOwnSpin = kRolling == kRollOwnSpin;
     constexpr int kCoefficients = kPairs ? Law::kPairTables : Law::kWallCoefficients;
     const double* v = particles.v;
     const double* w = particles.w;
@@ -263,7 +274,20 @@ template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class 
         fz[k] = f_n * nz + ftz;
         // The tangential force acts at -R_i n on i and, reversed (pairs), at +R_j n on j.
         const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
-        if constexpr (kOwnSpin) {
+        if constexpr (kRolling == kRollNone) {
+            // r0 = 0: the rolling torque is a zero (the sum below differs from that with it
+            // only where the torque is a zero, in its sign).
+            tix[k] = -ri * cx;
+            tiy[k] = -ri * cy;
+            tiz[k] = -ri * cz;
+            if constexpr (kPairs) {
+                tjx[k] = -rj * cx;
+                tjy[k] = -rj * cy;
+                tjz[k] = -rj * cz;
+            }
+            (void)r0;
+            (void)stop_rate;
+        } else if constexpr (kOwnSpin) {
             // The paper's form: on each body its own spin perpendicular to n, capped by its own
             // I w / dt (the wall, of infinite inertia, feels none).
             const double* wi = w + 3 * i;

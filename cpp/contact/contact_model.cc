@@ -7,20 +7,20 @@ namespace tumbler {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
-template <bool kOwnSpin, bool kTabled, bool kCohesive, bool kRatio, class Law>
+template <int kRolling, bool kTabled, bool kCohesive, bool kRatio, class Law>
 double run_pairs(const Law& law, ContactBatch& b, std::size_t count,
                  const ParticleArrays& particles, const double* inertia_eff,
                  const double* const* tables, const FrictionAndAdhesion& friction, double gamma_s,
                  double dt, double overlap_limit) {
     const ViscousCoulomb<kRatio> tangential{gamma_s};
-    return run_contact_law<kOwnSpin, kTabled, kCohesive>(
+    return run_contact_law<kRolling, kTabled, kCohesive>(
         law, tangential, b, count, particles, tables, inertia_eff, friction, dt, overlap_limit);
 }
 
 //! Pairs with the static spring: the batch's springs gathered from the list's, the law run with
 //! the static-friction spring, the springs written back. Every pair of the range not in the
 //! batch is not touching: its contact has ended, and its spring is reset.
-template <bool kOwnSpin, bool kTabled, bool kCohesive, class Law>
+template <int kRolling, bool kTabled, bool kCohesive, class Law>
 double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count,
                               const ParticleArrays& particles, const double* inertia_eff,
                               const double* const* tables, const FrictionAndAdhesion& friction,
@@ -37,7 +37,7 @@ double run_pairs_with_history(const Law& law, ContactBatch& b, std::size_t count
     std::fill(springs + 3 * static_cast<std::size_t>(first_pair),
               springs + 3 * static_cast<std::size_t>(last_pair), 0.0);
     const PairSpring tangential{sx, sy, sz, dt};
-    const double worst = run_contact_law<kOwnSpin, kTabled, kCohesive>(
+    const double worst = run_contact_law<kRolling, kTabled, kCohesive>(
         law, tangential, b, count, particles, tables, inertia_eff, friction, dt, overlap_limit);
     for (std::size_t k = 0; k < count; ++k) {
         double* s = springs + 3 * static_cast<std::size_t>(bp[k]);
@@ -62,6 +62,15 @@ ContactModel::ContactModel(const ContactParams& p, const MaterialTable& material
           (p.tangential_law == TangentialLaw::kLawDefault && p.law == ContactLaw::kHertzMindlin)) {
     validate(p);
     validate(materials);
+    // Every r0 the loops can read: of each pair of materials and of each material at each wall
+    // material (the single-material loops read those of material 0).
+    rolling_ = false;
+    for (int a = 0; a < materials.n_materials(); ++a) {
+        for (int b = 0; b < materials.n_materials(); ++b)
+            rolling_ = rolling_ || materials.pair(a, b).rolling_r0 != 0.0;
+        for (int w = 0; w < materials.n_wall_materials(); ++w)
+            rolling_ = rolling_ || materials.wall(a, w).rolling_r0 != 0.0;
+    }
     if (p.law == ContactLaw::kHertzMindlin) {
         if (tabled_)
             hertz_tabled_ = HertzMindlinLaw<true>(materials, p.hertz_damping);
@@ -116,23 +125,23 @@ double ContactModel::evaluate_pairs(ContactBatch& b, std::size_t count,
     const FrictionAndAdhesion friction{one.mu, one.rolling_r0, mu_.data(), r0_.data(),
                                        pull_off_.data()};
     const double gamma_s = params_.gamma_s;
-    return with_rolling([&](auto own_spin) {
-        constexpr bool kOwnSpin = decltype(own_spin)::value;
+    return with_rolling([&](auto rolling) {
+        constexpr int kRolling = decltype(rolling)::value;
         return with_law([&](const auto& law) {
             using Law = std::decay_t<decltype(law)>;
             constexpr bool kTabled = Law::kTabled;
             const auto run = [&](auto cohesive) {
                 constexpr bool kCohesive = decltype(cohesive)::value;
                 if (pair_spring_)
-                    return run_pairs_with_history<kOwnSpin, kTabled, kCohesive>(
+                    return run_pairs_with_history<kRolling, kTabled, kCohesive>(
                         law, b, count, particles, inertia_eff_.data(), tables, friction, dt,
                         overlap_limit, springs, first_pair, last_pair);
                 // gamma_s is one value or a multiple of each contact's normal damping:
                 // compiled for both.
-                return gamma_s < 0.0 ? run_pairs<kOwnSpin, kTabled, kCohesive, true>(
+                return gamma_s < 0.0 ? run_pairs<kRolling, kTabled, kCohesive, true>(
                                            law, b, count, particles, inertia_eff_.data(), tables,
                                            friction, gamma_s, dt, overlap_limit)
-                                     : run_pairs<kOwnSpin, kTabled, kCohesive, false>(
+                                     : run_pairs<kRolling, kTabled, kCohesive, false>(
                                            law, b, count, particles, inertia_eff_.data(), tables,
                                            friction, gamma_s, dt, overlap_limit);
             };
@@ -165,19 +174,19 @@ void ContactModel::evaluate_walls(WallContactBatch& b, std::size_t count,
         friction.r0_table = b.r0.data();
         friction.pull_off_table = b.pull_off.data();
     }
-    with_rolling([&](auto own_spin) {
-        constexpr bool kOwnSpin = decltype(own_spin)::value;
+    with_rolling([&](auto rolling) {
+        constexpr int kRolling = decltype(rolling)::value;
         with_law([&](const auto& law) {
             using Law = std::decay_t<decltype(law)>;
             law.wall_coefficients(b, count, materials, w);
             if constexpr (Law::kTabled) {
                 if (cohesive_) {
-                    run_contact_law<kOwnSpin, true, true>(law, tangential, b, count, particles,
+                    run_contact_law<kRolling, true, true>(law, tangential, b, count, particles,
                                                           nullptr, nullptr, friction, dt, 0.0);
                     return;
                 }
             }
-            run_contact_law<kOwnSpin, Law::kTabled>(law, tangential, b, count, particles, nullptr,
+            run_contact_law<kRolling, Law::kTabled>(law, tangential, b, count, particles, nullptr,
                                                     nullptr, friction, dt, 0.0);
         });
     });

@@ -66,11 +66,14 @@ class ContactModel {
     //! material ids.
     void evaluate_walls(WallContactBatch& b, std::size_t count, const ParticleMaterials& materials,
                         const ParticleArrays& particles, std::size_t wall, double dt) const;
-    //! f(std::bool_constant<own spin>) for the selected rolling law (RollingLaw).
+    //! f(std::integral_constant<int, RollingKernel>) for the selected rolling law (RollingLaw),
+    //! kRollNone when no pair of materials and no wall has a rolling resistance.
     template <class F>
     decltype(auto) with_rolling(F&& f) const {
-        if (params_.rolling_law == RollingLaw::kOwnSpin) return f(std::true_type{});
-        return f(std::false_type{});
+        if (!rolling_) return f(std::integral_constant<int, kRollNone>{});
+        if (params_.rolling_law == RollingLaw::kOwnSpin)
+            return f(std::integral_constant<int, kRollOwnSpin>{});
+        return f(std::integral_constant<int, kRollRelative>{});
     }
     //! The shortest contact time of the law for these scales [s], over all pairs of materials.
     double contact_time(const ContactTimeScales& s) const {
@@ -103,6 +106,7 @@ class ContactModel {
     bool tabled_ = false;
     bool cohesive_ = false;     //!< Cohesion::kDmt: a pull-off force per contact
     bool pair_spring_ = false;  //!< the static spring between particles (with history)
+    bool rolling_ = true;       //!< some pair of materials or wall has r0 > 0
     // Only the selected law is set up (Hertz-Mindlin's costs an integration per pair of
     // materials).
     LinearSpringDashpot linear_;
