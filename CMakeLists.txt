@@ -45,7 +45,11 @@ add_library(tumbler_core STATIC
 )
 target_include_directories(tumbler_core PUBLIC cpp)
 target_link_libraries(tumbler_core PUBLIC Eigen3::Eigen)
-set_target_properties(tumbler_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Hidden symbols: the core is linked into the module alone, and its calls from one file to
+# another (the step loop into the mesh, the contact model, the laws) are then direct, not
+# through the PLT, and may be inlined within a file (no semantic interposition).
+set_target_properties(tumbler_core PROPERTIES POSITION_INDEPENDENT_CODE ON
+                      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_compile_options(tumbler_core PRIVATE -Wall -Wextra -Wpedantic -Wshadow)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(tumbler_core PUBLIC OpenMP::OpenMP_CXX)
