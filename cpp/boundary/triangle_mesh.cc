@@ -152,9 +152,6 @@ void TriangleMesh::build_grid(double max_radius) {
     std::vector<std::int32_t> cursor(cell_start_.begin(), cell_start_.end() - 1);
     visit(
         [&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
-    cell_planes_.resize(cell_triangles_.size());
-    for (std::size_t q = 0; q < cell_triangles_.size(); ++q)
-        cell_planes_[q] = plane_[cell_triangles_[q]];
 }
 
 // Inlined into contacts, once per particle and step.
@@ -194,10 +191,12 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     int n_found = 0, lost = 0;
     const double r2 = r * r;
     for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
-        const std::array<double, 4>& plane = cell_planes_[p];
+        // (The planes are read through the triangle: plane_ is small enough to stay in the
+        // cache, a copy per cell entry would be eight times the grid's size.)
+        const std::int32_t t = cell_triangles_[p];
+        const std::array<double, 4>& plane = plane_[t];
         const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
         if (height * height >= r2) continue;  // the plane is out of reach
-        const std::int32_t t = cell_triangles_[p];
         const ClosestPoint cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
         const double d2 = (x - cp.point).squaredNorm();
         if (d2 >= r2) continue;

@@ -103,9 +103,6 @@ class TriangleMesh {
     double inv_cell_ = 0.0;
     std::array<int, 3> cells_{0, 0, 0};
     std::vector<std::int32_t> cell_start_, cell_triangles_;
-    //! plane_ of each entry of cell_triangles_: a cell's planes in one contiguous run, so the
-    //! candidate loop's first test reads no scattered memory.
-    std::vector<std::array<double, 4>> cell_planes_;
 };
 
 //! The closest point of triangle (a, b, c) to p, and which feature it lies on: a face only
