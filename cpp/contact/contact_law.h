@@ -290,9 +290,11 @@ template <int kRolling, bool kTabled, bool kCohesive = false, class Law, class T
         } else if constexpr (kOwnSpin) {
             // The paper's form: on each body its own spin perpendicular to n, capped by its own
             // I w / dt (the wall, of infinite inertia, feels none).
-            const double* wi = w + 3 * i;
-            const double wni = wi[0] * nx + wi[1] * ny + wi[2] * nz;
-            const double uix = wi[0] - wni * nx, uiy = wi[1] - wni * ny, uiz = wi[2] - wni * nz;
+            // (Indexed as w[3 * i + d]: through a pointer w + 3 * i, GCC does not see the
+            // gathers, and the loop stayed scalar.)
+            const double wix = w[3 * i], wiy = w[3 * i + 1], wiz = w[3 * i + 2];
+            const double wni = wix * nx + wiy * ny + wiz * nz;
+            const double uix = wix - wni * nx, uiy = wiy - wni * ny, uiz = wiz - wni * nz;
             const double stop_i = kPairs ? inv_dt / inv_inertia[i] : stop_rate;
             const double fri =
                 rolling_resistance_factor(uix * uix + uiy * uiy + uiz * uiz, r0 * load, stop_i);
@@ -300,9 +302,9 @@ template <int kRolling, bool kTabled, bool kCohesive = false, class Law, class T
             tiy[k] = -ri * cy + fri * uiy;
             tiz[k] = -ri * cz + fri * uiz;
             if constexpr (kPairs) {
-                const double* wj = w + 3 * j;
-                const double wnj = wj[0] * nx + wj[1] * ny + wj[2] * nz;
-                const double ujx = wj[0] - wnj * nx, ujy = wj[1] - wnj * ny, ujz = wj[2] - wnj * nz;
+                const double wjx = w[3 * j], wjy = w[3 * j + 1], wjz = w[3 * j + 2];
+                const double wnj = wjx * nx + wjy * ny + wjz * nz;
+                const double ujx = wjx - wnj * nx, ujy = wjy - wnj * ny, ujz = wjz - wnj * nz;
                 const double frj = rolling_resistance_factor(ujx * ujx + ujy * ujy + ujz * ujz,
                                                              r0 * load, inv_dt / inv_inertia[j]);
                 tjx[k] = -rj * cx + frj * ujx;
