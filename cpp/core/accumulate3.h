@@ -38,34 +38,4 @@ inline void accumulate3(double* dst, const double* x, const double* y, const dou
 #endif
 }
 
-//! A 3-vector dst held in registers while several (x[k], y[k], z[k]) are added to it, then
-//! stored: the same additions as accumulate3<false> one after another, so the same result.
-struct Sum3 {
-#if defined(__SSE2__)
-    __m128d xy, zz;
-    explicit Sum3(const double* dst) : xy(_mm_loadu_pd(dst)), zz(_mm_load_sd(dst + 2)) {}
-    void add(const double* x, const double* y, const double* z, std::size_t k) {
-        xy = _mm_add_pd(xy, _mm_loadh_pd(_mm_load_sd(x + k), y + k));
-        zz = _mm_add_sd(zz, _mm_load_sd(z + k));
-    }
-    void store(double* dst) const {
-        _mm_storeu_pd(dst, xy);
-        _mm_store_sd(dst + 2, zz);
-    }
-#else
-    double v[3];
-    explicit Sum3(const double* dst) : v{dst[0], dst[1], dst[2]} {}
-    void add(const double* x, const double* y, const double* z, std::size_t k) {
-        v[0] += x[k];
-        v[1] += y[k];
-        v[2] += z[k];
-    }
-    void store(double* dst) const {
-        dst[0] = v[0];
-        dst[1] = v[1];
-        dst[2] = v[2];
-    }
-#endif
-};
-
 }  // namespace tumbler

@@ -53,36 +53,24 @@ void Engine::flush_contacts(Worker& w, std::int32_t first_pair, std::int32_t las
     std::int32_t* halo_slot = w.halo_slot.data();
     std::uint32_t* halo_stamp = w.halo_stamp.data();
     const std::uint32_t stamp = w.stamp;
-    for (std::size_t k = 0; k < count;) {
-        // A row's contacts are consecutive, and while they are scattered nothing else changes
-        // particle i (its partners are j > i): its force and torque are summed in registers,
-        // the same additions in the same order as in memory, without a store-to-load chain
-        // from one contact to the next.
-        const std::int32_t i = bi[k];
-        Sum3 fi(force + 3 * i), ti(torque + 3 * i);
-        do {
-            const std::int32_t j = bj[k];
-            fi.add(fx, fy, fz, k);
-            ti.add(tix, tiy, tiz, k);
-            double* fj = force + 3 * j;
-            double* tj = torque + 3 * j;
-            if (j >= own_end) {  // another worker's particle: into the halo
-                if (halo_stamp[j] != stamp) {
-                    halo_stamp[j] = stamp;
-                    halo_slot[j] = static_cast<std::int32_t>(w.halo.size());
-                    w.halo.push_back(j);
-                    std::fill(halo_values + 6 * halo_slot[j], halo_values + 6 * halo_slot[j] + 6,
-                              0.0);
-                }
-                fj = halo_values + 6 * halo_slot[j];
-                tj = fj + 3;
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::int32_t i = bi[k], j = bj[k];
+        accumulate3<false>(force + 3 * i, fx, fy, fz, k);
+        accumulate3<false>(torque + 3 * i, tix, tiy, tiz, k);
+        double* fj = force + 3 * j;
+        double* tj = torque + 3 * j;
+        if (j >= own_end) {  // another worker's particle: into the halo
+            if (halo_stamp[j] != stamp) {
+                halo_stamp[j] = stamp;
+                halo_slot[j] = static_cast<std::int32_t>(w.halo.size());
+                w.halo.push_back(j);
+                std::fill(halo_values + 6 * halo_slot[j], halo_values + 6 * halo_slot[j] + 6, 0.0);
             }
-            accumulate3<true>(fj, fx, fy, fz, k);
-            accumulate3<false>(tj, tjx, tjy, tjz, k);
-            ++k;
-        } while (k < count && bi[k] == i);
-        fi.store(force + 3 * i);
-        ti.store(torque + 3 * i);
+            fj = halo_values + 6 * halo_slot[j];
+            tj = fj + 3;
+        }
+        accumulate3<true>(fj, fx, fy, fz, k);
+        accumulate3<false>(tj, tjx, tjy, tjz, k);
     }
     if (worst_excess > 0.0) {  // rare: only a run about to fail gets here
         for (std::size_t k = 0; k < count; ++k) {
