@@ -154,7 +154,8 @@ void TriangleMesh::build_grid(double max_radius) {
         [&](std::size_t cell_index, std::int32_t t) { cell_triangles_[cursor[cell_index]++] = t; });
 }
 
-int TriangleMesh::cell_of(const Vec3& x) const {
+// Inlined into contacts, once per particle and step.
+[[gnu::always_inline]] inline int TriangleMesh::cell_of(const Vec3& x) const {
     std::array<int, 3> index{};
     for (int k = 0; k < 3; ++k) {
         const double u = (x[k] - origin_[k]) * inv_cell_;
@@ -177,7 +178,8 @@ bool TriangleMesh::repeats(const MeshContact& c, const MeshContact* kept, int m)
 
 int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropped) const {
     const int cell = cell_of(x);
-    if (cell < 0) return 0;
+    // Outside the grid, or in a cell that no triangle reaches (most of a drum's bed).
+    if (cell < 0 || cell_start_[cell] == cell_start_[cell + 1]) return 0;
     struct Candidate {
         Vec3 point;
         double distance2;
@@ -189,6 +191,8 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     int n_found = 0, lost = 0;
     const double r2 = r * r;
     for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
+        // (The planes are read through the triangle: plane_ is small enough to stay in the
+        // cache, a copy per cell entry would be eight times the grid's size.)
         const std::int32_t t = cell_triangles_[p];
         const std::array<double, 4>& plane = plane_[t];
         const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];

@@ -94,6 +94,12 @@ using PairSpring = StaticSpring<true>;
 
 // --- the one batch loop -----------------------------------------------------------------------
 
+//! The rolling resistance the loop computes: on the relative rolling velocity
+//! (RollingLaw::kRelative), on each body's own spin (RollingLaw::kOwnSpin), or none, when every
+//! pair of materials and every wall has r0 = 0 (its torque would be zero: its square root,
+//! division and two gathers per contact are saved).
+enum RollingKernel : int { kRollRelative = 0, kRollOwnSpin = 1, kRollNone = 2 };
+
 //! The particles' arrays the loop reads: (N, 3) velocities [m/s] (pairs) and angular
 //! velocities [rad/s] (pairs; walls with the own-spin rolling law), (N,) radii [m] and inverse
 //! moments of inertia [1/(kg m^2)] (pairs with the own-spin rolling law).
@@ -117,18 +123,23 @@ struct FrictionAndAdhesion {
 //! (the wall has written the kinematics; force and torque on the particle; the wall is a body
 //! of infinite mass and radius). Returns the largest overlap - overlap_limit x smaller radius
 //! [m] if positive, else 0 (pairs; walls report their overlaps in their scatter).
-//! kOwnSpin: rolling resistance on each body's own spin (RollingLaw::kOwnSpin), else on the
-//! relative rolling velocity. kTabled: mu and r0 per contact (friction's tables). kCohesive:
-//! the normal force is the law's repulsive force (the load that Coulomb friction and rolling
-//! resistance see) minus the contact's pull-off force, and may pull (Cohesion::kDmt).
-template <bool kOwnSpin, bool kTabled, bool kCohesive = false, class Law, class Tangential,
+//! kRolling (RollingKernel): rolling resistance on each body's own spin (RollingLaw::kOwnSpin),
+//! on the relative rolling velocity, or none (every r0 of the table is 0). kTabled: mu and r0 per
+//! contact (friction's tables). kCohesive: the normal force is the law's repulsive force (the load
+//! that Coulomb friction and rolling resistance see) minus the contact's pull-off force, and may
+//! pull (Cohesion::kDmt).
+// Not inlined: each instantiation is its own function, so that the inliner's budget goes to
+// what the loop calls (inlined into ContactModel::evaluate_walls, the wall loops kept the
+// static spring as a call, and a call keeps a loop scalar).
+template <int kRolling, bool kTabled, bool kCohesive = false, class Law, class Tangential,
           class Batch>
-inline double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
-                              std::size_t count, const ParticleArrays& particles,
-                              const double* const* tables, const double* inertia_eff,
-                              const FrictionAndAdhesion& friction, double dt,
-                              double overlap_limit) {
+[[gnu::noinline]] double run_contact_law(const Law& law, const Tangential& tangential, Batch& b,
+                                         std::size_t count, const ParticleArrays& particles,
+                                         const double* const* tables, const double* inertia_eff,
+                                         const FrictionAndAdhesion& friction, double dt,
+                                         double overlap_limit) {
     constexpr bool kPairs = std::is_same_v<Batch, ContactBatch>;
+    constexpr bool kOwnSpin = kRolling == kRollOwnSpin;
     constexpr int kCoefficients = kPairs ? Law::kPairTables : Law::kWallCoefficients;
     const double* v = particles.v;
     const double* w = particles.w;
@@ -185,6 +196,11 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
     const double *mu_table = friction.mu_table, *r0_table = friction.r0_table;
     const double* pull_off = friction.pull_off_table;
     const double inv_dt = 1.0 / dt;
+    // A local copy of the tangential sub-model: its pointers (the springs) are then loop
+    // invariants. Read through the caller's reference they are reloaded at every contact (the
+    // loop's stores might alias them), so the springs' stores look like a scatter, which AVX2
+    // lacks: the whole loop then ran scalar (3x slower).
+    const Tangential tangent = tangential;
     double worst_excess = 0.0;
 #pragma omp simd reduction(max : worst_excess)
     for (std::size_t k = 0; k < count; ++k) {
@@ -251,19 +267,34 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             (void)slot;
         }
         double ftx, fty, ftz;
-        tangential(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny,
-                   vz - vn * nz, mu * load, ftx, fty, ftz);
+        tangent(law, c0, c1, c2, k, nx, ny, nz, overlap, vx - vn * nx, vy - vn * ny, vz - vn * nz,
+                mu * load, ftx, fty, ftz);
         fx[k] = f_n * nx + ftx;
         fy[k] = f_n * ny + fty;
         fz[k] = f_n * nz + ftz;
         // The tangential force acts at -R_i n on i and, reversed (pairs), at +R_j n on j.
         const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
-        if constexpr (kOwnSpin) {
+        if constexpr (kRolling == kRollNone) {
+            // r0 = 0: the rolling torque is a zero (the sum below differs from that with it
+            // only where the torque is a zero, in its sign).
+            tix[k] = -ri * cx;
+            tiy[k] = -ri * cy;
+            tiz[k] = -ri * cz;
+            if constexpr (kPairs) {
+                tjx[k] = -rj * cx;
+                tjy[k] = -rj * cy;
+                tjz[k] = -rj * cz;
+            }
+            (void)r0;
+            (void)stop_rate;
+        } else if constexpr (kOwnSpin) {
             // The paper's form: on each body its own spin perpendicular to n, capped by its own
             // I w / dt (the wall, of infinite inertia, feels none).
-            const double* wi = w + 3 * i;
-            const double wni = wi[0] * nx + wi[1] * ny + wi[2] * nz;
-            const double uix = wi[0] - wni * nx, uiy = wi[1] - wni * ny, uiz = wi[2] - wni * nz;
+            // (Indexed as w[3 * i + d]: through a pointer w + 3 * i, GCC does not see the
+            // gathers, and the loop stayed scalar.)
+            const double wix = w[3 * i], wiy = w[3 * i + 1], wiz = w[3 * i + 2];
+            const double wni = wix * nx + wiy * ny + wiz * nz;
+            const double uix = wix - wni * nx, uiy = wiy - wni * ny, uiz = wiz - wni * nz;
             const double stop_i = kPairs ? inv_dt / inv_inertia[i] : stop_rate;
             const double fri =
                 rolling_resistance_factor(uix * uix + uiy * uiy + uiz * uiz, r0 * load, stop_i);
@@ -271,9 +302,9 @@ inline double run_contact_law(const Law& law, const Tangential& tangential, Batc
             tiy[k] = -ri * cy + fri * uiy;
             tiz[k] = -ri * cz + fri * uiz;
             if constexpr (kPairs) {
-                const double* wj = w + 3 * j;
-                const double wnj = wj[0] * nx + wj[1] * ny + wj[2] * nz;
-                const double ujx = wj[0] - wnj * nx, ujy = wj[1] - wnj * ny, ujz = wj[2] - wnj * nz;
+                const double wjx = w[3 * j], wjy = w[3 * j + 1], wjz = w[3 * j + 2];
+                const double wnj = wjx * nx + wjy * ny + wjz * nz;
+                const double ujx = wjx - wnj * nx, ujy = wjy - wnj * ny, ujz = wjz - wnj * nz;
                 const double frj = rolling_resistance_factor(ujx * ujx + ujy * ujy + ujz * ujz,
                                                              r0 * load, inv_dt / inv_inertia[j]);
                 tjx[k] = -rj * cx + frj * ujx;
