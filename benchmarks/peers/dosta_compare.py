@@ -67,6 +67,17 @@ def read_run(path: Path) -> np.ndarray:
     return observables(frames.times, frames.positions, frames.radii)
 
 
+def write_table(run: np.ndarray, path: Path) -> None:
+    """A run's observables as a CSV in COLUMNS order (the benchmark's frame), the way the
+    committed tables of benchmarks/results/dosta2024 hold them: exact to the last digit."""
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for row in run:
+            writer.writerow([repr(float(x)) if k >= 5 or k == 0 else int(x)
+                             for k, x in enumerate(row)])  # fmt: skip
+
+
 def common_times(runs: list[np.ndarray]) -> np.ndarray:
     """The times (rounded to 1e-9 s) every run has."""
     sets = [set(np.round(r[:, 0], 9)) for r in runs]
@@ -128,7 +139,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tumbler", nargs="+", type=Path, required=True)
     parser.add_argument("--plot", type=Path)
     parser.add_argument("--force", action="store_true", help="replace an existing figure")
+    parser.add_argument("--table", type=Path, nargs="+", metavar="CSV",
+                        help="write the tumbler runs' observables, one CSV each, in the "
+                        "benchmark's frame (an existing file is not replaced)")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.table and len(args.table) != len(args.tumbler):
+        parser.error(f"--table takes one CSV per tumbler run ({len(args.tumbler)})")
     try:
         a = [read_run(p) for p in args.liggghts]
         b = [read_run(p) for p in args.tumbler]
@@ -143,6 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     for name, r in result.items():
         print(f"{name:>10}  {r['spread_liggghts']:15.6g}  {r['spread_tumbler']:14.6g}  "
               f"{r['difference']:10.6g}  {'yes' if r['within'] else 'no'}")  # fmt: skip
+    for run, path in zip(b, args.table or [], strict=False):
+        if path.exists():
+            print(f"dosta_compare: error: {path} exists", file=sys.stderr)
+            return 1
+        write_table(run, path)
+        print(f"table: {path}")
     if args.plot:
         if args.plot.exists() and not args.force:
             print(f"dosta_compare: error: {args.plot} exists (--force replaces it)",

@@ -77,3 +77,23 @@ def test_spread_and_difference(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("time,zone1_M1\n0,1\n")
     assert dc.main(["--liggghts", str(bad), "--tumbler", paths[3]]) == 1
+
+
+def test_a_tumbler_table_round_trips(tmp_path):
+    """--table writes each tumbler run's observables in the benchmark's frame, read back
+    exactly (counts as integers, times and centres to the last digit); it never replaces a
+    file, and takes one CSV per tumbler run."""
+    x = run(0.0)
+    x[:, 5:] = np.random.default_rng(3).normal(0.0, 0.05, (len(x), len(dc.COLUMNS) - 5))
+    x[:, 0] = [0.0, 0.10000000000000808, 0.2, 0.30000000000001, 0.4]
+    source = tmp_path / "t.csv"
+    np.savetxt(source, x, delimiter=",", header=",".join(dc.COLUMNS), comments="", fmt="%.17g")
+    out = tmp_path / "table.csv"
+    assert dc.main(["--liggghts", str(source), "--tumbler", str(source), "--table", str(out)]) == 0
+    assert np.array_equal(dc.read_csv(out), x)
+    assert out.read_text().splitlines()[1].split(",")[1] == "100"  # a count as an integer
+    before = out.read_bytes()
+    assert dc.main(["--liggghts", str(source), "--tumbler", str(source), "--table", str(out)]) == 1
+    assert out.read_bytes() == before
+    with pytest.raises(SystemExit):
+        dc.main(["--liggghts", str(source), "--tumbler", str(source), "--table", str(out), "x"])
