@@ -4,26 +4,17 @@ mean curves, the CSV round trip and the command's errors."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from reproduction_scripts import load_script
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _load():
-    path = ROOT / "benchmarks" / "peers" / "dosta_compare.py"
-    spec = importlib.util.spec_from_file_location("dosta_compare", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-dc = _load()
+dc = load_script("dosta_compare", "benchmarks/peers")
 
 
 def test_observables_in_the_benchmarks_frame():

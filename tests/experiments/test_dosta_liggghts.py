@@ -6,15 +6,15 @@ with omega_y = -2 rad/s, beads outside the drum are caught, and nothing is overw
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import math
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from reproduction_scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 DOSTA = ROOT / "examples" / "dosta2024"
@@ -25,16 +25,7 @@ needs_inputs = pytest.mark.skipif(
 needs_liggghts = pytest.mark.skipif(shutil.which("liggghts") is None, reason="no liggghts")
 
 
-def _driver():
-    path = ROOT / "benchmarks" / "peers" / "dosta_liggghts.py"
-    spec = importlib.util.spec_from_file_location("dosta_liggghts", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclass looks its module up
-    spec.loader.exec_module(module)
-    return module
-
-
-drv = _driver()
+drv = load_script("dosta_liggghts", "benchmarks/peers")
 
 
 def published() -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,6 @@ one, is refused in one line; a restart file cut by a kill is never chosen."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import os
 import shutil
@@ -21,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reproduction_scripts import load_script
+
 ROOT = Path(__file__).resolve().parents[2]
 DRIVER = ROOT / "benchmarks" / "peers" / "dosta_liggghts.py"
 DOSTA = ROOT / "examples" / "dosta2024"
@@ -31,15 +32,7 @@ needs_liggghts = pytest.mark.skipif(
 )
 
 
-def _driver():
-    spec = importlib.util.spec_from_file_location("dosta_liggghts", DRIVER)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclass looks its module up
-    spec.loader.exec_module(module)
-    return module
-
-
-drv = _driver()
+drv = load_script("dosta_liggghts", "benchmarks/peers")
 
 # 300 soft steps (1.6e-5 s), a row every 50, a restart file every 100: ~10 s of LIGGGHTS
 DT = 1.6e-5
