@@ -100,6 +100,8 @@ struct MeshFrame {
 inline int mesh_contacts_of(const TriangleMesh& mesh, const MeshFrame& frame, const Vec3& x,
                             double r, MeshContact* out, int* dropped) {
     const Vec3 body = frame.to_body(x);
+    // The image along z is as far from the axis as the particle.
+    if (mesh.beyond_reach(body, r)) return 0;
     int m = mesh.contacts(body, r, out, dropped);
     if (frame.period > 0.0 && std::fabs(x[2]) > 0.5 * frame.period - r) {
         const double offset = x[2] > 0.0 ? -frame.period : frame.period;

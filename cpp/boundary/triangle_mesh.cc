@@ -91,6 +91,34 @@ TriangleMesh::TriangleMesh(std::size_t n, const double* vertices) {
     }
     n_vertices_ = vertex_ids.size();
     tolerance_ = 1e-9 * (upper_ - lower_).norm();
+    // The surface's distance from the z axis: per triangle, that of the origin from its
+    // projection onto the xy plane (0 if the projection holds it; a plate parallel to the axis
+    // projects onto a segment, its edges), the farthest at a vertex. The margin (a thousand
+    // tolerances) is far beyond the round-off of a contact's distance, so that beyond_reach
+    // never drops a contact the candidate loop would find.
+    double inner = INFINITY, outer = 0.0;
+    for (std::size_t t = 0; t < n; ++t) {
+        const double px[3] = {a_[t][0], b_[t][0], c_[t][0]}, py[3] = {a_[t][1], b_[t][1], c_[t][1]};
+        double nearest = INFINITY;
+        int positive = 0, negative = 0;
+        for (int k = 0; k < 3; ++k) {
+            const int l = (k + 1) % 3;
+            const double ex = px[l] - px[k], ey = py[l] - py[k];
+            const double side = ex * (-py[k]) - ey * (-px[k]);  // origin left of edge k?
+            positive += side >= 0.0;
+            negative += side <= 0.0;
+            const double length2 = ex * ex + ey * ey;
+            const double s =
+                length2 > 0.0 ? std::clamp(-(px[k] * ex + py[k] * ey) / length2, 0.0, 1.0) : 0.0;
+            nearest = std::min(nearest, std::hypot(px[k] + s * ex, py[k] + s * ey));
+            outer = std::max(outer, std::hypot(px[k], py[k]));
+        }
+        if (positive == 3 || negative == 3) nearest = 0.0;  // the projection holds the axis
+        inner = std::min(inner, nearest);
+    }
+    const double margin = 1e3 * tolerance_;
+    axis_inner_ = inner - margin;
+    axis_outer_ = outer + margin;
 }
 
 std::size_t TriangleMesh::n_boundary_edges() const {

@@ -15,6 +15,7 @@
 //! So a sphere sliding over the shared edge of two coplanar triangles feels one contact whose
 //! overlap and normal are continuous, and a sphere on a convex edge feels one edge contact.
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -83,6 +84,15 @@ class TriangleMesh {
     //! edges, then vertices, each in triangle order). Returns their number; *dropped (if not
     //! null) is incremented by the contacts that did not fit.
     int contacts(const Vec3& x, double r, MeshContact* out, int* dropped = nullptr) const;
+    //! Whether a sphere centred at x (body frame) of radius r certainly touches nothing: its
+    //! distance from the z axis is below the mesh's nearest approach to the axis by more than
+    //! r, or beyond its farthest by more than r (contacts would return 0). Inline, before the
+    //! grid: in a drum lined with a mesh, most of the bed is this far inside it.
+    bool beyond_reach(const Vec3& x, double r) const {
+        const double rho2 = x[0] * x[0] + x[1] * x[1];
+        const double inside = axis_inner_ - r, outside = axis_outer_ + r;
+        return (inside > 0.0 && rho2 < inside * inside) || rho2 > outside * outside;
+    }
 
   private:
     int cell_of(const Vec3& x) const;  // -1 outside the grid
@@ -97,6 +107,9 @@ class TriangleMesh {
     std::size_t n_vertices_ = 0;
     Vec3 lower_ = Vec3::Zero(), upper_ = Vec3::Zero();
     double tolerance_ = 0.0;  // [m], 1e-9 of the bounding box's diagonal
+    //! The nearest and farthest distance of the surface from the z axis [m], widened by a
+    //! margin of round-off (beyond_reach).
+    double axis_inner_ = 0.0, axis_outer_ = INFINITY;
     // The grid.
     double grid_radius_ = -1.0;
     Vec3 origin_ = Vec3::Zero();
