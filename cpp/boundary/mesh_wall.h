@@ -97,11 +97,18 @@ struct MeshFrame {
 //! along a periodic axis also those of its images at z -+ L near the ends. Returns their
 //! number (at most TriangleMesh::kMaxContacts), in the mesh's frame (the point shifted back
 //! by the image's offset).
+//! history (if not null): the particle's row of mesh springs, fetched into the cache while
+//! the grid is searched when the particle is within reach (most of those touch).
 inline int mesh_contacts_of(const TriangleMesh& mesh, const MeshFrame& frame, const Vec3& x,
-                            double r, MeshContact* out, int* dropped) {
+                            double r, MeshContact* out, int* dropped,
+                            const double* history = nullptr) {
     const Vec3 body = frame.to_body(x);
     // The image along z is as far from the axis as the particle.
     if (mesh.beyond_reach(body, r)) return 0;
+    if (history) {  // the row's 3 kMeshSlots doubles span two cache lines
+        __builtin_prefetch(history);
+        __builtin_prefetch(history + 3 * kMeshSlots - 1);
+    }
     int m = mesh.contacts(body, r, out, dropped);
     if (frame.period > 0.0 && std::fabs(x[2]) > 0.5 * frame.period - r) {
         const double offset = x[2] > 0.0 ? -frame.period : frame.period;
@@ -144,6 +151,7 @@ int mesh_wall_forces(const TriangleMesh& mesh, const MeshFrame& frame, const Wal
     double* slot_normal = state.mesh_normal.data();
     double* slot_spring = state.mesh_spring.data();
     constexpr int kStride = 3 * kMeshSlots;
+    constexpr std::size_t kAhead = 8;  // particles: about a memory latency of the loop
     const double inv_dt = 1.0 / in.dt;
     const RelativeMotion motion(b);
     std::size_t count = 0;
@@ -170,7 +178,12 @@ int mesh_wall_forces(const TriangleMesh& mesh, const MeshFrame& frame, const Wal
     for (std::size_t i = first_particle; i < last_particle; ++i) {
         double* normals = slot_normal + kStride * i;
         double* springs = slot_spring + kStride * i;
-        const int m = mesh_contacts_of(mesh, frame, vec3_at(x, i), radius[i], found, &dropped);
+        // The slots' normals of a particle a few ahead: every particle's are read (below, or
+        // to see that its slots are free), and the row of one particle is too little for the
+        // hardware's prefetcher to run ahead of the loop.
+        __builtin_prefetch(slot_normal + kStride * std::min(i + kAhead, last_particle - 1));
+        const int m =
+            mesh_contacts_of(mesh, frame, vec3_at(x, i), radius[i], found, &dropped, springs);
         if (m == 0) {
             // Slots are filled from the first, so a free first slot means all are free.
             if (normals[0] != 0.0 || normals[1] != 0.0 || normals[2] != 0.0) {
