@@ -294,3 +294,24 @@ def test_a_bead_in_a_turning_faceted_drum_moves_as_in_the_analytic_drum():
     assert abs(fine[50:].mean() - analytic[50:].mean()) < 0.01
     assert np.abs(fine - analytic).max() < 0.05
     assert abs(coarse[50:].mean() - analytic[50:].mean()) > 1.0
+
+
+@pytest.mark.parametrize("depth", [1e-7, -1e-7])
+def test_beads_at_the_mesh_nearest_and_farthest_reach_from_the_axis_are_found(depth):
+    # Particles farther inside or outside the mesh's radial extent than their radius skip the
+    # grid (TriangleMesh::beyond_reach): one just touching a facet's centre (the nearest
+    # approach to the axis) from inside, or a corner edge (the farthest) from outside, still
+    # has its contact; one just short of it has none.
+    n, apothem = 40, 0.08
+    mesh = faceted_cylinder(apothem, 0.06, n)
+    corner = apothem / math.cos(math.pi / n)
+    phi_facet, phi_corner = 2 * math.pi * 1 / n, 2 * math.pi * 1.5 / n
+    inside = apothem - R_BEAD + depth
+    outside = corner + R_BEAD - depth
+    for rho, phi in ((inside, phi_facet), (outside, phi_corner)):
+        found = contacts_at(mesh, (rho * math.cos(phi), rho * math.sin(phi), 0.0))
+        if depth > 0:
+            assert len(found) == 1
+            assert found[0]["depth"] == pytest.approx(depth, rel=1e-3)
+        else:
+            assert found == []
