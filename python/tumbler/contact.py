@@ -26,6 +26,18 @@ ROLLING_LAWS = ("relative", "own_spin")
 RECORDED_ROLLING_LAW = "relative"
 
 
+def as_recorded(config: Any) -> Any:
+    """A recorded config's TOML tables (a run's, a figure's record) with the rolling law it
+    ran with made explicit: RECORDED_ROLLING_LAW where ``[contact]`` names none (records
+    written since the default changed always do)."""
+    if not isinstance(config, dict):
+        return config  # not a config: Config.from_dict refuses it
+    contact = config.get("contact", {})
+    if not isinstance(contact, dict) or "rolling_law" in contact:
+        return config
+    return {**config, "contact": {**contact, "rolling_law": RECORDED_ROLLING_LAW}}
+
+
 def has_rolling_resistance(config: Mapping[str, Any]) -> bool:
     """Whether a config, as its TOML tables (``Config.to_dict()`` or the parsed text), has
     any rolling resistance: ``[contact] rolling_r0`` (its default when absent), a material's

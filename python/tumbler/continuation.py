@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 from tumbler import validation as check
-from tumbler.contact import RECORDED_ROLLING_LAW, has_rolling_resistance
+from tumbler.contact import as_recorded, has_rolling_resistance
 from tumbler.io.hdf5 import (
     GROUP,
     ResumeWarning,
@@ -127,9 +127,8 @@ def config_differences(stored_toml: str, config) -> list[str]:
     "key = new (the file: old)"; keys a resume may change are left out. A stored config
     without ``contact.rolling_law`` ran the relative law (:meth:`Config.from_record`); the law
     alone is no difference where neither config has rolling resistance (one model then)."""
-    stored, given = tomllib.loads(stored_toml), tomllib.loads(config.to_toml())
+    stored, given = as_recorded(tomllib.loads(stored_toml)), tomllib.loads(config.to_toml())
     old, new = _flat(stored), _flat(given)
-    old.setdefault("contact.rolling_law", RECORDED_ROLLING_LAW)
     may_change = _RESUME_MAY_CHANGE
     if not (has_rolling_resistance(stored) or has_rolling_resistance(given)):
         may_change = may_change | {"contact.rolling_law"}  # no rolling torque: one model

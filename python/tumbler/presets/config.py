@@ -37,7 +37,7 @@ from tumbler import _core
 from tumbler import validation as check
 from tumbler.analysis.order_parameter import N_SHELLS
 from tumbler.analysis.regions import Region, region_from_dict
-from tumbler.contact import RECORDED_ROLLING_LAW, ContactParams
+from tumbler.contact import ContactParams, as_recorded
 from tumbler.io.hdf5 import Trajectory, estimated_size
 from tumbler.materials import (
     FRICTION_MIXING,
@@ -1453,7 +1453,7 @@ class Config(_Strict):
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"not valid TOML: {err}") from None
-        return cls.from_dict(_as_recorded(data), read_files=False)
+        return cls.from_dict(as_recorded(data), read_files=False)
 
     @classmethod
     def from_toml_string(
@@ -1608,16 +1608,6 @@ def _materials_hint(name: str, materials: dict[str, Any]) -> str:
     return f"{hint}; materials: {known}"
 
 
-def _as_recorded(data: Any) -> Any:
-    """``data`` of a recorded config with the rolling law it ran with made explicit."""
-    if not isinstance(data, dict):
-        return data  # from_dict refuses it
-    contact = data.get("contact", {})
-    if not isinstance(contact, dict) or "rolling_law" in contact:
-        return data
-    return {**data, "contact": {**contact, "rolling_law": RECORDED_ROLLING_LAW}}
-
-
 #: [contact] keys written only when they differ from these (see _contact_section).
 _CONTACT_DEFAULTS = {
     "hertz_damping": "exact",
@@ -1634,7 +1624,8 @@ def _contact_section(values: dict[str, Any]) -> dict[str, Any]:
     sub-models added later are left out while they are their defaults: ``hertz_damping``
     "exact", ``tangential_law`` the law's own, ``cohesion`` "none" and ``surface_energy`` 0.
     ``rolling_law`` is always written: its default changed (from "relative" to "own_spin"),
-    so a record without it is of a run with the relative law (:func:`_as_recorded`)."""
+    so a record without it is of a run with the relative law
+    (:func:`tumbler.contact.as_recorded`)."""
     values = {
         k: v for k, v in values.items() if k not in _CONTACT_DEFAULTS or v != _CONTACT_DEFAULTS[k]
     }
