@@ -22,6 +22,11 @@ paper's value for everything else (times, periods, speeds, the rise of the angle
 centroid distance). Ours is scored on its mean: the seed spread is printed, never added to the
 tolerance. A number with no finished case is "not run" and scored outside.
 
+Causes: ``reproduction/causes.toml`` says, for rows outside, what was measured about why (the
+cause, or what is ruled out, or the sweep under way that decides it). Every row outside prints
+its entry after the table ("no cause measured yet" where there is none), and the CSV carries
+it in the columns ``cause_status`` and ``cause``.
+
 Units: SI (s, m/s), except as the quantity names say: lengths in mm, angles in degrees, k_n in
 N/m.
 """
@@ -37,6 +42,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10, as tumbler.cli
+    import tomli as tomllib  # type: ignore[no-redef]
+
 from tumbler.analysis import fit_size_ratio
 
 HERE = Path(__file__).resolve().parent
@@ -46,12 +56,14 @@ from figure_data import error_bar, load_figure, over_seeds  # noqa: E402
 ROOT = HERE.parent
 RESULTS = HERE / "results"
 PAPER = HERE / "paper_data"
+CAUSES = HERE / "causes.toml"
+CAUSE_STATUSES = ("measured", "ruled out", "measuring")
 OMEGA = 15 * 2 * math.pi / 60  #: the paper's drum speed, 15 rpm [rad/s]
 DRUM_RADIUS = 0.035  #: the paper's drum radius R [m]
 LAWS = ("relative", "own_spin")  #: the rolling laws Fig. 12 is scored with
 N_ROWS, N_GOAL = 44, 33
 
-__all__ = ["Value", "is_inside", "main", "score_tables", "scored_row", "tolerance"]
+__all__ = ["Value", "is_inside", "load_causes", "main", "score_tables", "scored_row", "tolerance"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +89,47 @@ def tolerance(paper: float, paper_err: float, kind: str) -> float:
     if math.isfinite(paper_err):
         return paper_err
     return {"q": 0.06, "fill": 0.1}.get(kind, 0.1 * abs(paper))
+
+
+def load_causes(path: Path = CAUSES) -> list[dict]:
+    """The entries of ``causes.toml``: each with ``ids`` (rows), ``law`` ("" for both tables),
+    ``status`` (one of CAUSE_STATUSES), ``cause`` and ``evidence`` (paths from the repository's
+    root). A missing file gives no entries; a malformed entry raises ValueError naming it."""
+    if not Path(path).exists():
+        return []
+    with open(path, "rb") as stream:
+        entries = tomllib.load(stream).get("entry", [])
+    out = []
+    for k, entry in enumerate(entries):
+        where = f"{path}: entry {k + 1}"
+        ids, status = entry.get("ids"), entry.get("status")
+        if not ids or not all(isinstance(i, int) and 1 <= i <= N_ROWS for i in ids):
+            raise ValueError(f"{where}: ids must be row numbers 1-{N_ROWS}, got {ids!r}")
+        if status not in CAUSE_STATUSES:
+            raise ValueError(f"{where}: status must be one of {CAUSE_STATUSES}, got {status!r}")
+        if entry.get("law", "") not in ("", *LAWS):
+            raise ValueError(f"{where}: law must be one of {LAWS}, got {entry['law']!r}")
+        if not str(entry.get("cause", "")).strip():
+            raise ValueError(f"{where}: no cause")
+        out.append({"ids": list(ids), "law": entry.get("law", ""), "status": status,
+                    "cause": " ".join(str(entry["cause"]).split()),
+                    "evidence": list(entry.get("evidence", []))})  # fmt: skip
+    return out
+
+
+def _with_causes(table: pd.DataFrame, law: str, causes: list[dict]) -> pd.DataFrame:
+    """``table`` with the columns cause_status and cause: the entry for each row outside (the
+    law's own entry before one for both tables), "" for rows inside."""
+    status, text = [], []
+    for row in table.itertuples():
+        found = None
+        if not row.inside:
+            mine = [c for c in causes if row.id in c["ids"] and c["law"] in ("", law)]
+            mine.sort(key=lambda c: c["law"] == "")  # the law's own entry first
+            found = mine[0] if mine else None
+        status.append("" if row.inside else (found["status"] if found else "none"))
+        text.append("" if found is None else found["cause"])
+    return table.assign(cause_status=status, cause=text)
 
 
 def is_inside(ours: float, paper: float, tol: float) -> bool:
@@ -407,11 +460,17 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
     return rows
 
 
-def score_tables(results: Path = RESULTS) -> dict[str, pd.DataFrame]:
+def score_tables(results: Path = RESULTS, causes: Path = CAUSES) -> dict[str, pd.DataFrame]:
     """The scored table (44 rows) for each rolling law of Fig. 12, from the tables in
-    ``results`` (``<figure>/results.csv``; missing ones give "not run" rows)."""
+    ``results`` (``<figure>/results.csv``; missing ones give "not run" rows), with each row
+    outside's cause from ``causes`` (:func:`load_causes`)."""
+    entries = load_causes(causes)
     return {
-        law: pd.DataFrame(_common_rows(Path(results), law) + _repose_rows(Path(results), law))
+        law: _with_causes(
+            pd.DataFrame(_common_rows(Path(results), law) + _repose_rows(Path(results), law)),
+            law,
+            entries,
+        )
         for law in LAWS
     }
 
@@ -479,6 +538,14 @@ def render(tables: dict[str, pd.DataFrame], markdown: bool = False) -> str:
         "standard error; 'by f': q with rho_0 = N_s / (f pi R^2 L); '-': not a q row "
         "(its verdict counts in both scores)"
     )
+    lines.append("")
+    lines.append("Why the rows outside are outside (reproduction/causes.toml):")
+    groups: dict[tuple[str, str], list[str]] = {}
+    for r in table[~table["inside"]].itertuples():
+        key = (r.cause_status, r.cause or "no cause measured yet")
+        groups.setdefault(key, []).append(f"{r.id}{f' ({r.law})' if r.law else ''}")
+    for (status, cause), ids in groups.items():
+        lines.append(f"{bullet}{', '.join(ids)} [{status}]: {cause}")
     lines.append("")
     for law, label in (("relative", "relative"), ("own_spin", "own-spin")):
         lines.append(f"{bullet}with the {label} rolling law: {counts(tables[law])}")

@@ -149,3 +149,56 @@ def test_missing_tables_are_not_run(tmp_path, capsys):
         assert not table.loc[~ran, "inside"].any() and not table.loc[~ran, "inside_by_f"].any()
         assert table.loc[~ran, "seeds"].eq(0).all()
         assert _row(table, 1)["ours"] == pytest.approx(0.583, abs=5e-4)
+
+
+def test_every_row_outside_has_its_measured_cause(committed):
+    """causes.toml names a cause (measured, ruled out, or the sweep that measures it) for every
+    row of the committed tables that lies outside, and its evidence files exist."""
+    for law, table in committed.items():
+        outside = table[~table["inside"]]
+        assert len(outside) > 0
+        assert (outside["cause_status"] != "none").all(), (law, list(outside["id"]))
+        assert outside["cause_status"].isin(score.CAUSE_STATUSES).all()
+        assert (table.loc[table["inside"], "cause"] == "").all()  # nothing printed for inside
+    for entry in score.load_causes():
+        assert entry["evidence"], entry["ids"]
+        for path in entry["evidence"]:
+            assert (ROOT / path).exists(), (entry["ids"], path)
+    # the own-spin table's row 2 has its own entry, not the relative law's
+    own_t_c = _row(committed["own_spin"], 2)
+    assert not own_t_c["inside"] and "5.61 s over two seeds" in own_t_c["cause"]
+
+
+def test_causes_are_printed_and_a_row_without_one_says_so(tmp_path, capsys):
+    causes = tmp_path / "causes.toml"
+    causes.write_text(
+        '[[entry]]\nids = [13]\nstatus = "measured"\ncause = """the wall\n  layer"""\n'
+        'evidence = ["docs/reproduction.md"]\n'
+    )
+    tables = score.score_tables(causes=causes)
+    table = tables["relative"]
+    assert _row(table, 13)["cause"] == "the wall layer"  # whitespace folded
+    assert _row(table, 10)["cause_status"] == "none" and _row(table, 10)["cause"] == ""
+    text = score.render(tables)
+    assert "[measured]: the wall layer" in text
+    assert "[none]: no cause measured yet" in text
+    assert score.load_causes(tmp_path / "absent.toml") == []
+
+
+@pytest.mark.parametrize(
+    ("entry", "words"),
+    [
+        ('ids = [45]\nstatus = "measured"\ncause = "x"', "ids must be row numbers 1-44"),
+        ('ids = []\nstatus = "measured"\ncause = "x"', "ids must be row numbers"),
+        ('ids = [3]\nstatus = "guessed"\ncause = "x"', "status must be one of"),
+        ('ids = [3]\nstatus = "measured"\nlaw = "hertz"\ncause = "x"', "law must be one of"),
+        ('ids = [3]\nstatus = "measured"\ncause = "  "', "no cause"),
+    ],
+)
+def test_a_malformed_cause_is_refused_by_name(tmp_path, entry, words):
+    causes = tmp_path / "causes.toml"
+    causes.write_text("[[entry]]\nids = [1]\nstatus = \"measuring\"\ncause = \"ok\"\n\n"
+                      f"[[entry]]\n{entry}\n")  # fmt: skip
+    with pytest.raises(ValueError, match="entry 2") as err:
+        score.load_causes(causes)
+    assert words in str(err.value)
