@@ -12,7 +12,8 @@ the whole figure, here and at paper scale:
   than cores share the machine);
 - every other case (unfinished, resumed, whose wall time covers its last part only, or adopted
   from the calibration, which the sweep did not time) counts its rotation steps
-  (``tumbler.sweeps.plan``: particles x duration / dt) at the median rate of the figure's
+  (particles x duration / dt of its config, as ``tumbler sweep --plan`` counts them) at the
+  median rate of the figure's
   finished cases (particle-steps per CPU second of rotation: each run's measured rate per wall
   second times its wall / CPU time; without any,
   the median of the finished cases at the same k_n in all figures, else of all of them).
@@ -49,21 +50,22 @@ PAPER_K_N = 6.0e4  #: the paper's normal stiffness as it states it [N/m]
 
 def figure_cases(name: str) -> pd.DataFrame:
     """One row per case of figure ``name``: its config's k_n, length, particles, rotation steps
-    and, where the sweep ran it, status, wall time and rate (from results.csv)."""
+    and, where the sweep ran it, status, wall time and rate (from results.csv). The particles
+    and dt are the config's (``Config.bead_counts``, ``Config.estimate``: what the run fills
+    and steps with, without filling the bed)."""
     spec = sweeps.load_sweep(FIGURES / f"{name}.toml")
-    planned = sweeps.plan(spec, measure_seconds=0).set_index("case")
+    done = RESULTS / name / "results.csv"
+    measured = pd.read_csv(done) if done.is_file() else None
     rows = []
     for case in spec.cases:
         cfg = case.config
-        p = planned.loc[case.name]
-        steps = p["n_particles"] * cfg.run.duration / p["dt"]
+        n_particles = sum(cfg.bead_counts())
+        steps = n_particles * cfg.run.duration / cfg.estimate().dt
         rows.append({"figure": name, "case": case.name, "k_n": cfg.contact.k_n,
-                     "length": cfg.drum.length, "n_particles": int(p["n_particles"]),
+                     "length": cfg.drum.length, "n_particles": n_particles,
                      "rotation_particle_steps": steps})  # fmt: skip
     table = pd.DataFrame(rows)
-    done = RESULTS / name / "results.csv"
-    if done.is_file():
-        measured = pd.read_csv(done)
+    if measured is not None:
         if "cpu_time_s" not in measured:  # tables from before sweeps measured CPU time
             measured["cpu_time_s"] = math.nan
         measured = measured[["case", "status", "started_as", *TIMING]]
@@ -97,8 +99,9 @@ def cost(tables: list[pd.DataFrame]) -> pd.DataFrame:
         cpu_s = np.where(fig["measured"], fig["cpu_s"], fig["rotation_particle_steps"] / rate)
         scale = (PAPER_LENGTH / fig["length"]) * np.sqrt(PAPER_K_N / fig["k_n"])
         lengths = ", ".join(f"{1e3 * x:g}" for x in sorted(fig["length"].unique()))
+        stiffnesses = ", ".join(f"{k:.3g}" for k in sorted(fig["k_n"].unique()))
         rows.append({"figure": name, "cases": len(fig), "finished": int(fig["finished"].sum()),
-                     "k_n [N/m]": k_n, "L [mm]": lengths,
+                     "k_n [N/m]": stiffnesses, "L [mm]": lengths,
                      "rate [particle-steps/s]": rate,
                      "CPU h measured": fig.loc[fig["measured"], "cpu_s"].sum() / 3600,
                      "CPU h here (projected)": cpu_s.sum() / 3600,

@@ -388,3 +388,22 @@ def test_cost_counts_measured_runs_and_projects_the_rest_at_the_measured_rate():
     lines = cost.markdown(out.reset_index()).splitlines()
     assert lines[0].startswith("| figure | cases | finished |") and len(lines) == 4
     assert lines[2].startswith("| a | 3 | 2 | 6e+03 | 8 | 2e+07 |")  # L [mm]: its drums' lengths
+
+
+def test_cost_counts_each_case_as_the_sweep_plan_does_without_filling_it():
+    """figure_cases takes the particles and dt from the configs (no bed is filled, so the
+    whole figure set costs in seconds); they are what tumbler sweep --plan finds by filling."""
+    import dataclasses
+
+    from tumbler import sweeps
+
+    for name in ("split", "scale"):
+        table = cost.figure_cases(name).set_index("case")
+        spec = sweeps.load_sweep(ROOT / "reproduction" / "figures" / f"{name}.toml")
+        picked = spec.cases[:: max(1, len(spec.cases) // 4)]
+        planned = sweeps.plan(dataclasses.replace(spec, cases=picked), measure_seconds=0)
+        for row in planned.itertuples():
+            cfg = next(c.config for c in picked if c.name == row.case)
+            assert table.loc[row.case, "n_particles"] == row.n_particles
+            expected = row.n_particles * cfg.run.duration / row.dt
+            assert table.loc[row.case, "rotation_particle_steps"] == pytest.approx(expected)
