@@ -14,6 +14,14 @@ soft variant, examples/dosta2024/soft.toml: 38000 beads, Hertz-Mindlin with a pa
 wall), after ``--warmup`` untimed steps (default 50 for it, as benchmarks/peers/dosta_cost.py):
 
     PYTHONPATH=python python benchmarks/quick_rate.py --case dosta-soft --steps 300 --repeats 1
+
+The published bed lies at rest in the drum: in its first steps no bead moves far enough to
+rebuild the neighbour list. ``--from RUN.h5 --from-time T`` starts the case instead from a
+frame of a run of it (positions, velocities and spins of the flowing bed; springs unloaded),
+and ``--skin`` / ``--sort-every`` then override the config's ``[engine]``:
+
+    PYTHONPATH=python python benchmarks/quick_rate.py --case dosta-soft --from soft.h5 \
+        --from-time 1.1 --warmup 100 --steps 1000 --skin 2e-4
 """
 
 from __future__ import annotations
@@ -31,16 +39,27 @@ import drum_beds  # noqa: E402
 DOSTA_SOFT = Path(__file__).resolve().parents[1] / "examples" / "dosta2024" / "soft.toml"
 
 
-def _dosta_soft(threads: int, skin: float | None, sort_every: int, whole_team: bool):
-    """The soft variant of the community drum benchmark, as its config file builds it."""
+def _dosta_soft(threads: int, skin: float | None, sort_every: int | None, whole_team: bool,
+                start_from: Path | None = None, start_time: float | None = None):  # fmt: skip
+    """The soft variant of the community drum benchmark as its config file builds it, with
+    ``skin`` [m] and ``sort_every`` (None: the config's), from the published bed or from the
+    frame of ``start_from`` (a run file of the case) nearest to ``start_time`` [s]."""
     from tumbler.experiment import from_config
     from tumbler.presets.config import Config
 
     cfg = Config.from_toml(DOSTA_SOFT)
-    if skin is not None or sort_every != 1000 or whole_team:
-        raise SystemExit("--case dosta-soft runs the config as written: no --skin, --sort-every, "
-                         "--whole-team")  # fmt: skip
-    return from_config(cfg, threads=threads).simulation
+    if whole_team:
+        raise SystemExit("--case dosta-soft keeps the engine's thread choice: no --whole-team")
+    if skin is not None:
+        cfg.engine.skin = skin
+    if sort_every is not None:
+        cfg.engine.sort_every = sort_every
+    if start_from is None:
+        return from_config(cfg.validate(), threads=threads).simulation
+    return from_config(
+        cfg.validate(), threads=threads, start_from=start_from, start_time=start_time,
+        start_velocities=True,
+    ).simulation  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,20 +73,42 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=10000, help="timed steps per repeat")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--skin", type=float, default=None, help="Verlet skin [m] (default: engine's)")
-    p.add_argument("--sort-every", type=int, default=1000)
+    p.add_argument(
+        "--sort-every",
+        type=int,
+        default=None,
+        help="steps between spatial sorts (default 1000; dosta-soft: the config's)",
+    )
+    p.add_argument(
+        "--from",
+        dest="start_from",
+        type=Path,
+        default=None,
+        help="dosta-soft: start from a frame of this run file of the case",
+    )
+    p.add_argument(
+        "--from-time",
+        type=float,
+        default=None,
+        help="with --from: the frame nearest to this time [s] (default: the last)",
+    )
     p.add_argument("--whole-team", action="store_true",
                    help="never fall back to one thread (adaptive_threads=False)")  # fmt: skip
     a = p.parse_args(argv)
     if a.case == "dosta-soft":
-        sim = _dosta_soft(a.threads, a.skin, a.sort_every, a.whole_team)
+        sim = _dosta_soft(a.threads, a.skin, a.sort_every, a.whole_team, a.start_from,
+                          a.from_time)  # fmt: skip
         warmup = 50 if a.warmup is None else a.warmup
     else:
+        if a.start_from is not None:
+            p.error("--from is for --case dosta-soft")
         slab = drum_beds.prepare_stiff_slab(
             drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
         )
         bed = drum_beds.replicate(slab, drum_beds.SIZES[a.size])
         sim = drum_beds.make_simulation(
-            bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads, sort_every=a.sort_every,
+            bed, drum_beds.K_N_PAPER, drum_beds.DT_PAPER, a.threads,
+            sort_every=1000 if a.sort_every is None else a.sort_every,
             skin=a.skin, adaptive_threads=not a.whole_team,
         )  # fmt: skip
         warmup = 2000 if a.warmup is None else a.warmup
@@ -76,17 +117,19 @@ def main(argv: list[str] | None = None) -> int:
     engine = sim._engine
     engine.reset_phase_times()
     builds = engine.neighbor_builds
-    rates = []
+    rates, cpu = [], []
     for _ in range(a.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sim.step(a.steps)
         rates.append(n * a.steps / (time.perf_counter() - t0))
+        cpu.append((time.process_time() - c0) / a.steps)  # this process's CPU s per step
     total = a.steps * a.repeats
     us = 1e6 / total
     phases = engine.phase_times()
     print(
         f"N = {n}, threads = {a.threads}, skin = {sim.skin * 1e3:.3f} mm: median "
-        f"{statistics.median(rates):.3e} p-steps/s (runs {', '.join(f'{r:.3e}' for r in rates)})"
+        f"{statistics.median(rates):.3e} p-steps/s (runs {', '.join(f'{r:.3e}' for r in rates)}); "
+        f"CPU time per step {1e3 * statistics.median(cpu):.3f} ms (all threads; median)"
     )
     print(
         "  per step [us]: "

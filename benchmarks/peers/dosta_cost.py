@@ -10,17 +10,30 @@ simulated second. Prints every run, each code's median per core count, and tumbl
 over LIGGGHTS (per core: on one core, and on two).
 
     python benchmarks/peers/dosta_cost.py --steps 300 --rounds 3
+
+The published bed lies at rest in the drum, so in its first steps no bead moves far enough for
+either code to rebuild its neighbour list; in the flowing bed of the run that costs 10-30 % of a
+step. ``--from RUN.h5 --from-time T`` starts both codes instead from one frame of a tumbler run
+of the case (positions, velocities and spins of the flowing bed, in the benchmark's frame for
+LIGGGHTS; the springs unloaded in both): the cost of the run as it flows. The meshes start at
+their pose of t = 0 in both codes; with the drum's 100 identical plates that is the frame's own
+pose where omega T is a multiple of 3.6 deg (T = 1.1 s: 0.05 deg off), which the script checks.
+
+    python benchmarks/peers/dosta_cost.py --from soft_j0.h5 --from-time 1.1 --steps 1000
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
@@ -35,29 +48,84 @@ def _liggghts_driver():
     return module
 
 
-def tumbler_cost(steps: int, warmup: int, threads: int) -> float:
-    """Wall seconds per simulated second of tumbler on the soft variant."""
+#: The drum's plates: 100 identical ones, so its pose repeats every 3.6 deg [rad].
+PLATE_PERIOD = 2.0 * math.pi / 100
+#: tumbler's frame (axis z, up y) to the benchmark's (axis y, up z): x_b = -x, y_b = z, z_b = y
+#: (a proper rotation, so spins turn the same way).
+TO_BENCHMARK = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+
+
+def start_state(run: Path, time_s: float) -> dict:
+    """The frame of ``run`` (a tumbler run of the case) nearest to ``time_s``: its time [s],
+    and radii [m], positions [m], velocities [m/s] and spins [rad/s] in the benchmark's frame.
+    ValueError if the frame lacks velocities or the drum's pose at that time is not (to 0.1
+    deg) one of t = 0, or the run is not of the 38000 beads of the case."""
+    import tumbler
+
+    frames = tumbler.open(run)
+    times = np.asarray(frames.frame_times)
+    k = int(np.argmin(np.abs(times - time_s)))
+    t = float(times[k])
+    turned = abs(2.0 * t) % PLATE_PERIOD  # |omega| = 2 rad/s
+    off = min(turned, PLATE_PERIOD - turned)
+    if off > math.radians(0.1):
+        raise ValueError(
+            f"{run}: at t = {t:g} s the plates are {math.degrees(off):.2f} deg from their pose "
+            "at t = 0 (at most 0.1): pick a time where 2 rad/s x t is a multiple of 3.6 deg"
+        )
+    if frames.n_particles != 38000:
+        raise ValueError(f"{run} holds {frames.n_particles} beads, not the case's 38000")
+    radii = np.asarray(frames.radii, dtype=float)
+    pick = [frames.position(k), frames.velocity(k), np.asarray(frames.angular_velocities[k])]
+    x, v, w = (np.asarray(a, dtype=float) @ TO_BENCHMARK.T for a in pick)
+    return {"time": t, "radii": radii, "positions": x, "velocities": v, "spins": w}
+
+
+def tumbler_cost(
+    steps: int, warmup: int, threads: int, run: Path | None = None, time_s: float = 0.0
+) -> float:
+    """Wall seconds per simulated second of tumbler on the soft variant, from the published
+    bed or (``run``) from the frame of a run of the case nearest to ``time_s``."""
     from tumbler.experiment import from_config
     from tumbler.presets.config import Config
 
     cfg = Config.from_toml(CONFIG)
-    sim = from_config(cfg, threads=threads).simulation
+    if run is None:
+        sim = from_config(cfg, threads=threads).simulation
+    else:
+        sim = from_config(cfg, threads=threads, start_from=run, start_time=time_s,
+                          start_velocities=True).simulation  # fmt: skip
     sim.step(warmup)
     start = time.perf_counter()
     sim.step(steps)
     return (time.perf_counter() - start) / (steps * sim.dt)
 
 
-def liggghts_cost(driver, steps: int, ranks: int, work: Path) -> float:
-    """Wall seconds per simulated second of LIGGGHTS (its Loop time) on the soft variant."""
+def liggghts_cost(driver, steps: int, ranks: int, work: Path, state: dict | None = None) -> float:
+    """Wall seconds per simulated second of LIGGGHTS (its Loop time) on the soft variant, from
+    the published bed or from ``state`` (:func:`start_state`)."""
     dt = driver.VARIANTS["soft"].dt
     out = work / f"l{ranks}_{time.monotonic_ns()}.csv"
-    info = driver.run(driver.parse_args([
+    args = [
         "--variant", "soft", "--duration", repr(steps * dt), "--output-every", repr(steps * dt),
         "--ranks", str(ranks), "-o", str(out), "--workdir", str(work / f"w{ranks}"),
         "--restart-every", "0",  # no restart files: their writes would count in the loop time
-    ]))  # fmt: skip
-    return float(info["wall_s_per_simulated_s"])
+        "--force",
+    ]  # fmt: skip
+    if state is None:
+        info = driver.run(driver.parse_args(args))
+        return float(info["wall_s_per_simulated_s"])
+    driver.run(driver.parse_args([*args, "--prepare-only"]))  # the deck, meshes and data file
+    w = work / f"w{ranks}"
+    types = driver.bead_types(state["radii"])
+    driver.write_data(w / "particles.data", state["positions"], types, state["radii"],
+                      state["velocities"], state["spins"])  # fmt: skip
+    driver.ensure_liggghts()
+    log = driver.launch(w / "in.dosta", ranks, w)
+    loops = driver.loop_times(log)
+    if not loops or loops[-1][2] != steps:
+        raise RuntimeError(f"LIGGGHTS ran no loop of {steps} steps in {w}")
+    return loops[-1][0] / (steps * dt)
 
 
 def main() -> None:
@@ -65,19 +133,41 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--warmup", type=int, default=50)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--from",
+        dest="start_from",
+        type=Path,
+        default=None,
+        help="start both codes from a frame of this tumbler run of the case",
+    )
+    parser.add_argument(
+        "--from-time",
+        type=float,
+        default=1.1,
+        help="with --from: the frame nearest to this time [s] (default 1.1)",
+    )
     args = parser.parse_args()
     driver = _liggghts_driver()
+    state = None if args.start_from is None else start_state(args.start_from, args.from_time)
+    where = ("the published bed" if state is None else
+             f"{args.start_from}, t = {state['time']:g} s")  # fmt: skip
+    print(f"# from {where}; {args.steps} steps after {args.warmup} (tumbler), "
+          f"{args.rounds} rounds", flush=True)  # fmt: skip
     runs: dict[tuple[str, int], list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
             for cores in (1, 2):
                 for code in ("tumbler", "LIGGGHTS"):
-                    cost = (tumbler_cost(args.steps, args.warmup, cores) if code == "tumbler"
-                            else liggghts_cost(driver, args.steps, cores, Path(tmp)))  # fmt: skip
+                    if code == "tumbler":
+                        cost = tumbler_cost(args.steps, args.warmup, cores, args.start_from,
+                                            args.from_time)  # fmt: skip
+                    else:
+                        cost = liggghts_cost(driver, args.steps, cores, Path(tmp), state)
                     runs.setdefault((code, cores), []).append(cost)
                     print(f"round {r + 1}: {code:8s} {cores} core(s): {cost:8.1f} s per "
                           "simulated s", flush=True)  # fmt: skip
-    print(f"\nmedians over {args.rounds} rounds of {args.steps} steps (dt 1.6e-5 s, 38000 beads):")
+    print(f"\nmedians over {args.rounds} rounds of {args.steps} steps (dt 1.6e-5 s, 38000 beads, "
+          f"from {where}):")  # fmt: skip
     for cores in (1, 2):
         t, lg = (statistics.median(runs[(c, cores)]) for c in ("tumbler", "LIGGGHTS"))
         print(f"  {cores} core(s): tumbler {t:8.1f}, LIGGGHTS {lg:8.1f} s per simulated s; "

@@ -223,8 +223,17 @@ def wall_penetration(
 
 
 # ----------------------------------------------------------------------------- files
-def write_data(path: Path, positions: np.ndarray, types: np.ndarray, radii: np.ndarray) -> None:
-    """A LIGGGHTS data file (atom_style granular: id type diameter density x y z)."""
+def write_data(
+    path: Path,
+    positions: np.ndarray,
+    types: np.ndarray,
+    radii: np.ndarray,
+    velocities: np.ndarray | None = None,
+    spins: np.ndarray | None = None,
+) -> None:
+    """A LIGGGHTS data file (atom_style granular: id type diameter density x y z), with a
+    Velocities section (id vx vy vz wx wy wz) if ``velocities`` [m/s] and ``spins`` [rad/s]
+    are given; without it LIGGGHTS starts every bead at rest."""
     lines = [
         "Dosta et al. 2024 case 2: PartCoordinates.txt (SI units)",
         "",
@@ -239,6 +248,12 @@ def write_data(path: Path, positions: np.ndarray, types: np.ndarray, radii: np.n
         lines.append(
             f"{i + 1} {t} {2.0 * r:.12g} {DENSITY[int(t)]:.12g} {p[0]:.17g} {p[1]:.17g} {p[2]:.17g}"
         )
+    if velocities is not None:
+        if spins is None:
+            raise ValueError("write_data: velocities need spins (the granular Velocities section)")
+        lines += ["", "Velocities", ""]
+        for i, (v, w) in enumerate(zip(velocities, spins, strict=True)):
+            lines.append(f"{i + 1} " + " ".join(f"{c:.17g}" for c in (*v, *w)))
     path.write_text("\n".join(lines) + "\n")
 
 

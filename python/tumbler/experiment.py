@@ -243,9 +243,9 @@ class Experiment:
 
 def build(config: Config, threads: int = 1) -> Simulation:
     """The empty :class:`tumbler.Simulation` of a validated ``config``: its drum, contact law,
-    pair table (with materials), mesh wall ([mesh]), seed, time step and ``engine.sort_every``
-    (rows reordered by cell: index particles through ``sim.ids``; files are written in id
-    order)."""
+    pair table (with materials), mesh wall ([mesh]), seed, time step, ``engine.skin`` and
+    ``engine.sort_every`` (rows reordered by cell: index particles through ``sim.ids``; files
+    are written in id order)."""
     d = config.drum
     contact = type(config.contact)(**asdict(config.contact))
     drum = Drum(d.diameter, d.length, d.rpm, d.end_walls)
@@ -258,6 +258,7 @@ def build(config: Config, threads: int = 1) -> Simulation:
         threads=threads,
         dt=config.dt,
         sort_every=config.engine.sort_every,
+        skin=config.engine.skin,
         materials=materials,
     )
     mesh = config.mesh.build(config.drum)

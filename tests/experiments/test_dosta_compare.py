@@ -4,6 +4,7 @@ mean curves, the CSV round trip and the command's errors."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -88,3 +89,15 @@ def test_a_tumbler_table_round_trips(tmp_path):
     assert out.read_bytes() == before
     with pytest.raises(SystemExit):
         dc.main(["--liggghts", str(source), "--tumbler", str(source), "--table", str(out), "x"])
+
+
+def test_the_cost_benchmarks_frame_map_is_the_comparisons_and_a_rotation():
+    """dosta_cost.start_state takes a tumbler frame into the benchmark's frame as
+    dosta_compare does (x_b = -x, y_b = z, z_b = y); a proper rotation, so spins follow."""
+    cost = load_script("dosta_cost", "benchmarks/peers")
+    p = np.array([[0.01, -0.02, 0.003], [-0.05, 0.04, -0.02]])
+    np.testing.assert_array_equal(
+        p @ cost.TO_BENCHMARK.T, np.stack([-p[:, 0], p[:, 2], p[:, 1]], 1)
+    )
+    assert np.linalg.det(cost.TO_BENCHMARK) == pytest.approx(1.0)
+    assert math.degrees(cost.PLATE_PERIOD) == pytest.approx(3.6)

@@ -226,3 +226,39 @@ def test_the_end_discs_close_the_drum_edge_to_edge():
                                 axis=1).sum()  # fmt: skip
     # two 100-gons of circumradius 0.1 m
     assert area == pytest.approx(2 * 0.5 * 100 * 0.1**2 * np.sin(2 * np.pi / 100), rel=1e-5)
+
+
+@needs_liggghts
+def test_a_moving_start_reaches_liggghts_with_its_velocities_and_spins(tmp_path):
+    """write_data's Velocities section (the cost benchmark's start from a flowing bed):
+    LIGGGHTS's kinetic energy at step 0 is numpy's of the given velocities, and the spins
+    are read (a bead spinning alone in the air keeps its spin)."""
+    radii = np.array([0.001, 0.002, 0.001])
+    x = np.array([[0.0, 0.0, -0.05], [0.02, 0.0, -0.05], [-0.02, 0.01, 0.0]])
+    v = np.array([[0.1, 0.0, 0.0], [0.0, -0.2, 0.05], [0.0, 0.0, 0.0]])
+    w = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [3.0, -1.0, 2.0]])
+    types = drv.bead_types(radii)
+    work = tmp_path / "w"
+    dt = drv.VARIANTS["soft"].dt
+    drv.run(drv.parse_args(["--variant", "soft", "--duration", repr(4 * dt),
+                            "--output-every", repr(4 * dt), "--restart-every", "0",
+                            "-o", str(tmp_path / "o.csv"), "--workdir", str(work),
+                            "--prepare-only"]))  # fmt: skip
+    drv.write_data(work / "particles.data", x, types, radii, v, w)
+    text = (work / "particles.data").read_text()
+    assert "\nVelocities\n" in text and "\n3 0 0 0 3 -1 2" in text
+    (work / "in.dosta").write_text(
+        (work / "in.dosta").read_text().replace("run 4", "compute spin all property/atom omegax "
+                                                "omegay omegaz\ndump s all custom 4 s.dump id "
+                                                "c_spin[1] c_spin[2] c_spin[3]\nrun 4")
+    )  # fmt: skip
+    log = drv.launch(work / "in.dosta", 1, work)
+    ke0 = next(float(line.split()[2]) for line in log.splitlines()
+               if line.split()[:2] == ["0", "3"])  # fmt: skip
+    mass = 4 / 3 * np.pi * radii**3 * np.array([drv.DENSITY[int(t)] for t in types])
+    assert ke0 == pytest.approx(0.5 * np.sum(mass * np.sum(v**2, axis=1)), rel=1e-6)
+    rows = (work / "s.dump").read_text().split("ITEM: ATOMS")[-1].split("\n")[1:]
+    spins = {int(r.split()[0]): [float(c) for c in r.split()[1:]] for r in rows if r.strip()}
+    np.testing.assert_allclose(spins[3], [3.0, -1.0, 2.0], rtol=1e-12)
+    with pytest.raises(ValueError, match="velocities need spins"):
+        drv.write_data(work / "x.data", x, types, radii, v)

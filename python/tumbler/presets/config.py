@@ -654,15 +654,22 @@ class EngineConfig(_Strict):
     written in particle-id order whatever the row order, so sorting only makes runs faster.
     ``allow_large``: run a config past the size limits (``MAX_BEADS``, the machine's memory,
     ``MAX_FILE_BYTES``, ``MAX_RUN_STEPS``, ``MAX_SHELLS``; :meth:`Config.estimate`) on purpose;
-    written to TOML only when true."""
+    written to TOML only when true. ``skin``: the Verlet list's skin [m] (None, the default:
+    0.2 x the smallest radius, the best on the paper's drum). The list holds every pair closer
+    than R_i + R_j + skin and is rebuilt once a bead has moved skin / 2: a larger skin means
+    more pairs per step but fewer rebuilds. It changes the contacts found by nothing (results
+    agree to round-off, from the order of the sums), only the cost."""
 
     _where: ClassVar[str] = "[engine] (EngineConfig)"
 
     sort_every: int = 1000
     allow_large: bool = False
+    skin: float | None = None
 
     def validate(self, p: str = "engine") -> None:
         self.sort_every = _number(f"{p}.sort_every", self.sort_every, 0, None, False, True)
+        if self.skin is not None:
+            self.skin = _number(f"{p}.skin", self.skin, 0.0, 0.1)
         if self.sort_every > MAX_STEPS:
             raise ConfigError(
                 f"{p}.sort_every must be an integer >= 0 and <= {MAX_STEPS} "
@@ -1133,11 +1140,11 @@ class Config(_Strict):
         if not present:  # no bead: _check_placeable says so
             present = list(zip(mixture.species, [1.0] * len(counts), strict=True))
         beads = float(sum(counts))
-        # The engine's neighbour grid: cells of 2 R_max + skin (skin 0.2 r_min) over the drum's
-        # square cross-section and its length (cpp/neighbor/cell_list.cc).
+        # The engine's neighbour grid: cells of 2 R_max + skin over the drum's square
+        # cross-section and its length (cpp/neighbor/cell_list.cc).
         r_max = max(s.max_radius for s, _ in present)
         r_min = min(s.min_radius for s, _ in present)
-        cell = 2.0 * r_max + 0.2 * r_min
+        cell = 2.0 * r_max + self._skin(r_min)
         nx = max(1.0, math.floor(self.drum.diameter / cell))
         cells = nx * nx * max(1.0, math.floor(self.drum.length / cell))
         per_bead = BYTES_PER_BEAD
@@ -1203,15 +1210,19 @@ class Config(_Strict):
         else:  # a file not read yet: every species may be there
             counts = bed.counts if bed is not None else (1,) * len(mixture.species)
         present = [s for s, c in zip(mixture.species, counts, strict=True) if c > 0]
-        need = 2.0 * (
-            2.0 * max(s.max_radius for s in present) + 0.2 * min(s.min_radius for s in present)
-        )
+        skin = self._skin(min(s.min_radius for s in present))
+        need = 2.0 * (2.0 * max(s.max_radius for s in present) + skin)
         if not need < self.drum.length:
+            which = "0.2 x the smallest radius" if self.engine.skin is None else "engine.skin"
             raise ConfigError(
                 f"drum.length = {self.drum.length!r} m is too short for the periodic axis: it "
-                f"must exceed 2 (2 R_max + skin) = {need:.4g} m (skin: 0.2 x the smallest "
-                "radius), or set drum.end_walls = true"
+                f"must exceed 2 (2 R_max + skin) = {need:.4g} m (skin: {which}), or set "
+                "drum.end_walls = true"
             )
+
+    def _skin(self, r_min: float) -> float:
+        """The engine's Verlet skin [m] for beads of smallest radius ``r_min``."""
+        return 0.2 * r_min if self.engine.skin is None else float(self.engine.skin)
 
     def _check_dt(self, e: SizeEstimate) -> None:
         """A dt the engine would refuse once the beads are in (above contact time / 5)."""

@@ -214,6 +214,8 @@ KEYS: dict[str, Key] = {
     "run.n_shells": _i(1, help="shells of the order parameter q"),
     "engine.sort_every": _i(0, MAX_STEPS, help="steps between spatial sorts (0: never)"),
     "engine.allow_large": Key("bool", help="let a run past the size limits through on purpose"),
+    "engine.skin": _n("m", 0.0, 0.1, none="0.2 x the smallest radius",
+                      help="Verlet-list skin: more pairs, fewer list rebuilds"),
     "mesh.file": Key("text", none="no mesh file", also="relative to the config file's folder",
                      help="the mesh wall's triangles: STL, or one triangle per row (9 numbers)"),
     "mesh.format": Key("choice", choices=MESH_FORMATS, none="by suffix (.stl: stl)",
