@@ -369,8 +369,10 @@ def deck(
             # LIGGGHTS refuses E > 1 GPa (steel: 210 GPa) and E < 5 MPa in SI units without these
             "hard_particles yes",
             *soft,
-            # the bed lies in z < 0 and spans x: split along x
-            f"processors {ranks} 1 1",
+            # ranks split the drum's axis y: each holds an equal slab of the bed whatever its
+            # shape (the flowing bed is not symmetric about x = 0: split there, 2 ranks took
+            # 1.2x as long; this LIGGGHTS has no load balancing)
+            f"processors 1 {ranks} 1",
             "read_data particles.data",
         ]
     else:
@@ -384,7 +386,7 @@ def deck(
             "units si",
             "hard_particles yes",
             *soft,
-            f"processors {ranks} 1 1",
+            f"processors 1 {ranks} 1",
             f"read_restart {resume[0]}",
         ]
     lines = [
