@@ -54,9 +54,9 @@ def test_the_skin_key_is_checked_and_round_trips(tmp_path):
         cfg.engine.skin = bad
         with pytest.raises(ConfigError, match=r"engine.skin must be a number in \(0, 0.1\]"):
             cfg.validate()
-    assert KEYS["engine.skin"].unit == "m" and "0.2 x the smallest radius" in KEYS[
-        "engine.skin"
-    ].none
+    assert (
+        KEYS["engine.skin"].unit == "m" and "0.2 x the smallest radius" in KEYS["engine.skin"].none
+    )
 
 
 def test_a_skin_too_wide_for_the_periodic_axis_is_refused_before_the_fill():
