@@ -330,3 +330,36 @@ def test_paper_mean_velocity_refuses_bad_input():
         ta.paper_mean_velocity(2.56, 1.0, 0.07, 7.0)
     with pytest.raises(ValueError, match="period"):
         ta.paper_mean_velocity(math.nan, 1.0, 0.07)
+
+
+def test_wall_layer_speed_ratio_of_rigid_rotation_slip_and_rolling():
+    """Known answers: beads turning rigidly with the drum give 1, a bed at rest 0, a wall
+    layer turning at 0.9 Omega 0.9 (slip), in either sense of rotation and over stacked
+    frames; beads away from the wall do not count."""
+    from tumbler.analysis import wall_layer_speed_ratio
+
+    rng = np.random.default_rng(3)
+    big_r, r, omega = 0.035, 0.001, 1.5
+    angles = rng.uniform(np.pi, 2 * np.pi, 200)
+    rho = np.r_[np.full(100, big_r - 1.1 * r), rng.uniform(0.01, 0.02, 100)]  # wall, inside
+    x = np.column_stack([rho * np.cos(angles), rho * np.sin(angles), np.zeros(200)])
+    rigid = np.column_stack([-omega * x[:, 1], omega * x[:, 0], np.zeros(200)])
+    radii = np.full(200, r)
+    assert wall_layer_speed_ratio(x, rigid, radii, big_r, omega) == pytest.approx(1.0)
+    assert wall_layer_speed_ratio(x, 0.0 * rigid, radii, big_r, omega) == 0.0
+    slow = rigid.copy()
+    slow[:100] *= 0.9  # the wall layer slips, the inside does not count
+    assert wall_layer_speed_ratio(x, slow, radii, big_r, omega) == pytest.approx(0.9)
+    inner = rigid.copy()
+    inner[100:] *= 0.0  # only the inside changes: nothing seen
+    assert wall_layer_speed_ratio(x, inner, radii, big_r, omega) == pytest.approx(1.0)
+    # clockwise drum: the same ratios; frames stacked: the same as one frame
+    assert wall_layer_speed_ratio(x, -slow, radii, big_r, -omega) == pytest.approx(0.9)
+    stacked = wall_layer_speed_ratio(np.stack([x, x]), np.stack([slow, slow]), radii, big_r, omega)
+    assert stacked == pytest.approx(0.9)
+    with pytest.raises(ValueError, match="no bead lies within 1.3 radii of the wall"):
+        wall_layer_speed_ratio(x[100:], rigid[100:], radii[100:], big_r, omega)
+    with pytest.raises(ValueError, match="reach must be > 1"):
+        wall_layer_speed_ratio(x, rigid, radii, big_r, omega, reach=0.5)
+    with pytest.raises(ValueError, match="omega"):
+        wall_layer_speed_ratio(x, rigid, radii, big_r, 0.0)

@@ -50,6 +50,7 @@ from tumbler.analysis.flowing_layer import (
     recirculation_period,
     rotational_froude_number,
     surface_speed_mid_chord,
+    wall_layer_speed_ratio,
 )
 from tumbler.analysis.free_surface import FreeSurface, disk_area_below, free_surface
 from tumbler.analysis.mixing import (
@@ -140,4 +141,5 @@ __all__ = [
     "shell_profiles",
     "stretched_cosine",
     "surface_speed_mid_chord",
+    "wall_layer_speed_ratio",
 ]

@@ -14,6 +14,8 @@ Four speeds and times of the layer, each a different quantity (docs/analysis.md)
   (the l / <v> of that relation, measured directly).
 - :func:`surface_speed_mid_chord`: the downhill speed of the top beads at the middle of the
   chord, the fastest part of the layer.
+- :func:`wall_layer_speed_ratio`: how fast the beads touching the wall turn, against the
+  wall (1: the bed does not slip on it).
 - :attr:`FlowingLayer.mean_velocity`: the chord average, over every bead shallower than the
   layer depth along the whole chord; lower than the other speeds, since most of those beads are
   near the layer's ends and bottom, where the flow is slow.
@@ -44,6 +46,7 @@ __all__ = [
     "recirculation_period",
     "rotational_froude_number",
     "surface_speed_mid_chord",
+    "wall_layer_speed_ratio",
 ]
 
 #: Standard gravity [m/s^2].
@@ -243,6 +246,19 @@ def _frames_of(name: str, value: ArrayLike) -> NDArray[np.float64]:
     return arr[None] if arr.ndim == 2 else arr
 
 
+def _moving_frames(positions, velocities, radii, drum_radius, omega):
+    """The checked inputs of a function of moving beads: positions and velocities as (F, N, 3)
+    frames of one shape, radii (N,) > 0, R > 0 [m] and Omega != 0 [rad/s]."""
+    pos = _frames_of("positions", positions)
+    vel = _frames_of("velocities", velocities)
+    if vel.shape != pos.shape:
+        raise ValueError(f"velocities has shape {vel.shape}, positions {pos.shape}")
+    rad = v.vector_array("radii", radii, pos.shape[1], positive=True)
+    radius = v.positive_scalar("drum_radius", drum_radius, "m")
+    w = v.nonzero_scalar("omega", omega, "rad/s")
+    return pos, vel, rad, radius, w
+
+
 def _surfaces_of(
     surfaces: object, frames: NDArray[np.float64], rad: NDArray[np.float64], radius: float
 ) -> list[FreeSurface]:
@@ -420,13 +436,7 @@ def surface_speed_mid_chord(
     Raises:
         ValueError: if no bead of any frame lies in the window.
     """
-    pos = _frames_of("positions", positions)
-    vel = _frames_of("velocities", velocities)
-    if vel.shape != pos.shape:
-        raise ValueError(f"velocities has shape {vel.shape}, positions {pos.shape}")
-    rad = v.vector_array("radii", radii, pos.shape[1], positive=True)
-    radius = v.positive_scalar("drum_radius", drum_radius, "m")
-    w = v.nonzero_scalar("omega", omega, "rad/s")
+    pos, vel, rad, radius, w = _moving_frames(positions, velocities, radii, drum_radius, omega)
     d_max = 2.0 * float(rad.max())
     top = d_max if top_depth is None else v.positive_scalar("top_depth", top_depth, "m")
     fraction = _chord_fraction(chord_fraction)
@@ -442,6 +452,52 @@ def surface_speed_mid_chord(
             "of its midpoint in any frame"
         )
     return total / count
+
+
+def wall_layer_speed_ratio(
+    positions: ArrayLike,
+    velocities: ArrayLike,
+    radii: ArrayLike,
+    drum_radius: float,
+    omega: float,
+    *,
+    reach: float = 1.3,
+) -> float:
+    """How fast the beads touching the drum's wall turn, as a fraction of the wall: 1 when the
+    bed does not slip on the wall, less when it does (and 0 for a bed at rest in a turning
+    drum).
+
+    Definition: the beads whose centres lie within ``reach`` times their own radius of the
+    cylinder (rho > R - reach r) in each frame; the sum over all those bead-frames of their
+    azimuthal velocity v_theta = (x v_y - y v_x) / rho, divided by the sum of Omega rho, the
+    speed a bead at that radius has when it turns with the drum. Beads that roll on the wall
+    or slide along it lower it; a bed turning rigidly with the drum gives exactly 1.
+
+    Args:
+        positions: centres, shape (N, 3) or (F, N, 3) for F frames [m].
+        velocities: velocities, the same shape [m/s].
+        radii: radii, shape (N,) [m].
+        drum_radius: R [m].
+        omega: drum angular velocity [rad/s], > 0 counter-clockwise seen from +z.
+        reach: how near the wall a centre must be, in its own radii (> 1; 1.3 takes the first
+            layer of a packed bed and none of the second).
+
+    Returns:
+        The ratio (dimensionless).
+
+    Raises:
+        ValueError: if no bead of any frame lies within reach of the wall.
+    """
+    pos, vel, rad, radius, w = _moving_frames(positions, velocities, radii, drum_radius, omega)
+    reach = v.positive_scalar("reach", reach, "bead radii")
+    if reach <= 1.0:
+        raise ValueError(f"reach must be > 1 (bead radii from the wall), got {reach!r}")
+    rho = np.hypot(pos[..., 0], pos[..., 1])
+    near = rho > radius - reach * rad
+    if not near.any():
+        raise ValueError(f"no bead lies within {reach!r} radii of the wall in any frame")
+    v_theta = (pos[..., 0] * vel[..., 1] - pos[..., 1] * vel[..., 0])[near] / rho[near]
+    return float(v_theta.sum() / (w * rho[near]).sum())
 
 
 def _chord_fraction(value: object) -> float:
@@ -660,13 +716,7 @@ def layer_profile(
     Raises:
         ValueError: if no bead of any frame lies in the band below the surface.
     """
-    pos = _frames_of("positions", positions)
-    vel = _frames_of("velocities", velocities)
-    if vel.shape != pos.shape:
-        raise ValueError(f"velocities has shape {vel.shape}, positions {pos.shape}")
-    rad = v.vector_array("radii", radii, pos.shape[1], positive=True)
-    radius = v.positive_scalar("drum_radius", drum_radius, "m")
-    w = v.nonzero_scalar("omega", omega, "rad/s")
+    pos, vel, rad, radius, w = _moving_frames(positions, velocities, radii, drum_radius, omega)
     d_max, d_mean = 2.0 * float(rad.max()), 2.0 * float(rad.mean())
     width = 0.5 * d_mean if bin_width is None else v.positive_scalar("bin_width", bin_width, "m")
     band = d_max if half_width is None else v.positive_scalar("half_width", half_width, "m")

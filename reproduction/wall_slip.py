@@ -1,0 +1,73 @@
+"""Does the bed slip on the drum's wall? The wall layer's speed against the wall's, per case.
+
+    python reproduction/wall_slip.py [FIGURE] [--workdir DIR] [--after SECONDS]
+
+For every finished case of a figure (default: repose_own_spin) in its work directory (the run
+files, which are not committed), it prints ``tumbler.analysis.wall_layer_speed_ratio`` over the
+frames after ``--after`` seconds (default: one revolution): 1 for a bed that turns with the
+drum, less where the beads touching the wall slide or roll on it. Reading only: it can run
+beside a sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+import tumbler
+from tumbler.analysis import wall_layer_speed_ratio
+from tumbler.sweeps import load_sweep
+
+HERE = Path(__file__).resolve().parent
+
+
+def ratio(path: Path, after: float | None) -> tuple[float, int]:
+    """The wall layer's speed ratio over the frames of ``path`` after ``after`` seconds
+    (None: one revolution), and the number of frames used."""
+    frames = tumbler.open(path)
+    times = np.asarray(frames.frame_times)
+    start = 2 * math.pi / abs(frames.omega) if after is None else after
+    picked = np.flatnonzero(times >= start)
+    if picked.size == 0:
+        raise ValueError(f"{path}: no frame after {start:g} s")
+    positions = np.stack([frames.position(int(k)) for k in picked])
+    velocities = np.stack([frames.velocity(int(k)) for k in picked])
+    value = wall_layer_speed_ratio(
+        positions, velocities, frames.radii, frames.drum_radius, frames.omega
+    )
+    return value, int(picked.size)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("figure", nargs="?", default="repose_own_spin")
+    p.add_argument(
+        "--workdir",
+        type=Path,
+        default=None,
+        help="the figure's work directory (default /work/runs/reproduction/FIGURE)",
+    )
+    p.add_argument("--after", type=float, default=None,
+                   help="frames after this time [s] (default: one revolution)")  # fmt: skip
+    a = p.parse_args(argv)
+    work = a.workdir or Path("/work/runs/reproduction") / a.figure
+    spec = load_sweep(HERE / "figures" / f"{a.figure}.toml")
+    found = 0
+    for case in spec.cases:
+        path = work / f"{case.name}.h5"
+        if not path.is_file() or tumbler.open(path).status != "complete":
+            continue
+        value, n = ratio(path, a.after)
+        found += 1
+        print(f"{case.name}: wall layer at {value:.3f} of the wall's speed ({n} frames)")
+    if not found:
+        print(f"no finished run of {a.figure} in {work}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
