@@ -65,3 +65,15 @@ def test_a_skin_too_wide_for_the_periodic_axis_is_refused_before_the_fill():
     with pytest.raises(ConfigError, match=r"must exceed 2 \(2 R_max \+ skin\) = 0.009 m "
                        r"\(skin: engine.skin\)"):  # fmt: skip
         cfg.validate()
+
+
+def test_a_skin_wider_than_the_largest_bead_is_refused():
+    """A skin of centimetres would list every bead with every other: refused by name."""
+    cfg = small_config()
+    cfg.drum.end_walls = True  # no periodic axis to catch it first
+    cfg.engine.skin = 3.0e-3  # the largest diameter: accepted
+    cfg.validate()
+    cfg.engine.skin = 0.05
+    with pytest.raises(ConfigError, match=r"engine.skin = 0.05 m is wider than the largest "
+                       r"bead's diameter \(0.003 m\)"):  # fmt: skip
+        cfg.validate()

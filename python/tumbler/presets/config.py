@@ -657,8 +657,10 @@ class EngineConfig(_Strict):
     written to TOML only when true. ``skin``: the Verlet list's skin [m] (None, the default:
     0.2 x the smallest radius, the best on the paper's drum). The list holds every pair closer
     than R_i + R_j + skin and is rebuilt once a bead has moved skin / 2: a larger skin means
-    more pairs per step but fewer rebuilds. It changes the contacts found by nothing (results
-    agree to round-off, from the order of the sums), only the cost."""
+    more pairs per step but fewer rebuilds. It changes no contact that is found (results
+    agree to round-off, from the order of the sums), only the cost. At most the largest bead's
+    diameter (:meth:`Config.validate`): a wider skin lists beads beyond the nearest ones at no
+    gain, and its list grows as the cube of the skin."""
 
     _where: ClassVar[str] = "[engine] (EngineConfig)"
 
@@ -864,6 +866,7 @@ class Config(_Strict):
         if self.fill.from_file is None:
             self._check_placeable()  # counts as ints: safe now that they are bounded
         self._check_periodic_axis(bed)
+        self._check_skin()
         if self.run.sample_interval < 0.5 * estimate.dt:
             raise ConfigError(
                 f"run.sample_interval = {self.run.sample_interval!r} s is shorter than the time "
@@ -1218,6 +1221,18 @@ class Config(_Strict):
                 f"drum.length = {self.drum.length!r} m is too short for the periodic axis: it "
                 f"must exceed 2 (2 R_max + skin) = {need:.4g} m (skin: {which}), or set "
                 "drum.end_walls = true"
+            )
+
+    def _check_skin(self) -> None:
+        """engine.skin at most the largest bead's diameter (any species of the mixture)."""
+        if self.engine.skin is None:
+            return
+        widest = 2.0 * max(s.max_radius for s in self.to_mixture().species)
+        if self.engine.skin > widest:
+            raise ConfigError(
+                f"engine.skin = {self.engine.skin!r} m is wider than the largest bead's diameter "
+                f"({widest:.4g} m): the list would hold beads beyond the nearest ones at no gain "
+                "(it grows as the cube of the skin); take at most that"
             )
 
     def _skin(self, r_min: float) -> float:
