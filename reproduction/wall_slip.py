@@ -33,11 +33,10 @@ def ratio(path: Path, after: float | None) -> tuple[float, int]:
     picked = np.flatnonzero(times >= start)
     if picked.size == 0:
         raise ValueError(f"{path}: no frame after {start:g} s")
-    positions = np.stack([frames.position(int(k)) for k in picked])
-    velocities = np.stack([frames.velocity(int(k)) for k in picked])
     value = wall_layer_speed_ratio(
-        positions, velocities, frames.radii, frames.drum_radius, frames.omega
-    )
+        frames.positions[picked], frames.velocities[picked], frames.radii, frames.drum_radius,
+        frames.omega,
+    )  # fmt: skip
     return value, int(picked.size)
 
 

@@ -27,6 +27,9 @@ import numpy as np
 COLUMNS = ("time", "zone1_M1", "zone1_M2", "zone2_M1", "zone2_M2", "com_M1_x", "com_M1_y",
            "com_M1_z", "com_M2_x", "com_M2_y", "com_M2_z")  # fmt: skip
 R_SPLIT = 0.0015  # [m]: M1 (r = 1 mm) below, M2 (r = 2 mm) above
+#: tumbler's frame (axis z, up y) to the benchmark's (axis y, up z): x_b = -x, y_b = z, z_b = y
+#: (a proper rotation, so spins turn the same way); points as rows: ``x @ TO_BENCHMARK.T``.
+TO_BENCHMARK = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
 
 
 def read_csv(path: Path) -> np.ndarray:
@@ -43,7 +46,7 @@ def read_csv(path: Path) -> np.ndarray:
 
 def observables(times: np.ndarray, positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """The benchmark's observables of frames in tumbler's frame: (F, 11)."""
-    x_b = np.stack([-positions[..., 0], positions[..., 2], positions[..., 1]], axis=-1)
+    x_b = np.asarray(positions, dtype=float) @ TO_BENCHMARK.T
     out = [times]
     masks = {"M1": radii < R_SPLIT, "M2": radii >= R_SPLIT}
     for zone in (1, 2):

@@ -40,19 +40,23 @@ ROOT = HERE.parents[1]
 CONFIG = ROOT / "examples" / "dosta2024" / "soft.toml"
 
 
-def _liggghts_driver():
-    spec = importlib.util.spec_from_file_location("dosta_liggghts", HERE / "dosta_liggghts.py")
+def _peer_script(name: str):
+    """A script of this folder as a module (dosta_liggghts, dosta_compare)."""
+    spec = importlib.util.spec_from_file_location(name, HERE / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 
 
+def _liggghts_driver():
+    return _peer_script("dosta_liggghts")
+
+
 #: The drum's plates: 100 identical ones, so its pose repeats every 3.6 deg [rad].
 PLATE_PERIOD = 2.0 * math.pi / 100
-#: tumbler's frame (axis z, up y) to the benchmark's (axis y, up z): x_b = -x, y_b = z, z_b = y
-#: (a proper rotation, so spins turn the same way).
-TO_BENCHMARK = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+#: tumbler's frame to the benchmark's, as dosta_compare reads tumbler's runs.
+TO_BENCHMARK = _peer_script("dosta_compare").TO_BENCHMARK
 
 
 def start_state(run: Path, time_s: float) -> dict:

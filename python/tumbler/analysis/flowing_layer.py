@@ -246,7 +246,9 @@ def _frames_of(name: str, value: ArrayLike) -> NDArray[np.float64]:
     return arr[None] if arr.ndim == 2 else arr
 
 
-def _moving_frames(positions, velocities, radii, drum_radius, omega):
+def _moving_frames(
+    positions: ArrayLike, velocities: ArrayLike, radii: ArrayLike, drum_radius: float, omega: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, float]:
     """The checked inputs of a function of moving beads: positions and velocities as (F, N, 3)
     frames of one shape, radii (N,) > 0, R > 0 [m] and Omega != 0 [rad/s]."""
     pos = _frames_of("positions", positions)
