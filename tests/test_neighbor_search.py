@@ -10,7 +10,8 @@ import tumbler
 
 def brute_force_pairs(x: np.ndarray, r: np.ndarray, length: float, extra: float) -> set:
     d = x[:, None, :] - x[None, :, :]
-    d[..., 2] -= length * np.round(d[..., 2] / length)
+    if length > 0:  # periodic along z (0: not)
+        d[..., 2] -= length * np.round(d[..., 2] / length)
     dist = np.sqrt((d**2).sum(-1))
     i, j = np.nonzero(dist < r[:, None] + r[None, :] + extra)
     return {(a, b) for a, b in zip(i.tolist(), j.tolist(), strict=True) if a < b}
@@ -36,35 +37,43 @@ def separated_bed(rng) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize(
-    "n, length, r_min, r_max",
+    "n, length, r_min, r_max, end_walls",
     [
-        (1500, 0.025, 0.75e-3, 1.5e-3),  # the paper's 2:1 size ratio
-        (800, 0.0135, 1.0e-3, 1.5e-3),  # only 3 cells along z
-        (600, 0.0081, 0.5e-3, 1.0e-3),  # 2 cells along z: the periodic stencil folds
-        (3000, 0.05, 0.2e-3, 2.0e-3),  # 10:1 polydisperse
+        (1500, 0.025, 0.75e-3, 1.5e-3, False),  # the paper's 2:1 size ratio
+        (800, 0.0135, 1.0e-3, 1.5e-3, False),  # only 3 cells along z
+        (600, 0.0081, 0.5e-3, 1.0e-3, False),  # 2 cells along z: the periodic stencil folds
+        (3000, 0.05, 0.2e-3, 2.0e-3, False),  # 10:1 polydisperse
+        (2500, 0.03, 1.0e-3, 2.0e-3, True),  # end walls: the z cells do not wrap
     ],
 )
-def test_verlet_pairs_equal_brute_force(rng, n, length, r_min, r_max):
+def test_verlet_pairs_equal_brute_force(rng, n, length, r_min, r_max, end_walls):
+    """Also where the cells of the stencil lie beyond a small particle's reach and are skipped
+    (cells are sized for the largest pair): the list is still exact."""
     sim = tumbler.Simulation(
-        tumbler.Drum(0.07, length), gravity=(0, 0, 0), max_overlap_fraction=0.99
-    )
+        tumbler.Drum(0.07, length, end_walls=end_walls), gravity=(0, 0, 0),
+        max_overlap_fraction=0.99,
+    )  # fmt: skip
     x, r = random_bed(rng, n, 0.035, length, r_min, r_max)
+    if end_walls:  # inside the end walls
+        x[:, 2] = np.clip(x[:, 2], -length / 2 + r, length / 2 - r)
     # keep only particles that do not overlap by more than the engine accepts
     keep = np.ones(n, bool)
-    for a, b in sorted(brute_force_pairs(x, r, length, 0.0)):
+    period = 0.0 if end_walls else length
+    for a, b in sorted(brute_force_pairs(x, r, period, 0.0)):
         if keep[a] and keep[b]:
             d = x[a] - x[b]
-            d[2] -= length * np.round(d[2] / length)
+            if period:
+                d[2] -= period * np.round(d[2] / period)
             if r[a] + r[b] - np.linalg.norm(d) > 0.9 * min(r[a], r[b]):
                 keep[b] = False
     x, r = x[keep], r[keep]
     sim.add_particles(x, r)
     found = {tuple(p) for p in sim.neighbor_pairs().tolist()}
-    expected = brute_force_pairs(sim.positions, sim.radii, length, sim.skin)
+    expected = brute_force_pairs(sim.positions, sim.radii, period, sim.skin)
     assert found == expected
     assert len(expected) > n // 20
     touching = {tuple(p) for p in sim.contact_pairs().tolist()}
-    assert touching == brute_force_pairs(sim.positions, sim.radii, length, 0.0)
+    assert touching == brute_force_pairs(sim.positions, sim.radii, period, 0.0)
 
 
 def test_pairs_stay_complete_while_particles_move(rng):

@@ -26,6 +26,8 @@ void CellList::build(const double* position, std::size_t n, double half_width, c
     origin_[2] = -0.5 * axis.length;
     inv_size_[0] = inv_size_[1] = nx_ / width;
     inv_size_[2] = nz_ / axis.length;
+    size_[0] = size_[1] = width / nx_;
+    size_[2] = axis.length / nz_;
 
     const int cells = n_cells();
     cell_start_.assign(cells + 1, 0);
@@ -49,29 +51,48 @@ int CellList::cell_of(const double* x) const {
     return index(ix, iy, iz);
 }
 
-int CellList::neighbor_cells(int cell, int* out) const {
-    const int fastest = x_slowest_ ? nz_ : nx_;
-    const int slowest_index = cell / (fastest * ny_), fastest_index = cell % fastest;
-    const int iy = (cell / fastest) % ny_;
-    const int ix = x_slowest_ ? slowest_index : fastest_index;
-    const int iz = x_slowest_ ? fastest_index : slowest_index;
-    int zs[3];
+int CellList::cells_within(const double* x, double reach, int* out) const {
+    const int n[3] = {nx_, ny_, nz_};
+    int own[3];
+    // Per axis, the distance from x to the slab of the cell at offset -1 and +1. It bounds the
+    // distance to every particle of that cell: a cell's particles lie inside its slab except
+    // those clamped into an edge cell from beyond the box, and those lie on its far side.
+    double gap[3][2];
+    for (int a = 0; a < 3; ++a) {
+        const double u = (x[a] - origin_[a]) * inv_size_[a];
+        own[a] = clamp_index(u, n[a]);
+        gap[a][0] = std::max(0.0, (u - own[a]) * size_[a]);
+        gap[a][1] = std::max(0.0, (own[a] + 1 - u) * size_[a]);
+    }
+    // With fewer than three cells along a periodic axis, the offsets fold onto one cell: no gap.
+    if (periodic_z_ && nz_ < 3) gap[2][0] = gap[2][1] = 0.0;
+    const double reach2 = reach * reach;
+    const auto gap2 = [&](int a, int d) { return d == 0 ? 0.0 : gap[a][d > 0] * gap[a][d > 0]; };
+    int zs[3], z_offsets[3];
     int nzs = 0;
     for (int dz = -1; dz <= 1; ++dz) {
-        int z = iz + dz;
+        int z = own[2] + dz;
         if (periodic_z_) {
             z = (z + nz_) % nz_;
         } else if (z < 0 || z >= nz_) {
             continue;
         }
-        // With fewer than three cells along a periodic axis, two offsets land on one cell.
-        if (std::find(zs, zs + nzs, z) == zs + nzs) zs[nzs++] = z;
+        if (std::find(zs, zs + nzs, z) == zs + nzs) {
+            z_offsets[nzs] = dz;
+            zs[nzs++] = z;
+        }
     }
     int count = 0;
-    for (int a = 0; a < nzs; ++a)
-        for (int y = std::max(0, iy - 1); y <= std::min(ny_ - 1, iy + 1); ++y)
-            for (int x = std::max(0, ix - 1); x <= std::min(nx_ - 1, ix + 1); ++x)
-                out[count++] = index(x, y, zs[a]);
+    for (int a = 0; a < nzs; ++a) {
+        const double dz2 = gap2(2, z_offsets[a]);
+        if (dz2 > reach2) continue;
+        for (int y = std::max(0, own[1] - 1); y <= std::min(ny_ - 1, own[1] + 1); ++y) {
+            const double dyz2 = dz2 + gap2(1, y - own[1]);
+            if (dyz2 > reach2) continue;
+            for (int x_ = std::max(0, own[0] - 1); x_ <= std::min(nx_ - 1, own[0] + 1); ++x_)
+                if (dyz2 + gap2(0, x_ - own[0]) <= reach2) out[count++] = index(x_, y, zs[a]);
+        }
+    }
     return count;
 }
 

@@ -16,9 +16,12 @@ class CellList {
                double min_cell_size);
 
     int cell_of(const double* x) const;
-    //! Distinct neighbour cells of `cell` (itself included), periodic along z where the axis is.
-    //! Returns the count written into out (at most 27).
-    int neighbor_cells(int cell, int* out) const;
+    //! The distinct neighbour cells (itself included, periodic along z where the axis is) of the
+    //! cell holding x, less those that lie farther than reach [m] from x: no particle in them
+    //! is within reach. Returns the count written into out (at most 27). With cells of the
+    //! largest pair's reach, a small particle's reach misses most corner cells: in a 1:2
+    //! mixture about half the stencil's candidates are never tested.
+    int cells_within(const double* x, double reach, int* out) const;
 
     const std::vector<std::int32_t>& cell_start() const { return cell_start_; }
     const std::vector<std::int32_t>& particles() const { return particles_; }
@@ -35,6 +38,7 @@ class CellList {
     bool x_slowest_ = false;
     double origin_[3] = {0, 0, 0};
     double inv_size_[3] = {1, 1, 1};
+    double size_[3] = {1, 1, 1};
     bool periodic_z_ = true;
     std::vector<std::int32_t> cell_start_;  // n_cells + 1 offsets into particles_
     std::vector<std::int32_t> particles_;   // particle indices grouped by cell

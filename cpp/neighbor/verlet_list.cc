@@ -29,7 +29,8 @@ void VerletList::begin_build(const double* position, const double* radius, std::
     n_ = n;
     axis_ = axis;
     skin_ = skin;
-    cells_.build(position, n, half_width, axis, 2.0 * largest(radius, n) + skin);
+    largest_radius_ = largest(radius, n);
+    cells_.build(position, n, half_width, axis, 2.0 * largest_radius_ + skin);
 }
 
 void VerletList::build_rows(RowBlock& block) const {
@@ -41,9 +42,14 @@ void VerletList::build_rows(RowBlock& block) const {
     for (std::size_t i = block.first; i < block.last; ++i) {
         const std::size_t row_start = block.partners.size();
         const double* xi = position_ + 3 * i;
-        const int count = cells_.neighbor_cells(cells_.cell_of(xi), around);
+        // The farthest partner i can have (a margin for the round-off of the cells' faces).
+        const double reach_i = (radius_[i] + largest_radius_ + skin_) * (1.0 + 1e-9);
+        const int count = cells_.cells_within(xi, reach_i, around);
         for (int k = 0; k < count; ++k) {
             const int c = around[k];
+            // A cell's members are in increasing order: none above i, nothing to test.
+            if (start[c] == start[c + 1] || members[start[c + 1] - 1] <= static_cast<int>(i))
+                continue;
             for (int m = start[c]; m < start[c + 1]; ++m) {
                 const int j = members[m];
                 if (j <= static_cast<int>(i)) continue;

@@ -65,6 +65,7 @@ class VerletList {
     std::size_t n_ = 0;
     Axis axis_;
     double skin_ = 0.0;
+    double largest_radius_ = 0.0;
     std::int64_t builds_ = 0;
 };
 
