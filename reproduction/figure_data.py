@@ -20,7 +20,18 @@ import pandas as pd
 from tumbler import sweeps
 from tumbler.run_summary import RunSummary
 
-__all__ = ["FigureResults", "error_bar", "load_figure", "over_seeds", "paths", "uniform_times"]
+__all__ = [
+    "FigureResults",
+    "error_bar",
+    "finished_runs",
+    "load_figure",
+    "over_seeds",
+    "paths",
+    "uniform_times",
+]
+
+#: Where ``run_figure.py`` keeps a figure's run files by default (scratch, never committed).
+WORKDIR = Path("/work/runs/reproduction")
 
 
 def paths() -> tuple[Path, Path, Path]:
@@ -28,6 +39,23 @@ def paths() -> tuple[Path, Path, Path]:
     root = Path(os.environ.get("TUMBLER_REPO", "..")).resolve()
     results = Path(os.environ.get("TUMBLER_RESULTS", root / "reproduction" / "results"))
     return root, results.resolve(), root / "reproduction" / "paper_data"
+
+
+def finished_runs(figure: str, workdir: Path | None = None) -> list[tuple[str, Path]]:
+    """(case name, run file) of every case of ``figure`` (its sweep file in
+    ``reproduction/figures/``) whose run file in ``workdir`` (default ``WORKDIR / figure``) is
+    complete, in the sweep's order: what the scripts that read run files (wall_slip.py,
+    q_weighting.py) go over."""
+    import tumbler  # the run files' reader; the notebooks' tables need only pandas
+
+    work = workdir or WORKDIR / figure
+    spec = sweeps.load_sweep(Path(__file__).resolve().parent / "figures" / f"{figure}.toml")
+    found = []
+    for case in spec.cases:
+        path = work / f"{case.name}.h5"
+        if path.is_file() and tumbler.open(path).status == "complete":
+            found.append((case.name, path))
+    return found
 
 
 def _config_value(config, key: str):

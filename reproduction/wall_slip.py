@@ -13,15 +13,17 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 import tumbler
 from tumbler.analysis import wall_layer_speed_ratio
-from tumbler.sweeps import load_sweep
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from figure_data import WORKDIR, finished_runs  # noqa: E402
 
 
 def ratio(path: Path, after: float | None) -> tuple[float, int]:
@@ -52,18 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--after", type=float, default=None,
                    help="frames after this time [s] (default: one revolution)")  # fmt: skip
     a = p.parse_args(argv)
-    work = a.workdir or Path("/work/runs/reproduction") / a.figure
-    spec = load_sweep(HERE / "figures" / f"{a.figure}.toml")
-    found = 0
-    for case in spec.cases:
-        path = work / f"{case.name}.h5"
-        if not path.is_file() or tumbler.open(path).status != "complete":
-            continue
+    runs = finished_runs(a.figure, a.workdir)
+    for name, path in runs:
         value, n = ratio(path, a.after)
-        found += 1
-        print(f"{case.name}: wall layer at {value:.3f} of the wall's speed ({n} frames)")
-    if not found:
-        print(f"no finished run of {a.figure} in {work}")
+        print(f"{name}: wall layer at {value:.3f} of the wall's speed ({n} frames)")
+    if not runs:
+        print(f"no finished run of {a.figure} in {a.workdir or WORKDIR / a.figure}")
         return 1
     return 0
 

@@ -208,3 +208,50 @@ def test_reference_is_checked():
         ta.order_parameter(pos, rad, R_DRUM, reference="filling_fraction")
     with pytest.raises(ValueError, match="filling_fraction"):
         ta.order_parameter(pos, rad, R_DRUM, 1.5)  # checked even where it is not used
+
+
+def test_equal_weight_q_by_hand_on_a_flat_half_filled_bed(rng):
+    """The paper's sentence read literally (each shell's density excess counted once), against
+    a computation by hand: a level surface through the axis, so that shell i's bed area is half
+    its annulus, pi (r_i+1^2 - r_i^2) / 2, and the ideal core has radius R sqrt(phi_s)."""
+    n_shells, n_small, n_large = 11, 3000, 1500
+    # small beads crowded towards the axis (but not ideally), large ones uniform over the bed
+    rho_s = R_DRUM * np.sqrt(rng.uniform(0, 1, n_small)) ** 1.6
+    rho_l = R_DRUM * np.sqrt(rng.uniform(0, 1, n_large))
+    rho = np.r_[rho_s, rho_l]
+    phi = rng.uniform(np.pi, 2 * np.pi, rho.size)  # the lower half: y < 0
+    pos = np.c_[rho * np.cos(phi), rho * np.sin(phi), np.zeros(rho.size)]
+    rad = np.r_[np.full(n_small, 1.0e-3), np.full(n_large, 1.5e-3)]
+    small = np.r_[np.ones(n_small, bool), np.zeros(n_large, bool)]
+    flat = ta.FreeSurface.from_angle(0.0, 0.0, R_DRUM)
+    op = ta.OrderParameter(n_shells).compute(pos, rad, R_DRUM, small=small, surface=flat)
+
+    edges = np.linspace(0, R_DRUM, n_shells + 1)
+    area = np.pi * np.diff(edges**2) / 2
+    counts = np.histogram(rho_s, edges)[0]
+    rho0 = n_small / (np.pi * R_DRUM**2 / 2)
+    phi_s = op.small_fraction
+    r_s = R_DRUM * np.sqrt(phi_s)
+    ideal = rho0 / phi_s * np.pi * np.diff(np.minimum(edges, r_s) ** 2) / 2
+    expect = np.maximum(counts / area - rho0, 0).sum() / np.maximum(ideal / area - rho0, 0).sum()
+    assert op.equal_weight_q == pytest.approx(expect, rel=1e-9)
+    # the area-weighted q of the same bed, by hand as well: a different number
+    by_area = np.maximum(counts - rho0 * area, 0).sum() / np.maximum(ideal - rho0 * area, 0).sum()
+    assert op.q == pytest.approx(by_area, rel=1e-9)
+    assert abs(op.equal_weight_q - op.q) > 0.05
+
+
+@pytest.mark.parametrize(("filling", "phi"), [(0.5, 0.5), (0.8, 0.33)])
+def test_equal_weight_q_is_one_for_the_ideal_bed_and_small_for_a_random_one(filling, phi):
+    """Within the counting noise of the innermost shells, which hold few beads and count as
+    much as the outer ones: on beds of 4500 beads it reaches 0.08, so the beds here are 4x as
+    long (18000-23000 beads: 0.99-1.01 for the ideal bed, 0.01-0.04 for a random one)."""
+    rng = np.random.default_rng(int(filling * 100 + phi * 1000) + 5)
+    pos, rad, _, surf, _ = make_bed(rng, filling, phi, angle_deg=25.0, length=4 * LENGTH)
+    op = ta.OrderParameter(11).compute(pos, rad, R_DRUM, surface=surf.as_free_surface())
+    assert op.equal_weight_q == pytest.approx(1.0, abs=0.03)
+    pos, rad, _, surf, _ = make_bed(
+        rng, filling, phi, angle_deg=25.0, kind="random", length=4 * LENGTH
+    )
+    op = ta.OrderParameter(11).compute(pos, rad, R_DRUM, surface=surf.as_free_surface())
+    assert op.equal_weight_q < 0.06

@@ -253,6 +253,23 @@ class OrderParameter:
         return excess / self.ideal_excess_count
 
     @property
+    def equal_weight_q(self) -> float:
+        """q with every shell's density excess counted once, not weighted by its area:
+        sum_i max(rho_i - rho_0, 0) over the same sum for the ideally segregated bed, over the
+        shells with bed area (A_i > 0). The paper's sentence ("the sum over all positive
+        deviations of rho_i above the mean number density rho_0, normalized with respect to
+        the ideally segregated case") read literally; ``q`` weights each deviation by its
+        shell's area, i.e. counts excess beads (docs/analysis.md, "Order parameter"). The inner
+        shells, small and few in beads, count as much as the outer ones, so it is noisier, and
+        a shell cut to a sliver by the free surface can dominate it."""
+        areas = self.shell_areas
+        inside = areas > 0
+        rho0 = self.mean_density
+        excess = np.maximum(self.small_counts[inside] / areas[inside] - rho0, 0.0).sum()
+        ideal = np.maximum(self.ideal_counts[inside] / areas[inside] - rho0, 0.0).sum()
+        return float(excess / ideal)
+
+    @property
     def excess_count(self) -> float:
         """sum_i max(N_s,i - rho_0 A_i L, 0): the numerator of q times L (a particle count)."""
         return self._get("excess")
