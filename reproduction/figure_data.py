@@ -9,6 +9,7 @@ repository when a notebook runs in ``notebooks/``), the tables ``$TUMBLER_RESULT
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 from dataclasses import dataclass
@@ -25,8 +26,10 @@ __all__ = [
     "error_bar",
     "finished_runs",
     "load_figure",
+    "no_finished_run",
     "over_seeds",
     "paths",
+    "run_file_parser",
     "uniform_times",
 ]
 
@@ -56,6 +59,25 @@ def finished_runs(figure: str, workdir: Path | None = None) -> list[tuple[str, P
         if path.is_file() and tumbler.open(path).status == "complete":
             found.append((case.name, path))
     return found
+
+
+def run_file_parser(description: str, default_figure: str) -> argparse.ArgumentParser:
+    """The command line of a script over a figure's run files: FIGURE and ``--workdir``."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("figure", nargs="?", default=default_figure)
+    p.add_argument(
+        "--workdir",
+        type=Path,
+        default=None,
+        help=f"the figure's work directory (default {WORKDIR}/FIGURE)",
+    )
+    return p
+
+
+def no_finished_run(figure: str, workdir: Path | None) -> int:
+    """Say that ``figure`` has no finished run file; the exit status for it (1)."""
+    print(f"no finished run of {figure} in {workdir or WORKDIR / figure}")
+    return 1
 
 
 def _config_value(config, key: str):

@@ -14,7 +14,6 @@ digitised (paper_data/q_time_series.csv). Reading only: it can run beside a swee
 
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from pathlib import Path
@@ -29,7 +28,7 @@ from tumbler.recording import small_species
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from figure_data import WORKDIR, finished_runs  # noqa: E402
+from figure_data import finished_runs, no_finished_run, run_file_parser  # noqa: E402
 
 
 def both_q(path: Path, every: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,14 +57,7 @@ def describe(times: np.ndarray, q: np.ndarray) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("figure", nargs="?", default="time_series_own_spin")
-    p.add_argument(
-        "--workdir",
-        type=Path,
-        default=None,
-        help="the figure's work directory (default /work/runs/reproduction/FIGURE)",
-    )
+    p = run_file_parser(__doc__.split("\n\n")[0], "time_series_own_spin")
     p.add_argument("--every", type=int, default=2, help="every K-th frame (default 2)")
     a = p.parse_args(argv)
     if a.every < 1:
@@ -80,10 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}:")
         print(f"  by area (tumbler's q): {describe(times, by_area)}")
         print(f"  each shell once:       {describe(times, equal)}")
-    if not runs:
-        print(f"no finished run of {a.figure} in {a.workdir or WORKDIR / a.figure}")
-        return 1
-    return 0
+    return 0 if runs else no_finished_run(a.figure, a.workdir)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ beside a sweep.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -23,7 +22,7 @@ from tumbler.analysis import wall_layer_speed_ratio
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from figure_data import WORKDIR, finished_runs  # noqa: E402
+from figure_data import finished_runs, no_finished_run, run_file_parser  # noqa: E402
 
 
 def ratio(path: Path, after: float | None) -> tuple[float, int]:
@@ -43,14 +42,7 @@ def ratio(path: Path, after: float | None) -> tuple[float, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("figure", nargs="?", default="repose_own_spin")
-    p.add_argument(
-        "--workdir",
-        type=Path,
-        default=None,
-        help="the figure's work directory (default /work/runs/reproduction/FIGURE)",
-    )
+    p = run_file_parser(__doc__.split("\n\n")[0], "repose_own_spin")
     p.add_argument("--after", type=float, default=None,
                    help="frames after this time [s] (default: one revolution)")  # fmt: skip
     a = p.parse_args(argv)
@@ -58,10 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, path in runs:
         value, n = ratio(path, a.after)
         print(f"{name}: wall layer at {value:.3f} of the wall's speed ({n} frames)")
-    if not runs:
-        print(f"no finished run of {a.figure} in {a.workdir or WORKDIR / a.figure}")
-        return 1
-    return 0
+    return 0 if runs else no_finished_run(a.figure, a.workdir)
 
 
 if __name__ == "__main__":
