@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from tumbler import sweeps
+from tumbler.io import Trajectory
 from tumbler.run_summary import RunSummary
 
 __all__ = [
@@ -49,15 +50,16 @@ def finished_runs(figure: str, workdir: Path | None = None) -> list[tuple[str, P
     ``reproduction/figures/``) whose run file in ``workdir`` (default ``WORKDIR / figure``) is
     complete, in the sweep's order: what the scripts that read run files (wall_slip.py,
     q_weighting.py) go over."""
-    import tumbler  # the run files' reader; the notebooks' tables need only pandas
-
     work = workdir or WORKDIR / figure
     spec = sweeps.load_sweep(Path(__file__).resolve().parent / "figures" / f"{figure}.toml")
     found = []
     for case in spec.cases:
         path = work / f"{case.name}.h5"
-        if path.is_file() and tumbler.open(path).status == "complete":
-            found.append((case.name, path))
+        if not path.is_file():
+            continue
+        with Trajectory(path) as tr:  # the status only: no frame is read
+            if tr.status == "complete":
+                found.append((case.name, path))
     return found
 
 
