@@ -23,11 +23,14 @@ from pathlib import Path
 import numpy as np
 
 DATA = Path(__file__).resolve().parent / "data" / "trajectory_hashes.json"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 #: (preset, threads, settle time [s], rotation steps); "quick_hertz": the quick preset with
 #: Hertz-Mindlin (a soft solid, Y = 1e7 Pa, as in tests/validation/test_hertz_mindlin.py), so
 #: that the second law, its pair springs and their carry-over across rebuilds and sorts have a
-#: fingerprint too.
+#: fingerprint too. "lifters": examples/lifters_quick.toml, a mesh wall (four lifter bars seen
+#: across the periodic boundary) whose history slots are fingerprinted too; "lifters_hertz" the
+#: same with Hertz-Mindlin (Mindlin's spring at every mesh contact).
 CASES = {
     "paper_1thread": ("paper", 1, 0.004, 3000),
     "paper_2threads": ("paper", 2, 0.004, 3000),
@@ -35,6 +38,9 @@ CASES = {
     "quick_2threads": ("quick", 2, 0.02, 3000),
     "quick_hertz_1thread": ("quick_hertz", 1, 0.02, 3000),
     "quick_hertz_2threads": ("quick_hertz", 2, 0.02, 3000),
+    "lifters_1thread": ("lifters", 1, 0.02, 3000),
+    "lifters_2threads": ("lifters", 2, 0.02, 3000),
+    "lifters_hertz_1thread": ("lifters_hertz", 1, 0.02, 3000),
 }
 
 
@@ -44,6 +50,13 @@ def case_config(preset: str):
     if preset == "quick_hertz":
         cfg = tumbler.presets.quick()
         cfg.contact = tumbler.ContactParams.hertz_mindlin(youngs_modulus=1.0e7)
+        return cfg
+    if preset.startswith("lifters"):
+        cfg = tumbler.presets.Config.from_toml(EXAMPLES / "lifters_quick.toml")
+        if preset == "lifters_hertz":
+            cfg.contact = tumbler.ContactParams.hertz_mindlin(
+                youngs_modulus=1.0e7, rolling_r0=cfg.contact.rolling_r0
+            )
         return cfg
     return getattr(tumbler.presets, preset)()
 
@@ -86,6 +99,9 @@ def fingerprint(name: str) -> dict:
         digest.update(np.ascontiguousarray(np.asarray(array)[order], dtype=np.float64).tobytes())
     digest.update(np.asarray(sim.species)[order].astype(np.int32).tobytes())
     digest.update(pair_spring_bytes(sim))
+    if sim.mesh is not None:  # its history slots (the cases recorded before meshes have none)
+        for array in (sim._engine.mesh_normals, sim._engine.mesh_springs):
+            digest.update(np.ascontiguousarray(np.asarray(array)[order]).tobytes())
     return {
         "sha256": digest.hexdigest(),
         "n_particles": int(sim.n_particles),
