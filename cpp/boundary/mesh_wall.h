@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <initializer_list>
+#include <vector>
 
 #include "boundary/triangle_mesh.h"
 #include "boundary/wall.h"
@@ -23,6 +25,7 @@
 #include "contact/wall_contact_batch.h"
 #include "core/accumulate3.h"
 #include "core/particle_state.h"
+#include "core/shared_array.h"
 
 namespace tumbler {
 
@@ -93,23 +96,87 @@ struct MeshFrame {
     }
 };
 
+//! What the mesh wall keeps per particle between steps, beside its history slots (rows by
+//! particle index; the engine resets them when particles are reordered, added or written from
+//! outside, and when the mesh changes):
+//! - in_use: 1 if the particle's slots may be non-zero, so that the slots of the bed's interior
+//!   are not read every step to see that they are free;
+//! - near: the triangles within r + margin of the body-frame point where they were gathered.
+//!   While the particle stays within kValid margin of that point its contacts are found among
+//!   them instead of in the grid's cell: every triangle it can touch is among them, in the
+//!   same order, so the contacts are the grid's to the last bit (docs/model.md, "Mesh walls").
+//!   A particle near the wall turns with it, so in the mesh's frame it barely moves.
+struct MeshBeadCache {
+    static constexpr int kNear = 9;  //!< triangles per particle (its entry fills a cache line)
+    static constexpr std::uint8_t kUnset = 255;    //!< nothing gathered yet
+    static constexpr std::uint8_t kTooMany = 254;  //!< more than kNear: the grid, until it moves
+    //! Valid within this fraction of the margin: the rest is far beyond any round-off.
+    static constexpr double kValid = 0.9;
+    //! The margin as a fraction of the largest radius (the grid reaches r_max (1 + this)).
+    static constexpr double kMarginFraction = 0.25;
+    struct alignas(64) Near {
+        double centre[3];  //!< [m], body frame
+        std::int32_t ids[kNear];
+    };
+    AlignedVector<std::uint8_t> in_use;
+    AlignedVector<std::uint8_t> near_count;  //!< kUnset, kTooMany or the number of ids
+    std::vector<Near> near;
+    double margin = 0.0;  //!< [m]; a particle uses its list only if r + margin <= grid_radius()
+
+    //! n particles whose slot normals are `normals` (N, 3 kMeshSlots); nothing gathered.
+    void reset(std::size_t n, const double* normals, double margin_m) {
+        margin = margin_m;
+        in_use.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            const double* o = normals + 3 * kMeshSlots * i;
+            // Slots are filled from the first, so a free first slot means all are free.
+            in_use[i] = o[0] != 0.0 || o[1] != 0.0 || o[2] != 0.0;
+        }
+        near_count.assign(n, kUnset);
+        near.resize(n);
+    }
+};
+
 //! The contacts of one particle, centre x [m] (lab frame) and radius r [m], with the mesh:
 //! along a periodic axis also those of its images at z -+ L near the ends. Returns their
 //! number (at most TriangleMesh::kMaxContacts), in the mesh's frame (the point shifted back
 //! by the image's offset).
-//! history (if not null): the particle's row of mesh springs, fetched into the cache while
-//! the grid is searched when the particle is within reach (most of those touch).
+//! history, slot_normals (if not null): the particle's rows of mesh springs and normals,
+//! fetched into the cache while the triangles are searched when the particle is within reach
+//! (most of those touch).
+//! near, near_count (if not null): the particle's MeshBeadCache entry, used and renewed, for
+//! a cache of that margin [m].
 inline int mesh_contacts_of(const TriangleMesh& mesh, const MeshFrame& frame, const Vec3& x,
                             double r, MeshContact* out, int* dropped,
-                            const double* history = nullptr) {
+                            const double* history = nullptr, const double* slot_normals = nullptr,
+                            MeshBeadCache::Near* near = nullptr, std::uint8_t* near_count = nullptr,
+                            double margin = 0.0) {
     const Vec3 body = frame.to_body(x);
     // The image along z is as far from the axis as the particle.
     if (mesh.beyond_reach(body, r)) return 0;
-    if (history) {  // the row's 3 kMeshSlots doubles span two cache lines
-        __builtin_prefetch(history);
-        __builtin_prefetch(history + 3 * kMeshSlots - 1);
+    if (history) {  // each row's 3 kMeshSlots doubles span two cache lines
+        for (const double* row : {history, slot_normals}) {
+            if (!row) continue;
+            __builtin_prefetch(row);
+            __builtin_prefetch(row + 3 * kMeshSlots - 1);
+        }
     }
-    int m = mesh.contacts(body, r, out, dropped);
+    int m;
+    if (near && r + margin <= mesh.grid_radius()) {
+        const double dx = body[0] - near->centre[0], dy = body[1] - near->centre[1],
+                     dz = body[2] - near->centre[2];
+        const double valid = MeshBeadCache::kValid * margin;
+        if (*near_count == MeshBeadCache::kUnset || dx * dx + dy * dy + dz * dz > valid * valid) {
+            std::copy(body.data(), body.data() + 3, near->centre);
+            const int n = mesh.near(body, r + margin, near->ids, MeshBeadCache::kNear);
+            *near_count = n < 0 ? MeshBeadCache::kTooMany : static_cast<std::uint8_t>(n);
+        }
+        m = *near_count == MeshBeadCache::kTooMany
+                ? mesh.contacts(body, r, out, dropped)
+                : mesh.contacts_among(body, r, near->ids, *near_count, out, dropped);
+    } else {
+        m = mesh.contacts(body, r, out, dropped);
+    }
     if (frame.period > 0.0 && std::fabs(x[2]) > 0.5 * frame.period - r) {
         const double offset = x[2] > 0.0 ? -frame.period : frame.period;
         MeshContact image[TriangleMesh::kMaxContacts];
@@ -134,10 +201,11 @@ inline int mesh_contacts_of(const TriangleMesh& mesh, const MeshFrame& frame, co
 //! continuing its history slot, the wall law over them in batches, and the scatter into the
 //! particles' forces, torques and slots. note_overlap(overlap, radius, i) is called for every
 //! contact (the blow-up check). Returns the contacts dropped beyond kMaxContacts.
+//! cache: the particles' MeshBeadCache (reset for them), read and renewed.
 template <class NoteOverlap>
 int mesh_wall_forces(const TriangleMesh& mesh, const MeshFrame& frame, const WallForceInputs& in,
-                     WallContactBatch& b, std::size_t first_particle, std::size_t last_particle,
-                     NoteOverlap&& note_overlap) {
+                     WallContactBatch& b, MeshBeadCache& cache, std::size_t first_particle,
+                     std::size_t last_particle, NoteOverlap&& note_overlap) {
     ParticleState& state = in.state;
     double* force = state.force.data();
     double* torque = state.torque.data();
@@ -151,7 +219,6 @@ int mesh_wall_forces(const TriangleMesh& mesh, const MeshFrame& frame, const Wal
     double* slot_normal = state.mesh_normal.data();
     double* slot_spring = state.mesh_spring.data();
     constexpr int kStride = 3 * kMeshSlots;
-    constexpr std::size_t kAhead = 8;  // particles: about a memory latency of the loop
     const double inv_dt = 1.0 / in.dt;
     const RelativeMotion motion(b);
     std::size_t count = 0;
@@ -175,23 +242,22 @@ int mesh_wall_forces(const TriangleMesh& mesh, const MeshFrame& frame, const Wal
         count = 0;
     };
     MeshContact found[TriangleMesh::kMaxContacts];
+    std::uint8_t* in_use = cache.in_use.data();
     for (std::size_t i = first_particle; i < last_particle; ++i) {
         double* normals = slot_normal + kStride * i;
         double* springs = slot_spring + kStride * i;
-        // The slots' normals of a particle a few ahead: every particle's are read (below, or
-        // to see that its slots are free), and the row of one particle is too little for the
-        // hardware's prefetcher to run ahead of the loop.
-        __builtin_prefetch(slot_normal + kStride * std::min(i + kAhead, last_particle - 1));
-        const int m =
-            mesh_contacts_of(mesh, frame, vec3_at(x, i), radius[i], found, &dropped, springs);
+        const int m = mesh_contacts_of(mesh, frame, vec3_at(x, i), radius[i], found, &dropped,
+                                       springs, normals, cache.near.data() + i,
+                                       cache.near_count.data() + i, cache.margin);
         if (m == 0) {
-            // Slots are filled from the first, so a free first slot means all are free.
-            if (normals[0] != 0.0 || normals[1] != 0.0 || normals[2] != 0.0) {
+            if (in_use[i]) {
                 std::fill(normals, normals + kStride, 0.0);
                 std::fill(springs, springs + kStride, 0.0);
+                in_use[i] = 0;
             }
             continue;
         }
+        in_use[i] = 1;  // slot 0 is filled below
         if (count + TriangleMesh::kMaxContacts > WallContactBatch::kCapacity) flush();
         // Each contact continues the free slot of the previous step whose normal is closest.
         double old_normal[kStride], old_spring[kStride];

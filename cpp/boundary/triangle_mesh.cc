@@ -208,6 +208,30 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     const int cell = cell_of(x);
     // Outside the grid, or in a cell that no triangle reaches (most of a drum's bed).
     if (cell < 0 || cell_start_[cell] == cell_start_[cell + 1]) return 0;
+    return contacts_among(x, r, cell_triangles_.data() + cell_start_[cell],
+                          cell_start_[cell + 1] - cell_start_[cell], out, dropped);
+}
+
+int TriangleMesh::near(const Vec3& x, double reach, std::int32_t* ids, int capacity) const {
+    const int cell = cell_of(x);
+    if (cell < 0) return 0;  // outside the grid: farther than grid_radius() from every triangle
+    const double reach2 = reach * reach;
+    int n = 0;
+    for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
+        const std::int32_t t = cell_triangles_[p];
+        const std::array<double, 4>& plane = plane_[t];
+        const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
+        if (height * height >= reach2) continue;
+        if ((x - closest_point_on_triangle(x, a_[t], b_[t], c_[t]).point).squaredNorm() >= reach2)
+            continue;
+        if (n == capacity) return -1;
+        ids[n++] = t;
+    }
+    return n;
+}
+
+int TriangleMesh::contacts_among(const Vec3& x, double r, const std::int32_t* ids, int n,
+                                 MeshContact* out, int* dropped) const {
     struct Candidate {
         Vec3 point;
         double distance2;
@@ -218,10 +242,10 @@ int TriangleMesh::contacts(const Vec3& x, double r, MeshContact* out, int* dropp
     Candidate found[kMaxCandidates];
     int n_found = 0, lost = 0;
     const double r2 = r * r;
-    for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
+    for (int p = 0; p < n; ++p) {
         // (The planes are read through the triangle: plane_ is small enough to stay in the
         // cache, a copy per cell entry would be eight times the grid's size.)
-        const std::int32_t t = cell_triangles_[p];
+        const std::int32_t t = ids[p];
         const std::array<double, 4>& plane = plane_[t];
         const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
         if (height * height >= r2) continue;  // the plane is out of reach

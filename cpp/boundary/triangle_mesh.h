@@ -84,6 +84,14 @@ class TriangleMesh {
     //! edges, then vertices, each in triangle order). Returns their number; *dropped (if not
     //! null) is incremented by the contacts that did not fit.
     int contacts(const Vec3& x, double r, MeshContact* out, int* dropped = nullptr) const;
+    //! The same among the n triangles ids[0, n) only, in increasing order: the same contacts
+    //! as `contacts` whenever they include every triangle within r of x (near() gathers such
+    //! a list once for a sphere that moves little).
+    int contacts_among(const Vec3& x, double r, const std::int32_t* ids, int n, MeshContact* out,
+                       int* dropped = nullptr) const;
+    //! The triangles closer than reach <= grid_radius() to x (body frame), in increasing order,
+    //! into ids (at most capacity); returns their number, or -1 if there are more.
+    int near(const Vec3& x, double reach, std::int32_t* ids, int capacity) const;
     //! Whether a sphere centred at x (body frame) of radius r certainly touches nothing: its
     //! distance from the z axis is below the mesh's nearest approach to the axis by more than
     //! r, or beyond its farthest by more than r (contacts would return 0). Inline, before the

@@ -277,6 +277,8 @@ class Engine {
     DrumWalls walls_;  // the walls, their springs (one history slot per particle and wall)
     std::optional<MeshWall> mesh_;  // the mesh wall, if any (its histories are particle fields)
     MeshPose mesh_pose_;            // of the last completed step
+    MeshBeadCache mesh_cache_;      // reset before every run of steps and at every sort
+    void reset_mesh_cache();
     //! The mesh's grid rebuilt if a particle is larger than it reaches (O(N) check).
     void fit_mesh_grid();
     //! The mesh with a grid that reaches spheres of radius r: the engine's, or a copy with its

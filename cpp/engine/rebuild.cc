@@ -12,6 +12,7 @@ namespace tumbler {
 void Engine::prepare() {
     walls_.prepare_flags(state_.n);
     fit_mesh_grid();
+    reset_mesh_cache();  // whatever was written from outside since the last run
     if (!list_valid_) rebuild_list();
     if (workers_.empty() || workers_.back().end != state_.n) rebuild_list();
     packed_.resize(4 * state_.n);  // the pair sweep's copy of the positions, refreshed each drift
@@ -85,6 +86,7 @@ void Engine::sort_particles() {
                            axis_, verlet_.skin());
     sort_.apply(order, state_, walls_);
     if (model_.has_pair_history()) pair_history_.permute(order);  // the list follows the sort
+    reset_mesh_cache();                                           // its rows were by the old order
     pack_rows4(state_.position.data(), state_.radius.data(), 0, state_.n, packed_.data());
 }
 

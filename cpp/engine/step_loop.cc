@@ -265,8 +265,8 @@ void Engine::finish_particles(Worker& w, std::size_t first, std::size_t last, Fi
         const auto note = [&](double overlap, double r, std::int32_t i) {
             report.note_overlap(overlap, r, limit, i, WallId::kMesh);
         };
-        w.mesh_dropped +=
-            mesh_wall_forces(mesh_->mesh(), w.mesh_frame, inputs, w.walls, first, last, note);
+        w.mesh_dropped += mesh_wall_forces(mesh_->mesh(), w.mesh_frame, inputs, w.walls,
+                                           mesh_cache_, first, last, note);
     }
     if (outside < static_cast<std::int64_t>(last) && report.outside < 0)
         report.outside = static_cast<std::int32_t>(outside);  // the first found

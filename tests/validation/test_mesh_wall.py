@@ -89,17 +89,20 @@ PATHS = {
 }
 
 
+@pytest.mark.parametrize("squares", [30, 120], ids=["2mm-squares", "0.5mm-squares"])
 @pytest.mark.parametrize("path", sorted(PATHS))
 @pytest.mark.parametrize("law", ["linear", "hertz_mindlin"])
-def test_a_bead_on_a_triangulated_plane_moves_as_on_the_flat_end_wall(law, path):
+def test_a_bead_on_a_triangulated_plane_moves_as_on_the_flat_end_wall(law, path, squares):
     # The same bead on the end wall z = -L/2 and on a triangulated plane at the same height in
     # a longer drum (its own end wall out of reach). The two paths agree to round-off while the
     # bead crosses triangle edges and vertices, and the mesh contact's spring is the end wall's.
+    # With 2 mm squares the triangles near the bead fit its near list (MeshBeadCache), renewed
+    # as it moves on; with 0.5 mm squares some 40 lie within its reach and it uses the grid.
     length = 0.04
     p = PATHS[path]
     flat = engine(length, omega=p["omega"], law=law)
     meshed = engine(length + 0.02, omega=p["omega"], law=law)
-    meshed.set_mesh(square_grid(-length / 2, n=30))  # 2 mm squares
+    meshed.set_mesh(square_grid(-length / 2, n=squares))
     x0 = (*p["x0"], -length / 2 + R_BEAD - 2e-9)
     for e in (flat, meshed):
         add_bead(e, x0, v=p["v"], w=p["w"])
