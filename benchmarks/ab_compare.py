@@ -25,6 +25,8 @@ with ``--side-by-side``: on the first or the second CPU).
     python benchmarks/ab_compare.py /tmp/old /tmp/old --rounds 6          # order effect, noise
     python benchmarks/ab_compare.py /tmp/old /tmp/new --rounds 8 --side-by-side
     python benchmarks/ab_compare.py /tmp/old /tmp/new --case dosta-soft --steps 300 --repeats 1
+    python benchmarks/ab_compare.py /tmp/old /tmp/new --case dosta-soft --steps 500 --repeats 1 \
+        --from soft.h5 --from-time 1.1 --skin 5e-4 --side-by-side      # the flowing bed
 """
 
 from __future__ import annotations
@@ -41,12 +43,22 @@ HERE = Path(__file__).resolve().parent
 _MEDIAN = re.compile(r"median ([0-9.eE+-]+) p-steps/s")
 
 
-def _start(build: Path, args: argparse.Namespace, cpu: int | None = None) -> subprocess.Popen:
+def quick_rate_command(args: argparse.Namespace) -> list[str]:
+    """The quick_rate.py command line of one run."""
     cmd = [sys.executable, str(HERE / "quick_rate.py"), "--case", args.case, "--size", args.size]
     cmd += ["--threads", str(args.threads), "--steps", str(args.steps)]
     cmd += ["--repeats", str(args.repeats)]
     if args.whole_team:
         cmd.append("--whole-team")
+    if args.skin is not None:
+        cmd += ["--skin", str(args.skin)]
+    if args.start_from is not None:
+        cmd += ["--from", str(args.start_from), "--from-time", str(args.from_time)]
+    return cmd
+
+
+def _start(build: Path, args: argparse.Namespace, cpu: int | None = None) -> subprocess.Popen:
+    cmd = quick_rate_command(args)
     env = dict(os.environ, PYTHONPATH=str(build))
     if cpu is not None:  # OpenMP's one thread inherits the affinity; so does the BLAS pool
         env["OMP_NUM_THREADS"] = "1"
@@ -91,7 +103,7 @@ def round_ratios(rates: list[list[float]]) -> list[list[float]]:
     return [[r[b] / r[0] for b in range(len(r))] for r in rates]
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("builds", nargs="+", type=Path, help="directories holding a tumbler package")
     p.add_argument("--rounds", type=int, default=6)
@@ -103,11 +115,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--whole-team", action="store_true",
                    help="quick_rate.py --whole-team: no fall-back to one thread")  # fmt: skip
+    p.add_argument("--skin", type=float, default=None, help="quick_rate.py --skin [m]")
+    p.add_argument("--from", dest="start_from", type=Path, default=None,
+                   help="quick_rate.py --from: a run file of the case to start from")  # fmt: skip
+    p.add_argument("--from-time", type=float, default=1.1,
+                   help="with --from: the frame nearest to this time [s]")  # fmt: skip
     p.add_argument(
         "--side-by-side",
         action="store_true",
         help="run the two builds of a round at once, one per CPU (one thread each)",
     )
+    return p
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    return build_parser().parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     if len(args.builds) < 2:
         p.error("give at least two builds")

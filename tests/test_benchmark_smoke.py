@@ -152,6 +152,22 @@ def test_ab_compare_alternates_the_order_and_ratios_are_per_round():
     assert ab.round_ratios(rates) == [[1.0, 1.1, 0.9], [1.0, 9.0 / 8.0, 1.0]]
 
 
+def test_ab_compare_passes_the_flowing_bed_and_the_skin_on_to_quick_rate():
+    """benchmarks/ab_compare.py --from RUN --from-time T --skin S: each run of quick_rate.py
+    starts from that frame with that skin; without them, from its own default bed."""
+    ab = load_benchmark("ab_compare.py")
+    base = ["--case", "dosta-soft", "--steps", "500"]
+    cmd = ab.quick_rate_command(ab.parse_args([*base, "a", "b"]))
+    assert "--from" not in cmd and "--skin" not in cmd
+    cmd = ab.quick_rate_command(
+        ab.parse_args([*base, "--from", "run.h5", "--from-time", "1.5", "--skin", "5e-4", "a", "b"])
+    )
+    assert cmd[cmd.index("--from") + 1] == "run.h5"
+    assert float(cmd[cmd.index("--from-time") + 1]) == 1.5
+    assert float(cmd[cmd.index("--skin") + 1]) == 5e-4
+    assert cmd[cmd.index("--case") + 1] == "dosta-soft"
+
+
 def test_ab_compare_side_by_side_swaps_the_cpus_every_round():
     """benchmarks/ab_compare.py --side-by-side: the two builds of a round run on different CPUs,
     and each build runs on each CPU in half of the rounds."""
