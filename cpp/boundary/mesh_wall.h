@@ -121,11 +121,12 @@ struct MeshBeadCache {
     AlignedVector<std::uint8_t> in_use;
     AlignedVector<std::uint8_t> near_count;  //!< kUnset, kTooMany or the number of ids
     std::vector<Near> near;
-    double margin = 0.0;  //!< [m]; a particle uses its list only if r + margin <= grid_radius()
+    //! [m], kMarginFraction r_max (set with the grid, Engine::fit_mesh_grid); a particle uses
+    //! its list only if r + margin <= grid_radius()
+    double margin = 0.0;
 
     //! n particles whose slot normals are `normals` (N, 3 kMeshSlots); nothing gathered.
-    void reset(std::size_t n, const double* normals, double margin_m) {
-        margin = margin_m;
+    void reset(std::size_t n, const double* normals) {
         in_use.resize(n);
         for (std::size_t i = 0; i < n; ++i) {
             const double* o = normals + 3 * kMeshSlots * i;

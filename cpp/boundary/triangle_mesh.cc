@@ -194,6 +194,18 @@ void TriangleMesh::build_grid(double max_radius) {
         (static_cast<std::size_t>(index[0]) * cells_[1] + index[1]) * cells_[2] + index[2]);
 }
 
+// Inlined into contacts_among and near, once per listed triangle.
+[[gnu::always_inline]] inline bool TriangleMesh::reaches(const Vec3& x, std::int32_t t,
+                                                         double reach2, ClosestPoint& cp,
+                                                         double& d2) const {
+    const std::array<double, 4>& plane = plane_[t];
+    const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
+    if (height * height >= reach2) return false;  // the plane is out of reach
+    cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
+    d2 = (x - cp.point).squaredNorm();
+    return d2 < reach2;
+}
+
 bool TriangleMesh::repeats(const MeshContact& c, const MeshContact* kept, int m) const {
     for (int k = 0; k < m; ++k) {
         if ((kept[k].point - c.point).squaredNorm() <= tolerance_ * tolerance_) return true;
@@ -219,11 +231,9 @@ int TriangleMesh::near(const Vec3& x, double reach, std::int32_t* ids, int capac
     int n = 0;
     for (std::int32_t p = cell_start_[cell]; p < cell_start_[cell + 1]; ++p) {
         const std::int32_t t = cell_triangles_[p];
-        const std::array<double, 4>& plane = plane_[t];
-        const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
-        if (height * height >= reach2) continue;
-        if ((x - closest_point_on_triangle(x, a_[t], b_[t], c_[t]).point).squaredNorm() >= reach2)
-            continue;
+        ClosestPoint cp;
+        double d2;
+        if (!reaches(x, t, reach2, cp, d2)) continue;
         if (n == capacity) return -1;
         ids[n++] = t;
     }
@@ -246,12 +256,9 @@ int TriangleMesh::contacts_among(const Vec3& x, double r, const std::int32_t* id
         // (The planes are read through the triangle: plane_ is small enough to stay in the
         // cache, a copy per cell entry would be eight times the grid's size.)
         const std::int32_t t = ids[p];
-        const std::array<double, 4>& plane = plane_[t];
-        const double height = plane[0] * x[0] + plane[1] * x[1] + plane[2] * x[2] - plane[3];
-        if (height * height >= r2) continue;  // the plane is out of reach
-        const ClosestPoint cp = closest_point_on_triangle(x, a_[t], b_[t], c_[t]);
-        const double d2 = (x - cp.point).squaredNorm();
-        if (d2 >= r2) continue;
+        ClosestPoint cp;
+        double d2;
+        if (!reaches(x, t, r2, cp, d2)) continue;
         const std::int32_t id = cp.feature == MeshFeature::kFace   ? t
                                 : cp.feature == MeshFeature::kEdge ? tri_edges_[t][cp.local]
                                                                    : tri_vertices_[t][cp.local];

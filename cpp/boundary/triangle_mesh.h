@@ -38,6 +38,8 @@ struct MeshContact {
     std::int32_t feature_id;  //!< the triangle (face), the welded edge or the welded vertex
 };
 
+struct ClosestPoint;  // below: the closest point of one triangle
+
 class TriangleMesh {
   public:
     //! The most contacts `contacts` returns for one sphere (more is not physical for a sphere
@@ -104,6 +106,9 @@ class TriangleMesh {
 
   private:
     int cell_of(const Vec3& x) const;  // -1 outside the grid
+    //! Whether triangle t comes closer to x than sqrt(reach2) (its plane first, the cheap test
+    //! most listed triangles fail); then its closest point in cp, the squared distance in d2.
+    bool reaches(const Vec3& x, std::int32_t t, double reach2, ClosestPoint& cp, double& d2) const;
     std::vector<Vec3> a_, b_, c_, normal_;
     //! Per triangle (n_x, n_y, n_z, n . a): its plane in one load, for the first test of the
     //! candidate loop, which most listed triangles fail.

@@ -344,15 +344,13 @@ void Engine::fit_mesh_grid() {
     double r_max = 0.0;
     for (std::size_t i = 0; i < state_.n; ++i) r_max = std::max(r_max, state_.radius[i]);
     // Room for the beads' near lists (MeshBeadCache): the grid reaches r_max + margin.
-    const double reach = r_max * (1.0 + MeshBeadCache::kMarginFraction);
+    mesh_cache_.margin = MeshBeadCache::kMarginFraction * r_max;
+    const double reach = r_max + mesh_cache_.margin;
     if (r_max > 0.0 && reach > mesh_->mesh().grid_radius()) mesh_->mesh().build_grid(reach);
 }
 
 void Engine::reset_mesh_cache() {
-    if (!mesh_) return;
-    double r_max = 0.0;
-    for (std::size_t i = 0; i < state_.n; ++i) r_max = std::max(r_max, state_.radius[i]);
-    mesh_cache_.reset(state_.n, state_.mesh_normal.data(), MeshBeadCache::kMarginFraction * r_max);
+    if (mesh_) mesh_cache_.reset(state_.n, state_.mesh_normal.data());
 }
 
 void Engine::clear_mesh() {
