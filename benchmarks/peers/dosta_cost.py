@@ -1,13 +1,14 @@
-"""The community drum benchmark's cost (Dosta et al. 2024, case 2, the soft variant): tumbler
-against LIGGGHTS on the same bed, mesh and time step, side by side in one run, on 1 and 2 cores.
+"""The community drum benchmark's cost (Dosta et al. 2024, case 2): tumbler against LIGGGHTS on
+the same bed, mesh and time step, side by side in one run, on 1 and 2 cores.
 
 Each round runs, in turn: tumbler on 1 thread, LIGGGHTS on 1 rank, tumbler on 2 threads,
-LIGGGHTS on 2 ranks, each for ``--steps`` steps of the soft variant (dt 1.6e-5 s) from the
-published bed (examples/dosta2024/soft.toml; benchmarks/peers/dosta_liggghts.py). tumbler's
-time is the wall time around ``Simulation.step`` after ``--warmup`` steps (lists built); the
-LIGGGHTS time is its ``Loop time`` (set-up excluded). Both are turned into wall seconds per
-simulated second. Prints every run, each code's median per core count, and tumbler's speed-up
-over LIGGGHTS (per core: on one core, and on two).
+LIGGGHTS on 2 ranks, each for ``--steps`` steps of the drivers' soft variant (dt 1.6e-5 s,
+examples/dosta2024/soft.toml) or, ``--variant stiff``, of the published case (dt 8e-7 s,
+examples/dosta2024/faceted.toml), from the published bed (benchmarks/peers/dosta_liggghts.py).
+tumbler's time is the wall time around ``Simulation.step`` after ``--warmup`` steps (lists
+built); the LIGGGHTS time is its ``Loop time`` (set-up excluded). Both are turned into wall
+seconds per simulated second. Prints every run, each code's median per core count, and
+tumbler's speed-up over LIGGGHTS (per core: on one core, and on two).
 
     python benchmarks/peers/dosta_cost.py --steps 300 --rounds 3
 
@@ -20,6 +21,11 @@ their pose of t = 0 in both codes; with the drum's 100 identical plates that is 
 pose where omega T is a multiple of 3.6 deg (T = 1.1 s: 0.05 deg off), which the script checks.
 
     python benchmarks/peers/dosta_cost.py --from soft_j0.h5 --from-time 1.1 --steps 1000
+
+The stiff case's frame must come from a run of the stiff case (its overlaps are 50-100x smaller
+than the soft bed's):
+
+    python benchmarks/peers/dosta_cost.py --variant stiff --from stiff_j0.h5 --from-time 1.1
 """
 
 from __future__ import annotations
@@ -37,7 +43,11 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-CONFIG = ROOT / "examples" / "dosta2024" / "soft.toml"
+#: Each variant's tumbler config: the drivers' soft variant, and the published (stiff) case.
+CONFIGS = {
+    "soft": ROOT / "examples" / "dosta2024" / "soft.toml",
+    "stiff": ROOT / "examples" / "dosta2024" / "faceted.toml",
+}
 
 
 def _peer_script(name: str):
@@ -86,14 +96,19 @@ def start_state(run: Path, time_s: float) -> dict:
 
 
 def tumbler_cost(
-    steps: int, warmup: int, threads: int, run: Path | None = None, time_s: float = 0.0
+    steps: int,
+    warmup: int,
+    threads: int,
+    run: Path | None = None,
+    time_s: float = 0.0,
+    variant: str = "soft",
 ) -> float:
-    """Wall seconds per simulated second of tumbler on the soft variant, from the published
-    bed or (``run``) from the frame of a run of the case nearest to ``time_s``."""
+    """Wall seconds per simulated second of tumbler on ``variant`` (soft, stiff), from the
+    published bed or (``run``) from the frame of a run of the case nearest to ``time_s``."""
     from tumbler.experiment import from_config
     from tumbler.presets.config import Config
 
-    cfg = Config.from_toml(CONFIG)
+    cfg = Config.from_toml(CONFIGS[variant])
     if run is None:
         sim = from_config(cfg, threads=threads).simulation
     else:
@@ -105,13 +120,15 @@ def tumbler_cost(
     return (time.perf_counter() - start) / (steps * sim.dt)
 
 
-def liggghts_cost(driver, steps: int, ranks: int, work: Path, state: dict | None = None) -> float:
-    """Wall seconds per simulated second of LIGGGHTS (its Loop time) on the soft variant, from
-    the published bed or from ``state`` (:func:`start_state`)."""
-    dt = driver.VARIANTS["soft"].dt
+def liggghts_cost(
+    driver, steps: int, ranks: int, work: Path, state: dict | None = None, variant: str = "soft"
+) -> float:
+    """Wall seconds per simulated second of LIGGGHTS (its Loop time) on ``variant`` (soft,
+    stiff), from the published bed or from ``state`` (:func:`start_state`)."""
+    dt = driver.VARIANTS[variant].dt
     out = work / f"l{ranks}_{time.monotonic_ns()}.csv"
     args = [
-        "--variant", "soft", "--duration", repr(steps * dt), "--output-every", repr(steps * dt),
+        "--variant", variant, "--duration", repr(steps * dt), "--output-every", repr(steps * dt),
         "--ranks", str(ranks), "-o", str(out), "--workdir", str(work / f"w{ranks}"),
         "--restart-every", "0",  # no restart files: their writes would count in the loop time
         "--force",
@@ -138,6 +155,12 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=50)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument(
+        "--variant",
+        choices=sorted(CONFIGS),
+        default="soft",
+        help="the drivers' soft variant (default) or the published stiff case",
+    )
+    parser.add_argument(
         "--from",
         dest="start_from",
         type=Path,
@@ -155,8 +178,9 @@ def main() -> None:
     state = None if args.start_from is None else start_state(args.start_from, args.from_time)
     where = ("the published bed" if state is None else
              f"{args.start_from}, t = {state['time']:g} s")  # fmt: skip
-    print(f"# from {where}; {args.steps} steps after {args.warmup} (tumbler), "
-          f"{args.rounds} rounds", flush=True)  # fmt: skip
+    dt = driver.VARIANTS[args.variant].dt
+    print(f"# the {args.variant} variant (dt {dt:g} s), from {where}; {args.steps} steps after "
+          f"{args.warmup} (tumbler), {args.rounds} rounds", flush=True)  # fmt: skip
     runs: dict[tuple[str, int], list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
@@ -164,14 +188,15 @@ def main() -> None:
                 for code in ("tumbler", "LIGGGHTS"):
                     if code == "tumbler":
                         cost = tumbler_cost(args.steps, args.warmup, cores, args.start_from,
-                                            args.from_time)  # fmt: skip
+                                            args.from_time, args.variant)  # fmt: skip
                     else:
-                        cost = liggghts_cost(driver, args.steps, cores, Path(tmp), state)
+                        cost = liggghts_cost(driver, args.steps, cores, Path(tmp), state,
+                                             args.variant)  # fmt: skip
                     runs.setdefault((code, cores), []).append(cost)
                     print(f"round {r + 1}: {code:8s} {cores} core(s): {cost:8.1f} s per "
                           "simulated s", flush=True)  # fmt: skip
-    print(f"\nmedians over {args.rounds} rounds of {args.steps} steps (dt 1.6e-5 s, 38000 beads, "
-          f"from {where}):")  # fmt: skip
+    print(f"\nmedians over {args.rounds} rounds of {args.steps} steps ({args.variant}, "
+          f"dt {dt:g} s, 38000 beads, from {where}):")  # fmt: skip
     for cores in (1, 2):
         t, lg = (statistics.median(runs[(c, cores)]) for c in ("tumbler", "LIGGGHTS"))
         print(f"  {cores} core(s): tumbler {t:8.1f}, LIGGGHTS {lg:8.1f} s per simulated s; "

@@ -101,3 +101,19 @@ def test_the_cost_benchmarks_frame_map_is_the_comparisons_and_a_rotation():
     )
     assert np.linalg.det(cost.TO_BENCHMARK) == pytest.approx(1.0)
     assert math.degrees(cost.PLATE_PERIOD) == pytest.approx(3.6)
+
+
+def test_the_cost_runs_both_codes_of_a_variant_at_one_time_step():
+    """dosta_cost's tumbler config of each variant steps at the LIGGGHTS driver's dt for that
+    variant, with the same materials' Young's moduli: the two codes are timed on one case."""
+    import tomllib
+
+    cost = load_script("dosta_cost", "benchmarks/peers")
+    driver = load_script("dosta_liggghts", "benchmarks/peers")
+    assert set(cost.CONFIGS) == {"soft", "stiff"} <= set(driver.VARIANTS)
+    for name, path in cost.CONFIGS.items():
+        cfg = tomllib.loads(path.read_text())
+        variant = driver.VARIANTS[name]
+        assert cfg["dt"] == pytest.approx(variant.dt, rel=1e-12)
+        youngs = tuple(cfg["materials"][m]["youngs_modulus"] for m in ("M1", "M2", "steel"))
+        assert youngs == pytest.approx(variant.youngs, rel=1e-12)
