@@ -24,6 +24,14 @@ the full-step velocities where the time step had used the half-step ones, a one-
 the damping (the same happens when one deck holds two ``run`` commands); 200 steps after a
 resume the centres of mass differ by 2.4e-8 m (tests/experiments/test_dosta_liggghts_resume.py).
 
+Contact model (``--model``): ``matched`` (default) runs LIGGGHTS's Hertz-Mindlin as tumbler's
+``hertz_mindlin`` with ``hertz_damping = "peers"`` and the published MercuryDPM driver run it:
+no tangential dashpot (``tangential_damping off``; MercuryDPM's Mindlin species has no sliding
+dissipation unless set, and the driver sets none) and a normal force that never attracts
+(``limitForce on``; tumbler clamps it at zero). ``defaults`` keeps LIGGGHTS's own defaults for
+both: a tangential dashpot ``2 sqrt(5/6) beta sqrt(S_t m*) v_t`` in sticking contacts, and the
+normal force's dashpot may pull at the end of a collision (the runs named ``..._defaults``).
+
 Variants: ``stiff`` = the published moduli (E 1 GPa / 0.5 GPa, steel 210 GPa), dt 8e-7 s;
 ``soft`` = E 2 MPa / 1 MPa for M1 / M2 (steel keeps 210 GPa), dt 1.6e-5 s (benchmarks/peers/
 dosta2024/README.md explains the choice).
@@ -78,6 +86,10 @@ BOX = ((-0.105, 0.105), (-0.035, 0.035), (-0.105, 0.105))
 # steel-steel never meets (the wall is the only steel): given the M2-steel value.
 RESTITUTION = ((0.5, 0.45, 0.4), (0.45, 0.4, 0.4), (0.4, 0.4, 0.4))
 FRICTION = ((0.3, 0.2, 0.2), (0.2, 0.4, 0.2), (0.2, 0.2, 0.2))
+# LIGGGHTS's contact-model keywords (pair_style and wall/gran) per --model: "matched" is the
+# model tumbler runs (no tangential dashpot, the normal force clamped at zero), "defaults"
+# LIGGGHTS's own (tangential_damping on, limitForce off)
+MODELS = {"matched": " tangential_damping off limitForce on", "defaults": ""}
 # the two restart files LIGGGHTS alternates between, and the driver's record of a run's segments
 RESTART_FILES = ("restart_a.bin", "restart_b.bin")
 STATE_FILE = "run.json"
@@ -330,13 +342,15 @@ def deck(
     restart_every: int = 0,
     resume: tuple[str, int] | None = None,
     k: int = 0,
+    model: str = "matched",
 ) -> str:
     """The LIGGGHTS input deck of segment ``k`` (files in its working directory: particles.data,
     drum.stl, ends.stl). Every ``restart_every`` steps (0: never) a restart file, alternately
     the two RESTART_FILES. ``resume`` = (restart file, its step): continue from it up to
     ``steps``; its first row is the one at that step (the driver checks it against the row
-    the earlier segment printed there)."""
+    the earlier segment printed there). ``model``: a key of MODELS."""
     e1, e2, e3 = variant.youngs
+    keywords = MODELS[model]
     period = 2.0 * math.pi / abs(OMEGA_Y)
     # right-hand rule about the axis vector: axis -y gives omega = (0, -2, 0)
     axis_y = -1.0 if OMEGA_Y < 0 else 1.0
@@ -399,7 +413,7 @@ def deck(
         f"fix m3 all property/global coefficientRestitution peratomtypepair 3 "
         f"{_matrix(RESTITUTION)}",
         f"fix m4 all property/global coefficientFriction peratomtypepair 3 {_matrix(FRICTION)}",
-        "pair_style gran model hertz tangential history",
+        f"pair_style gran model hertz tangential history{keywords}",
         "pair_coeff * *",
         f"timestep {variant.dt:.12g}",
         f"fix grav all gravity {GRAVITY} vector 0.0 0.0 -1.0",
@@ -412,7 +426,9 @@ def deck(
         f"period {period:.17g}",
         f"fix turn all move/mesh mesh drum rotate origin 0. 0. 0. axis 0. {axis_y:.1f} 0. "
         f"period {period:.17g}",
-        "fix walls all wall/gran model hertz tangential history mesh n_meshes 2 meshes drum ends",
+        # (wall/gran takes the model's keywords after the meshes)
+        f"fix walls all wall/gran model hertz tangential history mesh n_meshes 2 meshes drum "
+        f"ends{keywords}",
         "fix integrate all nve/sphere",
         # reports dt as fractions of the Rayleigh and Hertz times; warns above 20 %
         f"fix ts all check/timestep/gran {_check_interval(every)} 0.2 0.2",
@@ -658,6 +674,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--ranks", type=int, choices=[1, 2], default=1)
     p.add_argument(
+        "--model",
+        choices=sorted(MODELS),
+        default="matched",
+        help="matched (default): no tangential dashpot, the normal force clamped at zero, as\n"
+        "tumbler and the published driver; defaults: LIGGGHTS's own (files named _defaults)",
+    )
+    p.add_argument(
         "-o",
         "--output",
         type=Path,
@@ -732,6 +755,7 @@ SETTINGS = {
     "restart_every_steps": "--restart-every (steps)",
     "jitter_seed": "--jitter",
     "ranks": "--ranks",
+    "model": "--model",
     "inputs_sha256": "the inputs' sha256",
 }
 CHECK_ROW_TOLERANCE = 1e-12  # [m]: a centre of mass summed in another order (the step-0 check)
@@ -758,6 +782,7 @@ def write_state(work: Path, state: dict) -> None:
 
 def settings_mismatch(old: dict, new: dict) -> str | None:
     """None if a run made with ``old`` may be continued with ``new``, else what differs."""
+    old = {"model": "defaults", **old}  # the runs before --model had LIGGGHTS's defaults
     diffs = [
         f"{flag} {old.get(key)!r} (asked {new[key]!r})"
         if key != "inputs_sha256"
@@ -883,6 +908,8 @@ def run(args: argparse.Namespace) -> dict:
     steps = whole_steps(args.duration, dt, "--duration")
     every = whole_steps(args.output_every, dt, "--output-every")
     stem = f"liggghts_{args.variant}_{args.ranks}r_j{args.jitter}"
+    if args.model != "matched":
+        stem += f"_{args.model}"
     if dt != VARIANTS[args.variant].dt:  # a default name must not hide another dt
         stem += f"_dt{dt:g}"
     out = args.output or RESULTS / f"{stem}.csv"
@@ -916,6 +943,7 @@ def run(args: argparse.Namespace) -> dict:
         "restart_every_steps": restart_every,
         "jitter_seed": args.jitter,
         "ranks": args.ranks,
+        "model": args.model,
         "inputs_sha256": {
             f.name: sha256(f)
             for f in (args.inputs / "PartCoordinates.txt", args.inputs / "walls.txt")
@@ -969,7 +997,7 @@ def run(args: argparse.Namespace) -> dict:
                 {"start_step": start, "target_steps": steps, "dt": dt, "restart_file": name}
             )
             (work / segment_files(k)["deck"]).write_text(
-                deck(variant, steps, every, args.ranks, restart_every, (name, start), k)
+                deck(variant, steps, every, args.ranks, restart_every, (name, start), k, args.model)
             )
             for f in ("log", "screen", "zones", "dump"):
                 (work / segment_files(k)[f]).unlink(missing_ok=True)
@@ -981,7 +1009,9 @@ def run(args: argparse.Namespace) -> dict:
         for f in old:
             f.unlink(missing_ok=True)
         write_data(work / "particles.data", start_x, types, radii)
-        (work / "in.dosta").write_text(deck(variant, steps, every, args.ranks, restart_every))
+        (work / "in.dosta").write_text(
+            deck(variant, steps, every, args.ranks, restart_every, model=args.model)
+        )
     if args.prepare_only:
         print(f"wrote {work}/in.dosta, particles.data, drum.stl, ends.stl")
         return {}
@@ -1081,6 +1111,8 @@ def run(args: argparse.Namespace) -> dict:
         "procs_in_log": procs,
         "jitter_seed": args.jitter,
         "jitter_m": JITTER if args.jitter else 0.0,
+        "model": args.model,
+        "liggghts_contact_keywords": MODELS[args.model].strip(),
         # summed over the segments, each up to where the next one resumed
         "loop_time_s": loop_s,
         "wall_s_per_simulated_s": loop_s / simulated,

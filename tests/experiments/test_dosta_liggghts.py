@@ -116,6 +116,44 @@ def test_soft_bed_stays_in_the_turning_drum_and_two_ranks_agree(tmp_path):
             assert b[k] == pytest.approx(a[k], abs=1e-12), k
 
 
+@needs_inputs
+@needs_liggghts
+def test_the_matched_model_reaches_liggghts_and_moves_the_bed_otherwise(tmp_path):
+    """50 soft steps with each --model: the same first row (the published bed), other centres
+    of mass after 50 steps (the keywords reach LIGGGHTS's pair and wall models; a keyword it
+    ignored would leave the rows equal), each JSON naming its model."""
+    rows = {}
+    for model in sorted(drv.MODELS):
+        out = tmp_path / f"{model}.csv"
+        argv = ["--variant", "soft", "--duration", "0.0008", "--output-every", "0.0008"]
+        argv += ["--model", model, "-o", str(out), "--workdir", str(tmp_path / model)]
+        assert drv.main(argv) == 0
+        rows[model] = read_csv(out)[1]
+        info = json.loads(out.with_suffix(".json").read_text())
+        assert info["model"] == model
+        assert info["liggghts_contact_keywords"] == drv.MODELS[model].strip()
+    matched, defaults = rows["matched"], rows["defaults"]
+    assert matched[0] == defaults[0]
+    moved = [abs(matched[1][k] - defaults[1][k]) for k in drv.COLUMNS if k.startswith("com")]
+    assert max(moved) > 1e-9
+
+
+@needs_inputs
+@needs_liggghts
+@pytest.mark.slow
+def test_the_matched_model_follows_tumbler_closer_than_liggghts_defaults(tmp_path):
+    """200 soft steps from the published bed (~30 s): every centre of mass coordinate of
+    LIGGGHTS's matched model lies closer to tumbler's than that of its defaults (a tangential
+    dashpot, a normal force that may pull), the z coordinates by more than 10x: the matched
+    model is the one the codes share (benchmarks/peers/dosta_first_steps.py)."""
+    first = load_script("dosta_first_steps", "benchmarks/peers")
+    ours = first.tumbler_centres(200)
+    gap = {m: np.abs(first.liggghts_centres(200, m, tmp_path) - ours) for m in drv.MODELS}
+    assert np.all(gap["matched"] < gap["defaults"])
+    z = [first.CENTRES.index(k) for k in ("com_M1_z", "com_M2_z")]
+    assert np.all(gap["matched"][z] * 10 < gap["defaults"][z])
+
+
 # ----------------------------------------------------------------------------- without it
 @needs_inputs
 def test_jitter_moves_every_coordinate_by_at_most_a_nanometre(tmp_path):
@@ -262,3 +300,33 @@ def test_a_moving_start_reaches_liggghts_with_its_velocities_and_spins(tmp_path)
     np.testing.assert_allclose(spins[3], [3.0, -1.0, 2.0], rtol=1e-12)
     with pytest.raises(ValueError, match="velocities need spins"):
         drv.write_data(work / "x.data", x, types, radii, v)
+
+
+def test_each_model_sets_its_keywords_on_the_pairs_and_the_walls():
+    """matched: no tangential dashpot and a clamped normal force between beads and at the
+    meshes (wall/gran takes them after the meshes); defaults: LIGGGHTS's own (no keyword); a
+    continuation deck keeps its model."""
+    v = drv.VARIANTS["soft"]
+    for model, keywords in (("matched", " tangential_damping off limitForce on"), ("defaults", "")):
+        assert drv.MODELS[model] == keywords
+        for deck in (
+            drv.deck(v, 300, 50, 1, 100, model=model),
+            drv.deck(v, 300, 50, 1, 100, ("restart_a.bin", 100), 1, model),
+        ):
+            lines = deck.splitlines()
+            assert f"pair_style gran model hertz tangential history{keywords}" in lines
+            walls = [line for line in lines if line.startswith("fix walls all wall/gran")]
+            assert walls == [
+                "fix walls all wall/gran model hertz tangential history mesh n_meshes 2 meshes "
+                f"drum ends{keywords}"
+            ]
+
+
+def test_a_run_recorded_before_the_model_setting_had_liggghts_defaults():
+    """A run.json without "model" (the runs before --model) resumes only as --model defaults."""
+    old = {"variant": "soft", "dt": 1.6e-5, "ranks": 1}
+    new = {key: old.get(key) for key in drv.SETTINGS}
+    assert drv.settings_mismatch(old, {**new, "model": "defaults"}) is None
+    assert "--model 'defaults' (asked 'matched')" in drv.settings_mismatch(
+        old, {**new, "model": "matched"}
+    )

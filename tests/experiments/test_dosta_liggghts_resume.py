@@ -191,6 +191,7 @@ def test_a_finished_run_extends_with_resume(runs, tmp_path):
         (["--variant", "stiff"], "--variant"),
         (["--output-every", "0.0016"], "--output-every"),
         (["--restart-every", "0.0008"], "--restart-every"),
+        (["--model", "defaults"], "--model"),
     ],
 )
 def test_a_resume_with_other_settings_is_refused(runs, capsys, extra, named):
