@@ -864,7 +864,7 @@ def sweep(
         the table :func:`collect` builds (also written to ``out_dir/results.csv``).
     """
     # Lazy: dask.distributed takes seconds to import, and only a sweep that runs needs it.
-    from distributed import Client, LocalCluster
+    from distributed import Client
     from tqdm.auto import tqdm
 
     spec = sweep_file if isinstance(sweep_file, Sweep) else load_sweep(sweep_file)
@@ -918,13 +918,7 @@ def sweep(
             try:
                 if scheduler is None:
                     with _quiet_workers():  # Ctrl-C is the client's: it stops the workers
-                        cluster = LocalCluster(
-                            n_workers=min(n_workers, len(todo)),
-                            threads_per_worker=1,
-                            processes=True,
-                            dashboard_address=":0",
-                            silence_logs=40,
-                        )
+                        cluster = _local_cluster(min(n_workers, len(todo)))
                     client = Client(cluster)
                 else:
                     client = Client(scheduler, timeout="30s")
@@ -1031,6 +1025,26 @@ def _ignoring_sigint():
 #: The multiprocessing resource tracker's complaint when the workers of an interrupted sweep
 #: are killed: it removes their semaphores itself, so the warning says nothing to act on.
 _TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+def _local_cluster(n_workers: int):
+    """The sweep's LocalCluster: ``n_workers`` single-threaded worker processes, and no
+    heartbeat deadline (dask's ``worker-ttl``, 5 minutes by default). A sweep's processes that
+    are suspended together (a laptop asleep, a job stopped with SIGSTOP and continued) miss
+    their heartbeats; with the deadline the scheduler then dropped every worker on waking, and
+    each case started again from its last checkpoint. A worker process that dies is still seen
+    at once, by its nanny and by the closed connection."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.scheduler.worker-ttl": None}):
+        return LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=40,
+        )
 
 
 @contextlib.contextmanager

@@ -719,3 +719,19 @@ def test_the_sweep_command_stops_on_a_signal_with_one_line(tmp_path, signum):
     assert "results.csv was rebuilt from the files" in lines[0]
     table = pd.read_csv(out / sweeps.TABLE)
     assert not (table["status"] == "complete").any()
+
+
+def test_the_sweeps_cluster_keeps_workers_that_missed_heartbeats():
+    """A sweep's LocalCluster has no heartbeat deadline (a sweep suspended as a whole, a laptop
+    asleep or a job stopped and continued, would otherwise lose every worker, and each case its
+    progress since the last checkpoint, on waking), and dask's own setting is left as it was."""
+    import dask
+
+    before = dask.config.get("distributed.scheduler.worker-ttl")
+    cluster = sweeps._local_cluster(1)
+    try:
+        assert cluster.scheduler.worker_ttl is None
+        assert len(cluster.workers) == 1
+    finally:
+        cluster.close()
+    assert dask.config.get("distributed.scheduler.worker-ttl") == before
