@@ -120,6 +120,17 @@ def tumbler_cost(
     return (time.perf_counter() - start) / (steps * sim.dt)
 
 
+def short_run_argv(driver, variant: str, steps: int, out: Path, workdir: Path, *extra: str):
+    """dosta_liggghts.py's arguments for ``steps`` steps of ``variant`` with one output row at
+    their end, into ``out`` (its work directory ``workdir``), replacing what is there, and no
+    restart files (their writes would count in the loop time); ``extra`` appended."""
+    span = repr(steps * driver.VARIANTS[variant].dt)
+    return [
+        "--variant", variant, "--duration", span, "--output-every", span, "-o", str(out),
+        "--workdir", str(workdir), "--restart-every", "0", "--force", *extra,
+    ]  # fmt: skip
+
+
 def liggghts_cost(
     driver, steps: int, ranks: int, work: Path, state: dict | None = None, variant: str = "soft"
 ) -> float:
@@ -127,12 +138,7 @@ def liggghts_cost(
     stiff), from the published bed or from ``state`` (:func:`start_state`)."""
     dt = driver.VARIANTS[variant].dt
     out = work / f"l{ranks}_{time.monotonic_ns()}.csv"
-    args = [
-        "--variant", variant, "--duration", repr(steps * dt), "--output-every", repr(steps * dt),
-        "--ranks", str(ranks), "-o", str(out), "--workdir", str(work / f"w{ranks}"),
-        "--restart-every", "0",  # no restart files: their writes would count in the loop time
-        "--force",
-    ]  # fmt: skip
+    args = short_run_argv(driver, variant, steps, out, work / f"w{ranks}", "--ranks", str(ranks))
     if state is None:
         info = driver.run(driver.parse_args(args))
         return float(info["wall_s_per_simulated_s"])

@@ -22,11 +22,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from dosta_cost import CONFIGS, _peer_script  # noqa: E402
+from dosta_cost import CONFIGS, _peer_script, short_run_argv  # noqa: E402
 
 COMPARE = _peer_script("dosta_compare")
 DRIVER = _peer_script("dosta_liggghts")
 CENTRES = [k for k in DRIVER.COLUMNS if k.startswith("com")]
+#: Where the centres are in a row of the benchmark's observables (DRIVER.COLUMNS).
+CENTRE_INDEX = [DRIVER.COLUMNS.index(k) for k in CENTRES]
 
 
 def tumbler_centres(steps: int) -> np.ndarray:
@@ -40,19 +42,15 @@ def tumbler_centres(steps: int) -> np.ndarray:
     row = COMPARE.observables(
         np.array([sim.time]), np.asarray(sim.positions)[None], np.asarray(sim.radii)
     )[0]
-    return row[[DRIVER.COLUMNS.index(k) for k in CENTRES]]
+    return row[CENTRE_INDEX]
 
 
 def liggghts_centres(steps: int, model: str, work: Path) -> np.ndarray:
     """LIGGGHTS's centres of mass after ``steps`` steps of the soft variant with ``model``."""
-    dt = DRIVER.VARIANTS["soft"].dt
     out = work / f"{model}.csv"
-    span = repr(steps * dt)
-    argv = ["--variant", "soft", "--duration", span, "--output-every", span, "--model", model]
-    argv += ["--restart-every", "0", "-o", str(out), "--workdir", str(work / model), "--force"]
+    argv = short_run_argv(DRIVER, "soft", steps, out, work / model, "--model", model)
     DRIVER.run(DRIVER.parse_args(argv))
-    last = COMPARE.read_csv(out)[-1]
-    return last[[DRIVER.COLUMNS.index(k) for k in CENTRES]]
+    return COMPARE.read_csv(out)[-1][CENTRE_INDEX]
 
 
 def main(argv: list[str] | None = None) -> int:
