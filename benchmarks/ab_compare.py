@@ -107,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("builds", nargs="+", type=Path, help="directories holding a tumbler package")
     p.add_argument("--rounds", type=int, default=6)
-    p.add_argument("--case", default="drum", choices=("drum", "dosta-soft"),
+    p.add_argument("--case", default="drum", choices=("drum", "dosta-soft", "dosta-stiff"),
                    help="quick_rate.py --case (drum: --size)")  # fmt: skip
     p.add_argument("--size", default="4.4k")
     p.add_argument("--threads", type=int, default=1)

@@ -15,6 +15,9 @@ wall), after ``--warmup`` untimed steps (default 50 for it, as benchmarks/peers/
 
     PYTHONPATH=python python benchmarks/quick_rate.py --case dosta-soft --steps 300 --repeats 1
 
+``--case dosta-stiff`` runs the published case (examples/dosta2024/faceted.toml, dt 8e-7 s);
+its flowing frame must come from a run of that case (``--from``).
+
 The published bed lies at rest in the drum: in its first steps no bead moves far enough to
 rebuild the neighbour list. ``--from RUN.h5 --from-time T`` starts the case instead from a
 frame of a run of it (positions, velocities and spins of the flowing bed; springs unloaded),
@@ -36,20 +39,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import drum_beds  # noqa: E402
 
-DOSTA_SOFT = Path(__file__).resolve().parents[1] / "examples" / "dosta2024" / "soft.toml"
+#: The community drum benchmark's configs: the drivers' soft variant and the published case.
+DOSTA = {
+    case: Path(__file__).resolve().parents[1] / "examples" / "dosta2024" / toml
+    for case, toml in (("dosta-soft", "soft.toml"), ("dosta-stiff", "faceted.toml"))
+}
 
 
-def _dosta_soft(threads: int, skin: float | None, sort_every: int | None, whole_team: bool,
-                start_from: Path | None = None, start_time: float | None = None):  # fmt: skip
-    """The soft variant of the community drum benchmark as its config file builds it, with
-    ``skin`` [m] and ``sort_every`` (None: the config's), from the published bed or from the
-    frame of ``start_from`` (a run file of the case) nearest to ``start_time`` [s]."""
+def _dosta(case: str, threads: int, skin: float | None, sort_every: int | None,
+           whole_team: bool, start_from: Path | None = None,
+           start_time: float | None = None):  # fmt: skip
+    """A variant of the community drum benchmark (``case``, a key of DOSTA) as its config file
+    builds it, with ``skin`` [m] and ``sort_every`` (None: the config's), from the published
+    bed or from the frame of ``start_from`` (a run file of that variant) nearest to
+    ``start_time`` [s]."""
     from tumbler.experiment import from_config
     from tumbler.presets.config import Config
 
-    cfg = Config.from_toml(DOSTA_SOFT)
+    cfg = Config.from_toml(DOSTA[case])
     if whole_team:
-        raise SystemExit("--case dosta-soft keeps the engine's thread choice: no --whole-team")
+        raise SystemExit(f"--case {case} keeps the engine's thread choice: no --whole-team")
     if skin is not None:
         cfg.engine.skin = skin
     if sort_every is not None:
@@ -64,11 +73,11 @@ def _dosta_soft(threads: int, skin: float | None, sort_every: int | None, whole_
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--case", default="drum", choices=("drum", "dosta-soft"),
-                   help="the paper's drum (--size) or the Dosta et al. soft benchmark")  # fmt: skip
+    p.add_argument("--case", default="drum", choices=("drum", *DOSTA),
+                   help="the paper's drum (--size) or a Dosta et al. 2024 variant")  # fmt: skip
     p.add_argument("--size", default="4.4k", choices=sorted(drum_beds.SIZES))
     p.add_argument("--warmup", type=int, default=None,
-                   help="untimed steps first (default: 2000; dosta-soft: 50)")  # fmt: skip
+                   help="untimed steps first (default: 2000; dosta-*: 50)")  # fmt: skip
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=10000, help="timed steps per repeat")
     p.add_argument("--repeats", type=int, default=3)
@@ -77,14 +86,14 @@ def main(argv: list[str] | None = None) -> int:
         "--sort-every",
         type=int,
         default=None,
-        help="steps between spatial sorts (default 1000; dosta-soft: the config's)",
+        help="steps between spatial sorts (default 1000; dosta-*: the config's)",
     )
     p.add_argument(
         "--from",
         dest="start_from",
         type=Path,
         default=None,
-        help="dosta-soft: start from a frame of this run file of the case",
+        help="dosta-*: start from a frame of this run file of that variant",
     )
     p.add_argument(
         "--from-time",
@@ -95,13 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--whole-team", action="store_true",
                    help="never fall back to one thread (adaptive_threads=False)")  # fmt: skip
     a = p.parse_args(argv)
-    if a.case == "dosta-soft":
-        sim = _dosta_soft(a.threads, a.skin, a.sort_every, a.whole_team, a.start_from,
-                          a.from_time)  # fmt: skip
+    if a.case in DOSTA:
+        sim = _dosta(a.case, a.threads, a.skin, a.sort_every, a.whole_team, a.start_from,
+                     a.from_time)  # fmt: skip
         warmup = 50 if a.warmup is None else a.warmup
     else:
         if a.start_from is not None:
-            p.error("--from is for --case dosta-soft")
+            p.error("--from is for the --case dosta-* variants")
         slab = drum_beds.prepare_stiff_slab(
             drum_beds.CACHE / "slab_stiff.npz", drum_beds.CACHE / "slab_soft.npz"
         )

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from subprocess_env import python_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,6 +168,21 @@ def test_ab_compare_passes_the_flowing_bed_and_the_skin_on_to_quick_rate():
     assert float(cmd[cmd.index("--from-time") + 1]) == 1.5
     assert float(cmd[cmd.index("--skin") + 1]) == 5e-4
     assert cmd[cmd.index("--case") + 1] == "dosta-soft"
+
+
+def test_quick_rate_runs_both_variants_of_the_dosta_benchmark():
+    """benchmarks/quick_rate.py --case dosta-soft / dosta-stiff: the drivers' soft variant
+    (dt 1.6e-5 s) and the published case (dt 8e-7 s, the faceted drum), as ab_compare.py
+    accepts them."""
+    from tumbler.presets.config import Config
+
+    qr = load_benchmark("quick_rate.py")
+    dts = {case: Config.from_toml(path).dt for case, path in qr.DOSTA.items()}
+    assert dts == {"dosta-soft": pytest.approx(1.6e-5), "dosta-stiff": pytest.approx(8e-7)}
+    assert Path(Config.from_toml(qr.DOSTA["dosta-stiff"]).mesh.file).name == "walls.txt"
+    ab = load_benchmark("ab_compare.py")
+    cmd = ab.quick_rate_command(ab.parse_args(["--case", "dosta-stiff", "a", "b"]))
+    assert cmd[cmd.index("--case") + 1] == "dosta-stiff"
 
 
 def test_ab_compare_side_by_side_swaps_the_cpus_every_round():
