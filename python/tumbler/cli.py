@@ -986,7 +986,9 @@ def _sweep(args) -> int:
         print(
             f"{len(table)} cases, {a['total_particle_steps']:.3g} particle-steps; measured "
             f"{a['particle_steps_per_second']:.3g} particle-steps/s per run with "
-            f"{a['threads_per_run']} thread(s); {a['workers']} workers in parallel: about "
+            f"{a['threads_per_run']} thread(s) (the largest case, from t = "
+            f"{a['measured_from_time']:.3g} s of its fill); {a['workers']} workers in parallel: "
+            f"about "
             f"{_duration(a['projected_wall_s'])} of wall time"
         )
         return 0

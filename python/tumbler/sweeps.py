@@ -1116,6 +1116,32 @@ def _running(client) -> int:
 
 
 # --------------------------------------------------------------------------- the cost
+def _let_the_fill_fall(sim, max_wall_seconds: float) -> float:
+    """Step a freshly filled case until its beads have had the time to fall across the drum
+    (sqrt(2 D / |g|), D the drum's diameter) or for max_wall_seconds, whichever comes first;
+    returns the simulated time reached [s]. A fill still falling has few contacts and steps
+    1.5-3x faster than the bed it becomes, so a rate measured on it projects too little time."""
+    g = float(np.linalg.norm(sim.gravity))
+    fall = math.sqrt(4.0 * sim.drum.radius / g) if g > 0 else 0.0
+    t0, n = time.perf_counter(), 50
+    sim.step(n)  # the neighbour list is built in the first step
+    while sim.time < fall and time.perf_counter() - t0 < max_wall_seconds:
+        sim.step(n)
+        n = min(2 * n, 20000)
+    return float(sim.time)
+
+
+def _measured_rate(sim, seconds: float) -> float:
+    """Particle-steps per wall second of sim over about `seconds` of stepping."""
+    t0, n, taken = time.perf_counter(), 50, 0
+    while time.perf_counter() - t0 < seconds:
+        sim.step(n)
+        taken += n
+        n = min(2 * n, 20000)
+    elapsed = time.perf_counter() - t0
+    return sim.n_particles * taken / elapsed if elapsed > 0 else math.nan
+
+
 def plan(
     sweep_file: str | Path | Sweep,
     *,
@@ -1126,7 +1152,9 @@ def plan(
     """What a sweep costs before it runs: per case the value of every varied key, the particle
     count, time step, steps (settling cap + run), particle-steps and the projected wall time on
     this machine, from a short measured run of the largest case (``measure_seconds`` of wall
-    time, 0: no measurement; the projection is then NaN). A case the engine would refuse
+    time, 0: no measurement; the projection is then NaN), measured once its fill has fallen
+    (:func:`_let_the_fill_fall`, at most 5 ``measure_seconds`` more; ``attrs["measured_from_time"]``
+    is the simulated time [s] the measurement began at). A case the engine would refuse
     (:func:`case_problem`) is listed with the reason in ``problem`` (empty for the others), its
     bead count and its config's dt, and no steps; it adds nothing to the totals. ``attrs`` of
     the returned table hold the totals and ``invalid``, the number of refused cases."""
@@ -1174,18 +1202,10 @@ def plan(
     for column in ("n_particles", "steps"):
         table[column] = table[column].astype("Int64" if invalid else "int64")
     problems = table.pop("problem")
-    rate = math.nan
+    rate, measured_from = math.nan, math.nan
     if measure_seconds > 0 and largest is not None:
-        sim, n = largest, 50
-        sim.step(n)  # warm-up: the neighbour list is built in the first step
-        t0 = time.perf_counter()
-        taken = 0
-        while time.perf_counter() - t0 < measure_seconds:
-            sim.step(n)
-            taken += n
-            n = min(2 * n, 20000)
-        elapsed = time.perf_counter() - t0
-        rate = sim.n_particles * taken / elapsed if elapsed > 0 else math.nan
+        measured_from = _let_the_fill_fall(largest, 5.0 * measure_seconds)
+        rate = _measured_rate(largest, measure_seconds)
     table["projected_wall_s"] = table["particle_steps"] / rate
     table["problem"] = problems
     total = float(table["particle_steps"].sum())
@@ -1194,6 +1214,7 @@ def plan(
         workers=n_workers,
         threads_per_run=threads,
         particle_steps_per_second=rate,
+        measured_from_time=measured_from,
         total_particle_steps=total,
         projected_wall_s=projected,
         invalid=invalid,

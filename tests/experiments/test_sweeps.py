@@ -432,6 +432,21 @@ def test_plan_counts_particles_and_projects_the_time(tmp_path):
     assert 1e5 < rate < 1e9
     assert table.attrs["projected_wall_s"] == pytest.approx(
         table["particle_steps"].sum() / rate / 2, rel=1e-9)  # fmt: skip
+    # the rate is measured on the bed, not on the fill still falling (fewer contacts, faster)
+    assert table.attrs["measured_from_time"] >= math.sqrt(2 * 0.04 / 9.81)
+
+
+def test_the_fill_falls_before_the_rate_is_measured_unless_the_wall_cap_binds(tmp_path):
+    """_let_the_fill_fall steps to the fall time sqrt(2 D / |g|) of the drum (D = 4 cm:
+    0.0903 s); with no wall time to spare it stops after the first 50 steps."""
+    config = sweeps.load_sweep(write_sweep(tmp_path, FOUR)).cases[0].config
+    fall = math.sqrt(2 * 0.04 / 9.81)
+    sim = tumbler.from_config(config).simulation
+    reached = sweeps._let_the_fill_fall(sim, max_wall_seconds=120.0)
+    assert fall <= reached == sim.time < fall + 20000 * sim.dt
+    capped = tumbler.from_config(config).simulation
+    assert sweeps._let_the_fill_fall(capped, max_wall_seconds=0.0) == pytest.approx(50 * capped.dt)
+    assert sweeps._measured_rate(capped, 0.2) > 0
 
 
 #: Three cases, one the engine refuses (dt), two that leave the seed or the rpm to the base.
