@@ -13,8 +13,10 @@ both normalisations of q: the default (rho_0 over the bed below the free surface
 rolling law (figure ``repose``) and with the paper's own-spin law (``repose_own_spin``, which
 runs r0 > 0 only; at r0 = 0 both laws are the same model, so its rise is taken from the
 ``repose`` run at r0 = 0). The own-spin law, the default, also scores the 50 % fill of Figs. 3
-and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``; every other row is of the relative law's
-figure set, which ran before the default changed.
+and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``, and Fig. 7's points that have run at
+6000 N/m (``size_ratio_6000``, ``scale``'s ends, the headline case at Phi = 0.667), its fit
+once all seven have; every other row is of the relative law's figure set, which ran before the
+default changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
 Where it gives none: 0.06 in q; 0.1 in the filling fraction where q_inf peaks; 10 % of the
@@ -370,17 +372,26 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
                            note=f"paper at f = {f_nc:.1f} % (its best q_inf); ours at the "
                            "nominal fill nearest to it"))  # fmt: skip
 
-    # Fig. 7: size_ratio
+    # Fig. 7: size_ratio (600 N/m, relative law); with the own-spin law its points at
+    # 6000 N/m where they have run (_size_ratio_at_6000), the fit only once all seven have
     sr = _finished("size_ratio", results, {"r": "mixture.r_small", "r_large": "mixture.r_large"})
     sr["phi"] = sr["r"] / sr["r_large"]
+    data = paper_phi[paper_phi["series"] == "data"]
+    stiff = _size_ratio_at_6000(results) if law == "own_spin" else sr.iloc[:0]
+    stiff_phis = {p for p in data["Phi"] if (np.abs(stiff["phi"] - p) < 0.01).any()}
+    whole = len(stiff_phis) == len(data)
+    if whole:
+        sr = stiff
     phis = sorted(set(sr["phi"]))
     means = {c: [seed_mean(_at(sr, phi=p), c) for p in phis] for c in ("q_inf", "q_inf_by_f")}
     id_ = 18
-    for point in paper_phi[paper_phi["series"] == "data"].itertuples():
-        near = sr[np.abs(sr["phi"] - point.Phi) < 0.01]
+    for point in data.itertuples():
+        source, label = (stiff, law) if point.Phi in stiff_phis else (sr, "")
+        near = source[np.abs(source["phi"] - point.Phi) < 0.01]
         rows.append(scored_row(id_, "Fig. 7", f"q_inf at Phi = {point.Phi:.2f}", point.q_inf,
                                point.q_inf_err, "q", seed_mean(near, "q_inf"),
-                               seed_mean(near, "q_inf_by_f"), goal=True))  # fmt: skip
+                               seed_mean(near, "q_inf_by_f"), goal=True,
+                               law=label))  # fmt: skip
         id_ += 1
     fits = {}
     for column, values in means.items():
@@ -402,7 +413,8 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     for k, (name, paper, paper_err) in enumerate((("c", 1.6, 0.1), ("Phi_0", 1.00, 0.02))):
         rows.append(scored_row(25 + k, "Fig. 7", f"fit: {name}", paper, paper_err, "other",
                                fits["q_inf"][k], fits["q_inf_by_f"][k], goal=True,
-                               fmt=".2f" if name == "c" else ".3f", note=note))  # fmt: skip
+                               fmt=".2f" if name == "c" else ".3f", note=note,
+                               law=law if whole else ""))  # fmt: skip
 
     # Figs. 8-10: split (+15 rpm: counter-clockwise, the paper's sense)
     sp = _finished("split", results, {"rpm": "drum.rpm"})
@@ -423,6 +435,22 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
         rows.append(scored_row(id_, "Figs. 8-10", quantity, paper, paper_err, "other",
                                seed_mean(sub, column), goal=goal, fmt=".2f"))  # fmt: skip
     return rows
+
+
+def _size_ratio_at_6000(results: Path) -> pd.DataFrame:
+    """Fig. 7's finished cases at 6000 N/m in the 8 mm drum with the default (own-spin) law,
+    50 % fill: Phi = 0.75-0.917 from ``size_ratio_6000``, the ends (Phi = 0.5 and 0.958) from
+    ``scale``, Phi = 0.667 (the headline case) from ``time_series_own_spin``; one table with
+    the column ``phi``."""
+    keys = {"r": "mixture.r_small", "r_large": "mixture.r_large",
+            "fill": "fill.filling_fraction"}  # fmt: skip
+    parts = [_finished(name, results, keys) for name in
+             ("size_ratio_6000", "scale", "time_series_own_spin")]  # fmt: skip
+    found = [_at(f, k_n_=6000.0, length_=0.008, fill=0.5) for f in parts if len(f)]
+    found = [f for f in found if len(f)]
+    middle = parts[0]
+    rows = pd.concat(found, ignore_index=True) if found else middle
+    return rows.assign(phi=rows["r"] / rows["r_large"])
 
 
 def _repose_rows(results: Path, law: str) -> list[dict]:
@@ -484,7 +512,7 @@ COLUMNS = {"id": "id", "figure": "figure", "quantity": "quantity", "law": "law",
 
 def combined(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """One table: every row with the relative law, then the own-spin law's own rows (Fig. 12,
-    and the 50 % fill of Figs. 3 and 4)."""
+    the 50 % fill of Figs. 3 and 4, Fig. 7 at 6000 N/m)."""
     own = tables["own_spin"]
     return pd.concat([tables["relative"], own[own["law"] == "own_spin"]], ignore_index=True)
 

@@ -51,7 +51,12 @@ def test_main_on_the_committed_tables(run):
         assert list(table["id"]) == list(range(1, 45))
     assert out.count("inside: ") == 2 and "of 33 goal rows (default q)" in out
     written = pd.read_csv(csv)
-    assert len(written) == 44 + 16  # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %
+    # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %, Fig. 7's points at 6000 N/m
+    own = tables["own_spin"]
+    added = set(own.loc[own["law"] == "own_spin", "id"])
+    always = set(range(33, 45)) | {1, 2, 5, 7}
+    assert always <= added <= always | set(range(18, 27))
+    assert len(written) == 44 + len(added)
 
 
 @pytest.mark.parametrize(
@@ -93,6 +98,21 @@ def test_the_own_spin_table_scores_the_default_laws_time_series(committed):
     assert _row(own, 5)["inside"] and not _row(relative, 5)["inside"]
     assert _row(own, 7)["law"] == "own_spin"
     for id_ in (3, 4, 6):
+        assert _row(own, id_)["law"] == "" and _row(own, id_)["ours"] == _row(relative, id_)["ours"]
+
+
+def test_the_own_spin_table_scores_fig_7_at_6000_n_per_m_where_it_has_run(committed):
+    """With the own-spin law, Fig. 7's points that have run at 6000 N/m (8 mm, 50 % fill) come
+    from those runs: Phi = 0.5 and 0.958 from `scale` (q_inf 0.669 and 0.664; 0.164 and 0.155),
+    Phi = 0.667 from time_series_own_spin (0.586 and 0.594); the others, and the fit, which
+    needs all seven at one stiffness, stay the relative law's 600 N/m runs, unlabelled."""
+    own, relative = committed["own_spin"], committed["relative"]
+    for id_, ours, err in ((18, 0.6668, 0.0036), (19, 0.5901, 0.0050), (24, 0.1594, 0.0063)):
+        row = _row(own, id_)
+        assert row["law"] == "own_spin" and row["scale"] == "6000 N/m, 8 mm, 2 seeds"
+        assert row["ours"] == pytest.approx(ours, abs=1e-4)
+        assert row["ours_err"] == pytest.approx(err, abs=1e-4)
+    for id_ in (20, 21, 22, 23, 25, 26):
         assert _row(own, id_)["law"] == "" and _row(own, id_)["ours"] == _row(relative, id_)["ours"]
 
 
