@@ -108,6 +108,25 @@ def compare(liggghts: list[np.ndarray], tumbler: list[np.ndarray]) -> tuple[np.n
     return times, result
 
 
+def extreme_fractions(liggghts: list[np.ndarray], tumbler: list[np.ndarray]) -> dict:
+    """Per observable, for each run (LIGGGHTS's first, then tumbler's), the fraction of the
+    common times after the first at which it is the largest or the smallest of all the runs
+    (ties count for each run tied). If the runs of both codes were draws from one distribution
+    every run would be an extreme at 2 / N of the times (N runs): a code that differs from the
+    other shows as its runs' fractions above that, even with one run of it, where a spread
+    cannot be measured."""
+    times = common_times(liggghts + tumbler)[1:]  # the first output is the shared start
+    if times.size == 0:
+        raise ValueError("the runs share no output time after the first")
+    runs = np.stack([at(r, times) for r in liggghts + tumbler])  # (runs, T, 11)
+    result = {}
+    for k, name in enumerate(COLUMNS[1:], start=1):
+        values = runs[..., k]
+        extreme = (values == values.max(0)) | (values == values.min(0))
+        result[name] = extreme.mean(1).tolist()
+    return result
+
+
 def plot(liggghts, tumbler, path: Path) -> None:
     import matplotlib
 
@@ -162,6 +181,18 @@ def main(argv: list[str] | None = None) -> int:
     for name, r in result.items():
         print(f"{name:>10}  {r['spread_liggghts']:15.6g}  {r['spread_tumbler']:14.6g}  "
               f"{r['difference']:10.6g}  {'yes' if r['within'] else 'no'}")  # fmt: skip
+    if len(a) + len(b) >= 3:
+        extremes = extreme_fractions(a, b)
+        labels = [f"L{k}" for k in range(len(a))] + [f"T{k}" for k in range(len(b))]
+        print(
+            f"how often each run is the largest or smallest of all {len(a) + len(b)} "
+            f"(one distribution: {2 / (len(a) + len(b)):.2f} each; L: LIGGGHTS, T: tumbler)"
+        )
+        print(f"{'observable':>10}  " + "  ".join(f"{x:>5}" for x in labels))
+        for name, fractions in extremes.items():
+            print(f"{name:>10}  " + "  ".join(f"{x:5.2f}" for x in fractions))
+        pooled = np.mean(list(extremes.values()), axis=0)
+        print(f"{'all':>10}  " + "  ".join(f"{x:5.2f}" for x in pooled))
     for run, path in zip(b, args.table or [], strict=False):
         if path.exists():
             print(f"dosta_compare: error: {path} exists", file=sys.stderr)

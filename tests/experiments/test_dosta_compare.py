@@ -71,6 +71,24 @@ def test_spread_and_difference(tmp_path):
     assert dc.main(["--liggghts", str(bad), "--tumbler", paths[3]]) == 1
 
 
+def test_how_often_each_run_is_an_extreme():
+    """Offsets 0, 1, 2 at every time: the middle run is never the largest or smallest, the
+    outer two always; a run tied with the largest counts as an extreme too. The first output
+    (the shared start) is left out: a run that differs only there is never an extreme."""
+    low, mid, high = run(0.0), run(1.0), run(2.0)
+    mid[0, 1:] = 50.0  # the smallest at t = 0 only
+    got = dc.extreme_fractions([mid], [low, high])
+    assert got["zone1_M1"] == [0.0, 1.0, 1.0] and set(got) == set(dc.COLUMNS[1:])
+    got = dc.extreme_fractions([run(2.0)], [low, high])
+    assert got["com_M2_z"] == [1.0, 1.0, 1.0]
+    # half the times: the middle run swaps with the highest
+    swap = run(1.0)
+    swap[3:, 1:] = 103.0
+    assert dc.extreme_fractions([swap], [low, high])["com_M1_x"] == [0.5, 1.0, 0.5]
+    with pytest.raises(ValueError, match="no output time after the first"):
+        dc.extreme_fractions([run(0.0, np.array([0.0]))], [run(1.0, np.array([0.0]))])
+
+
 def test_a_tumbler_table_round_trips(tmp_path):
     """--table writes each tumbler run's observables in the benchmark's frame, read back
     exactly (counts as integers, times and centres to the last digit); it never replaces a
