@@ -135,3 +135,25 @@ def test_the_cost_runs_both_codes_of_a_variant_at_one_time_step():
         assert cfg["dt"] == pytest.approx(variant.dt, rel=1e-12)
         youngs = tuple(cfg["materials"][m]["youngs_modulus"] for m in ("M1", "M2", "steel"))
         assert youngs == pytest.approx(variant.youngs, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "sidecar", sorted((ROOT / "benchmarks/results/dosta2024").glob("liggghts_*.json")),
+    ids=lambda p: p.stem,
+)  # fmt: skip
+def test_each_committed_liggghts_run_holds_every_row_its_sidecar_promises(sidecar):
+    """A finished run's CSV has a row every output from 0 to its duration (rows = duration /
+    (dt x output_every) + 1, none missing or repeated) and its sidecar's row count; a partial
+    one says so and holds the rows it names."""
+    import json
+
+    meta = json.loads(sidecar.read_text())
+    table = dc.read_csv(sidecar.with_suffix(".csv"))
+    assert len(table) == meta["rows"]
+    if meta.get("complete", True) is False:
+        assert table[-1, 0] == pytest.approx(meta["last_time"])
+        return
+    every = meta["dt"] * meta["output_every_steps"]
+    expected = np.arange(round(meta["duration_s"] / every) + 1) * every
+    assert np.allclose(table[:, 0], expected, atol=1e-9)
+    assert meta["warnings"] == [] and meta["atoms_end"] == 38000
