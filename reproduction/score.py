@@ -444,12 +444,8 @@ def _size_ratio_at_6000(results: Path) -> pd.DataFrame:
     the column ``phi``."""
     keys = {"r": "mixture.r_small", "r_large": "mixture.r_large",
             "fill": "fill.filling_fraction"}  # fmt: skip
-    parts = [_finished(name, results, keys) for name in
-             ("size_ratio_6000", "scale", "time_series_own_spin")]  # fmt: skip
-    found = [_at(f, k_n_=6000.0, length_=0.008, fill=0.5) for f in parts if len(f)]
-    found = [f for f in found if len(f)]
-    middle = parts[0]
-    rows = pd.concat(found, ignore_index=True) if found else middle
+    rows = _finished_seeds(("size_ratio_6000", "scale", "time_series_own_spin"), results, keys)
+    rows = _at(rows, k_n_=6000.0, length_=0.008, fill=0.5)
     return rows.assign(phi=rows["r"] / rows["r_large"])
 
 

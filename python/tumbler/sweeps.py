@@ -1116,6 +1116,17 @@ def _running(client) -> int:
 
 
 # --------------------------------------------------------------------------- the cost
+def _step_doubling(sim, seconds: float, until_time: float = math.inf) -> int:
+    """Step sim in calls of 50, 100, ... 20000 steps until `seconds` of wall time have passed
+    or its time reaches until_time; returns the steps taken."""
+    t0, n, taken = time.perf_counter(), 50, 0
+    while sim.time < until_time and time.perf_counter() - t0 < seconds:
+        sim.step(n)
+        taken += n
+        n = min(2 * n, 20000)
+    return taken
+
+
 def _let_the_fill_fall(sim, max_wall_seconds: float) -> float:
     """Step a freshly filled case until its beads have had the time to fall across the drum
     (sqrt(2 D / |g|), D the drum's diameter) or for max_wall_seconds, whichever comes first;
@@ -1123,21 +1134,15 @@ def _let_the_fill_fall(sim, max_wall_seconds: float) -> float:
     1.5-3x faster than the bed it becomes, so a rate measured on it projects too little time."""
     g = float(np.linalg.norm(sim.gravity))
     fall = math.sqrt(4.0 * sim.drum.radius / g) if g > 0 else 0.0
-    t0, n = time.perf_counter(), 50
-    sim.step(n)  # the neighbour list is built in the first step
-    while sim.time < fall and time.perf_counter() - t0 < max_wall_seconds:
-        sim.step(n)
-        n = min(2 * n, 20000)
+    sim.step(50)  # the neighbour list is built in the first step
+    _step_doubling(sim, max_wall_seconds, until_time=fall)
     return float(sim.time)
 
 
 def _measured_rate(sim, seconds: float) -> float:
     """Particle-steps per wall second of sim over about `seconds` of stepping."""
-    t0, n, taken = time.perf_counter(), 50, 0
-    while time.perf_counter() - t0 < seconds:
-        sim.step(n)
-        taken += n
-        n = min(2 * n, 20000)
+    t0 = time.perf_counter()
+    taken = _step_doubling(sim, seconds)
     elapsed = time.perf_counter() - t0
     return sim.n_particles * taken / elapsed if elapsed > 0 else math.nan
 
