@@ -15,8 +15,9 @@ runs r0 > 0 only; at r0 = 0 both laws are the same model, so its rise is taken f
 ``repose`` run at r0 = 0). The own-spin law, the default, also scores the 50 % fill of Figs. 3
 and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``, and Fig. 7's points that have run at
 6000 N/m (``size_ratio_6000``, ``scale``'s ends, the headline case at Phi = 0.667), its fit
-once all seven have; every other row is of the relative law's figure set, which ran before the
-default changed.
+once all seven have, and Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
+both neighbours (rows 8, 9) or its lowest fill (row 10); every other row is of the relative
+law's figure set, which ran before the default changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
 Where it gives none: 0.06 in q; 0.1 in the filling fraction where q_inf peaks; 10 % of the
@@ -64,6 +65,12 @@ OMEGA = 15 * 2 * math.pi / 60  #: the paper's drum speed, 15 rpm [rad/s]
 DRUM_RADIUS = 0.035  #: the paper's drum radius R [m]
 LAWS = ("relative", "own_spin")  #: the rolling laws Fig. 12 is scored with
 N_ROWS, N_GOAL = 44, 33
+#: Fig. 5's series that has run at 6000 N/m (``filling_6000``) [mm]: the own-spin table scores its
+#: best q_inf and where it peaks (rows 8, 9) from those runs once they hold the paper's peak
+#: fill and both its neighbours, and its lowest fill (row 10) once that has run
+FILLING_6000_R_MM = 0.75
+FILLING_6000_PEAK_FILLS = {0.55, 0.664, 0.797}
+FILLING_6000_LOW_FILL = 0.09
 
 __all__ = ["Value", "is_inside", "load_causes", "main", "score_tables", "scored_row", "tolerance"]
 
@@ -261,7 +268,8 @@ def _paper_point(table: pd.DataFrame, series: str, x_col: str, x: float, y_col: 
 
 def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     """Rows 1-32: Figs. 3-10 (everything but Fig. 12). With ``law`` "own_spin", the 50 % fill
-    of Figs. 3 and 4 (rows 1, 2, 5, 7) from time_series_own_spin where it has finished cases
+    of Figs. 3 and 4 (rows 1, 2, 5, 7) from time_series_own_spin where it has finished cases,
+    and Fig. 5's 0.75 mm series and Fig. 7's points at 6000 N/m where they have run
     (labelled with the law); every other row is of the relative law's figure set."""
     rows: list[dict] = []
     paper_q = pd.read_csv(PAPER / "q_inf_vs_filling.csv")
@@ -322,42 +330,44 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     )
     fl["n_c_by_f"] = fl["t_c_by_f"] * fl["rpm"].abs() / 60.0  # n_c = |Omega| t_c / 2 pi
     fl["n_c_by_f_err"] = fl["t_c_by_f_err"] * fl["rpm"].abs() / 60.0
+    stiff = _filling_at_6000(results) if law == "own_spin" else fl.iloc[:0]
+    stiff_fills = {round(float(f), 3) for f in stiff["fill"]}
     id_ = 8
     for r_mm in (0.75, 1.0, 1.25):
         series = f"{r_mm}mm"
         paper = paper_q[paper_q["series"] == series]
         top, low = paper.loc[paper["q_inf"].idxmax()], paper.loc[paper["f_percent"].idxmin()]
         ours = fl[np.isclose(fl["r"], 1e-3 * r_mm)]
-        fills = sorted(set(ours["fill"]))
-        points = {f: _at(ours, fill=f) for f in fills}
-        q_at = {f: seed_mean(p, "q_inf") for f, p in points.items()}
-        peak = max(q_at, key=lambda f: _rank(q_at[f]), default=None)
-        peak = peak if peak is not None and q_at[peak].n else None
-        best = {
-            "q_inf": q_at[peak] if peak is not None else NOT_RUN,
-            "q_inf_by_f": max(
-                (seed_mean(p, "q_inf_by_f") for p in points.values()), key=_rank, default=NOT_RUN
-            ),
-        }
-        lowest = points[fills[0]] if fills else ours.iloc[0:0]
+        peak_rows, low_rows, peak_law, low_law = ours, ours, "", ""
+        if r_mm == FILLING_6000_R_MM:
+            if FILLING_6000_PEAK_FILLS <= stiff_fills:
+                peak_rows, peak_law = stiff, law
+            if FILLING_6000_LOW_FILL in stiff_fills:
+                low_rows, low_law = stiff, law
+        peak, best, best_by_f, _ = _over_fills(peak_rows)
+        _, _, _, lowest = _over_fills(low_rows)
+        stiff_note = "; best over the fills run at 6000 N/m (50-80 %)" if peak_law else ""
         rows.append(scored_row(id_, "Fig. 5", f"best q_inf over fills, r = {r_mm} mm",
-                               float(top["q_inf"]), float(top["q_inf_err"]), "q", best["q_inf"],
-                               best["q_inf_by_f"], goal=True,
-                               note=f"paper at f = {top['f_percent']:.1f} %"))  # fmt: skip
+                               float(top["q_inf"]), float(top["q_inf_err"]), "q", best,
+                               best_by_f, goal=True, law=peak_law,
+                               note=f"paper at f = {top['f_percent']:.1f} %"
+                               + stiff_note))  # fmt: skip
         rows.append(scored_row(
             id_ + 1, "Fig. 5", f"filling fraction of the best q_inf, r = {r_mm} mm",
             float(top["f_percent"]) / 100, math.nan, "fill",
-            seed_mean(points[peak], "filling_fraction") if peak is not None else NOT_RUN,
-            goal=True,
+            seed_mean(_at(peak_rows, fill=peak), "filling_fraction")
+            if peak is not None else NOT_RUN,
+            goal=True, law=peak_law,
             note="ours: the measured fill of the case with the best q_inf (default q)"
-            + (f", nominal {peak:g}" if peak is not None else ""),
+            + (f", nominal {peak:g}" if peak is not None else "") + stiff_note,
         ))  # fmt: skip
+        low_fill = float(lowest["fill"].iloc[0]) if len(lowest) else None
         rows.append(scored_row(
             id_ + 2, "Fig. 5", f"q_inf at the lowest fill, r = {r_mm} mm", float(low["q_inf"]),
             float(low["q_inf_err"]), "q", seed_mean(lowest, "q_inf"),
-            seed_mean(lowest, "q_inf_by_f"), goal=True,
+            seed_mean(lowest, "q_inf_by_f"), goal=True, law=low_law,
             note=f"paper at f = {low['f_percent']:.1f} %"
-            + (f", ours at nominal {fills[0]:g}" if fills else ""),
+            + (f", ours at nominal {low_fill:g}" if low_fill is not None else ""),
         ))  # fmt: skip
         id_ += 3
     top = paper_q[paper_q["series"] == "1.0mm"]
@@ -435,6 +445,31 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
         rows.append(scored_row(id_, "Figs. 8-10", quantity, paper, paper_err, "other",
                                seed_mean(sub, column), goal=goal, fmt=".2f"))  # fmt: skip
     return rows
+
+
+def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value, pd.DataFrame]:
+    """One series of Fig. 5 (the finished cases of one r, column ``fill``): the nominal fill of
+    the best q_inf (None if nothing ran), that best q_inf, the best q_inf read by f (over all
+    fills, wherever it peaks) and the rows of the lowest fill."""
+    fills = sorted(set(rows["fill"]))
+    points = {f: _at(rows, fill=f) for f in fills}
+    q_at = {f: seed_mean(p, "q_inf") for f, p in points.items()}
+    peak = max(q_at, key=lambda f: _rank(q_at[f]), default=None)
+    peak = peak if peak is not None and q_at[peak].n else None
+    best = q_at[peak] if peak is not None else NOT_RUN
+    best_by_f = max((seed_mean(p, "q_inf_by_f") for p in points.values()), key=_rank,
+                    default=NOT_RUN)  # fmt: skip
+    return peak, best, best_by_f, points[fills[0]] if fills else rows.iloc[0:0]
+
+
+def _filling_at_6000(results: Path) -> pd.DataFrame:
+    """Fig. 5's 0.75 mm series at 6000 N/m in the 8 mm drum with the default (own-spin) law,
+    35 s: ``filling_6000`` and ``scale``'s Phi = 0.5 case (the same mixture at 50 % fill); one
+    table with the column ``fill``."""
+    keys = {"r": "mixture.r_small", "fill": "fill.filling_fraction",
+            "duration_": "run.duration"}  # fmt: skip
+    rows = _finished_seeds(("filling_6000", "scale"), results, keys)
+    return _at(rows, k_n_=6000.0, length_=0.008, r=1e-3 * FILLING_6000_R_MM, duration_=35.0)
 
 
 def _size_ratio_at_6000(results: Path) -> pd.DataFrame:

@@ -51,11 +51,12 @@ def test_main_on_the_committed_tables(run):
         assert list(table["id"]) == list(range(1, 45))
     assert out.count("inside: ") == 2 and "of 33 goal rows (default q)" in out
     written = pd.read_csv(csv)
-    # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %, Fig. 7's points at 6000 N/m
+    # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %, Fig. 5's 0.75 mm series and
+    # Fig. 7's points at 6000 N/m
     own = tables["own_spin"]
     added = set(own.loc[own["law"] == "own_spin", "id"])
     always = set(range(33, 45)) | {1, 2, 5, 7}
-    assert always <= added <= always | set(range(18, 27))
+    assert always <= added <= always | {8, 9, 10} | set(range(18, 27))
     assert len(written) == 44 + len(added)
 
 
@@ -232,3 +233,52 @@ def test_a_malformed_cause_is_refused_by_name(tmp_path, entry, words):
     with pytest.raises(ValueError, match="entry 2") as err:
         score.load_causes(causes)
     assert words in str(err.value)
+
+
+def _with_filling_6000(tmp_path: Path, q_by_case: dict[tuple[float, int], float]) -> Path:
+    """The committed tables plus a filling_6000 table whose finished cases (nominal fill,
+    seed) have the q_inf given (and q_inf_by_f 0.1 lower, the fill 0.002 below nominal)."""
+    results = tmp_path / "results"
+    shutil.copytree(ROOT / "reproduction" / "results", results)
+    spec = score.load_figure("filling_6000", ROOT, results).sweep
+    rows = []
+    for case in spec.cases:
+        key = (case.config.fill.filling_fraction, case.config.seed)
+        if key in q_by_case:
+            q = q_by_case[key]
+            rows.append({"case": case.name, "seed": case.config.seed, "status": "complete",
+                         "filling_fraction": key[0] - 0.002, "q_inf": q, "q_inf_err": 0.003,
+                         "q_inf_by_f": q - 0.1, "q_inf_by_f_err": 0.004})  # fmt: skip
+    (results / "filling_6000").mkdir(exist_ok=True)
+    pd.DataFrame(rows).to_csv(results / "filling_6000" / "results.csv", index=False)
+    return results
+
+
+def test_the_own_spin_table_scores_fig_5_at_6000_n_per_m_once_its_peak_has_run(tmp_path):
+    """Rows 8-10 (Fig. 5, r = 0.75 mm) with the own-spin law: from filling_6000 (with scale's
+    50 % case) once the paper's peak fill and both neighbours have run, the lowest fill once
+    it has; until then the relative law's 600 N/m runs; the relative table never changes."""
+    base = score.score_tables()
+    only_peak = score.score_tables(_with_filling_6000(tmp_path / "a", {(0.664, 0): 0.9}))
+    for id_ in (8, 9, 10):
+        assert _row(only_peak["own_spin"], id_)["ours"] == _row(base["own_spin"], id_)["ours"]
+        assert _row(only_peak["own_spin"], id_)["law"] == ""
+    q = {(0.55, 0): 0.80, (0.664, 0): 0.90, (0.664, 1): 0.92, (0.797, 0): 0.85}
+    peak = score.score_tables(_with_filling_6000(tmp_path / "b", q))
+    own = peak["own_spin"]
+    best, where = _row(own, 8), _row(own, 9)
+    assert best["law"] == "own_spin" and best["seeds"] == 2
+    assert best["ours"] == pytest.approx(0.91)
+    assert best["ours_err"] == pytest.approx(0.02**0.5 / 10)  # the two seeds' spread
+    assert best["ours_by_f"] == pytest.approx(0.81)
+    assert best["inside"]  # 0.91 against the paper's 0.919 +- 0.100
+    assert best["scale"] == "6000 N/m, 8 mm, 2 seeds"
+    assert where["law"] == "own_spin" and where["ours"] == pytest.approx(0.662)
+    unchanged = _row(own, 10)  # 9 % has not run at 6000 N/m
+    assert unchanged["law"] == "" and unchanged["ours"] == _row(base["own_spin"], 10)["ours"]
+    for id_ in (8, 9, 10):
+        assert _row(peak["relative"], id_)["ours"] == _row(base["relative"], id_)["ours"]
+    low = score.score_tables(_with_filling_6000(tmp_path / "c", {**q, (0.09, 0): 0.015}))
+    row = _row(low["own_spin"], 10)
+    assert row["law"] == "own_spin" and row["ours"] == pytest.approx(0.015)
+    assert row["inside"]  # against the paper's 0.001 +- 0.020
