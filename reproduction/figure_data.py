@@ -23,13 +23,18 @@ from tumbler.io import Trajectory
 from tumbler.run_summary import RunSummary
 
 __all__ = [
+    "FIG5_AT_6000_R",
     "FigureResults",
     "error_bar",
+    "fig5_at_6000",
+    "fig7_at_6000",
+    "finished_cases",
     "finished_runs",
     "load_figure",
     "no_finished_run",
     "over_seeds",
     "paths",
+    "rows_at",
     "run_file_parser",
     "uniform_times",
 ]
@@ -177,6 +182,61 @@ def load_figure(name: str, root: Path | None = None, results: Path | None = None
         if column not in table:
             table[column] = pd.Series(dtype=object if isinstance(default, str) else float)
     return FigureResults(name=name, sweep=spec, table=table, directory=directory)
+
+
+def finished_cases(
+    names: tuple[str, ...], keys: dict[str, str], root: Path | None = None,
+    results: Path | None = None,
+) -> pd.DataFrame:  # fmt: skip
+    """The finished cases of the figures ``names`` as one table (a figure and the sweeps that
+    run the same cases with other seeds or at another scale: a point's rows are then its
+    seeds), with the config values ``keys`` (column name -> config key) as columns and the
+    k_n [N/m] and drum length [m] of each in ``k_n_`` and ``length_``."""
+    keys = {**keys, "k_n_": "contact.k_n", "length_": "drum.length"}
+    frames = []
+    for name in names:
+        fig = load_figure(name, root, results)
+        rows = fig.finished.copy()
+        for column, key in keys.items():
+            rows[column] = pd.to_numeric(pd.Series(fig.value(rows, key), index=rows.index))
+        frames.append(rows)
+    found = [f for f in frames if len(f)]
+    return pd.concat(found, ignore_index=True) if found else frames[0]
+
+
+def rows_at(rows: pd.DataFrame, **where: float) -> pd.DataFrame:
+    """The rows whose columns equal ``where`` (floats compared to rounding)."""
+    keep = np.ones(len(rows), dtype=bool)
+    for column, value in where.items():
+        keep &= np.isclose(rows[column].to_numpy(dtype=float), value, rtol=1e-6, atol=1e-12)
+    return rows[keep]
+
+
+#: Fig. 5's series that has run at 6000 N/m (``filling_6000``): r [m]
+FIG5_AT_6000_R = 0.75e-3
+
+
+def fig5_at_6000(root: Path | None = None, results: Path | None = None) -> pd.DataFrame:
+    """Fig. 5's 0.75 mm series at 6000 N/m in the 8 mm drum with the default (own-spin) law,
+    35 s: ``filling_6000`` and ``scale``'s Phi = 0.5 case (the same mixture at 50 % fill); one
+    table with the columns ``r`` [m] and ``fill`` (nominal)."""
+    keys = {"r": "mixture.r_small", "fill": "fill.filling_fraction",
+            "duration_": "run.duration"}  # fmt: skip
+    rows = finished_cases(("filling_6000", "scale"), keys, root, results)
+    return rows_at(rows, k_n_=6000.0, length_=0.008, r=FIG5_AT_6000_R, duration_=35.0)
+
+
+def fig7_at_6000(root: Path | None = None, results: Path | None = None) -> pd.DataFrame:
+    """Fig. 7's finished cases at 6000 N/m in the 8 mm drum with the default (own-spin) law,
+    50 % fill: Phi = 0.75-0.917 from ``size_ratio_6000``, the ends (Phi = 0.5 and 0.958) from
+    ``scale``, Phi = 0.667 (the headline case) from ``time_series_own_spin``; one table with
+    the column ``phi`` = r / R."""
+    keys = {"r": "mixture.r_small", "r_large": "mixture.r_large",
+            "fill": "fill.filling_fraction"}  # fmt: skip
+    rows = finished_cases(("size_ratio_6000", "scale", "time_series_own_spin"), keys, root,
+                          results)  # fmt: skip
+    rows = rows_at(rows, k_n_=6000.0, length_=0.008, fill=0.5)
+    return rows.assign(phi=rows["r"] / rows["r_large"])
 
 
 def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.DataFrame:

@@ -54,7 +54,15 @@ from tumbler.analysis import fit_size_ratio
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from figure_data import error_bar, load_figure, over_seeds  # noqa: E402
+from figure_data import (  # noqa: E402
+    FIG5_AT_6000_R,
+    error_bar,
+    fig5_at_6000,
+    fig7_at_6000,
+    finished_cases,
+    over_seeds,
+    rows_at,
+)
 
 ROOT = HERE.parent
 RESULTS = HERE / "results"
@@ -65,10 +73,9 @@ OMEGA = 15 * 2 * math.pi / 60  #: the paper's drum speed, 15 rpm [rad/s]
 DRUM_RADIUS = 0.035  #: the paper's drum radius R [m]
 LAWS = ("relative", "own_spin")  #: the rolling laws Fig. 12 is scored with
 N_ROWS, N_GOAL = 44, 33
-#: Fig. 5's series that has run at 6000 N/m (``filling_6000``) [mm]: the own-spin table scores its
-#: best q_inf and where it peaks (rows 8, 9) from those runs once they hold the paper's peak
-#: fill and both its neighbours, and its lowest fill (row 10) once that has run
-FILLING_6000_R_MM = 0.75
+#: Fig. 5's 0.75 mm series at 6000 N/m (``figure_data.fig5_at_6000``): the own-spin table
+#: scores its best q_inf and where it peaks (rows 8, 9) from those runs once they hold the
+#: paper's peak fill and both its neighbours, and its lowest fill (row 10) once that has run
 FILLING_6000_PEAK_FILLS = {0.55, 0.664, 0.797}
 FILLING_6000_LOW_FILL = 0.09
 
@@ -152,31 +159,14 @@ def is_inside(ours: float, paper: float, tol: float) -> bool:
 
 # --------------------------------------------------------------------------- our numbers
 def _finished(name: str, results: Path, keys: dict[str, str]) -> pd.DataFrame:
-    """The finished cases of figure ``name`` with the config values ``keys`` (column name ->
-    config key) as columns, and the k_n [N/m] and drum length [m] of each. A point's seeds are
-    the rows that share the values of ``keys``."""
-    fig = load_figure(name, ROOT, results)
-    rows = fig.finished.copy()
-    keys = {**keys, "k_n_": "contact.k_n", "length_": "drum.length"}
-    for column, key in keys.items():
-        rows[column] = pd.to_numeric(pd.Series(fig.value(rows, key), index=rows.index))
-    return rows
+    """The finished cases of figure ``name`` (``figure_data.finished_cases``)."""
+    return finished_cases((name,), keys, ROOT, results)
 
 
 def _finished_seeds(names: tuple[str, ...], results: Path, keys: dict[str, str]) -> pd.DataFrame:
     """The finished cases of several figures that are the same cases with other seeds (a
     figure and its ``_seed1`` sweep), as one table: a point's rows are then its seeds."""
-    frames = [_finished(name, results, keys) for name in names]
-    found = [f for f in frames if len(f)]
-    return pd.concat(found, ignore_index=True) if found else frames[0]
-
-
-def _at(rows: pd.DataFrame, **where: float) -> pd.DataFrame:
-    """The rows whose columns equal ``where`` (floats compared to rounding)."""
-    keep = np.ones(len(rows), dtype=bool)
-    for column, value in where.items():
-        keep &= np.isclose(rows[column].to_numpy(dtype=float), value, rtol=1e-6, atol=1e-12)
-    return rows[keep]
+    return finished_cases(names, keys, ROOT, results)
 
 
 def seed_mean(rows: pd.DataFrame, column: str) -> Value:
@@ -278,10 +268,10 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
 
     # Figs. 3 and 4: time_series (50 and 80 % fill)
     ts = _finished("time_series", results, {"fill": "fill.filling_fraction"})
-    half, full = _at(ts, fill=0.5), _at(ts, fill=0.8)
+    half, full = rows_at(ts, fill=0.5), rows_at(ts, fill=0.8)
     half_law = ""
     if law == "own_spin":
-        own = _at(_finished("time_series_own_spin", results, {"fill": "fill.filling_fraction"}),
+        own = rows_at(_finished("time_series_own_spin", results, {"fill": "fill.filling_fraction"}),
                   fill=0.5)  # fmt: skip
         if len(own):
             half, half_law = own, law
@@ -330,7 +320,7 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     )
     fl["n_c_by_f"] = fl["t_c_by_f"] * fl["rpm"].abs() / 60.0  # n_c = |Omega| t_c / 2 pi
     fl["n_c_by_f_err"] = fl["t_c_by_f_err"] * fl["rpm"].abs() / 60.0
-    stiff = _filling_at_6000(results) if law == "own_spin" else fl.iloc[:0]
+    stiff = fig5_at_6000(ROOT, results) if law == "own_spin" else fl.iloc[:0]
     stiff_fills = {round(float(f), 3) for f in stiff["fill"]}
     id_ = 8
     for r_mm in (0.75, 1.0, 1.25):
@@ -339,7 +329,7 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
         top, low = paper.loc[paper["q_inf"].idxmax()], paper.loc[paper["f_percent"].idxmin()]
         ours = fl[np.isclose(fl["r"], 1e-3 * r_mm)]
         peak_rows, low_rows, peak_law, low_law = ours, ours, "", ""
-        if r_mm == FILLING_6000_R_MM:
+        if math.isclose(1e-3 * r_mm, FIG5_AT_6000_R):
             if FILLING_6000_PEAK_FILLS <= stiff_fills:
                 peak_rows, peak_law = stiff, law
             if FILLING_6000_LOW_FILL in stiff_fills:
@@ -355,7 +345,7 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
         rows.append(scored_row(
             id_ + 1, "Fig. 5", f"filling fraction of the best q_inf, r = {r_mm} mm",
             float(top["f_percent"]) / 100, math.nan, "fill",
-            seed_mean(_at(peak_rows, fill=peak), "filling_fraction")
+            seed_mean(rows_at(peak_rows, fill=peak), "filling_fraction")
             if peak is not None else NOT_RUN,
             goal=True, law=peak_law,
             note="ours: the measured fill of the case with the best q_inf (default q)"
@@ -375,7 +365,7 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     f_nc, nc, nc_err = _paper_point(paper_nc, "1.0mm", "f_percent", f_peak, "n_c")
     ours = fl[np.isclose(fl["r"], 1e-3)]
     fills = np.array(sorted(set(ours["fill"])))
-    near = _at(ours, fill=fills[np.argmin(abs(fills - f_peak / 100))]) if fills.size else ours
+    near = rows_at(ours, fill=fills[np.argmin(abs(fills - f_peak / 100))]) if fills.size else ours
     rows.append(scored_row(17, "Fig. 6", "n_c at the paper's peak fill, r = 1.0 mm", nc, nc_err,
                            "other", seed_mean(near, "n_c"), seed_mean(near, "n_c_by_f"),
                            goal=False, fmt=".2f",
@@ -383,17 +373,17 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
                            "nominal fill nearest to it"))  # fmt: skip
 
     # Fig. 7: size_ratio (600 N/m, relative law); with the own-spin law its points at
-    # 6000 N/m where they have run (_size_ratio_at_6000), the fit only once all seven have
+    # 6000 N/m where they have run (figure_data.fig7_at_6000), the fit only once all seven have
     sr = _finished("size_ratio", results, {"r": "mixture.r_small", "r_large": "mixture.r_large"})
     sr["phi"] = sr["r"] / sr["r_large"]
     data = paper_phi[paper_phi["series"] == "data"]
-    stiff = _size_ratio_at_6000(results) if law == "own_spin" else sr.iloc[:0]
+    stiff = fig7_at_6000(ROOT, results) if law == "own_spin" else sr.iloc[:0]
     stiff_phis = {p for p in data["Phi"] if (np.abs(stiff["phi"] - p) < 0.01).any()}
     whole = len(stiff_phis) == len(data)
     if whole:
         sr = stiff
     phis = sorted(set(sr["phi"]))
-    means = {c: [seed_mean(_at(sr, phi=p), c) for p in phis] for c in ("q_inf", "q_inf_by_f")}
+    means = {c: [seed_mean(rows_at(sr, phi=p), c) for p in phis] for c in ("q_inf", "q_inf_by_f")}
     id_ = 18
     for point in data.itertuples():
         source, label = (stiff, law) if point.Phi in stiff_phis else (sr, "")
@@ -452,7 +442,7 @@ def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value, pd.Data
     the best q_inf (None if nothing ran), that best q_inf, the best q_inf read by f (over all
     fills, wherever it peaks) and the rows of the lowest fill."""
     fills = sorted(set(rows["fill"]))
-    points = {f: _at(rows, fill=f) for f in fills}
+    points = {f: rows_at(rows, fill=f) for f in fills}
     q_at = {f: seed_mean(p, "q_inf") for f, p in points.items()}
     peak = max(q_at, key=lambda f: _rank(q_at[f]), default=None)
     peak = peak if peak is not None and q_at[peak].n else None
@@ -460,28 +450,6 @@ def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value, pd.Data
     best_by_f = max((seed_mean(p, "q_inf_by_f") for p in points.values()), key=_rank,
                     default=NOT_RUN)  # fmt: skip
     return peak, best, best_by_f, points[fills[0]] if fills else rows.iloc[0:0]
-
-
-def _filling_at_6000(results: Path) -> pd.DataFrame:
-    """Fig. 5's 0.75 mm series at 6000 N/m in the 8 mm drum with the default (own-spin) law,
-    35 s: ``filling_6000`` and ``scale``'s Phi = 0.5 case (the same mixture at 50 % fill); one
-    table with the column ``fill``."""
-    keys = {"r": "mixture.r_small", "fill": "fill.filling_fraction",
-            "duration_": "run.duration"}  # fmt: skip
-    rows = _finished_seeds(("filling_6000", "scale"), results, keys)
-    return _at(rows, k_n_=6000.0, length_=0.008, r=1e-3 * FILLING_6000_R_MM, duration_=35.0)
-
-
-def _size_ratio_at_6000(results: Path) -> pd.DataFrame:
-    """Fig. 7's finished cases at 6000 N/m in the 8 mm drum with the default (own-spin) law,
-    50 % fill: Phi = 0.75-0.917 from ``size_ratio_6000``, the ends (Phi = 0.5 and 0.958) from
-    ``scale``, Phi = 0.667 (the headline case) from ``time_series_own_spin``; one table with
-    the column ``phi``."""
-    keys = {"r": "mixture.r_small", "r_large": "mixture.r_large",
-            "fill": "fill.filling_fraction"}  # fmt: skip
-    rows = _finished_seeds(("size_ratio_6000", "scale", "time_series_own_spin"), results, keys)
-    rows = _at(rows, k_n_=6000.0, length_=0.008, fill=0.5)
-    return rows.assign(phi=rows["r"] / rows["r_large"])
 
 
 def _repose_rows(results: Path, law: str) -> list[dict]:
@@ -502,8 +470,8 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
             series = f"R={r_mm}mm, mu={mu}"
             _, a0, a0_err = _paper_point(paper, series, "r0_mm", 0.0, "theta_deg")
             _, a5, _ = _paper_point(paper, series, "r0_mm", 0.05, "theta_deg")
-            ours0 = seed_mean(_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
-            ours5 = seed_mean(_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
+            ours0 = seed_mean(rows_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
+            ours5 = seed_mean(rows_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
             rise = _merged(
                 ours5.value - ours0.value, math.hypot(ours5.err, ours0.err), [ours0, ours5]
             )

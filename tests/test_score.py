@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from reproduction_scripts import load_script
+from tumbler import sweeps
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -240,7 +241,7 @@ def _with_filling_6000(tmp_path: Path, q_by_case: dict[tuple[float, int], float]
     seed) have the q_inf given (and q_inf_by_f 0.1 lower, the fill 0.002 below nominal)."""
     results = tmp_path / "results"
     shutil.copytree(ROOT / "reproduction" / "results", results)
-    spec = score.load_figure("filling_6000", ROOT, results).sweep
+    spec = sweeps.load_sweep(ROOT / "reproduction" / "figures" / "filling_6000.toml")
     rows = []
     for case in spec.cases:
         key = (case.config.fill.filling_fraction, case.config.seed)
