@@ -36,6 +36,7 @@ __all__ = [
     "paths",
     "rows_at",
     "run_file_parser",
+    "split_at_paper_scale",
     "uniform_times",
 ]
 
@@ -237,6 +238,16 @@ def fig7_at_6000(root: Path | None = None, results: Path | None = None) -> pd.Da
                           results)  # fmt: skip
     rows = rows_at(rows, k_n_=6000.0, length_=0.008, fill=0.5)
     return rows.assign(phi=rows["r"] / rows["r_large"])
+
+
+def split_at_paper_scale(root: Path | None = None, results: Path | None = None) -> pd.DataFrame:
+    """The split drum of Figs. 8-10 at the paper's own scale with the default (own-spin) law:
+    ``scale_split``'s cases with the paper's 4420 beads in its 25 mm drum (6000 N/m), both
+    directions; one table with the column ``rpm`` (> 0: counter-clockwise, the paper's
+    sense)."""
+    keys = {"rpm": "drum.rpm", "n_small": "fill.n_small", "n_large": "fill.n_large"}
+    rows = finished_cases(("scale_split",), keys, root, results)
+    return rows_at(rows, length_=0.025, k_n_=6000.0, n_small=3410, n_large=1010)
 
 
 def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.DataFrame:

@@ -15,8 +15,10 @@ runs r0 > 0 only; at r0 = 0 both laws are the same model, so its rise is taken f
 ``repose`` run at r0 = 0). The own-spin law, the default, also scores the 50 % fill of Figs. 3
 and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``, and Fig. 7's points that have run at
 6000 N/m (``size_ratio_6000``, ``scale``'s ends, the headline case at Phi = 0.667), its fit
-once all seven have, and Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
-both neighbours (rows 8, 9) or its lowest fill (row 10); every other row is of the relative
+once all seven have, Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
+both neighbours (rows 8, 9) or its lowest fill (row 10), and the split drum (rows 27-32) in
+the paper's own drum, 4420 beads in 25 mm (``scale_split``), in each direction that has run
+there; every other row is of the relative
 law's figure set, which ran before the default changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
@@ -62,6 +64,7 @@ from figure_data import (  # noqa: E402
     finished_cases,
     over_seeds,
     rows_at,
+    split_at_paper_scale,
 )
 
 ROOT = HERE.parent
@@ -259,8 +262,9 @@ def _paper_point(table: pd.DataFrame, series: str, x_col: str, x: float, y_col: 
 def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     """Rows 1-32: Figs. 3-10 (everything but Fig. 12). With ``law`` "own_spin", the 50 % fill
     of Figs. 3 and 4 (rows 1, 2, 5, 7) from time_series_own_spin where it has finished cases,
-    and Fig. 5's 0.75 mm series and Fig. 7's points at 6000 N/m where they have run
-    (labelled with the law); every other row is of the relative law's figure set."""
+    Fig. 5's 0.75 mm series and Fig. 7's points at 6000 N/m, and the split drum in the paper's
+    own drum where they have run (labelled with the law); every other row is of the relative
+    law's figure set."""
     rows: list[dict] = []
     paper_q = pd.read_csv(PAPER / "q_inf_vs_filling.csv")
     paper_nc = pd.read_csv(PAPER / "n_c_vs_filling.csv")
@@ -420,6 +424,16 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     sp = _finished("split", results, {"rpm": "drum.rpm"})
     sp["distance_mm"] = 1e3 * sp["centroid_distance_final"]
     ccw, cw = sp[sp["rpm"] > 0], sp[sp["rpm"] < 0]
+    # with the own-spin law, the paper's own drum (4420 beads, 25 mm) in each direction where
+    # it has run (figure_data.split_at_paper_scale)
+    ccw_law = cw_law = ""
+    if law == "own_spin":
+        paper_drum = split_at_paper_scale(ROOT, results)
+        paper_drum["distance_mm"] = 1e3 * paper_drum["centroid_distance_final"]
+        if (paper_drum["rpm"] > 0).any():
+            ccw, ccw_law = paper_drum[paper_drum["rpm"] > 0], law
+        if (paper_drum["rpm"] < 0).any():
+            cw, cw_law = paper_drum[paper_drum["rpm"] < 0], law
     for id_, quantity, sub, column, paper, paper_err, goal in (
         (27, "period T of xi_c(t) [s], counter-clockwise", ccw, "centroid_period", 2.48,
          math.nan, True),
@@ -433,7 +447,8 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
          math.nan, False),
     ):  # fmt: skip
         rows.append(scored_row(id_, "Figs. 8-10", quantity, paper, paper_err, "other",
-                               seed_mean(sub, column), goal=goal, fmt=".2f"))  # fmt: skip
+                               seed_mean(sub, column), goal=goal, fmt=".2f",
+                               law=cw_law if id_ == 28 else ccw_law))  # fmt: skip
     return rows
 
 

@@ -53,11 +53,11 @@ def test_main_on_the_committed_tables(run):
     assert out.count("inside: ") == 2 and "of 33 goal rows (default q)" in out
     written = pd.read_csv(csv)
     # the own-spin law's rows added: Fig. 12, Figs. 3-4 at 50 %, Fig. 5's 0.75 mm series and
-    # Fig. 7's points at 6000 N/m
+    # Fig. 7's points at 6000 N/m, the split drum in the paper's drum
     own = tables["own_spin"]
     added = set(own.loc[own["law"] == "own_spin", "id"])
     always = set(range(33, 45)) | {1, 2, 5, 7}
-    assert always <= added <= always | {8, 9, 10} | set(range(18, 27))
+    assert always <= added <= always | {8, 9, 10} | set(range(18, 27)) | set(range(27, 33))
     assert len(written) == 44 + len(added)
 
 
@@ -236,23 +236,34 @@ def test_a_malformed_cause_is_refused_by_name(tmp_path, entry, words):
     assert words in str(err.value)
 
 
+def _with_table(tmp_path: Path, figure: str, row_of) -> Path:
+    """The committed tables plus a results table of ``figure`` whose finished cases are those
+    for which ``row_of(case config)`` gives a dict of columns (None: not run)."""
+    results = tmp_path / "results"
+    shutil.copytree(ROOT / "reproduction" / "results", results)
+    spec = sweeps.load_sweep(ROOT / "reproduction" / "figures" / f"{figure}.toml")
+    rows = []
+    for case in spec.cases:
+        row = row_of(case.config)
+        if row is not None:
+            rows.append({"case": case.name, "seed": case.config.seed, "status": "complete", **row})
+    (results / figure).mkdir(exist_ok=True)
+    pd.DataFrame(rows).to_csv(results / figure / "results.csv", index=False)
+    return results
+
+
 def _with_filling_6000(tmp_path: Path, q_by_case: dict[tuple[float, int], float]) -> Path:
     """The committed tables plus a filling_6000 table whose finished cases (nominal fill,
     seed) have the q_inf given (and q_inf_by_f 0.1 lower, the fill 0.002 below nominal)."""
-    results = tmp_path / "results"
-    shutil.copytree(ROOT / "reproduction" / "results", results)
-    spec = sweeps.load_sweep(ROOT / "reproduction" / "figures" / "filling_6000.toml")
-    rows = []
-    for case in spec.cases:
-        key = (case.config.fill.filling_fraction, case.config.seed)
-        if key in q_by_case:
-            q = q_by_case[key]
-            rows.append({"case": case.name, "seed": case.config.seed, "status": "complete",
-                         "filling_fraction": key[0] - 0.002, "q_inf": q, "q_inf_err": 0.003,
-                         "q_inf_by_f": q - 0.1, "q_inf_by_f_err": 0.004})  # fmt: skip
-    (results / "filling_6000").mkdir(exist_ok=True)
-    pd.DataFrame(rows).to_csv(results / "filling_6000" / "results.csv", index=False)
-    return results
+
+    def row_of(config):
+        q = q_by_case.get((config.fill.filling_fraction, config.seed))
+        if q is None:
+            return None
+        return {"filling_fraction": config.fill.filling_fraction - 0.002, "q_inf": q,
+                "q_inf_err": 0.003, "q_inf_by_f": q - 0.1, "q_inf_by_f_err": 0.004}  # fmt: skip
+
+    return _with_table(tmp_path, "filling_6000", row_of)
 
 
 def test_the_own_spin_table_scores_fig_5_at_6000_n_per_m_once_its_peak_has_run(tmp_path):
@@ -283,3 +294,35 @@ def test_the_own_spin_table_scores_fig_5_at_6000_n_per_m_once_its_peak_has_run(t
     row = _row(low["own_spin"], 10)
     assert row["law"] == "own_spin" and row["ours"] == pytest.approx(0.015)
     assert row["inside"]  # against the paper's 0.001 +- 0.020
+
+
+def test_the_own_spin_table_scores_the_split_drum_in_the_papers_drum_where_it_has_run(tmp_path):
+    """Rows 27-32 with the own-spin law: from scale_split's 4420 beads in 25 mm, per direction
+    (counter-clockwise: rows 27, 29-32; clockwise: row 28), once that direction has run there;
+    the 8 mm cases of scale_split never enter, and the relative table never changes."""
+    base = score.score_tables()
+
+    def row_of(config):
+        if config.drum.length != 0.025:  # the 8 mm cases: far off, so that a leak would show
+            return {"centroid_period": 9.0, "centroid_t_c": 99.0, "stretched_t_c": 99.0,
+                    "stretched_beta": 0.1, "centroid_distance_final": 0.01}  # fmt: skip
+        if config.drum.rpm < 0:
+            return None  # clockwise has not run
+        return {"centroid_period": 2.40 + 0.02 * config.seed, "centroid_t_c": 21.0,
+                "stretched_t_c": 15.0 - config.seed, "stretched_beta": 0.86,
+                "centroid_distance_final": 2.3e-3}  # fmt: skip
+
+    tables = score.score_tables(_with_table(tmp_path, "scale_split", row_of))
+    own = tables["own_spin"]
+    for id_, ours, err in ((27, 2.41, 0.02 / 2**0.5), (29, 21.0, 0.0), (30, 14.5, 0.5**0.5),
+                           (31, 0.86, 0.0), (32, 2.3, 0.0)):  # fmt: skip
+        row = _row(own, id_)
+        assert row["law"] == "own_spin" and row["seeds"] == 2, id_
+        assert row["scale"] == "6000 N/m, 25 mm, 2 seeds"
+        assert row["ours"] == pytest.approx(ours)
+        assert row["ours_err"] == pytest.approx(err, abs=1e-12)
+    assert _row(own, 30)["inside"] and _row(own, 31)["inside"]  # 14.5 s, 0.86: in the paper's bars
+    clockwise = _row(own, 28)
+    assert clockwise["law"] == "" and clockwise["ours"] == _row(base["own_spin"], 28)["ours"]
+    for id_ in range(27, 33):
+        assert _row(tables["relative"], id_)["ours"] == _row(base["relative"], id_)["ours"]
