@@ -107,22 +107,28 @@ def test_the_own_spin_table_scores_fig_7_at_6000_n_per_m_where_it_has_run(commit
     """With the own-spin law, Fig. 7's points that have run at 6000 N/m (8 mm, 50 % fill) come
     from those runs: Phi = 0.5 and 0.958 from `scale` (q_inf 0.669 and 0.664; 0.164 and 0.155),
     Phi = 0.667 from time_series_own_spin (0.586 and 0.594); the others, and the fit, which
-    needs all seven at one stiffness, stay the relative law's 600 N/m runs, unlabelled
-    (Phi = 0.75 has its first seed from size_ratio_6000: 0.4996)."""
+    needs all seven at one stiffness, stay the relative law's 600 N/m runs, unlabelled, until
+    they have (Phi = 0.75's first seed from size_ratio_6000: 0.4996)."""
     own, relative = committed["own_spin"], committed["relative"]
     for id_, ours, err in ((18, 0.6668, 0.0036), (19, 0.5901, 0.0050), (24, 0.1594, 0.0063)):
         row = _row(own, id_)
         assert row["law"] == "own_spin" and row["scale"] == "6000 N/m, 8 mm, 2 seeds"
         assert row["ours"] == pytest.approx(ours, abs=1e-4)
         assert row["ours_err"] == pytest.approx(err, abs=1e-4)
-    # the middle ratios (size_ratio_6000) as their cases finish: one seed of Phi = 0.75 so far
+    # the middle ratios (size_ratio_6000) as their cases finish
     for id_ in range(19, 24):
         row = _row(own, id_)
         if row["law"] == "own_spin":
             assert row["scale"].startswith("6000 N/m, 8 mm")
         else:
             assert row["law"] == "" and row["ours"] == _row(relative, id_)["ours"]
-    assert _row(own, 20)["ours"] == pytest.approx(0.4996, abs=1e-4)
+    # Phi = 0.75: the mean of size_ratio_6000's finished seeds (0.4996 for seed 0), read here
+    # straight from its committed table
+    table = pd.read_csv(ROOT / "reproduction/results/size_ratio_6000/results.csv")
+    done = table[(table["status"] == "complete") & (table["mixture.r_small"] == 0.001125)]
+    assert 0.4996 in done["q_inf"].round(4).tolist()
+    assert _row(own, 20)["ours"] == pytest.approx(done["q_inf"].mean(), abs=1e-9)
+    assert _row(own, 20)["seeds"] == len(done)
     stiff = {id_ for id_ in range(18, 25) if _row(own, id_)["law"] == "own_spin"}
     for id_ in (25, 26):  # the fit: at 6000 N/m only once all seven points are
         assert (_row(own, id_)["law"] == "own_spin") == (len(stiff) == 7)
