@@ -18,8 +18,8 @@ and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``, and Fig. 7's points that 
 once all seven have, Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
 both neighbours (rows 8, 9) or its lowest fill (row 10), and the split drum (rows 27-32) in
 the paper's own drum, 4420 beads in 25 mm (``scale_split``), in each direction that has run
-there; every other row is of the relative
-law's figure set, which ran before the default changed.
+there; every other row is of the relative law's figure set, which ran before the default
+changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
 Where it gives none: 0.06 in q; 0.1 in the filling fraction where q_inf peaks; 10 % of the
@@ -161,15 +161,10 @@ def is_inside(ours: float, paper: float, tol: float) -> bool:
 
 
 # --------------------------------------------------------------------------- our numbers
-def _finished(name: str, results: Path, keys: dict[str, str]) -> pd.DataFrame:
-    """The finished cases of figure ``name`` (``figure_data.finished_cases``)."""
-    return finished_cases((name,), keys, ROOT, results)
-
-
-def _finished_seeds(names: tuple[str, ...], results: Path, keys: dict[str, str]) -> pd.DataFrame:
-    """The finished cases of several figures that are the same cases with other seeds (a
-    figure and its ``_seed1`` sweep), as one table: a point's rows are then its seeds."""
-    return finished_cases(names, keys, ROOT, results)
+def _finished(names: str | tuple[str, ...], results: Path, keys: dict[str, str]) -> pd.DataFrame:
+    """The finished cases of figure ``names`` (or of several figures that run the same cases
+    with other seeds, as one table): ``figure_data.finished_cases``."""
+    return finished_cases((names,) if isinstance(names, str) else names, keys, ROOT, results)
 
 
 def seed_mean(rows: pd.DataFrame, column: str) -> Value:
@@ -338,8 +333,9 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
                 peak_rows, peak_law = stiff, law
             if FILLING_6000_LOW_FILL in stiff_fills:
                 low_rows, low_law = stiff, law
-        peak, best, best_by_f, _ = _over_fills(peak_rows)
-        _, _, _, lowest = _over_fills(low_rows)
+        peak, best, best_by_f = _over_fills(peak_rows)
+        low_fill = min(low_rows["fill"], default=None)
+        lowest = rows_at(low_rows, fill=low_fill) if low_fill is not None else low_rows
         stiff_note = "; best over the fills run at 6000 N/m (50-80 %)" if peak_law else ""
         rows.append(scored_row(id_, "Fig. 5", f"best q_inf over fills, r = {r_mm} mm",
                                float(top["q_inf"]), float(top["q_inf_err"]), "q", best,
@@ -355,7 +351,6 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
             note="ours: the measured fill of the case with the best q_inf (default q)"
             + (f", nominal {peak:g}" if peak is not None else "") + stiff_note,
         ))  # fmt: skip
-        low_fill = float(lowest["fill"].iloc[0]) if len(lowest) else None
         rows.append(scored_row(
             id_ + 2, "Fig. 5", f"q_inf at the lowest fill, r = {r_mm} mm", float(low["q_inf"]),
             float(low["q_inf_err"]), "q", seed_mean(lowest, "q_inf"),
@@ -452,10 +447,10 @@ def _common_rows(results: Path, law: str = "relative") -> list[dict]:
     return rows
 
 
-def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value, pd.DataFrame]:
+def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value]:
     """One series of Fig. 5 (the finished cases of one r, column ``fill``): the nominal fill of
-    the best q_inf (None if nothing ran), that best q_inf, the best q_inf read by f (over all
-    fills, wherever it peaks) and the rows of the lowest fill."""
+    the best q_inf (None if nothing ran), that best q_inf and the best q_inf read by f (over all
+    fills, wherever it peaks)."""
     fills = sorted(set(rows["fill"]))
     points = {f: rows_at(rows, fill=f) for f in fills}
     q_at = {f: seed_mean(p, "q_inf") for f, p in points.items()}
@@ -464,7 +459,7 @@ def _over_fills(rows: pd.DataFrame) -> tuple[float | None, Value, Value, pd.Data
     best = q_at[peak] if peak is not None else NOT_RUN
     best_by_f = max((seed_mean(p, "q_inf_by_f") for p in points.values()), key=_rank,
                     default=NOT_RUN)  # fmt: skip
-    return peak, best, best_by_f, points[fills[0]] if fills else rows.iloc[0:0]
+    return peak, best, best_by_f
 
 
 def _repose_rows(results: Path, law: str) -> list[dict]:
@@ -472,11 +467,11 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
     figure repose_own_spin at r0 > 0, repose at r0 = 0, where the two laws are one model)."""
     paper = pd.read_csv(PAPER / "angle_of_repose_vs_rolling.csv")
     keys = {"r": "mixture.r_small", "mu": "contact.mu", "r0": "contact.rolling_r0"}
-    relative = _finished_seeds(("repose", "repose_seed1"), results, keys)
+    relative = _finished(("repose", "repose_seed1"), results, keys)
     rolling = (
         relative
         if law == "relative"
-        else _finished_seeds(("repose_own_spin", "repose_own_spin_seed1"), results, keys)
+        else _finished(("repose_own_spin", "repose_own_spin_seed1"), results, keys)
     )
     rows, id_ = [], 33
     same = "r0 = 0: no rolling torque, the same runs as the relative law's"
