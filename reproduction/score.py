@@ -15,7 +15,8 @@ runs r0 > 0 only; at r0 = 0 both laws are the same model, so its rise is taken f
 ``repose`` run at r0 = 0). The own-spin law, the default, also scores the 50 % fill of Figs. 3
 and 4 (rows 1, 2, 5, 7) from ``time_series_own_spin``, and Fig. 7's points that have run at
 6000 N/m (``size_ratio_6000``, ``scale``'s ends, the headline case at Phi = 0.667), its fit
-once all seven have, Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
+once all seven have, Fig. 12's 1.0 mm beads in the paper's 25 mm drum (``repose_length``)
+at each mu where both r0 have run there, Fig. 5's 0.75 mm series once ``filling_6000`` has run its peak and
 both neighbours (rows 8, 9) or its lowest fill (row 10), and the split drum (rows 27-32) in
 the paper's own drum, 4420 beads in 25 mm (``scale_split``), in each direction that has run
 there; every other row is of the relative law's figure set, which ran before the default
@@ -473,8 +474,13 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
         if law == "relative"
         else _finished(("repose_own_spin", "repose_own_spin_seed1"), results, keys)
     )
+    # the 1.0 mm beads in the paper's 25 mm drum (own-spin law), where both points have run
+    paper_drum = (
+        _finished("repose_length", results, {"mu": "contact.mu", "r0": "contact.rolling_r0"})
+        if law == "own_spin"
+        else pd.DataFrame()
+    )
     rows, id_ = [], 33
-    same = "r0 = 0: no rolling torque, the same runs as the relative law's"
     for r_mm in (1.0, 1.5):
         for mu in (0.1, 0.2, 0.3):
             series = f"R={r_mm}mm, mu={mu}"
@@ -482,6 +488,13 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
             _, a5, _ = _paper_point(paper, series, "r0_mm", 0.05, "theta_deg")
             ours0 = seed_mean(rows_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
             ours5 = seed_mean(rows_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
+            same = "r0 = 0: no rolling torque, the same runs as the relative law's"
+            if r_mm == 1.0 and not paper_drum.empty:
+                at25 = [seed_mean(rows_at(paper_drum, mu=mu, r0=r0), "angle_of_repose")
+                        for r0 in (0.0, 5e-5)]  # fmt: skip
+                if all(v.n for v in at25):
+                    ours0, ours5 = at25
+                    same = "the paper's 25 mm drum (repose_length); r0 = 0: both laws one model"
             rise = _merged(
                 ours5.value - ours0.value, math.hypot(ours5.err, ours0.err), [ours0, ours5]
             )

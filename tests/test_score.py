@@ -332,3 +332,32 @@ def test_the_own_spin_table_scores_the_split_drum_in_the_papers_drum_where_it_ha
     assert clockwise["law"] == "" and clockwise["ours"] == _row(base["own_spin"], 28)["ours"]
     for id_ in range(27, 33):
         assert _row(tables["relative"], id_)["ours"] == _row(base["relative"], id_)["ours"]
+
+
+def test_the_own_spin_table_scores_fig_12s_small_beads_in_the_papers_drum_where_both_ran(tmp_path):
+    """Rows 33-38 with the own-spin law: the 1.0 mm beads from repose_length (25 mm) at each mu
+    where r0 = 0 and 0.05 mm have both run there; elsewhere the 8 mm slab's runs; the relative
+    table and the 1.5 mm rows never change."""
+    base = score.score_tables()
+
+    def row_of(config):
+        if config.contact.mu == 0.3 and config.contact.rolling_r0 > 0:
+            return None  # mu = 0.3 has run only at r0 = 0: it keeps the slab's pair
+        return {"contact.mu": config.contact.mu, "contact.rolling_r0": config.contact.rolling_r0,
+                "angle_of_repose": 20.0 + 10.0 * config.contact.mu
+                + 1e5 * config.contact.rolling_r0, "angle_of_repose_err": 0.1}  # fmt: skip
+
+    tables = score.score_tables(_with_table(tmp_path, "repose_length", row_of))
+    own = tables["own_spin"]
+    for id_, angle in ((33, 21.0), (35, 22.0)):
+        row, rise = _row(own, id_), _row(own, id_ + 1)
+        assert row["ours"] == pytest.approx(angle) and rise["ours"] == pytest.approx(5.0)
+        assert row["scale"] == rise["scale"] == "6000 N/m, 25 mm, 1 seed"
+    # mu = 0.3: the slab's r0 = 0 run (the relative table's) and its own-spin rise (6.61 deg)
+    assert _row(own, 37)["ours"] == _row(base["relative"], 37)["ours"]
+    assert _row(own, 38)["ours"] == pytest.approx(6.61, abs=0.005)
+    assert _row(own, 37)["scale"] == _row(own, 38)["scale"] == "6000 N/m, 8 mm, 1 seed"
+    for id_ in range(39, 45):
+        assert _row(own, id_)["ours"] == _row(base["own_spin"], id_)["ours"], id_
+    for id_ in range(33, 45):
+        assert _row(tables["relative"], id_)["ours"] == _row(base["relative"], id_)["ours"], id_
