@@ -488,20 +488,20 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
             _, a5, _ = _paper_point(paper, series, "r0_mm", 0.05, "theta_deg")
             ours0 = seed_mean(rows_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
             ours5 = seed_mean(rows_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
-            same = "r0 = 0: no rolling torque, the same runs as the relative law's"
+            angle_note = "r0 = 0: no rolling torque, the same runs as the relative law's"
             if r_mm == 1.0 and not paper_drum.empty:
                 at25 = [seed_mean(rows_at(paper_drum, mu=mu, r0=r0), "angle_of_repose")
                         for r0 in (0.0, 5e-5)]  # fmt: skip
                 if all(v.n for v in at25):
                     ours0, ours5 = at25
-                    same = "the paper's 25 mm drum (repose_length); r0 = 0: both laws one model"
+                    angle_note = "the paper's 25 mm drum (repose_length); r0 = 0: one model"
             rise = _merged(
                 ours5.value - ours0.value, math.hypot(ours5.err, ours0.err), [ours0, ours5]
             )
             where = f"R = {r_mm} mm, mu = {mu}"
             rows.append(scored_row(id_, "Fig. 12", f"angle at r0 = 0 [deg], {where}", a0, a0_err,
                                    "other", ours0, goal=r_mm == 1.0, law=law, fmt=".2f",
-                                   note=same if law != "relative" else ""))  # fmt: skip
+                                   note=angle_note if law != "relative" else ""))  # fmt: skip
             rows.append(scored_row(id_ + 1, "Fig. 12",
                                    f"rise of the angle r0 = 0 -> 0.05 mm [deg], {where}",
                                    a5 - a0, math.nan, "other", rise, goal=r_mm == 1.0, law=law,
