@@ -486,15 +486,18 @@ def _repose_rows(results: Path, law: str) -> list[dict]:
             series = f"R={r_mm}mm, mu={mu}"
             _, a0, a0_err = _paper_point(paper, series, "r0_mm", 0.0, "theta_deg")
             _, a5, _ = _paper_point(paper, series, "r0_mm", 0.05, "theta_deg")
-            ours0 = seed_mean(rows_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0), "angle_of_repose")
-            ours5 = seed_mean(rows_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5), "angle_of_repose")
-            angle_note = "r0 = 0: no rolling torque, the same runs as the relative law's"
-            if r_mm == 1.0 and not paper_drum.empty:
-                at25 = [seed_mean(rows_at(paper_drum, mu=mu, r0=r0), "angle_of_repose")
-                        for r0 in (0.0, 5e-5)]  # fmt: skip
-                if all(v.n for v in at25):
-                    ours0, ours5 = at25
-                    angle_note = "the paper's 25 mm drum (repose_length); r0 = 0: one model"
+            in_25 = r_mm == 1.0 and not paper_drum.empty
+            at25 = [seed_mean(rows_at(paper_drum, mu=mu, r0=r0), "angle_of_repose")
+                    for r0 in (0.0, 5e-5)] if in_25 else []  # fmt: skip
+            if at25 and all(v.n for v in at25):
+                ours0, ours5 = at25
+                angle_note = "the paper's 25 mm drum (repose_length); r0 = 0: one model"
+            else:
+                ours0 = seed_mean(rows_at(relative, r=1e-3 * r_mm, mu=mu, r0=0.0),
+                                  "angle_of_repose")  # fmt: skip
+                ours5 = seed_mean(rows_at(rolling, r=1e-3 * r_mm, mu=mu, r0=5e-5),
+                                  "angle_of_repose")  # fmt: skip
+                angle_note = "r0 = 0: no rolling torque, the same runs as the relative law's"
             rise = _merged(
                 ours5.value - ours0.value, math.hypot(ours5.err, ours0.err), [ours0, ours5]
             )
