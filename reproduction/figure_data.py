@@ -240,14 +240,24 @@ def fig7_at_6000(root: Path | None = None, results: Path | None = None) -> pd.Da
     return rows.assign(phi=rows["r"] / rows["r_large"])
 
 
+#: The stiffnesses [N/m] the split drum has run at in the paper's own drum, the paper's last
+SPLIT_PAPER_DRUM_K_N = (6000.0, 6.0e4)
+
+
 def split_at_paper_scale(root: Path | None = None, results: Path | None = None) -> pd.DataFrame:
     """The split drum of Figs. 8-10 at the paper's own scale with the default (own-spin) law:
-    ``scale_split``'s cases with the paper's 4420 beads in its 25 mm drum (6000 N/m), both
-    directions; one table with the column ``rpm`` (> 0: counter-clockwise, the paper's
-    sense)."""
+    ``scale_split``'s cases with the paper's 4420 beads in its 25 mm drum, both directions;
+    one table with the column ``rpm`` (> 0: counter-clockwise, the paper's sense). In each
+    direction only the cases at the stiffest k_n that has finished there: the paper's own
+    6e4 N/m once it has, 6000 N/m until then (the centroid's t_c follows the stiffness up to
+    6e4 N/m, docs/reproduction.md, "Scale")."""
     keys = {"rpm": "drum.rpm", "n_small": "fill.n_small", "n_large": "fill.n_large"}
     rows = finished_cases(("scale_split",), keys, root, results)
-    return rows_at(rows, length_=0.025, k_n_=6000.0, n_small=3410, n_large=1010)
+    drum = rows_at(rows, length_=0.025, n_small=3410, n_large=1010)
+    k_n = drum["k_n_"].to_numpy(dtype=float)
+    drum = drum[np.isclose(k_n[:, None], SPLIT_PAPER_DRUM_K_N, rtol=1e-6).any(axis=1)]
+    stiffest = drum.groupby(np.sign(drum["rpm"]))["k_n_"].transform("max")
+    return drum[np.isclose(drum["k_n_"], stiffest, rtol=1e-6)]
 
 
 def over_seeds(rows: pd.DataFrame, by: list[str], columns: list[str]) -> pd.DataFrame:

@@ -19,8 +19,9 @@ once all seven have, Fig. 12's 1.0 mm beads in the paper's 25 mm drum (``repose_
 at each mu where both r0 have run there, Fig. 5's 0.75 mm series once ``filling_6000`` has
 run its peak and both neighbours (rows 8, 9) or its lowest fill (row 10), and the split drum
 (rows 27-32) in the paper's own drum, 4420 beads in 25 mm (``scale_split``), in each
-direction that has run there; every other row is of the relative law's figure set, which
-ran before the default changed.
+direction that has run there, at the paper's 6e4 N/m once it has and at 6000 N/m until
+then; every other row is of the relative law's figure set, which ran before the default
+changed.
 
 Tolerance rule ("inside"): |ours - paper| <= the paper's error bar where the paper gives one.
 Where it gives none: 0.06 in q; 0.1 in the filling fraction where q_inf peaks; 10 % of the

@@ -312,8 +312,8 @@ def test_the_own_spin_table_scores_the_split_drum_in_the_papers_drum_where_it_ha
         if config.drum.length != 0.025:  # the 8 mm cases: far off, so that a leak would show
             return {"centroid_period": 9.0, "centroid_t_c": 99.0, "stretched_t_c": 99.0,
                     "stretched_beta": 0.1, "centroid_distance_final": 0.01}  # fmt: skip
-        if config.drum.rpm < 0:
-            return None  # clockwise has not run
+        if config.drum.rpm < 0 or config.contact.k_n != 6000.0:
+            return None  # clockwise has not run, nor the paper's 6e4 N/m
         return {"centroid_period": 2.40 + 0.02 * config.seed, "centroid_t_c": 21.0,
                 "stretched_t_c": 15.0 - config.seed, "stretched_beta": 0.86,
                 "centroid_distance_final": 2.3e-3}  # fmt: skip
@@ -332,6 +332,32 @@ def test_the_own_spin_table_scores_the_split_drum_in_the_papers_drum_where_it_ha
     assert clockwise["law"] == "" and clockwise["ours"] == _row(base["own_spin"], 28)["ours"]
     for id_ in range(27, 33):
         assert _row(tables["relative"], id_)["ours"] == _row(base["relative"], id_)["ours"]
+
+
+def test_the_papers_drum_is_scored_at_the_papers_stiffness_in_each_direction_once_run(tmp_path):
+    """Rows 27-32 with the own-spin law read, per direction, the stiffest k_n that has run in
+    the paper's drum: counter-clockwise the paper's 6e4 N/m (one seed) over 6000 N/m (two),
+    clockwise 6000 N/m while 6e4 N/m has not run there."""
+
+    def row_of(config):
+        if config.drum.length != 0.025:
+            return None
+        stiff = config.contact.k_n == 6.0e4
+        if config.drum.rpm < 0 and stiff:
+            return None
+        t_c = 20.5 if stiff else 30.0 + config.seed
+        beta = 0.87 if stiff else 0.5
+        return {"centroid_period": 2.48, "centroid_t_c": t_c, "stretched_t_c": t_c - 5.0,
+                "stretched_beta": beta, "centroid_distance_final": 2.2e-3}  # fmt: skip
+
+    own = score.score_tables(_with_table(tmp_path, "scale_split", row_of))["own_spin"]
+    for id_, ours in ((29, 20.5), (30, 15.5), (31, 0.87)):
+        row = _row(own, id_)
+        assert row["scale"] == "60000 N/m, 25 mm, 1 seed", id_
+        assert row["ours"] == pytest.approx(ours) and row["inside"], id_
+    clockwise = _row(own, 28)
+    assert clockwise["law"] == "own_spin" and clockwise["scale"] == "6000 N/m, 25 mm, 2 seeds"
+    assert clockwise["ours"] == pytest.approx(30.5) and not clockwise["inside"]
 
 
 def test_the_own_spin_table_scores_fig_12s_small_beads_in_the_papers_drum_where_both_ran(tmp_path):
