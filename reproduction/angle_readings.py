@@ -34,6 +34,7 @@ import numpy as np
 import tumbler
 from tumbler.analysis import free_surface
 from tumbler.io import load_checkpoint
+from tumbler.run_summary import STEADY_AFTER_REVOLUTIONS
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -73,9 +74,10 @@ def steady_readings(path: Path) -> tuple[dict[str, float], int]:
     """The mean of each reading over the frames after one revolution, and their number."""
     frames = tumbler.open(path)
     times = np.asarray(frames.frame_times)
-    picked = np.flatnonzero(times >= frames.revolution)
+    start = STEADY_AFTER_REVOLUTIONS * frames.revolution  # where the run summary's average starts
+    picked = np.flatnonzero(times >= start)
     if picked.size == 0:
-        raise ValueError(f"{path}: no frame after one revolution ({frames.revolution:g} s)")
+        raise ValueError(f"{path}: no frame after one revolution ({start:g} s)")
     radii, masses = np.asarray(frames.radii), np.asarray(frames.masses)
     rows = [frame_readings(np.asarray(frames.position(k)), radii, masses, frames.drum_radius)
             for k in picked]  # fmt: skip
