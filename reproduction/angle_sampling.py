@@ -4,8 +4,8 @@
 
 For every case of the figures given (default: repose, repose_length, repose_own_spin,
 repose_own_spin_seed1) whose committed ``<case>.series.csv`` holds the angle, this prints,
-over the frames after ``--after`` seconds (default 4 s: one revolution at 15 rpm, where the
-run summary's average starts):
+over the frames after ``--after`` seconds (default: where the run summary's average starts,
+STEADY_AFTER_REVOLUTIONS revolutions of base.toml's drum, 4 s at its 15 rpm):
 
 - the mean |angle| [deg] (the results table's ``angle_of_repose``) and its scatter over time;
 - tau [s], the integrated autocorrelation time of the series (the sum of its autocorrelation
@@ -24,10 +24,20 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import tomllib
 from scipy import signal
+
+from tumbler.run_summary import STEADY_AFTER_REVOLUTIONS
 
 HERE = Path(__file__).resolve().parent
 FIGURES = ("repose", "repose_length", "repose_own_spin", "repose_own_spin_seed1")
+
+
+def steady_start() -> float:
+    """[s] where the run summary's time average starts in the figures' drum (base.toml)."""
+    with open(HERE / "base.toml", "rb") as stream:
+        rpm = tomllib.load(stream)["drum"]["rpm"]
+    return STEADY_AFTER_REVOLUTIONS * 60.0 / abs(rpm)
 
 
 def autocorrelation_time(x: np.ndarray, interval: float) -> float:
@@ -72,7 +82,8 @@ def case_rows(figure: str, after: float) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("figures", nargs="*", default=list(FIGURES))
-    p.add_argument("--after", type=float, default=4.0, help="frames after this time [s]")
+    p.add_argument("--after", type=float, default=steady_start(),
+                   help="frames after this time [s] (default: %(default)g)")  # fmt: skip
     a = p.parse_args(argv)
     if not (math.isfinite(a.after) and a.after >= 0):
         p.error(f"--after must be a time >= 0 [s], got {a.after!r}")
